@@ -1,0 +1,154 @@
+/* ermorph: shapes, phases and stability of fluid membranes (public API). */
+#ifndef ERMORPH_H
+#define ERMORPH_H
+
+#include <petsc.h>
+#include <stdint.h>
+
+/* PETSc 3.18 predates PETSC_SUCCESS (3.19); the project is written against the newer spelling. */
+#if PETSC_VERSION_LT(3, 19, 0)
+  #define PETSC_SUCCESS 0
+#endif
+
+/* ---------------------------------------------------------------- mesh */
+
+/* A periodic triangulated membrane: sheets (oriented triangles), their free edges (derived),
+   and 1-d tubule segments, in an orthorhombic cell periodic in any subset of x, y, z.
+   Every face corner and segment end carries an integer lattice offset (Surface Evolver's torus
+   model): the unwrapped position of a corner is x[v] + L .* offset. */
+typedef struct _p_ErmMesh *ErmMesh;
+
+/* Lattice offsets are small integers; one byte per component keeps the topology compact. */
+typedef int8_t ErmOffset;
+
+/* Per-vertex attributes. FIXED comes from input; the rest are derived from the topology. */
+typedef enum {
+  ERM_VERTEX_FIXED    = 1 << 0, /* does not move */
+  ERM_VERTEX_SHEET    = 1 << 1, /* belongs to at least one face */
+  ERM_VERTEX_EDGE     = 1 << 2, /* on a free (boundary) edge of a sheet */
+  ERM_VERTEX_TUBULE   = 1 << 3, /* end of at least one tubule segment */
+  ERM_VERTEX_JUNCTION = 1 << 4  /* a sheet-edge vertex that tubule segments meet */
+} ErmVertexFlag;
+
+/* Geometric quantities a consumer may require from the cache. Names follow geometry-central:
+   "Dual" and "Integrated" quantities are integrated over the barycentric dual cell,
+   everything else is pointwise. */
+typedef enum {
+  ERM_GEOM_FACE_AREAS                           = 1 << 0,
+  ERM_GEOM_FACE_NORMALS                         = 1 << 1, /* unit */
+  ERM_GEOM_VERTEX_DUAL_AREAS                    = 1 << 2, /* barycentric: sum of A_f/3 */
+  ERM_GEOM_VERTEX_NORMALS                       = 1 << 3, /* unit, area-weighted face normals */
+  ERM_GEOM_HALFEDGE_COTANS                      = 1 << 4, /* cot of the angle opposite each half-edge */
+  ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS = 1 << 5, /* grad_x A = (1/2) sum cot (x_i - x_j) */
+  ERM_GEOM_VERTEX_ANGLE_SUMS                    = 1 << 6,
+  ERM_GEOM_EDGE_LENGTHS                         = 1 << 7, /* undirected sheet edges */
+  ERM_GEOM_SEGMENT_LENGTHS                      = 1 << 8,
+  ERM_GEOM_NQUANTITIES                          = 9
+} ErmGeometryQuantity;
+
+/* Read-only view of the cache. Arrays are NULL unless required. Indices are local. */
+typedef struct {
+  const PetscReal *faceAreas, *faceNormals;
+  const PetscReal *vertexDualAreas, *vertexNormals;
+  const PetscReal *halfedgeCotans;
+  const PetscReal *vertexIntegratedMeanCurvatureNormals;
+  const PetscReal *vertexAngleSums;
+  const PetscReal *edgeLengths, *segmentLengths;
+} ErmGeometry;
+
+PETSC_EXTERN PetscErrorCode ErmInitialize(void);
+PETSC_EXTERN PetscErrorCode ErmMeshCreate(MPI_Comm, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmMeshDestroy(ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmMeshDuplicate(ErmMesh, ErmMesh *);
+
+/* Building a mesh: set the pieces (copied), then ErmMeshSetUp validates and derives topology. */
+PETSC_EXTERN PetscErrorCode ErmMeshSetCell(ErmMesh, const PetscReal L[3], const PetscBool periodic[3]);
+PETSC_EXTERN PetscErrorCode ErmMeshSetVertices(ErmMesh, PetscInt nv, const PetscReal xyz[], const PetscBool fixed[]);
+PETSC_EXTERN PetscErrorCode ErmMeshSetFaces(ErmMesh, PetscInt nf, const PetscInt fv[], const ErmOffset foff[]);
+PETSC_EXTERN PetscErrorCode ErmMeshSetSegments(ErmMesh, PetscInt ns, const PetscInt sv[], const ErmOffset soff[]);
+PETSC_EXTERN PetscErrorCode ErmMeshSetUp(ErmMesh);
+PETSC_EXTERN PetscErrorCode ErmMeshSetFromOptions(ErmMesh);
+PETSC_EXTERN PetscErrorCode ErmMeshView(ErmMesh, PetscViewer);
+PETSC_EXTERN PetscErrorCode ErmMeshViewFromOptions(ErmMesh, const char[]);
+
+/* Queries */
+PETSC_EXTERN PetscErrorCode ErmMeshGetSizes(ErmMesh, PetscInt *nv, PetscInt *nf, PetscInt *nboundary_edges, PetscInt *nsegments);
+PETSC_EXTERN PetscErrorCode ErmMeshGetEdgeCount(ErmMesh, PetscInt *nedges);
+PETSC_EXTERN PetscErrorCode ErmMeshGetCell(ErmMesh, PetscReal L[3], PetscBool periodic[3]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetEulerCharacteristic(ErmMesh, PetscInt *chi);
+PETSC_EXTERN PetscErrorCode ErmMeshGetBoundaryLoopCount(ErmMesh, PetscInt *nloops);
+PETSC_EXTERN PetscErrorCode ErmMeshGetCoordinates(ErmMesh, Vec *); /* borrowed; block size 3 */
+PETSC_EXTERN PetscErrorCode ErmMeshSetCoordinates(ErmMesh, Vec);   /* copies values */
+PETSC_EXTERN PetscErrorCode ErmMeshGetVertexFlags(ErmMesh, const uint8_t **);
+PETSC_EXTERN PetscErrorCode ErmMeshGetFaces(ErmMesh, const PetscInt **fv, const ErmOffset **foff);
+PETSC_EXTERN PetscErrorCode ErmMeshGetSegments(ErmMesh, const PetscInt **sv, const ErmOffset **soff);
+PETSC_EXTERN PetscErrorCode ErmMeshGetArea(ErmMesh, PetscReal *);
+PETSC_EXTERN PetscErrorCode ErmMeshGetVolume(ErmMesh, PetscReal *);
+
+/* Geometry cache: consumers require quantities once; Get recomputes only what the coordinates'
+   state has invalidated and only what was required. */
+PETSC_EXTERN PetscErrorCode ErmMeshRequireGeometry(ErmMesh, PetscInt quantities);
+PETSC_EXTERN PetscErrorCode ErmMeshGetGeometry(ErmMesh, const ErmGeometry **);
+PETSC_EXTERN PetscErrorCode ErmMeshGetGeometryCounts(ErmMesh, PetscInt counts[ERM_GEOM_NQUANTITIES]);
+
+/* Lattice moves, for invariance tests and wrapping into the cell */
+PETSC_EXTERN PetscErrorCode ErmMeshShiftVertex(ErmMesh, PetscInt v, const PetscInt k[3]);
+PETSC_EXTERN PetscErrorCode ErmMeshWrapVertices(ErmMesh);
+
+/* --------------------------------------------------------------- mesh I/O */
+PETSC_EXTERN PetscErrorCode ErmMeshLoad(MPI_Comm, const char filename[], ErmMesh *); /* .fe .off .h5 */
+PETSC_EXTERN PetscErrorCode ErmMeshSave(ErmMesh, const char filename[]);            /* .fe .off .vtu .h5 */
+PETSC_EXTERN PetscErrorCode ErmMeshLoadFE(MPI_Comm, const char[], ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmMeshSaveFE(ErmMesh, const char[]);
+PETSC_EXTERN PetscErrorCode ErmMeshLoadOFF(MPI_Comm, const char[], ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmMeshSaveOFF(ErmMesh, const char[]);
+/* HDF5 checkpoint (PETSc HDF5 viewer): topology, coordinates, cell and a parameter string of
+   newline-separated "-name value" lines. Written to a temporary file and renamed. */
+PETSC_EXTERN PetscErrorCode ErmMeshSaveHDF5(ErmMesh, const char[], const char params[]);
+PETSC_EXTERN PetscErrorCode ErmMeshLoadHDF5(MPI_Comm, const char[], ErmMesh *, char **params);
+
+/* Extra per-vertex point fields for VTU output (e.g. eigenmodes). */
+typedef struct {
+  const char      *name;
+  PetscInt         ncomp; /* 1 or 3 */
+  const PetscReal *values; /* ncomp * nv, global vertex order */
+} ErmPointField;
+PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
+
+/* Body volume constraints carried by a file (Surface Evolver `bodies ... volume V`). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetTargetVolume(ErmMesh, PetscBool has, PetscReal volume);
+PETSC_EXTERN PetscErrorCode ErmMeshGetTargetVolume(ErmMesh, PetscBool *has, PetscReal *volume);
+
+/* ----------------------------------------------------- validation surfaces */
+/* One option scheme for all surfaces (-surface_refine, -surface_radius, ...). A real value < 0
+   means "not given": each generator then uses its own default, which -surface_view reports. */
+typedef struct {
+  PetscInt  refine, seed;
+  PetscReal radius, minor_radius, length, pitch, jitter;
+  PetscBool fix_outer;
+} ErmSurfaceParams;
+typedef PetscErrorCode (*ErmSurfaceGenerator)(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmSurfaceRegister(const char[], ErmSurfaceGenerator);
+PETSC_EXTERN PetscErrorCode ErmSurfaceRegisterAll(void);
+/* Reads -surface NAME and the -surface_* options, builds, jitters, and sets the mesh up. */
+PETSC_EXTERN PetscErrorCode ErmSurfaceCreateFromOptions(MPI_Comm, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmSurfaceCreate(MPI_Comm, const char name[], const ErmSurfaceParams *, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmSurfaceParamsDefault(ErmSurfaceParams *);
+PETSC_EXTERN PetscFunctionList ErmSurfaceList;
+
+/* ---------------------------------------------------------------- scene */
+/* One run: parameters, the mesh, the energy terms it needs, and its outputs. */
+typedef struct _p_ErmScene *ErmScene;
+PETSC_EXTERN PetscErrorCode ErmSceneCreate(MPI_Comm, ErmScene *);
+PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
+PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
+PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+
+/* --------------------------------------------------------------- utilities */
+/* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */
+PETSC_EXTERN PetscErrorCode ErmAtomicFileOpen(MPI_Comm, const char path[], FILE **fp, char tmp[], size_t tmplen);
+PETSC_EXTERN PetscErrorCode ErmAtomicFileCommit(MPI_Comm, FILE *fp, const char tmp[], const char path[]);
+PETSC_EXTERN PetscErrorCode ErmAtomicFileAbort(MPI_Comm, FILE *fp, const char tmp[]);
+
+#endif

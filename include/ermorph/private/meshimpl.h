@@ -1,0 +1,101 @@
+/* Internal layout of ErmMesh. Library code only. */
+#ifndef ERMORPH_MESHIMPL_H
+#define ERMORPH_MESHIMPL_H
+
+#include <ermorph.h>
+#include <petsc/private/petscimpl.h> /* PetscObjectStateGet */
+
+/* Distribution. Each rank holds a local portion: owned vertices first, then ghosts, and the
+   faces and segments it owns, in local vertex numbers. Coordinates live in a global Vec X
+   (owned vertices, block size 3); ErmMeshGetLocalCoordinates scatters owned + ghost values into
+   the local work vector Xl. Until METIS partitioning lands (parallel issue), rank 0 owns the whole
+   mesh and other ranks hold an empty portion, which is a valid partition of the same layout. */
+struct _p_ErmMesh {
+  MPI_Comm  comm;
+  PetscBool setup;
+
+  /* cell */
+  PetscReal L[3];
+  PetscBool periodic[3];
+
+  /* vertices */
+  PetscInt  nv;       /* local: owned + ghost */
+  PetscInt  nv_owned; /* owned, first in local order */
+  PetscInt  nv_global;
+  PetscInt  vstart;   /* global number of the first owned vertex */
+  PetscReal *xyz_in;  /* coordinates given before SetUp (freed at SetUp) */
+  uint8_t   *vflags;  /* ErmVertexFlag */
+  Vec        X;       /* global coordinates, bs 3 */
+  Vec        Xl;      /* local coordinates (owned + ghost) */
+  VecScatter g2l;
+  PetscObjectState xl_state; /* state of X when Xl was filled */
+  ISLocalToGlobalMapping ltog;
+
+  /* faces */
+  PetscInt   nf, nf_global;
+  PetscInt  *fv;   /* 3 nf local vertex numbers, counter-clockwise = outward normal */
+  ErmOffset *foff; /* 9 nf lattice offsets, per corner */
+
+  /* tubule segments */
+  PetscInt   ns, ns_global;
+  PetscInt  *sv;   /* 2 ns */
+  ErmOffset *soff; /* 6 ns */
+
+  /* derived topology (half-edge h = 3 f + k runs from corner k to corner (k+1) % 3) */
+  PetscInt *he_twin;      /* 3 nf; -1 on a free edge */
+  PetscInt *he_edge;      /* 3 nf; undirected edge number */
+  PetscInt  ne;           /* undirected sheet edges (local) */
+  PetscInt *edge_he;      /* ne; a half-edge of each edge (the boundary one on free edges) */
+  PetscInt  nbe;          /* free (boundary) edges */
+  PetscInt  nloops;       /* boundary loops */
+  PetscInt *v_he;         /* nv; an outgoing half-edge (the boundary one on edge vertices), -1 if none */
+  PetscInt  chi;          /* V - E + F of the sheets */
+
+  /* body volume constraint from a file */
+  PetscBool has_target_volume;
+  PetscReal target_volume;
+
+  /* geometry cache */
+  PetscInt         geom_required;
+  PetscInt         geom_valid;
+  PetscObjectState geom_state;
+  PetscInt         geom_counts[ERM_GEOM_NQUANTITIES];
+  PetscReal       *faceAreas, *faceNormals, *vertexDualAreas, *vertexNormals, *halfedgeCotans;
+  PetscReal       *vertexIntegratedMeanCurvatureNormals, *vertexAngleSums, *edgeLengths, *segmentLengths;
+  ErmGeometry      geom;
+};
+
+/* Local coordinates (owned + ghost), updated from X when X has changed. */
+PETSC_INTERN PetscErrorCode ErmMeshGetLocalCoordinates(ErmMesh, const PetscReal **);
+PETSC_INTERN PetscErrorCode ErmMeshRestoreLocalCoordinates(ErmMesh, const PetscReal **);
+
+/* Unwrapped corner positions of face f: p[k] = x[fv[3f+k]] + L .* foff[9f+3k..]. */
+static inline void ErmFaceCorners(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal p[3][3])
+{
+  for (int k = 0; k < 3; k++) {
+    const PetscInt   v = m->fv[3 * f + k];
+    const ErmOffset *o = &m->foff[9 * f + 3 * k];
+    for (int d = 0; d < 3; d++) p[k][d] = x[3 * v + d] + m->L[d] * o[d];
+  }
+}
+
+/* Unwrapped end positions of segment s. */
+static inline void ErmSegmentEnds(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt s, PetscReal p[2][3])
+{
+  for (int k = 0; k < 2; k++) {
+    const PetscInt   v = m->sv[2 * s + k];
+    const ErmOffset *o = &m->soff[6 * s + 3 * k];
+    for (int d = 0; d < 3; d++) p[k][d] = x[3 * v + d] + m->L[d] * o[d];
+  }
+}
+
+static inline PetscInt ErmHalfedgeNext(PetscInt h) { return h - h % 3 + (h % 3 + 1) % 3; }
+static inline PetscInt ErmHalfedgePrev(PetscInt h) { return h - h % 3 + (h % 3 + 2) % 3; }
+static inline PetscInt ErmHalfedgeFace(PetscInt h) { return h / 3; }
+static inline PetscInt ErmHalfedgeTail(const struct _p_ErmMesh *m, PetscInt h) { return m->fv[h]; }
+static inline PetscInt ErmHalfedgeHead(const struct _p_ErmMesh *m, PetscInt h) { return m->fv[ErmHalfedgeNext(h)]; }
+
+/* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
+PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);
+
+#endif

@@ -1,0 +1,31 @@
+/* Internal layout of ErmScene. Library code only. */
+#ifndef ERMORPH_SCENEIMPL_H
+#define ERMORPH_SCENEIMPL_H
+
+#include <ermorph/private/meshimpl.h>
+
+struct _p_ErmScene {
+  MPI_Comm comm;
+  ErmMesh  mesh;
+
+  /* where the mesh comes from */
+  char mesh_file[PETSC_MAX_PATH_LEN];
+  char restart[PETSC_MAX_PATH_LEN];
+  char surface[64];
+
+  /* outputs (empty: not written) */
+  char summary[PETSC_MAX_PATH_LEN];
+  char vtu[PETSC_MAX_PATH_LEN];
+  char checkpoint[PETSC_MAX_PATH_LEN];
+  char mesh_out[PETSC_MAX_PATH_LEN];
+
+  PetscLogDouble t_start;
+  PetscLogStage  stage_setup, stage_output;
+};
+
+/* Summary JSON (DESIGN.md, "Outputs"); written by rank 0, atomically. */
+PETSC_INTERN PetscErrorCode ErmSceneWriteSummary(ErmScene, const char path[]);
+/* The options database as newline-separated "-name value" lines (for checkpoints). */
+PETSC_INTERN PetscErrorCode ErmSceneGetParameterString(ErmScene, char **);
+
+#endif

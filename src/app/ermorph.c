@@ -1,0 +1,18 @@
+/* ermorph: relax periodic membrane morphologies and certify their stability. */
+#include <ermorph.h>
+
+static const char help[] = "ermorph: shapes, phases and stability of fluid membranes (ER model).\n"
+                           "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n";
+
+int main(int argc, char **argv)
+{
+  ErmScene scene;
+
+  PetscCall(PetscInitialize(&argc, &argv, NULL, help));
+  PetscCall(ErmSceneCreate(PETSC_COMM_WORLD, &scene));
+  PetscCall(ErmSceneSetFromOptions(scene));
+  PetscCall(ErmSceneRun(scene));
+  PetscCall(ErmSceneDestroy(&scene));
+  PetscCall(PetscFinalize());
+  return 0;
+}

@@ -1,0 +1,224 @@
+/* Geometry cache: each consumer requires the quantities it needs; only those are computed, and
+   only again after the coordinates change (tracked through the PetscObjectState of X). */
+#include <ermorph/private/meshimpl.h>
+
+static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
+{
+  c[0] = a[1] * b[2] - a[2] * b[1];
+  c[1] = a[2] * b[0] - a[0] * b[2];
+  c[2] = a[0] * b[1] - a[1] * b[0];
+}
+static PetscReal Dot(const PetscReal a[3], const PetscReal b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/* What each quantity is computed from. */
+static PetscInt ErmGeometryClosure(PetscInt q)
+{
+  if (q & ERM_GEOM_VERTEX_DUAL_AREAS) q |= ERM_GEOM_FACE_AREAS;
+  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_HALFEDGE_COTANS;
+  return q;
+}
+
+PetscErrorCode ErmMeshRequireGeometry(ErmMesh m, PetscInt q)
+{
+  PetscFunctionBeginUser;
+  m->geom_required |= ErmGeometryClosure(q);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetGeometryCounts(ErmMesh m, PetscInt counts[ERM_GEOM_NQUANTITIES])
+{
+  PetscFunctionBeginUser;
+  for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++) counts[i] = m->geom_counts[i];
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmGeometryAlloc(PetscReal **a, PetscInt n)
+{
+  PetscFunctionBeginUser;
+  if (!*a) PetscCall(PetscMalloc1(PetscMax(n, 1), a));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmGeometryComputeFaces(ErmMesh m, const PetscReal *x, PetscInt todo)
+{
+  PetscFunctionBeginUser;
+  if (todo & ERM_GEOM_FACE_AREAS) PetscCall(ErmGeometryAlloc(&m->faceAreas, m->nf));
+  if (todo & ERM_GEOM_FACE_NORMALS) PetscCall(ErmGeometryAlloc(&m->faceNormals, 3 * m->nf));
+  if (todo & ERM_GEOM_HALFEDGE_COTANS) PetscCall(ErmGeometryAlloc(&m->halfedgeCotans, 3 * m->nf));
+  if (todo & ERM_GEOM_VERTEX_ANGLE_SUMS) {
+    PetscCall(ErmGeometryAlloc(&m->vertexAngleSums, m->nv));
+    PetscCall(PetscArrayzero(m->vertexAngleSums, m->nv));
+  }
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], e1[3], e2[3], n[3], nn;
+    ErmFaceCorners(m, x, f, p);
+    for (int d = 0; d < 3; d++) {
+      e1[d] = p[1][d] - p[0][d];
+      e2[d] = p[2][d] - p[0][d];
+    }
+    Cross(e1, e2, n);
+    nn = PetscSqrtReal(Dot(n, n));
+    if (todo & ERM_GEOM_FACE_AREAS) m->faceAreas[f] = 0.5 * nn;
+    if (todo & ERM_GEOM_FACE_NORMALS)
+      for (int d = 0; d < 3; d++) m->faceNormals[3 * f + d] = nn > 0 ? n[d] / nn : 0;
+    if (todo & (ERM_GEOM_HALFEDGE_COTANS | ERM_GEOM_VERTEX_ANGLE_SUMS))
+      for (int k = 0; k < 3; k++) {
+        /* corner c = k+2 is opposite the half-edge k -> k+1 */
+        const int c = (k + 2) % 3, a = k, b = (k + 1) % 3;
+        PetscReal u[3], w[3];
+        for (int d = 0; d < 3; d++) {
+          u[d] = p[a][d] - p[c][d];
+          w[d] = p[b][d] - p[c][d];
+        }
+        if (todo & ERM_GEOM_HALFEDGE_COTANS) m->halfedgeCotans[3 * f + k] = Dot(u, w) / nn;
+        if (todo & ERM_GEOM_VERTEX_ANGLE_SUMS) m->vertexAngleSums[m->fv[3 * f + c]] += PetscAtan2Real(nn, Dot(u, w));
+      }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmGeometryComputeVertices(ErmMesh m, const PetscReal *x, PetscInt todo)
+{
+  PetscFunctionBeginUser;
+  if (todo & ERM_GEOM_VERTEX_DUAL_AREAS) {
+    PetscCall(ErmGeometryAlloc(&m->vertexDualAreas, m->nv));
+    PetscCall(PetscArrayzero(m->vertexDualAreas, m->nv));
+    for (PetscInt h = 0; h < 3 * m->nf; h++) m->vertexDualAreas[m->fv[h]] += m->faceAreas[h / 3] / 3;
+  }
+  if (todo & ERM_GEOM_VERTEX_NORMALS) {
+    PetscReal *vn;
+    PetscCall(ErmGeometryAlloc(&m->vertexNormals, 3 * m->nv));
+    vn = m->vertexNormals;
+    PetscCall(PetscArrayzero(vn, 3 * m->nv));
+    for (PetscInt f = 0; f < m->nf; f++) {
+      PetscReal p[3][3], e1[3], e2[3], n[3];
+      ErmFaceCorners(m, x, f, p);
+      for (int d = 0; d < 3; d++) {
+        e1[d] = p[1][d] - p[0][d];
+        e2[d] = p[2][d] - p[0][d];
+      }
+      Cross(e1, e2, n);
+      for (int k = 0; k < 3; k++)
+        for (int d = 0; d < 3; d++) vn[3 * m->fv[3 * f + k] + d] += n[d];
+    }
+    for (PetscInt v = 0; v < m->nv; v++) {
+      PetscReal nn = PetscSqrtReal(Dot(&vn[3 * v], &vn[3 * v]));
+      for (int d = 0; d < 3; d++) vn[3 * v + d] = nn > 0 ? vn[3 * v + d] / nn : 0;
+    }
+  }
+  if (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) {
+    PetscReal *hn;
+    PetscCall(ErmGeometryAlloc(&m->vertexIntegratedMeanCurvatureNormals, 3 * m->nv));
+    hn = m->vertexIntegratedMeanCurvatureNormals;
+    PetscCall(PetscArrayzero(hn, 3 * m->nv));
+    /* grad_{x_i} A = (1/2) sum over half-edges i->j of cot(opposite) (x_i - x_j) */
+    for (PetscInt f = 0; f < m->nf; f++) {
+      PetscReal p[3][3];
+      ErmFaceCorners(m, x, f, p);
+      for (int k = 0; k < 3; k++) {
+        const PetscInt  i = m->fv[3 * f + k], j = m->fv[3 * f + (k + 1) % 3];
+        const PetscReal c = 0.5 * m->halfedgeCotans[3 * f + k];
+        for (int d = 0; d < 3; d++) {
+          const PetscReal e = c * (p[k][d] - p[(k + 1) % 3][d]);
+          hn[3 * i + d] += e;
+          hn[3 * j + d] -= e;
+        }
+      }
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmGeometryComputeLengths(ErmMesh m, const PetscReal *x, PetscInt todo)
+{
+  PetscFunctionBeginUser;
+  if (todo & ERM_GEOM_EDGE_LENGTHS) {
+    PetscCall(ErmGeometryAlloc(&m->edgeLengths, m->ne));
+    for (PetscInt e = 0; e < m->ne; e++) {
+      PetscInt  h = m->edge_he[e], f = h / 3, k = h % 3;
+      PetscReal p[3][3], d2 = 0;
+      ErmFaceCorners(m, x, f, p);
+      for (int d = 0; d < 3; d++) d2 += PetscSqr(p[(k + 1) % 3][d] - p[k][d]);
+      m->edgeLengths[e] = PetscSqrtReal(d2);
+    }
+  }
+  if (todo & ERM_GEOM_SEGMENT_LENGTHS) {
+    PetscCall(ErmGeometryAlloc(&m->segmentLengths, m->ns));
+    for (PetscInt s = 0; s < m->ns; s++) {
+      PetscReal p[2][3], d2 = 0;
+      ErmSegmentEnds(m, x, s, p);
+      for (int d = 0; d < 3; d++) d2 += PetscSqr(p[1][d] - p[0][d]);
+      m->segmentLengths[s] = PetscSqrtReal(d2);
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetGeometry(ErmMesh m, const ErmGeometry **geom)
+{
+  PetscObjectState state;
+  const PetscReal *x;
+  PetscInt         todo;
+
+  PetscFunctionBeginUser;
+  PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
+  PetscCall(PetscObjectStateGet((PetscObject)m->X, &state));
+  if (state != m->geom_state) m->geom_valid = 0;
+  todo = m->geom_required & ~m->geom_valid;
+  if (todo) {
+    PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+    PetscCall(ErmGeometryComputeFaces(m, x, todo));
+    PetscCall(ErmGeometryComputeVertices(m, x, todo));
+    PetscCall(ErmGeometryComputeLengths(m, x, todo));
+    PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+    for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
+      if (todo & (1 << i)) m->geom_counts[i]++;
+    m->geom_valid |= todo;
+    m->geom_state = state;
+  }
+  m->geom.faceAreas                            = (m->geom_valid & ERM_GEOM_FACE_AREAS) ? m->faceAreas : NULL;
+  m->geom.faceNormals                          = (m->geom_valid & ERM_GEOM_FACE_NORMALS) ? m->faceNormals : NULL;
+  m->geom.vertexDualAreas                      = (m->geom_valid & ERM_GEOM_VERTEX_DUAL_AREAS) ? m->vertexDualAreas : NULL;
+  m->geom.vertexNormals                        = (m->geom_valid & ERM_GEOM_VERTEX_NORMALS) ? m->vertexNormals : NULL;
+  m->geom.halfedgeCotans                       = (m->geom_valid & ERM_GEOM_HALFEDGE_COTANS) ? m->halfedgeCotans : NULL;
+  m->geom.vertexIntegratedMeanCurvatureNormals = (m->geom_valid & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) ? m->vertexIntegratedMeanCurvatureNormals : NULL;
+  m->geom.vertexAngleSums                      = (m->geom_valid & ERM_GEOM_VERTEX_ANGLE_SUMS) ? m->vertexAngleSums : NULL;
+  m->geom.edgeLengths                          = (m->geom_valid & ERM_GEOM_EDGE_LENGTHS) ? m->edgeLengths : NULL;
+  m->geom.segmentLengths                       = (m->geom_valid & ERM_GEOM_SEGMENT_LENGTHS) ? m->segmentLengths : NULL;
+  *geom                                        = &m->geom;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetArea(ErmMesh m, PetscReal *area)
+{
+  const ErmGeometry *g;
+  PetscReal          a = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshRequireGeometry(m, ERM_GEOM_FACE_AREAS));
+  PetscCall(ErmMeshGetGeometry(m, &g));
+  for (PetscInt f = 0; f < m->nf; f++) a += g->faceAreas[f];
+  PetscCall(MPIU_Allreduce(&a, area, 1, MPIU_REAL, MPIU_SUM, m->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Enclosed volume (1/6) sum p0 . (p1 x p2) over unwrapped faces, on the side the normals point
+   away from. Exact for closed surfaces; for surfaces that wrap through the cell it depends on the
+   lift, and the periodic form arrives with the volume constraint (relaxation issue). */
+PetscErrorCode ErmMeshGetVolume(ErmMesh m, PetscReal *volume)
+{
+  const PetscReal *x;
+  PetscReal        v = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], c[3];
+    ErmFaceCorners(m, x, f, p);
+    Cross(p[1], p[2], c);
+    v += Dot(p[0], c) / 6;
+  }
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(MPIU_Allreduce(&v, volume, 1, MPIU_REAL, MPIU_SUM, m->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -1,0 +1,759 @@
+/* ErmMesh: construction, validation and derived topology of periodic triangulated membranes. */
+#include <ermorph/private/meshimpl.h>
+
+PetscErrorCode ErmMeshCreate(MPI_Comm comm, ErmMesh *mesh)
+{
+  ErmMesh m;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(&m));
+  m->comm = comm;
+  *mesh   = m;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshFreeDerived(ErmMesh m)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(m->he_twin));
+  PetscCall(PetscFree(m->he_edge));
+  PetscCall(PetscFree(m->edge_he));
+  PetscCall(PetscFree(m->v_he));
+  PetscCall(PetscFree(m->faceAreas));
+  PetscCall(PetscFree(m->faceNormals));
+  PetscCall(PetscFree(m->vertexDualAreas));
+  PetscCall(PetscFree(m->vertexNormals));
+  PetscCall(PetscFree(m->halfedgeCotans));
+  PetscCall(PetscFree(m->vertexIntegratedMeanCurvatureNormals));
+  PetscCall(PetscFree(m->vertexAngleSums));
+  PetscCall(PetscFree(m->edgeLengths));
+  PetscCall(PetscFree(m->segmentLengths));
+  PetscCall(PetscMemzero(&m->geom, sizeof(m->geom)));
+  m->geom_valid = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
+{
+  ErmMesh m;
+
+  PetscFunctionBeginUser;
+  if (!mesh || !*mesh) PetscFunctionReturn(PETSC_SUCCESS);
+  m = *mesh;
+  PetscCall(ErmMeshFreeDerived(m));
+  PetscCall(PetscFree(m->xyz_in));
+  PetscCall(PetscFree(m->vflags));
+  PetscCall(PetscFree(m->fv));
+  PetscCall(PetscFree(m->foff));
+  PetscCall(PetscFree(m->sv));
+  PetscCall(PetscFree(m->soff));
+  PetscCall(VecDestroy(&m->X));
+  PetscCall(VecDestroy(&m->Xl));
+  PetscCall(VecScatterDestroy(&m->g2l));
+  PetscCall(ISLocalToGlobalMappingDestroy(&m->ltog));
+  PetscCall(PetscFree(m));
+  *mesh = NULL;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetCell(ErmMesh m, const PetscReal L[3], const PetscBool periodic[3])
+{
+  PetscFunctionBeginUser;
+  for (int d = 0; d < 3; d++) {
+    m->L[d]        = L[d];
+    m->periodic[d] = periodic[d];
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetVertices(ErmMesh m, PetscInt nv, const PetscReal xyz[], const PetscBool fixed[])
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Vertices are set before ErmMeshSetUp");
+  PetscCheck(nv >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative vertex count %" PetscInt_FMT, nv);
+  PetscCall(PetscFree(m->xyz_in));
+  PetscCall(PetscFree(m->vflags));
+  m->nv = m->nv_owned = nv;
+  PetscCall(PetscMalloc1(3 * nv, &m->xyz_in));
+  PetscCall(PetscCalloc1(nv, &m->vflags));
+  if (nv) PetscCall(PetscArraycpy(m->xyz_in, xyz, 3 * nv));
+  for (PetscInt v = 0; fixed && v < nv; v++)
+    if (fixed[v]) m->vflags[v] |= ERM_VERTEX_FIXED;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetFaces(ErmMesh m, PetscInt nf, const PetscInt fv[], const ErmOffset foff[])
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Faces are set before ErmMeshSetUp");
+  PetscCheck(nf >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative face count %" PetscInt_FMT, nf);
+  PetscCall(PetscFree(m->fv));
+  PetscCall(PetscFree(m->foff));
+  m->nf = nf;
+  PetscCall(PetscMalloc1(3 * nf, &m->fv));
+  PetscCall(PetscCalloc1(9 * nf, &m->foff));
+  if (nf) PetscCall(PetscArraycpy(m->fv, fv, 3 * nf));
+  if (nf && foff) PetscCall(PetscArraycpy(m->foff, foff, 9 * nf));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetSegments(ErmMesh m, PetscInt ns, const PetscInt sv[], const ErmOffset soff[])
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Segments are set before ErmMeshSetUp");
+  PetscCheck(ns >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative segment count %" PetscInt_FMT, ns);
+  PetscCall(PetscFree(m->sv));
+  PetscCall(PetscFree(m->soff));
+  m->ns = ns;
+  PetscCall(PetscMalloc1(2 * ns, &m->sv));
+  PetscCall(PetscCalloc1(6 * ns, &m->soff));
+  if (ns) PetscCall(PetscArraycpy(m->sv, sv, 2 * ns));
+  if (ns && soff) PetscCall(PetscArraycpy(m->soff, soff, 6 * ns));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshRaise(ErmMesh m, PetscBool failed, const char msg[])
+{
+  PetscMPIInt rank, size, who, mine;
+  char        buf[PETSC_MAX_PATH_LEN * 2] = "";
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
+  PetscCallMPI(MPI_Comm_size(m->comm, &size));
+  mine = failed ? rank : size;
+  PetscCall(MPIU_Allreduce(&mine, &who, 1, MPI_INT, MPI_MIN, m->comm));
+  if (who == size) PetscFunctionReturn(PETSC_SUCCESS);
+  if (rank == who) PetscCall(PetscStrncpy(buf, msg, sizeof(buf)));
+  PetscCallMPI(MPI_Bcast(buf, sizeof(buf), MPI_CHAR, who, m->comm));
+  SETERRQ(m->comm, PETSC_ERR_ARG_CORRUPT, "Invalid mesh: %s", buf);
+}
+
+/* ------------------------------------------------------------------ validation */
+
+/* An undirected edge key: endpoints in canonical order and the lattice wrap from a to b. */
+typedef struct {
+  PetscInt a, b;
+  int      w[3];
+  int      dir; /* +1 if the half-edge runs a -> b, -1 if b -> a */
+  PetscInt id;  /* half-edge or segment number */
+} ErmEdgeKey;
+
+static int ErmWrapSign(const int w[3])
+{
+  for (int d = 0; d < 3; d++)
+    if (w[d]) return w[d] > 0 ? 1 : -1;
+  return 0;
+}
+
+static void ErmEdgeKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, ErmEdgeKey *k)
+{
+  int flip = a > b || (a == b && ErmWrapSign(w) < 0);
+
+  k->a   = flip ? b : a;
+  k->b   = flip ? a : b;
+  k->dir = flip ? -1 : 1;
+  k->id  = id;
+  for (int d = 0; d < 3; d++) k->w[d] = flip ? -w[d] : w[d];
+}
+
+static int ErmEdgeKeyCompare(const void *pa, const void *pb)
+{
+  const ErmEdgeKey *x = (const ErmEdgeKey *)pa, *y = (const ErmEdgeKey *)pb;
+
+  if (x->a != y->a) return x->a < y->a ? -1 : 1;
+  if (x->b != y->b) return x->b < y->b ? -1 : 1;
+  for (int d = 0; d < 3; d++)
+    if (x->w[d] != y->w[d]) return x->w[d] < y->w[d] ? -1 : 1;
+  return 0;
+}
+
+static int ErmEdgeKeyCompareWithId(const void *pa, const void *pb)
+{
+  const ErmEdgeKey *x = (const ErmEdgeKey *)pa, *y = (const ErmEdgeKey *)pb;
+  int               c = ErmEdgeKeyCompare(pa, pb);
+
+  if (c) return c;
+  return x->id < y->id ? -1 : (x->id > y->id);
+}
+
+/* A face key that does not depend on which corner is listed first, nor on orientation. */
+typedef struct {
+  PetscInt v[3];
+  int      o[9];
+  PetscInt f;
+} ErmFaceKey;
+
+static int ErmFaceKeyCompare(const void *pa, const void *pb)
+{
+  const ErmFaceKey *x = (const ErmFaceKey *)pa, *y = (const ErmFaceKey *)pb;
+
+  for (int k = 0; k < 3; k++)
+    if (x->v[k] != y->v[k]) return x->v[k] < y->v[k] ? -1 : 1;
+  for (int k = 0; k < 9; k++)
+    if (x->o[k] != y->o[k]) return x->o[k] < y->o[k] ? -1 : 1;
+  return 0;
+}
+
+static void ErmFaceKeyMake(const PetscInt *fv, const ErmOffset *fo, PetscInt f, ErmFaceKey *key)
+{
+  int idx[3] = {0, 1, 2};
+
+  /* sort corners by (vertex, offset) */
+  for (int i = 0; i < 3; i++)
+    for (int j = i + 1; j < 3; j++) {
+      int a = idx[i], b = idx[j], swap = 0;
+      if (fv[a] != fv[b]) swap = fv[a] > fv[b];
+      else
+        for (int d = 0; d < 3; d++)
+          if (fo[3 * a + d] != fo[3 * b + d]) {
+            swap = fo[3 * a + d] > fo[3 * b + d];
+            break;
+          }
+      if (swap) {
+        idx[i] = b;
+        idx[j] = a;
+      }
+    }
+  for (int k = 0; k < 3; k++) {
+    key->v[k] = fv[idx[k]];
+    for (int d = 0; d < 3; d++) key->o[3 * k + d] = fo[3 * idx[k] + d] - fo[3 * idx[0] + d];
+  }
+  key->f = f;
+}
+
+static PetscErrorCode ErmMeshCheckCellAndVertices(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  const char *axis = "xyz";
+
+  PetscFunctionBeginUser;
+  *bad = PETSC_TRUE;
+  for (int d = 0; d < 3; d++) {
+    if (PetscIsInfOrNanReal(m->L[d]) || m->L[d] < 0 || (m->periodic[d] && m->L[d] <= 0)) {
+      PetscCall(PetscSNPrintf(msg, len, "cell length L%c = %g must be finite and positive%s", axis[d], (double)m->L[d], m->periodic[d] ? " in a periodic direction" : ""));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  for (PetscInt v = 0; v < m->nv; v++)
+    for (int d = 0; d < 3; d++)
+      if (PetscIsInfOrNanReal(m->xyz_in[3 * v + d])) {
+        PetscCall(PetscSNPrintf(msg, len, "vertex %" PetscInt_FMT " has a NaN or Inf coordinate (%g, %g, %g)", v + 1, (double)m->xyz_in[3 * v], (double)m->xyz_in[3 * v + 1], (double)m->xyz_in[3 * v + 2]));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+  *bad = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  const char *axis = "xyz";
+
+  PetscFunctionBeginUser;
+  *bad = PETSC_TRUE;
+  for (PetscInt f = 0; f < m->nf; f++)
+    for (int k = 0; k < 3; k++) {
+      PetscInt v = m->fv[3 * f + k];
+      if (v < 0 || v >= m->nv) {
+        PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " corner %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, f + 1, k + 1, v + 1, m->nv));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+      for (int d = 0; d < 3; d++)
+        if (!m->periodic[d] && m->foff[9 * f + 3 * k + d]) {
+          PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", f + 1, axis[d]));
+          PetscFunctionReturn(PETSC_SUCCESS);
+        }
+    }
+  for (PetscInt s = 0; s < m->ns; s++)
+    for (int k = 0; k < 2; k++) {
+      PetscInt v = m->sv[2 * s + k];
+      if (v < 0 || v >= m->nv) {
+        PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " end %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, s + 1, k + 1, v + 1, m->nv));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+      for (int d = 0; d < 3; d++)
+        if (!m->periodic[d] && m->soff[6 * s + 3 * k + d]) {
+          PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", s + 1, axis[d]));
+          PetscFunctionReturn(PETSC_SUCCESS);
+        }
+    }
+  /* degenerate faces: |n| tiny against the squared edge lengths (scale-free) */
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], e1[3], e2[3], n[3], s = 0;
+    ErmFaceCorners(m, m->xyz_in, f, p);
+    for (int d = 0; d < 3; d++) {
+      e1[d] = p[1][d] - p[0][d];
+      e2[d] = p[2][d] - p[0][d];
+      s += e1[d] * e1[d] + e2[d] * e2[d] + (p[2][d] - p[1][d]) * (p[2][d] - p[1][d]);
+    }
+    n[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    n[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    if (!(PetscSqrtReal(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) > 1e-12 * s)) {
+      PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " (vertices %" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT ") is degenerate: its area is zero", f + 1, m->fv[3 * f] + 1, m->fv[3 * f + 1] + 1, m->fv[3 * f + 2] + 1));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  /* duplicate faces */
+  if (m->nf) {
+    ErmFaceKey *keys;
+    PetscCall(PetscMalloc1(m->nf, &keys));
+    for (PetscInt f = 0; f < m->nf; f++) ErmFaceKeyMake(&m->fv[3 * f], &m->foff[9 * f], f, &keys[f]);
+    qsort(keys, m->nf, sizeof(*keys), ErmFaceKeyCompare);
+    for (PetscInt i = 1; i < m->nf; i++)
+      if (!ErmFaceKeyCompare(&keys[i - 1], &keys[i])) {
+        PetscInt f1 = PetscMin(keys[i - 1].f, keys[i].f), f2 = PetscMax(keys[i - 1].f, keys[i].f);
+        PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " duplicates face %" PetscInt_FMT " (same vertices %" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT ")", f2 + 1, f1 + 1, keys[i].v[0] + 1, keys[i].v[1] + 1, keys[i].v[2] + 1));
+        PetscCall(PetscFree(keys));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+    PetscCall(PetscFree(keys));
+  }
+  *bad = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static void ErmHalfedgeWrap(const struct _p_ErmMesh *m, PetscInt h, int w[3])
+{
+  const ErmOffset *o0 = &m->foff[3 * h], *o1 = &m->foff[3 * ErmHalfedgeNext(h)];
+  for (int d = 0; d < 3; d++) w[d] = o1[d] - o0[d];
+}
+
+/* Pair half-edges into twins and undirected edges; reject non-manifold and misoriented edges. */
+static PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  PetscInt    nh = 3 * m->nf;
+  ErmEdgeKey *keys;
+
+  PetscFunctionBeginUser;
+  *bad = PETSC_FALSE;
+  PetscCall(PetscMalloc1(nh, &keys));
+  PetscCall(PetscMalloc1(nh, &m->he_twin));
+  PetscCall(PetscMalloc1(nh, &m->he_edge));
+  PetscCall(PetscMalloc1(nh, &m->edge_he));
+  for (PetscInt h = 0; h < nh; h++) {
+    int w[3];
+    ErmHalfedgeWrap(m, h, w);
+    ErmEdgeKeyMake(ErmHalfedgeTail(m, h), ErmHalfedgeHead(m, h), w, h, &keys[h]);
+    m->he_twin[h] = -1;
+  }
+  qsort(keys, nh, sizeof(*keys), ErmEdgeKeyCompareWithId);
+  m->ne = m->nbe = 0;
+  for (PetscInt i = 0; i < nh;) {
+    PetscInt j = i + 1;
+    while (j < nh && !ErmEdgeKeyCompare(&keys[i], &keys[j])) j++;
+    if (j - i > 2) {
+      PetscCall(PetscSNPrintf(msg, len, "edge %" PetscInt_FMT "-%" PetscInt_FMT " is non-manifold: it is shared by %" PetscInt_FMT " faces (%" PetscInt_FMT ", %" PetscInt_FMT ", %" PetscInt_FMT "%s)", keys[i].a + 1, keys[i].b + 1, j - i, keys[i].id / 3 + 1, keys[i + 1].id / 3 + 1, keys[i + 2].id / 3 + 1, j - i > 3 ? ", ..." : ""));
+      *bad = PETSC_TRUE;
+      break;
+    }
+    if (j - i == 2) {
+      if (keys[i].dir == keys[i + 1].dir) {
+        PetscCall(PetscSNPrintf(msg, len, "faces %" PetscInt_FMT " and %" PetscInt_FMT " have inconsistent orientation: both traverse edge %" PetscInt_FMT "-%" PetscInt_FMT " in the same direction", keys[i].id / 3 + 1, keys[i + 1].id / 3 + 1, keys[i].a + 1, keys[i].b + 1));
+        *bad = PETSC_TRUE;
+        break;
+      }
+      m->he_twin[keys[i].id]     = keys[i + 1].id;
+      m->he_twin[keys[i + 1].id] = keys[i].id;
+      m->he_edge[keys[i].id] = m->he_edge[keys[i + 1].id] = m->ne;
+      m->edge_he[m->ne++]                                 = keys[i].id;
+    } else {
+      m->he_edge[keys[i].id] = m->ne;
+      m->edge_he[m->ne++]    = keys[i].id;
+      m->nbe++;
+    }
+    i = j;
+  }
+  PetscCall(PetscFree(keys));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Each vertex must have a single fan of faces; record an outgoing half-edge (the boundary one
+   on edge vertices, so a walk around the vertex starts at one end of its fan). */
+static PetscErrorCode ErmMeshBuildVertexFans(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  PetscInt *ncorner, *visited, nh = 3 * m->nf;
+
+  PetscFunctionBeginUser;
+  *bad = PETSC_FALSE;
+  PetscCall(PetscMalloc1(m->nv, &m->v_he));
+  PetscCall(PetscCalloc1(m->nv, &ncorner));
+  PetscCall(PetscCalloc1(nh, &visited));
+  for (PetscInt v = 0; v < m->nv; v++) m->v_he[v] = -1;
+  for (PetscInt h = 0; h < nh; h++) {
+    ncorner[m->fv[h]]++;
+    m->v_he[m->fv[h]] = h;
+  }
+  for (PetscInt v = 0; v < m->nv && !*bad; v++) {
+    PetscInt h0 = m->v_he[v], h, count = 0;
+    if (h0 < 0) continue;
+    /* rewind clockwise to the boundary, if any */
+    h = h0;
+    while (m->he_twin[h] >= 0) {
+      h = ErmHalfedgeNext(m->he_twin[h]);
+      if (h == h0) break;
+    }
+    m->v_he[v] = h;
+    h0         = h;
+    /* walk counter-clockwise over the fan */
+    do {
+      visited[h] = 1;
+      count++;
+      PetscInt t = m->he_twin[ErmHalfedgePrev(h)];
+      if (t < 0) break;
+      h = t;
+    } while (h != h0 && count <= ncorner[v]);
+    if (count != ncorner[v]) {
+      PetscCall(PetscSNPrintf(msg, len, "vertex %" PetscInt_FMT " is non-manifold: its %" PetscInt_FMT " faces form more than one fan (a single fan reaches %" PetscInt_FMT ")", v + 1, ncorner[v], count));
+      *bad = PETSC_TRUE;
+    }
+  }
+  PetscCall(PetscFree(ncorner));
+  PetscCall(PetscFree(visited));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshCheckSegments(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  ErmEdgeKey *keys;
+
+  PetscFunctionBeginUser;
+  *bad = PETSC_FALSE;
+  if (!m->ns) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscMalloc1(m->ns, &keys));
+  for (PetscInt s = 0; s < m->ns; s++) {
+    int       w[3];
+    PetscReal p[2][3], l2 = 0;
+    ErmSegmentEnds(m, m->xyz_in, s, p);
+    for (int d = 0; d < 3; d++) {
+      w[d] = m->soff[6 * s + 3 + d] - m->soff[6 * s + d];
+      l2 += (p[1][d] - p[0][d]) * (p[1][d] - p[0][d]);
+    }
+    if (!(l2 > 0)) {
+      PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " (vertices %" PetscInt_FMT " %" PetscInt_FMT ") has zero length", s + 1, m->sv[2 * s] + 1, m->sv[2 * s + 1] + 1));
+      *bad = PETSC_TRUE;
+      break;
+    }
+    ErmEdgeKeyMake(m->sv[2 * s], m->sv[2 * s + 1], w, s, &keys[s]);
+  }
+  if (!*bad) {
+    qsort(keys, m->ns, sizeof(*keys), ErmEdgeKeyCompareWithId);
+    for (PetscInt i = 1; i < m->ns; i++)
+      if (!ErmEdgeKeyCompare(&keys[i - 1], &keys[i])) {
+        PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " duplicates segment %" PetscInt_FMT " (vertices %" PetscInt_FMT " %" PetscInt_FMT ")", keys[i].id + 1, keys[i - 1].id + 1, keys[i].a + 1, keys[i].b + 1));
+        *bad = PETSC_TRUE;
+        break;
+      }
+  }
+  PetscCall(PetscFree(keys));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshDeriveFlags(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  PetscFunctionBeginUser;
+  *bad = PETSC_FALSE;
+  for (PetscInt v = 0; v < m->nv; v++) m->vflags[v] &= ERM_VERTEX_FIXED;
+  for (PetscInt h = 0; h < 3 * m->nf; h++) {
+    m->vflags[m->fv[h]] |= ERM_VERTEX_SHEET;
+    if (m->he_twin[h] < 0) {
+      m->vflags[ErmHalfedgeTail(m, h)] |= ERM_VERTEX_EDGE;
+      m->vflags[ErmHalfedgeHead(m, h)] |= ERM_VERTEX_EDGE;
+    }
+  }
+  for (PetscInt i = 0; i < 2 * m->ns; i++) m->vflags[m->sv[i]] |= ERM_VERTEX_TUBULE;
+  for (PetscInt v = 0; v < m->nv; v++) {
+    uint8_t f = m->vflags[v];
+    if ((f & ERM_VERTEX_TUBULE) && (f & ERM_VERTEX_EDGE)) m->vflags[v] |= ERM_VERTEX_JUNCTION;
+    if ((f & ERM_VERTEX_TUBULE) && (f & ERM_VERTEX_SHEET) && !(f & ERM_VERTEX_EDGE)) {
+      PetscCall(PetscSNPrintf(msg, len, "vertex %" PetscInt_FMT " joins a tubule to the interior of a sheet; tubules may only meet sheets at free edges", v + 1));
+      *bad = PETSC_TRUE;
+      break;
+    }
+    if (!(f & (ERM_VERTEX_SHEET | ERM_VERTEX_TUBULE))) {
+      PetscCall(PetscSNPrintf(msg, len, "vertex %" PetscInt_FMT " belongs to no face and no tubule segment", v + 1));
+      *bad = PETSC_TRUE;
+      break;
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static void ErmMeshCountLoops(ErmMesh m)
+{
+  PetscInt  nh = 3 * m->nf;
+  PetscBool *seen;
+
+  m->nloops = 0;
+  if (PetscCalloc1(nh, &seen)) return;
+  for (PetscInt h = 0; h < nh; h++) {
+    if (m->he_twin[h] >= 0 || seen[h]) continue;
+    m->nloops++;
+    for (PetscInt g = h; !seen[g]; g = m->v_he[ErmHalfedgeHead(m, g)]) seen[g] = PETSC_TRUE;
+  }
+  (void)PetscFree(seen);
+}
+
+PetscErrorCode ErmMeshSetUp(ErmMesh m)
+{
+  char      msg[PETSC_MAX_PATH_LEN * 2] = "";
+  PetscBool bad;
+  PetscInt  nsheet = 0, counts[3], gcounts[3];
+
+  PetscFunctionBeginUser;
+  if (m->setup) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshCheckCellAndVertices(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshCheckElements(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshBuildEdges(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshBuildVertexFans(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshCheckSegments(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshDeriveFlags(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  ErmMeshCountLoops(m);
+
+  for (PetscInt v = 0; v < m->nv; v++)
+    if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;
+  m->chi    = nsheet - m->ne + m->nf;
+  counts[0] = m->nv_owned;
+  counts[1] = m->nf;
+  counts[2] = m->ns;
+  PetscCall(MPIU_Allreduce(counts, gcounts, 3, MPIU_INT, MPI_SUM, m->comm));
+  m->nv_global = gcounts[0];
+  m->nf_global = gcounts[1];
+  m->ns_global = gcounts[2];
+  PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, m->comm));
+  m->vstart -= m->nv_owned;
+
+  PetscCall(VecCreateMPI(m->comm, 3 * m->nv_owned, PETSC_DETERMINE, &m->X));
+  PetscCall(VecSetBlockSize(m->X, 3));
+  PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
+  {
+    PetscScalar *x;
+    PetscCall(VecGetArrayWrite(m->X, &x));
+    for (PetscInt i = 0; i < 3 * m->nv_owned; i++) x[i] = m->xyz_in[i];
+    PetscCall(VecRestoreArrayWrite(m->X, &x));
+  }
+  PetscCall(PetscFree(m->xyz_in));
+  {
+    PetscInt *idx;
+    PetscCall(PetscMalloc1(m->nv, &idx));
+    for (PetscInt v = 0; v < m->nv; v++) idx[v] = m->vstart + v;
+    PetscCall(ISLocalToGlobalMappingCreate(m->comm, 3, m->nv, idx, PETSC_OWN_POINTER, &m->ltog));
+  }
+  m->setup = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ------------------------------------------------------------------ access */
+
+PetscErrorCode ErmMeshGetLocalCoordinates(ErmMesh m, const PetscReal **x)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
+  /* No ghosts yet: the owned part of X is the whole local portion. */
+  PetscCheck(m->nv == m->nv_owned, PETSC_COMM_SELF, PETSC_ERR_SUP, "Ghost vertices need the parallel layout");
+  PetscCall(VecGetArrayRead(m->X, x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshRestoreLocalCoordinates(ErmMesh m, const PetscReal **x)
+{
+  PetscFunctionBeginUser;
+  PetscCall(VecRestoreArrayRead(m->X, x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetSizes(ErmMesh m, PetscInt *nv, PetscInt *nf, PetscInt *nbe, PetscInt *ns)
+{
+  PetscInt l[2] = {m->nbe, 0}, g[2];
+
+  PetscFunctionBeginUser;
+  PetscCall(MPIU_Allreduce(l, g, 2, MPIU_INT, MPI_SUM, m->comm));
+  if (nv) *nv = m->nv_global;
+  if (nf) *nf = m->nf_global;
+  if (nbe) *nbe = g[0];
+  if (ns) *ns = m->ns_global;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetEdgeCount(ErmMesh m, PetscInt *ne)
+{
+  PetscFunctionBeginUser;
+  PetscCall(MPIU_Allreduce(&m->ne, ne, 1, MPIU_INT, MPI_SUM, m->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetCell(ErmMesh m, PetscReal L[3], PetscBool periodic[3])
+{
+  PetscFunctionBeginUser;
+  for (int d = 0; d < 3; d++) {
+    if (L) L[d] = m->L[d];
+    if (periodic) periodic[d] = m->periodic[d];
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetEulerCharacteristic(ErmMesh m, PetscInt *chi)
+{
+  PetscFunctionBeginUser;
+  PetscCall(MPIU_Allreduce(&m->chi, chi, 1, MPIU_INT, MPI_SUM, m->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetBoundaryLoopCount(ErmMesh m, PetscInt *nloops)
+{
+  PetscFunctionBeginUser;
+  PetscCall(MPIU_Allreduce(&m->nloops, nloops, 1, MPIU_INT, MPI_SUM, m->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetCoordinates(ErmMesh m, Vec *X)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
+  *X = m->X;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetCoordinates(ErmMesh m, Vec X)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
+  if (X != m->X) PetscCall(VecCopy(X, m->X));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetVertexFlags(ErmMesh m, const uint8_t **flags)
+{
+  PetscFunctionBeginUser;
+  *flags = m->vflags;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetFaces(ErmMesh m, const PetscInt **fv, const ErmOffset **foff)
+{
+  PetscFunctionBeginUser;
+  if (fv) *fv = m->fv;
+  if (foff) *foff = m->foff;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetSegments(ErmMesh m, const PetscInt **sv, const ErmOffset **soff)
+{
+  PetscFunctionBeginUser;
+  if (sv) *sv = m->sv;
+  if (soff) *soff = m->soff;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetTargetVolume(ErmMesh m, PetscBool has, PetscReal volume)
+{
+  PetscFunctionBeginUser;
+  m->has_target_volume = has;
+  m->target_volume     = volume;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetTargetVolume(ErmMesh m, PetscBool *has, PetscReal *volume)
+{
+  PetscFunctionBeginUser;
+  if (has) *has = m->has_target_volume;
+  if (volume) *volume = m->target_volume;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ------------------------------------------------------------------ lattice moves */
+
+/* x_v += L k, and every corner or end at v gets offset -= k: the embedded surface is unchanged. */
+PetscErrorCode ErmMeshShiftVertex(ErmMesh m, PetscInt v, const PetscInt k[3])
+{
+  PetscScalar *x;
+
+  PetscFunctionBeginUser;
+  PetscCheck(v >= 0 && v < m->nv_owned, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Vertex %" PetscInt_FMT " is not owned here", v);
+  for (int d = 0; d < 3; d++) PetscCheck(!k[d] || m->periodic[d], m->comm, PETSC_ERR_ARG_WRONG, "Cannot shift along a non-periodic direction");
+  PetscCall(VecGetArray(m->X, &x));
+  for (int d = 0; d < 3; d++) x[3 * v + d] += m->L[d] * k[d];
+  PetscCall(VecRestoreArray(m->X, &x));
+  for (PetscInt h = 0; h < 3 * m->nf; h++)
+    if (m->fv[h] == v)
+      for (int d = 0; d < 3; d++) m->foff[3 * h + d] -= (ErmOffset)k[d];
+  for (PetscInt i = 0; i < 2 * m->ns; i++)
+    if (m->sv[i] == v)
+      for (int d = 0; d < 3; d++) m->soff[3 * i + d] -= (ErmOffset)k[d];
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bring every vertex into [0, L) along its periodic directions. */
+PetscErrorCode ErmMeshWrapVertices(ErmMesh m)
+{
+  const PetscScalar *x;
+
+  PetscFunctionBeginUser;
+  for (PetscInt v = 0; v < m->nv_owned; v++) {
+    PetscInt k[3] = {0, 0, 0};
+    PetscBool move = PETSC_FALSE;
+    PetscCall(VecGetArrayRead(m->X, &x));
+    for (int d = 0; d < 3; d++)
+      if (m->periodic[d]) {
+        k[d] = -(PetscInt)PetscFloorReal(x[3 * v + d] / m->L[d]);
+        move = move || k[d];
+      }
+    PetscCall(VecRestoreArrayRead(m->X, &x));
+    if (move) PetscCall(ErmMeshShiftVertex(m, v, k));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ------------------------------------------------------------------ viewing */
+
+PetscErrorCode ErmMeshView(ErmMesh m, PetscViewer viewer)
+{
+  PetscInt  nv, nf, nbe, ns, ne, chi, nloops, nfixed = 0, njunction = 0, g[2], l[2];
+  PetscReal area, vol;
+  PetscBool iascii;
+
+  PetscFunctionBeginUser;
+  if (!viewer) PetscCall(PetscViewerASCIIGetStdout(m->comm, &viewer));
+  PetscCall(PetscObjectTypeCompare((PetscObject)viewer, PETSCVIEWERASCII, &iascii));
+  if (!iascii) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshGetSizes(m, &nv, &nf, &nbe, &ns));
+  PetscCall(ErmMeshGetEdgeCount(m, &ne));
+  PetscCall(ErmMeshGetEulerCharacteristic(m, &chi));
+  PetscCall(ErmMeshGetBoundaryLoopCount(m, &nloops));
+  PetscCall(ErmMeshGetArea(m, &area));
+  PetscCall(ErmMeshGetVolume(m, &vol));
+  for (PetscInt v = 0; v < m->nv_owned; v++) {
+    if (m->vflags[v] & ERM_VERTEX_FIXED) nfixed++;
+    if (m->vflags[v] & ERM_VERTEX_JUNCTION) njunction++;
+  }
+  l[0] = nfixed;
+  l[1] = njunction;
+  PetscCall(MPIU_Allreduce(l, g, 2, MPIU_INT, MPI_SUM, m->comm));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "ErmMesh: %" PetscInt_FMT " vertices (%" PetscInt_FMT " fixed, %" PetscInt_FMT " junctions), %" PetscInt_FMT " faces, %" PetscInt_FMT " edges (%" PetscInt_FMT " free, in %" PetscInt_FMT " loops), %" PetscInt_FMT " tubule segments\n", nv, g[0], g[1], nf, ne, nbe, nloops, ns));
+  PetscCall(PetscViewerASCIIPushTab(viewer));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "cell %g x %g x %g, periodic in %s%s%s%s\n", (double)m->L[0], (double)m->L[1], (double)m->L[2], m->periodic[0] ? "x" : "", m->periodic[1] ? "y" : "", m->periodic[2] ? "z" : "", (m->periodic[0] || m->periodic[1] || m->periodic[2]) ? "" : "none"));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "Euler characteristic %" PetscInt_FMT ", area %.10g, volume %.10g\n", chi, (double)area, (double)vol));
+  if (m->has_target_volume) PetscCall(PetscViewerASCIIPrintf(viewer, "body target volume %.10g\n", (double)m->target_volume));
+  PetscCall(PetscViewerASCIIPopTab(viewer));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshViewFromOptions(ErmMesh m, const char name[])
+{
+  PetscViewer       viewer;
+  PetscViewerFormat format;
+  PetscBool         flg;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetViewer(m->comm, NULL, NULL, name, &viewer, &format, &flg));
+  if (!flg) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscViewerPushFormat(viewer, format));
+  PetscCall(ErmMeshView(m, viewer));
+  PetscCall(PetscViewerPopFormat(viewer));
+  PetscCall(PetscViewerDestroy(&viewer));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -1,0 +1,13 @@
+/* Registration of everything ermorph selects by name. */
+#include <ermorph.h>
+
+static PetscBool ErmInitialized = PETSC_FALSE;
+
+PetscErrorCode ErmInitialize(void)
+{
+  PetscFunctionBeginUser;
+  if (ErmInitialized) PetscFunctionReturn(PETSC_SUCCESS);
+  ErmInitialized = PETSC_TRUE;
+  PetscCall(ErmSurfaceRegisterAll());
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

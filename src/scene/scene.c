@@ -1,0 +1,153 @@
+/* ErmScene: one run of ermorph, from options to outputs. */
+#include <ermorph/private/sceneimpl.h>
+
+PetscErrorCode ErmSceneCreate(MPI_Comm comm, ErmScene *scene)
+{
+  ErmScene s;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmInitialize());
+  PetscCall(PetscNew(&s));
+  s->comm = comm;
+  PetscCall(PetscTime(&s->t_start));
+  PetscCall(PetscLogStageRegister("ErmSetup", &s->stage_setup));
+  PetscCall(PetscLogStageRegister("ErmOutput", &s->stage_output));
+  *scene = s;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneDestroy(ErmScene *scene)
+{
+  PetscFunctionBeginUser;
+  if (!scene || !*scene) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshDestroy(&(*scene)->mesh));
+  PetscCall(PetscFree(*scene));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneGetMesh(ErmScene s, ErmMesh *mesh)
+{
+  PetscFunctionBeginUser;
+  *mesh = s->mesh;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Insert the parameters stored in a checkpoint, except those given on the command line. */
+static PetscErrorCode ErmSceneInsertCheckpointParameters(const char *params)
+{
+  char *copy, *line, *save = NULL;
+
+  PetscFunctionBeginUser;
+  if (!params) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscStrallocpy(params, &copy));
+  for (line = strtok_r(copy, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
+    char     *value = strchr(line, ' ');
+    PetscBool set;
+    if (value) *value++ = 0;
+    if (line[0] != '-' || !strcmp(line, "-restart")) continue;
+    PetscCall(PetscOptionsHasName(NULL, NULL, line, &set));
+    if (!set) PetscCall(PetscOptionsSetValue(NULL, line, value));
+  }
+  PetscCall(PetscFree(copy));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmSceneLoadMesh(ErmScene s)
+{
+  PetscBool has_file = s->mesh_file[0] != 0, has_restart = s->restart[0] != 0;
+
+  PetscFunctionBeginUser;
+  PetscCheck((has_file ? 1 : 0) + (has_restart ? 1 : 0) + (s->surface[0] ? 1 : 0) <= 1, s->comm, PETSC_ERR_ARG_INCOMP, "Give only one of -mesh_file, -restart and -surface");
+  if (has_restart) {
+    char *params = NULL;
+    PetscCall(ErmMeshLoadHDF5(s->comm, s->restart, &s->mesh, &params));
+    PetscCall(ErmSceneInsertCheckpointParameters(params));
+    PetscCall(PetscFree(params));
+  } else if (has_file) {
+    PetscCall(ErmMeshLoad(s->comm, s->mesh_file, &s->mesh));
+  } else {
+    PetscCall(ErmSurfaceCreateFromOptions(s->comm, &s->mesh));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(s->stage_setup));
+  PetscOptionsBegin(s->comm, NULL, "ermorph: where the mesh comes from and where results go", "ErmScene");
+  PetscCall(PetscOptionsString("-mesh_file", "Read the mesh from this file (.fe, .off, .h5)", "ErmMeshLoad", s->mesh_file, s->mesh_file, sizeof(s->mesh_file), NULL));
+  PetscCall(PetscOptionsString("-restart", "Restart from this HDF5 checkpoint; options given here override the stored ones", "ErmMeshLoadHDF5", s->restart, s->restart, sizeof(s->restart), NULL));
+  PetscCall(PetscOptionsString("-summary", "Write the run summary as JSON to this file", "ErmSceneWriteSummary", s->summary, s->summary, sizeof(s->summary), NULL));
+  PetscCall(PetscOptionsString("-vtu", "Write the final mesh with point fields to this VTU file (ParaView)", "ErmMeshSaveVTU", s->vtu, s->vtu, sizeof(s->vtu), NULL));
+  PetscCall(PetscOptionsString("-checkpoint", "Write an HDF5 checkpoint to this file", "ErmMeshSaveHDF5", s->checkpoint, s->checkpoint, sizeof(s->checkpoint), NULL));
+  PetscCall(PetscOptionsString("-mesh_out", "Write the final mesh in the format its extension names (.fe, .off, .vtu, .h5)", "ErmMeshSave", s->mesh_out, s->mesh_out, sizeof(s->mesh_out), NULL));
+  PetscOptionsEnd();
+  {
+    /* -surface is read by the surface registry; note here whether it was given */
+    PetscBool set;
+    PetscCall(PetscOptionsGetString(NULL, NULL, "-surface", s->surface, sizeof(s->surface), &set));
+    if (!set) s->surface[0] = 0;
+  }
+  PetscCall(ErmSceneLoadMesh(s));
+  PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneGetParameterString(ErmScene s, char **params)
+{
+  const char *all;
+  char       *out, *p;
+  size_t      len;
+
+  PetscFunctionBeginUser;
+  (void)s;
+  PetscCall(PetscOptionsGetAll(NULL, (char **)&all));
+  PetscCall(PetscStrlen(all, &len));
+  PetscCall(PetscMalloc1(len + 2, &out));
+  /* "-a 1 -b -c x" -> "-a 1\n-b\n-c x\n": split before each token starting with '-' that is not a number */
+  p = out;
+  for (size_t i = 0; i < len; i++) {
+    int starts = all[i] == '-' && (i == 0 || all[i - 1] == ' ') && !(all[i + 1] >= '0' && all[i + 1] <= '9') && all[i + 1] != '.';
+    if (starts && p != out) p[-1] = '\n';
+    *p++ = all[i];
+  }
+  *p++ = '\n';
+  *p   = 0;
+  PetscCall(PetscFree(all));
+  *params = out;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmSceneWriteOutputs(ErmScene s)
+{
+  PetscMPIInt rank;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(s->comm, &rank));
+  PetscCall(PetscLogStagePush(s->stage_output));
+  if (s->vtu[0]) PetscCall(ErmMeshSaveVTU(s->mesh, s->vtu, 0, NULL));
+  if (s->mesh_out[0]) PetscCall(ErmMeshSave(s->mesh, s->mesh_out));
+  if (s->checkpoint[0]) {
+    char *params;
+    PetscCall(ErmSceneGetParameterString(s, &params));
+    PetscCall(ErmMeshSaveHDF5(s->mesh, s->checkpoint, params));
+    PetscCall(PetscFree(params));
+  }
+  if (s->summary[0]) PetscCall(ErmSceneWriteSummary(s, s->summary));
+  PetscCall(PetscLogStagePop());
+  if (s->vtu[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s (open it in ParaView)\n", s->vtu));
+  if (s->mesh_out[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s\n", s->mesh_out));
+  if (s->checkpoint[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s\n", s->checkpoint));
+  if (s->summary[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s\n", s->summary));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneRun(ErmScene s)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
+  PetscCall(ErmSceneWriteOutputs(s));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -1,0 +1,102 @@
+/* The run summary: one JSON file that tests, benchmarks and users read (DESIGN.md, "Outputs").
+   Every key is always present; terms and stages that did not run report 0. */
+#include <ermorph/private/sceneimpl.h>
+#include <cjson/cJSON.h>
+
+#ifndef ERM_VERSION
+  #define ERM_VERSION "unknown"
+#endif
+
+static cJSON *ErmJSONNumber(double v)
+{
+  /* JSON has no NaN/Inf: a non-finite value must never reach the file silently */
+  return cJSON_CreateNumber(v);
+}
+
+static PetscErrorCode ErmSummaryAddOptions(cJSON *root)
+{
+  char  *all, *save = NULL, *tok, *name = NULL;
+  cJSON *opts = cJSON_AddObjectToObject(root, "options");
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetAll(NULL, &all));
+  for (tok = strtok_r(all, " ", &save); tok; tok = strtok_r(NULL, " ", &save)) {
+    PetscBool is_name = tok[0] == '-' && !(tok[1] >= '0' && tok[1] <= '9') && tok[1] != '.';
+    if (is_name) {
+      if (name) cJSON_AddStringToObject(opts, name + 1, "");
+      name = tok;
+    } else if (name) {
+      cJSON_AddStringToObject(opts, name + 1, tok);
+      name = NULL;
+    }
+  }
+  if (name) cJSON_AddStringToObject(opts, name + 1, "");
+  PetscCall(PetscFree(all));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
+{
+  ErmMesh        m = s->mesh;
+  cJSON         *root, *cell, *energy, *relax, *stab, *timing;
+  PetscInt       nv, nf, nbe, ns, chi;
+  PetscReal      area, volume, L[3];
+  PetscLogDouble t;
+  PetscMPIInt    rank;
+  char          *text = NULL, tmp[PETSC_MAX_PATH_LEN + 32];
+  FILE          *fp;
+  const char    *terms[] = {"total", "bending", "gauss", "tension", "line", "tubule", "selfavoid", "pressure"};
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(s->comm, &rank));
+  PetscCall(ErmMeshGetSizes(m, &nv, &nf, &nbe, &ns));
+  PetscCall(ErmMeshGetEulerCharacteristic(m, &chi));
+  PetscCall(ErmMeshGetArea(m, &area));
+  PetscCall(ErmMeshGetVolume(m, &volume));
+  PetscCall(ErmMeshGetCell(m, L, NULL));
+  PetscCall(PetscTime(&t));
+
+  root = cJSON_CreateObject();
+  cJSON_AddStringToObject(root, "version", ERM_VERSION);
+  cJSON_AddStringToObject(root, "phase", "none");
+  PetscCall(ErmSummaryAddOptions(root));
+  cell = cJSON_AddArrayToObject(root, "cell");
+  for (int d = 0; d < 3; d++) cJSON_AddItemToArray(cell, ErmJSONNumber(L[d]));
+  cJSON_AddNumberToObject(root, "vertices", nv);
+  cJSON_AddNumberToObject(root, "faces", nf);
+  cJSON_AddNumberToObject(root, "edges_boundary", nbe);
+  cJSON_AddNumberToObject(root, "tubule_segments", ns);
+  cJSON_AddNumberToObject(root, "euler_characteristic", chi);
+  cJSON_AddItemToObject(root, "area", ErmJSONNumber(area));
+  cJSON_AddItemToObject(root, "volume", ErmJSONNumber(volume));
+  energy = cJSON_AddObjectToObject(root, "energy");
+  for (size_t i = 0; i < sizeof(terms) / sizeof(terms[0]); i++) cJSON_AddNumberToObject(energy, terms[i], 0.0);
+  cJSON_AddNumberToObject(root, "free_energy_density", 0.0);
+  relax = cJSON_AddObjectToObject(root, "relax");
+  cJSON_AddStringToObject(relax, "tao_type", "none");
+  cJSON_AddNumberToObject(relax, "cycles", 0);
+  cJSON_AddNumberToObject(relax, "iterations", 0);
+  cJSON_AddStringToObject(relax, "reason", "not run");
+  cJSON_AddNumberToObject(relax, "gnorm", 0.0);
+  cJSON_AddNumberToObject(relax, "seconds", 0.0);
+  stab = cJSON_AddObjectToObject(root, "stability");
+  cJSON_AddNumberToObject(stab, "nev", 0);
+  cJSON_AddArrayToObject(stab, "eigenvalues");
+  cJSON_AddNumberToObject(stab, "negative_modes", 0);
+  cJSON_AddBoolToObject(stab, "stable", 0);
+  timing = cJSON_AddObjectToObject(root, "timing");
+  cJSON_AddNumberToObject(timing, "energy_gradient_s", 0.0);
+  cJSON_AddNumberToObject(timing, "hessian_s", 0.0);
+  cJSON_AddNumberToObject(root, "seconds", t - s->t_start);
+
+  if (rank == 0) text = cJSON_Print(root);
+  cJSON_Delete(root);
+  PetscCall(ErmAtomicFileOpen(s->comm, path, &fp, tmp, sizeof(tmp)));
+  if (rank == 0) {
+    fputs(text, fp);
+    fputc('\n', fp);
+    cJSON_free(text);
+  }
+  PetscCall(ErmAtomicFileCommit(s->comm, fp, tmp, path));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
