@@ -1,6 +1,24 @@
 /* Atomic file output: write to a temporary name beside the target, then rename(2). */
 #include <ermorph.h>
+#include <errno.h>
+#include <sys/stat.h>
 #include <unistd.h>
+
+/* mkdir -p of the folder holding path, so "-summary out/run1/s.json" just works. */
+static int ErmMakeParentDirs(const char path[])
+{
+  char buf[PETSC_MAX_PATH_LEN];
+
+  if (strlen(path) >= sizeof(buf)) return -1;
+  strcpy(buf, path);
+  for (char *p = buf + 1; *p; p++) {
+    if (*p != '/') continue;
+    *p = 0;
+    if (mkdir(buf, 0777) && errno != EEXIST) return -1;
+    *p = '/';
+  }
+  return 0;
+}
 
 PetscErrorCode ErmAtomicFileOpen(MPI_Comm comm, const char path[], FILE **fp, char tmp[], size_t tmplen)
 {
@@ -12,6 +30,7 @@ PetscErrorCode ErmAtomicFileOpen(MPI_Comm comm, const char path[], FILE **fp, ch
   *fp = NULL;
   PetscCall(PetscSNPrintf(tmp, tmplen, "%s.tmp.%d", path, (int)getpid()));
   if (rank == 0) {
+    (void)ErmMakeParentDirs(path);
     *fp = fopen(tmp, "w");
     ok  = *fp != NULL;
   }
