@@ -136,6 +136,28 @@ PETSC_EXTERN PetscErrorCode ErmSurfaceCreate(MPI_Comm, const char name[], const 
 PETSC_EXTERN PetscErrorCode ErmSurfaceParamsDefault(ErmSurfaceParams *);
 PETSC_EXTERN PetscFunctionList ErmSurfaceList;
 
+/* --------------------------------------------------------------- energy */
+/* The discrete Hamiltonian of MODEL.md as a sum of registered terms. Only the terms a scene
+   needs are built; the others cost nothing and report energy 0. */
+typedef struct _p_ErmEnergy *ErmEnergy;
+PETSC_EXTERN PetscErrorCode ErmEnergyCreate(ErmMesh, ErmEnergy *);
+PETSC_EXTERN PetscErrorCode ErmEnergySetFromOptions(ErmEnergy);
+PETSC_EXTERN PetscErrorCode ErmEnergyDestroy(ErmEnergy *);
+PETSC_EXTERN PetscErrorCode ErmEnergyView(ErmEnergy, PetscViewer);
+/* Energy and gradient at X (global coordinate Vecs, block size 3); G may be NULL. */
+PETSC_EXTERN PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy, Vec X, PetscReal *E, Vec G);
+PETSC_EXTERN PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy, Mat *);
+PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessian(ErmEnergy, Vec X, Mat H);
+/* Colored finite-difference Hessian of the analytic gradient (MatFDColoring), for checking. */
+PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy, Vec X, Mat H);
+/* Per-term energies of the last evaluation, by name: bending gauss tension line tubule selfavoid pressure. */
+PETSC_EXTERN PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy, const char name[], PetscBool *built, PetscReal *E);
+PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const char *const **names);
+/* Why the last evaluation was infinite (a degenerate face, ...), or "" when it was not. */
+PETSC_EXTERN PetscErrorCode ErmEnergyGetBadGeometry(ErmEnergy, char msg[], size_t len);
+/* Restrict evaluation to one term (NULL: all built terms); for tests. */
+PETSC_EXTERN PetscErrorCode ErmEnergySetOnly(ErmEnergy, const char name[]);
+
 /* ---------------------------------------------------------------- scene */
 /* One run: parameters, the mesh, the energy terms it needs, and its outputs. */
 typedef struct _p_ErmScene *ErmScene;

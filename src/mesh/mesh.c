@@ -549,6 +549,24 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
 
 /* ------------------------------------------------------------------ access */
 
+PetscInt ErmMeshVertexRing(ErmMesh m, PetscInt v, PetscInt ring[], PetscInt max)
+{
+  PetscInt h0 = m->v_he[v], h = h0, n = 0;
+
+  if (h0 < 0) return 0;
+  do {
+    if (n < max) ring[n++] = ErmHalfedgeHead(m, h);
+    PetscInt t = m->he_twin[ErmHalfedgePrev(h)];
+    if (t < 0) {
+      /* open fan: the last neighbour is the tail of the incoming boundary half-edge */
+      if (n < max) ring[n++] = ErmHalfedgeTail(m, ErmHalfedgePrev(h));
+      break;
+    }
+    h = t;
+  } while (h != h0);
+  return n;
+}
+
 PetscErrorCode ErmMeshGetLocalCoordinates(ErmMesh m, const PetscReal **x)
 {
   PetscFunctionBeginUser;

@@ -95,6 +95,9 @@ static inline PetscInt ErmHalfedgeFace(PetscInt h) { return h / 3; }
 static inline PetscInt ErmHalfedgeTail(const struct _p_ErmMesh *m, PetscInt h) { return m->fv[h]; }
 static inline PetscInt ErmHalfedgeHead(const struct _p_ErmMesh *m, PetscInt h) { return m->fv[ErmHalfedgeNext(h)]; }
 
+/* The neighbours of local vertex v across sheet edges, in fan order (at most max); returns the count. */
+PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], PetscInt max);
+
 /* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
 PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);
 

@@ -1,0 +1,465 @@
+/* ErmEnergy: the registry of energy terms, the parameters, and the sum over the built terms. */
+#include <ermorph/private/energyimpl.h>
+
+/* Fixed order: the summary lists every term in this order, built or not. */
+static const char *const ErmTermNames[] = {"bending", "gauss", "tension", "line", "tubule", "selfavoid", "pressure"};
+#define ERM_NTERMS ((PetscInt)(sizeof(ErmTermNames) / sizeof(ErmTermNames[0])))
+
+static PetscFunctionList ErmTermList = NULL;
+
+struct _p_ErmEnergy {
+  ErmMesh       mesh;
+  ErmParams     params;
+  ErmTerm       terms[ERM_NTERMS]; /* NULL where not built */
+  PetscInt      only;              /* -1: all; otherwise the index of the one term evaluated */
+  PetscReal     total;
+  PetscInt      nrows_prealloc;
+  MatFDColoring fdcoloring;
+  Mat           fdpattern;
+};
+
+PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscFunctionListAdd(&ErmTermList, name, create));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmTermRegisterAll(void)
+{
+  PetscFunctionBeginUser;
+  if (ErmTermList) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmTermRegister("bending", ErmTermCreate_Bending));
+  PetscCall(ErmTermRegister("gauss", ErmTermCreate_Gauss));
+  PetscCall(ErmTermRegister("tension", ErmTermCreate_Tension));
+  PetscCall(ErmTermRegister("line", ErmTermCreate_Line));
+  PetscCall(ErmTermRegister("tubule", ErmTermCreate_Tubule));
+  PetscCall(ErmTermRegister("pressure", ErmTermCreate_Pressure));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyCreate(ErmMesh mesh, ErmEnergy *energy)
+{
+  ErmEnergy e;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmTermRegisterAll());
+  PetscCall(PetscNew(&e));
+  e->mesh = mesh;
+  e->only = -1;
+  *energy = e;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
+{
+  ErmEnergy e;
+
+  PetscFunctionBeginUser;
+  if (!energy || !*energy) PetscFunctionReturn(PETSC_SUCCESS);
+  e = *energy;
+  for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+    ErmTerm t = e->terms[i];
+    if (!t) continue;
+    if (t->ops.destroy) PetscCall(t->ops.destroy(t));
+    PetscCall(PetscFree(t));
+  }
+  PetscCall(MatFDColoringDestroy(&e->fdcoloring));
+  PetscCall(MatDestroy(&e->fdpattern));
+  PetscCall(PetscFree(e));
+  *energy = NULL;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmCheckFinite(MPI_Comm comm, const char opt[], PetscReal v)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!PetscIsInfOrNanReal(v), comm, PETSC_ERR_ARG_OUTOFRANGE, "Option %s must be a finite number, got %g", opt, (double)v);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Refuse what makes no physical sense before any work; warn about legal but dangerous choices. */
+static PetscErrorCode ErmParamsCheck(ErmEnergy e)
+{
+  ErmParams *p = &e->params;
+  MPI_Comm   comm = e->mesh->comm;
+  PetscInt   nbe, ns;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmCheckFinite(comm, "-kappa", p->kappa));
+  PetscCall(ErmCheckFinite(comm, "-kappa_G", p->kappa_G));
+  PetscCall(ErmCheckFinite(comm, "-mu", p->mu));
+  PetscCall(ErmCheckFinite(comm, "-gamma", p->gamma));
+  PetscCall(ErmCheckFinite(comm, "-Gamma", p->Gamma));
+  PetscCall(ErmCheckFinite(comm, "-pressure", p->pressure));
+  PetscCall(ErmCheckFinite(comm, "-B", p->B));
+  PetscCall(ErmCheckFinite(comm, "-Delta", p->Delta));
+  PetscCall(ErmCheckFinite(comm, "-selfavoid_cutoff", p->cutoff));
+  PetscCheck(p->kappa >= 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "-kappa %g: the bending modulus must be >= 0", (double)p->kappa);
+  PetscCheck(p->B >= 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "-B %g: the self-avoidance strength must be >= 0", (double)p->B);
+  PetscCheck(p->Delta > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "-Delta %g: the self-avoidance length must be > 0", (double)p->Delta);
+  PetscCheck(p->cutoff >= p->Delta, comm, PETSC_ERR_ARG_OUTOFRANGE, "-selfavoid_cutoff %g is below -Delta %g: the search would miss the repulsive core", (double)p->cutoff, (double)p->Delta);
+  PetscCheck(p->exclude >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "-selfavoid_exclude %" PetscInt_FMT ": at least the first ring must be excluded", p->exclude);
+  PetscCall(ErmMeshGetSizes(e->mesh, NULL, NULL, &nbe, &ns));
+  if (p->mu < 0) PetscCall(PetscPrintf(comm, "ermorph: warning: -mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)\n", (double)p->mu));
+  if (p->gamma < 0 && nbe) PetscCall(PetscPrintf(comm, "ermorph: warning: -gamma %g < 0: free edges can grow without bound\n", (double)p->gamma));
+  if (p->Gamma < 0 && ns) PetscCall(PetscPrintf(comm, "ermorph: warning: -Gamma %g < 0: tubules can grow without bound\n", (double)p->Gamma));
+  if (p->kappa_G > 0 && nbe) PetscCall(PetscPrintf(comm, "ermorph: warning: -kappa_G %g > 0 with free edges: the energy may be unbounded below\n", (double)p->kappa_G));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergySetFromOptions(ErmEnergy e)
+{
+  ErmParams *p = &e->params;
+  PetscBool  set;
+  MPI_Comm   comm = e->mesh->comm;
+
+  PetscFunctionBeginUser;
+  p->kappa    = 5;
+  p->mu       = 0;
+  p->gamma    = 0;
+  p->pressure = 0;
+  p->B        = 0;
+  p->Delta    = 0.1;
+  p->exclude  = 2;
+  PetscOptionsBegin(comm, NULL, "Energy parameters (MODEL.md; energies in units of kT)", "ErmEnergy");
+  PetscCall(PetscOptionsReal("-kappa", "Bending modulus: kappa/2 Int (c1+c2)^2 dA", "ErmEnergy", p->kappa, &p->kappa, NULL));
+  p->kappa_G = p->kappa;
+  PetscCall(PetscOptionsReal("-kappa_G", "Gaussian modulus: kappa_G Int K dA (default: kappa)", "ErmEnergy", p->kappa_G, &p->kappa_G, NULL));
+  PetscCall(PetscOptionsReal("-mu", "Surface tension: mu * area", "ErmEnergy", p->mu, &p->mu, NULL));
+  PetscCall(PetscOptionsReal("-gamma", "Line tension of free edges: gamma * edge length", "ErmEnergy", p->gamma, &p->gamma, NULL));
+  p->Gamma = 2 * p->gamma;
+  PetscCall(PetscOptionsReal("-Gamma", "Line tension of tubules: Gamma * tubule length (default: 2 gamma)", "ErmEnergy", p->Gamma, &p->Gamma, NULL));
+  PetscCall(PetscOptionsReal("-pressure", "Pressure: -p * enclosed volume", "ErmEnergy", p->pressure, &p->pressure, NULL));
+  PetscCall(PetscOptionsReal("-B", "Self-avoidance strength: 4 B Int [(Delta/delta)^12 - (Delta/delta)^6] dA", "ErmEnergy", p->B, &p->B, NULL));
+  PetscCall(PetscOptionsReal("-Delta", "Self-avoidance length; the preferred spacing is 2^(1/6) Delta", "ErmEnergy", p->Delta, &p->Delta, NULL));
+  p->cutoff = 3 * p->Delta;
+  PetscCall(PetscOptionsReal("-selfavoid_cutoff", "Self-avoidance search distance (default: 3 Delta)", "ErmEnergy", p->cutoff, &p->cutoff, NULL));
+  PetscCall(PetscOptionsInt("-selfavoid_exclude", "Self-avoidance: rings of the vertex's own neighbourhood that are not other layers", "ErmEnergy", p->exclude, &p->exclude, NULL));
+  PetscOptionsEnd();
+  PetscCall(ErmParamsCheck(e));
+
+  for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+    ErmTermCreateFn create;
+    ErmTerm         t;
+    PetscBool       needed = PETSC_FALSE;
+
+    PetscCall(PetscFunctionListFind(ErmTermList, ErmTermNames[i], &create));
+    if (!create) {
+      /* A term without an implementation must not be asked for silently. */
+      PetscCheck(!(!strcmp(ErmTermNames[i], "selfavoid") && p->B > 0), comm, PETSC_ERR_SUP, "-B %g asks for self-avoidance, which this build does not implement yet", (double)p->B);
+      continue;
+    }
+    PetscCall(PetscNew(&t));
+    PetscCall(PetscStrncpy(t->name, ErmTermNames[i], sizeof(t->name)));
+    t->params = p;
+    PetscCall(create(t));
+    PetscCall(t->ops.needed(t, e->mesh, &needed));
+    if (!needed) {
+      if (t->ops.destroy) PetscCall(t->ops.destroy(t));
+      PetscCall(PetscFree(t));
+      continue;
+    }
+    {
+      char ev[64];
+      PetscCall(PetscSNPrintf(ev, sizeof(ev), "ErmE_%s", t->name));
+      PetscCall(PetscLogEventRegister(ev, PETSC_OBJECT_CLASSID, &t->event_energy));
+      PetscCall(PetscSNPrintf(ev, sizeof(ev), "ErmH_%s", t->name));
+      PetscCall(PetscLogEventRegister(ev, PETSC_OBJECT_CLASSID, &t->event_hessian));
+    }
+    if (t->ops.setup) PetscCall(t->ops.setup(t, e->mesh));
+    PetscCall(ErmMeshRequireGeometry(e->mesh, t->geometry));
+    e->terms[i] = t;
+  }
+  PetscCall(PetscOptionsHasName(NULL, NULL, "-energy_view", &set));
+  if (set) {
+    PetscViewer       viewer;
+    PetscViewerFormat format;
+    PetscCall(PetscOptionsGetViewer(comm, NULL, NULL, "-energy_view", &viewer, &format, &set));
+    PetscCall(ErmEnergyView(e, viewer));
+    PetscCall(PetscViewerDestroy(&viewer));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyView(ErmEnergy e, PetscViewer viewer)
+{
+  const ErmParams *p = &e->params;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerASCIIPrintf(viewer, "ErmEnergy: kappa %g, kappa_G %g, mu %g, gamma %g, Gamma %g, pressure %g, B %g, Delta %g\n", (double)p->kappa, (double)p->kappa_G, (double)p->mu, (double)p->gamma, (double)p->Gamma, (double)p->pressure, (double)p->B, (double)p->Delta));
+  PetscCall(PetscViewerASCIIPushTab(viewer));
+  for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+    ErmTerm         t = e->terms[i];
+    ErmTermCreateFn create;
+    PetscCall(PetscFunctionListFind(ErmTermList, ErmTermNames[i], &create));
+    PetscCall(PetscViewerASCIIPrintf(viewer, "%-10s %s\n", ErmTermNames[i], t ? "built" : (create ? "not built (zero coefficient or nothing to act on)" : "not implemented")));
+    if (t && t->ops.view) {
+      PetscCall(PetscViewerASCIIPushTab(viewer));
+      PetscCall(t->ops.view(t, viewer));
+      PetscCall(PetscViewerASCIIPopTab(viewer));
+    }
+  }
+  PetscCall(PetscViewerASCIIPopTab(viewer));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergySetOnly(ErmEnergy e, const char name[])
+{
+  PetscFunctionBeginUser;
+  e->only = -1;
+  if (!name) PetscFunctionReturn(PETSC_SUCCESS);
+  for (PetscInt i = 0; i < ERM_NTERMS; i++)
+    if (!strcmp(name, ErmTermNames[i])) e->only = i;
+  PetscCheck(e->only >= 0, e->mesh->comm, PETSC_ERR_ARG_UNKNOWN_TYPE, "No energy term named %s", name);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscBool ErmEnergyActive(ErmEnergy e, PetscInt i) { return e->terms[i] && (e->only < 0 || e->only == i) ? PETSC_TRUE : PETSC_FALSE; }
+
+PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy e, Vec X, PetscReal *E, Vec G)
+{
+  ErmMesh          m = e->mesh;
+  const PetscReal *x;
+  PetscScalar     *g = NULL;
+  PetscReal        local[ERM_NTERMS + 1], global[ERM_NTERMS + 1];
+  char             bad[256] = "";
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(m, X));
+  if (G) {
+    PetscCall(VecZeroEntries(G));
+    PetscCall(VecGetArray(G, &g));
+  }
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+    ErmTerm t = e->terms[i];
+    local[i]  = 0;
+    if (!ErmEnergyActive(e, i)) continue;
+    t->bad[0] = 0;
+    PetscCall(PetscLogEventBegin(t->event_energy, 0, 0, 0, 0));
+    PetscCall(t->ops.energy_gradient(t, m, x, &local[i], g));
+    PetscCall(PetscLogEventEnd(t->event_energy, 0, 0, 0, 0));
+    if (t->bad[0] && !bad[0]) PetscCall(PetscSNPrintf(bad, sizeof(bad), "%s: %s", t->name, t->bad));
+  }
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  if (G) PetscCall(VecRestoreArray(G, &g));
+  local[ERM_NTERMS] = bad[0] ? 1 : 0;
+  PetscCall(MPIU_Allreduce(local, global, ERM_NTERMS + 1, MPIU_REAL, MPIU_SUM, m->comm));
+  e->total = 0;
+  for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+    if (e->terms[i]) e->terms[i]->energy = global[i];
+    e->total += global[i];
+  }
+  if (global[ERM_NTERMS] > 0) {
+    /* Bad geometry: report it (once per distinct cause) and return an energy a line search rejects. */
+    PetscCall(PetscInfo(NULL, "energy is infinite: %s\n", bad));
+    e->total = PETSC_INFINITY;
+  }
+  *E = e->total;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy e, const char name[], PetscBool *built, PetscReal *E)
+{
+  PetscFunctionBeginUser;
+  if (!strcmp(name, "total")) {
+    if (built) *built = PETSC_TRUE;
+    *E = e->total;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  for (PetscInt i = 0; i < ERM_NTERMS; i++)
+    if (!strcmp(name, ErmTermNames[i])) {
+      if (built) *built = e->terms[i] ? PETSC_TRUE : PETSC_FALSE;
+      *E = e->terms[i] ? e->terms[i]->energy : 0;
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  SETERRQ(e->mesh->comm, PETSC_ERR_ARG_UNKNOWN_TYPE, "No energy term named %s", name);
+}
+
+PetscErrorCode ErmEnergyGetTermNames(ErmEnergy e, PetscInt *n, const char *const **names)
+{
+  PetscFunctionBeginUser;
+  (void)e;
+  *n     = ERM_NTERMS;
+  *names = ErmTermNames;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyGetBadGeometry(ErmEnergy e, char msg[], size_t len)
+{
+  PetscFunctionBeginUser;
+  msg[0] = 0;
+  for (PetscInt i = 0; i < ERM_NTERMS; i++)
+    if (e->terms[i] && e->terms[i]->bad[0]) {
+      PetscCall(PetscSNPrintf(msg, len, "%s: %s", e->terms[i]->name, e->terms[i]->bad));
+      break;
+    }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ------------------------------------------------------------------ Hessian */
+
+/* Mark the local vertices coupled to v by the coupling kinds in `which`. */
+static void ErmMarkCoupled(ErmMesh m, PetscInt v, PetscInt which, const PetscInt *vs_off, const PetscInt *vs, PetscInt *mark, PetscInt stamp, PetscInt *list, PetscInt *n)
+{
+  PetscInt ring[256], nr, ring2[256], nr2;
+
+#define ERM_MARK(u) \
+  do { \
+    if (mark[u] != stamp) { \
+      mark[u]    = stamp; \
+      list[(*n)++] = (u); \
+    } \
+  } while (0)
+  ERM_MARK(v);
+  if (which & (ERM_COUPLING_FACE | ERM_COUPLING_STAR)) {
+    nr = ErmMeshVertexRing(m, v, ring, 256);
+    for (PetscInt i = 0; i < nr; i++) ERM_MARK(ring[i]);
+    if (which & ERM_COUPLING_STAR)
+      for (PetscInt i = -1; i < nr; i++) {
+        PetscInt k = i < 0 ? v : ring[i];
+        if (m->vflags[k] & ERM_VERTEX_EDGE) continue;
+        nr2 = ErmMeshVertexRing(m, k, ring2, 256);
+        ERM_MARK(k);
+        for (PetscInt j = 0; j < nr2; j++) ERM_MARK(ring2[j]);
+      }
+  }
+  if (which & ERM_COUPLING_SEGMENT)
+    for (PetscInt i = vs_off[v]; i < vs_off[v + 1]; i++) ERM_MARK(vs[i]);
+#undef ERM_MARK
+}
+
+PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
+{
+  ErmMesh   m = e->mesh;
+  PetscInt  which = 0, *dnnz, *onnz, *mark, *list, *vs_off, *vs, n;
+  PetscBool sbaij;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < ERM_NTERMS; i++)
+    if (e->terms[i]) which |= e->terms[i]->coupling;
+  /* vertex -> segment neighbours, CSR */
+  PetscCall(PetscCalloc1(m->nv + 1, &vs_off));
+  PetscCall(PetscMalloc1(2 * m->ns + 1, &vs));
+  for (PetscInt s = 0; s < m->ns; s++) {
+    vs_off[m->sv[2 * s] + 1]++;
+    vs_off[m->sv[2 * s + 1] + 1]++;
+  }
+  for (PetscInt v = 0; v < m->nv; v++) vs_off[v + 1] += vs_off[v];
+  {
+    PetscInt *fill;
+    PetscCall(PetscCalloc1(m->nv, &fill));
+    for (PetscInt s = 0; s < m->ns; s++) {
+      PetscInt a = m->sv[2 * s], b = m->sv[2 * s + 1];
+      vs[vs_off[a] + fill[a]++] = b;
+      vs[vs_off[b] + fill[b]++] = a;
+    }
+    PetscCall(PetscFree(fill));
+  }
+  PetscCall(PetscMalloc4(m->nv_owned, &dnnz, m->nv_owned, &onnz, m->nv, &mark, m->nv, &list));
+  for (PetscInt v = 0; v < m->nv; v++) mark[v] = -1;
+  for (PetscInt v = 0; v < m->nv_owned; v++) {
+    n = 0;
+    ErmMarkCoupled(m, v, which, vs_off, vs, mark, v, list, &n);
+    dnnz[v] = onnz[v] = 0;
+    for (PetscInt i = 0; i < n; i++) {
+      if (list[i] < m->nv_owned) dnnz[v]++;
+      else onnz[v]++;
+    }
+  }
+  PetscCall(MatCreate(m->comm, H));
+  PetscCall(MatSetSizes(*H, 3 * m->nv_owned, 3 * m->nv_owned, PETSC_DETERMINE, PETSC_DETERMINE));
+  PetscCall(MatSetBlockSize(*H, 3));
+  PetscCall(MatSetType(*H, MATAIJ));
+  PetscCall(MatSetOptionsPrefix(*H, "hessian_"));
+  PetscCall(MatSetFromOptions(*H));
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)*H, &sbaij, MATSBAIJ, MATSEQSBAIJ, MATMPISBAIJ, ""));
+  if (sbaij) {
+    /* upper triangle only: count the blocks at or right of the diagonal */
+    for (PetscInt v = 0; v < m->nv_owned; v++) {
+      n = 0;
+      ErmMarkCoupled(m, v, which, vs_off, vs, mark, m->nv + v, list, &n);
+      dnnz[v] = 0;
+      for (PetscInt i = 0; i < n; i++)
+        if (list[i] >= v && list[i] < m->nv_owned) dnnz[v]++;
+    }
+  }
+  PetscCall(MatXAIJSetPreallocation(*H, 3, dnnz, onnz, sbaij ? dnnz : NULL, sbaij ? onnz : NULL));
+  if (sbaij) PetscCall(MatSetOption(*H, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE));
+  PetscCall(MatSetOption(*H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  PetscCall(MatSetLocalToGlobalMapping(*H, m->ltog, m->ltog));
+  PetscCall(PetscFree4(dnnz, onnz, mark, list));
+  PetscCall(PetscFree(vs_off));
+  PetscCall(PetscFree(vs));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[])
+{
+  PetscFunctionBeginUser;
+  PetscCall(MatSetValuesBlockedLocal(H, n, verts, n, verts, vals, ADD_VALUES));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
+{
+  ErmMesh          m = e->mesh;
+  const PetscReal *x;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(m, X));
+  PetscCall(MatZeroEntries(H));
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+    ErmTerm t = e->terms[i];
+    if (!ErmEnergyActive(e, i)) continue;
+    PetscCall(PetscLogEventBegin(t->event_hessian, 0, 0, 0, 0));
+    PetscCall(t->ops.hessian(t, m, x, H));
+    PetscCall(PetscLogEventEnd(t->event_hessian, 0, 0, 0, 0));
+  }
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* MatFDColoring calls f(sctx, X, G, fctx); the context is the fctx given to SetFunction. */
+static PetscErrorCode ErmEnergyFDGradient(void *unused, Vec X, Vec G, void *ctx)
+{
+  ErmEnergy e = (ErmEnergy)ctx;
+  PetscReal E;
+
+  PetscFunctionBeginUser;
+  (void)unused;
+  PetscCall(ErmEnergyComputeObjectiveGradient(e, X, &E, G));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy e, Vec X, Mat H)
+{
+  Vec Xc;
+
+  PetscFunctionBeginUser;
+  if (!e->fdcoloring) {
+    MatColoring   mc;
+    ISColoring    iscoloring;
+    PetscCall(ErmEnergyComputeHessian(e, X, H)); /* the pattern to colour */
+    PetscCall(MatColoringCreate(H, &mc));
+    PetscCall(MatColoringSetDistance(mc, 2));
+    PetscCall(MatColoringSetType(mc, MATCOLORINGSL));
+    PetscCall(MatColoringApply(mc, &iscoloring));
+    PetscCall(MatColoringDestroy(&mc));
+    PetscCall(MatFDColoringCreate(H, iscoloring, &e->fdcoloring));
+    PetscCall(MatFDColoringSetFunction(e->fdcoloring, (PetscErrorCode(*)(void))(void (*)(void))ErmEnergyFDGradient, e));
+    PetscCall(MatFDColoringSetFromOptions(e->fdcoloring));
+    PetscCall(MatFDColoringSetUp(H, iscoloring, e->fdcoloring));
+    PetscCall(ISColoringDestroy(&iscoloring));
+  }
+  PetscCall(VecDuplicate(X, &Xc));
+  PetscCall(VecCopy(X, Xc)); /* the gradient calls move the mesh coordinates */
+  PetscCall(MatFDColoringApply(H, e->fdcoloring, Xc, e));
+  PetscCall(ErmMeshSetCoordinates(e->mesh, Xc));
+  PetscCall(VecDestroy(&Xc));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -1,0 +1,66 @@
+/* line: gamma * length of the free (boundary) edges of the sheets. */
+#include <ermorph/private/energyimpl.h>
+
+static PetscErrorCode ErmLineNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
+{
+  PetscInt nbe;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
+  *needed = (t->params->gamma != 0 && nbe > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The unwrapped ends of boundary half-edge h and their vertices. */
+static void ErmBoundaryHalfedge(ErmMesh m, const PetscReal x[], PetscInt h, PetscReal q[2][3], PetscInt v[2])
+{
+  PetscReal p[3][3];
+  const int k = h % 3;
+
+  ErmFaceCorners(m, x, h / 3, p);
+  for (int d = 0; d < 3; d++) {
+    q[0][d] = p[k][d];
+    q[1][d] = p[(k + 1) % 3][d];
+  }
+  v[0] = ErmHalfedgeTail(m, h);
+  v[1] = ErmHalfedgeHead(m, h);
+}
+
+static PetscErrorCode ErmLineEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
+{
+  PetscFunctionBeginUser;
+  for (PetscInt h = 0; h < 3 * m->nf; h++) {
+    PetscReal q[2][3];
+    PetscInt  v[2];
+    if (m->he_twin[h] >= 0) continue;
+    ErmBoundaryHalfedge(m, x, h, q, v);
+    if (!ErmLengthAdd(t->params->gamma, q, v, E, grad)) {
+      PetscCall(PetscSNPrintf(t->bad, sizeof(t->bad), "free edge %" PetscInt_FMT "-%" PetscInt_FMT " has zero length", v[0] + 1, v[1] + 1));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmLineHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt h = 0; h < 3 * m->nf; h++) {
+    PetscReal q[2][3];
+    PetscInt  v[2];
+    if (m->he_twin[h] >= 0) continue;
+    ErmBoundaryHalfedge(m, x, h, q, v);
+    PetscCall(ErmLengthAddHessian(t->params->gamma, q, v, H));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmTermCreate_Line(ErmTerm t)
+{
+  PetscFunctionBeginUser;
+  t->coupling            = ERM_COUPLING_FACE;
+  t->ops.needed          = ErmLineNeeded;
+  t->ops.energy_gradient = ErmLineEnergyGradient;
+  t->ops.hessian         = ErmLineHessian;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
