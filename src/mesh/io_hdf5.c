@@ -1,0 +1,431 @@
+/* HDF5 checkpoints through PETSc's HDF5 viewer: global arrays in global vertex order, so a file
+   written on N ranks loads on M ranks. Layout (format version 1), see docs/mesh.md:
+
+     /                attributes ermorph_format = "ermorph checkpoint", ermorph_format_version,
+                      ermorph_version, params
+     /mesh            attributes vertices, faces, segments (global counts), cell_length_{x,y,z},
+                      periodic_{x,y,z}, has_target_volume, target_volume
+     /mesh/coordinates      float64 [nv][3]
+     /mesh/vertex_fixed     int     [nv]      1 if the vertex is fixed
+     /mesh/faces            int     [nf][3]   global vertex numbers from 0, counter-clockwise
+     /mesh/face_offsets     int     [nf][9]   lattice offset of each corner
+     /mesh/segments         int     [ns][2]
+     /mesh/segment_offsets  int     [ns][6]
+
+   Empty arrays are not written (HDF5 cannot chunk a zero-length dataset); the counts say so. */
+#include <ermorph/private/meshimpl.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#if defined(__has_include)
+  #if __has_include(<hdf5.h>)
+    #include <petscviewerhdf5.h>
+    #define ERM_HAVE_HDF5_HEADER 1
+  #endif
+#endif
+#if !defined(ERM_HAVE_HDF5_HEADER)
+/* petscviewerhdf5.h includes hdf5.h, whose folder PETSc.pc does not list; the calls used here take
+   no HDF5 types, so declare them as libpetsc exports them. */
+PETSC_EXTERN PetscErrorCode PetscViewerHDF5Open(MPI_Comm, const char[], PetscFileMode, PetscViewer *);
+PETSC_EXTERN PetscErrorCode PetscViewerHDF5PushGroup(PetscViewer, const char[]);
+PETSC_EXTERN PetscErrorCode PetscViewerHDF5PopGroup(PetscViewer);
+PETSC_EXTERN PetscErrorCode PetscViewerHDF5ReadAttribute(PetscViewer, const char[], const char[], PetscDataType, const void *, void *);
+PETSC_EXTERN PetscErrorCode PetscViewerHDF5WriteAttribute(PetscViewer, const char[], const char[], PetscDataType, const void *);
+PETSC_EXTERN PetscErrorCode PetscViewerHDF5HasAttribute(PetscViewer, const char[], const char[], PetscBool *);
+#endif
+
+#define ERM_CHECKPOINT_FORMAT  "ermorph checkpoint"
+#define ERM_CHECKPOINT_VERSION 1
+/* HDF5 keeps attributes in the object header, limited to 64 KiB in the default file format. */
+#define ERM_CHECKPOINT_PARAMS_MAX 60000
+
+static const char *const ErmAxisName[3] = {"x", "y", "z"};
+
+/* ------------------------------------------------------------------ writing */
+
+/* mkdir -p of the folder holding path, as ErmAtomicFileOpen does for the other outputs. */
+static void ErmMakeParentFolders(const char path[])
+{
+  char buf[PETSC_MAX_PATH_LEN];
+
+  if (strlen(path) >= sizeof(buf)) return;
+  strcpy(buf, path);
+  for (char *p = buf + 1; *p; p++) {
+    if (*p != '/') continue;
+    *p = 0;
+    if (mkdir(buf, 0777) && errno != EEXIST) return;
+    *p = '/';
+  }
+}
+
+/* An integer array as an IS dataset; each rank contributes n entries, in rank order. */
+static PetscErrorCode ErmH5WriteInts(PetscViewer viewer, MPI_Comm comm, const char name[], PetscInt n, PetscInt bs, const PetscInt vals[])
+{
+  IS is;
+
+  PetscFunctionBeginUser;
+  PetscCall(ISCreateGeneral(comm, n, vals, PETSC_COPY_VALUES, &is));
+  PetscCall(ISSetBlockSize(is, bs));
+  PetscCall(PetscObjectSetName((PetscObject)is, name));
+  PetscCall(ISView(is, viewer));
+  PetscCall(ISDestroy(&is));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmH5WriteOffsets(PetscViewer viewer, MPI_Comm comm, const char name[], PetscInt n, PetscInt bs, const ErmOffset off[])
+{
+  PetscInt *tmp;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc1(n, &tmp));
+  for (PetscInt i = 0; i < n; i++) tmp[i] = off[i];
+  PetscCall(ErmH5WriteInts(viewer, comm, name, n, bs, tmp));
+  PetscCall(PetscFree(tmp));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, const char params[])
+{
+  PetscInt  version = ERM_CHECKPOINT_VERSION, has_tv = m->has_target_volume ? 1 : 0;
+  PetscReal tv = m->target_volume;
+  size_t    plen;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
+  if (m->nv_global) {
+    PetscInt *fixed;
+    /* SetUp names X "coordinates"; the loader looks for that name */
+    PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
+    PetscCall(VecView(m->X, viewer));
+    PetscCall(PetscMalloc1(m->nv_owned, &fixed));
+    for (PetscInt v = 0; v < m->nv_owned; v++) fixed[v] = (m->vflags[v] & ERM_VERTEX_FIXED) ? 1 : 0;
+    PetscCall(ErmH5WriteInts(viewer, m->comm, "vertex_fixed", m->nv_owned, 1, fixed));
+    PetscCall(PetscFree(fixed));
+  }
+  if (m->nf_global) {
+    PetscInt *gfv;
+    /* local -> global vertex numbers, so the file does not depend on the partition */
+    PetscCall(PetscMalloc1(3 * m->nf, &gfv));
+    PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf, m->fv, gfv));
+    PetscCall(ErmH5WriteInts(viewer, m->comm, "faces", 3 * m->nf, 3, gfv));
+    PetscCall(PetscFree(gfv));
+    PetscCall(ErmH5WriteOffsets(viewer, m->comm, "face_offsets", 9 * m->nf, 9, m->foff));
+  }
+  if (m->ns_global) {
+    PetscInt *gsv;
+    PetscCall(PetscMalloc1(2 * m->ns, &gsv));
+    PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 2 * m->ns, m->sv, gsv));
+    PetscCall(ErmH5WriteInts(viewer, m->comm, "segments", 2 * m->ns, 2, gsv));
+    PetscCall(PetscFree(gsv));
+    PetscCall(ErmH5WriteOffsets(viewer, m->comm, "segment_offsets", 6 * m->ns, 6, m->soff));
+  }
+  PetscCall(PetscViewerHDF5PopGroup(viewer));
+
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "vertices", PETSC_INT, &m->nv_global));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "faces", PETSC_INT, &m->nf_global));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "segments", PETSC_INT, &m->ns_global));
+  for (int d = 0; d < 3; d++) {
+    char     name[32];
+    PetscInt p = m->periodic[d] ? 1 : 0;
+    PetscCall(PetscSNPrintf(name, sizeof(name), "cell_length_%s", ErmAxisName[d]));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", name, PETSC_REAL, &m->L[d]));
+    PetscCall(PetscSNPrintf(name, sizeof(name), "periodic_%s", ErmAxisName[d]));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", name, PETSC_INT, &p));
+  }
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "has_target_volume", PETSC_INT, &has_tv));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "target_volume", PETSC_REAL, &tv));
+
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/", "ermorph_format", PETSC_STRING, ERM_CHECKPOINT_FORMAT));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/", "ermorph_format_version", PETSC_INT, &version));
+#if defined(ERM_VERSION)
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/", "ermorph_version", PETSC_STRING, ERM_VERSION));
+#endif
+  /* the parameter string goes last: it is the one write that can be refused for its size */
+  PetscCall(PetscStrlen(params, &plen));
+  PetscCheck(plen <= ERM_CHECKPOINT_PARAMS_MAX, m->comm, PETSC_ERR_ARG_SIZ, "The parameter string to store in the checkpoint has %zu characters; at most %d fit in an HDF5 attribute", plen, ERM_CHECKPOINT_PARAMS_MAX);
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/", "params", PETSC_STRING, params));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Open, write and close; the viewer is closed on failure too, so the caller can remove the file. */
+static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const char params[])
+{
+  PetscViewer    viewer;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5Open(m->comm, tmp, FILE_MODE_WRITE, &viewer));
+  ierr = ErmMeshWriteHDF5Contents(m, viewer, params);
+  PetscCall(PetscViewerDestroy(&viewer));
+  PetscCall(ierr);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[])
+{
+  PetscMPIInt    rank;
+  int            pid = (int)getpid(), ok = 1, failed, anyfailed;
+  char           tmp[PETSC_MAX_PATH_LEN + 32];
+  char          *pbuf;
+  PetscInt       plen = 0;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp before saving a checkpoint");
+  PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
+  /* every rank writes into the same temporary file: use rank 0's name */
+  PetscCallMPI(MPI_Bcast(&pid, 1, MPI_INT, 0, m->comm));
+  PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp.%d", path, pid));
+  /* HDF5 attributes must be written identically by all ranks: rank 0's parameters win */
+  if (rank == 0 && params) {
+    size_t len;
+    PetscCall(PetscStrlen(params, &len));
+    plen = (PetscInt)len;
+  }
+  PetscCallMPI(MPI_Bcast(&plen, 1, MPIU_INT, 0, m->comm));
+  PetscCall(PetscCalloc1(plen + 1, &pbuf));
+  if (rank == 0 && plen) PetscCall(PetscArraycpy(pbuf, params, plen));
+  PetscCallMPI(MPI_Bcast(pbuf, (PetscMPIInt)plen, MPI_CHAR, 0, m->comm));
+
+  /* Create the temporary file ourselves first: a clear message for a missing or read-only folder */
+  if (rank == 0) {
+    int fd;
+    ErmMakeParentFolders(path);
+    fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0666);
+    ok     = fd >= 0;
+    if (ok) ok = close(fd) == 0;
+  }
+  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, m->comm));
+  if (!ok) PetscCall(PetscFree(pbuf));
+  PetscCheck(ok, m->comm, PETSC_ERR_FILE_OPEN, "Cannot write checkpoint %s (temporary %s): check that its folder can be created and is writable", path, tmp);
+
+  ierr   = ErmMeshWriteHDF5File(m, tmp, pbuf);
+  failed = ierr != PETSC_SUCCESS;
+  PetscCall(PetscFree(pbuf));
+  PetscCall(MPIU_Allreduce(&failed, &anyfailed, 1, MPI_INT, MPI_MAX, m->comm));
+  if (rank == 0) {
+    ok = !anyfailed;
+    if (ok) {
+      /* flush to disk before the rename makes the file visible under its real name */
+      int fd = open(tmp, O_RDONLY);
+      ok     = fd >= 0 && fsync(fd) == 0;
+      if (fd >= 0) ok = (close(fd) == 0) && ok;
+    }
+    if (ok) ok = rename(tmp, path) == 0;
+    if (!ok) (void)unlink(tmp);
+  }
+  PetscCallMPI(MPI_Bcast(&ok, 1, MPI_INT, 0, m->comm));
+  PetscCall(ierr);
+  PetscCheck(!anyfailed, m->comm, PETSC_ERR_FILE_WRITE, "Writing checkpoint %s failed on another rank; no partial file was left", path);
+  PetscCheck(ok, m->comm, PETSC_ERR_FILE_WRITE, "Writing checkpoint %s failed (disk full?); no partial file was left", path);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ------------------------------------------------------------------ reading */
+
+/* Read an integer dataset written by ErmH5WriteInts into nlocal entries on this rank. */
+static PetscErrorCode ErmH5ReadInts(PetscViewer viewer, MPI_Comm comm, const char name[], PetscInt nlocal, PetscInt nglobal, PetscInt bs, PetscInt **vals)
+{
+  IS              is;
+  PetscLayout     map;
+  const PetscInt *idx;
+  PetscInt        n;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLayoutCreate(comm, &map));
+  PetscCall(PetscLayoutSetLocalSize(map, nlocal));
+  PetscCall(PetscLayoutSetSize(map, nglobal));
+  PetscCall(PetscLayoutSetBlockSize(map, bs));
+  PetscCall(ISCreate(comm, &is));
+  PetscCall(PetscObjectSetName((PetscObject)is, name));
+  PetscCall(ISSetLayout(is, map));
+  PetscCall(PetscLayoutDestroy(&map));
+  PetscCall(ISLoad(is, viewer));
+  PetscCall(ISGetLocalSize(is, &n));
+  PetscCheck(n == nlocal, PETSC_COMM_SELF, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint dataset %s has %" PetscInt_FMT " entries here, expected %" PetscInt_FMT, name, n, nlocal);
+  PetscCall(PetscMalloc1(nlocal, vals));
+  PetscCall(ISGetIndices(is, &idx));
+  if (nlocal) PetscCall(PetscArraycpy(*vals, idx, nlocal));
+  PetscCall(ISRestoreIndices(is, &idx));
+  PetscCall(ISDestroy(&is));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmH5ReadOffsets(PetscViewer viewer, MPI_Comm comm, const char path[], const char name[], PetscInt nlocal, PetscInt nglobal, PetscInt bs, ErmOffset **off)
+{
+  PetscInt *tmp;
+  PetscBool bad = PETSC_FALSE, anybad;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmH5ReadInts(viewer, comm, name, nlocal, nglobal, bs, &tmp));
+  PetscCall(PetscMalloc1(nlocal, off));
+  for (PetscInt i = 0; i < nlocal; i++) {
+    if (tmp[i] < INT8_MIN || tmp[i] > INT8_MAX) bad = PETSC_TRUE;
+    (*off)[i] = (ErmOffset)tmp[i];
+  }
+  PetscCall(PetscFree(tmp));
+  PetscCall(MPIU_Allreduce(&bad, &anybad, 1, MPIU_BOOL, MPI_LOR, comm));
+  PetscCheck(!anybad, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: %s holds a lattice offset outside -128..127", path, name);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmH5ReadInt(PetscViewer viewer, const char path[], const char parent[], const char name[], PetscInt *value)
+{
+  PetscBool has;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5HasAttribute(viewer, parent, name, &has));
+  PetscCheck(has, PetscObjectComm((PetscObject)viewer), PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is incomplete: attribute %s of %s is missing", path, name, parent);
+  PetscCall(PetscViewerHDF5ReadAttribute(viewer, parent, name, PETSC_INT, NULL, value));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmH5ReadReal(PetscViewer viewer, const char path[], const char parent[], const char name[], PetscReal *value)
+{
+  PetscBool has;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5HasAttribute(viewer, parent, name, &has));
+  PetscCheck(has, PetscObjectComm((PetscObject)viewer), PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is incomplete: attribute %s of %s is missing", path, name, parent);
+  PetscCall(PetscViewerHDF5ReadAttribute(viewer, parent, name, PETSC_REAL, NULL, value));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer, const char path[], ErmMesh *mesh, char **params)
+{
+  PetscMPIInt rank;
+  PetscBool   has, periodic[3], *fixed = NULL;
+  PetscInt    version, nv, nf, ns, nvl, nfl, nsl, has_tv;
+  PetscInt   *fv = NULL, *sv = NULL, *ifixed = NULL;
+  ErmOffset  *foff = NULL, *soff = NULL;
+  PetscReal   L[3], tv, *xyz = NULL;
+  char       *format = NULL;
+  ErmMesh     m;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCall(PetscViewerHDF5HasAttribute(viewer, "/", "ermorph_format", &has));
+  PetscCheck(has, comm, PETSC_ERR_FILE_UNEXPECTED, "%s is an HDF5 file but not an ermorph checkpoint (it has no ermorph_format attribute)", path);
+  PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/", "ermorph_format", PETSC_STRING, NULL, &format));
+  PetscCall(PetscStrcmp(format, ERM_CHECKPOINT_FORMAT, &has));
+  PetscCall(PetscFree(format));
+  PetscCheck(has, comm, PETSC_ERR_FILE_UNEXPECTED, "%s is an HDF5 file but not an ermorph checkpoint (its ermorph_format attribute is not \"%s\")", path, ERM_CHECKPOINT_FORMAT);
+  PetscCall(ErmH5ReadInt(viewer, path, "/", "ermorph_format_version", &version));
+  PetscCheck(version == ERM_CHECKPOINT_VERSION, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s has format version %" PetscInt_FMT "; this ermorph reads version %d only%s", path, version, ERM_CHECKPOINT_VERSION, version > ERM_CHECKPOINT_VERSION ? " (it was written by a newer ermorph)" : "");
+
+  PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "vertices", &nv));
+  PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "faces", &nf));
+  PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "segments", &ns));
+  PetscCheck(nv >= 0 && nf >= 0 && ns >= 0, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: negative element counts", path);
+  for (int d = 0; d < 3; d++) {
+    char     name[32];
+    PetscInt p;
+    PetscCall(PetscSNPrintf(name, sizeof(name), "cell_length_%s", ErmAxisName[d]));
+    PetscCall(ErmH5ReadReal(viewer, path, "/mesh", name, &L[d]));
+    PetscCall(PetscSNPrintf(name, sizeof(name), "periodic_%s", ErmAxisName[d]));
+    PetscCall(ErmH5ReadInt(viewer, path, "/mesh", name, &p));
+    periodic[d] = p ? PETSC_TRUE : PETSC_FALSE;
+  }
+  PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "has_target_volume", &has_tv));
+  PetscCall(ErmH5ReadReal(viewer, path, "/mesh", "target_volume", &tv));
+
+  /* Rank 0 owns everything in the current layout; the partitioner redistributes later. */
+  nvl = rank ? 0 : nv;
+  nfl = rank ? 0 : nf;
+  nsl = rank ? 0 : ns;
+  PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
+  if (nv) {
+    Vec                X;
+    const PetscScalar *x;
+    PetscCall(VecCreate(comm, &X));
+    PetscCall(VecSetSizes(X, 3 * nvl, 3 * nv));
+    PetscCall(VecSetBlockSize(X, 3));
+    PetscCall(VecSetType(X, VECSTANDARD));
+    PetscCall(PetscObjectSetName((PetscObject)X, "coordinates"));
+    PetscCall(VecLoad(X, viewer));
+    PetscCall(PetscMalloc1(3 * nvl, &xyz));
+    PetscCall(VecGetArrayRead(X, &x));
+    for (PetscInt i = 0; i < 3 * nvl; i++) xyz[i] = PetscRealPart(x[i]);
+    PetscCall(VecRestoreArrayRead(X, &x));
+    PetscCall(VecDestroy(&X));
+    PetscCall(ErmH5ReadInts(viewer, comm, "vertex_fixed", nvl, nv, 1, &ifixed));
+    PetscCall(PetscMalloc1(nvl, &fixed));
+    for (PetscInt v = 0; v < nvl; v++) fixed[v] = ifixed[v] ? PETSC_TRUE : PETSC_FALSE;
+    PetscCall(PetscFree(ifixed));
+  }
+  if (nf) {
+    PetscCall(ErmH5ReadInts(viewer, comm, "faces", 3 * nfl, 3 * nf, 3, &fv));
+    PetscCall(ErmH5ReadOffsets(viewer, comm, path, "face_offsets", 9 * nfl, 9 * nf, 9, &foff));
+  }
+  if (ns) {
+    PetscCall(ErmH5ReadInts(viewer, comm, "segments", 2 * nsl, 2 * ns, 2, &sv));
+    PetscCall(ErmH5ReadOffsets(viewer, comm, path, "segment_offsets", 6 * nsl, 6 * ns, 6, &soff));
+  }
+  PetscCall(PetscViewerHDF5PopGroup(viewer));
+
+  PetscCall(ErmMeshCreate(comm, &m));
+  PetscCall(ErmMeshSetCell(m, L, periodic));
+  PetscCall(ErmMeshSetVertices(m, nvl, xyz, fixed));
+  PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
+  PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
+  PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
+  PetscCall(PetscFree(xyz));
+  PetscCall(PetscFree(fixed));
+  PetscCall(PetscFree(fv));
+  PetscCall(PetscFree(foff));
+  PetscCall(PetscFree(sv));
+  PetscCall(PetscFree(soff));
+  PetscCall(ErmMeshSetUp(m));
+
+  if (params) {
+    PetscCall(PetscViewerHDF5HasAttribute(viewer, "/", "params", &has));
+    if (has) PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/", "params", PETSC_STRING, NULL, params));
+    else PetscCall(PetscStrallocpy("", params));
+  }
+  *mesh = m;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* HDF5 files start with this signature at byte 0, 512, 1024, ... (after an optional user block). */
+static PetscBool ErmFileIsHDF5(const char path[])
+{
+  static const unsigned char sig[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+  unsigned char              buf[8];
+  PetscBool                  found = PETSC_FALSE;
+  FILE                      *fp    = fopen(path, "rb");
+
+  if (!fp) return PETSC_FALSE;
+  for (long off = 0; off <= (1L << 20) && !found; off = off ? 2 * off : 512) {
+    if (fseek(fp, off, SEEK_SET) || fread(buf, 1, 8, fp) != 8) break;
+    found = memcmp(buf, sig, 8) == 0 ? PETSC_TRUE : PETSC_FALSE;
+  }
+  fclose(fp);
+  return found;
+}
+
+PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, char **params)
+{
+  PetscMPIInt    rank;
+  int            st[2] = {1, 1}; /* exists, is HDF5 */
+  PetscViewer    viewer;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  *mesh = NULL;
+  if (params) *params = NULL;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (rank == 0) {
+    st[0] = access(path, R_OK) == 0;
+    st[1] = st[0] && ErmFileIsHDF5(path);
+  }
+  PetscCallMPI(MPI_Bcast(st, 2, MPI_INT, 0, comm));
+  PetscCheck(st[0], comm, PETSC_ERR_FILE_OPEN, "Cannot open checkpoint %s: no such file, or it is not readable", path);
+  PetscCheck(st[1], comm, PETSC_ERR_FILE_UNEXPECTED, "%s is not an HDF5 file, so it is not an ermorph checkpoint", path);
+  PetscCall(PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer));
+  ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
+  PetscCall(PetscViewerDestroy(&viewer));
+  PetscCall(ierr);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
