@@ -1,0 +1,73 @@
+/* flat: a periodic sheet z = 0 in a cubic cell of side L, periodic in x, y AND z (so the sheet
+   meets its own image at distance L along its normal). Level N: a 2^N x 2^N grid of squares of
+   side h = L/2^N, each cut by the same diagonal (a structured right-isosceles mesh), 4^N vertices,
+   2 4^N faces, chi = 0, no free edges. Faces across x = L or y = L use lattice offsets. */
+#include <ermorph/private/meshimpl.h>
+
+PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
+PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
+PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Flat(MPI_Comm, ErmSurfaceParams *);
+PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+
+PetscErrorCode ErmSurfaceResolve_Flat(MPI_Comm comm, ErmSurfaceParams *p)
+{
+  PetscFunctionBeginUser;
+  if (p->length < 0) p->length = 1;
+  p->radius = p->minor_radius = p->pitch = -1;
+  p->fix_outer                           = PETSC_FALSE;
+  PetscCall(ErmSurfaceCheckFaceCount(comm, "flat", p->refine, 2));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm comm, const ErmSurfaceParams *given, ErmMesh *mesh)
+{
+  ErmSurfaceParams p = *given;
+  PetscReal        L[3];
+  const PetscBool  per[3] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
+  PetscReal       *x  = NULL;
+  PetscInt        *fv = NULL, nv = 0, nf = 0, n;
+  ErmOffset       *fo = NULL;
+  PetscMPIInt      rank;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmSurfaceResolve_Flat(comm, &p));
+  n    = (PetscInt)1 << p.refine;
+  L[0] = L[1] = L[2] = p.length;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (rank == 0) {
+    const PetscReal h = p.length / n;
+    nv = n * n;
+    nf = 2 * n * n;
+    PetscCall(PetscMalloc1(3 * nv, &x));
+    PetscCall(PetscMalloc1(3 * nf, &fv));
+    PetscCall(PetscCalloc1(9 * nf, &fo));
+    for (PetscInt j = 0; j < n; j++)
+      for (PetscInt i = 0; i < n; i++) {
+        x[3 * (j * n + i)]     = i * h;
+        x[3 * (j * n + i) + 1] = j * h;
+        x[3 * (j * n + i) + 2] = 0;
+      }
+    for (PetscInt j = 0, f = 0; j < n; j++)
+      for (PetscInt i = 0; i < n; i++) {
+        /* square corners a (i,j), b (i+1,j), c (i+1,j+1), d (i,j+1); diagonal a-c; both
+           triangles counter-clockwise seen from +z */
+        const PetscInt GI[4] = {i, i + 1, i + 1, i}, GJ[4] = {j, j, j + 1, j + 1};
+        const int      tri[2][3] = {
+          {0, 1, 2},
+          {0, 2, 3}
+        };
+        for (int t = 0; t < 2; t++, f++)
+          for (int k = 0; k < 3; k++) {
+            const int c = tri[t][k];
+            fv[3 * f + k]         = (GJ[c] % n) * n + GI[c] % n;
+            fo[9 * f + 3 * k]     = (ErmOffset)(GI[c] / n);
+            fo[9 * f + 3 * k + 1] = (ErmOffset)(GJ[c] / n);
+          }
+      }
+  }
+  PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
+  PetscCall(PetscFree(x));
+  PetscCall(PetscFree(fv));
+  PetscCall(PetscFree(fo));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
