@@ -377,7 +377,12 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscCall(PetscFree(foff));
   PetscCall(PetscFree(sv));
   PetscCall(PetscFree(soff));
-  PetscCall(ErmMeshSetUp(m));
+  {
+    /* a file that passes the format checks can still hold an invalid mesh: say so, do not leak */
+    PetscErrorCode ierr = ErmMeshSetUp(m);
+    if (ierr) PetscCall(ErmMeshDestroy(&m));
+    PetscCall(ierr);
+  }
 
   if (params) {
     PetscCall(PetscViewerHDF5HasAttribute(viewer, "/", "params", &has));
