@@ -9,6 +9,9 @@ int main(int argc, char **argv)
   ErmScene scene;
 
   PetscCall(PetscInitialize(&argc, &argv, NULL, help));
+  /* PETSc option names are case-insensitive: "-Gamma" would silently set -gamma. */
+  for (int i = 1; i < argc; i++)
+    PetscCheck(strcmp(argv[i], "-Gamma"), PETSC_COMM_WORLD, PETSC_ERR_ARG_WRONG, "-Gamma cannot be told apart from -gamma (PETSc options ignore case): give the tubule line tension as -tubule_gamma");
   PetscCall(ErmSceneCreate(PETSC_COMM_WORLD, &scene));
   PetscCall(ErmSceneSetFromOptions(scene));
   PetscCall(ErmSceneRun(scene));

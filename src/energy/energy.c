@@ -13,9 +13,6 @@ struct _p_ErmEnergy {
   ErmTerm       terms[ERM_NTERMS]; /* NULL where not built */
   PetscInt      only;              /* -1: all; otherwise the index of the one term evaluated */
   PetscReal     total;
-  PetscInt      nrows_prealloc;
-  MatFDColoring fdcoloring;
-  Mat           fdpattern;
 };
 
 PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
@@ -64,8 +61,6 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
     if (t->ops.destroy) PetscCall(t->ops.destroy(t));
     PetscCall(PetscFree(t));
   }
-  PetscCall(MatFDColoringDestroy(&e->fdcoloring));
-  PetscCall(MatDestroy(&e->fdpattern));
   PetscCall(PetscFree(e));
   *energy = NULL;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -90,7 +85,7 @@ static PetscErrorCode ErmParamsCheck(ErmEnergy e)
   PetscCall(ErmCheckFinite(comm, "-kappa_G", p->kappa_G));
   PetscCall(ErmCheckFinite(comm, "-mu", p->mu));
   PetscCall(ErmCheckFinite(comm, "-gamma", p->gamma));
-  PetscCall(ErmCheckFinite(comm, "-Gamma", p->Gamma));
+  PetscCall(ErmCheckFinite(comm, "-tubule_gamma", p->Gamma));
   PetscCall(ErmCheckFinite(comm, "-pressure", p->pressure));
   PetscCall(ErmCheckFinite(comm, "-B", p->B));
   PetscCall(ErmCheckFinite(comm, "-Delta", p->Delta));
@@ -103,7 +98,7 @@ static PetscErrorCode ErmParamsCheck(ErmEnergy e)
   PetscCall(ErmMeshGetSizes(e->mesh, NULL, NULL, &nbe, &ns));
   if (p->mu < 0) PetscCall(PetscPrintf(comm, "ermorph: warning: -mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)\n", (double)p->mu));
   if (p->gamma < 0 && nbe) PetscCall(PetscPrintf(comm, "ermorph: warning: -gamma %g < 0: free edges can grow without bound\n", (double)p->gamma));
-  if (p->Gamma < 0 && ns) PetscCall(PetscPrintf(comm, "ermorph: warning: -Gamma %g < 0: tubules can grow without bound\n", (double)p->Gamma));
+  if (p->Gamma < 0 && ns) PetscCall(PetscPrintf(comm, "ermorph: warning: -tubule_gamma %g < 0: tubules can grow without bound\n", (double)p->Gamma));
   if (p->kappa_G > 0 && nbe) PetscCall(PetscPrintf(comm, "ermorph: warning: -kappa_G %g > 0 with free edges: the energy may be unbounded below\n", (double)p->kappa_G));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -129,7 +124,8 @@ PetscErrorCode ErmEnergySetFromOptions(ErmEnergy e)
   PetscCall(PetscOptionsReal("-mu", "Surface tension: mu * area", "ErmEnergy", p->mu, &p->mu, NULL));
   PetscCall(PetscOptionsReal("-gamma", "Line tension of free edges: gamma * edge length", "ErmEnergy", p->gamma, &p->gamma, NULL));
   p->Gamma = 2 * p->gamma;
-  PetscCall(PetscOptionsReal("-Gamma", "Line tension of tubules: Gamma * tubule length (default: 2 gamma)", "ErmEnergy", p->Gamma, &p->Gamma, NULL));
+  /* MODEL.md's Gamma: PETSc option names are case-insensitive, so "-Gamma" would be "-gamma" */
+  PetscCall(PetscOptionsReal("-tubule_gamma", "Line tension of tubules, Gamma: Gamma * tubule length (default: 2 gamma)", "ErmEnergy", p->Gamma, &p->Gamma, NULL));
   PetscCall(PetscOptionsReal("-pressure", "Pressure: -p * enclosed volume", "ErmEnergy", p->pressure, &p->pressure, NULL));
   PetscCall(PetscOptionsReal("-B", "Self-avoidance strength: 4 B Int [(Delta/delta)^12 - (Delta/delta)^6] dA", "ErmEnergy", p->B, &p->B, NULL));
   PetscCall(PetscOptionsReal("-Delta", "Self-avoidance length; the preferred spacing is 2^(1/6) Delta", "ErmEnergy", p->Delta, &p->Delta, NULL));
@@ -410,6 +406,12 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(m, X));
   PetscCall(MatZeroEntries(H));
+  {
+    /* every diagonal block exists, even for vertices no active term touches (factorisations and
+       colourings need the diagonal) */
+    const PetscReal zero[9] = {0};
+    for (PetscInt v = 0; v < m->nv_owned; v++) PetscCall(MatSetValuesBlockedLocal(H, 1, &v, 1, &v, zero, ADD_VALUES));
+  }
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt i = 0; i < ERM_NTERMS; i++) {
     ErmTerm t = e->terms[i];
@@ -438,28 +440,29 @@ static PetscErrorCode ErmEnergyFDGradient(void *unused, Vec X, Vec G, void *ctx)
 
 PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy e, Vec X, Mat H)
 {
-  Vec Xc;
+  Vec           Xc;
+  MatColoring   mc;
+  ISColoring    iscoloring;
+  MatFDColoring fd;
 
   PetscFunctionBeginUser;
-  if (!e->fdcoloring) {
-    MatColoring   mc;
-    ISColoring    iscoloring;
-    PetscCall(ErmEnergyComputeHessian(e, X, H)); /* the pattern to colour */
-    PetscCall(MatColoringCreate(H, &mc));
-    PetscCall(MatColoringSetDistance(mc, 2));
-    PetscCall(MatColoringSetType(mc, MATCOLORINGSL));
-    PetscCall(MatColoringApply(mc, &iscoloring));
-    PetscCall(MatColoringDestroy(&mc));
-    PetscCall(MatFDColoringCreate(H, iscoloring, &e->fdcoloring));
-    PetscCall(MatFDColoringSetFunction(e->fdcoloring, (PetscErrorCode(*)(void))(void (*)(void))ErmEnergyFDGradient, e));
-    PetscCall(MatFDColoringSetFromOptions(e->fdcoloring));
-    PetscCall(MatFDColoringSetUp(H, iscoloring, e->fdcoloring));
-    PetscCall(ISColoringDestroy(&iscoloring));
-  }
+  /* A checking tool, not a hot path: colour H's current pattern on every call. */
+  PetscCall(ErmEnergyComputeHessian(e, X, H));
+  PetscCall(MatColoringCreate(H, &mc));
+  PetscCall(MatColoringSetDistance(mc, 2));
+  PetscCall(MatColoringSetType(mc, MATCOLORINGSL));
+  PetscCall(MatColoringApply(mc, &iscoloring));
+  PetscCall(MatColoringDestroy(&mc));
+  PetscCall(MatFDColoringCreate(H, iscoloring, &fd));
+  PetscCall(MatFDColoringSetFunction(fd, (PetscErrorCode(*)(void))(void (*)(void))ErmEnergyFDGradient, e));
+  PetscCall(MatFDColoringSetFromOptions(fd));
+  PetscCall(MatFDColoringSetUp(H, iscoloring, fd));
+  PetscCall(ISColoringDestroy(&iscoloring));
   PetscCall(VecDuplicate(X, &Xc));
   PetscCall(VecCopy(X, Xc)); /* the gradient calls move the mesh coordinates */
-  PetscCall(MatFDColoringApply(H, e->fdcoloring, Xc, e));
+  PetscCall(MatFDColoringApply(H, fd, Xc, e));
   PetscCall(ErmMeshSetCoordinates(e->mesh, Xc));
+  PetscCall(MatFDColoringDestroy(&fd));
   PetscCall(VecDestroy(&Xc));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

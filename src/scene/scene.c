@@ -11,7 +11,9 @@ PetscErrorCode ErmSceneCreate(MPI_Comm comm, ErmScene *scene)
   s->comm = comm;
   PetscCall(PetscTime(&s->t_start));
   PetscCall(PetscLogStageRegister("ErmSetup", &s->stage_setup));
+  PetscCall(PetscLogStageRegister("ErmEvaluate", &s->stage_eval));
   PetscCall(PetscLogStageRegister("ErmOutput", &s->stage_output));
+  s->eval_repeat = 1;
   *scene = s;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -20,6 +22,7 @@ PetscErrorCode ErmSceneDestroy(ErmScene *scene)
 {
   PetscFunctionBeginUser;
   if (!scene || !*scene) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyDestroy(&(*scene)->energy));
   PetscCall(ErmMeshDestroy(&(*scene)->mesh));
   PetscCall(PetscFree(*scene));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -82,7 +85,12 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(PetscOptionsString("-vtu", "Write the final mesh with point fields to this VTU file (ParaView)", "ErmMeshSaveVTU", s->vtu, s->vtu, sizeof(s->vtu), NULL));
   PetscCall(PetscOptionsString("-checkpoint", "Write an HDF5 checkpoint to this file", "ErmMeshSaveHDF5", s->checkpoint, s->checkpoint, sizeof(s->checkpoint), NULL));
   PetscCall(PetscOptionsString("-mesh_out", "Write the final mesh in the format its extension names (.fe, .off, .vtu, .h5)", "ErmMeshSave", s->mesh_out, s->mesh_out, sizeof(s->mesh_out), NULL));
+  PetscCall(PetscOptionsBool("-eval_only", "Evaluate energy and gradient on the mesh as loaded; no relaxation", "ErmSceneRun", s->eval_only, &s->eval_only, NULL));
+  PetscCall(PetscOptionsBool("-eval_hessian", "With -eval_only: assemble the Hessian as well", "ErmSceneRun", s->eval_hessian, &s->eval_hessian, NULL));
+  PetscCall(PetscOptionsInt("-eval_repeat", "With -eval_only: repeat the evaluation N times; timings are medians", "ErmSceneRun", s->eval_repeat, &s->eval_repeat, NULL));
+  PetscCall(PetscOptionsBool("-hessian_fd", "Assemble the Hessian by colored finite differences of the gradient (MatFDColoring), for checking", "ErmEnergyComputeHessianFD", s->hessian_fd, &s->hessian_fd, NULL));
   PetscOptionsEnd();
+  PetscCheck(s->eval_repeat >= 1, s->comm, PETSC_ERR_ARG_OUTOFRANGE, "-eval_repeat %" PetscInt_FMT " must be >= 1", s->eval_repeat);
   {
     /* -surface is read by the surface registry; note here whether it was given */
     PetscBool set;
@@ -91,6 +99,8 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   }
   PetscCall(ErmSceneLoadMesh(s));
   PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));
+  PetscCall(ErmEnergyCreate(s->mesh, &s->energy));
+  PetscCall(ErmEnergySetFromOptions(s->energy));
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -144,10 +154,62 @@ static PetscErrorCode ErmSceneWriteOutputs(ErmScene s)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static int ErmCompareReal(const void *a, const void *b)
+{
+  PetscReal x = *(const PetscReal *)a, y = *(const PetscReal *)b;
+  return (x > y) - (x < y);
+}
+
+/* Energy, gradient (and Hessian) on the current mesh, timed: medians over -eval_repeat runs. */
+static PetscErrorCode ErmSceneEvaluate(ErmScene s)
+{
+  Vec        X, G;
+  Mat        H = NULL;
+  PetscReal  E, *teg, *th;
+  char       bad[256];
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(s->stage_eval));
+  PetscCall(ErmMeshGetCoordinates(s->mesh, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(PetscMalloc2(s->eval_repeat, &teg, s->eval_repeat, &th));
+  if (s->eval_hessian) PetscCall(ErmEnergyCreateHessianMatrix(s->energy, &H));
+  for (PetscInt r = 0; r < s->eval_repeat; r++) {
+    PetscLogDouble t0, t1, t2;
+    PetscCall(PetscTime(&t0));
+    PetscCall(ErmEnergyComputeObjectiveGradient(s->energy, X, &E, G));
+    PetscCall(PetscTime(&t1));
+    if (H) {
+      if (s->hessian_fd) PetscCall(ErmEnergyComputeHessianFD(s->energy, X, H));
+      else PetscCall(ErmEnergyComputeHessian(s->energy, X, H));
+    }
+    PetscCall(PetscTime(&t2));
+    teg[r] = t1 - t0;
+    th[r]  = t2 - t1;
+  }
+  PetscCall(ErmEnergyGetBadGeometry(s->energy, bad, sizeof(bad)));
+  PetscCheck(!bad[0], s->comm, PETSC_ERR_NOT_CONVERGED, "The energy is not finite on this mesh: %s", bad);
+  PetscCall(VecNorm(G, NORM_2, &s->gnorm));
+  qsort(teg, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
+  qsort(th, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
+  s->t_energy_gradient = teg[s->eval_repeat / 2];
+  s->t_hessian         = H ? th[s->eval_repeat / 2] : 0;
+  PetscCall(PetscPrintf(s->comm, "ermorph: energy %.12g, |gradient| %.6g; energy+gradient %.3g s%s", (double)E, (double)s->gnorm, (double)s->t_energy_gradient, H ? ", Hessian " : "\n"));
+  if (H) PetscCall(PetscPrintf(s->comm, "%.3g s (median of %" PetscInt_FMT ")\n", (double)s->t_hessian, s->eval_repeat));
+  PetscCall(MatViewFromOptions(H, NULL, "-hessian_view"));
+  PetscCall(PetscFree2(teg, th));
+  PetscCall(MatDestroy(&H));
+  PetscCall(VecDestroy(&G));
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmSceneRun(ErmScene s)
 {
   PetscFunctionBeginUser;
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
+  /* Relaxation arrives with the relaxation issue; until then every run evaluates the energy. */
+  PetscCall(ErmSceneEvaluate(s));
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -2,16 +2,14 @@
    Every key is always present; terms and stages that did not run report 0. */
 #include <ermorph/private/sceneimpl.h>
 #include <cjson/cJSON.h>
+#include <math.h>
 
 #ifndef ERM_VERSION
   #define ERM_VERSION "unknown"
 #endif
 
-static cJSON *ErmJSONNumber(double v)
-{
-  /* JSON has no NaN/Inf: a non-finite value must never reach the file silently */
-  return cJSON_CreateNumber(v);
-}
+/* JSON has no NaN/Inf, and a non-finite result must never be printed as a number: write null. */
+static cJSON *ErmJSONNumber(double v) { return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
 
 static PetscErrorCode ErmSummaryAddOptions(cJSON *root)
 {
@@ -70,8 +68,17 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   cJSON_AddItemToObject(root, "area", ErmJSONNumber(area));
   cJSON_AddItemToObject(root, "volume", ErmJSONNumber(volume));
   energy = cJSON_AddObjectToObject(root, "energy");
-  for (size_t i = 0; i < sizeof(terms) / sizeof(terms[0]); i++) cJSON_AddNumberToObject(energy, terms[i], 0.0);
-  cJSON_AddNumberToObject(root, "free_energy_density", 0.0);
+  for (size_t i = 0; i < sizeof(terms) / sizeof(terms[0]); i++) {
+    PetscReal E = 0;
+    if (s->energy) PetscCall(ErmEnergyGetTermEnergy(s->energy, terms[i], NULL, &E));
+    cJSON_AddItemToObject(energy, terms[i], ErmJSONNumber(E));
+  }
+  {
+    PetscReal E = 0, V = L[0] * L[1] * L[2];
+    if (s->energy) PetscCall(ErmEnergyGetTermEnergy(s->energy, "total", NULL, &E));
+    /* energy per cell volume; 0 when the cell has no volume (a free vesicle) */
+    cJSON_AddItemToObject(root, "free_energy_density", ErmJSONNumber(V > 0 ? E / V : 0.0));
+  }
   relax = cJSON_AddObjectToObject(root, "relax");
   cJSON_AddStringToObject(relax, "tao_type", "none");
   cJSON_AddNumberToObject(relax, "cycles", 0);
@@ -85,8 +92,9 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   cJSON_AddNumberToObject(stab, "negative_modes", 0);
   cJSON_AddBoolToObject(stab, "stable", 0);
   timing = cJSON_AddObjectToObject(root, "timing");
-  cJSON_AddNumberToObject(timing, "energy_gradient_s", 0.0);
-  cJSON_AddNumberToObject(timing, "hessian_s", 0.0);
+  cJSON_AddNumberToObject(timing, "energy_gradient_s", s->t_energy_gradient);
+  cJSON_AddNumberToObject(timing, "hessian_s", s->t_hessian);
+  cJSON_AddItemToObject(root, "gradient_norm", ErmJSONNumber(s->gnorm));
   cJSON_AddNumberToObject(root, "seconds", t - s->t_start);
 
   if (rank == 0) text = cJSON_Print(root);

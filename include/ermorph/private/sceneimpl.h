@@ -5,8 +5,15 @@
 #include <ermorph/private/meshimpl.h>
 
 struct _p_ErmScene {
-  MPI_Comm comm;
-  ErmMesh  mesh;
+  MPI_Comm  comm;
+  ErmMesh   mesh;
+  ErmEnergy energy;
+
+  /* evaluation mode: energy and gradient (and Hessian) on the mesh as loaded */
+  PetscBool eval_only, eval_hessian, hessian_fd;
+  PetscInt  eval_repeat;
+  PetscReal t_energy_gradient, t_hessian; /* medians over the repeats */
+  PetscReal gnorm;
 
   /* where the mesh comes from */
   char mesh_file[PETSC_MAX_PATH_LEN];
@@ -20,7 +27,7 @@ struct _p_ErmScene {
   char mesh_out[PETSC_MAX_PATH_LEN];
 
   PetscLogDouble t_start;
-  PetscLogStage  stage_setup, stage_output;
+  PetscLogStage  stage_setup, stage_eval, stage_output;
 };
 
 /* Summary JSON (DESIGN.md, "Outputs"); written by rank 0, atomically. */

@@ -115,10 +115,10 @@ static inline void erm_kern_Z(const double u[3], const double v[3], double al, d
 {
   for (int a = 0; a < 3; a++)
     for (int b = 0; b < 3; b++) {
-      const double I = a == b ? 1.0 : 0.0;
-      Z[a][b]         = 2 * (be * I - v[a] * v[b]);
-      Z[3 + a][3 + b] = 2 * (al * I - u[a] * u[b]);
-      Z[a][3 + b]     = 4 * u[a] * v[b] - 2 * v[a] * u[b] - 2 * ga * I;
+      const double id = a == b ? 1.0 : 0.0;
+      Z[a][b]         = 2 * (be * id - v[a] * v[b]);
+      Z[3 + a][3 + b] = 2 * (al * id - u[a] * u[b]);
+      Z[a][3 + b]     = 4 * u[a] * v[b] - 2 * v[a] * u[b] - 2 * ga * id;
       Z[3 + b][a]     = Z[a][3 + b];
     }
 }

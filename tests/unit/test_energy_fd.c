@@ -1,0 +1,276 @@
+/* Every energy term alone and their sum: gradient against central differences of the energy,
+   Hessian against central differences of the gradient and against MatFDColoring; invariance
+   under translation and lattice shifts. Meshes: a jittered bumpy periodic sheet with a hole
+   (free edges), a tubule loop wrapping in z with a junction on the hole, and a closed octahedron. */
+#include <ermorph/private/energyimpl.h>
+
+#define CHECK(cond, ...) \
+  do { \
+    if (!(cond)) { \
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
+      nfail++; \
+    } \
+  } while (0)
+
+static int nfail = 0;
+
+/* n x n periodic grid in a cell L x L x L, bumped and jittered, without the faces of the square
+   hole [h0,h1)^2 of grid cells; tubule loop of 4 vertices above the hole corner, closed in z. */
+static PetscErrorCode BuildSheet(ErmMesh *mesh, PetscBool hole, PetscBool tubules)
+{
+  const PetscInt n = 6, h0 = 2, h1 = 3, nt = tubules ? 4 : 0;
+  PetscReal      L = 1.0, h = L / n, xyz[3 * (36 + 4)], Lc[3] = {L, L, L};
+  PetscBool      per[3] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
+  PetscInt       fv[6 * 36], nf = 0, sv[2 * 5], ns = 0;
+  ErmOffset      foff[18 * 36] = {0}, soff[6 * 5] = {0};
+  PetscRandom    rnd;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscRandomCreate(PETSC_COMM_SELF, &rnd));
+  PetscCall(PetscRandomSetInterval(rnd, -1, 1));
+  PetscCall(PetscRandomSetSeed(rnd, 7));
+  PetscCall(PetscRandomSeed(rnd));
+  for (PetscInt j = 0; j < n; j++)
+    for (PetscInt i = 0; i < n; i++) {
+      PetscReal r1, r2, r3, *p = &xyz[3 * (j * n + i)];
+      PetscCall(PetscRandomGetValueReal(rnd, &r1));
+      PetscCall(PetscRandomGetValueReal(rnd, &r2));
+      PetscCall(PetscRandomGetValueReal(rnd, &r3));
+      p[0] = (i + 0.2 * r1) * h;
+      p[1] = (j + 0.2 * r2) * h;
+      p[2] = 0.5 + 0.08 * PetscSinReal(2 * PETSC_PI * p[0]) * PetscCosReal(2 * PETSC_PI * p[1]) + 0.02 * r3;
+    }
+  for (PetscInt j = 0; j < n; j++)
+    for (PetscInt i = 0; i < n; i++) {
+      PetscInt  a = j * n + i, b = j * n + (i + 1) % n, c = ((j + 1) % n) * n + (i + 1) % n, d = ((j + 1) % n) * n + i;
+      ErmOffset ob[3] = {(ErmOffset)(i + 1 == n), 0, 0}, oc[3] = {(ErmOffset)(i + 1 == n), (ErmOffset)(j + 1 == n), 0}, od[3] = {0, (ErmOffset)(j + 1 == n), 0};
+      if (hole && i >= h0 && i < h1 && j >= h0 && j < h1) continue;
+      /* (a, b, c) and (a, c, d), counter-clockwise seen from +z */
+      fv[3 * nf] = a, fv[3 * nf + 1] = b, fv[3 * nf + 2] = c;
+      for (int e = 0; e < 3; e++) foff[9 * nf + 3 + e] = ob[e], foff[9 * nf + 6 + e] = oc[e];
+      nf++;
+      fv[3 * nf] = a, fv[3 * nf + 1] = c, fv[3 * nf + 2] = d;
+      for (int e = 0; e < 3; e++) foff[9 * nf + 3 + e] = oc[e], foff[9 * nf + 6 + e] = od[e];
+      nf++;
+    }
+  for (PetscInt k = 0; k < nt; k++) {
+    PetscReal r1;
+    PetscCall(PetscRandomGetValueReal(rnd, &r1));
+    xyz[3 * (n * n + k)]     = (h0 + 0.5) * h + 0.01 * r1;
+    xyz[3 * (n * n + k) + 1] = (h0 + 0.5) * h - 0.01 * r1;
+    xyz[3 * (n * n + k) + 2] = 0.62 + 0.25 * k;
+    sv[2 * ns]               = n * n + k;
+    sv[2 * ns + 1]           = n * n + (k + 1) % nt;
+    if (k + 1 == nt) soff[6 * ns + 5] = 1; /* wraps in z */
+    ns++;
+  }
+  if (nt) { /* junction: from the hole corner vertex (h0, h0) to the loop */
+    sv[2 * ns]     = h0 * n + h0;
+    sv[2 * ns + 1] = n * n;
+    ns++;
+  }
+  PetscCall(ErmMeshCreate(PETSC_COMM_WORLD, mesh));
+  PetscCall(ErmMeshSetCell(*mesh, Lc, per));
+  PetscCall(ErmMeshSetVertices(*mesh, n * n + nt, xyz, NULL));
+  PetscCall(ErmMeshSetFaces(*mesh, nf, fv, foff));
+  PetscCall(ErmMeshSetSegments(*mesh, ns, sv, soff));
+  PetscCall(ErmMeshSetUp(*mesh));
+  PetscCall(PetscRandomDestroy(&rnd));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode BuildOctahedron(ErmMesh *mesh)
+{
+  PetscReal xyz[] = {1.1, 0.05, 0, -0.9, 0, 0.1, 0, 1.2, -0.05, 0, -1, 0, 0.1, 0, 0.95, 0, 0.1, -1.05}, L[3] = {0, 0, 0};
+  PetscInt  fv[]  = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  PetscBool per[3] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE};
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshCreate(PETSC_COMM_WORLD, mesh));
+  PetscCall(ErmMeshSetCell(*mesh, L, per));
+  PetscCall(ErmMeshSetVertices(*mesh, 6, xyz, NULL));
+  PetscCall(ErmMeshSetFaces(*mesh, 8, fv, NULL));
+  PetscCall(ErmMeshSetUp(*mesh));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Gradient and Hessian of the active terms against central differences. */
+static PetscErrorCode CheckTerm(ErmEnergy energy, ErmMesh mesh, const char *label)
+{
+  Vec       X0, X, G, Gp, Gm, Gfd, col;
+  Mat       H, Hfd;
+  PetscReal E, Ep, Em, gmax, gerr = 0, hnorm, herr, step = 1e-5, fdnorm;
+  PetscInt  n;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetCoordinates(mesh, &X));
+  PetscCall(VecDuplicate(X, &X0));
+  PetscCall(VecCopy(X, X0));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(VecDuplicate(X, &Gp));
+  PetscCall(VecDuplicate(X, &Gm));
+  PetscCall(VecDuplicate(X, &Gfd));
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E, G));
+  PetscCall(VecNorm(G, NORM_INFINITY, &gmax));
+  PetscCall(VecGetSize(X0, &n));
+  PetscCall(ErmEnergyCreateHessianMatrix(energy, &H));
+  PetscCall(ErmEnergyComputeHessian(energy, X0, H));
+  PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
+  PetscCall(VecDuplicate(X, &col));
+  for (PetscInt j = 0; j < n; j++) {
+    Vec         Xp;
+    PetscScalar gj;
+    PetscCall(VecDuplicate(X0, &Xp));
+    PetscCall(VecCopy(X0, Xp));
+    PetscCall(VecSetValue(Xp, j, step, ADD_VALUES));
+    PetscCall(VecAssemblyBegin(Xp));
+    PetscCall(VecAssemblyEnd(Xp));
+    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xp, &Ep, Gp));
+    PetscCall(VecSetValue(Xp, j, -2 * step, ADD_VALUES));
+    PetscCall(VecAssemblyBegin(Xp));
+    PetscCall(VecAssemblyEnd(Xp));
+    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xp, &Em, Gm));
+    PetscCall(VecDestroy(&Xp));
+    PetscCall(VecGetValues(G, 1, &j, &gj));
+    gerr = PetscMax(gerr, PetscAbsReal((Ep - Em) / (2 * step) - gj));
+    /* column j of the FD Hessian */
+    PetscCall(VecWAXPY(col, -1, Gm, Gp));
+    PetscCall(VecScale(col, 1 / (2 * step)));
+    {
+      const PetscScalar *c;
+      PetscCall(VecGetArrayRead(col, &c));
+      for (PetscInt i = 0; i < n; i++)
+        if (c[i] != 0) PetscCall(MatSetValue(Hfd, i, j, c[i], INSERT_VALUES));
+      PetscCall(VecRestoreArrayRead(col, &c));
+    }
+  }
+  PetscCall(MatAssemblyBegin(Hfd, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(Hfd, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatNorm(H, NORM_FROBENIUS, &hnorm));
+  PetscCall(MatAXPY(Hfd, -1, H, SUBSET_NONZERO_PATTERN));
+  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &herr));
+  gerr /= PetscMax(gmax, 1e-300);
+  herr /= PetscMax(hnorm, 1e-300);
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s E = %-14.8g |g|inf = %-10.4g grad rel err %.2e  Hessian rel err %.2e (|H|_F %.4g)\n", label, (double)E, (double)gmax, (double)gerr, (double)herr, (double)hnorm));
+  CHECK(gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)gerr);
+  CHECK(herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)herr);
+  CHECK(PetscIsNormalReal(E) || E == 0, "%s: energy not finite", label);
+  /* the colored FD Hessian (-hessian_fd path) agrees too */
+  PetscCall(MatDestroy(&Hfd));
+  PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
+  PetscCall(ErmEnergyComputeHessianFD(energy, X0, Hfd));
+  PetscCall(MatAXPY(Hfd, -1, H, SAME_NONZERO_PATTERN));
+  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &fdnorm));
+  fdnorm /= PetscMax(hnorm, 1e-300);
+  CHECK(fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)fdnorm);
+  PetscCall(ErmMeshSetCoordinates(mesh, X0));
+  PetscCall(MatDestroy(&H));
+  PetscCall(MatDestroy(&Hfd));
+  PetscCall(VecDestroy(&X0));
+  PetscCall(VecDestroy(&G));
+  PetscCall(VecDestroy(&Gp));
+  PetscCall(VecDestroy(&Gm));
+  PetscCall(VecDestroy(&Gfd));
+  PetscCall(VecDestroy(&col));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Translation and lattice-shift invariance of the total energy. */
+static PetscErrorCode CheckInvariance(ErmEnergy energy, ErmMesh mesh, const char *label)
+{
+  Vec       X, X0, Xt;
+  PetscReal E0, E1, E2;
+  PetscInt  k[3] = {1, -1, 1}, nv;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetCoordinates(mesh, &X));
+  PetscCall(VecDuplicate(X, &X0));
+  PetscCall(VecCopy(X, X0));
+  PetscCall(VecDuplicate(X, &Xt));
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E0, NULL));
+  {
+    PetscScalar *x;
+    PetscCall(VecCopy(X0, Xt));
+    PetscCall(VecGetArray(Xt, &x));
+    PetscCall(VecGetLocalSize(Xt, &nv));
+    for (PetscInt i = 0; i < nv; i++) x[i] += 0.123 + 0.01 * (i % 3);
+    PetscCall(VecRestoreArray(Xt, &x));
+  }
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xt, &E1, NULL));
+  CHECK(PetscAbsReal(E1 - E0) <= 1e-12 * PetscMax(1, PetscAbsReal(E0)), "%s: translation changes the energy %.15g -> %.15g", label, (double)E0, (double)E1);
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E0, NULL));
+  if (mesh->periodic[0] && mesh->nv > 3) {
+    PetscCall(ErmMeshShiftVertex(mesh, 3, k));
+    PetscCall(ErmMeshGetCoordinates(mesh, &X));
+    PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E2, NULL));
+    CHECK(PetscAbsReal(E2 - E0) <= 1e-12 * PetscMax(1, PetscAbsReal(E0)), "%s: lattice shift changes the energy %.15g -> %.15g", label, (double)E0, (double)E2);
+    k[0] = -k[0], k[1] = -k[1], k[2] = -k[2];
+    PetscCall(ErmMeshShiftVertex(mesh, 3, k));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s invariant under translation (|dE| %.1e) and lattice shift (|dE| %.1e)\n", label, (double)PetscAbsReal(E1 - E0), (double)PetscAbsReal(E2 - E0)));
+  } else PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s invariant under translation (|dE| %.1e)\n", label, (double)PetscAbsReal(E1 - E0)));
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E0, NULL));
+  PetscCall(VecDestroy(&X0));
+  PetscCall(VecDestroy(&Xt));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode RunMesh(ErmMesh mesh, const char *name)
+{
+  ErmEnergy          energy;
+  PetscInt           nterms;
+  const char *const *names;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyCreate(mesh, &energy));
+  PetscCall(ErmEnergySetFromOptions(energy));
+  PetscCall(ErmEnergyGetTermNames(energy, &nterms, &names));
+  for (PetscInt i = 0; i < nterms; i++) {
+    PetscBool built;
+    PetscReal E;
+    char      label[64];
+    PetscCall(ErmEnergyGetTermEnergy(energy, names[i], &built, &E));
+    if (!built) continue;
+    PetscCall(ErmEnergySetOnly(energy, names[i]));
+    PetscCall(PetscSNPrintf(label, sizeof(label), "%s/%s", name, names[i]));
+    PetscCall(CheckTerm(energy, mesh, label));
+  }
+  PetscCall(ErmEnergySetOnly(energy, NULL));
+  {
+    char label[64];
+    PetscCall(PetscSNPrintf(label, sizeof(label), "%s/total", name));
+    PetscCall(CheckTerm(energy, mesh, label));
+    PetscCall(CheckInvariance(energy, mesh, label));
+  }
+  PetscCall(ErmEnergyDestroy(&energy));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+int main(int argc, char **argv)
+{
+  ErmMesh mesh;
+
+  PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
+  PetscCall(PetscOptionsSetValue(NULL, "-kappa", "1.3"));
+  PetscCall(PetscOptionsSetValue(NULL, "-kappa_G", "-0.7"));
+  PetscCall(PetscOptionsSetValue(NULL, "-mu", "0.4"));
+  PetscCall(PetscOptionsSetValue(NULL, "-gamma", "0.6"));
+  PetscCall(PetscOptionsSetValue(NULL, "-tubule_gamma", "1.1"));
+
+  PetscCall(BuildSheet(&mesh, PETSC_TRUE, PETSC_TRUE));
+  PetscCall(RunMesh(mesh, "sheet+hole+tubules"));
+  PetscCall(ErmMeshDestroy(&mesh));
+
+  PetscCall(BuildSheet(&mesh, PETSC_FALSE, PETSC_FALSE));
+  PetscCall(RunMesh(mesh, "closed periodic sheet"));
+  PetscCall(ErmMeshDestroy(&mesh));
+
+  PetscCall(PetscOptionsSetValue(NULL, "-pressure", "0.9"));
+  PetscCall(BuildOctahedron(&mesh));
+  PetscCall(RunMesh(mesh, "octahedron"));
+  PetscCall(ErmMeshDestroy(&mesh));
+
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
+  PetscCall(PetscFinalize());
+  return nfail ? 1 : 0;
+}
