@@ -196,7 +196,7 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
   s->t_hessian         = H ? th[s->eval_repeat / 2] : 0;
   PetscCall(PetscPrintf(s->comm, "ermorph: energy %.12g, |gradient| %.6g; energy+gradient %.3g s%s", (double)E, (double)s->gnorm, (double)s->t_energy_gradient, H ? ", Hessian " : "\n"));
   if (H) PetscCall(PetscPrintf(s->comm, "%.3g s (median of %" PetscInt_FMT ")\n", (double)s->t_hessian, s->eval_repeat));
-  PetscCall(MatViewFromOptions(H, NULL, "-hessian_view"));
+  if (H) PetscCall(MatViewFromOptions(H, NULL, "-hessian_view"));
   PetscCall(PetscFree2(teg, th));
   PetscCall(MatDestroy(&H));
   PetscCall(VecDestroy(&G));
