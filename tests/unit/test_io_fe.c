@@ -176,12 +176,14 @@ static PetscErrorCode TestSheet(void)
   PetscCall(ErmMeshGetArea(m, &area));
   for (PetscInt v = 0; v < m->nv; v++)
     if (m->vflags[v] & ERM_VERTEX_FIXED) nfixed++;
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &nfixed, 1, MPIU_INT, MPI_SUM, PETSC_COMM_WORLD));
   CHECK(nv == 18 && nf == 36 && chi == 0, "sheet_torus.fe: %" PetscInt_FMT " vertices %" PetscInt_FMT " faces chi %" PetscInt_FMT "; expected 18 36 0", nv, nf, chi);
   CHECK(per[0] && per[1] && per[2] && L[0] == 1.5 && L[1] == 1.5 && L[2] == 2, "sheet_torus.fe: cell %g %g %g", (double)L[0], (double)L[1], (double)L[2]);
   CHECK(PetscAbsReal(area - 2.25) < 1e-12, "sheet_torus.fe: area %g, expected 2.25 (faces must not span the cell)", (double)area);
   CHECK(nfixed == 1, "sheet_torus.fe: %" PetscInt_FMT " fixed vertices, expected 1", nfixed);
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  CHECK(x[3 * 4] == 0.5 && x[3 * 4 + 1] == 0.5 && x[3 * 4 + 2] == 1, "sheet_torus.fe: continued vertex 12 at (%g %g %g)", (double)x[12], (double)x[13], (double)x[14]);
+  /* local arrays: rank 0 holds the whole mesh */
+  CHECK(m->nv == 0 || (x[3 * 4] == 0.5 && x[3 * 4 + 1] == 0.5 && x[3 * 4 + 2] == 1), "sheet_torus.fe: continued vertex 12 at (%g %g %g)", (double)x[12], (double)x[13], (double)x[14]);
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "sheet_torus.fe: torus cell 1.5 x 1.5 x 2, 18 vertices, 36 faces, chi 0, area 2.25\n"));
   PetscCall(RoundTrip(m, "sheet", PETSC_FALSE));
@@ -232,7 +234,7 @@ static PetscErrorCode TestExpressions(void)
     for (int i = 0; i < 9; i++) CHECK(PetscAbsReal(x[i] - want[i]) < 1e-14, "expr.fe: coordinate %d is %.17g, expected %g", i, (double)x[i], (double)want[i]);
     CHECK(m->vflags[2] & ERM_VERTEX_FIXED, "expr.fe: vertex 5 should be fixed");
     CHECK(!(m->vflags[0] & ERM_VERTEX_FIXED), "expr.fe: vertex 7 should be free");
-  } else CHECK(0, "expr.fe: %" PetscInt_FMT " vertices, expected 3", m->nv);
+  } else CHECK(m->nv_global == 3 && m->nv == 0, "expr.fe: %" PetscInt_FMT " vertices, expected 3", m->nv_global);
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(ErmMeshDestroy(&m));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "expressions: parameters, ^ ** sqrt cos abs exp log atan pi, list minus, comments, read\n"));

@@ -1,0 +1,75 @@
+#!/bin/bash
+# Broken mesh files must be refused: non-zero exit (not a signal), the expected message, no core
+# dump, and no -summary file. Usage: bad_inputs.sh /path/to/ermorph
+set -u
+exe=${1:?usage: bad_inputs.sh ERMORPH_BINARY}
+case $exe in /*) ;; *) exe=$(pwd)/$exe ;; esac
+[ -x "$exe" ] || { echo "FAIL: $exe is not an executable"; exit 1; }
+here=$(cd "$(dirname "$0")" && pwd)
+data=${ERM_TEST_DATA:-$here/../data}
+shared=${ERM_SHARED:-$here/../../../shared}
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+
+# file (relative to tests/data, or se: for the shared Surface Evolver examples) -> fragment.
+# Kept in step with TestRefused() in tests/unit/test_io_fe.c.
+cases=(
+  "bad/nonmanifold_edge.fe|edge 1-2 is non-manifold: it is shared by 3 faces"
+  "bad/bowtie.fe|vertex 1 is non-manifold"
+  "bad/orientation.fe|have inconsistent orientation"
+  "bad/degenerate.fe|is degenerate: its area is zero"
+  "bad/duplicate.fe|face 2 duplicates face 1"
+  "bad/vertex_range.fe|vertex_range.fe:9: edge 3 refers to vertex 9, which is not defined"
+  "bad/wraps_open.fe|wraps_open.fe:16: face 1: edge wraps do not close up (sum -1 0 0)"
+  "bad/nan.fe|nan.fe:4: vertex 2 has a NaN or Inf coordinate"
+  "bad/period_zero.fe|period_zero.fe:3: period 2 is (0, 0, 0): periods must be finite and positive"
+  "bad/period_skew.fe|non-orthorhombic periods are not supported"
+  "bad/constraint.fe|constraint.fe:2: 'constraint' is not supported by ermorph"
+  "bad/loop_open.fe|loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"
+  "bad/two_bodies.fe|2 bodies: ermorph holds at most one body volume"
+  "bad/vertex_range.off|vertex_range.off:6: face 0 refers to vertex 7, out of range 0..2"
+  "bad/nan.off|nan.off:5: vertex 1 has a NaN or Inf coordinate"
+  "bad/header.off|header.off:1: expected the header 'OFF'"
+  "bad/truncated.off|the file ends after 1 of 2 faces"
+  "se:octa.fe|is non-manifold: it is shared by 4 faces"
+  "se:twointor.fe|is non-manifold: it is shared by 3 faces"
+  "se:cat.fe|cat.fe:8: 'boundary' is not supported by ermorph"
+)
+
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+cd "$work" || exit 1
+ulimit -c unlimited 2>/dev/null || true
+fail=0
+n=0
+for c in "${cases[@]}"; do
+  file=${c%%|*}
+  frag=${c#*|}
+  case $file in
+    se:*) path=$shared/se-examples/${file#se:} ;;
+    *) path=$data/$file ;;
+  esac
+  if [ ! -f "$path" ]; then
+    echo "FAIL $file: test input $path is missing"
+    fail=$((fail + 1))
+    continue
+  fi
+  n=$((n + 1))
+  rm -f out.json core core.*
+  "$exe" -mesh_file "$path" -summary out.json >log 2>&1
+  rc=$?
+  why=""
+  if [ $rc -eq 0 ]; then why="exit code 0"; fi
+  if [ $rc -ge 128 ]; then why="killed by signal $((rc - 128))"; fi
+  if ! grep -qF -- "$frag" log; then why="${why:+$why; }output lacks '$frag'"; fi
+  if compgen -G "core*" >/dev/null; then why="${why:+$why; }core dump"; fi
+  if [ -e out.json ]; then why="${why:+$why; }wrote the summary of an invalid mesh"; fi
+  if [ -n "$why" ]; then
+    echo "FAIL $file: $why"
+    sed 's/^/    /' log | head -20
+    fail=$((fail + 1))
+  else
+    echo "ok   $file (exit $rc): $frag"
+  fi
+done
+echo "bad_inputs: $n files, $fail failed"
+[ $fail -eq 0 ]
