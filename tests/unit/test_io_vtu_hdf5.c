@@ -141,6 +141,20 @@ static PetscErrorCode MakeOctahedron(MeshData *d)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Tubules only (no faces, so no face datasets in the file): a bent chain with a fixed end. */
+static PetscErrorCode MakeTubuleChain(MeshData *d)
+{
+  const PetscReal x[9] = {0, 0, 0, 1, 0, 0, 1, 1, 0.5};
+  const PetscInt  s[4] = {0, 1, 1, 2};
+
+  PetscFunctionBeginUser;
+  PetscCall(MeshDataAlloc(d, 3, 0, 2));
+  PetscCall(PetscArraycpy(d->xyz, x, 9));
+  PetscCall(PetscArraycpy(d->sv, s, 4));
+  d->fixed[0] = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* An icosahedron subdivided once (42 vertices, 80 faces) on the sphere of radius R. */
 static PetscErrorCode MakeIcosphere(MeshData *d, PetscReal R, PetscBool outward)
 {
@@ -654,7 +668,8 @@ int main(int argc, char **argv)
       PetscErrorCode (*make)(MeshData *);
     } cases[] = {
       {"tetrahedron", "-phase sphere\n-kappa 1.5\n", MakeTetrahedron},
-      {"octahedron",  NULL,                          MakeOctahedron }
+      {"octahedron",  NULL,                          MakeOctahedron },
+      {"tubules",     "",                            MakeTubuleChain}
     };
     for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
       MeshData d;
