@@ -24,7 +24,7 @@
 #define TOL_SUM  1e-14 /* angle sum = pi (absolute) */
 
 static int    nfail, ncheck;
-static char   failed[64][96];
+static char   failed[64][160];
 enum { C_GRAD, C_HESS, C_HV, C_T, C_SYM, C_INV, C_SUM, C_VAL, C_NCAT };
 static const char *catname[C_NCAT] = {"gradient vs FD", "Hessian vs FD", "HessianVector vs H*w", "ThirdContract vs FD", "symmetry", "invariance/identity", "angle sum - pi", "value/consistency"};
 static double      catmax[C_NCAT];
@@ -100,14 +100,14 @@ static void random_rotation(double R[3][3])
   R[2][0] = 2 * (b * d - a * c), R[2][1] = 2 * (c * d + a * b), R[2][2] = a * a - b * b - c * c + d * d;
 }
 
-static void rotate_vec9(const double R[3][3], const double *x, double *y)
+static void rotate_vec9(double R[3][3], const double *x, double *y)
 {
   for (int k = 0; k < 3; k++)
     for (int a = 0; a < 3; a++) y[3 * k + a] = R[a][0] * x[3 * k] + R[a][1] * x[3 * k + 1] + R[a][2] * x[3 * k + 2];
 }
 
 /* Y = Rb H Rb^T with Rb = blockdiag(R, R, R) */
-static void rotate_mat9(const double R[3][3], const double *H, double *Y)
+static void rotate_mat9(double R[3][3], const double *H, double *Y)
 {
   double Tm[81];
   for (int i = 0; i < 9; i++)
@@ -208,6 +208,40 @@ static double trans_hess(const double *H, int nc)
   return m / fmax(maxabs(H, n * n), 1e-300);
 }
 
+/* naive (alpha,beta,gamma) chain rule, as documented in the headers: Huv = sum_ij F_ij ds_i ds_j^T
+   + sum_i f_i d2s_i, mapped to corners k, k+1, k+2. Used to check the documented closed forms. */
+static void naive_hessian(const double p[3][3], int k, const double f[3], double F[3][3], double H[81])
+{
+  double u[3], v[3], ds[3][6], Huv[6][6];
+  erm_kern_edges(p, k, u, v);
+  for (int d = 0; d < 3; d++) {
+    ds[0][d] = 2 * u[d], ds[0][3 + d] = 0;
+    ds[1][d] = 0, ds[1][3 + d] = 2 * v[d];
+    ds[2][d] = v[d], ds[2][3 + d] = u[d];
+  }
+  for (int a = 0; a < 6; a++)
+    for (int b = 0; b < 6; b++) {
+      double h = 0;
+      for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) h += F[i][j] * ds[i][a] * ds[j][b];
+      Huv[a][b] = h;
+    }
+  for (int d = 0; d < 3; d++) {
+    Huv[d][d] += 2 * f[0];
+    Huv[3 + d][3 + d] += 2 * f[1];
+    Huv[d][3 + d] += f[2];
+    Huv[3 + d][d] += f[2];
+  }
+  erm_kern_uv_to_hess(k, (const double(*)[6])Huv, H);
+}
+
+static void naive_scalars(const double p[3][3], int k, double *al, double *be, double *ga)
+{
+  double u[3], v[3];
+  erm_kern_edges(p, k, u, v);
+  *al = erm_kern_dot(u, u), *be = erm_kern_dot(v, v), *ga = erm_kern_dot(u, v);
+}
+
 /* ---- per-triangle checks ------------------------------------------------------------------- */
 
 static double min_altitude(const double p[3][3])
@@ -252,13 +286,31 @@ static void test_triangle(const char *name, const double p[3][3])
   fd_jac(g_area, x, 9, h, Hfd);
   check(C_HESS, name, "area Hessian vs FD of gradient", relerr(H, Hfd, 81, 0), TOL_HESS);
   check(C_SYM, name, "area Hessian symmetry", symerr(H, 9), TOL_SYM);
+  {
+    /* documented closed forms f_i = D_i r/4, f_ij = (1/4)[D_ij r - (1/2) D_i D_j r^3] */
+    double       al, be, ga, Hn[81], F[3][3], f[3];
+    naive_scalars(p, 0, &al, &be, &ga);
+    const double D = al * be - ga * ga, r = 1 / sqrt(D), r3 = r / D, Dg[3] = {be, al, -2 * ga};
+    const double Dh[3][3] = {
+      {0, 1, 0 },
+      {1, 0, 0 },
+      {0, 0, -2}
+    };
+    for (int i = 0; i < 3; i++) {
+      f[i] = 0.25 * Dg[i] * r;
+      for (int j = 0; j < 3; j++) F[i][j] = 0.25 * (Dh[i][j] * r - 0.5 * Dg[i] * Dg[j] * r3);
+    }
+    naive_hessian(p, 0, f, F, Hn);
+    const double sn2 = D / (al * be);
+    check(C_VAL, name, "area Hessian = naive f_ij sum (cond 1/sin^2)", relerr(Hn, H, 81, 0), 1e-13 / sn2);
+  }
   ErmTriangleAreaDerivatives(p, &A, g2, H2);
   ErmTriangleAreaGradient(p, &A2, gfd);
   check(C_VAL, name, "AreaDerivatives vs Area/Gradient/Hessian", fmax(fmax(fabs(A - A2) / A, fabs(A - ErmTriangleArea(p)) / A), fmax(relerr(g2, g, 9, 0), relerr(H2, H, 81, 0))), 1e-15);
   check(C_INV, name, "area gradient translation invariance", trans_grad(g, 3), TOL_INV);
   check(C_INV, name, "area Hessian translation invariance", trans_hess(H, 3), TOL_INV);
-  ErmTriangleAreaGradient(pr, &A2, gr);
-  ErmTriangleAreaHessian(pr, Hr);
+  ErmTriangleAreaGradient((const double(*)[3])pr, &A2, gr);
+  ErmTriangleAreaHessian((const double(*)[3])pr, Hr);
   rotate_vec9(R, g, Rg);
   rotate_mat9(R, H, RH);
   check(C_INV, name, "area rotation invariance: A, R g, R H R^T", fmax(fabs(A2 - A) / A, fmax(relerr(gr, Rg, 9, 0), relerr(Hr, RH, 81, 0))), TOL_INV);
@@ -303,8 +355,8 @@ static void test_triangle(const char *name, const double p[3][3])
       check(C_INV, name, "area HessianVector translation invariance", trans_grad(Hw, 3), TOL_INV);
       check(C_INV, name, "area ThirdContract translation invariance", trans_hess(T, 3), TOL_INV);
       rotate_vec9(R, w, wr);
-      ErmTriangleAreaHessianVector(pr, wr, Hwr);
-      ErmTriangleAreaThirdContract(pr, wr, Tr);
+      ErmTriangleAreaHessianVector((const double(*)[3])pr, wr, Hwr);
+      ErmTriangleAreaThirdContract((const double(*)[3])pr, wr, Tr);
       rotate_vec9(R, Hw, RHw);
       rotate_mat9(R, T, RT);
       check(C_INV, name, "area rotation invariance: Hw, T", fmax(relerr(Hwr, RHw, 9, 0), relerr(Tr, RT, 81, 0)), TOL_INV);
@@ -334,12 +386,29 @@ static void test_triangle(const char *name, const double p[3][3])
       fd_jac(g_angle, x, 9, h, Hfd);
       snprintf(what, sizeof what, "angle %d Hessian vs FD of gradient", k);
       check(C_HESS, name, what, relerr(H, Hfd, 81, 0), TOL_HESS);
+      {
+        /* documented closed forms f_i, f_ij of atan2(sqrt(D), gamma) */
+        double al, be, ga, Hn[81], F[3][3], f[3];
+        naive_scalars(p, k, &al, &be, &ga);
+        const double S = sqrt(al * be - ga * ga), S3 = S * S * S;
+        f[0] = ga / (2 * al * S), f[1] = ga / (2 * be * S), f[2] = -1 / S;
+        F[0][0] = -ga / (2 * al * al * S) - be * ga / (4 * al * S3);
+        F[1][1] = -ga / (2 * be * be * S) - al * ga / (4 * be * S3);
+        F[0][1] = F[1][0] = -ga / (4 * S3);
+        F[0][2] = F[2][0] = be / (2 * S3);
+        F[1][2] = F[2][1] = al / (2 * S3);
+        F[2][2] = -ga / S3;
+        naive_hessian(p, k, f, F, Hn);
+        snprintf(what, sizeof what, "angle %d Hessian = naive f_ij sum (cond 1/sin^2)", k);
+        const double sn = S / sqrt(al * be);
+        check(C_VAL, name, what, relerr(Hn, H, 81, 0), 1e-13 / (sn * sn));
+      }
       snprintf(what, sizeof what, "angle %d Hessian symmetry", k);
       check(C_SYM, name, what, symerr(H, 9), TOL_SYM);
       snprintf(what, sizeof what, "angle %d translation invariance (g, H)", k);
       check(C_INV, name, what, fmax(trans_grad(g, 3), trans_hess(H, 3)), TOL_INV);
-      ErmTriangleCornerAngleGradient(pr, k, &th, gr);
-      ErmTriangleCornerAngleHessian(pr, k, Hr);
+      ErmTriangleCornerAngleGradient((const double(*)[3])pr, k, &th, gr);
+      ErmTriangleCornerAngleHessian((const double(*)[3])pr, k, Hr);
       rotate_vec9(R, g, Rg);
       rotate_mat9(R, H, RH);
       snprintf(what, sizeof what, "angle %d rotation invariance: theta, R g, R H R^T", k);
@@ -374,7 +443,7 @@ static void test_triangle(const char *name, const double p[3][3])
     ErmTriangleVolumeHessianVector(p, w, Hw);
     matvec(H, w, 9, Hwref);
     check(C_HV, name, "volume HessianVector vs H*w", relerr(Hw, Hwref, 9, 0), TOL_HV);
-    ErmTriangleVolumeDerivatives(pr, &Vr, gr, Hr);
+    ErmTriangleVolumeDerivatives((const double(*)[3])pr, &Vr, gr, Hr);
     rotate_vec9(R, g, Rg);
     rotate_mat9(R, H, RH);
     check(C_INV, name, "volume rotation invariance: V, R g, R H R^T", fmax(fabs(Vr - V) / fabs(V), fmax(relerr(gr, Rg, 9, 0), relerr(Hr, RH, 81, 0))), 1e-11);

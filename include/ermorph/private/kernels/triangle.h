@@ -90,16 +90,6 @@ static inline void erm_kern_uv_to_hess(int k, const double Huv[6][6], double H[8
     for (int j = 0; j < i; j++) H[9 * i + j] = H[9 * j + i];
 }
 
-/* ds_j in (u,v) space: ds[0] = (2u,0), ds[1] = (0,2v), ds[2] = (v,u) */
-static inline void erm_kern_ds(const double u[3], const double v[3], double ds[3][6])
-{
-  for (int d = 0; d < 3; d++) {
-    ds[0][d] = 2 * u[d], ds[0][3 + d] = 0;
-    ds[1][d] = 0, ds[1][3 + d] = 2 * v[d];
-    ds[2][d] = v[d], ds[2][3 + d] = u[d];
-  }
-}
-
 /* G = grad_(u,v) D = sum_i D_i ds_i = (2 beta u - 2 gamma v, 2 alpha v - 2 gamma u), evaluated
    without cancellation as 2 (v x n, n x u) with n = u x v */
 static inline void erm_kern_G(const double u[3], const double v[3], const double n[3], double G[6])
@@ -196,7 +186,7 @@ static inline void ErmTriangleAreaHessian(const double p[3][3], double H[81])
   double             Z[6][6];
   erm_kern_area_scalars(p, &s);
   erm_kern_Z(s.u, s.v, s.al, s.be, s.ga, Z);
-  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r / s.D;
+  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r;
   for (int a = 0; a < 6; a++)
     for (int b = a; b < 6; b++) Z[a][b] = c1 * Z[a][b] + c2 * s.G[a] * s.G[b];
   erm_kern_uv_to_hess(0, (const double(*)[6])Z, H);
@@ -208,7 +198,7 @@ static inline void ErmTriangleAreaDerivatives(const double p[3][3], double *A, d
   ErmKernAreaScalars s;
   double             Z[6][6];
   erm_kern_area_scalars(p, &s);
-  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r / s.D;
+  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r;
   if (A) *A = 0.5 * s.D * s.r;
   if (g) {
     double gu[3], gv[3];
@@ -225,8 +215,8 @@ static inline void ErmTriangleAreaDerivatives(const double p[3][3], double *A, d
 
 /* Hw = H w = grad(dA.w) = sum_ij f_ij d_j ds_i + sum_i f_i d2s_i w = (r/4) Z w - (r^3/8) (G.w) G,
    d_j = ds_j.w; H is never formed.
-   Cost: about 150 flops (edges and wu, wv 12, s 15, n and G 27+18, D and r 5 + 1/sqrt,
-   d 17, G.w 11, Zw 48, combination and corner map 21). */
+   Cost: about 165 flops plus one sqrt and one division (edges 6, wu and wv 6, s 15, n 9, G 24,
+   D 5, d 17, G.w 11, Zw 48, combination 22, corner map 3). For comparison, forming H costs ~400 flops and H*w another 150. */
 static inline void ErmTriangleAreaHessianVector(const double p[3][3], const double w[9], double Hw[9])
 {
   ErmKernAreaScalars s;
@@ -241,7 +231,7 @@ static inline void ErmTriangleAreaHessianVector(const double p[3][3], const doub
   d[2] = erm_kern_dot(s.v, wu) + erm_kern_dot(s.u, wv);
   erm_kern_Zw(s.u, s.v, s.al, s.be, s.ga, d, wu, wv, Zw);
   const double Gw = erm_kern_dot(s.G, wu) + erm_kern_dot(s.G + 3, wv);
-  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r / s.D * Gw;
+  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r * Gw;
   for (int k = 0; k < 6; k++) Zw[k] = c1 * Zw[k] + c2 * s.G[k];
   erm_kern_uv_to_grad(0, Zw, Zw + 3, Hw);
 }
@@ -250,12 +240,13 @@ static inline void ErmTriangleAreaHessianVector(const double p[3][3], const doub
    T = sum_jk e_jk ds_j ds_k^T + sum_j (ds_j B_j^T + B_j ds_j^T) + sum_j c_j d2s_j with
    e_jk = sum_i f_ijk d_i, c_j = sum_i f_ij d_i, B_j = sum_i f_ij d2s_i w, evaluated (see the note
    above) as (3 r^5/16)(G.w) G G^T - (r^3/8)[(Zw) G^T + G (Zw)^T + (G.w) Z] + (r/4) Z'[w].
-   Cost: about 150 flops of vectors and scalars, 21 x 9 = 190 for the upper 6x6, 36 for Z, and
-   60 for the corner map: roughly 450 flops. */
+   Cost: about 150 flops of vectors and scalars, 9 x 73 for the three 3x3 (u,v) blocks (all 27
+   entries, although only 21 are needed) and 100 for the corner map: roughly 900 flops, plus one
+   sqrt and one division. */
 static inline void ErmTriangleAreaThirdContract(const double p[3][3], const double w[9], double T[81])
 {
   ErmKernAreaScalars s;
-  double             wu[3], wv[3], d[3], Zw[6], Z[6][6], ds[3][6], b[3][6];
+  double             wu[3], wv[3], d[3], Zw[6], X[6][6];
   erm_kern_area_scalars(p, &s);
   for (int k = 0; k < 3; k++) {
     wu[k] = w[3 + k] - w[k];
@@ -265,30 +256,25 @@ static inline void ErmTriangleAreaThirdContract(const double p[3][3], const doub
   d[1] = 2 * erm_kern_dot(s.v, wv);
   d[2] = erm_kern_dot(s.v, wu) + erm_kern_dot(s.u, wv);
   erm_kern_Zw(s.u, s.v, s.al, s.be, s.ga, d, wu, wv, Zw);
-  erm_kern_Z(s.u, s.v, s.al, s.be, s.ga, Z);
-  erm_kern_ds(s.u, s.v, ds);
-  /* b_j = d2s_j w: (2wu, 0), (0, 2wv), (wv, wu) */
-  for (int k = 0; k < 3; k++) {
-    b[0][k] = 2 * wu[k], b[0][3 + k] = 0;
-    b[1][k] = 0, b[1][3 + k] = 2 * wv[k];
-    b[2][k] = wv[k], b[2][3 + k] = wu[k];
-  }
   const double Gw = erm_kern_dot(s.G, wu) + erm_kern_dot(s.G + 3, wv);
-  const double r3 = s.r / s.D, r5 = r3 / s.D;
-  const double c3 = 0.1875 * r5 * Gw, c2 = -0.125 * r3, c1 = 0.25 * s.r;
-  for (int a = 0; a < 6; a++)
-    for (int e = a; e < 6; e++) {
-      /* sum_ij D_ij (ds_i b_j^T + b_j ds_i^T): D_ab = D_ba = 1, D_gg = -2 */
-      const double Zp = ds[0][a] * b[1][e] + ds[1][a] * b[0][e] - 2 * ds[2][a] * b[2][e] + b[1][a] * ds[0][e] + b[0][a] * ds[1][e] - 2 * b[2][a] * ds[2][e];
-      Z[a][e]         = c3 * s.G[a] * s.G[e] + c2 * (Zw[a] * s.G[e] + s.G[a] * Zw[e] + Gw * Z[a][e]) + c1 * Zp;
+  const double r2 = s.r * s.r, r3 = r2 * s.r, r5 = r3 * r2;
+  const double c3 = 0.1875 * r5 * Gw, c2 = -0.125 * r3, cz = c2 * Gw, c1 = 0.25 * s.r;
+  /* Z'[w] = sum_ij D_ij (ds_i b_j^T + b_j ds_i^T) + sum_i (sum_j D_ij d_j) d2s_i (b_j = d2s_j w) is the
+     directional derivative of Z: Z'_uu = 2 d_beta I - 2 (v wv^T + wv v^T), Z'_vv = 2 d_alpha I - 2 (u wu^T + wu u^T),
+     Z'_uv = 4 (u wv^T + wu v^T) - 2 (v wu^T + wv u^T) - 2 d_gamma I */
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++) {
+      const double id  = a == b ? 1.0 : 0.0;
+      const double Zuu = 2 * (s.be * id - s.v[a] * s.v[b]), Zvv = 2 * (s.al * id - s.u[a] * s.u[b]);
+      const double Zuv = 4 * s.u[a] * s.v[b] - 2 * s.v[a] * s.u[b] - 2 * s.ga * id;
+      const double Puu = 2 * (d[1] * id - s.v[a] * wv[b] - wv[a] * s.v[b]), Pvv = 2 * (d[0] * id - s.u[a] * wu[b] - wu[a] * s.u[b]);
+      const double Puv = 4 * (s.u[a] * wv[b] + wu[a] * s.v[b]) - 2 * (s.v[a] * wu[b] + wv[a] * s.u[b] + d[2] * id);
+      const int    ua = a, ub = b, va = 3 + a, vb = 3 + b;
+      X[ua][ub]        = c3 * s.G[ua] * s.G[ub] + c2 * (Zw[ua] * s.G[ub] + s.G[ua] * Zw[ub]) + cz * Zuu + c1 * Puu;
+      X[va][vb]        = c3 * s.G[va] * s.G[vb] + c2 * (Zw[va] * s.G[vb] + s.G[va] * Zw[vb]) + cz * Zvv + c1 * Pvv;
+      X[ua][vb]        = c3 * s.G[ua] * s.G[vb] + c2 * (Zw[ua] * s.G[vb] + s.G[ua] * Zw[vb]) + cz * Zuv + c1 * Puv;
     }
-  /* sum_i (sum_j D_ij d_j) d2s_i: coefficients (d_beta, d_alpha, -2 d_gamma) on d2s_alpha, d2s_beta, d2s_gamma */
-  for (int k = 0; k < 3; k++) {
-    Z[k][k] += c1 * 2 * d[1];
-    Z[3 + k][3 + k] += c1 * 2 * d[0];
-    Z[k][3 + k] += c1 * (-2 * d[2]);
-  }
-  erm_kern_uv_to_hess(0, (const double(*)[6])Z, T);
+  erm_kern_uv_to_hess(0, (const double(*)[6])X, T);
 }
 
 #endif
