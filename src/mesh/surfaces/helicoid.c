@@ -1,7 +1,8 @@
 /* helicoid: one turn of the ramp x = v cos u, y = v sin u, z = c u, r <= v <= R, periodic in z
    with period 2 pi c. Structured and staggered: n_u = 16 2^N vertices per turn, n_v = n_v0 2^N
-   strips across (n_v0 chosen at level 0 so the triangles are nearly equilateral at the mid radius),
-   row j turned by half a u-step against row j-1. Faces that pass u = 2 pi wrap to u = 0 with z
+   strips across, row j turned by half a u-step against row j-1. The rows are uniform in the
+   conformal coordinate w = asinh(v/c) (ds^2 = (v^2 + c^2)(du^2 + dw^2)), so the triangles are nearly
+   equilateral at every radius; n_v0 is chosen for that at level 0. Faces that pass u = 2 pi wrap to u = 0 with z
    offset +1. Normals have a positive z component (counter-clockwise in (v, u)). chi = 0, two free
    helical edges. Vertex u values are reduced into [0, 2 pi), so vertices lie in 0 <= z < 2 pi c. */
 #include <ermorph/private/meshimpl.h>
@@ -18,8 +19,8 @@ PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm, const ErmSurface
 
 static PetscReal HelicoidStrips0(const ErmSurfaceParams *p)
 {
-  const PetscReal vm = 0.5 * (p->radius + p->minor_radius), arc = 2 * PETSC_PI * PetscSqrtReal(vm * vm + p->pitch * p->pitch) / HELICOID_NU0;
-  return PetscMax(1, ErmRound((p->radius - p->minor_radius) / (0.5 * PetscSqrtReal(3.0) * arc)));
+  const PetscReal W = PetscAsinhReal(p->radius / p->pitch) - PetscAsinhReal(p->minor_radius / p->pitch);
+  return PetscMax(1, ErmRound(W / (0.5 * PetscSqrtReal(3.0) * 2 * PETSC_PI / HELICOID_NU0)));
 }
 
 PetscErrorCode ErmSurfaceResolve_Helicoid(MPI_Comm comm, ErmSurfaceParams *p)
@@ -54,7 +55,7 @@ PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm comm, const ErmSurfaceParams *
   L[2]        = 2 * PETSC_PI * p.pitch;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   if (rank == 0) {
-    const PetscReal du = 2 * PETSC_PI / nu, dv = (p.radius - p.minor_radius) / nw;
+    const PetscReal du = 2 * PETSC_PI / nu, w0 = PetscAsinhReal(p.minor_radius / p.pitch), dw = (PetscAsinhReal(p.radius / p.pitch) - w0) / nw;
     nv = nu * (nw + 1);
     nf = 2 * nu * nw;
     PetscCall(PetscMalloc1(3 * nv, &x));
@@ -65,7 +66,7 @@ PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm comm, const ErmSurfaceParams *
       for (PetscInt i = 0; i < nu; i++) {
         /* half-steps: grid point (i, j) sits at u = (2i + j) du / 2, reduced into one turn */
         const PetscInt  s = (2 * i + j) % (2 * nu);
-        const PetscReal u = 0.5 * s * du, v = j == nw ? p.radius : p.minor_radius + j * dv;
+        const PetscReal u = 0.5 * s * du, v = j == 0 ? p.minor_radius : (j == nw ? p.radius : p.pitch * PetscSinhReal(w0 + j * dw));
         x[3 * (j * nu + i)]     = v * PetscCosReal(u);
         x[3 * (j * nu + i) + 1] = v * PetscSinReal(u);
         x[3 * (j * nu + i) + 2] = p.pitch * u;

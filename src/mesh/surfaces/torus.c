@@ -1,7 +1,9 @@
 /* torus: of revolution about the z axis, major radius R (axis to tube centre), minor radius r < R,
-   non-periodic. Structured and staggered like the cylinder: n_v = 8 2^N vertices around the tube,
-   n_u = n_u0 2^N around the axis, n_u0 = round(sqrt(3)/2 8 R/r) (at least 3) so the triangles are
-   nearly equilateral on the tube's centre circle. chi = 0, no free edges. */
+   non-periodic. Structured and staggered like the cylinder: n_v = 8 2^N rings around the tube,
+   n_u = n_u0 2^N vertices per ring, ring j turned by half a u-step against ring j-1. The rings are
+   uniform in the conformal coordinate w (dw = r dv / (R + r cos v), so ds^2 = (R + r cos v)^2
+   (du^2 + dw^2); w spans W = 2 pi r / sqrt(R^2 - r^2)), so the triangles are nearly equilateral on
+   the inner and outer sides alike: n_u0 = round(sqrt(3) pi 8 / W), at least 3. chi = 0, no free edges. */
 #include <ermorph/private/meshimpl.h>
 
 /* PETSc 3.18 has no PetscRoundReal */
@@ -12,7 +14,8 @@ PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], Pet
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Torus(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
 
-static PetscReal TorusRings0(const ErmSurfaceParams *p) { return PetscMax(3, ErmRound(0.5 * PetscSqrtReal(3.0) * 8 * p->radius / p->minor_radius)); }
+static PetscReal TorusConformalWidth(const ErmSurfaceParams *p) { return 2 * PETSC_PI * p->minor_radius / PetscSqrtReal(p->radius * p->radius - p->minor_radius * p->minor_radius); }
+static PetscReal TorusRings0(const ErmSurfaceParams *p) { return PetscMax(3, ErmRound(PetscSqrtReal(3.0) * PETSC_PI * 8 / TorusConformalWidth(p))); }
 
 PetscErrorCode ErmSurfaceResolve_Torus(MPI_Comm comm, ErmSurfaceParams *p)
 {
@@ -42,14 +45,15 @@ PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm comm, const ErmSurfaceParams *giv
   nu = (PetscInt)TorusRings0(&p) * ((PetscInt)1 << p.refine);
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   if (rank == 0) {
-    const PetscReal du = 2 * PETSC_PI / nu, dw = 2 * PETSC_PI / nw;
+    /* v(w) inverts w(v) = 2 r / sqrt(R^2 - r^2) atan(sqrt((R - r)/(R + r)) tan(v/2)) */
+    const PetscReal du = 2 * PETSC_PI / nu, dth = PETSC_PI / nw, k = PetscSqrtReal((p.radius + p.minor_radius) / (p.radius - p.minor_radius));
     nv = nu * nw;
     nf = 2 * nu * nw;
     PetscCall(PetscMalloc1(3 * nv, &x));
     PetscCall(PetscMalloc1(3 * nf, &fv));
     for (PetscInt j = 0; j < nw; j++)
       for (PetscInt i = 0; i < nu; i++) {
-        const PetscReal u = (i + 0.5 * j) * du, w = j * dw, rho = p.radius + p.minor_radius * PetscCosReal(w);
+        const PetscReal u = (i + 0.5 * j) * du, w = 2 * PetscAtan2Real(k * PetscSinReal(j * dth), PetscCosReal(j * dth)), rho = p.radius + p.minor_radius * PetscCosReal(w);
         x[3 * (j * nu + i)]     = rho * PetscCosReal(u);
         x[3 * (j * nu + i) + 1] = rho * PetscSinReal(u);
         x[3 * (j * nu + i) + 2] = p.minor_radius * PetscSinReal(w);
