@@ -208,7 +208,23 @@ static PetscErrorCode CheckInvariance(ErmEnergy energy, ErmMesh mesh, const char
     k[0] = -k[0], k[1] = -k[1], k[2] = -k[2];
     PetscCall(ErmMeshShiftVertex(mesh, 3, k));
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s invariant under translation (|dE| %.1e) and lattice shift (|dE| %.1e)\n", label, (double)PetscAbsReal(E1 - E0), (double)PetscAbsReal(E2 - E0)));
-  } else PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s invariant under translation (|dE| %.1e)\n", label, (double)PetscAbsReal(E1 - E0)));
+  } else {
+    /* no periodic direction: rotation invariance too */
+    const PetscReal a = 0.7, b = -1.1, ca = PetscCosReal(a), sa = PetscSinReal(a), cb = PetscCosReal(b), sb = PetscSinReal(b);
+    const PetscReal Rm[3][3] = {{ca, -sa * cb, sa * sb}, {sa, ca * cb, -ca * sb}, {0, sb, cb}};
+    PetscScalar    *x;
+    PetscCall(VecCopy(X0, Xt));
+    PetscCall(VecGetArray(Xt, &x));
+    PetscCall(VecGetLocalSize(Xt, &nv));
+    for (PetscInt i = 0; i < nv; i += 3) {
+      PetscReal y[3] = {x[i], x[i + 1], x[i + 2]};
+      for (int r = 0; r < 3; r++) x[i + r] = Rm[r][0] * y[0] + Rm[r][1] * y[1] + Rm[r][2] * y[2];
+    }
+    PetscCall(VecRestoreArray(Xt, &x));
+    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xt, &E2, NULL));
+    CHECK(PetscAbsReal(E2 - E0) <= 1e-12 * PetscMax(1, PetscAbsReal(E0)), "%s: rotation changes the energy %.15g -> %.15g", label, (double)E0, (double)E2);
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s invariant under translation (|dE| %.1e) and rotation (|dE| %.1e)\n", label, (double)PetscAbsReal(E1 - E0), (double)PetscAbsReal(E2 - E0)));
+  }
   PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E0, NULL));
   PetscCall(VecDestroy(&X0));
   PetscCall(VecDestroy(&Xt));
