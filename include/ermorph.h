@@ -59,7 +59,6 @@ typedef struct {
 PETSC_EXTERN PetscErrorCode ErmInitialize(void);
 PETSC_EXTERN PetscErrorCode ErmMeshCreate(MPI_Comm, ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmMeshDestroy(ErmMesh *);
-PETSC_EXTERN PetscErrorCode ErmMeshDuplicate(ErmMesh, ErmMesh *);
 
 /* Building a mesh: set the pieces (copied), then ErmMeshSetUp validates and derives topology. */
 PETSC_EXTERN PetscErrorCode ErmMeshSetCell(ErmMesh, const PetscReal L[3], const PetscBool periodic[3]);
@@ -67,7 +66,6 @@ PETSC_EXTERN PetscErrorCode ErmMeshSetVertices(ErmMesh, PetscInt nv, const Petsc
 PETSC_EXTERN PetscErrorCode ErmMeshSetFaces(ErmMesh, PetscInt nf, const PetscInt fv[], const ErmOffset foff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetSegments(ErmMesh, PetscInt ns, const PetscInt sv[], const ErmOffset soff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetUp(ErmMesh);
-PETSC_EXTERN PetscErrorCode ErmMeshSetFromOptions(ErmMesh);
 PETSC_EXTERN PetscErrorCode ErmMeshView(ErmMesh, PetscViewer);
 PETSC_EXTERN PetscErrorCode ErmMeshViewFromOptions(ErmMesh, const char[]);
 
@@ -88,6 +86,8 @@ PETSC_EXTERN PetscErrorCode ErmMeshGetVolume(ErmMesh, PetscReal *);
 /* Geometry cache: consumers require quantities once; Get recomputes only what the coordinates'
    state has invalidated and only what was required. */
 PETSC_EXTERN PetscErrorCode ErmMeshRequireGeometry(ErmMesh, PetscInt quantities);
+/* A consumer that no longer needs quantities releases them (requirements are counted). */
+PETSC_EXTERN PetscErrorCode ErmMeshReleaseGeometry(ErmMesh, PetscInt quantities);
 PETSC_EXTERN PetscErrorCode ErmMeshGetGeometry(ErmMesh, const ErmGeometry **);
 PETSC_EXTERN PetscErrorCode ErmMeshGetGeometryCounts(ErmMesh, PetscInt counts[ERM_GEOM_NQUANTITIES]);
 
@@ -168,6 +168,8 @@ PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
 
 /* --------------------------------------------------------------- utilities */
+/* mkdir -p of the folder holding path (0 on success). */
+PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */
 PETSC_EXTERN PetscErrorCode ErmAtomicFileOpen(MPI_Comm, const char path[], FILE **fp, char tmp[], size_t tmplen);
 PETSC_EXTERN PetscErrorCode ErmAtomicFileCommit(MPI_Comm, FILE *fp, const char tmp[], const char path[]);

@@ -58,6 +58,7 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
   for (PetscInt i = 0; i < ERM_NTERMS; i++) {
     ErmTerm t = e->terms[i];
     if (!t) continue;
+    PetscCall(ErmMeshReleaseGeometry(e->mesh, t->geometry));
     if (t->ops.destroy) PetscCall(t->ops.destroy(t));
     PetscCall(PetscFree(t));
   }

@@ -5,7 +5,7 @@
 #include <unistd.h>
 
 /* mkdir -p of the folder holding path, so "-summary out/run1/s.json" just works. */
-static int ErmMakeParentDirs(const char path[])
+int ErmMakeParentDirs(const char path[])
 {
   char buf[PETSC_MAX_PATH_LEN];
 

@@ -21,8 +21,30 @@ static PetscInt ErmGeometryClosure(PetscInt q)
 PetscErrorCode ErmMeshRequireGeometry(ErmMesh m, PetscInt q)
 {
   PetscFunctionBeginUser;
-  m->geom_required |= ErmGeometryClosure(q);
+  q = ErmGeometryClosure(q);
+  for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
+    if (q & (1 << i)) m->geom_refs[i]++;
   PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshReleaseGeometry(ErmMesh m, PetscInt q)
+{
+  PetscFunctionBeginUser;
+  q = ErmGeometryClosure(q);
+  for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
+    if (q & (1 << i)) {
+      PetscCheck(m->geom_refs[i] > 0, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Geometry quantity %d released more often than required", i);
+      m->geom_refs[i]--;
+    }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscInt ErmGeometryRequired(ErmMesh m)
+{
+  PetscInt q = 0;
+  for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
+    if (m->geom_refs[i] > 0) q |= 1 << i;
+  return q;
 }
 
 PetscErrorCode ErmMeshGetGeometryCounts(ErmMesh m, PetscInt counts[ERM_GEOM_NQUANTITIES])
@@ -164,7 +186,7 @@ PetscErrorCode ErmMeshGetGeometry(ErmMesh m, const ErmGeometry **geom)
   PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
   PetscCall(PetscObjectStateGet((PetscObject)m->X, &state));
   if (state != m->geom_state) m->geom_valid = 0;
-  todo = m->geom_required & ~m->geom_valid;
+  todo = ErmGeometryRequired(m) & ~m->geom_valid;
   if (todo) {
     PetscCall(ErmMeshGetLocalCoordinates(m, &x));
     PetscCall(ErmGeometryComputeFaces(m, x, todo));
@@ -198,6 +220,7 @@ PetscErrorCode ErmMeshGetArea(ErmMesh m, PetscReal *area)
   PetscCall(ErmMeshRequireGeometry(m, ERM_GEOM_FACE_AREAS));
   PetscCall(ErmMeshGetGeometry(m, &g));
   for (PetscInt f = 0; f < m->nf; f++) a += g->faceAreas[f];
+  PetscCall(ErmMeshReleaseGeometry(m, ERM_GEOM_FACE_AREAS));
   PetscCall(MPIU_Allreduce(&a, area, 1, MPIU_REAL, MPIU_SUM, m->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

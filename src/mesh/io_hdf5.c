@@ -14,27 +14,10 @@
 
    Empty arrays are not written (HDF5 cannot chunk a zero-length dataset); the counts say so. */
 #include <ermorph/private/meshimpl.h>
-#include <errno.h>
 #include <fcntl.h>
-#include <sys/stat.h>
 #include <unistd.h>
 
-#if defined(__has_include)
-  #if __has_include(<hdf5.h>)
-    #include <petscviewerhdf5.h>
-    #define ERM_HAVE_HDF5_HEADER 1
-  #endif
-#endif
-#if !defined(ERM_HAVE_HDF5_HEADER)
-/* petscviewerhdf5.h includes hdf5.h, whose folder PETSc.pc does not list; the calls used here take
-   no HDF5 types, so declare them as libpetsc exports them. */
-PETSC_EXTERN PetscErrorCode PetscViewerHDF5Open(MPI_Comm, const char[], PetscFileMode, PetscViewer *);
-PETSC_EXTERN PetscErrorCode PetscViewerHDF5PushGroup(PetscViewer, const char[]);
-PETSC_EXTERN PetscErrorCode PetscViewerHDF5PopGroup(PetscViewer);
-PETSC_EXTERN PetscErrorCode PetscViewerHDF5ReadAttribute(PetscViewer, const char[], const char[], PetscDataType, const void *, void *);
-PETSC_EXTERN PetscErrorCode PetscViewerHDF5WriteAttribute(PetscViewer, const char[], const char[], PetscDataType, const void *);
-PETSC_EXTERN PetscErrorCode PetscViewerHDF5HasAttribute(PetscViewer, const char[], const char[], PetscBool *);
-#endif
+#include <petscviewerhdf5.h>
 
 #define ERM_CHECKPOINT_FORMAT  "ermorph checkpoint"
 #define ERM_CHECKPOINT_VERSION 1
@@ -44,21 +27,6 @@ PETSC_EXTERN PetscErrorCode PetscViewerHDF5HasAttribute(PetscViewer, const char[
 static const char *const ErmAxisName[3] = {"x", "y", "z"};
 
 /* ------------------------------------------------------------------ writing */
-
-/* mkdir -p of the folder holding path, as ErmAtomicFileOpen does for the other outputs. */
-static void ErmMakeParentFolders(const char path[])
-{
-  char buf[PETSC_MAX_PATH_LEN];
-
-  if (strlen(path) >= sizeof(buf)) return;
-  strcpy(buf, path);
-  for (char *p = buf + 1; *p; p++) {
-    if (*p != '/') continue;
-    *p = 0;
-    if (mkdir(buf, 0777) && errno != EEXIST) return;
-    *p = '/';
-  }
-}
 
 /* An integer array as an IS dataset; each rank contributes n entries, in rank order. */
 static PetscErrorCode ErmH5WriteInts(PetscViewer viewer, MPI_Comm comm, const char name[], PetscInt n, PetscInt bs, const PetscInt vals[])
@@ -192,7 +160,7 @@ PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[]
   /* Create the temporary file ourselves first: a clear message for a missing or read-only folder */
   if (rank == 0) {
     int fd;
-    ErmMakeParentFolders(path);
+    (void)ErmMakeParentDirs(path);
     fd = open(tmp, O_WRONLY | O_CREAT | O_TRUNC, 0666);
     ok     = fd >= 0;
     if (ok) ok = close(fd) == 0;

@@ -74,6 +74,8 @@ static PetscBool ErmVTUNameIsValid(const char *name)
   return PETSC_TRUE;
 }
 
+#define ERM_VTU_GEOMETRY (ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_NORMALS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_NORMALS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS | ERM_GEOM_SEGMENT_LENGTHS)
+
 /* Pack what each owned vertex, face and segment contributes. */
 static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPointField fields[], PetscInt nvrec, PetscReal **vloc, PetscReal **floc, PetscReal **sloc)
 {
@@ -82,7 +84,7 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
   PetscInt          *gv;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshRequireGeometry(m, ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_NORMALS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_NORMALS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS | ERM_GEOM_SEGMENT_LENGTHS));
+  PetscCall(ErmMeshRequireGeometry(m, ERM_VTU_GEOMETRY));
   PetscCall(ErmMeshGetGeometry(m, &g));
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   PetscCall(PetscMalloc1(PetscMax(m->nv_owned * nvrec, 1), vloc));
@@ -124,6 +126,7 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
     r[SREC_LEN] = g->segmentLengths[s];
   }
   PetscCall(PetscFree(gv));
+  PetscCall(ErmMeshReleaseGeometry(m, ERM_VTU_GEOMETRY));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

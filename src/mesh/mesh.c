@@ -477,19 +477,21 @@ static PetscErrorCode ErmMeshDeriveFlags(ErmMesh m, char *msg, size_t len, Petsc
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static void ErmMeshCountLoops(ErmMesh m)
+static PetscErrorCode ErmMeshCountLoops(ErmMesh m)
 {
-  PetscInt  nh = 3 * m->nf;
+  PetscInt   nh = 3 * m->nf;
   PetscBool *seen;
 
+  PetscFunctionBeginUser;
   m->nloops = 0;
-  if (PetscCalloc1(nh, &seen)) return;
+  PetscCall(PetscCalloc1(nh, &seen));
   for (PetscInt h = 0; h < nh; h++) {
     if (m->he_twin[h] >= 0 || seen[h]) continue;
     m->nloops++;
     for (PetscInt g = h; !seen[g]; g = m->v_he[ErmHalfedgeHead(m, g)]) seen[g] = PETSC_TRUE;
   }
-  (void)PetscFree(seen);
+  PetscCall(PetscFree(seen));
+  PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmMeshSetUp(ErmMesh m)
@@ -500,6 +502,7 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
 
   PetscFunctionBeginUser;
   if (m->setup) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshFreeDerived(m)); /* a failed SetUp may have left some behind */
   PetscCall(ErmMeshCheckCellAndVertices(m, msg, sizeof(msg), &bad));
   PetscCall(ErmMeshRaise(m, bad, msg));
   PetscCall(ErmMeshCheckElements(m, msg, sizeof(msg), &bad));
@@ -512,7 +515,7 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
   PetscCall(ErmMeshRaise(m, bad, msg));
   PetscCall(ErmMeshDeriveFlags(m, msg, sizeof(msg), &bad));
   PetscCall(ErmMeshRaise(m, bad, msg));
-  ErmMeshCountLoops(m);
+  PetscCall(ErmMeshCountLoops(m));
 
   for (PetscInt v = 0; v < m->nv; v++)
     if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;
@@ -685,44 +688,63 @@ PetscErrorCode ErmMeshGetTargetVolume(ErmMesh m, PetscBool *has, PetscReal *volu
 
 /* ------------------------------------------------------------------ lattice moves */
 
-/* x_v += L k, and every corner or end at v gets offset -= k: the embedded surface is unchanged. */
-PetscErrorCode ErmMeshShiftVertex(ErmMesh m, PetscInt v, const PetscInt k[3])
+/* Shift vertices by lattice vectors, x_v += L k_v, with every corner or segment end at v getting
+   offset -= k_v, so the embedded surface is unchanged. k holds 3 integers per owned vertex. */
+static PetscErrorCode ErmMeshShiftVertices(ErmMesh m, const PetscInt k[])
 {
   PetscScalar *x;
 
   PetscFunctionBeginUser;
-  PetscCheck(v >= 0 && v < m->nv_owned, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Vertex %" PetscInt_FMT " is not owned here", v);
-  for (int d = 0; d < 3; d++) PetscCheck(!k[d] || m->periodic[d], m->comm, PETSC_ERR_ARG_WRONG, "Cannot shift along a non-periodic direction");
+  for (PetscInt h = 0; h < 3 * m->nf; h++)
+    for (int d = 0; d < 3; d++) {
+      PetscInt o = m->foff[3 * h + d] - k[3 * m->fv[h] + d];
+      PetscCheck(o >= INT8_MIN && o <= INT8_MAX, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Face %" PetscInt_FMT " would need a lattice offset of %" PetscInt_FMT " cells, beyond the supported +-127", h / 3 + 1, o);
+    }
+  for (PetscInt i = 0; i < 2 * m->ns; i++)
+    for (int d = 0; d < 3; d++) {
+      PetscInt o = m->soff[3 * i + d] - k[3 * m->sv[i] + d];
+      PetscCheck(o >= INT8_MIN && o <= INT8_MAX, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Tubule segment %" PetscInt_FMT " would need a lattice offset of %" PetscInt_FMT " cells, beyond the supported +-127", i / 2 + 1, o);
+    }
   PetscCall(VecGetArray(m->X, &x));
-  for (int d = 0; d < 3; d++) x[3 * v + d] += m->L[d] * k[d];
+  for (PetscInt v = 0; v < m->nv_owned; v++)
+    for (int d = 0; d < 3; d++) x[3 * v + d] += m->L[d] * k[3 * v + d];
   PetscCall(VecRestoreArray(m->X, &x));
   for (PetscInt h = 0; h < 3 * m->nf; h++)
-    if (m->fv[h] == v)
-      for (int d = 0; d < 3; d++) m->foff[3 * h + d] -= (ErmOffset)k[d];
+    for (int d = 0; d < 3; d++) m->foff[3 * h + d] -= (ErmOffset)k[3 * m->fv[h] + d];
   for (PetscInt i = 0; i < 2 * m->ns; i++)
-    if (m->sv[i] == v)
-      for (int d = 0; d < 3; d++) m->soff[3 * i + d] -= (ErmOffset)k[d];
+    for (int d = 0; d < 3; d++) m->soff[3 * i + d] -= (ErmOffset)k[3 * m->sv[i] + d];
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Bring every vertex into [0, L) along its periodic directions. */
+PetscErrorCode ErmMeshShiftVertex(ErmMesh m, PetscInt v, const PetscInt kv[3])
+{
+  PetscInt *k;
+
+  PetscFunctionBeginUser;
+  PetscCheck(v >= 0 && v < m->nv_owned, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Vertex %" PetscInt_FMT " is not owned here", v);
+  for (int d = 0; d < 3; d++) PetscCheck(!kv[d] || m->periodic[d], m->comm, PETSC_ERR_ARG_WRONG, "Cannot shift along a non-periodic direction");
+  PetscCall(PetscCalloc1(3 * m->nv, &k));
+  for (int d = 0; d < 3; d++) k[3 * v + d] = kv[d];
+  PetscCall(ErmMeshShiftVertices(m, k));
+  PetscCall(PetscFree(k));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Bring every vertex into [0, L) along its periodic directions, in one pass. */
 PetscErrorCode ErmMeshWrapVertices(ErmMesh m)
 {
   const PetscScalar *x;
+  PetscInt          *k;
 
   PetscFunctionBeginUser;
-  for (PetscInt v = 0; v < m->nv_owned; v++) {
-    PetscInt k[3] = {0, 0, 0};
-    PetscBool move = PETSC_FALSE;
-    PetscCall(VecGetArrayRead(m->X, &x));
+  PetscCall(PetscCalloc1(3 * m->nv, &k));
+  PetscCall(VecGetArrayRead(m->X, &x));
+  for (PetscInt v = 0; v < m->nv_owned; v++)
     for (int d = 0; d < 3; d++)
-      if (m->periodic[d]) {
-        k[d] = -(PetscInt)PetscFloorReal(x[3 * v + d] / m->L[d]);
-        move = move || k[d];
-      }
-    PetscCall(VecRestoreArrayRead(m->X, &x));
-    if (move) PetscCall(ErmMeshShiftVertex(m, v, k));
-  }
+      if (m->periodic[d]) k[3 * v + d] = -(PetscInt)PetscFloorReal(x[3 * v + d] / m->L[d]);
+  PetscCall(VecRestoreArrayRead(m->X, &x));
+  PetscCall(ErmMeshShiftVertices(m, k));
+  PetscCall(PetscFree(k));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
