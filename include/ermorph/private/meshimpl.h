@@ -56,7 +56,7 @@ struct _p_ErmMesh {
   PetscReal target_volume;
 
   /* geometry cache */
-  PetscInt         geom_required;
+  PetscInt         geom_refs[ERM_GEOM_NQUANTITIES]; /* consumers holding each quantity */
   PetscInt         geom_valid;
   PetscObjectState geom_state;
   PetscInt         geom_counts[ERM_GEOM_NQUANTITIES];
