@@ -32,6 +32,7 @@ static PetscErrorCode ErmTermRegisterAll(void)
   PetscCall(ErmTermRegister("line", ErmTermCreate_Line));
   PetscCall(ErmTermRegister("tubule", ErmTermCreate_Tubule));
   PetscCall(ErmTermRegister("pressure", ErmTermCreate_Pressure));
+  PetscCall(ErmTermRegister("selfavoid", ErmTermCreate_Selfavoid));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -327,15 +328,76 @@ static void ErmMarkCoupled(ErmMesh m, PetscInt v, PetscInt which, const PetscInt
 #undef ERM_MARK
 }
 
+/* Dynamic couplings (ErmTermOps.pattern): the union of the built terms' cliques at the current
+   coordinates as vertex -> coupled vertices, CSR (xo, xv; duplicates allowed), and each term's
+   pattern state in states[] (0 for terms without a pattern). */
+static PetscErrorCode ErmEnergyDynamicPattern(ErmEnergy e, PetscInt **xo, PetscInt **xv, PetscObjectState states[])
+{
+  ErmMesh          m = e->mesh;
+  const PetscReal *x;
+  PetscInt        *cnt = NULL;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscCalloc1(m->nv + 1, xo));
+  *xv = NULL;
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (int pass = 0; pass < 2; pass++) {
+    if (pass == 1) {
+      for (PetscInt v = 0; v < m->nv; v++) (*xo)[v + 1] += (*xo)[v];
+      PetscCall(PetscMalloc1((*xo)[m->nv] + 1, xv));
+      PetscCall(PetscCalloc1(m->nv, &cnt));
+    }
+    for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+      ErmTerm          t = e->terms[i];
+      PetscInt         nc;
+      const PetscInt  *off, *vs;
+      PetscObjectState st;
+      states[i] = 0;
+      if (!t || !t->ops.pattern) continue;
+      PetscCall(t->ops.pattern(t, m, x, &nc, &off, &vs, &st));
+      states[i] = st;
+      for (PetscInt c = 0; c < nc; c++)
+        for (PetscInt a = off[c]; a < off[c + 1]; a++) {
+          const PetscInt u = vs[a];
+          if (pass == 0) (*xo)[u + 1] += off[c + 1] - off[c];
+          else
+            for (PetscInt b = off[c]; b < off[c + 1]; b++) (*xv)[(*xo)[u] + cnt[u]++] = vs[b];
+        }
+    }
+  }
+  PetscCall(PetscFree(cnt));
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The pattern states a matrix was preallocated for, composed on it as "ErmPatternStates". */
+static PetscErrorCode ErmHessianComposeStates(Mat H, const PetscObjectState states[])
+{
+  PetscContainer    c;
+  PetscObjectState *copy;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc1(ERM_NTERMS, &copy));
+  PetscCall(PetscArraycpy(copy, states, ERM_NTERMS));
+  PetscCall(PetscContainerCreate(PETSC_COMM_SELF, &c));
+  PetscCall(PetscContainerSetPointer(c, copy));
+  PetscCall(PetscContainerSetUserDestroy(c, PetscContainerUserDestroyDefault));
+  PetscCall(PetscObjectCompose((PetscObject)H, "ErmPatternStates", (PetscObject)c));
+  PetscCall(PetscContainerDestroy(&c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
 {
-  ErmMesh   m = e->mesh;
-  PetscInt  which = 0, *dnnz, *onnz, *mark, *list, *vs_off, *vs, n;
-  PetscBool sbaij;
+  ErmMesh          m = e->mesh;
+  PetscInt         which = 0, *dnnz, *onnz, *mark, *list, *vs_off, *vs, n, *xo, *xv;
+  PetscBool        sbaij;
+  PetscObjectState states[ERM_NTERMS];
 
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < ERM_NTERMS; i++)
     if (e->terms[i]) which |= e->terms[i]->coupling;
+  PetscCall(ErmEnergyDynamicPattern(e, &xo, &xv, states));
   /* vertex -> segment neighbours, CSR */
   PetscCall(PetscCalloc1(m->nv + 1, &vs_off));
   PetscCall(PetscMalloc1(2 * m->ns + 1, &vs));
@@ -359,6 +421,8 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
   for (PetscInt v = 0; v < m->nv_owned; v++) {
     n = 0;
     ErmMarkCoupled(m, v, which, vs_off, vs, mark, v, list, &n);
+    for (PetscInt k = xo[v]; k < xo[v + 1]; k++)
+      if (mark[xv[k]] != v) mark[xv[k]] = v, list[n++] = xv[k];
     dnnz[v] = onnz[v] = 0;
     for (PetscInt i = 0; i < n; i++) {
       if (list[i] < m->nv_owned) dnnz[v]++;
@@ -377,6 +441,8 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
     for (PetscInt v = 0; v < m->nv_owned; v++) {
       n = 0;
       ErmMarkCoupled(m, v, which, vs_off, vs, mark, m->nv + v, list, &n);
+      for (PetscInt k = xo[v]; k < xo[v + 1]; k++)
+        if (mark[xv[k]] != m->nv + v) mark[xv[k]] = m->nv + v, list[n++] = xv[k];
       dnnz[v] = 0;
       for (PetscInt i = 0; i < n; i++)
         if (list[i] >= v && list[i] < m->nv_owned) dnnz[v]++;
@@ -386,7 +452,10 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
   if (sbaij) PetscCall(MatSetOption(*H, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE));
   PetscCall(MatSetOption(*H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
   PetscCall(MatSetLocalToGlobalMapping(*H, m->ltog, m->ltog));
+  PetscCall(ErmHessianComposeStates(*H, states));
   PetscCall(PetscFree4(dnnz, onnz, mark, list));
+  PetscCall(PetscFree(xo));
+  PetscCall(PetscFree(xv));
   PetscCall(PetscFree(vs_off));
   PetscCall(PetscFree(vs));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -406,6 +475,33 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(m, X));
+  {
+    /* Dynamic couplings (self-avoidance contacts) move with X. The rule: a matrix is
+       preallocated for the contacts at the coordinates of ErmEnergyCreateHessianMatrix. When a
+       term's pattern state differs now (or H was not made by ErmEnergyCreateHessianMatrix, e.g.
+       MatDuplicate), new nonzeros are allowed (the values stay exact; insertion may malloc, which
+       is slow) and -info says so; re-create the matrix, e.g. once per relax cycle, to get the
+       preallocated speed back. */
+    PetscContainer    c;
+    PetscObjectState *made = NULL;
+    const PetscReal  *x;
+    PetscCall(PetscObjectQuery((PetscObject)H, "ErmPatternStates", (PetscObject *)&c));
+    if (c) PetscCall(PetscContainerGetPointer(c, (void **)&made));
+    PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+    for (PetscInt i = 0; i < ERM_NTERMS; i++) {
+      ErmTerm          t = e->terms[i];
+      PetscInt         nc;
+      const PetscInt  *off, *vs;
+      PetscObjectState st;
+      if (!ErmEnergyActive(e, i) || !t->ops.pattern) continue;
+      PetscCall(t->ops.pattern(t, m, x, &nc, &off, &vs, &st));
+      if (!made || made[i] != st) {
+        PetscCall(PetscInfo(H, "%s: couplings changed since the Hessian matrix was preallocated; allowing new nonzeros (re-create the matrix to restore preallocation)\n", t->name));
+        PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
+      }
+    }
+    PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  }
   PetscCall(MatZeroEntries(H));
   {
     /* every diagonal block exists, even for vertices no active term touches (factorisations and

@@ -29,6 +29,12 @@ typedef struct {
   PetscErrorCode (*energy_gradient)(ErmTerm, ErmMesh, const PetscReal x[], PetscReal *E, PetscReal g[]);
   /* Add the exact Hessian into H with MatSetValuesBlockedLocal(..., ADD_VALUES). */
   PetscErrorCode (*hessian)(ErmTerm, ErmMesh, const PetscReal x[], Mat H);
+  /* Optional: Hessian couplings the topology does not give (self-avoidance contacts) at x, as
+     cliques (vertices of a clique are mutually coupled): clique c is verts[off[c] .. off[c+1]),
+     local vertex numbers, borrowed until the next call. *state identifies the set: equal states
+     mean equal cliques. ErmEnergyCreateHessianMatrix preallocates them; ErmEnergyComputeHessian
+     compares the state with the one the matrix was made for (see energy.c). */
+  PetscErrorCode (*pattern)(ErmTerm, ErmMesh, const PetscReal x[], PetscInt *nclique, const PetscInt **off, const PetscInt **verts, PetscObjectState *state);
   PetscErrorCode (*view)(ErmTerm, PetscViewer);
   PetscErrorCode (*destroy)(ErmTerm);
 } ErmTermOps;
@@ -57,6 +63,7 @@ PETSC_INTERN PetscErrorCode ErmTermCreate_Tension(ErmTerm);
 PETSC_INTERN PetscErrorCode ErmTermCreate_Line(ErmTerm);
 PETSC_INTERN PetscErrorCode ErmTermCreate_Tubule(ErmTerm);
 PETSC_INTERN PetscErrorCode ErmTermCreate_Pressure(ErmTerm);
+PETSC_INTERN PetscErrorCode ErmTermCreate_Selfavoid(ErmTerm);
 
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major) to H. */
 PETSC_INTERN PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);

@@ -1,0 +1,15 @@
+/* Self-avoidance term internals that tests may query. Library and tests only. */
+#ifndef ERMORPH_SELFAVOIDIMPL_H
+#define ERMORPH_SELFAVOIDIMPL_H
+
+#include <ermorph/private/energyimpl.h>
+
+/* How many times any selfavoid term has built its spatial search structure (cell list) in this
+   process: a scene without self-avoidance must leave it at 0. */
+PETSC_INTERN PetscErrorCode ErmSelfavoidGetBuildCount(PetscInt *);
+
+/* The last search in this process: bin widths, bins per direction, and how many owned vertices
+   found a layer within the search distance (any argument may be NULL). */
+PETSC_INTERN PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscInt *nhits);
+
+#endif
