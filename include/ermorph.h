@@ -143,6 +143,7 @@ typedef struct _p_ErmEnergy *ErmEnergy;
 PETSC_EXTERN PetscErrorCode ErmEnergyCreate(ErmMesh, ErmEnergy *);
 PETSC_EXTERN PetscErrorCode ErmEnergySetFromOptions(ErmEnergy);
 PETSC_EXTERN PetscErrorCode ErmEnergyDestroy(ErmEnergy *);
+PETSC_EXTERN ErmMesh        ErmEnergyGetMesh(ErmEnergy);
 PETSC_EXTERN PetscErrorCode ErmEnergyView(ErmEnergy, PetscViewer);
 /* Energy and gradient at X (global coordinate Vecs, block size 3); G may be NULL. */
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy, Vec X, PetscReal *E, Vec G);
@@ -157,6 +158,77 @@ PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const 
 PETSC_EXTERN PetscErrorCode ErmEnergyGetBadGeometry(ErmEnergy, char msg[], size_t len);
 /* Restrict evaluation to one term (NULL: all built terms); for tests. */
 PETSC_EXTERN PetscErrorCode ErmEnergySetOnly(ErmEnergy, const char name[]);
+
+/* ---------------------------------------------------------------- gauge */
+/* Allowed directions of each vertex at the current coordinates: X = X0 + B u (DESIGN.md). */
+typedef struct _p_ErmGauge *ErmGauge;
+PETSC_EXTERN PetscErrorCode ErmGaugeCreate(ErmMesh, ErmGauge *);
+PETSC_EXTERN PetscErrorCode ErmGaugeDestroy(ErmGauge *);
+PETSC_EXTERN PetscErrorCode ErmGaugeGetMatrix(ErmGauge, Mat *);
+PETSC_EXTERN PetscErrorCode ErmGaugeCreateReducedVector(ErmGauge, Vec *);
+PETSC_EXTERN PetscErrorCode ErmGaugeView(ErmGauge, PetscViewer);
+PETSC_EXTERN PetscErrorCode ErmGaugeViewFromOptions(ErmGauge, const char[]);
+
+/* ---------------------------------------------------------------- relaxation */
+/* TAO on gauge-reduced coordinates, in cycles (rebase X0 <- X, rebuild B, remesh, refine). */
+typedef struct _p_ErmRelax *ErmRelax;
+PETSC_EXTERN PetscErrorCode ErmRelaxCreate(ErmEnergy, ErmRelax *);
+PETSC_EXTERN PetscErrorCode ErmRelaxSetFromOptions(ErmRelax);
+PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax);
+PETSC_EXTERN PetscErrorCode ErmRelaxDestroy(ErmRelax *);
+typedef struct {
+  char      tao_type[32], reason[64];
+  PetscInt  cycles, iterations, nfunc, ngrad, nhess;
+  PetscReal energy, gnorm, displacement, seconds;
+} ErmRelaxInfo;
+PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
+/* Non-empty when the run stopped because the energy is unbounded below; says which term. */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
+PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+
+/* ---- remeshing */
+/* Refinement and remeshing between relaxation cycles (docs/remesh.md). Both are collective and
+   return a new mesh built through ErmMeshSetUp (so the validator checks it); the input is not
+   changed. For now they need the whole mesh on rank 0 (the current layout), and the result is
+   again on rank 0 (other ranks hold empty portions). */
+
+/* 1-to-4 refinement: every face split at its edge midpoints (one shared midpoint per edge, keyed
+   by its vertices and lattice wrap), free edges and tubule segments split too; a midpoint is fixed
+   iff both ends are. V' = V + E + S, F' = 4 F, S' = 2 S. Midpoints are not projected anywhere. */
+PETSC_EXTERN PetscErrorCode ErmMeshRefine(ErmMesh, ErmMesh *refined);
+
+typedef struct {
+  PetscBool flip;            /* Delaunay edge flips (-remesh_flip) */
+  PetscReal flip_dihedral;   /* no flip across a dihedral angle above this, degrees (-remesh_flip_dihedral) */
+  PetscReal split_length;    /* split edges/segments longer than this x mean edge length; 0: off */
+  PetscReal collapse_length; /* collapse edges/segments shorter than this x mean edge length; 0: off */
+  PetscReal weed_area;       /* collapse the shortest edge of faces below this x mean face area; 0: off */
+  PetscInt  smooth;          /* tangential smoothing iterations; 0: off */
+  PetscReal smooth_step;     /* fraction of the way to the smoothing target per iteration */
+  PetscInt  max_passes;      /* most batches per kind of move */
+  PetscBool view;            /* print the statistics (-remesh_view) */
+} ErmRemeshParams;
+
+typedef struct {
+  PetscInt  flips, flips_blocked; /* applied; non-Delaunay edges left (crease, fixed, existing edge, no gain) */
+  PetscInt  splits, collapses;
+  PetscInt  refused_topology;     /* moves refused: link condition, pinch, loop/tube too short, invariants */
+  PetscInt  refused_geometry;     /* moves refused: a face would fold, a fixed end, a resulting edge too long */
+  PetscInt  smoothed;             /* vertices the smoothing moved */
+  PetscReal smooth_max_displacement, smooth_rms_displacement;
+  PetscReal min_angle_before, min_angle_after; /* degrees */
+  PetscReal mean_edge_length;     /* of the input: the unit of the split and collapse lengths */
+  PetscInt  nv_before, nv_after, nf_before, nf_after, ns_before, ns_after;
+  PetscReal seconds;
+} ErmRemeshStats;
+
+PETSC_EXTERN PetscErrorCode ErmRemeshParamsDefault(ErmRemeshParams *);
+PETSC_EXTERN PetscErrorCode ErmRemeshSetFromOptions(MPI_Comm, ErmRemeshParams *); /* -remesh_* */
+PETSC_EXTERN PetscErrorCode ErmRemeshStatsView(const ErmRemeshStats *, PetscViewer);
+/* Flips, then splits, then collapses and weeding, then flips again, then smoothing; the topology
+   (Euler characteristic, boundary loops, tubule components and cycles) never changes. params may
+   be NULL (defaults); stats may be NULL. */
+PETSC_EXTERN PetscErrorCode ErmMeshRemesh(ErmMesh, const ErmRemeshParams *, ErmMesh *out, ErmRemeshStats *);
 
 /* ---------------------------------------------------------------- scene */
 /* One run: parameters, the mesh, the energy terms it needs, and its outputs. */

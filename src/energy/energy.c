@@ -49,6 +49,8 @@ PetscErrorCode ErmEnergyCreate(ErmMesh mesh, ErmEnergy *energy)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+ErmMesh ErmEnergyGetMesh(ErmEnergy e) { return e->mesh; }
+
 PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
 {
   ErmEnergy e;

@@ -22,6 +22,7 @@ PetscErrorCode ErmSceneDestroy(ErmScene *scene)
 {
   PetscFunctionBeginUser;
   if (!scene || !*scene) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmRelaxDestroy(&(*scene)->relax));
   PetscCall(ErmEnergyDestroy(&(*scene)->energy));
   PetscCall(ErmMeshDestroy(&(*scene)->mesh));
   PetscCall(PetscFree(*scene));
@@ -101,6 +102,10 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));
   PetscCall(ErmEnergyCreate(s->mesh, &s->energy));
   PetscCall(ErmEnergySetFromOptions(s->energy));
+  if (!s->eval_only) {
+    PetscCall(ErmRelaxCreate(s->energy, &s->relax));
+    PetscCall(ErmRelaxSetFromOptions(s->relax));
+  }
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -208,7 +213,16 @@ PetscErrorCode ErmSceneRun(ErmScene s)
 {
   PetscFunctionBeginUser;
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
-  /* Relaxation arrives with the relaxation issue; until then every run evaluates the energy. */
+  if (s->relax) {
+    PetscBool interrupted;
+    PetscCall(ErmRelaxSolve(s->relax));
+    PetscCall(ErmRelaxWasInterrupted(s->relax, &interrupted));
+    if (interrupted) {
+      /* never lose the run: write a checkpoint even if none was asked for */
+      if (!s->checkpoint[0]) PetscCall(PetscStrncpy(s->checkpoint, "ermorph-interrupted.h5", sizeof(s->checkpoint)));
+      PetscCall(PetscPrintf(s->comm, "ermorph: interrupted; writing %s (continue with -restart %s)\n", s->checkpoint, s->checkpoint));
+    }
+  }
   PetscCall(ErmSceneEvaluate(s));
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -80,12 +80,28 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     cJSON_AddItemToObject(root, "free_energy_density", ErmJSONNumber(V > 0 ? E / V : 0.0));
   }
   relax = cJSON_AddObjectToObject(root, "relax");
-  cJSON_AddStringToObject(relax, "tao_type", "none");
-  cJSON_AddNumberToObject(relax, "cycles", 0);
-  cJSON_AddNumberToObject(relax, "iterations", 0);
-  cJSON_AddStringToObject(relax, "reason", "not run");
-  cJSON_AddNumberToObject(relax, "gnorm", 0.0);
-  cJSON_AddNumberToObject(relax, "seconds", 0.0);
+  {
+    ErmRelaxInfo info;
+    PetscCall(PetscMemzero(&info, sizeof(info)));
+    PetscCall(PetscStrncpy(info.tao_type, "none", sizeof(info.tao_type)));
+    PetscCall(PetscStrncpy(info.reason, "not run", sizeof(info.reason)));
+    if (s->relax) PetscCall(ErmRelaxGetInfo(s->relax, &info));
+    cJSON_AddStringToObject(relax, "tao_type", info.tao_type);
+    cJSON_AddNumberToObject(relax, "cycles", info.cycles);
+    cJSON_AddNumberToObject(relax, "iterations", info.iterations);
+    cJSON_AddStringToObject(relax, "reason", info.reason);
+    cJSON_AddItemToObject(relax, "gnorm", ErmJSONNumber(info.gnorm));
+    cJSON_AddItemToObject(relax, "displacement", ErmJSONNumber(info.displacement));
+    cJSON_AddNumberToObject(relax, "function_evaluations", info.nfunc);
+    cJSON_AddNumberToObject(relax, "gradient_evaluations", info.ngrad);
+    cJSON_AddNumberToObject(relax, "hessian_linear_iterations", info.nhess);
+    cJSON_AddItemToObject(relax, "seconds", ErmJSONNumber(info.seconds));
+    if (s->relax) {
+      const char *cause;
+      PetscCall(ErmRelaxGetUnboundedCause(s->relax, &cause));
+      if (cause[0]) cJSON_AddStringToObject(relax, "unbounded_cause", cause);
+    }
+  }
   stab = cJSON_AddObjectToObject(root, "stability");
   cJSON_AddNumberToObject(stab, "nev", 0);
   cJSON_AddArrayToObject(stab, "eigenvalues");

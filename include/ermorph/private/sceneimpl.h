@@ -8,6 +8,7 @@ struct _p_ErmScene {
   MPI_Comm  comm;
   ErmMesh   mesh;
   ErmEnergy energy;
+  ErmRelax  relax;
 
   /* evaluation mode: energy and gradient (and Hessian) on the mesh as loaded */
   PetscBool eval_only, eval_hessian, hessian_fd;
