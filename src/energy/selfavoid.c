@@ -42,6 +42,7 @@ static PetscInt      ErmSelfavoidBuilds = 0;
 static PetscLogEvent ErmSelfavoidSearchEvent = -1;
 static PetscReal     ErmSelfavoidLastW[3];
 static PetscInt      ErmSelfavoidLastNb[3], ErmSelfavoidLastHits;
+static PetscReal     ErmSelfavoidLastDmin, ErmSelfavoidLastDmax;
 
 PetscErrorCode ErmSelfavoidGetBuildCount(PetscInt *n)
 {
@@ -50,7 +51,7 @@ PetscErrorCode ErmSelfavoidGetBuildCount(PetscInt *n)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscInt *nhits)
+PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscInt *nhits, PetscReal *dmin, PetscReal *dmax)
 {
   PetscFunctionBeginUser;
   for (int d = 0; d < 3; d++) {
@@ -58,6 +59,8 @@ PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscIn
     if (nb) nb[d] = ErmSelfavoidLastNb[d];
   }
   if (nhits) *nhits = ErmSelfavoidLastHits;
+  if (dmin) *dmin = ErmSelfavoidLastDmin;
+  if (dmax) *dmax = ErmSelfavoidLastDmax;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -282,6 +285,8 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
   PetscCall(PetscMalloc2(ERM_SA_MAX_NEAR, &near_v, ERM_SA_MAX_NEAR, &near_o));
   sa->bad[0] = 0;
   sa->nhits  = 0;
+  ErmSelfavoidLastDmin = PETSC_MAX_REAL;
+  ErmSelfavoidLastDmax = 0;
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscReal mv[3], n[3], best = PETSC_MAX_REAL, s0[3], dir[3], tmax[3], tdel[3];
     PetscInt  nf, k[3], step[3], nnear = -2, bf = -1;
@@ -373,6 +378,8 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
       sa->hit_f[i] = bf;
       for (int d = 0; d < 3; d++) sa->hit_s[3 * i + d] = bs[d];
       sa->nhits++;
+      ErmSelfavoidLastDmin = PetscMin(ErmSelfavoidLastDmin, best);
+      ErmSelfavoidLastDmax = PetscMax(ErmSelfavoidLastDmax, best);
       if (best < ERM_SA_CONTACT * Delta && !sa->bad[0]) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "vertex %" PetscInt_FMT " is %g from face %" PetscInt_FMT " of another layer (layers in contact: delta < %g Delta)", i + 1, (double)best, bf + 1, (double)ERM_SA_CONTACT));
     }
     if (sa->hit_f[i] != sa->hit_f_prev[i]) changed = PETSC_TRUE;

@@ -8,8 +8,9 @@
    process: a scene without self-avoidance must leave it at 0. */
 PETSC_INTERN PetscErrorCode ErmSelfavoidGetBuildCount(PetscInt *);
 
-/* The last search in this process: bin widths, bins per direction, and how many owned vertices
-   found a layer within the search distance (any argument may be NULL). */
-PETSC_INTERN PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscInt *nhits);
+/* The last search in this process: bin widths, bins per direction, how many owned vertices
+   found a layer within the search distance, and the smallest and largest delta = |t| among
+   them (any argument may be NULL). */
+PETSC_INTERN PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscInt *nhits, PetscReal *dmin, PetscReal *dmax);
 
 #endif
