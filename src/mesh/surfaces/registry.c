@@ -2,9 +2,6 @@
    all of them, and the optional tangential jitter applied after generation. */
 #include <ermorph/private/meshimpl.h>
 
-/* PETSc 3.18 has no PetscRoundReal */
-static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
-
 PetscFunctionList ErmSurfaceList = NULL;
 
 /* Built-in surfaces also register a resolver that fills in their defaults and checks their own
@@ -25,7 +22,6 @@ ERM_SURFACE_DECLARE(Helicoid);
 
 /* Internal helpers shared with the generators (prototypes repeated there). */
 PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
-PETSC_INTERN PetscErrorCode ErmSurfaceSubdivide(const PetscReal[3], const PetscBool[3], PetscInt *, PetscReal **, PetscInt, PetscInt *, PetscInt **, ErmOffset **);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 
 static PetscErrorCode ErmSurfaceFinalize(void)
@@ -112,122 +108,6 @@ PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm comm, const char name[], PetscI
   PetscFunctionBeginUser;
   while (nf0 * PetscPowReal(4.0, (PetscReal)(max + 1)) <= ERM_SURFACE_MAX_FACES) max++;
   PetscCheck(nf <= ERM_SURFACE_MAX_FACES, comm, PETSC_ERR_ARG_OUTOFRANGE, "-surface_refine %" PetscInt_FMT " makes the %s mesh %.3g faces, more than the limit %.0e; use -surface_refine %" PetscInt_FMT " or less with these parameters", refine, name, (double)nf, (double)ERM_SURFACE_MAX_FACES, max);
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-typedef struct {
-  PetscInt a, b;
-  int      w[3];
-  PetscInt h;
-} ErmSubdivKey;
-
-static int ErmSubdivKeyCompare(const void *pa, const void *pb)
-{
-  const ErmSubdivKey *x = (const ErmSubdivKey *)pa, *y = (const ErmSubdivKey *)pb;
-
-  if (x->a != y->a) return x->a < y->a ? -1 : 1;
-  if (x->b != y->b) return x->b < y->b ? -1 : 1;
-  for (int d = 0; d < 3; d++)
-    if (x->w[d] != y->w[d]) return x->w[d] < y->w[d] ? -1 : 1;
-  return 0;
-}
-
-/* One 1->4 midpoint subdivision of a (possibly periodic) triangle mesh held in plain arrays.
-   Edges are identified by their endpoints AND lattice wrap, since in a small periodic mesh the
-   same two vertices can be joined by different edges. New vertices are numbered nv..nv+ne-1 and
-   stored wrapped into the cell; each corner's offset is recomputed from its unwrapped position. */
-PetscErrorCode ErmSurfaceSubdivide(const PetscReal L[3], const PetscBool per[3], PetscInt *nv_io, PetscReal **xyz_io, PetscInt nf, PetscInt *nf_out, PetscInt **fv_io, ErmOffset **foff_io)
-{
-  const PetscInt   nv = *nv_io, nh = 3 * nf;
-  const PetscReal *x  = *xyz_io;
-  const PetscInt  *fv = *fv_io;
-  const ErmOffset *fo = *foff_io;
-  ErmSubdivKey    *keys;
-  PetscInt        *mid, ne = 0, nvn, *fvn;
-  PetscReal       *xn;
-  ErmOffset       *fon;
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscMalloc1(nh, &keys));
-  PetscCall(PetscMalloc1(nh, &mid));
-  for (PetscInt h = 0; h < nh; h++) {
-    const PetscInt hn = h - h % 3 + (h % 3 + 1) % 3;
-    PetscInt       a = fv[h], b = fv[hn];
-    int            w[3], sgn = 0, flip;
-    for (int d = 0; d < 3; d++) {
-      w[d] = fo[3 * hn + d] - fo[3 * h + d];
-      if (!sgn && w[d]) sgn = w[d] > 0 ? 1 : -1;
-    }
-    flip      = a > b || (a == b && sgn < 0);
-    keys[h].a = flip ? b : a;
-    keys[h].b = flip ? a : b;
-    for (int d = 0; d < 3; d++) keys[h].w[d] = flip ? -w[d] : w[d];
-    keys[h].h = h;
-  }
-  qsort(keys, nh, sizeof(*keys), ErmSubdivKeyCompare);
-  for (PetscInt i = 0; i < nh; i++) {
-    if (i > 0 && ErmSubdivKeyCompare(&keys[i - 1], &keys[i])) ne++;
-    mid[keys[i].h] = nv + ne;
-  }
-  if (nh) ne++;
-  nvn = nv + ne;
-  PetscCall(PetscMalloc1(3 * nvn, &xn));
-  PetscCall(PetscArraycpy(xn, x, 3 * nv));
-  /* midpoint positions, from the first half-edge of each edge, wrapped into the cell */
-  for (PetscInt i = 0; i < nh; i++) {
-    const PetscInt h = keys[i].h, hn = h - h % 3 + (h % 3 + 1) % 3, e = mid[h];
-    if (i > 0 && !ErmSubdivKeyCompare(&keys[i - 1], &keys[i])) continue;
-    for (int d = 0; d < 3; d++) {
-      PetscReal pa = x[3 * fv[h] + d] + L[d] * fo[3 * h + d], pb = x[3 * fv[hn] + d] + L[d] * fo[3 * hn + d], pm = 0.5 * (pa + pb);
-      if (per[d]) pm -= L[d] * PetscFloorReal(pm / L[d]);
-      xn[3 * e + d] = pm;
-    }
-  }
-  PetscCall(PetscMalloc1(12 * nf, &fvn));
-  PetscCall(PetscCalloc1(36 * nf, &fon));
-  for (PetscInt f = 0; f < nf; f++) {
-    PetscInt  cv[6];
-    PetscReal p[6][3];
-    int       co[6][3];
-    /* slots 0..2: the corners; 3..5: midpoints of edges 0-1, 1-2, 2-0 */
-    static const int sub[4][3] = {
-      {0, 3, 5},
-      {3, 1, 4},
-      {5, 4, 2},
-      {3, 4, 5}
-    };
-    for (int k = 0; k < 3; k++) {
-      cv[k] = fv[3 * f + k];
-      for (int d = 0; d < 3; d++) {
-        co[k][d] = fo[9 * f + 3 * k + d];
-        p[k][d]  = x[3 * cv[k] + d] + L[d] * co[k][d];
-      }
-    }
-    for (int k = 0; k < 3; k++) {
-      const int s = 3 + k;
-      cv[s]       = mid[3 * f + k];
-      for (int d = 0; d < 3; d++) {
-        p[s][d]  = 0.5 * (p[k][d] + p[(k + 1) % 3][d]);
-        co[s][d] = per[d] ? (int)ErmRound((p[s][d] - xn[3 * cv[s] + d]) / L[d]) : 0;
-      }
-    }
-    for (int t = 0; t < 4; t++)
-      for (int k = 0; k < 3; k++) {
-        const int s             = sub[t][k];
-        fvn[3 * (4 * f + t) + k] = cv[s];
-        for (int d = 0; d < 3; d++) fon[9 * (4 * f + t) + 3 * k + d] = (ErmOffset)co[s][d];
-      }
-  }
-  PetscCall(PetscFree(keys));
-  PetscCall(PetscFree(mid));
-  PetscCall(PetscFree(*xyz_io));
-  PetscCall(PetscFree(*fv_io));
-  PetscCall(PetscFree(*foff_io));
-  *xyz_io  = xn;
-  *fv_io   = fvn;
-  *foff_io = fon;
-  *nv_io   = nvn;
-  *nf_out  = 4 * nf;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -10,11 +10,10 @@
    corners, so Int K = -8 pi. The beams fill exactly half the cell (3 t^2 - 2 t^3 = 1/2 at t = 1/2),
    and the two sides are congruent (the complement is the same beams through the cell corner).
    Area = 3 L^2 at every level. Normals point out of the beams through the cell centre.
-   Level N: N 1->4 midpoint subdivisions (flat, no projection). */
+   Level N: N 1->4 midpoint subdivisions by ErmMeshRefine (flat, no projection). */
 #include <ermorph/private/meshimpl.h>
 
 PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
-PETSC_INTERN PetscErrorCode ErmSurfaceSubdivide(const PetscReal[3], const PetscBool[3], PetscInt *, PetscReal **, PetscInt, PetscInt *, PetscInt **, ErmOffset **);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_SchwarzP(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -127,11 +126,16 @@ PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm comm, const ErmSurfaceParams *
     PetscCall(MucubeCreate(p.length, &x, &fv, &fo));
     nv = 20;
     nf = 48;
-    for (PetscInt l = 0; l < p.refine; l++) PetscCall(ErmSurfaceSubdivide(L, per, &nv, &x, nf, &nf, &fv, &fo));
   }
   PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));
+  for (PetscInt l = 0; l < p.refine; l++) {
+    ErmMesh fine;
+    PetscCall(ErmMeshRefine(*mesh, &fine));
+    PetscCall(ErmMeshDestroy(mesh));
+    *mesh = fine;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

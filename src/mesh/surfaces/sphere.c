@@ -1,9 +1,9 @@
-/* sphere: icosphere of radius R. Level N: 10 4^N + 2 vertices, 20 4^N faces (each triangle split
-   1 -> 4 with shared edge midpoints, new vertices projected onto the sphere). chi = 2. */
+/* sphere: icosphere of radius R. Level N: 10 4^N + 2 vertices, 20 4^N faces (each level is
+   ErmMeshRefine, 1 -> 4 with shared edge midpoints, then the new vertices are projected onto the
+   sphere). chi = 2. */
 #include <ermorph/private/meshimpl.h>
 
 PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
-PETSC_INTERN PetscErrorCode ErmSurfaceSubdivide(const PetscReal[3], const PetscBool[3], PetscInt *, PetscReal **, PetscInt, PetscInt *, PetscInt **, ErmOffset **);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Sphere(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -92,18 +92,24 @@ PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm comm, const ErmSurfaceParams *gi
       PetscReal r = PetscSqrtReal(x[3 * v] * x[3 * v] + x[3 * v + 1] * x[3 * v + 1] + x[3 * v + 2] * x[3 * v + 2]);
       for (int d = 0; d < 3; d++) x[3 * v + d] *= p.radius / r;
     }
-    for (PetscInt l = 0; l < p.refine; l++) {
-      PetscInt nv_old = nv;
-      PetscCall(ErmSurfaceSubdivide(L, per, &nv, &x, nf, &nf, &fv, &fo));
-      for (PetscInt v = nv_old; v < nv; v++) {
-        PetscReal r = PetscSqrtReal(x[3 * v] * x[3 * v] + x[3 * v + 1] * x[3 * v + 1] + x[3 * v + 2] * x[3 * v + 2]);
-        for (int d = 0; d < 3; d++) x[3 * v + d] *= p.radius / r;
-      }
-    }
   }
   PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));
+  for (PetscInt l = 0; l < p.refine; l++) {
+    ErmMesh      fine;
+    PetscScalar *xf;
+    PetscInt     nv_old = (*mesh)->nv;
+    PetscCall(ErmMeshRefine(*mesh, &fine));
+    PetscCall(ErmMeshDestroy(mesh));
+    *mesh = fine;
+    PetscCall(VecGetArray(fine->X, &xf));
+    for (PetscInt v = nv_old; v < fine->nv; v++) {
+      PetscReal r = PetscSqrtReal(xf[3 * v] * xf[3 * v] + xf[3 * v + 1] * xf[3 * v + 1] + xf[3 * v + 2] * xf[3 * v + 2]);
+      for (int d = 0; d < 3; d++) xf[3 * v + d] *= p.radius / r;
+    }
+    PetscCall(VecRestoreArray(fine->X, &xf));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
