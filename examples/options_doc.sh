@@ -14,7 +14,7 @@ echo "PETSc options (\`-log_view\`, \`-options_left\`, \`-help\`, ...) work as w
 echo
 echo "| option | default | meaning |"
 echo "|---|---|---|"
-"$ermorph" -help -eval_only 2>/dev/null | sed -E 's/^ +//' | while IFS= read -r line; do
+"$ermorph" -help -relax_cycles 1 -relax_quiet -surface_refine 0 2>/dev/null | sed -E 's/^ +//' | while IFS= read -r line; do
   name=${line%%[ :]*}
   grep -qxF -- "$name" <<<"$names" || continue
   default=$(sed -nE 's/^[^<]*<(now )?([^:>]*)[ :].*/\2/p' <<<"$line" | sed 's/ *$//')

@@ -46,7 +46,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->max_cycles       = 20;
   r->refine_tol       = 0.05;
   r->unbounded_factor = 1e3;
-  PetscCall(PetscStrncpy(r->info.tao_type, TAOLMVM, sizeof(r->info.tao_type)));
+  PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
   PetscCall(PetscStrncpy(r->info.reason, "not run", sizeof(r->info.reason)));
   PetscCall(PetscLogStageRegister("ErmRelax", &r->stage));
   *relax = r;
@@ -353,7 +353,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
       break;
     }
     /* settled at this resolution: TAO converged with small displacement, or no progress at all */
-    if ((reason > 0 && disp < r->refine_tol * size) || disp < 1e-9 * size) break;
+    if ((reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size) break;
   }
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
