@@ -82,6 +82,8 @@ PETSC_EXTERN PetscErrorCode ErmMeshGetFaces(ErmMesh, const PetscInt **fv, const 
 PETSC_EXTERN PetscErrorCode ErmMeshGetSegments(ErmMesh, const PetscInt **sv, const ErmOffset **soff);
 PETSC_EXTERN PetscErrorCode ErmMeshGetArea(ErmMesh, PetscReal *);
 PETSC_EXTERN PetscErrorCode ErmMeshGetVolume(ErmMesh, PetscReal *);
+/* Error unless the surface divides the cell into two sides (what: the option that needs it). */
+PETSC_EXTERN PetscErrorCode ErmMeshCheckEnclosesVolume(ErmMesh, const char what[]);
 
 /* Geometry cache: consumers require quantities once; Get recomputes only what the coordinates'
    state has invalidated and only what was required. */

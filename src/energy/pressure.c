@@ -1,19 +1,20 @@
-/* pressure: -p * enclosed volume, V = sum over faces p0 . (p1 x p2) / 6, for closed surfaces.
-   In a periodic cell this form depends on how faces are lifted across the cell, so a sheet that
-   wraps is refused here; its volume on one side arrives with the volume constraint. */
+/* pressure: -p * enclosed volume. The volume is Surface Evolver's torus volume
+   (kernels/volume.h): for closed surfaces sum p0 . (p1 x p2) / 6, and for surfaces that wrap
+   through the periodic cell the same with edge-wrap corrections, so it is the volume on one side
+   of the sheet up to a constant, with exact derivatives. */
 #include <ermorph/private/energyimpl.h>
 #include <ermorph/private/kernels/volume.h>
 
 static PetscErrorCode ErmPressureNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
-  PetscInt wraps = 0, g;
+  PetscInt nbe;
 
   PetscFunctionBeginUser;
   *needed = (t->params->pressure != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
   if (!*needed) PetscFunctionReturn(PETSC_SUCCESS);
-  for (PetscInt i = 0; i < 9 * m->nf && !wraps; i++) wraps = m->foff[i] != 0;
-  PetscCall(MPIU_Allreduce(&wraps, &g, 1, MPIU_INT, MPI_MAX, m->comm));
-  PetscCheck(!g && m->nbe == 0, m->comm, PETSC_ERR_SUP, "-pressure needs a closed surface that does not wrap through the periodic cell");
+  PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
+  PetscCheck(nbe == 0, m->comm, PETSC_ERR_SUP, "-pressure needs a closed surface (in the periodic cell): this one has %" PetscInt_FMT " free edges and encloses no volume", nbe);
+  PetscCall(ErmMeshCheckEnclosesVolume(m, "-pressure"));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -24,14 +25,11 @@ static PetscErrorCode ErmPressureEnergyGradient(ErmTerm t, ErmMesh m, const Pets
 
   PetscFunctionBeginUser;
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal c[3][3], Vf, g[9];
-    ErmFaceCorners(m, x, f, c);
-    if (!grad) {
-      V += ErmTriangleVolume(c);
-      continue;
-    }
-    ErmTriangleVolumeDerivatives(c, &Vf, g, NULL);
+    PetscReal c[3][3], a[3][3], Vf, g[9];
+    ErmFaceWrappedCorners(m, x, f, c, a);
+    ErmTriangleTorusVolumeDerivatives(c, a, &Vf, grad ? g : NULL, NULL);
     V += Vf;
+    if (!grad) continue;
     for (int k = 0; k < 3; k++)
       for (int d = 0; d < 3; d++) grad[3 * m->fv[3 * f + k] + d] -= p * g[3 * k + d];
   }
@@ -45,9 +43,9 @@ static PetscErrorCode ErmPressureHessian(ErmTerm t, ErmMesh m, const PetscReal x
 
   PetscFunctionBeginUser;
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal c[3][3], Vf, Hf[81];
-    ErmFaceCorners(m, x, f, c);
-    ErmTriangleVolumeDerivatives(c, &Vf, NULL, Hf);
+    PetscReal c[3][3], a[3][3], Hf[81];
+    ErmFaceWrappedCorners(m, x, f, c, a);
+    ErmTriangleTorusVolumeDerivatives(c, a, NULL, NULL, Hf);
     for (int i = 0; i < 81; i++) Hf[i] *= -p;
     PetscCall(ErmMatAddBlocks(H, 3, &m->fv[3 * f], Hf));
   }

@@ -1,6 +1,7 @@
 /* Geometry cache: each consumer requires the quantities it needs; only those are computed, and
    only again after the coordinates change (tracked through the PetscObjectState of X). */
 #include <ermorph/private/meshimpl.h>
+#include <ermorph/private/kernels/volume.h>
 
 static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
 {
@@ -225,23 +226,52 @@ PetscErrorCode ErmMeshGetArea(ErmMesh m, PetscReal *area)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Enclosed volume (1/6) sum p0 . (p1 x p2) over unwrapped faces, on the side the normals point
-   away from. Exact for closed surfaces; for surfaces that wrap through the cell it depends on the
-   lift, and the periodic form arrives with the volume constraint (relaxation issue). */
+/* Enclosed volume: the side the normals point away from. For a surface that wraps through the
+   periodic cell this is Surface Evolver's torus volume (kernels/volume.h), defined up to a
+   multiple of the cell volume; it is folded into [0, cell volume) when the cell is periodic in
+   all three directions. */
 PetscErrorCode ErmMeshGetVolume(ErmMesh m, PetscReal *volume)
 {
   const PetscReal *x;
-  PetscReal        v = 0;
+  PetscReal        v = 0, Vcell = m->L[0] * m->L[1] * m->L[2];
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], c[3];
-    ErmFaceCorners(m, x, f, p);
-    Cross(p[1], p[2], c);
-    v += Dot(p[0], c) / 6;
+    PetscReal p[3][3], a[3][3], Vf;
+    ErmFaceWrappedCorners(m, x, f, p, a);
+    ErmTriangleTorusVolumeDerivatives(p, a, &Vf, NULL, NULL);
+    v += Vf;
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(MPIU_Allreduce(&v, volume, 1, MPIU_REAL, MPIU_SUM, m->comm));
+  if (m->periodic[0] && m->periodic[1] && m->periodic[2] && Vcell > 0) *volume -= Vcell * PetscFloorReal(*volume / Vcell);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A closed surface divides the periodic cell into two sides only if its total vector area
+   vanishes (it is the derivative of the volume under a rigid translation). A single flat sheet
+   in a 3-periodic cell does not: it has one side, and no volume to hold or press. */
+PetscErrorCode ErmMeshCheckEnclosesVolume(ErmMesh m, const char what[])
+{
+  const PetscReal *x;
+  PetscReal        l[4] = {0, 0, 0, 0}, g[4];
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], e1[3], e2[3], n[3];
+    ErmFaceCorners(m, x, f, p);
+    for (int d = 0; d < 3; d++) {
+      e1[d] = p[1][d] - p[0][d];
+      e2[d] = p[2][d] - p[0][d];
+    }
+    Cross(e1, e2, n);
+    for (int d = 0; d < 3; d++) l[d] += 0.5 * n[d];
+    l[3] += 0.5 * PetscSqrtReal(Dot(n, n));
+  }
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(MPIU_Allreduce(l, g, 4, MPIU_REAL, MPIU_SUM, m->comm));
+  PetscCheck(PetscSqrtReal(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]) <= 1e-10 * g[3], m->comm, PETSC_ERR_SUP, "%s needs a surface that divides the cell into two sides; this one has total vector area (%g, %g, %g), so it encloses no volume (e.g. a single periodic sheet)", what, (double)g[0], (double)g[1], (double)g[2]);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

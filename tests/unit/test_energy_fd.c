@@ -281,7 +281,19 @@ int main(int argc, char **argv)
   PetscCall(RunMesh(mesh, "closed periodic sheet"));
   PetscCall(ErmMeshDestroy(&mesh));
 
+  /* pressure in a periodic cell: Schwarz P divides the cell (jittered, so no symmetry helps) */
   PetscCall(PetscOptionsSetValue(NULL, "-pressure", "0.9"));
+  {
+    ErmSurfaceParams sp;
+    PetscCall(ErmInitialize());
+    PetscCall(ErmSurfaceParamsDefault(&sp));
+    sp.refine = 1;
+    sp.jitter = 0.2;
+    PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "schwarzp", &sp, &mesh));
+    PetscCall(RunMesh(mesh, "schwarzp (periodic volume)"));
+    PetscCall(ErmMeshDestroy(&mesh));
+  }
+
   PetscCall(BuildOctahedron(&mesh));
   PetscCall(RunMesh(mesh, "octahedron"));
   PetscCall(ErmMeshDestroy(&mesh));

@@ -79,6 +79,20 @@ static inline void ErmFaceCorners(const struct _p_ErmMesh *m, const PetscReal *x
   }
 }
 
+/* Stored (not unwrapped) corner positions of face f and the lattice wraps of its half-edges,
+   a[k] = L .* (o[k+1] - o[k]): the inputs of the periodic volume (kernels/volume.h). */
+static inline void ErmFaceWrappedCorners(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal p[3][3], PetscReal a[3][3])
+{
+  for (int k = 0; k < 3; k++) {
+    const PetscInt   v  = m->fv[3 * f + k];
+    const ErmOffset *o0 = &m->foff[9 * f + 3 * k], *o1 = &m->foff[9 * f + 3 * ((k + 1) % 3)];
+    for (int d = 0; d < 3; d++) {
+      p[k][d] = x[3 * v + d];
+      a[k][d] = m->L[d] * (o1[d] - o0[d]);
+    }
+  }
+}
+
 /* Unwrapped end positions of segment s. */
 static inline void ErmSegmentEnds(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt s, PetscReal p[2][3])
 {
