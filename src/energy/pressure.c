@@ -3,7 +3,6 @@
    through the periodic cell the same with edge-wrap corrections, so it is the volume on one side
    of the sheet up to a constant, with exact derivatives. */
 #include <ermorph/private/energyimpl.h>
-#include <ermorph/private/kernels/volume.h>
 
 static PetscErrorCode ErmPressureNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
@@ -20,35 +19,15 @@ static PetscErrorCode ErmPressureNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 
 static PetscErrorCode ErmPressureEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  const PetscReal p = t->params->pressure;
-  PetscReal       V = 0;
-
   PetscFunctionBeginUser;
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal c[3][3], a[3][3], Vf, g[9];
-    ErmFaceWrappedCorners(m, x, f, c, a);
-    ErmTriangleTorusVolumeDerivatives(c, a, &Vf, grad ? g : NULL, NULL);
-    V += Vf;
-    if (!grad) continue;
-    for (int k = 0; k < 3; k++)
-      for (int d = 0; d < 3; d++) grad[3 * m->fv[3 * f + k] + d] -= p * g[3 * k + d];
-  }
-  *E -= p * V;
+  PetscCall(ErmMeshAddVolume(m, x, -t->params->pressure, E, grad, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode ErmPressureHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
-  const PetscReal p = t->params->pressure;
-
   PetscFunctionBeginUser;
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal c[3][3], a[3][3], Hf[81];
-    ErmFaceWrappedCorners(m, x, f, c, a);
-    ErmTriangleTorusVolumeDerivatives(c, a, NULL, NULL, Hf);
-    for (int i = 0; i < 81; i++) Hf[i] *= -p;
-    PetscCall(ErmMatAddBlocks(H, 3, &m->fv[3 * f], Hf));
-  }
+  PetscCall(ErmMeshAddVolume(m, x, -t->params->pressure, NULL, NULL, H));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -1,7 +1,6 @@
 /* Geometry cache: each consumer requires the quantities it needs; only those are computed, and
    only again after the coordinates change (tracked through the PetscObjectState of X). */
 #include <ermorph/private/meshimpl.h>
-#include <ermorph/private/kernels/volume.h>
 
 static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
 {
@@ -237,12 +236,7 @@ PetscErrorCode ErmMeshGetVolume(ErmMesh m, PetscReal *volume)
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], a[3][3], Vf;
-    ErmFaceWrappedCorners(m, x, f, p, a);
-    ErmTriangleTorusVolumeDerivatives(p, a, &Vf, NULL, NULL);
-    v += Vf;
-  }
+  PetscCall(ErmMeshAddVolume(m, x, 1, &v, NULL, NULL));
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(MPIU_Allreduce(&v, volume, 1, MPIU_REAL, MPIU_SUM, m->comm));
   if (m->periodic[0] && m->periodic[1] && m->periodic[2] && Vcell > 0) *volume -= Vcell * PetscFloorReal(*volume / Vcell);

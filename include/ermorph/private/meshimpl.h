@@ -112,6 +112,10 @@ static inline PetscInt ErmHalfedgeHead(const struct _p_ErmMesh *m, PetscInt h) {
 /* The neighbours of local vertex v across sheet edges, in fan order (at most max); returns the count. */
 PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], PetscInt max);
 
+/* Add coef * V, its gradient (local array) and Hessian (ADD_VALUES into H) on the local faces;
+   V, grad and H may each be NULL. The caller sums V over ranks. */
+PETSC_INTERN PetscErrorCode ErmMeshAddVolume(ErmMesh, const PetscReal x[], PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
+
 /* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
 PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);
 
