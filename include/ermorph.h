@@ -176,12 +176,13 @@ PETSC_EXTERN PetscErrorCode ErmGaugeViewFromOptions(ErmGauge, const char[]);
 typedef struct _p_ErmRelax *ErmRelax;
 PETSC_EXTERN PetscErrorCode ErmRelaxCreate(ErmEnergy, ErmRelax *);
 PETSC_EXTERN PetscErrorCode ErmRelaxSetFromOptions(ErmRelax);
-PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax);
+/* May replace *mesh and *energy (destroying the old ones) when it remeshes or refines. */
+PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax, ErmMesh *mesh, ErmEnergy *energy);
 PETSC_EXTERN PetscErrorCode ErmRelaxDestroy(ErmRelax *);
 typedef struct {
   char      tao_type[32], reason[64];
-  PetscInt  cycles, iterations, nfunc, ngrad, nhess;
-  PetscReal energy, gnorm, displacement, seconds;
+  PetscInt  cycles, level, iterations, nfunc, ngrad, nhess;
+  PetscReal energy, gnorm, displacement, pressure, seconds; /* pressure: the volume constraint's multiplier */
 } ErmRelaxInfo;
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
@@ -231,6 +232,50 @@ PETSC_EXTERN PetscErrorCode ErmRemeshStatsView(const ErmRemeshStats *, PetscView
    (Euler characteristic, boundary loops, tubule components and cycles) never changes. params may
    be NULL (defaults); stats may be NULL. */
 PETSC_EXTERN PetscErrorCode ErmMeshRemesh(ErmMesh, const ErmRemeshParams *, ErmMesh *out, ErmRemeshStats *);
+
+/* ---------------------------------------------------------------- stability */
+/* Lowest eigenpairs of the gauge-reduced Hessian K = B^T H B against the lumped mass
+   M = B^T M_l B (K v = lambda M v, lambda in energy per area per squared displacement), with
+   the rigid translations deflated; the inertia certificate (negative-mode count from an LDL^T
+   factorisation of K - tau M) and the fluctuation free energy from its determinant.
+   docs/stability.md. Options: -stability_nev, -stability_index, -stability_tol, -stability_vtu,
+   -stability_csv, -stability_view, and every -eps_* / -st_* (EPSSetFromOptions comes last). */
+typedef struct _p_ErmStability *ErmStability;
+typedef struct {
+  PetscInt  nev, nconv;        /* asked for, computed (eigensolver; 0 with -stability_index) */
+  PetscInt  negative_modes;    /* inertia: eigenvalues below -tolerance */
+  PetscInt  marginal_modes;    /* inertia: eigenvalues in [-tolerance, tolerance) */
+  PetscInt  deflated_modes;    /* translations removed (exactly or by constraint) */
+  PetscInt  constraints;       /* e.g. fixed volume */
+  PetscInt  dof;               /* reduced coordinates m */
+  PetscBool stable;            /* no negative and no marginal modes */
+  char      verdict[64];       /* "stable", "unstable (n negative modes)", "marginal (n modes within tol)" */
+  char      eps_type[32], st_type[32];
+  PetscReal tolerance, sigma, rho; /* marginal tolerance, shift used, bound on |lambda| */
+  PetscReal log_det;           /* ln prod lambda_i over the non-deflated modes (NaN if not all > 0) */
+  PetscReal fluctuation_free_energy, fluctuation_free_energy_density; /* kT = 1; NaN if unstable */
+  PetscReal seconds, seconds_factor, seconds_eps;
+} ErmStabilityInfo;
+PETSC_EXTERN PetscErrorCode ErmStabilityCreate(ErmEnergy, ErmStability *);
+PETSC_EXTERN PetscErrorCode ErmStabilitySetFromOptions(ErmStability);
+/* Restrict to the tangent space of a constraint c(X) = const with gradient dCdX (3n, block size
+   3): the spectrum of K + lambda_c B^T (-d2V) B on {(B^T dCdX)^T u = 0}, the Lagrange multiplier
+   lambda_c from the least-squares stationarity of the gradient. The constraint is the enclosed
+   volume (its Hessian is the mesh volume's); dCdX NULL: computed from the mesh. */
+PETSC_EXTERN PetscErrorCode ErmStabilitySetConstraint(ErmStability, Vec dVdX);
+PETSC_EXTERN PetscErrorCode ErmStabilitySetIndexOnly(ErmStability, PetscBool);
+PETSC_EXTERN PetscErrorCode ErmStabilitySetNev(ErmStability, PetscInt);
+/* At the mesh's current coordinates. */
+PETSC_EXTERN PetscErrorCode ErmStabilitySolve(ErmStability);
+PETSC_EXTERN PetscErrorCode ErmStabilityGetInfo(ErmStability, ErmStabilityInfo *);
+/* Computed eigenvalues, ascending, and residual norms |K v - lambda M v|_{M^-1} (|v|_M = 1). */
+PETSC_EXTERN PetscErrorCode ErmStabilityGetEigenvalues(ErmStability, PetscInt *n, const PetscReal **lambda, const PetscReal **residual);
+/* Mode i as a 3-d displacement per owned vertex (B v, 3 per vertex), M-normalised; X from ErmMeshGetCoordinates layout. */
+PETSC_EXTERN PetscErrorCode ErmStabilityGetMode(ErmStability, PetscInt i, Vec X);
+PETSC_EXTERN PetscErrorCode ErmStabilityWriteVTU(ErmStability, const char[]);
+PETSC_EXTERN PetscErrorCode ErmStabilityWriteCSV(ErmStability, const char[]);
+PETSC_EXTERN PetscErrorCode ErmStabilityView(ErmStability, PetscViewer);
+PETSC_EXTERN PetscErrorCode ErmStabilityDestroy(ErmStability *);
 
 /* ---------------------------------------------------------------- scene */
 /* One run: parameters, the mesh, the energy terms it needs, and its outputs. */

@@ -23,9 +23,18 @@ struct _p_ErmRelax {
   Tao       tao;
 
   /* options */
-  PetscInt  cycle_its, max_cycles;
-  PetscReal refine_tol, unbounded_factor;
-  PetscBool quiet;
+  PetscInt        cycle_its, max_cycles, refine_levels;
+  PetscReal       refine_tol, energy_tol, unbounded_factor;
+  PetscBool       quiet, remesh;
+  ErmRemeshParams remesh_params;
+
+  /* fixed-volume constraint: X(u) = X0 + B u + s(u) w with V(X(u)) = V0 exactly */
+  PetscBool vconstrained;
+  PetscReal V0, s, lambda; /* target, last correction, Lagrange multiplier (the pressure) */
+  Vec       w, gradV;      /* correction direction B B^T dV(X0); dV at the last point */
+  Mat       HV;            /* volume Hessian, same pattern as H */
+  Mat       Kshell;        /* exact constrained reduced Hessian (PB)^T (H - lambda HV) (PB) */
+  Vec       t3a, t3b;      /* 3n work vectors for the shell */
 
   /* state */
   PetscReal    E0, scale; /* energy at the start and its scale, for the unbounded test */
@@ -43,9 +52,12 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->energy           = energy;
   r->mesh             = ErmEnergyGetMesh(energy);
   r->cycle_its        = 200;
-  r->max_cycles       = 20;
+  r->max_cycles       = 50;
   r->refine_tol       = 0.05;
+  r->energy_tol       = 0;
   r->unbounded_factor = 1e3;
+  r->remesh           = PETSC_TRUE;
+  PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
   PetscCall(PetscStrncpy(r->info.reason, "not run", sizeof(r->info.reason)));
   PetscCall(PetscLogStageRegister("ErmRelax", &r->stage));
@@ -62,9 +74,85 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsReal("-relax_refine_tol", "A cycle whose largest vertex displacement is below this fraction of the cell size has settled", "ErmRelaxSolve", r->refine_tol, &r->refine_tol, NULL));
   PetscCall(PetscOptionsReal("-relax_unbounded_factor", "Report the energy unbounded below when it falls below -factor times its initial scale", "ErmRelaxSolve", r->unbounded_factor, &r->unbounded_factor, NULL));
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
+  PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
+  PetscCall(PetscOptionsReal("-relax_energy_tol", "Stop refining when a refinement changes the energy by less than this fraction", "ErmRelaxSolve", r->energy_tol, &r->energy_tol, NULL));
+  PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
+  {
+    PetscReal V = -1, f = -1;
+    PetscBool keep = PETSC_FALSE, vfree = PETSC_FALSE, setV, setf, setkeep;
+    PetscCall(ErmMeshGetTargetVolume(r->mesh, &r->vconstrained, &r->V0));
+    PetscCall(PetscOptionsReal("-volume", "Hold the enclosed volume at this value", "ErmRelaxSolve", V, &V, &setV));
+    PetscCall(PetscOptionsReal("-volume_fraction", "Hold the volume on the inner side at this fraction of the cell volume", "ErmRelaxSolve", f, &f, &setf));
+    PetscCall(PetscOptionsBool("-volume_keep", "Hold the enclosed volume at its initial value", "ErmRelaxSolve", keep, &keep, &setkeep));
+    PetscCall(PetscOptionsBool("-volume_free", "Drop any volume constraint a file or checkpoint carries", "ErmRelaxSolve", vfree, &vfree, NULL));
+    PetscCheck((setV ? 1 : 0) + (setf ? 1 : 0) + (keep ? 1 : 0) <= 1, r->mesh->comm, PETSC_ERR_ARG_INCOMP, "Give only one of -volume, -volume_fraction and -volume_keep");
+    PetscCheck(!vfree || !(setV || setf || keep), r->mesh->comm, PETSC_ERR_ARG_INCOMP, "-volume_free contradicts -volume, -volume_fraction or -volume_keep");
+    if (setV) {
+      PetscCheck(V > 0 && !PetscIsInfOrNanReal(V), r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-volume %g must be positive", (double)V);
+      r->vconstrained = PETSC_TRUE;
+      r->V0           = V;
+    }
+    if (setf) {
+      const PetscReal Vcell = r->mesh->L[0] * r->mesh->L[1] * r->mesh->L[2];
+      PetscCheck(f > 0 && f < 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-volume_fraction %g must be in (0, 1)", (double)f);
+      PetscCheck(r->mesh->periodic[0] && r->mesh->periodic[1] && r->mesh->periodic[2] && Vcell > 0, r->mesh->comm, PETSC_ERR_ARG_WRONG, "-volume_fraction needs a cell periodic in x, y and z; use -volume");
+      r->vconstrained = PETSC_TRUE;
+      r->V0           = f * Vcell;
+    }
+    if (keep) {
+      r->vconstrained = PETSC_TRUE;
+      PetscCall(ErmMeshGetVolume(r->mesh, &r->V0));
+    }
+    if (vfree) r->vconstrained = PETSC_FALSE;
+    if (r->vconstrained) PetscCall(ErmMeshCheckEnclosesVolume(r->mesh, "a volume constraint"));
+  }
   PetscOptionsEnd();
+  PetscCall(ErmRemeshSetFromOptions(r->mesh->comm, &r->remesh_params));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->refine_tol > 0 && r->unbounded_factor > 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine_tol must be > 0 and -relax_unbounded_factor > 1");
+  PetscCheck(r->refine_levels >= 0 && r->energy_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine and -relax_energy_tol must be >= 0");
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Everything sized to the current mesh; rebuilt when remeshing or refining changes it. */
+static PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
+{
+  PetscFunctionBeginUser;
+  PetscCall(TaoDestroy(&r->tao));
+  PetscCall(ErmGaugeDestroy(&r->gauge));
+  r->B = NULL;
+  PetscCall(MatDestroy(&r->H));
+  PetscCall(MatDestroy(&r->HV));
+  PetscCall(MatDestroy(&r->Hr));
+  PetscCall(MatDestroy(&r->Kshell));
+  PetscCall(VecDestroy(&r->X0));
+  PetscCall(VecDestroy(&r->X));
+  PetscCall(VecDestroy(&r->G));
+  PetscCall(VecDestroy(&r->w));
+  PetscCall(VecDestroy(&r->gradV));
+  PetscCall(VecDestroy(&r->t3a));
+  PetscCall(VecDestroy(&r->t3b));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmRelaxSetUpMesh(ErmRelax r)
+{
+  Vec X;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetCoordinates(r->mesh, &X));
+  PetscCall(VecDuplicate(X, &r->X0));
+  PetscCall(VecDuplicate(X, &r->X));
+  PetscCall(VecDuplicate(X, &r->G));
+  PetscCall(VecCopy(X, r->X0));
+  PetscCall(ErmEnergyCreateHessianMatrix(r->energy, &r->H));
+  if (r->vconstrained) {
+    PetscCall(VecDuplicate(X, &r->w));
+    PetscCall(VecDuplicate(X, &r->gradV));
+    PetscCall(VecDuplicate(X, &r->t3a));
+    PetscCall(VecDuplicate(X, &r->t3b));
+    PetscCall(MatDuplicate(r->H, MAT_DO_NOT_COPY_VALUES, &r->HV));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -75,13 +163,7 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
   PetscFunctionBeginUser;
   if (!relax || !*relax) PetscFunctionReturn(PETSC_SUCCESS);
   r = *relax;
-  PetscCall(ErmGaugeDestroy(&r->gauge));
-  PetscCall(MatDestroy(&r->H));
-  PetscCall(MatDestroy(&r->Hr));
-  PetscCall(VecDestroy(&r->X0));
-  PetscCall(VecDestroy(&r->X));
-  PetscCall(VecDestroy(&r->G));
-  PetscCall(TaoDestroy(&r->tao));
+  PetscCall(ErmRelaxResetMesh(r));
   PetscCall(PetscFree(r));
   *relax = NULL;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -94,29 +176,128 @@ PetscErrorCode ErmRelaxGetInfo(ErmRelax r, ErmRelaxInfo *info)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu, void *ctx)
+/* Volume at X and, if gradV, its gradient (global Vec). Moves the mesh coordinates to X. */
+static PetscErrorCode ErmRelaxVolume(ErmRelax r, Vec X, PetscReal *V, Vec gradV)
 {
-  ErmRelax r = (ErmRelax)ctx;
+  const PetscReal *x;
+  PetscScalar     *g = NULL;
+  PetscReal        v = 0;
 
   PetscFunctionBeginUser;
-  (void)tao;
-  PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
-  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, f, r->G));
-  if (*f >= PETSC_INFINITY) PetscCall(VecZeroEntries(gu)); /* a rejected trial point */
-  else PetscCall(MatMultTranspose(r->B, r->G, gu));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, X));
+  if (gradV) {
+    PetscCall(VecZeroEntries(gradV));
+    PetscCall(VecGetArray(gradV, &g));
+  }
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmMeshAddVolume(r->mesh, x, 1, &v, g, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  if (gradV) PetscCall(VecRestoreArray(gradV, &g));
+  PetscCall(MPIU_Allreduce(&v, V, 1, MPIU_REAL, MPIU_SUM, r->mesh->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat Hr, Mat Hpre, void *ctx)
+/* X <- X + s w with s solving V(X + s w) = V0 (Newton; V is cubic in s). On return gradV holds
+   dV at the projected point. ok is false if the projection cannot be made (then the trial point
+   is rejected). */
+static PetscErrorCode ErmRelaxProject(ErmRelax r, Vec X, PetscBool *ok)
 {
-  ErmRelax r = (ErmRelax)ctx;
+  PetscReal V, d, tol = 1e-13 * PetscAbsReal(r->V0);
+
+  PetscFunctionBeginUser;
+  *ok = PETSC_FALSE;
+  PetscCall(VecAXPY(X, r->s, r->w));
+  for (PetscInt it = 0; it < 30; it++) {
+    PetscCall(ErmRelaxVolume(r, X, &V, r->gradV));
+    if (PetscAbsReal(V - r->V0) <= tol) {
+      *ok = PETSC_TRUE;
+      break;
+    }
+    PetscCall(VecDot(r->gradV, r->w, &d));
+    if (!(PetscAbsReal(d) > 0) || PetscIsInfOrNanReal(V)) break;
+    PetscCall(VecAXPY(X, -(V - r->V0) / d, r->w));
+    r->s -= (V - r->V0) / d;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* X(u) = X0 + B u (+ s(u) w on the constraint); f = E(X(u)), gu = (dX/du)^T g. With the
+   constraint, (dX/du)^T g = B^T (g - lambda dV), lambda = (w . g) / (w . dV): the Lagrange
+   multiplier, i.e. the pressure that holds the volume. */
+static PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu, void *ctx)
+{
+  ErmRelax  r = (ErmRelax)ctx;
+  PetscBool ok = PETSC_TRUE;
 
   PetscFunctionBeginUser;
   (void)tao;
-  (void)Hpre;
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
+  if (r->vconstrained) PetscCall(ErmRelaxProject(r, r->X, &ok));
+  if (!ok) {
+    *f = PETSC_INFINITY;
+    if (gu) PetscCall(VecZeroEntries(gu));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, f, r->G));
+  if (*f >= PETSC_INFINITY) { /* a rejected trial point */
+    if (gu) PetscCall(VecZeroEntries(gu));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  if (r->vconstrained) {
+    PetscReal wg, wv;
+    PetscCall(VecDot(r->w, r->G, &wg));
+    PetscCall(VecDot(r->w, r->gradV, &wv));
+    r->lambda = wg / wv;
+    PetscCall(VecAXPY(r->G, -r->lambda, r->gradV));
+  }
+  if (gu) PetscCall(MatMultTranspose(r->B, r->G, gu));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The exact constrained reduced Hessian (P B)^T (H - lambda HV) (P B), P = I - w dV^T / (dV . w),
+   applied without forming the dense P B: y = B^T P^T H' P B v. */
+static PetscErrorCode ErmRelaxConstrainedHessianMult(Mat K, Vec v, Vec y)
+{
+  ErmRelax  r;
+  PetscReal alpha, c;
+
+  PetscFunctionBeginUser;
+  PetscCall(MatShellGetContext(K, &r));
+  PetscCall(VecDot(r->gradV, r->w, &alpha));
+  PetscCall(MatMult(r->B, v, r->t3a));
+  PetscCall(VecDot(r->gradV, r->t3a, &c));
+  PetscCall(VecAXPY(r->t3a, -c / alpha, r->w));
+  PetscCall(MatMult(r->H, r->t3a, r->t3b));
+  PetscCall(VecDot(r->w, r->t3b, &c));
+  PetscCall(VecAXPY(r->t3b, -c / alpha, r->gradV));
+  PetscCall(MatMultTranspose(r->B, r->t3b, y));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Hessian of f(u). Without the constraint B^T H B. With it, the exact operator is a shell (above)
+   and B^T (H - lambda HV) B, which differs from it by rank two, is the matrix factored as the
+   preconditioner, so the Newton Krylov solve converges in a few iterations. */
+static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
+{
+  ErmRelax r = (ErmRelax)ctx;
+  PetscReal f;
+
+  PetscFunctionBeginUser;
+  (void)K;
+  /* lambda, gradV and the mesh coordinates at X(u) */
+  PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
-  PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Hr));
+  if (r->vconstrained) {
+    const PetscReal *x;
+    PetscCall(MatZeroEntries(r->HV));
+    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+    PetscCall(ErmMeshAddVolume(r->mesh, x, 1, NULL, NULL, r->HV));
+    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+    PetscCall(MatAssemblyBegin(r->HV, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(r->HV, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAXPY(r->H, -r->lambda, r->HV, SUBSET_NONZERO_PATTERN));
+  }
+  PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -244,31 +425,126 @@ static PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
 
 static const char *ErmTaoReasonName(TaoConvergedReason reason) { return TaoConvergedReasons[reason]; }
 
-PetscErrorCode ErmRelaxSolve(ErmRelax r)
+/* Replace the mesh (remeshed or refined) and rebuild the energy on it. */
+static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh newmesh, ErmMesh *mesh, ErmEnergy *energy)
 {
-  MPI_Comm           comm = r->mesh->comm;
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxResetMesh(r));
+  PetscCall(ErmEnergyDestroy(energy));
+  PetscCall(ErmMeshDestroy(mesh));
+  *mesh   = r->mesh = newmesh;
+  PetscCall(ErmEnergyCreate(newmesh, energy));
+  PetscCall(ErmEnergySetFromOptions(*energy));
+  r->energy = *energy;
+  PetscCall(ErmRelaxSetUpMesh(r));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One cycle: gauge at X0, TAO from u = 0, X0 <- X(u*). */
+static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedReason *reason, PetscReal *disp)
+{
+  MPI_Comm  comm = r->mesh->comm;
+  Vec       u;
+  PetscInt  its, nf;
+  PetscReal gnorm, E;
+  TaoType   type;
+  PetscBool ok = PETSC_TRUE;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmGaugeDestroy(&r->gauge));
+  PetscCall(ErmGaugeCreate(r->mesh, &r->gauge));
+  PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
+  PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
+  PetscCall(VecZeroEntries(u));
+  if (r->vconstrained) {
+    /* the correction direction: the volume gradient at X0 within the allowed directions */
+    Vec c;
+    PetscReal V;
+    PetscCall(ErmRelaxVolume(r, r->X0, &V, r->gradV));
+    PetscCall(MatCreateVecs(r->B, &c, NULL));
+    PetscCall(MatMultTranspose(r->B, r->gradV, c));
+    PetscCall(MatMult(r->B, c, r->w));
+    PetscCall(VecDestroy(&c));
+    r->s = 0;
+  }
+
+  PetscCall(TaoDestroy(&r->tao));
+  PetscCall(TaoCreate(comm, &r->tao));
+  PetscCall(TaoSetType(r->tao, r->info.tao_type));
+  PetscCall(TaoSetSolution(r->tao, u));
+  PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
+  PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
+  PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
+  PetscCall(TaoSetFromOptions(r->tao));
+  PetscCall(ErmRelaxSetNewtonDefaults(r->tao));
+  PetscCall(TaoGetType(r->tao, &type));
+  PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
+  if (ErmTaoTypeUsesHessian(type)) {
+    PetscInt m, M;
+    PetscCall(MatDestroy(&r->Hr));
+    PetscCall(MatDestroy(&r->Kshell));
+    PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
+    PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
+    PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
+    if (r->vconstrained) {
+      PetscCall(VecGetLocalSize(u, &m));
+      PetscCall(VecGetSize(u, &M));
+      PetscCall(MatCreateShell(comm, m, m, M, M, r, &r->Kshell));
+      PetscCall(MatShellSetOperation(r->Kshell, MATOP_MULT, (void (*)(void))ErmRelaxConstrainedHessianMult));
+      PetscCall(MatSetOption(r->Kshell, MAT_SYMMETRIC, PETSC_TRUE));
+      PetscCall(TaoSetHessian(r->tao, r->Kshell, r->Hr, ErmRelaxFormHessian, r));
+    } else PetscCall(TaoSetHessian(r->tao, r->Hr, r->Hr, ErmRelaxFormHessian, r));
+  }
+  if (r->info.cycles == 0) PetscCall(ErmGaugeViewFromOptions(r->gauge, "-gauge_view"));
+  PetscCall(TaoSolve(r->tao));
+  PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
+  PetscCall(TaoGetSolution(r->tao, &u));
+  PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
+  if (r->vconstrained) PetscCall(ErmRelaxProject(r, r->X, &ok));
+  PetscCheck(ok, comm, PETSC_ERR_NOT_CONVERGED, "The volume constraint cannot be met at the end of cycle %" PetscInt_FMT, r->info.cycles + 1);
+  PetscCall(ErmRelaxDisplacement(r, disp));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
+  PetscCall(VecCopy(r->X, r->X0));
+  PetscCall(TaoGetCurrentFunctionEvaluations(r->tao, &nf));
+  r->info.cycles++;
+  r->info.iterations += its;
+  r->info.nfunc += nf;
+  r->info.ngrad += nf; /* TAO counts objective-and-gradient calls together */
+  if (ErmTaoTypeUsesHessian(type)) {
+    PetscInt nh;
+    PetscCall(TaoGetLinearSolveIterations(r->tao, &nh));
+    r->info.nhess += nh;
+  }
+  r->info.energy       = E;
+  r->info.gnorm        = gnorm;
+  r->info.displacement = *disp;
+  r->info.pressure     = r->vconstrained ? r->lambda : 0;
+  PetscCall(PetscStrncpy(r->info.reason, ErmTaoReasonName(*reason), sizeof(r->info.reason)));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
+{
+  MPI_Comm           comm;
   ErmRelaxMonitorCtx mc;
   PetscLogDouble     t0, tc, t1;
-  PetscReal          size = 0, E;
-  PetscInt           nterms;
+  PetscReal          size = 0, E_level = 0;
+  PetscInt           nterms, level = 0;
   const char *const *names;
   void (*old_int)(int), (*old_term)(int);
 
   PetscFunctionBeginUser;
+  r->mesh   = *mesh;
+  r->energy = *energy;
+  comm      = r->mesh->comm;
   PetscCall(PetscLogStagePush(r->stage));
   PetscCall(PetscTime(&t0));
   ErmRelaxInterrupted = 0;
   old_int             = signal(SIGINT, ErmRelaxOnSignal);
   old_term            = signal(SIGTERM, ErmRelaxOnSignal);
   mc.r                = r;
-  {
-    Vec X;
-    PetscCall(ErmMeshGetCoordinates(r->mesh, &X));
-    PetscCall(VecDuplicate(X, &r->X0));
-    PetscCall(VecDuplicate(X, &r->X));
-    PetscCall(VecDuplicate(X, &r->G));
-    PetscCall(VecCopy(X, r->X0));
-  }
+  PetscCall(ErmRelaxSetUpMesh(r));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->E0, r->G));
   {
     char bad[256];
@@ -283,66 +559,18 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
   }
   if (r->scale == 0) r->scale = 1;
   PetscCall(ErmRelaxCellSize(r, &size));
-  PetscCall(ErmEnergyCreateHessianMatrix(r->energy, &r->H));
   r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = 0;
 
   for (r->info.cycles = 0; r->info.cycles < r->max_cycles;) {
-    Vec                u;
     TaoConvergedReason reason;
-    PetscInt           its, nf, ng, nh;
-    PetscReal          gnorm, disp;
-    TaoType            type;
+    PetscReal          disp;
+    PetscBool          settled;
+    ErmMesh            newmesh = NULL;
 
     PetscCall(PetscTime(&tc));
-    PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
-    PetscCall(ErmGaugeDestroy(&r->gauge));
-    PetscCall(ErmGaugeCreate(r->mesh, &r->gauge));
-    PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
-    PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
-    PetscCall(VecZeroEntries(u));
-
-    PetscCall(TaoDestroy(&r->tao));
-    PetscCall(TaoCreate(comm, &r->tao));
-    PetscCall(TaoSetType(r->tao, r->info.tao_type));
-    PetscCall(TaoSetSolution(r->tao, u));
-    PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
-    PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
-    PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, &mc, NULL));
-    PetscCall(TaoSetFromOptions(r->tao));
-    PetscCall(ErmRelaxSetNewtonDefaults(r->tao));
-    PetscCall(TaoGetType(r->tao, &type));
-    PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
-    if (ErmTaoTypeUsesHessian(type)) {
-      PetscCall(MatDestroy(&r->Hr));
-      PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
-      PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
-      PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
-      PetscCall(TaoSetHessian(r->tao, r->Hr, r->Hr, ErmRelaxFormHessian, r));
-    }
-    if (r->info.cycles == 0) PetscCall(ErmGaugeViewFromOptions(r->gauge, "-gauge_view"));
-    PetscCall(TaoSolve(r->tao));
-    PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, &reason));
-    PetscCall(TaoGetSolution(r->tao, &u));
-    PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
-    PetscCall(ErmRelaxDisplacement(r, &disp));
-    PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
-    PetscCall(VecCopy(r->X, r->X0));
-    PetscCall(VecDestroy(&u));
-    PetscCall(TaoGetCurrentFunctionEvaluations(r->tao, &nf));
-    ng = nf; /* TAO counts objective-and-gradient calls together */
-    nh = 0;
-    if (ErmTaoTypeUsesHessian(type)) PetscCall(TaoGetLinearSolveIterations(r->tao, &nh));
-    r->info.cycles++;
-    r->info.iterations += its;
-    r->info.nfunc += nf;
-    r->info.ngrad += ng;
-    r->info.nhess += nh;
-    r->info.energy       = E;
-    r->info.gnorm        = gnorm;
-    r->info.displacement = disp;
-    PetscCall(PetscStrncpy(r->info.reason, ErmTaoReasonName(reason), sizeof(r->info.reason)));
+    PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
     PetscCall(PetscTime(&t1));
-    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %" PetscInt_FMT " its, %s, %.3g s\n", r->info.cycles, r->mesh->nv_global, (double)E, (double)gnorm, (double)disp, its, r->info.reason, (double)(t1 - tc)));
+    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
     if (ErmRelaxInterrupted) {
       PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
       break;
@@ -352,9 +580,26 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
       PetscCall(PetscPrintf(comm, "ermorph: the energy is unbounded below: %s\n", r->unbounded));
       break;
     }
-    /* settled at this resolution: TAO converged with small displacement, or no progress at all */
-    if ((reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size) break;
+    /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
+    settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
+    if (settled) {
+      if (level >= r->refine_levels) break;
+      if (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)) {
+        PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
+        break;
+      }
+      E_level = r->info.energy;
+      PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+      PetscCall(ErmMeshRefine(r->mesh, &newmesh));
+      level++;
+    } else if (r->remesh) {
+      ErmRemeshStats stats;
+      PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+      PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
+    }
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
   }
+  r->info.level = level;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);

@@ -215,7 +215,7 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
   if (s->relax) {
     PetscBool interrupted;
-    PetscCall(ErmRelaxSolve(s->relax));
+    PetscCall(ErmRelaxSolve(s->relax, &s->mesh, &s->energy));
     PetscCall(ErmRelaxWasInterrupted(s->relax, &interrupted));
     if (interrupted) {
       /* never lose the run: write a checkpoint even if none was asked for */

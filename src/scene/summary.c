@@ -88,6 +88,8 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     if (s->relax) PetscCall(ErmRelaxGetInfo(s->relax, &info));
     cJSON_AddStringToObject(relax, "tao_type", info.tao_type);
     cJSON_AddNumberToObject(relax, "cycles", info.cycles);
+    cJSON_AddNumberToObject(relax, "refine_level", info.level);
+    cJSON_AddItemToObject(relax, "pressure", ErmJSONNumber(info.pressure));
     cJSON_AddNumberToObject(relax, "iterations", info.iterations);
     cJSON_AddStringToObject(relax, "reason", info.reason);
     cJSON_AddItemToObject(relax, "gnorm", ErmJSONNumber(info.gnorm));
