@@ -243,6 +243,7 @@ PETSC_EXTERN PetscErrorCode ErmMeshRemesh(ErmMesh, const ErmRemeshParams *, ErmM
 typedef struct _p_ErmStability *ErmStability;
 typedef struct {
   PetscInt  nev, nconv;        /* asked for, computed (eigensolver; 0 with -stability_index) */
+  PetscInt  eps_rounds;        /* eigensolver rounds (inertia-checked completeness, docs/stability.md) */
   PetscInt  negative_modes;    /* inertia: eigenvalues below -tolerance */
   PetscInt  marginal_modes;    /* inertia: eigenvalues in [-tolerance, tolerance) */
   PetscInt  deflated_modes;    /* translations removed (exactly or by constraint) */

@@ -1,5 +1,6 @@
 /* ermorph: relax periodic membrane morphologies and certify their stability. */
 #include <ermorph.h>
+#include <slepcsys.h>
 
 static const char help[] = "ermorph: shapes, phases and stability of fluid membranes (ER model).\n"
                            "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n";
@@ -8,7 +9,7 @@ int main(int argc, char **argv)
 {
   ErmScene scene;
 
-  PetscCall(PetscInitialize(&argc, &argv, NULL, help));
+  PetscCall(SlepcInitialize(&argc, &argv, NULL, help));
   /* PETSc option names are case-insensitive: "-Gamma" would silently set -gamma. */
   for (int i = 1; i < argc; i++)
     PetscCheck(strcmp(argv[i], "-Gamma"), PETSC_COMM_WORLD, PETSC_ERR_ARG_WRONG, "-Gamma cannot be told apart from -gamma (PETSc options ignore case): give the tubule line tension as -tubule_gamma");
@@ -16,6 +17,6 @@ int main(int argc, char **argv)
   PetscCall(ErmSceneSetFromOptions(scene));
   PetscCall(ErmSceneRun(scene));
   PetscCall(ErmSceneDestroy(&scene));
-  PetscCall(PetscFinalize());
+  PetscCall(SlepcFinalize());
   return 0;
 }

@@ -22,6 +22,7 @@ PetscErrorCode ErmSceneDestroy(ErmScene *scene)
 {
   PetscFunctionBeginUser;
   if (!scene || !*scene) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmStabilityDestroy(&(*scene)->stability));
   PetscCall(ErmRelaxDestroy(&(*scene)->relax));
   PetscCall(ErmEnergyDestroy(&(*scene)->energy));
   PetscCall(ErmMeshDestroy(&(*scene)->mesh));
@@ -89,8 +90,11 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(PetscOptionsBool("-eval_only", "Evaluate energy and gradient on the mesh as loaded; no relaxation", "ErmSceneRun", s->eval_only, &s->eval_only, NULL));
   PetscCall(PetscOptionsBool("-eval_hessian", "With -eval_only: assemble the Hessian as well", "ErmSceneRun", s->eval_hessian, &s->eval_hessian, NULL));
   PetscCall(PetscOptionsInt("-eval_repeat", "With -eval_only: repeat the evaluation N times; timings are medians", "ErmSceneRun", s->eval_repeat, &s->eval_repeat, NULL));
+  PetscCall(PetscOptionsBool("-stability", "After relaxation (or with -eval_only on the mesh as loaded): spectrum, inertia certificate, fluctuation free energy", "ErmStabilitySolve", s->stability_run, &s->stability_run, NULL));
+  PetscCall(PetscOptionsBool("-stability_only", "Same as -eval_only -stability", "ErmStabilitySolve", s->stability_only, &s->stability_only, NULL));
   PetscCall(PetscOptionsBool("-hessian_fd", "Assemble the Hessian by colored finite differences of the gradient (MatFDColoring), for checking", "ErmEnergyComputeHessianFD", s->hessian_fd, &s->hessian_fd, NULL));
   PetscOptionsEnd();
+  if (s->stability_only) s->eval_only = s->stability_run = PETSC_TRUE;
   PetscCheck(s->eval_repeat >= 1, s->comm, PETSC_ERR_ARG_OUTOFRANGE, "-eval_repeat %" PetscInt_FMT " must be >= 1", s->eval_repeat);
   {
     /* -surface is read by the surface registry; note here whether it was given */
@@ -105,6 +109,14 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   if (!s->eval_only) {
     PetscCall(ErmRelaxCreate(s->energy, &s->relax));
     PetscCall(ErmRelaxSetFromOptions(s->relax));
+  }
+  {
+    PetscBool help;
+    PetscCall(PetscOptionsHasHelp(NULL, &help));
+    if (s->stability_run || help) {
+      PetscCall(ErmStabilityCreate(s->energy, &s->stability));
+      PetscCall(ErmStabilitySetFromOptions(s->stability));
+    }
   }
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -224,6 +236,23 @@ PetscErrorCode ErmSceneRun(ErmScene s)
     }
   }
   PetscCall(ErmSceneEvaluate(s));
+  if (s->stability_run) {
+    /* relaxation may have replaced the mesh and energy: rebuild on the final ones */
+    PetscCall(ErmStabilityDestroy(&s->stability));
+    PetscCall(ErmStabilityCreate(s->energy, &s->stability));
+    PetscCall(ErmStabilitySetFromOptions(s->stability));
+    if (s->relax) {
+      PetscBool    V, f, keep = PETSC_FALSE, vfree = PETSC_FALSE, has;
+      /* the relaxation held the volume: the spectrum lives on its tangent space */
+      PetscCall(ErmMeshGetTargetVolume(s->mesh, &has, NULL));
+      PetscCall(PetscOptionsHasName(NULL, NULL, "-volume", &V));
+      PetscCall(PetscOptionsHasName(NULL, NULL, "-volume_fraction", &f));
+      PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
+      PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_free", &vfree, NULL));
+      if ((has || V || f || keep) && !vfree) PetscCall(ErmStabilitySetConstraint(s->stability, NULL));
+    }
+    PetscCall(ErmStabilitySolve(s->stability));
+  }
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

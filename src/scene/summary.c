@@ -105,10 +105,43 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     }
   }
   stab = cJSON_AddObjectToObject(root, "stability");
-  cJSON_AddNumberToObject(stab, "nev", 0);
-  cJSON_AddArrayToObject(stab, "eigenvalues");
-  cJSON_AddNumberToObject(stab, "negative_modes", 0);
-  cJSON_AddBoolToObject(stab, "stable", 0);
+  {
+    /* zeros (and "not run") when -stability was not given; null where a value does not exist */
+    ErmStabilityInfo info;
+    PetscInt         n = 0;
+    const PetscReal *lam = NULL, *res = NULL;
+    cJSON           *ev, *rv;
+    PetscBool        ran = s->stability && s->stability_run ? PETSC_TRUE : PETSC_FALSE;
+    PetscCall(PetscMemzero(&info, sizeof(info)));
+    PetscCall(PetscStrncpy(info.verdict, "not run", sizeof(info.verdict)));
+    PetscCall(PetscStrncpy(info.eps_type, "none", sizeof(info.eps_type)));
+    if (ran) {
+      PetscCall(ErmStabilityGetInfo(s->stability, &info));
+      PetscCall(ErmStabilityGetEigenvalues(s->stability, &n, &lam, &res));
+    }
+    cJSON_AddNumberToObject(stab, "nev", info.nev);
+    cJSON_AddNumberToObject(stab, "nconv", info.nconv);
+    ev = cJSON_AddArrayToObject(stab, "eigenvalues");
+    rv = cJSON_AddArrayToObject(stab, "residuals");
+    for (PetscInt i = 0; i < n; i++) {
+      cJSON_AddItemToArray(ev, ErmJSONNumber(lam[i]));
+      cJSON_AddItemToArray(rv, ErmJSONNumber(res[i]));
+    }
+    cJSON_AddNumberToObject(stab, "negative_modes", info.negative_modes);
+    cJSON_AddNumberToObject(stab, "marginal_modes", info.marginal_modes);
+    cJSON_AddNumberToObject(stab, "deflated_modes", info.deflated_modes);
+    cJSON_AddNumberToObject(stab, "constraints", info.constraints);
+    cJSON_AddNumberToObject(stab, "dof", info.dof);
+    cJSON_AddBoolToObject(stab, "stable", info.stable);
+    cJSON_AddStringToObject(stab, "verdict", info.verdict);
+    cJSON_AddStringToObject(stab, "eps_type", info.eps_type);
+    cJSON_AddItemToObject(stab, "tolerance", ErmJSONNumber(info.tolerance));
+    cJSON_AddItemToObject(stab, "sigma", ErmJSONNumber(info.sigma));
+    cJSON_AddItemToObject(stab, "log_det", ran ? ErmJSONNumber(info.log_det) : cJSON_CreateNumber(0));
+    cJSON_AddItemToObject(stab, "fluctuation_free_energy", ran ? ErmJSONNumber(info.fluctuation_free_energy) : cJSON_CreateNumber(0));
+    cJSON_AddItemToObject(stab, "fluctuation_free_energy_density", ran ? ErmJSONNumber(info.fluctuation_free_energy_density) : cJSON_CreateNumber(0));
+    cJSON_AddItemToObject(stab, "seconds", ErmJSONNumber(info.seconds));
+  }
   timing = cJSON_AddObjectToObject(root, "timing");
   cJSON_AddNumberToObject(timing, "energy_gradient_s", s->t_energy_gradient);
   cJSON_AddNumberToObject(timing, "hessian_s", s->t_hessian);

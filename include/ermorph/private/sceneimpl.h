@@ -9,6 +9,8 @@ struct _p_ErmScene {
   ErmMesh   mesh;
   ErmEnergy energy;
   ErmRelax  relax;
+  ErmStability stability;                  /* -stability (src/stability); NULL when not asked for */
+  PetscBool    stability_run, stability_only; /* -stability, -stability_only (= -eval_only -stability) */
 
   /* evaluation mode: energy and gradient (and Hessian) on the mesh as loaded */
   PetscBool eval_only, eval_hessian, hessian_fd;

@@ -1,0 +1,40 @@
+/* Internal layout of ErmStability (src/stability only). */
+#ifndef ERMORPH_STABILITYIMPL_H
+#define ERMORPH_STABILITYIMPL_H
+
+#include <ermorph/private/energyimpl.h>
+#include <slepceps.h>
+
+#define ERM_STAB_MAXC 8 /* border columns: translations + constraints */
+
+/* The bordered matrix A(tau) = [K - tau M, C; C^T, 0] and its MUMPS LDL^T factor. The k border
+   unknowns are appended to the last rank's rows, so the first n rows keep K's numbering. Its
+   inertia is In(W^T (K - tau M) W) + (k, k, 0), W a basis of ker C^T, and
+   det A = (-1)^k det(W^T (K - tau M) W) det(C^T M^-1 C) / det(W^T M W) * det M ... (inertia.c). */
+typedef struct {
+  MPI_Comm  comm;
+  Mat       K;     /* borrowed */
+  Vec       Mdiag; /* borrowed: the (diagonal) reduced mass */
+  PetscInt  n, k, nloc, kloc;
+  Vec       C[ERM_STAB_MAXC]; /* borrowed */
+  Mat       A, F;
+  PetscBool symbolic;
+  PetscReal tau;               /* of the current numeric factor */
+  Vec       rhs, sol;          /* bordered layout */
+  PetscReal logdetG;           /* ln det(C^T M^-1 C) */
+  PetscInt  nfactor;           /* numeric factorisations done */
+  PetscLogDouble seconds;
+} ErmBordered;
+
+PETSC_INTERN PetscErrorCode ErmBorderedCreate(Mat K, Vec Mdiag, PetscInt k, const Vec C[], ErmBordered **);
+PETSC_INTERN PetscErrorCode ErmBorderedDestroy(ErmBordered **);
+/* Factor A(tau) (symbolic once). */
+PETSC_INTERN PetscErrorCode ErmBorderedFactor(ErmBordered *, PetscReal tau, PetscBool det);
+/* Of the constrained pencil at the current tau: eigenvalues below tau, numerically zero pivots. */
+PETSC_INTERN PetscErrorCode ErmBorderedInertia(ErmBordered *, PetscInt *nbelow, PetscInt *nzero);
+/* ln |prod (lambda_i - tau)| of the constrained pencil and its sign; needs det = true. */
+PETSC_INTERN PetscErrorCode ErmBorderedLogDet(ErmBordered *, PetscReal *logdet, PetscInt *sign);
+/* x = W (W^T (K - tau M) W)^-1 W^T b: solve A [x; y] = [b; 0]. */
+PETSC_INTERN PetscErrorCode ErmBorderedSolve(ErmBordered *, Vec b, Vec x);
+
+#endif
