@@ -36,7 +36,8 @@ struct _p_ErmStability {
   /* operators */
   ErmGauge gauge;
   Mat      B, H, K, M;
-  Vec      Mdiag;
+  Vec      Mdiag, Mhalf; /* M's diagonal and its square root */
+  Mat      Ahat;         /* M^-1/2 K M^-1/2 (shell), for the constrained path */
 
   /* removed directions: translations then constraints */
   PetscInt  ntrans, ndir[3];
@@ -139,6 +140,8 @@ static PetscErrorCode ErmStabilityReset(ErmStability S)
   PetscCall(MatDestroy(&S->K));
   PetscCall(MatDestroy(&S->M));
   PetscCall(VecDestroy(&S->Mdiag));
+  PetscCall(VecDestroy(&S->Mhalf));
+  PetscCall(MatDestroy(&S->Ahat));
   PetscCall(ErmGaugeDestroy(&S->gauge));
   S->B = NULL;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -199,8 +202,15 @@ static PetscErrorCode ErmStabilityVolumeDerivatives(ErmStability S, Vec g, Petsc
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   if (g) {
+    PetscInt              *idx;
+    ISLocalToGlobalMapping ltog;
+    PetscCall(PetscMalloc1(m->nv, &idx));
+    for (PetscInt v = 0; v < m->nv; v++) idx[v] = v;
+    PetscCall(VecGetLocalToGlobalMapping(g, &ltog));
+    if (!ltog) PetscCall(VecSetLocalToGlobalMapping(g, m->ltog));
     PetscCall(VecZeroEntries(g));
-    PetscCall(VecSetValuesBlockedLocal(g, m->nv, NULL, gl, ADD_VALUES));
+    PetscCall(VecSetValuesBlockedLocal(g, m->nv, idx, gl, ADD_VALUES));
+    PetscCall(PetscFree(idx));
     PetscCall(VecAssemblyBegin(g));
     PetscCall(VecAssemblyEnd(g));
     PetscCall(PetscFree(gl));
@@ -465,14 +475,32 @@ static PetscErrorCode ErmStabilityCertify(ErmStability S)
 }
 
 /* STSHELL: y = (K_W - sigma M_W)^-1 M x through the bordered factor at tau = sigma. */
+/* SLEPc's STSHELL has no bilinear form, so the constrained problem is posed as a standard one in
+   y = M^{1/2} u (M is diagonal): T y = M^{1/2} (K_W - sigma M_W)^-1 M^{1/2} y, A = M^-1/2 K M^-1/2. */
 static PetscErrorCode ErmStabilityShellApply(ST st, Vec x, Vec y)
 {
   ErmStability S;
 
   PetscFunctionBeginUser;
   PetscCall(STShellGetContext(st, &S));
-  PetscCall(VecPointwiseMult(y, x, S->Mdiag));
+  PetscCall(VecPointwiseMult(y, x, S->Mhalf));
   PetscCall(ErmBorderedSolve(S->bshell, y, y));
+  PetscCall(VecPointwiseMult(y, y, S->Mhalf));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmStabilityScaledMult(Mat A, Vec x, Vec y)
+{
+  ErmStability S;
+  Vec          w;
+
+  PetscFunctionBeginUser;
+  PetscCall(MatShellGetContext(A, &S));
+  PetscCall(VecDuplicate(x, &w));
+  PetscCall(VecPointwiseDivide(w, x, S->Mhalf));
+  PetscCall(MatMult(S->K, w, y));
+  PetscCall(VecPointwiseDivide(y, y, S->Mhalf));
+  PetscCall(VecDestroy(&w));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -523,17 +551,35 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
   ST             st;
   PetscInt       nev = PetscMin(S->nev, S->info.dof - S->nc), nf = 0, want = nev, round;
   PetscReal     *lam;
-  Vec           *found, *defl;
+  Vec           *found, *defl, zeps[ERM_STAB_MAXC];
   PetscLogDouble t0, t1;
 
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&t0));
   PetscCall(PetscMalloc3(2 * nev + 64, &lam, 2 * nev + 64, &found, S->nc + 2 * nev + 64, &defl));
   PetscCall(EPSCreate(S->comm, &S->eps));
-  PetscCall(EPSSetOperators(S->eps, S->K, S->M));
-  PetscCall(EPSSetProblemType(S->eps, EPS_GHEP));
+  if (S->exact) {
+    PetscCall(EPSSetOperators(S->eps, S->K, S->M));
+    PetscCall(EPSSetProblemType(S->eps, EPS_GHEP));
+    for (PetscInt j = 0; j < S->nc; j++) zeps[j] = S->Z[j];
+  } else {
+    PetscInt nl;
+    PetscCall(VecDuplicate(S->Mdiag, &S->Mhalf));
+    PetscCall(VecCopy(S->Mdiag, S->Mhalf));
+    PetscCall(VecSqrtAbs(S->Mhalf));
+    PetscCall(VecGetLocalSize(S->Mdiag, &nl));
+    PetscCall(MatCreateShell(S->comm, nl, nl, S->info.dof, S->info.dof, S, &S->Ahat));
+    PetscCall(MatShellSetOperation(S->Ahat, MATOP_MULT, (void (*)(void))ErmStabilityScaledMult));
+    PetscCall(MatSetOption(S->Ahat, MAT_SYMMETRIC, PETSC_TRUE));
+    PetscCall(EPSSetOperators(S->eps, S->Ahat, NULL));
+    PetscCall(EPSSetProblemType(S->eps, EPS_HEP));
+    for (PetscInt j = 0; j < S->nc; j++) {
+      PetscCall(VecDuplicate(S->Z[j], &zeps[j]));
+      PetscCall(VecPointwiseMult(zeps[j], S->Z[j], S->Mhalf));
+    }
+  }
   PetscCall(EPSSetDimensions(S->eps, nev, PETSC_DEFAULT, PETSC_DEFAULT));
-  if (S->nc) PetscCall(EPSSetDeflationSpace(S->eps, S->nc, S->Z));
+  if (S->nc) PetscCall(EPSSetDeflationSpace(S->eps, S->nc, zeps));
   PetscCall(EPSGetST(S->eps, &st));
   PetscCall(EPSSetTarget(S->eps, S->info.sigma));
   if (S->exact) {
@@ -554,13 +600,13 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
     PetscCall(STShellSetContext(st, S));
     PetscCall(STShellSetApply(st, ErmStabilityShellApply));
     PetscCall(STShellSetBackTransform(st, ErmStabilityShellBackTransform));
-    PetscCall(EPSSetWhichEigenpairs(S->eps, EPS_LARGEST_REAL));
+    PetscCall(EPSSetWhichEigenpairs(S->eps, EPS_TARGET_MAGNITUDE)); /* sorted after the back-transform */
   }
   PetscCall(EPSSetFromOptions(S->eps));
   for (round = 0; round < 8 && want > 0; round++) {
     PetscInt nconv, take;
     if (round) {
-      for (PetscInt j = 0; j < S->nc; j++) defl[j] = S->Z[j];
+      for (PetscInt j = 0; j < S->nc; j++) defl[j] = zeps[j];
       for (PetscInt j = 0; j < nf; j++) defl[S->nc + j] = found[j];
       PetscCall(EPSSetDeflationSpace(S->eps, S->nc + nf, defl));
       PetscCall(EPSSetDimensions(S->eps, PetscMin(want, S->info.dof - S->nc - nf), PETSC_DEFAULT, PETSC_DEFAULT));
@@ -612,9 +658,12 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
   S->nconv = nf;
   PetscCall(PetscMalloc2(S->nconv, &S->lambda, S->nconv, &S->resid));
   PetscCall(PetscMalloc1(S->nconv, &S->modes));
+  if (!S->exact)
+    for (PetscInt j = 0; j < S->nc; j++) PetscCall(VecDestroy(&zeps[j]));
   for (PetscInt i = 0; i < S->nconv; i++) {
     S->lambda[i] = lam[i];
     S->modes[i]  = found[i];
+    if (!S->exact) PetscCall(VecPointwiseDivide(S->modes[i], S->modes[i], S->Mhalf)); /* u = M^-1/2 y */
     PetscCall(ErmStabilityResidual(S, S->modes[i], S->lambda[i], &S->resid[i]));
   }
   PetscCall(PetscFree3(lam, found, defl));
