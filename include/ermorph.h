@@ -289,6 +289,30 @@ PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
 
 /* --------------------------------------------------------------- utilities */
 /* mkdir -p of the folder holding path (0 on success). */
+/* ---------------------------------------------------------------- phases */
+/* Initial periodic meshes of the paper's morphologies (docs/phases.md), selected by -phase NAME.
+   A generator reads its own lattice options, builds level 0, refines -phase_refine times with
+   ErmMeshRefine (projecting new vertices back onto its surface where it has one), and returns the
+   topology the morphology must have; ErmPhaseCreate checks the built mesh against it and refuses
+   to continue when they differ. Counts are global. */
+typedef struct {
+  PetscInt chi;        /* Euler characteristic of the sheets (V - E + F over sheet vertices) */
+  PetscInt free_edges; /* boundary edges of the sheets */
+  PetscInt loops;      /* boundary loops */
+  PetscInt segments;   /* tubule segments */
+  PetscInt junctions;  /* sheet-edge vertices that tubule segments meet */
+} ErmPhaseTopology;
+typedef PetscErrorCode (*ErmPhaseGenerator)(MPI_Comm, PetscInt refine, ErmMesh *, ErmPhaseTopology *expected);
+PETSC_EXTERN PetscFunctionList ErmPhaseList;
+PETSC_EXTERN PetscErrorCode    ErmPhaseRegister(const char[], ErmPhaseGenerator);
+PETSC_EXTERN PetscErrorCode    ErmPhaseRegisterAll(void);
+/* Builds phase name at the given refinement (its lattice options from the database), checks the
+   topology; viewer (may be NULL) gets the parameters and the topology built. */
+PETSC_EXTERN PetscErrorCode ErmPhaseCreate(MPI_Comm, const char name[], PetscInt refine, PetscViewer, ErmMesh *);
+/* Reads -phase NAME, -phase_refine N, -phase_view. */
+PETSC_EXTERN PetscErrorCode ErmPhaseCreateFromOptions(MPI_Comm, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmPhaseGetTopology(ErmMesh, ErmPhaseTopology *);
+
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */
 PETSC_EXTERN PetscErrorCode ErmAtomicFileOpen(MPI_Comm, const char path[], FILE **fp, char tmp[], size_t tmplen);

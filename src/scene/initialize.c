@@ -9,5 +9,6 @@ PetscErrorCode ErmInitialize(void)
   if (ErmInitialized) PetscFunctionReturn(PETSC_SUCCESS);
   ErmInitialized = PETSC_TRUE;
   PetscCall(ErmSurfaceRegisterAll());
+  PetscCall(ErmPhaseRegisterAll());
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -62,7 +62,7 @@ static PetscErrorCode ErmSceneLoadMesh(ErmScene s)
   PetscBool has_file = s->mesh_file[0] != 0, has_restart = s->restart[0] != 0;
 
   PetscFunctionBeginUser;
-  PetscCheck((has_file ? 1 : 0) + (has_restart ? 1 : 0) + (s->surface[0] ? 1 : 0) <= 1, s->comm, PETSC_ERR_ARG_INCOMP, "Give only one of -mesh_file, -restart and -surface");
+  PetscCheck((has_file ? 1 : 0) + (has_restart ? 1 : 0) + (s->surface[0] ? 1 : 0) + (s->phase[0] ? 1 : 0) <= 1, s->comm, PETSC_ERR_ARG_INCOMP, "Give only one of -mesh_file, -restart, -surface and -phase");
   if (has_restart) {
     char *params = NULL;
     PetscCall(ErmMeshLoadHDF5(s->comm, s->restart, &s->mesh, &params));
@@ -70,6 +70,8 @@ static PetscErrorCode ErmSceneLoadMesh(ErmScene s)
     PetscCall(PetscFree(params));
   } else if (has_file) {
     PetscCall(ErmMeshLoad(s->comm, s->mesh_file, &s->mesh));
+  } else if (s->phase[0]) {
+    PetscCall(ErmPhaseCreateFromOptions(s->comm, &s->mesh));
   } else {
     PetscCall(ErmSurfaceCreateFromOptions(s->comm, &s->mesh));
   }
@@ -101,6 +103,9 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
     PetscBool set;
     PetscCall(PetscOptionsGetString(NULL, NULL, "-surface", s->surface, sizeof(s->surface), &set));
     if (!set) s->surface[0] = 0;
+    /* likewise -phase, read by the phase registry */
+    PetscCall(PetscOptionsGetString(NULL, NULL, "-phase", s->phase, sizeof(s->phase), &set));
+    if (!set) s->phase[0] = 0;
   }
   PetscCall(ErmSceneLoadMesh(s));
   PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));

@@ -56,7 +56,7 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
 
   root = cJSON_CreateObject();
   cJSON_AddStringToObject(root, "version", ERM_VERSION);
-  cJSON_AddStringToObject(root, "phase", "none");
+  cJSON_AddStringToObject(root, "phase", s->phase[0] ? s->phase : "none");
   PetscCall(ErmSummaryAddOptions(root));
   cell = cJSON_AddArrayToObject(root, "cell");
   for (int d = 0; d < 3; d++) cJSON_AddItemToArray(cell, ErmJSONNumber(L[d]));

@@ -22,6 +22,7 @@ struct _p_ErmScene {
   char mesh_file[PETSC_MAX_PATH_LEN];
   char restart[PETSC_MAX_PATH_LEN];
   char surface[64];
+  char phase[64]; /* -phase NAME (empty: none) */
 
   /* outputs (empty: not written) */
   char summary[PETSC_MAX_PATH_LEN];
