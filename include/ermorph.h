@@ -93,6 +93,17 @@ PETSC_EXTERN PetscErrorCode ErmMeshReleaseGeometry(ErmMesh, PetscInt quantities)
 PETSC_EXTERN PetscErrorCode ErmMeshGetGeometry(ErmMesh, const ErmGeometry **);
 PETSC_EXTERN PetscErrorCode ErmMeshGetGeometryCounts(ErmMesh, PetscInt counts[ERM_GEOM_NQUANTITIES]);
 
+/* Parallel layout (src/mesh/distribute.c). Distribute partitions a mesh held on rank 0 with METIS
+   and replaces it by the distributed one (no-op on one rank or if already distributed); Gather
+   builds the whole mesh on rank 0 again (a new mesh). -partition_view prints the edge cut and
+   the balance. */
+PETSC_EXTERN PetscErrorCode ErmMeshDistribute(ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmMeshGather(ErmMesh, ErmMesh *);
+/* For each owned vertex, its global number before distribution (the identity if not distributed). */
+PETSC_EXTERN PetscErrorCode ErmMeshGetOriginalNumbers(ErmMesh, PetscInt orig[]);
+PETSC_EXTERN PetscErrorCode ErmMeshPartitionView(ErmMesh, PetscViewer);
+PETSC_EXTERN PetscErrorCode ErmMeshPartitionViewFromOptions(ErmMesh, const char[]);
+
 /* Lattice moves, for invariance tests and wrapping into the cell */
 PETSC_EXTERN PetscErrorCode ErmMeshShiftVertex(ErmMesh, PetscInt v, const PetscInt k[3]);
 PETSC_EXTERN PetscErrorCode ErmMeshWrapVertices(ErmMesh);
@@ -278,17 +289,6 @@ PETSC_EXTERN PetscErrorCode ErmStabilityWriteCSV(ErmStability, const char[]);
 PETSC_EXTERN PetscErrorCode ErmStabilityView(ErmStability, PetscViewer);
 PETSC_EXTERN PetscErrorCode ErmStabilityDestroy(ErmStability *);
 
-/* ---------------------------------------------------------------- scene */
-/* One run: parameters, the mesh, the energy terms it needs, and its outputs. */
-typedef struct _p_ErmScene *ErmScene;
-PETSC_EXTERN PetscErrorCode ErmSceneCreate(MPI_Comm, ErmScene *);
-PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
-PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
-PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
-PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
-
-/* --------------------------------------------------------------- utilities */
-/* mkdir -p of the folder holding path (0 on success). */
 /* ---------------------------------------------------------------- phases */
 /* Initial periodic meshes of the paper's morphologies (docs/phases.md), selected by -phase NAME.
    A generator reads its own lattice options, builds level 0, refines -phase_refine times with
@@ -313,6 +313,17 @@ PETSC_EXTERN PetscErrorCode ErmPhaseCreate(MPI_Comm, const char name[], PetscInt
 PETSC_EXTERN PetscErrorCode ErmPhaseCreateFromOptions(MPI_Comm, ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmPhaseGetTopology(ErmMesh, ErmPhaseTopology *);
 
+/* ---------------------------------------------------------------- scene */
+/* One run: parameters, the mesh, the energy terms it needs, and its outputs. */
+typedef struct _p_ErmScene *ErmScene;
+PETSC_EXTERN PetscErrorCode ErmSceneCreate(MPI_Comm, ErmScene *);
+PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
+PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
+PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+
+/* --------------------------------------------------------------- utilities */
+/* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */
 PETSC_EXTERN PetscErrorCode ErmAtomicFileOpen(MPI_Comm, const char path[], FILE **fp, char tmp[], size_t tmplen);

@@ -1,4 +1,6 @@
-# Unit tests: every tests/unit/test_*.c is one executable and one ctest test.
+# Unit tests: every tests/unit/test_*.c is one executable and one ctest test. A first line
+# "/* np: 1 2 3" runs it on those rank counts (oversubscribed where needed).
+set(ERM_MPI_ENV "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 file(GLOB ERM_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.c)
 foreach(src ${ERM_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
@@ -6,8 +8,18 @@ foreach(src ${ERM_UNIT_TESTS})
   target_compile_options(${name} PRIVATE ${ERM_WARNINGS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
   target_link_libraries(${name} PRIVATE ermorph)
-  add_test(NAME unit.${name} COMMAND ${name} -options_left no)
-  set_tests_properties(unit.${name} PROPERTIES ENVIRONMENT "ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;ERM_SHARED=${CMAKE_SOURCE_DIR}/../shared")
+  file(STRINGS ${src} np_line LIMIT_COUNT 1 REGEX "^/\\* np:")
+  if(np_line)
+    string(REGEX REPLACE "^/\\* np:" "" nps "${np_line}")
+    separate_arguments(nps)
+    foreach(np ${nps})
+      add_test(NAME unit.${name}.np${np} COMMAND ${MPIEXEC_EXECUTABLE} -n ${np} --oversubscribe $<TARGET_FILE:${name}> -options_left no)
+      set_tests_properties(unit.${name}.np${np} PROPERTIES ENVIRONMENT "${ERM_MPI_ENV};ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;ERM_SHARED=${CMAKE_SOURCE_DIR}/../shared")
+    endforeach()
+  else()
+    add_test(NAME unit.${name} COMMAND ${name} -options_left no)
+    set_tests_properties(unit.${name} PROPERTIES ENVIRONMENT "ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data;ERM_SHARED=${CMAKE_SOURCE_DIR}/../shared")
+  endif()
 endforeach()
 
 # Regression tests: every tests/regress/NAME.opts runs through `ermorph -summary` and is compared

@@ -84,7 +84,7 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
     PetscBool any = PETSC_FALSE;
     for (int k = 0; k < 3; k++) {
       PetscInt v = m->fv[3 * f + k];
-      if (ErmBendingInterior(m, v)) {
+      if (v < m->nv_owned && ErmBendingInterior(m, v)) { /* each vertex's term on its owner */
         const PetscReal *K = &b->K[3 * v];
         for (int d = 0; d < 3; d++) delta[3 * k + d] = kappa * K[d] / b->A[v];
         c -= kappa / 6 * (K[0] * K[0] + K[1] * K[1] + K[2] * K[2]) / PetscSqr(b->A[v]);

@@ -13,6 +13,7 @@ struct _p_ErmEnergy {
   ErmTerm       terms[ERM_NTERMS]; /* NULL where not built */
   PetscInt      only;              /* -1: all; otherwise the index of the one term evaluated */
   PetscReal     total;
+  Vec           Gl;                /* local gradient (owned + ghosts) on distributed meshes */
 };
 
 PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
@@ -65,6 +66,7 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
     if (t->ops.destroy) PetscCall(t->ops.destroy(t));
     PetscCall(PetscFree(t));
   }
+  PetscCall(VecDestroy(&e->Gl));
   PetscCall(PetscFree(e));
   *energy = NULL;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -229,7 +231,9 @@ PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy e, Vec X, PetscReal *
   PetscCall(ErmMeshSetCoordinates(m, X));
   if (G) {
     PetscCall(VecZeroEntries(G));
-    PetscCall(VecGetArray(G, &g));
+    if (m->g2l && !e->Gl) PetscCall(VecDuplicate(m->Xl, &e->Gl));
+    if (m->g2l) PetscCall(VecZeroEntries(e->Gl));
+    PetscCall(VecGetArray(m->g2l ? e->Gl : G, &g));
   }
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt i = 0; i < ERM_NTERMS; i++) {
@@ -243,7 +247,13 @@ PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy e, Vec X, PetscReal *
     if (t->bad[0] && !bad[0]) PetscCall(PetscSNPrintf(bad, sizeof(bad), "%s: %s", t->name, t->bad));
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
-  if (G) PetscCall(VecRestoreArray(G, &g));
+  if (G) {
+    PetscCall(VecRestoreArray(m->g2l ? e->Gl : G, &g));
+    if (m->g2l) { /* contributions to ghosts go to their owners */
+      PetscCall(VecScatterBegin(m->g2l, e->Gl, G, ADD_VALUES, SCATTER_REVERSE));
+      PetscCall(VecScatterEnd(m->g2l, e->Gl, G, ADD_VALUES, SCATTER_REVERSE));
+    }
+  }
   local[ERM_NTERMS] = bad[0] ? 1 : 0;
   PetscCall(MPIU_Allreduce(local, global, ERM_NTERMS + 1, MPIU_REAL, MPIU_SUM, m->comm));
   e->total = 0;

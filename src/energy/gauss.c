@@ -15,14 +15,17 @@ static PetscErrorCode ErmGaussNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 static PetscErrorCode ErmGaussEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
   const PetscReal kG = t->params->kappa_G;
-  PetscReal       e  = 2 * PETSC_PI * m->chi;
+  PetscReal       e  = 0;
+  PetscMPIInt     rank;
 
   PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
+  if (rank == 0) e = 2 * PETSC_PI * m->chi_global;
   for (PetscInt v = 0; v < m->nv_owned; v++)
     if (m->vflags[v] & ERM_VERTEX_EDGE && m->vflags[v] & ERM_VERTEX_SHEET) e -= PETSC_PI;
   for (PetscInt h = 0; h < 3 * m->nf; h++) {
     PetscReal p[3][3], theta, g[9];
-    if (!(m->vflags[m->fv[h]] & ERM_VERTEX_EDGE)) continue;
+    if (m->fv[h] >= m->nv_owned || !(m->vflags[m->fv[h]] & ERM_VERTEX_EDGE)) continue;
     ErmFaceCorners(m, x, h / 3, p);
     if (!grad) {
       e += ErmTriangleCornerAngle(p, h % 3);
@@ -44,7 +47,7 @@ static PetscErrorCode ErmGaussHessian(ErmTerm t, ErmMesh m, const PetscReal x[],
   PetscFunctionBeginUser;
   for (PetscInt h = 0; h < 3 * m->nf; h++) {
     PetscReal p[3][3], Hc[81];
-    if (!(m->vflags[m->fv[h]] & ERM_VERTEX_EDGE)) continue;
+    if (m->fv[h] >= m->nv_owned || !(m->vflags[m->fv[h]] & ERM_VERTEX_EDGE)) continue;
     ErmFaceCorners(m, x, h / 3, p);
     ErmTriangleCornerAngleHessian(p, h % 3, Hc);
     for (int i = 0; i < 81; i++) Hc[i] *= kG;

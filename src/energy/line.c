@@ -29,7 +29,7 @@ static void ErmBoundaryHalfedge(ErmMesh m, const PetscReal x[], PetscInt h, Pets
 static PetscErrorCode ErmLineEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
   PetscFunctionBeginUser;
-  for (PetscInt h = 0; h < 3 * m->nf; h++) {
+  for (PetscInt h = 0; h < 3 * m->nf_owned; h++) {
     PetscReal q[2][3];
     PetscInt  v[2];
     if (m->he_twin[h] >= 0) continue;
@@ -45,7 +45,7 @@ static PetscErrorCode ErmLineEnergyGradient(ErmTerm t, ErmMesh m, const PetscRea
 static PetscErrorCode ErmLineHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   PetscFunctionBeginUser;
-  for (PetscInt h = 0; h < 3 * m->nf; h++) {
+  for (PetscInt h = 0; h < 3 * m->nf_owned; h++) {
     PetscReal q[2][3];
     PetscInt  v[2];
     if (m->he_twin[h] >= 0) continue;

@@ -625,6 +625,8 @@ static PetscErrorCode ErmSelfavoidNeeded(ErmTerm t, ErmMesh m, PetscBool *needed
   PetscFunctionBeginUser;
   *needed = PETSC_FALSE;
   if (!(t->params->B > 0) || m->nf_global == 0) PetscFunctionReturn(PETSC_SUCCESS);
+  /* the search sees only the local faces: across ranks it would miss other layers */
+  PetscCheck(!m->distributed, m->comm, PETSC_ERR_SUP, "Self-avoidance (-B > 0) runs on one rank for now; the spatial search does not cross rank boundaries yet");
   PetscCall(ErmSelfavoidAllocate(t, m));
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   PetscCall(ErmSelfavoidSearch(t, m, x, 2 * t->params->cutoff));

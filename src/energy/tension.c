@@ -15,7 +15,7 @@ static PetscErrorCode ErmTensionEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   PetscReal       e  = 0;
 
   PetscFunctionBeginUser;
-  for (PetscInt f = 0; f < m->nf; f++) {
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal p[3][3], A, g[9];
     ErmFaceCorners(m, x, f, p);
     if (!grad) {
@@ -36,7 +36,7 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   const PetscReal mu = t->params->mu;
 
   PetscFunctionBeginUser;
-  for (PetscInt f = 0; f < m->nf; f++) {
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal p[3][3], Hf[81];
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaHessian(p, Hf);

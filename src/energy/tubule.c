@@ -11,7 +11,7 @@ static PetscErrorCode ErmTubuleNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 static PetscErrorCode ErmTubuleEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
   PetscFunctionBeginUser;
-  for (PetscInt s = 0; s < m->ns; s++) {
+  for (PetscInt s = 0; s < m->ns_owned; s++) {
     PetscReal q[2][3];
     ErmSegmentEnds(m, x, s, q);
     if (!ErmLengthAdd(t->params->Gamma, q, &m->sv[2 * s], E, grad)) {
@@ -25,7 +25,7 @@ static PetscErrorCode ErmTubuleEnergyGradient(ErmTerm t, ErmMesh m, const PetscR
 static PetscErrorCode ErmTubuleHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   PetscFunctionBeginUser;
-  for (PetscInt s = 0; s < m->ns; s++) {
+  for (PetscInt s = 0; s < m->ns_owned; s++) {
     PetscReal q[2][3];
     ErmSegmentEnds(m, x, s, q);
     PetscCall(ErmLengthAddHessian(t->params->Gamma, q, &m->sv[2 * s], H));

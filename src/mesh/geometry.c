@@ -219,7 +219,7 @@ PetscErrorCode ErmMeshGetArea(ErmMesh m, PetscReal *area)
   PetscFunctionBeginUser;
   PetscCall(ErmMeshRequireGeometry(m, ERM_GEOM_FACE_AREAS));
   PetscCall(ErmMeshGetGeometry(m, &g));
-  for (PetscInt f = 0; f < m->nf; f++) a += g->faceAreas[f];
+  for (PetscInt f = 0; f < m->nf_owned; f++) a += g->faceAreas[f];
   PetscCall(ErmMeshReleaseGeometry(m, ERM_GEOM_FACE_AREAS));
   PetscCall(MPIU_Allreduce(&a, area, 1, MPIU_REAL, MPIU_SUM, m->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -253,7 +253,7 @@ PetscErrorCode ErmMeshCheckEnclosesVolume(ErmMesh m, const char what[])
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  for (PetscInt f = 0; f < m->nf; f++) {
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal p[3][3], e1[3], e2[3], n[3];
     ErmFaceCorners(m, x, f, p);
     for (int d = 0; d < 3; d++) {

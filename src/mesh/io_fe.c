@@ -1139,7 +1139,7 @@ PetscErrorCode ErmMeshCheckOnRoot(ErmMesh m, const char what[])
 
 static char FeWrapSymbol(int w) { return w > 0 ? '+' : (w < 0 ? '-' : '*'); }
 
-PetscErrorCode ErmMeshSaveFE(ErmMesh m, const char path[])
+static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
 {
   PetscMPIInt      rank;
   FILE            *fp = NULL;
@@ -1218,5 +1218,18 @@ PetscErrorCode ErmMeshSaveFE(ErmMesh m, const char path[])
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(ErmAtomicFileCommit(m->comm, fp, tmp, path));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Distributed meshes are gathered to rank 0 first. */
+PetscErrorCode ErmMeshSaveFE(ErmMesh m, const char path[])
+{
+  PetscFunctionBeginUser;
+  if (m->distributed) {
+    ErmMesh whole;
+    PetscCall(ErmMeshGather(m, &whole));
+    PetscCall(ErmMeshSaveFESerial(whole, path));
+    PetscCall(ErmMeshDestroy(&whole));
+  } else PetscCall(ErmMeshSaveFESerial(m, path));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

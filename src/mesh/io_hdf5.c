@@ -75,19 +75,19 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
   if (m->nf_global) {
     PetscInt *gfv;
     /* local -> global vertex numbers, so the file does not depend on the partition */
-    PetscCall(PetscMalloc1(3 * m->nf, &gfv));
-    PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf, m->fv, gfv));
-    PetscCall(ErmH5WriteInts(viewer, m->comm, "faces", 3 * m->nf, 3, gfv));
+    PetscCall(PetscMalloc1(3 * m->nf_owned, &gfv));
+    PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf_owned, m->fv, gfv));
+    PetscCall(ErmH5WriteInts(viewer, m->comm, "faces", 3 * m->nf_owned, 3, gfv));
     PetscCall(PetscFree(gfv));
-    PetscCall(ErmH5WriteOffsets(viewer, m->comm, "face_offsets", 9 * m->nf, 9, m->foff));
+    PetscCall(ErmH5WriteOffsets(viewer, m->comm, "face_offsets", 9 * m->nf_owned, 9, m->foff));
   }
   if (m->ns_global) {
     PetscInt *gsv;
-    PetscCall(PetscMalloc1(2 * m->ns, &gsv));
-    PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 2 * m->ns, m->sv, gsv));
-    PetscCall(ErmH5WriteInts(viewer, m->comm, "segments", 2 * m->ns, 2, gsv));
+    PetscCall(PetscMalloc1(2 * m->ns_owned, &gsv));
+    PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 2 * m->ns_owned, m->sv, gsv));
+    PetscCall(ErmH5WriteInts(viewer, m->comm, "segments", 2 * m->ns_owned, 2, gsv));
     PetscCall(PetscFree(gsv));
-    PetscCall(ErmH5WriteOffsets(viewer, m->comm, "segment_offsets", 6 * m->ns, 6, m->soff));
+    PetscCall(ErmH5WriteOffsets(viewer, m->comm, "segment_offsets", 6 * m->ns_owned, 6, m->soff));
   }
   PetscCall(PetscViewerHDF5PopGroup(viewer));
 

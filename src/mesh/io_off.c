@@ -240,7 +240,7 @@ PetscErrorCode ErmMeshLoadOFF(MPI_Comm comm, const char path[], ErmMesh *mesh)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshSaveOFF(ErmMesh m, const char path[])
+static PetscErrorCode ErmMeshSaveOFFSerial(ErmMesh m, const char path[])
 {
   PetscMPIInt      rank;
   FILE            *fp = NULL;
@@ -266,5 +266,18 @@ PetscErrorCode ErmMeshSaveOFF(ErmMesh m, const char path[])
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(ErmAtomicFileCommit(m->comm, fp, tmp, path));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Distributed meshes are gathered to rank 0 first. */
+PetscErrorCode ErmMeshSaveOFF(ErmMesh m, const char path[])
+{
+  PetscFunctionBeginUser;
+  if (m->distributed) {
+    ErmMesh whole;
+    PetscCall(ErmMeshGather(m, &whole));
+    PetscCall(ErmMeshSaveOFFSerial(whole, path));
+    PetscCall(ErmMeshDestroy(&whole));
+  } else PetscCall(ErmMeshSaveOFFSerial(m, path));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -88,8 +88,8 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
   PetscCall(ErmMeshGetGeometry(m, &g));
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   PetscCall(PetscMalloc1(PetscMax(m->nv_owned * nvrec, 1), vloc));
-  PetscCall(PetscMalloc1(PetscMax(m->nf * FREC_SIZE, 1), floc));
-  PetscCall(PetscMalloc1(PetscMax(m->ns * SREC_SIZE, 1), sloc));
+  PetscCall(PetscMalloc1(PetscMax(m->nf_owned * FREC_SIZE, 1), floc));
+  PetscCall(PetscMalloc1(PetscMax(m->ns_owned * SREC_SIZE, 1), sloc));
   for (PetscInt v = 0; v < m->nv_owned; v++) {
     PetscReal       *r = &(*vloc)[v * nvrec];
     const PetscReal *K = &g->vertexIntegratedMeanCurvatureNormals[3 * v], *n = &g->vertexNormals[3 * v];
@@ -110,16 +110,16 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
 
   /* elements refer to vertices by global number */
   PetscCall(PetscMalloc1(PetscMax(3 * m->nf, 2 * m->ns) + 1, &gv));
-  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf, m->fv, gv));
-  for (PetscInt f = 0; f < m->nf; f++) {
+  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf_owned, m->fv, gv));
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal *r = &(*floc)[f * FREC_SIZE];
     for (int k = 0; k < 3; k++) r[FREC_V + k] = gv[3 * f + k];
     for (int k = 0; k < 9; k++) r[FREC_OFF + k] = m->foff[9 * f + k];
     for (int d = 0; d < 3; d++) r[FREC_N + d] = g->faceNormals[3 * f + d];
     r[FREC_AREA] = g->faceAreas[f];
   }
-  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 2 * m->ns, m->sv, gv));
-  for (PetscInt s = 0; s < m->ns; s++) {
+  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 2 * m->ns_owned, m->sv, gv));
+  for (PetscInt s = 0; s < m->ns_owned; s++) {
     PetscReal *r = &(*sloc)[s * SREC_SIZE];
     for (int k = 0; k < 2; k++) r[SREC_V + k] = gv[2 * s + k];
     for (int k = 0; k < 6; k++) r[SREC_OFF + k] = m->soff[6 * s + k];
@@ -382,8 +382,8 @@ PetscErrorCode ErmMeshSaveVTU(ErmMesh m, const char path[], PetscInt nfields, co
   D.nvrec = nvrec;
   PetscCall(ErmVTUPackLocal(m, nfields, fields, nvrec, &vloc, &floc, &sloc));
   PetscCall(ErmGatherRecords(m->comm, m->nv_owned, nvrec, vloc, &D.nv, &D.vrec));
-  PetscCall(ErmGatherRecords(m->comm, m->nf, FREC_SIZE, floc, &D.nf, &D.frec));
-  PetscCall(ErmGatherRecords(m->comm, m->ns, SREC_SIZE, sloc, &D.ns, &D.srec));
+  PetscCall(ErmGatherRecords(m->comm, m->nf_owned, FREC_SIZE, floc, &D.nf, &D.frec));
+  PetscCall(ErmGatherRecords(m->comm, m->ns_owned, SREC_SIZE, sloc, &D.ns, &D.srec));
   PetscCall(PetscFree(vloc));
   PetscCall(PetscFree(floc));
   PetscCall(PetscFree(sloc));

@@ -43,6 +43,7 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   PetscCall(ErmMeshFreeDerived(m));
   PetscCall(PetscFree(m->xyz_in));
   PetscCall(PetscFree(m->vflags));
+  PetscCall(PetscFree(m->vorig));
   PetscCall(PetscFree(m->fv));
   PetscCall(PetscFree(m->foff));
   PetscCall(PetscFree(m->sv));
@@ -89,7 +90,7 @@ PetscErrorCode ErmMeshSetFaces(ErmMesh m, PetscInt nf, const PetscInt fv[], cons
   PetscCheck(nf >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative face count %" PetscInt_FMT, nf);
   PetscCall(PetscFree(m->fv));
   PetscCall(PetscFree(m->foff));
-  m->nf = nf;
+  m->nf = m->nf_owned = nf;
   PetscCall(PetscMalloc1(3 * nf, &m->fv));
   PetscCall(PetscCalloc1(9 * nf, &m->foff));
   if (nf) PetscCall(PetscArraycpy(m->fv, fv, 3 * nf));
@@ -104,7 +105,7 @@ PetscErrorCode ErmMeshSetSegments(ErmMesh m, PetscInt ns, const PetscInt sv[], c
   PetscCheck(ns >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative segment count %" PetscInt_FMT, ns);
   PetscCall(PetscFree(m->sv));
   PetscCall(PetscFree(m->soff));
-  m->ns = ns;
+  m->ns = m->ns_owned = ns;
   PetscCall(PetscMalloc1(2 * ns, &m->sv));
   PetscCall(PetscCalloc1(6 * ns, &m->soff));
   if (ns) PetscCall(PetscArraycpy(m->sv, sv, 2 * ns));
@@ -318,7 +319,7 @@ static void ErmHalfedgeWrap(const struct _p_ErmMesh *m, PetscInt h, int w[3])
 }
 
 /* Pair half-edges into twins and undirected edges; reject non-manifold and misoriented edges. */
-static PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *bad)
 {
   PetscInt    nh = 3 * m->nf;
   ErmEdgeKey *keys;
@@ -368,7 +369,7 @@ static PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscB
 
 /* Each vertex must have a single fan of faces; record an outgoing half-edge (the boundary one
    on edge vertices, so a walk around the vertex starts at one end of its fan). */
-static PetscErrorCode ErmMeshBuildVertexFans(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+PetscErrorCode ErmMeshBuildVertexFans(ErmMesh m, char *msg, size_t len, PetscBool *bad)
 {
   PetscInt *ncorner, *visited, nh = 3 * m->nf;
 
@@ -385,6 +386,10 @@ static PetscErrorCode ErmMeshBuildVertexFans(ErmMesh m, char *msg, size_t len, P
   for (PetscInt v = 0; v < m->nv && !*bad; v++) {
     PetscInt h0 = m->v_he[v], h, count = 0;
     if (h0 < 0) continue;
+    if (v >= m->nv_complete) { /* a ghost at the rim of the local portion: its fan may be cut */
+      m->v_he[v] = -1;
+      continue;
+    }
     /* rewind clockwise to the boundary, if any */
     h = h0;
     while (m->he_twin[h] >= 0) {
@@ -477,7 +482,7 @@ static PetscErrorCode ErmMeshDeriveFlags(ErmMesh m, char *msg, size_t len, Petsc
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmMeshCountLoops(ErmMesh m)
+PetscErrorCode ErmMeshCountLoops(ErmMesh m)
 {
   PetscInt   nh = 3 * m->nf;
   PetscBool *seen;
@@ -498,11 +503,12 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
 {
   char      msg[PETSC_MAX_PATH_LEN * 2] = "";
   PetscBool bad;
-  PetscInt  nsheet = 0, counts[3], gcounts[3];
+  PetscInt  nsheet = 0;
 
   PetscFunctionBeginUser;
   if (m->setup) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshFreeDerived(m)); /* a failed SetUp may have left some behind */
+  m->nv_complete = m->nv;
   PetscCall(ErmMeshCheckCellAndVertices(m, msg, sizeof(msg), &bad));
   PetscCall(ErmMeshRaise(m, bad, msg));
   PetscCall(ErmMeshCheckElements(m, msg, sizeof(msg), &bad));
@@ -519,14 +525,18 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
 
   for (PetscInt v = 0; v < m->nv; v++)
     if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;
-  m->chi    = nsheet - m->ne + m->nf;
-  counts[0] = m->nv_owned;
-  counts[1] = m->nf;
-  counts[2] = m->ns;
-  PetscCall(MPIU_Allreduce(counts, gcounts, 3, MPIU_INT, MPI_SUM, m->comm));
-  m->nv_global = gcounts[0];
-  m->nf_global = gcounts[1];
-  m->ns_global = gcounts[2];
+  m->chi = nsheet - m->ne + m->nf;
+  {
+    PetscInt l[7] = {m->nv_owned, m->nf, m->ns, m->ne, m->nbe, m->nloops, m->chi}, g[7];
+    PetscCall(MPIU_Allreduce(l, g, 7, MPIU_INT, MPI_SUM, m->comm));
+    m->nv_global     = g[0];
+    m->nf_global     = g[1];
+    m->ns_global     = g[2];
+    m->ne_global     = g[3];
+    m->nbe_global    = g[4];
+    m->nloops_global = g[5];
+    m->chi_global    = g[6];
+  }
   PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, m->comm));
   m->vstart -= m->nv_owned;
 
@@ -574,28 +584,36 @@ PetscErrorCode ErmMeshGetLocalCoordinates(ErmMesh m, const PetscReal **x)
 {
   PetscFunctionBeginUser;
   PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
-  /* No ghosts yet: the owned part of X is the whole local portion. */
-  PetscCheck(m->nv == m->nv_owned, PETSC_COMM_SELF, PETSC_ERR_SUP, "Ghost vertices need the parallel layout");
-  PetscCall(VecGetArrayRead(m->X, x));
+  if (!m->g2l) { /* no ghosts: the owned part of X is the whole local portion */
+    PetscCall(VecGetArrayRead(m->X, x));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  {
+    PetscObjectState state;
+    PetscCall(PetscObjectStateGet((PetscObject)m->X, &state));
+    if (state != m->xl_state) {
+      PetscCall(VecScatterBegin(m->g2l, m->X, m->Xl, INSERT_VALUES, SCATTER_FORWARD));
+      PetscCall(VecScatterEnd(m->g2l, m->X, m->Xl, INSERT_VALUES, SCATTER_FORWARD));
+      m->xl_state = state;
+    }
+  }
+  PetscCall(VecGetArrayRead(m->Xl, x));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmMeshRestoreLocalCoordinates(ErmMesh m, const PetscReal **x)
 {
   PetscFunctionBeginUser;
-  PetscCall(VecRestoreArrayRead(m->X, x));
+  PetscCall(VecRestoreArrayRead(m->g2l ? m->Xl : m->X, x));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmMeshGetSizes(ErmMesh m, PetscInt *nv, PetscInt *nf, PetscInt *nbe, PetscInt *ns)
 {
-  PetscInt l[2] = {m->nbe, 0}, g[2];
-
   PetscFunctionBeginUser;
-  PetscCall(MPIU_Allreduce(l, g, 2, MPIU_INT, MPI_SUM, m->comm));
   if (nv) *nv = m->nv_global;
   if (nf) *nf = m->nf_global;
-  if (nbe) *nbe = g[0];
+  if (nbe) *nbe = m->nbe_global;
   if (ns) *ns = m->ns_global;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -603,7 +621,7 @@ PetscErrorCode ErmMeshGetSizes(ErmMesh m, PetscInt *nv, PetscInt *nf, PetscInt *
 PetscErrorCode ErmMeshGetEdgeCount(ErmMesh m, PetscInt *ne)
 {
   PetscFunctionBeginUser;
-  PetscCall(MPIU_Allreduce(&m->ne, ne, 1, MPIU_INT, MPI_SUM, m->comm));
+  *ne = m->ne_global;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -620,14 +638,14 @@ PetscErrorCode ErmMeshGetCell(ErmMesh m, PetscReal L[3], PetscBool periodic[3])
 PetscErrorCode ErmMeshGetEulerCharacteristic(ErmMesh m, PetscInt *chi)
 {
   PetscFunctionBeginUser;
-  PetscCall(MPIU_Allreduce(&m->chi, chi, 1, MPIU_INT, MPI_SUM, m->comm));
+  *chi = m->chi_global;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmMeshGetBoundaryLoopCount(ErmMesh m, PetscInt *nloops)
 {
   PetscFunctionBeginUser;
-  PetscCall(MPIU_Allreduce(&m->nloops, nloops, 1, MPIU_INT, MPI_SUM, m->comm));
+  *nloops = m->nloops_global;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

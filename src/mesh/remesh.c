@@ -1583,7 +1583,7 @@ static PetscErrorCode RMRefine(const RM *r, RM *s)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshRefine(ErmMesh m, ErmMesh *refined)
+static PetscErrorCode ErmMeshRefineSerial(ErmMesh m, ErmMesh *refined)
 {
   RM r, s;
 
@@ -1678,7 +1678,7 @@ static PetscErrorCode RMFlipAll(RM *r, const PlanParams *pp, const Invariants *i
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshRemesh(ErmMesh m, const ErmRemeshParams *params, ErmMesh *out, ErmRemeshStats *stats)
+static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *params, ErmMesh *out, ErmRemeshStats *stats)
 {
   ErmRemeshParams p;
   ErmRemeshStats  st;
@@ -1791,5 +1791,33 @@ PetscErrorCode ErmMeshRemesh(ErmMesh m, const ErmRemeshParams *params, ErmMesh *
     PetscCall(ErmRemeshStatsView(&st, viewer));
   }
   if (stats) *stats = st;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A distributed mesh is gathered to rank 0, changed there, and distributed again
+   (docs/remesh.md: the share of the run this costs is measured in docs/benchmarks.md). */
+PetscErrorCode ErmMeshRefine(ErmMesh m, ErmMesh *refined)
+{
+  PetscFunctionBeginUser;
+  if (m->distributed) {
+    ErmMesh whole;
+    PetscCall(ErmMeshGather(m, &whole));
+    PetscCall(ErmMeshRefineSerial(whole, refined));
+    PetscCall(ErmMeshDestroy(&whole));
+    PetscCall(ErmMeshDistribute(refined));
+  } else PetscCall(ErmMeshRefineSerial(m, refined));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshRemesh(ErmMesh m, const ErmRemeshParams *params, ErmMesh *out, ErmRemeshStats *stats)
+{
+  PetscFunctionBeginUser;
+  if (m->distributed) {
+    ErmMesh whole;
+    PetscCall(ErmMeshGather(m, &whole));
+    PetscCall(ErmMeshRemeshSerial(whole, params, out, stats));
+    PetscCall(ErmMeshDestroy(&whole));
+    PetscCall(ErmMeshDistribute(out));
+  } else PetscCall(ErmMeshRemeshSerial(m, params, out, stats));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

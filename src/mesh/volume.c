@@ -9,7 +9,7 @@ PetscErrorCode ErmMeshAddVolume(ErmMesh m, const PetscReal x[], PetscReal coef, 
   PetscReal v = 0;
 
   PetscFunctionBeginUser;
-  for (PetscInt f = 0; f < m->nf; f++) {
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal c[3][3], a[3][3], Vf, g[9], Hf[81];
     ErmFaceWrappedCorners(m, x, f, c, a);
     ErmTriangleTorusVolumeDerivatives(c, a, &Vf, grad ? g : NULL, H ? Hf : NULL);

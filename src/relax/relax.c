@@ -179,21 +179,34 @@ PetscErrorCode ErmRelaxGetInfo(ErmRelax r, ErmRelaxInfo *info)
 /* Volume at X and, if gradV, its gradient (global Vec). Moves the mesh coordinates to X. */
 static PetscErrorCode ErmRelaxVolume(ErmRelax r, Vec X, PetscReal *V, Vec gradV)
 {
+  ErmMesh          m = r->mesh;
   const PetscReal *x;
   PetscScalar     *g = NULL;
   PetscReal        v = 0;
+  Vec              Gl = NULL; /* local gradient (owned + ghosts) on distributed meshes */
 
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshSetCoordinates(r->mesh, X));
+  PetscCall(ErmMeshSetCoordinates(m, X));
   if (gradV) {
     PetscCall(VecZeroEntries(gradV));
-    PetscCall(VecGetArray(gradV, &g));
+    if (m->g2l) {
+      PetscCall(VecDuplicate(m->Xl, &Gl));
+      PetscCall(VecZeroEntries(Gl));
+    }
+    PetscCall(VecGetArray(Gl ? Gl : gradV, &g));
   }
-  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
-  PetscCall(ErmMeshAddVolume(r->mesh, x, 1, &v, g, NULL));
-  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
-  if (gradV) PetscCall(VecRestoreArray(gradV, &g));
-  PetscCall(MPIU_Allreduce(&v, V, 1, MPIU_REAL, MPIU_SUM, r->mesh->comm));
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  PetscCall(ErmMeshAddVolume(m, x, 1, &v, g, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  if (gradV) {
+    PetscCall(VecRestoreArray(Gl ? Gl : gradV, &g));
+    if (Gl) {
+      PetscCall(VecScatterBegin(m->g2l, Gl, gradV, ADD_VALUES, SCATTER_REVERSE));
+      PetscCall(VecScatterEnd(m->g2l, Gl, gradV, ADD_VALUES, SCATTER_REVERSE));
+      PetscCall(VecDestroy(&Gl));
+    }
+  }
+  PetscCall(MPIU_Allreduce(&v, V, 1, MPIU_REAL, MPIU_SUM, m->comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -5,11 +5,18 @@
 #include <ermorph.h>
 #include <petsc/private/petscimpl.h> /* PetscObjectStateGet */
 
-/* Distribution. Each rank holds a local portion: owned vertices first, then ghosts, and the
-   faces and segments it owns, in local vertex numbers. Coordinates live in a global Vec X
-   (owned vertices, block size 3); ErmMeshGetLocalCoordinates scatters owned + ghost values into
-   the local work vector Xl. Until METIS partitioning lands (parallel issue), rank 0 owns the whole
-   mesh and other ranks hold an empty portion, which is a valid partition of the same layout. */
+/* Distribution (src/mesh/distribute.c). Each rank holds a local portion:
+   - vertices: owned first (contiguous in the global numbering, which METIS orders by rank), then
+     ghosts: first those adjacent to an owned vertex, then the rest of the faces' corners;
+   - faces: owned first (a face is owned by the owner of its lowest-numbered vertex), then ghost
+     faces: every face touching a vertex within one edge of an owned vertex, so owned vertices and
+     their neighbours have complete stars (what bending, its Hessian pattern and the gauge read);
+   - segments likewise.
+   Coordinates live in a global Vec X (owned vertices, block size 3); ErmMeshGetLocalCoordinates
+   scatters owned + ghost values into Xl. Energies sum over owned elements; gradients accumulate
+   in local arrays and are added back to their owners (SCATTER_REVERSE, ADD_VALUES). A mesh built
+   through the setters lives on the ranks that gave the data (readers and generators give it all
+   on rank 0) until ErmMeshDistribute partitions it. */
 struct _p_ErmMesh {
   MPI_Comm  comm;
   PetscBool setup;
@@ -22,7 +29,11 @@ struct _p_ErmMesh {
   PetscInt  nv;       /* local: owned + ghost */
   PetscInt  nv_owned; /* owned, first in local order */
   PetscInt  nv_global;
-  PetscInt  vstart;   /* global number of the first owned vertex */
+  PetscInt  nv_complete; /* local vertices with their whole star local: owned + their neighbours */
+  PetscInt  vstart;      /* global number of the first owned vertex */
+  PetscBool distributed; /* partitioned by ErmMeshDistribute, with ghosts */
+  PetscInt  edgecut, maxpart; /* of the METIS partition, for -partition_view */
+  PetscInt *vorig;            /* local vertex -> its number before distribution (NULL if not distributed) */
   PetscReal *xyz_in;  /* coordinates given before SetUp (freed at SetUp) */
   uint8_t   *vflags;  /* ErmVertexFlag */
   Vec        X;       /* global coordinates, bs 3 */
@@ -32,12 +43,12 @@ struct _p_ErmMesh {
   ISLocalToGlobalMapping ltog;
 
   /* faces */
-  PetscInt   nf, nf_global;
+  PetscInt   nf, nf_owned, nf_global;
   PetscInt  *fv;   /* 3 nf local vertex numbers, counter-clockwise = outward normal */
   ErmOffset *foff; /* 9 nf lattice offsets, per corner */
 
   /* tubule segments */
-  PetscInt   ns, ns_global;
+  PetscInt   ns, ns_owned, ns_global;
   PetscInt  *sv;   /* 2 ns */
   ErmOffset *soff; /* 6 ns */
 
@@ -49,7 +60,9 @@ struct _p_ErmMesh {
   PetscInt  nbe;          /* free (boundary) edges */
   PetscInt  nloops;       /* boundary loops */
   PetscInt *v_he;         /* nv; an outgoing half-edge (the boundary one on edge vertices), -1 if none */
-  PetscInt  chi;          /* V - E + F of the sheets */
+  PetscInt  chi;          /* V - E + F of the sheets (local data) */
+  /* global topology, computed before distribution (local portions cannot recount it) */
+  PetscInt  ne_global, nbe_global, nloops_global, chi_global;
 
   /* body volume constraint from a file */
   PetscBool has_target_volume;
@@ -115,6 +128,11 @@ PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], Pe
 /* Add coef * V, its gradient (local array) and Hessian (ADD_VALUES into H) on the local faces;
    V, grad and H may each be NULL. The caller sums V over ranks. */
 PETSC_INTERN PetscErrorCode ErmMeshAddVolume(ErmMesh, const PetscReal x[], PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
+
+/* Derived topology from the local faces (mesh.c), also used to set up distributed portions. */
+PETSC_INTERN PetscErrorCode ErmMeshBuildEdges(ErmMesh, char *msg, size_t len, PetscBool *bad);
+PETSC_INTERN PetscErrorCode ErmMeshBuildVertexFans(ErmMesh, char *msg, size_t len, PetscBool *bad);
+PETSC_INTERN PetscErrorCode ErmMeshCountLoops(ErmMesh);
 
 /* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
 PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);

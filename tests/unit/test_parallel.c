@@ -1,0 +1,156 @@
+/* np: 1 2 3
+   Energy, gradient and Hessian of a METIS-distributed mesh equal the serial ones to 1e-12
+   relative, on meshes with periodic wraps, free edges, tubules and a junction (every term but
+   self-avoidance), and on Schwarz P with the periodic volume (pressure). Run on 1, 2 and 3 ranks.
+   Also: gathering the distributed mesh back gives the serial mesh. */
+#include <ermorph/private/energyimpl.h>
+#include "test_meshes.h"
+
+static int nfail = 0;
+
+#define CHECK(cond, ...) \
+  do { \
+    if (!(cond)) { \
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
+      nfail++; \
+    } \
+  } while (0)
+
+typedef PetscErrorCode (*Builder)(MPI_Comm, ErmMesh *);
+
+static PetscErrorCode SheetWithEverything(MPI_Comm comm, ErmMesh *m) { return BuildSheet(comm, m, PETSC_TRUE, PETSC_TRUE); }
+
+static PetscErrorCode SchwarzP(MPI_Comm comm, ErmMesh *m)
+{
+  ErmSurfaceParams p;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmSurfaceParamsDefault(&p));
+  p.refine = 2;
+  p.jitter = 0.2;
+  PetscCall(ErmSurfaceCreate(comm, "schwarzp", &p, m));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* E, the gradient and H r for a fixed random r, in the serial vertex order, on every rank. */
+static PetscErrorCode Evaluate(ErmMesh mesh, PetscReal *E, PetscInt n, PetscReal g[], PetscReal Hr[])
+{
+  ErmEnergy          energy;
+  Vec                X, G, R, Y;
+  Mat                H;
+  PetscInt           nown, *orig, *idx;
+  const PetscScalar *a;
+  PetscReal         *gl, *hl;
+  PetscMPIInt        size;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(mesh->comm, &size));
+  PetscCall(ErmEnergyCreate(mesh, &energy));
+  PetscCall(ErmEnergySetFromOptions(energy));
+  PetscCall(ErmMeshGetCoordinates(mesh, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(VecDuplicate(X, &R));
+  PetscCall(VecDuplicate(X, &Y));
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, E, G));
+  PetscCall(ErmEnergyCreateHessianMatrix(energy, &H));
+  PetscCall(ErmEnergyComputeHessian(energy, X, H));
+  nown = mesh->nv_owned;
+  PetscCall(PetscMalloc2(nown + 1, &orig, 3 * nown + 1, &idx));
+  PetscCall(ErmMeshGetOriginalNumbers(mesh, orig));
+  {
+    PetscScalar *r;
+    PetscCall(VecGetArray(R, &r));
+    for (PetscInt v = 0; v < nown; v++)
+      for (int d = 0; d < 3; d++) r[3 * v + d] = PetscSinReal(1.0 + 3 * orig[v] + d); /* the same r in any order */
+    PetscCall(VecRestoreArray(R, &r));
+  }
+  PetscCall(MatMult(H, R, Y));
+  /* back to the serial order, summed over ranks */
+  PetscCall(PetscCalloc2(3 * n, &gl, 3 * n, &hl));
+  PetscCall(VecGetArrayRead(G, &a));
+  for (PetscInt v = 0; v < nown; v++)
+    for (int d = 0; d < 3; d++) gl[3 * orig[v] + d] = a[3 * v + d];
+  PetscCall(VecRestoreArrayRead(G, &a));
+  PetscCall(VecGetArrayRead(Y, &a));
+  for (PetscInt v = 0; v < nown; v++)
+    for (int d = 0; d < 3; d++) hl[3 * orig[v] + d] = a[3 * v + d];
+  PetscCall(VecRestoreArrayRead(Y, &a));
+  PetscCall(MPIU_Allreduce(gl, g, 3 * n, MPIU_REAL, MPIU_SUM, mesh->comm));
+  PetscCall(MPIU_Allreduce(hl, Hr, 3 * n, MPIU_REAL, MPIU_SUM, mesh->comm));
+  PetscCall(PetscFree2(gl, hl));
+  PetscCall(PetscFree2(orig, idx));
+  PetscCall(MatDestroy(&H));
+  PetscCall(VecDestroy(&G));
+  PetscCall(VecDestroy(&R));
+  PetscCall(VecDestroy(&Y));
+  PetscCall(ErmEnergyDestroy(&energy));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscReal MaxRelDiff(PetscInt n, const PetscReal a[], const PetscReal b[])
+{
+  PetscReal d = 0, s = 0;
+  for (PetscInt i = 0; i < n; i++) {
+    d = PetscMax(d, PetscAbsReal(a[i] - b[i]));
+    s = PetscMax(s, PetscAbsReal(b[i]));
+  }
+  return s > 0 ? d / s : d;
+}
+
+static PetscErrorCode Compare(const char *name, Builder build)
+{
+  ErmMesh     serial, dist, back;
+  PetscInt    n, nb, chi, chib, nbe, nbeb;
+  PetscReal   Es, Ed, *gs, *gd, *hs, *hd, eg, eh, As, Ab;
+  PetscMPIInt size;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(PETSC_COMM_WORLD, &size));
+  PetscCall(build(PETSC_COMM_SELF, &serial)); /* the reference, on every rank alone */
+  PetscCall(ErmMeshGetSizes(serial, &n, NULL, NULL, NULL));
+  PetscCall(PetscMalloc4(3 * n, &gs, 3 * n, &gd, 3 * n, &hs, 3 * n, &hd));
+  PetscCall(Evaluate(serial, &Es, n, gs, hs));
+  PetscCall(build(PETSC_COMM_WORLD, &dist));
+  PetscCall(ErmMeshDistribute(&dist));
+  PetscCall(ErmMeshPartitionView(dist, PETSC_VIEWER_STDOUT_WORLD));
+  PetscCall(Evaluate(dist, &Ed, n, gd, hd));
+  eg = MaxRelDiff(3 * n, gd, gs);
+  eh = MaxRelDiff(3 * n, hd, hs);
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-22s on %d rank(s): E serial %.15g, distributed %.15g (rel diff %.1e); gradient %.1e; H r %.1e\n", name, size, (double)Es, (double)Ed, (double)(PetscAbsReal(Ed - Es) / PetscAbsReal(Es)), (double)eg, (double)eh));
+  CHECK(PetscAbsReal(Ed - Es) <= 1e-12 * PetscAbsReal(Es), "%s: energy differs: %.17g vs %.17g", name, (double)Ed, (double)Es);
+  CHECK(eg <= 1e-12, "%s: gradient differs by %g relative", name, (double)eg);
+  CHECK(eh <= 1e-12, "%s: Hessian action differs by %g relative", name, (double)eh);
+  /* the same topology and geometry when gathered back */
+  PetscCall(ErmMeshGather(dist, &back));
+  PetscCall(ErmMeshGetSizes(back, &nb, NULL, &nbeb, NULL));
+  PetscCall(ErmMeshGetEulerCharacteristic(back, &chib));
+  PetscCall(ErmMeshGetEulerCharacteristic(serial, &chi));
+  PetscCall(ErmMeshGetSizes(serial, NULL, NULL, &nbe, NULL));
+  PetscCall(ErmMeshGetArea(serial, &As));
+  PetscCall(ErmMeshGetArea(back, &Ab));
+  CHECK(nb == n && chib == chi && nbeb == nbe, "%s: gathered mesh differs (%" PetscInt_FMT " vertices, chi %" PetscInt_FMT ", %" PetscInt_FMT " free edges)", name, nb, chib, nbeb);
+  CHECK(PetscAbsReal(As - Ab) <= 1e-12 * As, "%s: gathered area %.15g vs %.15g", name, (double)Ab, (double)As);
+  PetscCall(ErmMeshDestroy(&back));
+  PetscCall(ErmMeshDestroy(&dist));
+  PetscCall(ErmMeshDestroy(&serial));
+  PetscCall(PetscFree4(gs, gd, hs, hd));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+int main(int argc, char **argv)
+{
+  PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
+  PetscCall(ErmInitialize());
+  PetscCall(PetscOptionsSetValue(NULL, "-kappa", "1.3"));
+  PetscCall(PetscOptionsSetValue(NULL, "-kappa_G", "-0.7"));
+  PetscCall(PetscOptionsSetValue(NULL, "-mu", "0.4"));
+  PetscCall(PetscOptionsSetValue(NULL, "-gamma", "0.6"));
+  PetscCall(PetscOptionsSetValue(NULL, "-tubule_gamma", "1.1"));
+  PetscCall(Compare("sheet+hole+tubules", SheetWithEverything));
+  PetscCall(PetscOptionsSetValue(NULL, "-pressure", "0.9"));
+  PetscCall(Compare("schwarzp+pressure", SchwarzP));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
+  PetscCall(PetscFinalize());
+  return nfail ? 1 : 0;
+}
