@@ -170,6 +170,12 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
     PetscCall(MatFactorGetError(b->F, &err));
     PetscCheck(err == MAT_FACTOR_NOERROR, b->comm, PETSC_ERR_LIB, "MUMPS LDL^T of K - tau M (tau = %g) failed (error %d)", (double)tau, (int)err);
   }
+  if (!b->nfactor) {
+    MatInfo ai, fi;
+    PetscCall(MatGetInfo(b->A, MAT_GLOBAL_SUM, &ai));
+    PetscCall(MatGetInfo(b->F, MAT_GLOBAL_SUM, &fi));
+    PetscCall(PetscInfo(b->A, "bordered matrix: %g nonzeros used, %g allocated, %g mallocs; factor %g nonzeros\n", ai.nz_used, ai.nz_allocated, ai.mallocs, fi.nz_used));
+  }
   b->tau = tau;
   b->nfactor++;
   PetscCall(PetscTime(&t1));
