@@ -605,7 +605,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRefine(r->mesh, &newmesh));
       level++;
-    } else if (r->remesh) {
+    } else if (r->remesh && r->info.cycles < r->max_cycles) { /* never end on an unrelaxed, remeshed mesh */
       ErmRemeshStats stats;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
