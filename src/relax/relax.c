@@ -29,6 +29,7 @@ struct _p_ErmRelax {
   ErmRemeshParams remesh_params;
 
   /* fixed-volume constraint: X(u) = X0 + B u + s(u) w with V(X(u)) = V0 exactly */
+  PetscBool ls_fallback; /* the More-Thuente line search failed once: Armijo from then on */
   PetscBool vconstrained;
   PetscReal V0, s, lambda; /* target, last correction, Lagrange multiplier (the pressure) */
   Vec       w, gradV;      /* correction direction B B^T dV(X0); dV at the last point */
@@ -491,6 +492,11 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
   PetscCall(TaoSetFromOptions(r->tao));
   PetscCall(ErmRelaxSetNewtonDefaults(r->tao));
+  if (r->ls_fallback) {
+    TaoLineSearch ls;
+    PetscCall(TaoGetLineSearch(r->tao, &ls));
+    if (ls) PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
+  }
   PetscCall(TaoGetType(r->tao, &type));
   PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
   if (ErmTaoTypeUsesHessian(type)) {
@@ -510,7 +516,26 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
     } else PetscCall(TaoSetHessian(r->tao, r->Hr, r->Hr, ErmRelaxFormHessian, r));
   }
   if (r->info.cycles == 0) PetscCall(ErmGaugeViewFromOptions(r->gauge, "-gauge_view"));
-  PetscCall(TaoSolve(r->tao));
+  {
+    /* More-Thuente raises "dx * (stp-stx) >= 0.0" (PETSC_ERR_ARG_OUTOFRANGE) when the energy falls
+       without bound along a search direction (mu < 0, gamma < 0): redo the cycle with Armijo, which
+       backs off and lets the unbounded-below test see the descent. */
+    PetscErrorCode ierr;
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = TaoSolve(r->tao);
+    PetscCall(PetscPopErrorHandler());
+    if (ierr) {
+      TaoLineSearch ls;
+      PetscCheck(ierr == PETSC_ERR_ARG_OUTOFRANGE && !r->ls_fallback, comm, ierr, "TAO (%s) failed in relaxation cycle %" PetscInt_FMT, type, r->info.cycles + 1);
+      PetscCall(PetscPrintf(comm, "ermorph: the More-Thuente line search failed in cycle %" PetscInt_FMT " (the energy may be unbounded below); redoing it with -tao_ls_type armijo\n", r->info.cycles + 1));
+      r->ls_fallback = PETSC_TRUE;
+      PetscCall(TaoGetLineSearch(r->tao, &ls));
+      PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
+      PetscCall(TaoGetSolution(r->tao, &u));
+      PetscCall(VecZeroEntries(u));
+      PetscCall(TaoSolve(r->tao));
+    }
+  }
   PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
   PetscCall(TaoGetSolution(r->tao, &u));
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
