@@ -1,0 +1,47 @@
+#!/bin/bash
+# Checkpoint and restart.
+#  1. A cylinder (tension + bending) relaxed in short cycles (-relax_cycle_its 1) uninterrupted,
+#     and the same run stopped after 1 cycle with -checkpoint, then continued with -restart: the
+#     final energies agree to 1e-9 relative (both are converged minima of the same discrete energy).
+#  2. SIGTERM during a long run (a jittered level-3 sphere under bending at fixed volume, many
+#     seconds) writes the checkpoint and exits 0; -restart from it runs and keeps the volume.
+set -u
+exe=${1:?usage: relax_checkpoint.sh ERMORPH}
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fail=0
+field() { python3 -c "import json,sys;d=json.load(open('$1'));print(eval(sys.argv[1]))" "$2"; }
+cyl=(-surface cylinder -surface_refine 2 -surface_radius 0.5 -kappa 1 -mu 1 -kappa_G 0 -relax_cycle_its 1 -relax_quiet)
+timeout 60 "$exe" "${cyl[@]}" -summary full.json >log 2>&1 || { echo "FAIL uninterrupted run"; tail log; exit 1; }
+timeout 60 "$exe" "${cyl[@]}" -relax_cycles 1 -checkpoint ck.h5 -summary part.json >log 2>&1 || { echo "FAIL first part"; tail log; exit 1; }
+[ -f ck.h5 ] || { echo "FAIL no checkpoint written"; exit 1; }
+timeout 60 "$exe" -restart ck.h5 -relax_cycles 50 -summary rest.json >log 2>&1 || { echo "FAIL restart"; tail log; exit 1; }
+python3 - <<'PY' || fail=1
+import json
+f, p, r = (json.load(open(n)) for n in ("full.json", "part.json", "rest.json"))
+ef, ep, er = f['energy']['total'], p['energy']['total'], r['energy']['total']
+rel = abs(er - ef) / abs(ef)
+ok = rel < 1e-9 and p['relax']['cycles'] == 1 and abs(ep - ef) > 1e-8 * abs(ef)
+print('ok  ' if ok else 'FAIL', f"checkpoint/restart: uninterrupted {ef:.12g} ({f['relax']['cycles']} cycles), after 1 cycle {ep:.12g}, restarted {er:.12g} ({r['relax']['cycles']} cycles): rel diff {rel:.2g} (want < 1e-9)")
+raise SystemExit(0 if ok else 1)
+PY
+# SIGTERM: the jittered sphere takes many seconds; stop it after 3 s
+sph=(-surface sphere -surface_refine 3 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0)
+t0=$(date +%s)
+timeout --preserve-status -s TERM 3 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1; rc=$?
+t1=$(date +%s)
+if [ $rc -ne 0 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
+else
+  echo "ok   SIGTERM: exit 0 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
+  V0=$(field term.json "d['volume']")
+  timeout 60 "$exe" -restart term.h5 -relax_cycles 1 -relax_cycle_its 5 -summary again.json >log 2>&1; rc=$?
+  if [ $rc -ne 0 ]; then echo "FAIL restart from the SIGTERM checkpoint: exit $rc"; tail -5 log; fail=1
+  else
+    python3 -c "
+import json; a=json.load(open('again.json')); V0=$V0
+ok = abs(a['volume']-V0) < 1e-9*V0 and a['relax']['cycles'] == 1
+print('ok  ' if ok else 'FAIL', 'restart from the SIGTERM checkpoint: volume', a['volume'], 'vs', V0, 'energy', a['energy']['total'])
+raise SystemExit(0 if ok else 1)" || fail=1
+  fi
+fi
+exit $fail
