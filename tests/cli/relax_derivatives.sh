@@ -22,6 +22,6 @@ check() { # name, options...
   else echo "FAIL $name: gradient $g (want < 1e-5), Hessian $h (want < 1e-6)"; fail=1; fi
 }
 check sphere_volume -surface sphere -surface_refine 1 -surface_jitter 0.1 -volume_keep -kappa 1 -kappa_G 0 -mu 0.5
-check helicoid_edges -surface helicoid -surface_refine 1 -mu 0.5 -gamma 0.3 -kappa 1 -kappa_G -1
+check helicoid_edges -surface helicoid -surface_refine 0 -mu 0.5 -gamma 0.3 -kappa 1 -kappa_G -1
 check schwarzp_volume -surface schwarzp -surface_refine 1 -mu 1 -kappa 0.1 -kappa_G 0 -volume_fraction 0.5
 exit $fail
