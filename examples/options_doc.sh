@@ -17,7 +17,8 @@ echo "|---|---|---|"
 "$ermorph" -help -relax_cycles 1 -relax_quiet -surface_refine 0 2>/dev/null | sed -E 's/^ +//' | while IFS= read -r line; do
   name=${line%%[ :]*}
   grep -qxF -- "$name" <<<"$names" || continue
-  default=$(sed -nE 's/^[^<]*<(now )?([^:>]*)[ :].*/\2/p' <<<"$line" | sed 's/ *$//')
+  # "<now X : formerly D>" or "<X : D>": D is the default before any option was given
+  default=$(sed -nE 's/^[^<]*<[^>]*: (formerly )?([^>]*)>.*/\2/p' <<<"$line" | sed 's/ *$//')
   text=$(sed -E 's/^[^>]*>:? *//; s/ \([A-Za-z0-9]+\)$//' <<<"$line")
   printf '| `%s` | %s | %s |\n' "$name" "${default:-}" "$text"
 done | awk -F'|' '!seen[$2]++'
