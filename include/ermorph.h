@@ -313,6 +313,48 @@ PETSC_EXTERN PetscErrorCode ErmPhaseCreate(MPI_Comm, const char name[], PetscInt
 PETSC_EXTERN PetscErrorCode ErmPhaseCreateFromOptions(MPI_Comm, ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmPhaseGetTopology(ErmMesh, ErmPhaseTopology *);
 
+/* ---------------------------------------------------------------- physics */
+/* Fluctuation renormalisation of the couplings and the analytic flat / sponge free energy
+   densities (src/physics/, docs/phase-diagram.md). kT = 1. */
+typedef enum { ERM_RENORMALIZE_NONE, ERM_RENORMALIZE_PAPER, ERM_RENORMALIZE_CONSISTENT } ErmRenormalizeMode;
+PETSC_EXTERN const char *const ErmRenormalizeModes[];
+typedef struct {
+  PetscReal kappa, kappa_G, mu, Delta, B;
+} ErmCouplings;
+typedef struct {
+  ErmRenormalizeMode mode;
+  PetscBool          active;     /* mode != none and -scale, -cutoff given */
+  PetscBool          scale_cell; /* -scale cell: L = the longest periodic cell edge */
+  PetscBool          B_dimensionally_inconsistent; /* -renormalize paper */
+  PetscReal          cutoff, scale, log_ratio, xi_kappa; /* a, L, ln(L/a), a exp(4 pi kappa0/3) */
+  ErmCouplings       bare, renormalized;
+  char               note[128];
+} ErmRenormalization;
+/* kappa~, kappa_G~, mu~, Delta~, B~ at scale L over cut-off a; error when kappa~ <= 0 or L < a. */
+PETSC_EXTERN PetscErrorCode ErmRenormalize(MPI_Comm, ErmRenormalizeMode, PetscReal a, PetscReal L, const ErmCouplings *bare, ErmCouplings *out);
+/* Reads -renormalize, -cutoff, -scale; the layer is active only when -scale and -cutoff are given. */
+PETSC_EXTERN PetscErrorCode ErmRenormalizationSetFromOptions(MPI_Comm, const PetscReal cell[3], const PetscBool periodic[3], const ErmCouplings *bare, ErmRenormalization *);
+PETSC_EXTERN PetscErrorCode ErmEnergyGetRenormalization(ErmEnergy, ErmRenormalization *);
+typedef struct {
+  PetscReal x, f;               /* minimiser (d or lambda) and f there */
+  PetscBool at_lower, at_upper; /* the minimum is a bound of the range (runaway / unbinding) */
+  char      message[256];       /* why, when at a bound */
+} ErmPhaseMinimum;
+/* flat: f_FL(d) = [mu + U(d)] / d, U(d) = 4 B [(Delta/d)^12 - (Delta/d)^6] (couplings as given) */
+PETSC_EXTERN PetscReal      ErmFlatFreeEnergyDensity(const ErmCouplings *, PetscReal d);
+/* closed-form local minimum of f_FL: (Delta/d)^6 = [14 + sqrt(196 - 52 mu/B)] / 52 */
+PETSC_EXTERN PetscErrorCode ErmFlatStationary(const ErmCouplings *, PetscBool *exists, PetscReal *d, PetscReal *f);
+PETSC_EXTERN PetscErrorCode ErmFlatMinimize(MPI_Comm, const ErmCouplings *, PetscReal dmin, PetscReal dmax, ErmPhaseMinimum *);
+/* sponge: f_SP(lambda) = [2.345102884 mu~ lambda^2 - 8 pi kappa_G~ + c] / lambda^3, couplings
+   renormalised at scale `scale` (<= 0: at lambda itself) unless mode is none. */
+typedef struct {
+  ErmRenormalizeMode mode;
+  PetscReal          cutoff, scale, c;
+  ErmCouplings       bare;
+} ErmSpongeModel;
+PETSC_EXTERN PetscErrorCode ErmSpongeFreeEnergyDensity(MPI_Comm, const ErmSpongeModel *, PetscReal lambda, PetscReal *f);
+PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, PetscReal lmin, PetscReal lmax, ErmPhaseMinimum *);
+
 /* ---------------------------------------------------------------- scene */
 /* One run: parameters, the mesh, the energy terms it needs, and its outputs. */
 typedef struct _p_ErmScene *ErmScene;

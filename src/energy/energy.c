@@ -14,6 +14,7 @@ struct _p_ErmEnergy {
   PetscInt      only;              /* -1: all; otherwise the index of the one term evaluated */
   PetscReal     total;
   Vec           Gl;                /* local gradient (owned + ghosts) on distributed meshes */
+  ErmRenormalization renorm;       /* bare and renormalised couplings (src/physics/renormalize.c) */
 };
 
 PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
@@ -51,6 +52,13 @@ PetscErrorCode ErmEnergyCreate(ErmMesh mesh, ErmEnergy *energy)
 }
 
 ErmMesh ErmEnergyGetMesh(ErmEnergy e) { return e->mesh; }
+
+PetscErrorCode ErmEnergyGetRenormalization(ErmEnergy e, ErmRenormalization *r)
+{
+  PetscFunctionBeginUser;
+  *r = e->renorm;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
 
 PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
 {
@@ -112,7 +120,7 @@ static PetscErrorCode ErmParamsCheck(ErmEnergy e)
 PetscErrorCode ErmEnergySetFromOptions(ErmEnergy e)
 {
   ErmParams *p = &e->params;
-  PetscBool  set;
+  PetscBool  set, cutoff_set;
   MPI_Comm   comm = e->mesh->comm;
 
   PetscFunctionBeginUser;
@@ -136,9 +144,23 @@ PetscErrorCode ErmEnergySetFromOptions(ErmEnergy e)
   PetscCall(PetscOptionsReal("-B", "Self-avoidance strength: 4 B Int [(Delta/delta)^12 - (Delta/delta)^6] dA", "ErmEnergy", p->B, &p->B, NULL));
   PetscCall(PetscOptionsReal("-Delta", "Self-avoidance length; the preferred spacing is 2^(1/6) Delta", "ErmEnergy", p->Delta, &p->Delta, NULL));
   p->cutoff = 3 * p->Delta;
-  PetscCall(PetscOptionsReal("-selfavoid_cutoff", "Self-avoidance search distance (default: 3 Delta)", "ErmEnergy", p->cutoff, &p->cutoff, NULL));
+  PetscCall(PetscOptionsReal("-selfavoid_cutoff", "Self-avoidance search distance (default: 3 Delta)", "ErmEnergy", p->cutoff, &p->cutoff, &cutoff_set));
   PetscCall(PetscOptionsInt("-selfavoid_exclude", "Self-avoidance: rings of the vertex's own neighbourhood that are not other layers", "ErmEnergy", p->exclude, &p->exclude, NULL));
   PetscOptionsEnd();
+  {
+    /* fluctuation renormalisation: the terms are built with the renormalised couplings */
+    ErmCouplings bare = {p->kappa, p->kappa_G, p->mu, p->Delta, p->B};
+    PetscReal    L[3];
+    PetscBool    per[3];
+    PetscCall(ErmMeshGetCell(e->mesh, L, per));
+    PetscCall(ErmRenormalizationSetFromOptions(comm, L, per, &bare, &e->renorm));
+    p->kappa   = e->renorm.renormalized.kappa;
+    p->kappa_G = e->renorm.renormalized.kappa_G;
+    p->mu      = e->renorm.renormalized.mu;
+    p->Delta   = e->renorm.renormalized.Delta;
+    p->B       = e->renorm.renormalized.B;
+    if (!cutoff_set) p->cutoff = 3 * p->Delta;
+  }
   PetscCall(ErmParamsCheck(e));
 
   for (PetscInt i = 0; i < ERM_NTERMS; i++) {

@@ -2,6 +2,7 @@
    Every key is always present; terms and stages that did not run report 0. */
 #include <ermorph/private/sceneimpl.h>
 #include <cjson/cJSON.h>
+#include "../physics/physicsimpl.h"
 #include <math.h>
 
 #ifndef ERM_VERSION
@@ -79,6 +80,7 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     /* energy per cell volume; 0 when the cell has no volume (a free vesicle) */
     cJSON_AddItemToObject(root, "free_energy_density", ErmJSONNumber(V > 0 ? E / V : 0.0));
   }
+  PetscCall(ErmPhysicsSummaryAdd(s->comm, s->energy, root)); /* "renormalization" (bare, renormalised couplings) */
   relax = cJSON_AddObjectToObject(root, "relax");
   {
     ErmRelaxInfo info;

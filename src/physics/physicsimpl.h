@@ -1,0 +1,9 @@
+/* The physics layer's part of the run summary (src/physics/summary.c). Library only. */
+#ifndef ERMORPH_PHYSICSIMPL_H
+#define ERMORPH_PHYSICSIMPL_H
+#include <ermorph.h>
+
+struct cJSON;
+/* Adds "renormalization" (always) and, with -analytic_phases, "analytic_phases" to root. */
+PETSC_INTERN PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm, ErmEnergy, struct cJSON *root);
+#endif

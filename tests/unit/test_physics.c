@@ -1,0 +1,168 @@
+/* Renormalisation formulas against hand-computed values (tests/unit/test_physics.c; numbers from
+   an independent Python evaluation of MODEL.md's formulas, docs/phase-diagram.md), the kappa~ <= 0
+   error, the flat minimiser against its closed form and the sponge runaway. */
+#include <ermorph.h>
+#include <math.h>
+
+static PetscInt nfail = 0;
+
+static void Check(const char *what, PetscReal got, PetscReal want, PetscReal rtol)
+{
+  PetscReal err = PetscAbsReal(got - want) / PetscMax(PetscAbsReal(want), 1e-300);
+  if (!(err <= rtol)) {
+    nfail++;
+    PetscCallAbort(PETSC_COMM_SELF, PetscPrintf(PETSC_COMM_SELF, "FAIL %s: got %.17g want %.17g (rel err %.3g > %.3g)\n", what, (double)got, (double)want, (double)err, (double)rtol));
+  }
+}
+
+static PetscErrorCode TestRenormalize(void)
+{
+  /* bare kappa_G0 = 5, mu0 = -2, Delta0 = 0.4, B0 = 1, a = 0.05; columns kappa~ kappa_G~ mu~ Delta~ B~(paper) B~(consistent) */
+  const struct {
+    PetscReal k0, ratio, v[6];
+  } cases[] = {
+    {5, 10, {4.4502983008404291, 5.6107796657328564, -2.0732935598879427, 0.37921153174301953, 41.144352293453849, 1.0394104085221489}},
+    {5, 1e3, {3.3508949025212877, 6.8323389971985691, -2.2198806796638282, 0.41665261002571724, 29.66804387546248, 1.0413427491342113}},
+    {2, 50, {1.0660733017953472, 6.0376963313385037, -2.3113088994015509, 0.68705579499585356, 13.967767351493356, 1.0397522313293486}},
+  };
+  const PetscReal a = 0.05;
+
+  PetscFunctionBeginUser;
+  for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+    ErmCouplings bare = {cases[i].k0, 5, -2, 0.4, 1}, p, c, n;
+    PetscCall(ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_PAPER, a, a * cases[i].ratio, &bare, &p));
+    PetscCall(ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_CONSISTENT, a, a * cases[i].ratio, &bare, &c));
+    PetscCall(ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_NONE, a, a * cases[i].ratio, &bare, &n));
+    Check("kappa~", c.kappa, cases[i].v[0], 1e-12);
+    Check("kappa_G~", c.kappa_G, cases[i].v[1], 1e-12);
+    Check("mu~", c.mu, cases[i].v[2], 1e-12);
+    Check("Delta~", c.Delta, cases[i].v[3], 1e-12);
+    Check("B~ paper", p.B, cases[i].v[4], 1e-12);
+    Check("B~ consistent", c.B, cases[i].v[5], 1e-12);
+    Check("paper kappa~ = consistent kappa~", p.kappa, c.kappa, 0);
+    Check("none: kappa", n.kappa, bare.kappa, 0);
+    Check("none: B", n.B, bare.B, 0);
+  }
+  {
+    /* mu0 = 0: Delta stays bare */
+    ErmCouplings bare = {5, 5, 0, 0.4, 1}, c;
+    PetscCall(ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_CONSISTENT, a, 10 * a, &bare, &c));
+    Check("mu0 = 0: Delta", c.Delta, 0.4, 0);
+    Check("mu0 = 0: mu", c.mu, 0, 0);
+  }
+  {
+    /* kappa~ <= 0 beyond xi_kappa = a exp(4 pi kappa0/3) must be an error, also L < a */
+    ErmCouplings   bare = {1, 1, -2, 0.4, 1}, c;
+    PetscErrorCode ierr;
+    PetscReal      xi = a * PetscExpReal(4 * PETSC_PI / 3);
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_CONSISTENT, a, 1.01 * xi, &bare, &c);
+    if (!ierr) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL: kappa~ < 0 (L = 1.01 xi_kappa) was accepted\n"));
+    }
+    ierr = ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_PAPER, a, 1.01 * xi, &bare, &c);
+    if (!ierr) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL: kappa~ < 0 (paper) was accepted\n"));
+    }
+    ierr = ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_CONSISTENT, a, 0.5 * a, &bare, &c);
+    if (!ierr) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL: L < a was accepted\n"));
+    }
+    PetscCall(PetscPopErrorHandler());
+    PetscCall(ErmRenormalize(PETSC_COMM_SELF, ERM_RENORMALIZE_CONSISTENT, a, 0.99 * xi, &bare, &c));
+    Check("kappa~ just below xi_kappa", c.kappa, 1 - 3 / (4 * PETSC_PI) * PetscLogReal(0.99 * xi / a), 1e-12);
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode TestFlat(void)
+{
+  const PetscReal cases[][3] = {{-2, 1, 0.4}, {0, 1, 0.3}, {1, 2, 0.5}, {-10, 0.5, 0.2}, {0.5, 1, 0.25}};
+
+  PetscFunctionBeginUser;
+  for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) {
+    ErmCouplings    c = {5, 5, cases[i][0], cases[i][2], cases[i][1]};
+    PetscBool       exists;
+    PetscReal       d, f, h;
+    ErmPhaseMinimum m;
+    PetscCall(ErmFlatStationary(&c, &exists, &d, &f));
+    if (!exists) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL flat: no stationary point for mu %g B %g\n", (double)c.mu, (double)c.B));
+    }
+    Check("flat: closed-form f", f, ErmFlatFreeEnergyDensity(&c, d), 1e-13);
+    h = 1e-6 * d; /* the closed form is stationary: central difference of f (truncation ~1e-9) */
+    Check("flat: f'(d*) ~ 0", 1 + (ErmFlatFreeEnergyDensity(&c, d + h) - ErmFlatFreeEnergyDensity(&c, d - h)) / (2 * h) / (PetscAbsReal(f) / d), 1, 1e-7);
+    PetscCall(ErmFlatMinimize(PETSC_COMM_SELF, &c, 0.5 * c.Delta, 100 * c.Delta, &m));
+    Check("flat: numeric d*", m.x, d, 1e-8);
+    Check("flat: numeric f*", m.f, f, 1e-8);
+    if (m.at_lower || m.at_upper) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL flat: minimum at a bound: %s\n", m.message));
+    }
+  }
+  {
+    /* mu = 0: (Delta/d)^6 = 7/13 (not the LJ minimum 1/2), f = -168 B / (169 d) */
+    ErmCouplings c = {5, 5, 0, 0.3, 2};
+    PetscBool    exists;
+    PetscReal    d, f, dw = 0.3 * PetscPowReal(13.0 / 7.0, 1.0 / 6.0);
+    PetscCall(ErmFlatStationary(&c, &exists, &d, &f));
+    Check("flat mu=0: d*", d, dw, 1e-14);
+    Check("flat mu=0: f*", f, -168 * 2 / (169 * dw), 1e-14);
+  }
+  {
+    /* mu = 3.5 > 0 with B = 1: the local minimum has f > 0, so the layers unbind: upper bound */
+    ErmCouplings    c = {5, 5, 3.5, 0.3, 1};
+    ErmPhaseMinimum m;
+    PetscCall(ErmFlatMinimize(PETSC_COMM_SELF, &c, 0.1, 30, &m));
+    if (!m.at_upper) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL flat: mu = 3.5 should unbind, got d %g\n", (double)m.x));
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode TestSponge(void)
+{
+  const PetscReal A = 2.345102884;
+  ErmSpongeModel  s;
+  ErmPhaseMinimum m;
+  PetscReal       f;
+
+  PetscFunctionBeginUser;
+  /* bare: kappa_G = -1, mu = -2, c = 0: f' = 0 at lambda* = sqrt(12 pi / A) = 4.0094482184391715 */
+  s.mode = ERM_RENORMALIZE_NONE, s.cutoff = 0, s.scale = 0, s.c = 0;
+  s.bare = (ErmCouplings){5, -1, -2, 0.4, 1};
+  PetscCall(ErmSpongeFreeEnergyDensity(PETSC_COMM_SELF, &s, 2.0, &f));
+  Check("sponge f(2)", f, (A * -2 * 4 + 8 * PETSC_PI) / 8, 1e-14);
+  PetscCall(ErmSpongeMinimize(PETSC_COMM_SELF, &s, 0.1, 100, &m));
+  Check("sponge lambda*", m.x, 4.0094482184391715, 1e-6);
+  Check("sponge f*", m.f, -0.7798588920423966, 1e-10);
+  /* renormalised at lambda itself (-scale cell), a = 0.05, c = 0.5, kappa0 = kappa_G0 = 5, mu0 = -2 */
+  s.mode = ERM_RENORMALIZE_CONSISTENT, s.cutoff = 0.05, s.c = 0.5;
+  s.bare = (ErmCouplings){5, 5, -2, 0.4, 1};
+  PetscCall(ErmSpongeFreeEnergyDensity(PETSC_COMM_SELF, &s, 0.7, &f));
+  Check("sponge renormalised f(0.7)", f, -423.18411459579949, 1e-12);
+  /* the UV runaway: kappa_G > 0, mu < 0: the minimum is the lower bound, and it says so */
+  PetscCall(ErmSpongeMinimize(PETSC_COMM_SELF, &s, 0.05, 50, &m));
+  if (!m.at_lower || m.x != 0.05 || !strstr(m.message, "UV runaway")) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL sponge: runaway not reported (lambda %g, '%s')\n", (double)m.x, m.message));
+    }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+int main(int argc, char **argv)
+{
+  PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
+  PetscCall(TestRenormalize());
+  PetscCall(TestFlat());
+  PetscCall(TestSponge());
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_physics: %s (%" PetscInt_FMT " failures)\n", nfail ? "FAIL" : "ok", nfail));
+  PetscCall(PetscFinalize());
+  return nfail ? 1 : 0;
+}
