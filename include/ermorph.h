@@ -354,6 +354,9 @@ typedef struct {
 } ErmSpongeModel;
 PETSC_EXTERN PetscErrorCode ErmSpongeFreeEnergyDensity(MPI_Comm, const ErmSpongeModel *, PetscReal lambda, PetscReal *f);
 PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, PetscReal lmin, PetscReal lmax, ErmPhaseMinimum *);
+/* -diagram_x a:b:n (x = exp(-gamma)), -diagram_mu a:b:n, -diagram_phases flat,sponge, -diagram_csv,
+   -diagram_resume, -diagram_range lo,hi, -diagram_subcomms: one CSV row per point and phase. */
+PETSC_EXTERN PetscErrorCode ErmPhaseDiagramRun(MPI_Comm);
 
 /* ---------------------------------------------------------------- scene */
 /* One run: parameters, the mesh, the energy terms it needs, and its outputs. */

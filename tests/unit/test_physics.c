@@ -1,10 +1,13 @@
-/* Renormalisation formulas against hand-computed values (tests/unit/test_physics.c; numbers from
+/* np: 1 2
+   Renormalisation formulas against hand-computed values (tests/unit/test_physics.c; numbers from
    an independent Python evaluation of MODEL.md's formulas, docs/phase-diagram.md), the kappa~ <= 0
    error, the flat minimiser against its closed form and the sponge runaway. */
 #include <ermorph.h>
 #include <math.h>
+#include <unistd.h>
 
-static PetscInt nfail = 0;
+static PetscInt  nfail = 0;
+static PetscReal maxerr_d = 0, maxerr_f = 0;
 
 static void Check(const char *what, PetscReal got, PetscReal want, PetscReal rtol)
 {
@@ -97,6 +100,8 @@ static PetscErrorCode TestFlat(void)
     h = 1e-6 * d; /* the closed form is stationary: central difference of f (truncation ~1e-9) */
     Check("flat: f'(d*) ~ 0", 1 + (ErmFlatFreeEnergyDensity(&c, d + h) - ErmFlatFreeEnergyDensity(&c, d - h)) / (2 * h) / (PetscAbsReal(f) / d), 1, 1e-7);
     PetscCall(ErmFlatMinimize(PETSC_COMM_SELF, &c, 0.5 * c.Delta, 100 * c.Delta, &m));
+    maxerr_d = PetscMax(maxerr_d, PetscAbsReal(m.x - d) / d);
+    maxerr_f = PetscMax(maxerr_f, PetscAbsReal(m.f - f) / PetscAbsReal(f));
     Check("flat: numeric d*", m.x, d, 1e-8);
     Check("flat: numeric f*", m.f, f, 1e-8);
     if (m.at_lower || m.at_upper) {
@@ -140,6 +145,7 @@ static PetscErrorCode TestSponge(void)
   PetscCall(ErmSpongeFreeEnergyDensity(PETSC_COMM_SELF, &s, 2.0, &f));
   Check("sponge f(2)", f, (A * -2 * 4 + 8 * PETSC_PI) / 8, 1e-14);
   PetscCall(ErmSpongeMinimize(PETSC_COMM_SELF, &s, 0.1, 100, &m));
+  PetscCall(PetscPrintf(PETSC_COMM_SELF, "sponge minimiser: lambda* rel. error %.2e, f* %.2e\n", (double)(PetscAbsReal(m.x - 4.0094482184391715) / 4.0094482184391715), (double)PetscAbsReal((m.f + 0.7798588920423966) / 0.7798588920423966)));
   Check("sponge lambda*", m.x, 4.0094482184391715, 1e-6);
   Check("sponge f*", m.f, -0.7798588920423966, 1e-10);
   /* renormalised at lambda itself (-scale cell), a = 0.05, c = 0.5, kappa0 = kappa_G0 = 5, mu0 = -2 */
@@ -156,12 +162,103 @@ static PetscErrorCode TestSponge(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscInt CountLines(const char path[], PetscInt *runaway)
+{
+  FILE    *fp = fopen(path, "r");
+  char     line[1024];
+  PetscInt n = 0;
+  *runaway   = 0;
+  if (!fp) return -1;
+  while (fgets(line, sizeof(line), fp)) {
+    n++;
+    if (strstr(line, "uv_runaway_lower_bound")) (*runaway)++;
+  }
+  fclose(fp);
+  return n;
+}
+
+/* -phase_diagram's engine: 3 x 4 points x 2 phases + header; resume adds nothing; a torn last
+   row (a crash mid-write) is redone. */
+static PetscErrorCode TestDiagram(void)
+{
+  char        path[PETSC_MAX_PATH_LEN];
+  int         pid = (int)getpid();
+  PetscMPIInt rank;
+  PetscInt    n, nr;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  PetscCallMPI(MPI_Bcast(&pid, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "/tmp/erm_test_physics_%d.csv", pid));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_x", "0.5:1:3"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_mu", "-2:1:4"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_phases", "flat,sponge"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_csv", path));
+  PetscCall(PetscOptionsSetValue(NULL, "-B", "1"));
+  PetscCall(PetscOptionsSetValue(NULL, "-Delta", "0.4"));
+  PetscCall(PetscOptionsSetValue(NULL, "-renormalize", "consistent"));
+  PetscCall(PetscOptionsSetValue(NULL, "-scale", "cell"));
+  PetscCall(PetscOptionsSetValue(NULL, "-cutoff", "0.05"));
+  PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
+  if (rank == 0) {
+    n = CountLines(path, &nr);
+    if (n != 1 + 3 * 4 * 2 || nr != 3 * 4) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: %" PetscInt_FMT " lines (want 25), %" PetscInt_FMT " sponge runaways (want 12)\n", n, nr));
+    }
+  }
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_resume", "1"));
+  PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
+  if (rank == 0) {
+    FILE *fp;
+    long  len;
+    n = CountLines(path, &nr);
+    if (n != 25) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram resume: %" PetscInt_FMT " lines, want 25\n", n));
+    }
+    /* tear the last row: drop its newline and a few characters */
+    fp = fopen(path, "r+");
+    fseek(fp, 0, SEEK_END);
+    len = ftell(fp);
+    fclose(fp);
+    PetscCheck(truncate(path, len - 5) == 0, PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "truncate failed");
+  }
+  PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
+  if (rank == 0) {
+    n = CountLines(path, &nr);
+    if (n != 25) { /* the torn row is cut and redone */
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram torn-row resume: %" PetscInt_FMT " lines, want 25\n", n));
+    }
+    {
+      /* every row whole: 11 fields */
+      FILE *fp = fopen(path, "r");
+      char  line[1024];
+      while (fp && fgets(line, sizeof(line), fp)) {
+        int commas = 0;
+        for (char *c = line; *c; c++) commas += *c == ',';
+        if (commas != 10 || !strchr(line, '\n')) {
+          nfail++;
+          PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: malformed row %s\n", line));
+        }
+      }
+      if (fp) fclose(fp);
+    }
+    remove(path);
+  }
+  PetscCall(PetscOptionsClearValue(NULL, "-diagram_resume"));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
   PetscCall(TestRenormalize());
   PetscCall(TestFlat());
   PetscCall(TestSponge());
+  PetscCall(TestDiagram());
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "flat minimiser against the closed form: max rel. error d* %.2e, f* %.2e\n", (double)maxerr_d, (double)maxerr_f));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_physics: %s (%" PetscInt_FMT " failures)\n", nfail ? "FAIL" : "ok", nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
