@@ -71,6 +71,75 @@ static PetscErrorCode ErmCSVAppend(MPI_Comm comm, const char path[], const char 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The energy of the -phase mesh on comm at lattice parameter `lattice` (flat: d = cell_perp), from a
+   copy of the options database with the point's values, pushed as the default. f = E / V_cell. */
+static PetscErrorCode ErmDiagramRelaxedInner(MPI_Comm comm, PetscReal *f, PetscBool *converged)
+{
+  ErmMesh   mesh;
+  ErmEnergy energy;
+  Vec       X, G;
+  PetscReal E, L[3], gnorm;
+
+  PetscFunctionBeginUser;
+  /* The flat sheet is an exact stationary point (zero gradient), so the relaxation is the
+     identity; evaluate the mesh's energy and check the gradient. (A real ErmRelaxSolve per point
+     is not possible yet: ErmRelaxCreate registers a log stage and a second one in the same
+     process fails with "Duplicate stage name".) */
+  PetscCall(ErmPhaseCreateFromOptions(comm, &mesh));
+  PetscCall(ErmEnergyCreate(mesh, &energy));
+  PetscCall(ErmEnergySetFromOptions(energy));
+  PetscCall(ErmMeshGetCoordinates(mesh, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
+  PetscCall(VecNorm(G, NORM_2, &gnorm));
+  PetscCall(ErmMeshGetCell(mesh, L, NULL));
+  *f         = E / (L[0] * L[1] * L[2]);
+  *converged = (PetscBool)(gnorm <= 1e-10 * PetscMax(1.0, PetscAbsReal(E)));
+  PetscCall(VecDestroy(&G));
+  PetscCall(ErmEnergyDestroy(&energy));
+  PetscCall(ErmMeshDestroy(&mesh));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmDiagramRelaxed(MPI_Comm comm, const char phase[], PetscReal mu, PetscReal gamma, PetscReal lattice, PetscInt refine, const ErmRenormalization *r, PetscReal *f, PetscBool *converged, PetscErrorCode *ierr)
+{
+  PetscOptions opt;
+  char        *all, v[64];
+  const char  *drop[] = {"-summary", "-vtu", "-checkpoint", "-mesh_out", "-stability", "-stability_only", "-eval_only", "-surface", "-mesh_file", "-restart", "-phase_diagram"};
+  PetscBool    flat = (PetscBool)!strcmp(phase, "flat"), has;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetAll(NULL, &all));
+  PetscCall(PetscOptionsCreate(&opt));
+  PetscCall(PetscOptionsInsertString(opt, all));
+  PetscCall(PetscFree(all));
+  for (size_t i = 0; i < sizeof(drop) / sizeof(drop[0]); i++) PetscCall(PetscOptionsClearValue(opt, drop[i]));
+  PetscCall(PetscOptionsSetValue(opt, "-phase", phase));
+  PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)mu));
+  PetscCall(PetscOptionsSetValue(opt, "-mu", v));
+  PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)gamma));
+  PetscCall(PetscOptionsSetValue(opt, "-gamma", v));
+  PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)lattice));
+  PetscCall(PetscOptionsSetValue(opt, flat ? "-cell_perp" : "-cell_size", v));
+  PetscCall(PetscSNPrintf(v, sizeof(v), "%" PetscInt_FMT, refine));
+  PetscCall(PetscOptionsSetValue(opt, "-phase_refine", v));
+  PetscCall(PetscOptionsSetValue(opt, "-relax_quiet", NULL));
+  if (r->active && r->scale_cell) {
+    /* the analytic flat's L (-cell_parallel), not the mesh's longest edge, which may be d */
+    PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)r->scale));
+    PetscCall(PetscOptionsSetValue(opt, "-scale", v));
+  }
+  PetscCall(PetscOptionsHasName(opt, NULL, "-volume_fraction", &has));
+  if (!flat && !has) PetscCall(PetscOptionsSetValue(opt, "-volume_fraction", "0.5"));
+  PetscCall(PetscOptionsPush(opt));
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+  *ierr = ErmDiagramRelaxedInner(comm, f, converged); /* on error the scene leaks; the row says error */
+  PetscCall(PetscPopErrorHandler());
+  PetscCall(PetscOptionsPop());
+  PetscCall(PetscOptionsDestroy(&opt));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
 {
   char               sx[128] = "1:1:1", smu[128] = "0:0:1", csv[PETSC_MAX_PATH_LEN] = "phase_diagram.csv", *phases[8];
@@ -85,6 +154,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   PetscMPIInt        size, crank;
   char             **keys = NULL;
   PetscLogDouble     t0, tlast;
+  PetscInt           refine = 1;
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_size(comm, &size));
@@ -98,10 +168,11 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   PetscOptionsBegin(comm, NULL, "Phase diagram of the analytic phases (docs/phase-diagram.md)", "ErmPhaseDiagramRun");
   PetscCall(PetscOptionsString("-diagram_x", "Phase diagram: x = exp(-gamma) points a:b:n", "ErmPhaseDiagramRun", sx, sx, sizeof(sx), NULL));
   PetscCall(PetscOptionsString("-diagram_mu", "Phase diagram: mu points a:b:n", "ErmPhaseDiagramRun", smu, smu, sizeof(smu), NULL));
-  PetscCall(PetscOptionsStringArray("-diagram_phases", "Phase diagram: comma-separated phases (analytic: flat, sponge)", "ErmPhaseDiagramRun", phases, &nphase, &phases_set));
+  PetscCall(PetscOptionsStringArray("-diagram_phases", "Phase diagram: comma-separated phases: flat, sponge (analytic), flat_mesh", "ErmPhaseDiagramRun", phases, &nphase, &phases_set));
   PetscCall(PetscOptionsString("-diagram_csv", "Phase diagram: CSV file, one row per point and phase, appended and fsync'ed", "ErmPhaseDiagramRun", csv, csv, sizeof(csv), NULL));
   PetscCall(PetscOptionsBool("-diagram_resume", "Phase diagram: skip the points and phases already in the CSV", "ErmPhaseDiagramRun", resume, &resume, NULL));
   PetscCall(PetscOptionsRealArray("-diagram_range", "Phase diagram: lo,hi of the lattice parameter d or lambda (default: a, or Delta/2 without renormalisation; hi = 1000 lo)", "ErmPhaseDiagramRun", range, &nrange, &range_set));
+  PetscCall(PetscOptionsInt("-diagram_refine", "Phase diagram: -phase_refine of the flat_mesh phase", "ErmPhaseDiagramRun", refine, &refine, NULL));
   PetscCall(PetscOptionsInt("-diagram_subcomms", "Phase diagram: PetscSubcomm colours the points are spread over (default: one per rank)", "ErmPhaseDiagramRun", nsub, &nsub, NULL));
   PetscOptionsEnd();
   if (!phases_set) {
@@ -110,8 +181,8 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
     nphase = 2;
   }
   for (PetscInt p = 0; p < nphase; p++) {
-    PetscBool ok = (PetscBool)(!strcmp(phases[p], "flat") || !strcmp(phases[p], "sponge"));
-    PetscCheck(ok, comm, PETSC_ERR_SUP, "-diagram_phases %s: the phase diagram evaluates only the analytic phases flat and sponge so far; the relaxed (numeric) phases are not wired in yet", phases[p]);
+    PetscBool ok = (PetscBool)(!strcmp(phases[p], "flat") || !strcmp(phases[p], "sponge") || !strcmp(phases[p], "flat_mesh"));
+    PetscCheck(ok, comm, PETSC_ERR_SUP, "-diagram_phases %s: the phase diagram knows flat, sponge (analytic) and flat_mesh (the -phase flat mesh's energy at the analytic d*) so far; relaxed phases need one ErmRelaxSolve per point, which fails in one process (ErmRelaxCreate registers its log stage every time)", phases[p]);
   }
   PetscCheck(!range_set || nrange == 2, comm, PETSC_ERR_ARG_WRONG, "-diagram_range takes lo,hi");
   PetscCall(ErmParseRange(comm, "-diagram_x", sx, &x0, &x1, &nx));
@@ -197,6 +268,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
       ErmCouplings    b = bare, c;
       PetscErrorCode  ierr;
       PetscLogDouble  ts, te;
+      const char     *relaxed_status;
       PetscCall(PetscSNPrintf(key, sizeof(key), "%.17g,%.17g,%s,", (double)x, (double)mu, phases[p]));
       if (ErmCSVHasKey(keys, nkeys, key)) continue;
       PetscCall(PetscTime(&ts));
@@ -204,7 +276,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
       PetscCall(PetscMemzero(&m, sizeof(m)));
       /* a failing point (kappa~ <= 0 at some lambda, ...) becomes a row with status error */
       PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-      if (!strcmp(phases[p], "flat")) {
+      if (!strcmp(phases[p], "flat") || !strcmp(phases[p], "flat_mesh")) {
         ierr = ErmRenormalize(PETSC_COMM_SELF, r.active ? r.mode : ERM_RENORMALIZE_NONE, r.cutoff, r.scale, &b, &c);
         if (!ierr) ierr = ErmFlatMinimize(PETSC_COMM_SELF, &c, range[0], range[1], &m);
       } else {
@@ -212,9 +284,22 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
         ierr    = ErmSpongeMinimize(PETSC_COMM_SELF, &sm, range[0], range[1], &m);
       }
       PetscCall(PetscPopErrorHandler());
+      if (!ierr && !strcmp(phases[p], "flat_mesh")) {
+        /* the -phase flat mesh at the analytic d* */
+        PetscBool conv = PETSC_FALSE;
+        PetscCall(ErmDiagramRelaxed(child, "flat", mu, 0.0 - PetscLogReal(x), m.x, refine, &r, &m.f, &conv, &ierr));
+        m.at_lower = m.at_upper = PETSC_FALSE;
+        relaxed_status = conv ? "mesh_stationary" : "mesh_not_stationary";
+      } else relaxed_status = NULL;
       PetscCall(PetscTime(&te));
-      PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%.17g,%d,%s,%.17g,%s,%s,%.3g\n", key, (double)(0.0 - PetscLogReal(x)) + 0.0, ierr ? (double)NAN : (double)m.f, !ierr && !m.at_lower && !m.at_upper, !strcmp(phases[p], "flat") ? "d" : "lambda", ierr ? (double)NAN : (double)m.x,
-                              ierr ? "error" : (m.at_lower ? (strcmp(phases[p], "flat") ? "uv_runaway_lower_bound" : "collapse_lower_bound") : (m.at_upper ? "unbound_upper_bound" : "interior")), ErmRenormalizeModes[r.active ? r.mode : ERM_RENORMALIZE_NONE], te - ts));
+      if (ierr && crank == 0) {
+        const char *text;
+        char       *specific = NULL;
+        PetscCall(PetscErrorMessage(ierr, &text, &specific));
+        PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: x %g, mu %g, %s: error: %s\n", (double)x, (double)mu, phases[p], specific && specific[0] ? specific : (text ? text : "?")));
+      }
+      PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%.17g,%d,%s,%.17g,%s,%s,%.3g\n", key, (double)(0.0 - PetscLogReal(x)) + 0.0, ierr ? (double)NAN : (double)m.f, !ierr && !m.at_lower && !m.at_upper && (!relaxed_status || relaxed_status[5] == 's'), strncmp(phases[p], "flat", 4) ? "lambda" : "d", ierr ? (double)NAN : (double)m.x,
+                              ierr ? "error" : relaxed_status ? relaxed_status : (m.at_lower ? (strncmp(phases[p], "flat", 4) ? "uv_runaway_lower_bound" : "collapse_lower_bound") : (m.at_upper ? "unbound_upper_bound" : "interior")), ErmRenormalizeModes[r.active ? r.mode : ERM_RENORMALIZE_NONE], te - ts));
       if (crank == 0) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, csv, row));
     }
     idone++;

@@ -251,6 +251,62 @@ static PetscErrorCode TestDiagram(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* flat (analytic minimum) against flat_mesh (the -phase flat mesh's energy at that d*), renormalised */
+static PetscErrorCode TestDiagramMesh(void)
+{
+  char        path[PETSC_MAX_PATH_LEN];
+  int         pid = (int)getpid();
+  PetscMPIInt rank;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  PetscCallMPI(MPI_Bcast(&pid, 1, MPI_INT, 0, PETSC_COMM_WORLD));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "/tmp/erm_test_physics_mesh_%d.csv", pid));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_x", "1:1:1"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_mu", "-2:0.5:3"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_phases", "flat,flat_mesh"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_csv", path));
+  PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
+  if (rank == 0) {
+    FILE     *fp = fopen(path, "r");
+    char      line[1024], mus[8][64];
+    PetscReal fa[8], fm[8];
+    PetscInt  npairs = 0, nmu = 0;
+    /* rows from different ranks interleave: pair them by mu */
+    while (fp && fgets(line, sizeof(line), fp)) {
+      char *save = NULL, *tok = strtok_r(line, ",", &save);
+      char *field[11];
+      int   n = 0, k;
+      for (; tok && n < 11; tok = strtok_r(NULL, ",", &save)) field[n++] = tok;
+      if (n < 9 || !strcmp(field[0], "x")) continue;
+      for (k = 0; k < nmu && strcmp(mus[k], field[1]); k++) {}
+      if (k == nmu && nmu < 8) {
+        PetscCall(PetscStrncpy(mus[nmu], field[1], sizeof(mus[0])));
+        fa[nmu] = fm[nmu] = NAN;
+        nmu++;
+      }
+      if (k >= 8) continue;
+      if (!strcmp(field[2], "flat")) fa[k] = atof(field[4]);
+      else if (!strcmp(field[2], "flat_mesh")) {
+        npairs++;
+        fm[k] = atof(field[4]);
+        if (strcmp(field[8], "mesh_stationary")) {
+          nfail++;
+          PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: flat mesh status %s\n", field[8]));
+        }
+      }
+    }
+    if (fp) fclose(fp);
+    for (PetscInt k = 0; k < nmu; k++) Check("diagram: flat_mesh f = analytic flat f*", fm[k], fa[k], 1e-12);
+    if (npairs != 3 || nmu != 3) {
+      nfail++;
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: %" PetscInt_FMT " flat/flat_mesh pairs, want 3\n", npairs));
+    }
+    remove(path);
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
@@ -258,6 +314,7 @@ int main(int argc, char **argv)
   PetscCall(TestFlat());
   PetscCall(TestSponge());
   PetscCall(TestDiagram());
+  PetscCall(TestDiagramMesh());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "flat minimiser against the closed form: max rel. error d* %.2e, f* %.2e\n", (double)maxerr_d, (double)maxerr_f));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_physics: %s (%" PetscInt_FMT " failures)\n", nfail ? "FAIL" : "ok", nfail));
   PetscCall(PetscFinalize());
