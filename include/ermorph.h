@@ -368,6 +368,9 @@ PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
 
 /* --------------------------------------------------------------- utilities */
+/* A log stage by name, registered on first use (so objects can be created many times). */
+PETSC_EXTERN PetscErrorCode ErmLogStageGet(const char name[], PetscLogStage *);
+PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);
 /* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */

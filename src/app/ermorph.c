@@ -7,16 +7,23 @@ static const char help[] = "ermorph: shapes, phases and stability of fluid membr
 
 int main(int argc, char **argv)
 {
-  ErmScene scene;
+  ErmScene  scene;
+  PetscBool diagram = PETSC_FALSE;
 
   PetscCall(SlepcInitialize(&argc, &argv, NULL, help));
   /* PETSc option names are case-insensitive: "-Gamma" would silently set -gamma. */
   for (int i = 1; i < argc; i++)
     PetscCheck(strcmp(argv[i], "-Gamma"), PETSC_COMM_WORLD, PETSC_ERR_ARG_WRONG, "-Gamma cannot be told apart from -gamma (PETSc options ignore case): give the tubule line tension as -tubule_gamma");
-  PetscCall(ErmSceneCreate(PETSC_COMM_WORLD, &scene));
-  PetscCall(ErmSceneSetFromOptions(scene));
-  PetscCall(ErmSceneRun(scene));
-  PetscCall(ErmSceneDestroy(&scene));
+  PetscOptionsBegin(PETSC_COMM_WORLD, NULL, "ermorph: what to run", "ermorph");
+  PetscCall(PetscOptionsBool("-phase_diagram", "Sweep the phase diagram (-diagram_*) instead of one scene", "ErmPhaseDiagramRun", diagram, &diagram, NULL));
+  PetscOptionsEnd();
+  if (diagram) PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
+  else {
+    PetscCall(ErmSceneCreate(PETSC_COMM_WORLD, &scene));
+    PetscCall(ErmSceneSetFromOptions(scene));
+    PetscCall(ErmSceneRun(scene));
+    PetscCall(ErmSceneDestroy(&scene));
+  }
   PetscCall(SlepcFinalize());
   return 0;
 }

@@ -187,9 +187,9 @@ PetscErrorCode ErmEnergySetFromOptions(ErmEnergy e)
     {
       char ev[64];
       PetscCall(PetscSNPrintf(ev, sizeof(ev), "ErmE_%s", t->name));
-      PetscCall(PetscLogEventRegister(ev, PETSC_OBJECT_CLASSID, &t->event_energy));
+      PetscCall(ErmLogEventGet(ev, &t->event_energy));
       PetscCall(PetscSNPrintf(ev, sizeof(ev), "ErmH_%s", t->name));
-      PetscCall(PetscLogEventRegister(ev, PETSC_OBJECT_CLASSID, &t->event_hessian));
+      PetscCall(ErmLogEventGet(ev, &t->event_hessian));
     }
     if (t->ops.setup) PetscCall(t->ops.setup(t, e->mesh));
     PetscCall(ErmMeshRequireGeometry(e->mesh, t->geometry));

@@ -61,7 +61,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
   PetscCall(PetscStrncpy(r->info.reason, "not run", sizeof(r->info.reason)));
-  PetscCall(PetscLogStageRegister("ErmRelax", &r->stage));
+  PetscCall(ErmLogStageGet("ErmRelax", &r->stage));
   *relax = r;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

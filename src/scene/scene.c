@@ -10,9 +10,9 @@ PetscErrorCode ErmSceneCreate(MPI_Comm comm, ErmScene *scene)
   PetscCall(PetscNew(&s));
   s->comm = comm;
   PetscCall(PetscTime(&s->t_start));
-  PetscCall(PetscLogStageRegister("ErmSetup", &s->stage_setup));
-  PetscCall(PetscLogStageRegister("ErmEvaluate", &s->stage_eval));
-  PetscCall(PetscLogStageRegister("ErmOutput", &s->stage_output));
+  PetscCall(ErmLogStageGet("ErmSetup", &s->stage_setup));
+  PetscCall(ErmLogStageGet("ErmEvaluate", &s->stage_eval));
+  PetscCall(ErmLogStageGet("ErmOutput", &s->stage_output));
   s->eval_repeat = 1;
   *scene = s;
   PetscFunctionReturn(PETSC_SUCCESS);
