@@ -371,6 +371,8 @@ PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
 /* A log stage by name, registered on first use (so objects can be created many times). */
 PETSC_EXTERN PetscErrorCode ErmLogStageGet(const char name[], PetscLogStage *);
 PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);
+/* -xxx_view for any ermorph object, given its view function. */
+PETSC_EXTERN PetscErrorCode ErmViewFromOptions(MPI_Comm, const char name[], PetscErrorCode (*)(void *, PetscViewer), void *);
 /* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */

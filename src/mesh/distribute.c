@@ -520,25 +520,17 @@ PetscErrorCode ErmMeshPartitionView(ErmMesh m, PetscViewer viewer)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshPartitionViewFromOptions(ErmMesh m, const char name[])
-{
-  PetscViewer       viewer;
-  PetscViewerFormat format;
-  PetscBool         flg;
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscOptionsGetViewer(m->comm, NULL, NULL, name, &viewer, &format, &flg));
-  if (!flg) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscViewerPushFormat(viewer, format));
-  PetscCall(ErmMeshPartitionView(m, viewer));
-  PetscCall(PetscViewerPopFormat(viewer));
-  PetscCall(PetscViewerDestroy(&viewer));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
 
 PetscErrorCode ErmMeshGetOriginalNumbers(ErmMesh m, PetscInt orig[])
 {
   PetscFunctionBeginUser;
   for (PetscInt v = 0; v < m->nv_owned; v++) orig[v] = m->vorig ? m->vorig[v] : m->vstart + v;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshPartitionViewFromOptions(ErmMesh m, const char name[])
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmViewFromOptions(m->comm, name, (PetscErrorCode(*)(void *, PetscViewer))(void (*)(void))ErmMeshPartitionView, m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

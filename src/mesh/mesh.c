@@ -802,16 +802,7 @@ PetscErrorCode ErmMeshView(ErmMesh m, PetscViewer viewer)
 
 PetscErrorCode ErmMeshViewFromOptions(ErmMesh m, const char name[])
 {
-  PetscViewer       viewer;
-  PetscViewerFormat format;
-  PetscBool         flg;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscOptionsGetViewer(m->comm, NULL, NULL, name, &viewer, &format, &flg));
-  if (!flg) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscViewerPushFormat(viewer, format));
-  PetscCall(ErmMeshView(m, viewer));
-  PetscCall(PetscViewerPopFormat(viewer));
-  PetscCall(PetscViewerDestroy(&viewer));
+  PetscCall(ErmViewFromOptions(m->comm, name, (PetscErrorCode(*)(void *, PetscViewer))(void (*)(void))ErmMeshView, m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

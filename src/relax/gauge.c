@@ -184,16 +184,7 @@ PetscErrorCode ErmGaugeView(ErmGauge G, PetscViewer viewer)
 
 PetscErrorCode ErmGaugeViewFromOptions(ErmGauge G, const char name[])
 {
-  PetscViewer       viewer;
-  PetscViewerFormat format;
-  PetscBool         flg;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscOptionsGetViewer(G->mesh->comm, NULL, NULL, name, &viewer, &format, &flg));
-  if (!flg) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscViewerPushFormat(viewer, format));
-  PetscCall(ErmGaugeView(G, viewer));
-  PetscCall(PetscViewerPopFormat(viewer));
-  PetscCall(PetscViewerDestroy(&viewer));
+  PetscCall(ErmViewFromOptions(G->mesh->comm, name, (PetscErrorCode(*)(void *, PetscViewer))(void (*)(void))ErmGaugeView, G));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

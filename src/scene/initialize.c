@@ -32,3 +32,20 @@ PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *event)
   if (*event < 0) PetscCall(PetscLogEventRegister(name, PETSC_OBJECT_CLASSID, event));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* -xxx_view for any ermorph object: open the viewer the option names, push its format, view. */
+PetscErrorCode ErmViewFromOptions(MPI_Comm comm, const char name[], PetscErrorCode (*view)(void *, PetscViewer), void *obj)
+{
+  PetscViewer       viewer;
+  PetscViewerFormat format;
+  PetscBool         flg;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetViewer(comm, NULL, NULL, name, &viewer, &format, &flg));
+  if (!flg) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscViewerPushFormat(viewer, format));
+  PetscCall(view(obj, viewer));
+  PetscCall(PetscViewerPopFormat(viewer));
+  PetscCall(PetscViewerDestroy(&viewer));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -2,17 +2,8 @@
    cylinder's pi kappa L / R, a flat sheet with free edges (exactly 0), the helicoid (H -> 0, area
    and Int K against their closed forms), each with its measured order of convergence. */
 #include <ermorph/private/energyimpl.h>
+#include "test_check.h"
 
-static int nfail = 0;
-
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-      nfail++; \
-    } \
-  } while (0)
 
 static PetscErrorCode Evaluate(ErmMesh mesh, const char *term, PetscReal *E)
 {

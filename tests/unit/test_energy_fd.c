@@ -3,18 +3,9 @@
    under translation and lattice shifts. Meshes: a jittered bumpy periodic sheet with a hole
    (free edges), a tubule loop wrapping in z with a junction on the hole, and a closed octahedron. */
 #include <ermorph/private/energyimpl.h>
+#include "test_check.h"
 #include "test_meshes.h"
 
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-      nfail++; \
-    } \
-  } while (0)
-
-static int nfail = 0;
 
 /* Gradient and Hessian of the active terms against central differences. */
 static PetscErrorCode CheckTerm(ErmEnergy energy, ErmMesh mesh, const char *label)

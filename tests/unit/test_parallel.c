@@ -4,18 +4,9 @@
    self-avoidance), and on Schwarz P with the periodic volume (pressure). Run on 1, 2 and 3 ranks.
    Also: gathering the distributed mesh back gives the serial mesh. */
 #include <ermorph/private/energyimpl.h>
+#include "test_check.h"
 #include "test_meshes.h"
 
-static int nfail = 0;
-
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-      nfail++; \
-    } \
-  } while (0)
 
 typedef PetscErrorCode (*Builder)(MPI_Comm, ErmMesh *);
 

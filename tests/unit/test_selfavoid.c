@@ -5,17 +5,8 @@
    a Hessian matrix reused after the contacts change, "only what the scene needs" (no search
    structure without B, none for a lone sphere) and contact reported as bad geometry. */
 #include <ermorph/private/selfavoidimpl.h>
+#include "test_check.h"
 
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-      nfail++; \
-    } \
-  } while (0)
-
-static int nfail = 0;
 
 static PetscReal LJ(PetscReal Delta, PetscReal d) { return PetscPowReal(Delta / d, 12) - PetscPowReal(Delta / d, 6); }
 

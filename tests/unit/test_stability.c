@@ -8,18 +8,9 @@
    (d) ln prod lambda (bordered LDL^T determinant) = sum over q != 0 of ln(symbol);
    (e) -stability_vtu: a VTU file with the mode fields. */
 #include <ermorph.h>
+#include "test_check.h"
 #include <slepcsys.h>
 
-static int nfail = 0;
-
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-      nfail++; \
-    } \
-  } while (0)
 
 static int CompareReal(const void *a, const void *b)
 {
