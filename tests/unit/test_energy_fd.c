@@ -4,87 +4,22 @@
    (free edges), a tubule loop wrapping in z with a junction on the hole, and a closed octahedron. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
+#include "test_fd.h"
 #include "test_meshes.h"
 
 
 /* Gradient and Hessian of the active terms against central differences. */
 static PetscErrorCode CheckTerm(ErmEnergy energy, ErmMesh mesh, const char *label)
 {
-  Vec       X0, X, G, Gp, Gm, Gfd, col;
-  Mat       H, Hfd;
-  PetscReal E, Ep, Em, gmax, gerr = 0, hnorm, herr, step = 1e-5, fdnorm;
-  PetscInt  n;
+  ErmFDErrors r;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshGetCoordinates(mesh, &X));
-  PetscCall(VecDuplicate(X, &X0));
-  PetscCall(VecCopy(X, X0));
-  PetscCall(VecDuplicate(X, &G));
-  PetscCall(VecDuplicate(X, &Gp));
-  PetscCall(VecDuplicate(X, &Gm));
-  PetscCall(VecDuplicate(X, &Gfd));
-  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E, G));
-  PetscCall(VecNorm(G, NORM_INFINITY, &gmax));
-  PetscCall(VecGetSize(X0, &n));
-  PetscCall(ErmEnergyCreateHessianMatrix(energy, &H));
-  PetscCall(ErmEnergyComputeHessian(energy, X0, H));
-  PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
-  PetscCall(VecDuplicate(X, &col));
-  for (PetscInt j = 0; j < n; j++) {
-    Vec         Xp;
-    PetscScalar gj;
-    PetscCall(VecDuplicate(X0, &Xp));
-    PetscCall(VecCopy(X0, Xp));
-    PetscCall(VecSetValue(Xp, j, step, ADD_VALUES));
-    PetscCall(VecAssemblyBegin(Xp));
-    PetscCall(VecAssemblyEnd(Xp));
-    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xp, &Ep, Gp));
-    PetscCall(VecSetValue(Xp, j, -2 * step, ADD_VALUES));
-    PetscCall(VecAssemblyBegin(Xp));
-    PetscCall(VecAssemblyEnd(Xp));
-    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xp, &Em, Gm));
-    PetscCall(VecDestroy(&Xp));
-    PetscCall(VecGetValues(G, 1, &j, &gj));
-    gerr = PetscMax(gerr, PetscAbsReal((Ep - Em) / (2 * step) - gj));
-    /* column j of the FD Hessian */
-    PetscCall(VecWAXPY(col, -1, Gm, Gp));
-    PetscCall(VecScale(col, 1 / (2 * step)));
-    {
-      const PetscScalar *c;
-      PetscCall(VecGetArrayRead(col, &c));
-      for (PetscInt i = 0; i < n; i++)
-        if (c[i] != 0) PetscCall(MatSetValue(Hfd, i, j, c[i], INSERT_VALUES));
-      PetscCall(VecRestoreArrayRead(col, &c));
-    }
-  }
-  PetscCall(MatAssemblyBegin(Hfd, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatAssemblyEnd(Hfd, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatNorm(H, NORM_FROBENIUS, &hnorm));
-  PetscCall(MatAXPY(Hfd, -1, H, SUBSET_NONZERO_PATTERN));
-  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &herr));
-  gerr /= PetscMax(gmax, 1e-300);
-  herr /= PetscMax(hnorm, 1e-300);
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s E = %-14.8g |g|inf = %-10.4g grad rel err %.2e  Hessian rel err %.2e (|H|_F %.4g)\n", label, (double)E, (double)gmax, (double)gerr, (double)herr, (double)hnorm));
-  CHECK(gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)gerr);
-  CHECK(herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)herr);
-  CHECK(PetscIsNormalReal(E) || E == 0, "%s: energy not finite", label);
-  /* the colored FD Hessian (-hessian_fd path) agrees too */
-  PetscCall(MatDestroy(&Hfd));
-  PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
-  PetscCall(ErmEnergyComputeHessianFD(energy, X0, Hfd));
-  PetscCall(MatAXPY(Hfd, -1, H, SAME_NONZERO_PATTERN));
-  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &fdnorm));
-  fdnorm /= PetscMax(hnorm, 1e-300);
-  CHECK(fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)fdnorm);
-  PetscCall(ErmMeshSetCoordinates(mesh, X0));
-  PetscCall(MatDestroy(&H));
-  PetscCall(MatDestroy(&Hfd));
-  PetscCall(VecDestroy(&X0));
-  PetscCall(VecDestroy(&G));
-  PetscCall(VecDestroy(&Gp));
-  PetscCall(VecDestroy(&Gm));
-  PetscCall(VecDestroy(&Gfd));
-  PetscCall(VecDestroy(&col));
+  PetscCall(ErmFDCheck(energy, mesh, 1e-5, &r));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s E = %-14.8g |g|inf = %-10.4g grad rel err %.2e  Hessian rel err %.2e (|H|_F %.4g), MatFDColoring %.2e\n", label, (double)r.E, (double)r.gmax, (double)r.gerr, (double)r.herr, (double)r.hnorm, (double)r.fdnorm));
+  CHECK(r.gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)r.gerr);
+  CHECK(r.herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)r.herr);
+  CHECK(r.fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)r.fdnorm);
+  CHECK(PetscIsNormalReal(r.E) || r.E == 0, "%s: energy not finite", label);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -6,6 +6,7 @@
    structure without B, none for a lone sphere) and contact reported as bad geometry. */
 #include <ermorph/private/selfavoidimpl.h>
 #include "test_check.h"
+#include "test_fd.h"
 
 
 static PetscReal LJ(PetscReal Delta, PetscReal d) { return PetscPowReal(Delta / d, 12) - PetscPowReal(Delta / d, 6); }
@@ -91,81 +92,19 @@ static PetscErrorCode MakeEnergy(ErmMesh mesh, PetscReal B, PetscReal Delta, Pet
 /* Gradient and Hessian against central differences (as tests/unit/test_energy_fd.c), and MatFDColoring. */
 static PetscErrorCode CheckDerivatives(ErmEnergy energy, ErmMesh mesh, const char *label)
 {
-  Vec       X0, X, G, Gp, Gm, col;
-  Mat       H, Hfd;
-  PetscReal E, Ep, Em, gmax, gerr = 0, hnorm, herr, step = 1e-6, fdnorm, dmin, dmax;
-  PetscInt  n, nhits, nv;
+  ErmFDErrors r;
+  PetscInt    nhits, nv;
+  PetscReal   dmin, dmax;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshGetCoordinates(mesh, &X));
-  PetscCall(VecDuplicate(X, &X0));
-  PetscCall(VecCopy(X, X0));
-  PetscCall(VecDuplicate(X, &G));
-  PetscCall(VecDuplicate(X, &Gp));
-  PetscCall(VecDuplicate(X, &Gm));
-  PetscCall(VecDuplicate(X, &col));
-  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X0, &E, G));
+  PetscCall(ErmFDCheck(energy, mesh, 1e-6, &r));
   PetscCall(ErmSelfavoidGetLastSearch(NULL, NULL, &nhits, &dmin, &dmax));
   PetscCall(ErmMeshGetSizes(mesh, &nv, NULL, NULL, NULL));
-  PetscCall(VecNorm(G, NORM_INFINITY, &gmax));
-  PetscCall(VecGetSize(X0, &n));
-  PetscCall(ErmEnergyCreateHessianMatrix(energy, &H));
-  PetscCall(ErmEnergyComputeHessian(energy, X0, H));
-  PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
-  for (PetscInt j = 0; j < n; j++) {
-    Vec         Xp;
-    PetscScalar gj;
-    PetscCall(VecDuplicate(X0, &Xp));
-    PetscCall(VecCopy(X0, Xp));
-    PetscCall(VecSetValue(Xp, j, step, ADD_VALUES));
-    PetscCall(VecAssemblyBegin(Xp));
-    PetscCall(VecAssemblyEnd(Xp));
-    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xp, &Ep, Gp));
-    PetscCall(VecSetValue(Xp, j, -2 * step, ADD_VALUES));
-    PetscCall(VecAssemblyBegin(Xp));
-    PetscCall(VecAssemblyEnd(Xp));
-    PetscCall(ErmEnergyComputeObjectiveGradient(energy, Xp, &Em, Gm));
-    PetscCall(VecDestroy(&Xp));
-    PetscCall(VecGetValues(G, 1, &j, &gj));
-    gerr = PetscMax(gerr, PetscAbsReal((Ep - Em) / (2 * step) - gj));
-    PetscCall(VecWAXPY(col, -1, Gm, Gp));
-    PetscCall(VecScale(col, 1 / (2 * step)));
-    {
-      const PetscScalar *c;
-      PetscCall(VecGetArrayRead(col, &c));
-      /* an entry outside the preallocated pattern is an error here: the pattern must hold every coupling */
-      for (PetscInt i = 0; i < n; i++)
-        if (c[i] != 0) PetscCall(MatSetValue(Hfd, i, j, c[i], INSERT_VALUES));
-      PetscCall(VecRestoreArrayRead(col, &c));
-    }
-  }
-  PetscCall(MatAssemblyBegin(Hfd, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatAssemblyEnd(Hfd, MAT_FINAL_ASSEMBLY));
-  PetscCall(MatNorm(H, NORM_FROBENIUS, &hnorm));
-  PetscCall(MatAXPY(Hfd, -1, H, SUBSET_NONZERO_PATTERN));
-  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &herr));
-  gerr /= PetscMax(gmax, 1e-300);
-  herr /= PetscMax(hnorm, 1e-300);
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-34s %3" PetscInt_FMT "/%3" PetscInt_FMT " vertices hit, delta in [%.4f, %.4f]; E = %-12.6g |g|inf %-9.3g grad rel err %.2e  Hessian rel err %.2e (|H|_F %.4g)\n", label, nhits, nv, (double)dmin, (double)dmax, (double)E, (double)gmax, (double)gerr, (double)herr, (double)hnorm));
-  CHECK(nhits > 0 && E != 0, "%s: nothing interacts", label);
-  CHECK(gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)gerr);
-  CHECK(herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)herr);
-  PetscCall(MatDestroy(&Hfd));
-  PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
-  PetscCall(ErmEnergyComputeHessianFD(energy, X0, Hfd));
-  PetscCall(MatAXPY(Hfd, -1, H, SAME_NONZERO_PATTERN));
-  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &fdnorm));
-  fdnorm /= PetscMax(hnorm, 1e-300);
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-34s MatFDColoring Hessian rel err %.2e\n", label, (double)fdnorm));
-  CHECK(fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)fdnorm);
-  PetscCall(ErmMeshSetCoordinates(mesh, X0));
-  PetscCall(MatDestroy(&H));
-  PetscCall(MatDestroy(&Hfd));
-  PetscCall(VecDestroy(&X0));
-  PetscCall(VecDestroy(&G));
-  PetscCall(VecDestroy(&Gp));
-  PetscCall(VecDestroy(&Gm));
-  PetscCall(VecDestroy(&col));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-34s %3" PetscInt_FMT "/%3" PetscInt_FMT " vertices hit, delta in [%.4f, %.4f]; E = %-12.6g |g|inf %-9.3g grad rel err %.2e  Hessian rel err %.2e (|H|_F %.4g), MatFDColoring %.2e\n", label, nhits, nv, (double)dmin, (double)dmax, (double)r.E, (double)r.gmax, (double)r.gerr, (double)r.herr, (double)r.hnorm, (double)r.fdnorm));
+  CHECK(nhits > 0 && r.E != 0, "%s: nothing interacts", label);
+  CHECK(r.gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)r.gerr);
+  CHECK(r.herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)r.herr);
+  CHECK(r.fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)r.fdnorm);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
