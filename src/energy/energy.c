@@ -169,11 +169,7 @@ PetscErrorCode ErmEnergySetFromOptions(ErmEnergy e)
     PetscBool       needed = PETSC_FALSE;
 
     PetscCall(PetscFunctionListFind(ErmTermList, ErmTermNames[i], &create));
-    if (!create) {
-      /* A term without an implementation must not be asked for silently. */
-      PetscCheck(!(!strcmp(ErmTermNames[i], "selfavoid") && p->B > 0), comm, PETSC_ERR_SUP, "-B %g asks for self-avoidance, which this build does not implement yet", (double)p->B);
-      continue;
-    }
+    PetscCheck(create, comm, PETSC_ERR_PLIB, "No implementation is registered for the energy term %s", ErmTermNames[i]);
     PetscCall(PetscNew(&t));
     PetscCall(PetscStrncpy(t->name, ErmTermNames[i], sizeof(t->name)));
     t->params = p;

@@ -10,9 +10,10 @@
    boundary loops, tubule components and cycles) compared with the input's. A batch that changes
    them is undone and replayed one move at a time, and the moves that change them are refused.
 
-   Parallel: the mesh lives on rank 0 for now (other ranks hold empty portions, see meshimpl.h).
-   Rank 0 works on its portion, the other ranks take part in the collective rebuild with zero
-   sizes. A distributed mesh is refused with PETSC_ERR_SUP until the partitioned layout lands. */
+   Parallel: the moves run on the whole mesh on rank 0 (the other ranks take part in the collective
+   rebuild with zero sizes). ErmMeshRefine and ErmMeshRemesh gather a distributed mesh there in its
+   original numbering, act, and distribute the result again, so a parallel run takes exactly the
+   moves a serial run takes. */
 #include <ermorph/private/meshimpl.h>
 
 /* PETSc 3.18 has no PetscRoundReal */
