@@ -4,6 +4,7 @@
    each cut along the same diagonal (32 faces); level N: N 1-to-4 splits (exactly flat, no
    projection). A torus: chi = 0, no free edges. */
 #include "phaseimpl.h"
+#include <ermorph/private/meshimpl.h> /* ErmPeriodicGridFaces */
 
 PetscErrorCode ErmPhaseCreate_Flat(MPI_Comm comm, PetscInt refine, ErmMesh *mesh, ErmPhaseTopology *want)
 {
@@ -37,22 +38,7 @@ PetscErrorCode ErmPhaseCreate_Flat(MPI_Comm comm, PetscInt refine, ErmMesh *mesh
         x[3 * (j * n + i) + 1] = (j + 0.5) * lpar / n;
         x[3 * (j * n + i) + 2] = 0.5 * lperp;
       }
-    for (PetscInt j = 0, f = 0; j < n; j++)
-      for (PetscInt i = 0; i < n; i++) {
-        /* corners (i,j) (i+1,j) (i+1,j+1) (i,j+1), counter-clockwise seen from +z */
-        const PetscInt ci[4] = {i, i + 1, i + 1, i}, cj[4] = {j, j, j + 1, j + 1};
-        const int      tri[2][3] = {
-          {0, 1, 2},
-          {0, 2, 3}
-        };
-        for (int t = 0; t < 2; t++, f++)
-          for (int k = 0; k < 3; k++) {
-            const int c   = tri[t][k];
-            fv[3 * f + k] = (cj[c] % n) * n + ci[c] % n;
-            fo[9 * f + 3 * k]     = (ErmOffset)(ci[c] / n);
-            fo[9 * f + 3 * k + 1] = (ErmOffset)(cj[c] / n);
-          }
-      }
+    ErmPeriodicGridFaces(n, fv, fo);
   }
   PetscCall(ErmPhaseBuildMesh(comm, L, per, nv, x, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));

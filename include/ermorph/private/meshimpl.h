@@ -106,6 +106,28 @@ static inline void ErmFaceWrappedCorners(const struct _p_ErmMesh *m, const Petsc
   }
 }
 
+/* The structured periodic n x n grid of squares, each cut by the diagonal (i,j)-(i+1,j+1), both
+   triangles counter-clockwise seen from +z: 2 n^2 faces over vertices j n + i, with the lattice
+   offsets in x and y of the squares that wrap. fo must be zeroed by the caller. */
+static inline void ErmPeriodicGridFaces(PetscInt n, PetscInt fv[], ErmOffset fo[])
+{
+  const int tri[2][3] = {
+    {0, 1, 2},
+    {0, 2, 3}
+  };
+  for (PetscInt j = 0, f = 0; j < n; j++)
+    for (PetscInt i = 0; i < n; i++) {
+      const PetscInt ci[4] = {i, i + 1, i + 1, i}, cj[4] = {j, j, j + 1, j + 1};
+      for (int t = 0; t < 2; t++, f++)
+        for (int k = 0; k < 3; k++) {
+          const int c           = tri[t][k];
+          fv[3 * f + k]         = (cj[c] % n) * n + ci[c] % n;
+          fo[9 * f + 3 * k]     = (ErmOffset)(ci[c] / n);
+          fo[9 * f + 3 * k + 1] = (ErmOffset)(cj[c] / n);
+        }
+    }
+}
+
 /* Unwrapped end positions of segment s. */
 static inline void ErmSegmentEnds(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt s, PetscReal p[2][3])
 {

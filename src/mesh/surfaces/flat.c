@@ -47,23 +47,7 @@ PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm comm, const ErmSurfaceParams *give
         x[3 * (j * n + i) + 1] = j * h;
         x[3 * (j * n + i) + 2] = 0;
       }
-    for (PetscInt j = 0, f = 0; j < n; j++)
-      for (PetscInt i = 0; i < n; i++) {
-        /* square corners a (i,j), b (i+1,j), c (i+1,j+1), d (i,j+1); diagonal a-c; both
-           triangles counter-clockwise seen from +z */
-        const PetscInt GI[4] = {i, i + 1, i + 1, i}, GJ[4] = {j, j, j + 1, j + 1};
-        const int      tri[2][3] = {
-          {0, 1, 2},
-          {0, 2, 3}
-        };
-        for (int t = 0; t < 2; t++, f++)
-          for (int k = 0; k < 3; k++) {
-            const int c = tri[t][k];
-            fv[3 * f + k]         = (GJ[c] % n) * n + GI[c] % n;
-            fo[9 * f + 3 * k]     = (ErmOffset)(GI[c] / n);
-            fo[9 * f + 3 * k + 1] = (ErmOffset)(GJ[c] / n);
-          }
-      }
+    ErmPeriodicGridFaces(n, fv, fo);
   }
   PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
   PetscCall(PetscFree(x));
