@@ -268,8 +268,19 @@ PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy e, Vec X, PetscReal *
   if (G) {
     PetscCall(VecRestoreArray(m->g2l ? e->Gl : G, &g));
     if (m->g2l) { /* contributions to ghosts go to their owners */
+      PetscBool remote = PETSC_FALSE;
       PetscCall(VecScatterBegin(m->g2l, e->Gl, G, ADD_VALUES, SCATTER_REVERSE));
       PetscCall(VecScatterEnd(m->g2l, e->Gl, G, ADD_VALUES, SCATTER_REVERSE));
+      /* and to vertices outside the local portion (the same terms on every rank) */
+      for (PetscInt i = 0; i < ERM_NTERMS; i++)
+        if (ErmEnergyActive(e, i) && e->terms[i]->ops.gradient_remote) {
+          PetscCall(e->terms[i]->ops.gradient_remote(e->terms[i], G));
+          remote = PETSC_TRUE;
+        }
+      if (remote) {
+        PetscCall(VecAssemblyBegin(G));
+        PetscCall(VecAssemblyEnd(G));
+      }
     }
   }
   local[ERM_NTERMS] = bad[0] ? 1 : 0;
@@ -359,23 +370,25 @@ static void ErmMarkCoupled(ErmMesh m, PetscInt v, PetscInt which, const PetscInt
 }
 
 /* Dynamic couplings (ErmTermOps.pattern): the union of the built terms' cliques at the current
-   coordinates as vertex -> coupled vertices, CSR (xo, xv; duplicates allowed), and each term's
-   pattern state in states[] (0 for terms without a pattern). */
+   coordinates as owned vertex -> coupled vertices in global numbers, CSR (xo, xv; duplicates
+   allowed), and each term's pattern state in states[] (0 for terms without a pattern). A clique
+   made on one rank may hold vertices owned by others (a self-avoidance contact across the
+   partition): it is sent once to each such owner, which adds its rows. */
 static PetscErrorCode ErmEnergyDynamicPattern(ErmEnergy e, PetscInt **xo, PetscInt **xv, PetscObjectState states[])
 {
-  ErmMesh          m = e->mesh;
+  ErmMesh          m  = e->mesh;
+  const PetscInt   lo = m->vstart, hi = m->vstart + m->nv_owned;
   const PetscReal *x;
-  PetscInt        *cnt = NULL;
+  PetscInt         ncl = 0, nent = 0, *coff, *cv, *cnt = NULL;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscCalloc1(m->nv + 1, xo));
-  *xv = NULL;
+  /* this rank's cliques, in one list */
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (int pass = 0; pass < 2; pass++) {
     if (pass == 1) {
-      for (PetscInt v = 0; v < m->nv; v++) (*xo)[v + 1] += (*xo)[v];
-      PetscCall(PetscMalloc1((*xo)[m->nv] + 1, xv));
-      PetscCall(PetscCalloc1(m->nv, &cnt));
+      PetscCall(PetscMalloc2(ncl + 1, &coff, nent + 1, &cv));
+      coff[0] = 0;
+      ncl = nent = 0;
     }
     for (PetscInt i = 0; i < ERM_NTERMS; i++) {
       ErmTerm          t = e->terms[i];
@@ -386,17 +399,101 @@ static PetscErrorCode ErmEnergyDynamicPattern(ErmEnergy e, PetscInt **xo, PetscI
       if (!t || !t->ops.pattern) continue;
       PetscCall(t->ops.pattern(t, m, x, &nc, &off, &vs, &st));
       states[i] = st;
-      for (PetscInt c = 0; c < nc; c++)
-        for (PetscInt a = off[c]; a < off[c + 1]; a++) {
-          const PetscInt u = vs[a];
-          if (pass == 0) (*xo)[u + 1] += off[c + 1] - off[c];
-          else
-            for (PetscInt b = off[c]; b < off[c + 1]; b++) (*xv)[(*xo)[u] + cnt[u]++] = vs[b];
-        }
+      if (pass == 1) {
+        PetscCall(PetscArraycpy(&cv[nent], &vs[off[0]], off[nc] - off[0]));
+        for (PetscInt c = 0; c < nc; c++) coff[ncl + c + 1] = nent + off[c + 1] - off[0];
+      }
+      ncl += nc;
+      nent += off[nc] - off[0];
     }
   }
-  PetscCall(PetscFree(cnt));
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  if (m->distributed) {
+    /* send each clique once to every other owner of one of its vertices: [size, vertices...] */
+    PetscMPIInt     size, *scnt, *rcnt, *sdisp, *rdisp, *fill;
+    const PetscInt *ranges;
+    PetscInt       *sbuf, *rbuf, nr;
+    PetscCallMPI(MPI_Comm_size(m->comm, &size));
+    PetscCall(VecGetOwnershipRanges(m->X, &ranges)); /* 3 per vertex */
+    PetscCall(PetscCalloc5(size, &scnt, size, &rcnt, size + 1, &sdisp, size + 1, &rdisp, size, &fill));
+    for (int pass = 0; pass < 2; pass++) {
+      for (PetscInt c = 0; c < ncl; c++) {
+        PetscMPIInt owners[64];
+        PetscInt    no = 0;
+        for (PetscInt a = coff[c]; a < coff[c + 1]; a++) {
+          const PetscInt u = cv[a];
+          PetscMPIInt    q, l = 0, r = size;
+          PetscBool      seen = PETSC_FALSE;
+          if (u >= lo && u < hi) continue;
+          while (r - l > 1) { /* owner: ranges[q] <= 3 u < ranges[q + 1] */
+            q = (l + r) / 2;
+            if (ranges[q] <= 3 * u) l = q;
+            else r = q;
+          }
+          for (PetscInt k = 0; k < no && !seen; k++) seen = owners[k] == l ? PETSC_TRUE : PETSC_FALSE;
+          if (seen) continue;
+          PetscCheck(no < 64, PETSC_COMM_SELF, PETSC_ERR_PLIB, "a Hessian clique spans more than 64 ranks");
+          owners[no++] = l;
+          if (pass == 0) scnt[l] += (PetscMPIInt)(1 + coff[c + 1] - coff[c]);
+          else {
+            PetscInt *d = &sbuf[sdisp[l] + fill[l]];
+            d[0]        = coff[c + 1] - coff[c];
+            PetscCall(PetscArraycpy(&d[1], &cv[coff[c]], d[0]));
+            fill[l] += (PetscMPIInt)(1 + d[0]);
+          }
+        }
+      }
+      if (pass == 0) {
+        for (PetscMPIInt r = 0; r < size; r++) sdisp[r + 1] = sdisp[r] + scnt[r];
+        PetscCall(PetscMalloc1(sdisp[size] + 1, &sbuf));
+      }
+    }
+    PetscCallMPI(MPI_Alltoall(scnt, 1, MPI_INT, rcnt, 1, MPI_INT, m->comm));
+    for (PetscMPIInt r = 0; r < size; r++) rdisp[r + 1] = rdisp[r] + rcnt[r];
+    PetscCall(PetscMalloc1(rdisp[size] + 1, &rbuf));
+    PetscCallMPI(MPI_Alltoallv(sbuf, scnt, sdisp, MPIU_INT, rbuf, rcnt, rdisp, MPIU_INT, m->comm));
+    /* append the received cliques */
+    nr = 0;
+    for (PetscInt k = 0; k < rdisp[size]; k += 1 + rbuf[k]) nr++;
+    {
+      PetscInt *coff2, *cv2, n2 = ncl, e2 = nent;
+      PetscCall(PetscMalloc2(ncl + nr + 1, &coff2, nent + rdisp[size] + 1, &cv2));
+      PetscCall(PetscArraycpy(coff2, coff, ncl + 1));
+      PetscCall(PetscArraycpy(cv2, cv, nent));
+      for (PetscInt k = 0; k < rdisp[size]; k += 1 + rbuf[k]) {
+        PetscCall(PetscArraycpy(&cv2[e2], &rbuf[k + 1], rbuf[k]));
+        e2 += rbuf[k];
+        coff2[++n2] = e2;
+      }
+      PetscCall(PetscFree2(coff, cv));
+      coff = coff2;
+      cv   = cv2;
+      ncl  = n2;
+      nent = e2;
+    }
+    PetscCall(PetscFree(sbuf));
+    PetscCall(PetscFree(rbuf));
+    PetscCall(PetscFree5(scnt, rcnt, sdisp, rdisp, fill));
+  }
+  /* owned rows */
+  PetscCall(PetscCalloc1(m->nv_owned + 1, xo));
+  for (int pass = 0; pass < 2; pass++) {
+    if (pass == 1) {
+      for (PetscInt v = 0; v < m->nv_owned; v++) (*xo)[v + 1] += (*xo)[v];
+      PetscCall(PetscMalloc1((*xo)[m->nv_owned] + 1, xv));
+      PetscCall(PetscCalloc1(m->nv_owned + 1, &cnt));
+    }
+    for (PetscInt c = 0; c < ncl; c++)
+      for (PetscInt a = coff[c]; a < coff[c + 1]; a++) {
+        const PetscInt u = cv[a];
+        if (u < lo || u >= hi) continue;
+        if (pass == 0) (*xo)[u - lo + 1] += coff[c + 1] - coff[c];
+        else
+          for (PetscInt b = coff[c]; b < coff[c + 1]; b++) (*xv)[(*xo)[u - lo] + cnt[u - lo]++] = cv[b];
+      }
+  }
+  PetscCall(PetscFree(cnt));
+  PetscCall(PetscFree2(coff, cv));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -420,7 +517,8 @@ static PetscErrorCode ErmHessianComposeStates(Mat H, const PetscObjectState stat
 PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
 {
   ErmMesh          m = e->mesh;
-  PetscInt         which = 0, *dnnz, *onnz, *mark, *list, *vs_off, *vs, n, *xo, *xv;
+  PetscInt         which = 0, *dnnz, *onnz, *unnz, *mark, *list, *vs_off, *vs, n, *xo, *xv;
+  const PetscInt  *l2g;
   PetscBool        sbaij;
   PetscObjectState states[ERM_NTERMS];
 
@@ -446,19 +544,6 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
     }
     PetscCall(PetscFree(fill));
   }
-  PetscCall(PetscMalloc4(m->nv_owned, &dnnz, m->nv_owned, &onnz, m->nv, &mark, m->nv, &list));
-  for (PetscInt v = 0; v < m->nv; v++) mark[v] = -1;
-  for (PetscInt v = 0; v < m->nv_owned; v++) {
-    n = 0;
-    ErmMarkCoupled(m, v, which, vs_off, vs, mark, v, list, &n);
-    for (PetscInt k = xo[v]; k < xo[v + 1]; k++)
-      if (mark[xv[k]] != v) mark[xv[k]] = v, list[n++] = xv[k];
-    dnnz[v] = onnz[v] = 0;
-    for (PetscInt i = 0; i < n; i++) {
-      if (list[i] < m->nv_owned) dnnz[v]++;
-      else onnz[v]++;
-    }
-  }
   PetscCall(MatCreate(m->comm, H));
   PetscCall(MatSetSizes(*H, 3 * m->nv_owned, 3 * m->nv_owned, PETSC_DETERMINE, PETSC_DETERMINE));
   PetscCall(MatSetBlockSize(*H, 3));
@@ -466,24 +551,40 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
   PetscCall(MatSetOptionsPrefix(*H, "hessian_"));
   PetscCall(MatSetFromOptions(*H));
   PetscCall(PetscObjectTypeCompareAny((PetscObject)*H, &sbaij, MATSBAIJ, MATSEQSBAIJ, MATMPISBAIJ, ""));
-  if (sbaij) {
-    /* upper triangle only: count the blocks at or right of the diagonal */
-    for (PetscInt v = 0; v < m->nv_owned; v++) {
-      n = 0;
-      ErmMarkCoupled(m, v, which, vs_off, vs, mark, m->nv + v, list, &n);
-      for (PetscInt k = xo[v]; k < xo[v + 1]; k++)
-        if (mark[xv[k]] != m->nv + v) mark[xv[k]] = m->nv + v, list[n++] = xv[k];
-      dnnz[v] = 0;
-      for (PetscInt i = 0; i < n; i++)
-        if (list[i] >= v && list[i] < m->nv_owned) dnnz[v]++;
+  PetscCall(ISLocalToGlobalMappingGetBlockIndices(m->ltog, &l2g));
+  PetscCall(PetscMalloc5(m->nv_owned, &dnnz, m->nv_owned, &onnz, m->nv_owned, &unnz, m->nv, &mark, m->nv, &list));
+  for (PetscInt v = 0; v < m->nv; v++) mark[v] = -1;
+  for (PetscInt v = 0; v < m->nv_owned; v++) {
+    const PetscInt gv = m->vstart + v, hi = m->vstart + m->nv_owned;
+    n = 0;
+    ErmMarkCoupled(m, v, which, vs_off, vs, mark, v, list, &n);
+    dnnz[v] = onnz[v] = unnz[v] = 0;
+    if (xo[v + 1] == xo[v]) { /* topology only: local numbers, owned first */
+      for (PetscInt i = 0; i < n; i++) {
+        if (list[i] < m->nv_owned) dnnz[v]++, unnz[v] += list[i] >= v;
+        else onnz[v]++;
+      }
+    } else { /* with dynamic couplings, in global numbers */
+      PetscInt *gl, ng = n + xo[v + 1] - xo[v];
+      PetscCall(PetscMalloc1(ng, &gl));
+      for (PetscInt i = 0; i < n; i++) gl[i] = l2g[list[i]];
+      PetscCall(PetscArraycpy(&gl[n], &xv[xo[v]], xo[v + 1] - xo[v]));
+      PetscCall(PetscSortRemoveDupsInt(&ng, gl));
+      for (PetscInt i = 0; i < ng; i++) {
+        if (gl[i] >= m->vstart && gl[i] < hi) dnnz[v]++, unnz[v] += gl[i] >= gv;
+        else onnz[v]++;
+      }
+      PetscCall(PetscFree(gl));
     }
   }
-  PetscCall(MatXAIJSetPreallocation(*H, 3, dnnz, onnz, sbaij ? dnnz : NULL, sbaij ? onnz : NULL));
+  PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
+  /* sbaij stores the upper triangle: its off-diagonal count stays an upper bound */
+  PetscCall(MatXAIJSetPreallocation(*H, 3, sbaij ? unnz : dnnz, onnz, sbaij ? unnz : NULL, sbaij ? onnz : NULL));
   if (sbaij) PetscCall(MatSetOption(*H, MAT_IGNORE_LOWER_TRIANGULAR, PETSC_TRUE));
   PetscCall(MatSetOption(*H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
   PetscCall(MatSetLocalToGlobalMapping(*H, m->ltog, m->ltog));
   PetscCall(ErmHessianComposeStates(*H, states));
-  PetscCall(PetscFree4(dnnz, onnz, mark, list));
+  PetscCall(PetscFree5(dnnz, onnz, unnz, mark, list));
   PetscCall(PetscFree(xo));
   PetscCall(PetscFree(xv));
   PetscCall(PetscFree(vs_off));
@@ -517,6 +618,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     const PetscReal  *x;
     PetscCall(PetscObjectQuery((PetscObject)H, "ErmPatternStates", (PetscObject *)&c));
     if (c) PetscCall(PetscContainerGetPointer(c, (void **)&made));
+    PetscBool changed = PETSC_FALSE;
     PetscCall(ErmMeshGetLocalCoordinates(m, &x));
     for (PetscInt i = 0; i < ERM_NTERMS; i++) {
       ErmTerm          t = e->terms[i];
@@ -527,10 +629,13 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
       PetscCall(t->ops.pattern(t, m, x, &nc, &off, &vs, &st));
       if (!made || made[i] != st) {
         PetscCall(PetscInfo(H, "%s: couplings changed since the Hessian matrix was preallocated; allowing new nonzeros (re-create the matrix to restore preallocation)\n", t->name));
-        PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
+        changed = PETSC_TRUE;
       }
     }
     PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+    /* a contact on one rank may add entries to another rank's rows */
+    PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &changed, 1, MPIU_BOOL, MPI_LOR, m->comm));
+    if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
   PetscCall(MatZeroEntries(H));
   {

@@ -28,6 +28,13 @@
    are not >= cutoff: with 27 neighbour bins of width >= c, a 1e6-vertex sheet with c = 0.15 L
    would test 1e5 faces per vertex.
 
+   Distributed meshes: another layer may be any face of the mesh, so the search sees every face
+   (gathered once, in global vertex numbers) with all coordinates (VecScatterCreateToAll when X
+   changes) and searches for its owned vertices only. Contributions to vertices outside the local
+   portion (hit faces owned elsewhere) go to their owners through VecSetValues / MatSetValues.
+   Cost per rank: 24 N bytes received per coordinate change and a cell list over all N faces:
+   fine for a few ranks, not for many (docs/benchmarks.md).
+
    "Nothing to act on": the term is built only if, at the initial coordinates, some vertex finds
    a crossing within 2 cutoff (one search at twice the range, so layers just outside the cutoff
    are still built); a lone sphere of radius R, 2R > 2 cutoff, in a big cell is not built. */
@@ -65,7 +72,24 @@ PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscIn
 }
 
 typedef struct {
-  /* vertex -> incident half-edges 3 f + k, CSR */
+  /* The faces the search sees, in the numbering of its coordinates sx: the local mesh on an
+     undistributed mesh (sx = local coordinates); every face in global numbers on a distributed one
+     (sx = Xall). Hit faces and the exclusion rings use this numbering ("search numbers"). */
+  PetscInt   snf, snv;
+  PetscInt  *sfv_own;
+  ErmOffset *sfoff_own;
+  const PetscInt  *sfv;
+  const ErmOffset *sfoff;
+  const PetscReal *sx;
+  VecScatter       toall;
+  Vec              Xall;
+  PetscInt        *s2l; /* search number -> local vertex, -1 if not in the local portion */
+  ISLocalToGlobalMapping ltog;
+  const PetscInt        *l2g; /* local vertex -> global number (ltog's block indices) */
+  /* gradient entries for vertices outside the local portion: global block, 3 values */
+  PetscInt   nrem, remcap, *rem_i;
+  PetscReal *rem_v;
+  /* search vertex -> incident half-edges 3 f + k, CSR */
   PetscInt *vf_off, *vf;
   /* cell list */
   PetscReal origin[3], w[3];
@@ -137,33 +161,36 @@ static void ErmSelfavoidStarCross(PetscInt nf, PetscReal p[][3][3], PetscReal mv
   }
 }
 
-/* Corners of the face copy (f, s): canonical corners + L s */
-static inline void ErmSelfavoidFaceCopy(ErmMesh m, const PetscReal x[], PetscInt f, const int s[3], PetscReal p[3][3])
+/* Corners of the search face copy (f, s): unwrapped corners + L s */
+static inline void ErmSelfavoidFaceCopy(const ErmSelfavoid *sa, ErmMesh m, PetscInt f, const int s[3], PetscReal p[3][3])
 {
-  ErmFaceCorners(m, x, f, p);
-  for (int k = 0; k < 3; k++)
-    for (int d = 0; d < 3; d++) p[k][d] += m->L[d] * s[d];
+  for (int k = 0; k < 3; k++) {
+    const PetscInt   v = sa->sfv[3 * f + k];
+    const ErmOffset *o = &sa->sfoff[9 * f + 3 * k];
+    for (int d = 0; d < 3; d++) p[k][d] = sa->sx[3 * v + d] + m->L[d] * (o[d] + s[d]);
+  }
 }
 
 /* ---------------------------------------------------------------- cell list */
 
-static PetscErrorCode ErmSelfavoidBuild(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal c)
+static PetscErrorCode ErmSelfavoidBuild(ErmTerm t, ErmMesh m, PetscReal c)
 {
   ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
   PetscReal     lo[3] = {PETSC_MAX_REAL, PETSC_MAX_REAL, PETSC_MAX_REAL}, hi[3] = {PETSC_MIN_REAL, PETSC_MIN_REAL, PETSC_MIN_REAL}, area = 0, h, w, eps;
-  PetscInt      nent = 0, *fill;
+  PetscInt      nent = 0, *fill, nf = sa->snf;
+  const int     zero[3] = {0, 0, 0};
 
   PetscFunctionBeginUser;
   ErmSelfavoidBuilds++;
-  for (PetscInt f = 0; f < m->nf; f++) {
+  for (PetscInt f = 0; f < sa->snf; f++) {
     PetscReal p[3][3], mf[3];
-    ErmFaceCorners(m, x, f, p);
+    ErmSelfavoidFaceCopy(sa, m, f, zero, p);
     ErmFaceCrossDerivatives((const double(*)[3])p, mf, NULL);
     area += 0.5 * PetscSqrtReal(mf[0] * mf[0] + mf[1] * mf[1] + mf[2] * mf[2]);
     for (int k = 0; k < 3; k++)
       for (int d = 0; d < 3; d++) lo[d] = PetscMin(lo[d], p[k][d]), hi[d] = PetscMax(hi[d], p[k][d]);
   }
-  h = m->nf ? PetscSqrtReal(2 * area / m->nf) : 1;
+  h = nf ? PetscSqrtReal(2 * area / nf) : 1;
   if (!(h > 0)) h = 1;
   w = PetscMax(h, PetscCbrtReal(c * h * h / 8));
   for (int iter = 0; iter < 64; iter++) {
@@ -174,14 +201,14 @@ static PetscErrorCode ErmSelfavoidBuild(ErmTerm t, ErmMesh m, const PetscReal x[
         sa->w[d]      = m->L[d] / sa->nb[d];
         sa->origin[d] = 0;
       } else {
-        const PetscReal ext = m->nf ? hi[d] - lo[d] : 0;
+        const PetscReal ext = nf ? hi[d] - lo[d] : 0;
         sa->nb[d]     = PetscMax(1, (PetscInt)PetscCeilReal(ext / w));
         sa->w[d]      = PetscMax(w, ext / sa->nb[d]);
-        sa->origin[d] = m->nf ? lo[d] : 0;
+        sa->origin[d] = nf ? lo[d] : 0;
       }
       nbins *= sa->nb[d];
     }
-    if (nbins <= 4.0 * m->nf + 64) break;
+    if (nbins <= 4.0 * nf + 64) break;
     w *= 1.26; /* 2^(1/3): halve the bin count */
   }
   sa->nbins = sa->nb[0] * sa->nb[1] * sa->nb[2];
@@ -199,10 +226,10 @@ static PetscErrorCode ErmSelfavoidBuild(ErmTerm t, ErmMesh m, const PetscReal x[
         PetscCall(PetscMalloc2(sa->ent_cap, &sa->ent_f, 3 * sa->ent_cap, &sa->ent_s));
       }
     }
-    for (PetscInt f = 0; f < m->nf; f++) {
+    for (PetscInt f = 0; f < nf; f++) {
       PetscReal p[3][3];
       PetscInt  k0[3], k1[3], k[3];
-      ErmFaceCorners(m, x, f, p);
+      ErmSelfavoidFaceCopy(sa, m, f, zero, p);
       for (int d = 0; d < 3; d++) {
         PetscReal a = PetscMin(p[0][d], PetscMin(p[1][d], p[2][d])) - eps, b = PetscMax(p[0][d], PetscMax(p[1][d], p[2][d])) + eps;
         k0[d] = (PetscInt)PetscFloorReal((a - sa->origin[d]) / sa->w[d]);
@@ -232,8 +259,9 @@ static PetscErrorCode ErmSelfavoidBuild(ErmTerm t, ErmMesh m, const PetscReal x[
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Vertex copies (v, o) within r rings of (i, 0) in the unwrapped mesh; returns the count, -1 on overflow */
-static PetscInt ErmSelfavoidNear(ErmSelfavoid *sa, ErmMesh m, PetscInt i, PetscInt r, PetscInt nv[], int no[][3])
+/* Vertex copies (v, o) within r rings of (i, 0) in the unwrapped mesh, in search numbers; returns
+   the count, -1 on overflow */
+static PetscInt ErmSelfavoidNear(ErmSelfavoid *sa, PetscInt i, PetscInt r, PetscInt nv[], int no[][3])
 {
   PetscInt n = 1, fb = 0;
   nv[0]    = i;
@@ -244,12 +272,12 @@ static PetscInt ErmSelfavoidNear(ErmSelfavoid *sa, ErmMesh m, PetscInt i, PetscI
       for (PetscInt a = sa->vf_off[nv[q]]; a < sa->vf_off[nv[q] + 1]; a++) {
         const PetscInt h = sa->vf[a], f = h / 3;
         int            s[3];
-        for (int d = 0; d < 3; d++) s[d] = no[q][d] - m->foff[3 * h + d];
+        for (int d = 0; d < 3; d++) s[d] = no[q][d] - sa->sfoff[3 * h + d];
         for (int k = 0; k < 3; k++) {
-          const PetscInt u = m->fv[3 * f + k];
+          const PetscInt u = sa->sfv[3 * f + k];
           int            o[3];
           PetscBool      found = PETSC_FALSE;
-          for (int d = 0; d < 3; d++) o[d] = m->foff[9 * f + 3 * k + d] + s[d];
+          for (int d = 0; d < 3; d++) o[d] = sa->sfoff[9 * f + 3 * k + d] + s[d];
           for (PetscInt z = 0; z < n && !found; z++)
             if (nv[z] == u && no[z][0] == o[0] && no[z][1] == o[1] && no[z][2] == o[2]) found = PETSC_TRUE;
           if (found) continue;
@@ -279,9 +307,21 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
 
   PetscFunctionBeginUser;
   PetscCall(PetscObjectStateGet((PetscObject)m->X, &st));
-  if (sa->valid && sa->xstate == st && sa->range == c) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!sa->toall) sa->sx = x;
+  {
+    PetscBool stale = sa->valid && sa->xstate == st && sa->range == c ? PETSC_FALSE : PETSC_TRUE;
+    /* the coordinate exchange is collective: search again when any rank's coordinates changed */
+    if (sa->toall) PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &stale, 1, MPIU_BOOL, MPI_LOR, m->comm));
+    if (!stale) PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(PetscLogEventBegin(ErmSelfavoidSearchEvent, 0, 0, 0, 0));
-  PetscCall(ErmSelfavoidBuild(t, m, x, c));
+  if (sa->toall) {
+    if (sa->sx) PetscCall(VecRestoreArrayRead(sa->Xall, &sa->sx));
+    PetscCall(VecScatterBegin(sa->toall, m->X, sa->Xall, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecScatterEnd(sa->toall, m->X, sa->Xall, INSERT_VALUES, SCATTER_FORWARD));
+    PetscCall(VecGetArrayRead(sa->Xall, &sa->sx));
+  }
+  PetscCall(ErmSelfavoidBuild(t, m, c));
   PetscCall(PetscMalloc2(ERM_SA_MAX_NEAR, &near_v, ERM_SA_MAX_NEAR, &near_o));
   sa->bad[0] = 0;
   sa->nhits  = 0;
@@ -289,16 +329,16 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
   ErmSelfavoidLastDmax = 0;
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscReal mv[3], n[3], best = PETSC_MAX_REAL, s0[3], dir[3], tmax[3], tdel[3];
-    PetscInt  nf, k[3], step[3], nnear = -2, bf = -1;
+    PetscInt  nf, k[3], step[3], nnear = -2, bf = -1, si = sa->l2g ? sa->l2g[i] : i;
     int       bs[3] = {0, 0, 0};
     sa->hit_f_prev[i] = sa->hit_f[i];
     sa->hit_f[i]      = -1;
     if (!(m->vflags[i] & ERM_VERTEX_SHEET)) continue;
     nf = ErmSelfavoidStar(m, x, i, p, slot, slot_v, &nslot);
-    PetscCheck(nf >= 0, PETSC_COMM_SELF, PETSC_ERR_SUP, "Vertex %" PetscInt_FMT " has more than %d faces; selfavoid supports fewer", i + 1, ERM_SA_MAX_STAR - 1);
+    PetscCheck(nf >= 0, PETSC_COMM_SELF, PETSC_ERR_SUP, "Vertex %" PetscInt_FMT " has more than %d faces; selfavoid supports fewer", si + 1, ERM_SA_MAX_STAR - 1);
     ErmSelfavoidStarCross(nf, p, mv);
     if (!(ErmNormalizeDerivatives(mv, n, NULL) > 0)) {
-      if (!sa->bad[0]) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "vertex %" PetscInt_FMT " has no normal (its faces' cross products sum to zero)", i + 1));
+      if (!sa->bad[0]) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "vertex %" PetscInt_FMT " has no normal (its faces' cross products sum to zero)", si + 1));
       continue;
     }
     /* DDA over the bins of the segment x - c n .. x + c n, parameter in [0, 1] */
@@ -343,20 +383,20 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
           PetscReal      q[3][3], N[3], Q, tt;
           PetscBool      excluded = PETSC_FALSE;
           for (int d = 0; d < 3; d++) s[d] = sa->ent_s[3 * e + d] + sh[d];
-          ErmSelfavoidFaceCopy(m, x, f, s, q);
+          ErmSelfavoidFaceCopy(sa, m, f, s, q);
           tt = ErmRayPlaneDistance(&x[3 * i], n, (const double(*)[3])q, &Q, NULL, NULL);
           ErmFaceCrossDerivatives((const double(*)[3])q, N, NULL);
           if (!(PetscAbsReal(Q) > 1e-12 * PetscSqrtReal(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]))) continue;
           if (!(PetscAbsReal(tt) <= c) || !(PetscAbsReal(tt) < best)) continue;
           if (!ErmRayTriangleInside(&x[3 * i], n, (const double(*)[3])q, N, tt, 1e-12)) continue;
           if (nnear == -2) {
-            nnear = ErmSelfavoidNear(sa, m, i, K - 1, near_v, near_o);
-            PetscCheck(nnear >= 0, PETSC_COMM_SELF, PETSC_ERR_SUP, "-selfavoid_exclude %" PetscInt_FMT ": more than %d vertex copies near vertex %" PetscInt_FMT, K, ERM_SA_MAX_NEAR, i + 1);
+            nnear = ErmSelfavoidNear(sa, si, K - 1, near_v, near_o);
+            PetscCheck(nnear >= 0, PETSC_COMM_SELF, PETSC_ERR_SUP, "-selfavoid_exclude %" PetscInt_FMT ": more than %d vertex copies near vertex %" PetscInt_FMT, K, ERM_SA_MAX_NEAR, si + 1);
           }
           for (int kc = 0; kc < 3 && !excluded; kc++) {
-            const PetscInt u = m->fv[3 * f + kc];
+            const PetscInt u = sa->sfv[3 * f + kc];
             int            o[3];
-            for (int d = 0; d < 3; d++) o[d] = m->foff[9 * f + 3 * kc + d] + s[d];
+            for (int d = 0; d < 3; d++) o[d] = sa->sfoff[9 * f + 3 * kc + d] + s[d];
             for (PetscInt z = 0; z < nnear && !excluded; z++)
               if (near_v[z] == u && near_o[z][0] == o[0] && near_o[z][1] == o[1] && near_o[z][2] == o[2]) excluded = PETSC_TRUE;
           }
@@ -380,7 +420,7 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
       sa->nhits++;
       ErmSelfavoidLastDmin = PetscMin(ErmSelfavoidLastDmin, best);
       ErmSelfavoidLastDmax = PetscMax(ErmSelfavoidLastDmax, best);
-      if (best < ERM_SA_CONTACT * Delta && !sa->bad[0]) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "vertex %" PetscInt_FMT " is %g from face %" PetscInt_FMT " of another layer (layers in contact: delta < %g Delta)", i + 1, (double)best, bf + 1, (double)ERM_SA_CONTACT));
+      if (best < ERM_SA_CONTACT * Delta && !sa->bad[0]) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "vertex %" PetscInt_FMT " is %g from face %" PetscInt_FMT " of another layer (layers in contact: delta < %g Delta)", si + 1, (double)best, bf + 1, (double)ERM_SA_CONTACT));
     }
     if (sa->hit_f[i] != sa->hit_f_prev[i]) changed = PETSC_TRUE;
   }
@@ -397,7 +437,8 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
 /* ---------------------------------------------------------------- one vertex */
 
 /* e_i = 4 B A_i phi(t_i) with raw gradient g (3 nraw) and Hessian H (3 nraw square) if not NULL,
-   over raw slots: 0 = i, 1..d ring, d+1..d+3 the hit face's corners; raw_v[] their vertices.
+   over raw slots: 0 = i, 1..d ring (raw_v[]: local vertices), d+1..d+3 = nraw-3..nraw-1 the hit
+   face's corners (raw_v[]: search numbers).
    Returns false (with a message) on a degenerate face. */
 static PetscBool ErmSelfavoidVertex(ErmTerm t, ErmMesh m, const PetscReal x[], PetscInt i, PetscReal *e, PetscInt *nraw, PetscInt raw_v[], PetscReal g[], PetscReal H[], PetscReal *work)
 {
@@ -409,8 +450,8 @@ static PetscBool ErmSelfavoidVertex(ErmTerm t, ErmMesh m, const PetscReal x[], P
   PetscReal      *Jm, *Jn, *gA, *gT, *HA, *HT;
 
   nf = ErmSelfavoidStar(m, x, i, p, slot, raw_v, &nslot);
-  ErmSelfavoidFaceCopy(m, x, sa->hit_f[i], &sa->hit_s[3 * i], q);
-  for (int k = 0; k < 3; k++) raw_v[nslot + k] = m->fv[3 * sa->hit_f[i] + k];
+  ErmSelfavoidFaceCopy(sa, m, sa->hit_f[i], &sa->hit_s[3 * i], q);
+  for (int k = 0; k < 3; k++) raw_v[nslot + k] = sa->sfv[3 * sa->hit_f[i] + k];
   *nraw = nslot + 3;
   N     = 3 * (nslot + 3);
   ns3   = 3 * nslot;
@@ -433,7 +474,7 @@ static PetscBool ErmSelfavoidVertex(ErmTerm t, ErmMesh m, const PetscReal x[], P
     if (H) ErmTriangleAreaDerivatives((const double(*)[3])p[f], &Af, ga, Hf);
     else ErmTriangleAreaGradient((const double(*)[3])p[f], &Af, ga);
     if (!(Af > 0) || PetscIsInfOrNanReal(Af)) {
-      PetscSNPrintf(t->bad, sizeof(t->bad), "a face at vertex %" PetscInt_FMT " is degenerate (area %g)", i + 1, (double)Af);
+      PetscSNPrintf(t->bad, sizeof(t->bad), "a face at vertex %" PetscInt_FMT " is degenerate (area %g)", (sa->l2g ? sa->l2g[i] : i) + 1, (double)Af);
       return PETSC_FALSE;
     }
     A += Af / 3;
@@ -512,17 +553,47 @@ static PetscErrorCode ErmSelfavoidEnergyGradient(ErmTerm t, ErmMesh m, const Pet
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   PetscCall(PetscMalloc1(ERM_SA_WORK, &work));
+  sa->nrem = 0;
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscReal ei;
     if (sa->hit_f[i] < 0) continue;
     if (!ErmSelfavoidVertex(t, m, x, i, &ei, &nraw, raw_v, grad ? graw : NULL, NULL, work)) break;
     e += ei;
-    if (grad)
-      for (PetscInt a = 0; a < nraw; a++)
-        for (int d = 0; d < 3; d++) grad[3 * raw_v[a] + d] += graw[3 * a + d];
+    if (!grad) continue;
+    for (PetscInt a = 0; a < nraw; a++) {
+      const PetscInt l = a < nraw - 3 || !sa->s2l ? raw_v[a] : sa->s2l[raw_v[a]];
+      if (l >= 0)
+        for (int d = 0; d < 3; d++) grad[3 * l + d] += graw[3 * a + d];
+      else {
+        if (sa->nrem == sa->remcap) {
+          PetscInt  *ri;
+          PetscReal *rv;
+          sa->remcap = 2 * sa->remcap + 64;
+          PetscCall(PetscMalloc2(sa->remcap, &ri, 3 * sa->remcap, &rv));
+          PetscCall(PetscArraycpy(ri, sa->rem_i, sa->nrem));
+          PetscCall(PetscArraycpy(rv, sa->rem_v, 3 * sa->nrem));
+          PetscCall(PetscFree2(sa->rem_i, sa->rem_v));
+          sa->rem_i = ri;
+          sa->rem_v = rv;
+        }
+        sa->rem_i[sa->nrem] = raw_v[a];
+        for (int d = 0; d < 3; d++) sa->rem_v[3 * sa->nrem + d] = graw[3 * a + d];
+        sa->nrem++;
+      }
+    }
   }
   PetscCall(PetscFree(work));
   if (!t->bad[0]) *E += e;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmSelfavoidGradientRemote(ErmTerm t, Vec G)
+{
+  ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecSetValuesBlocked(G, sa->nrem, sa->rem_i, sa->rem_v, ADD_VALUES));
+  sa->nrem = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -544,11 +615,13 @@ static PetscErrorCode ErmSelfavoidHessian(ErmTerm t, ErmMesh m, const PetscReal 
     PetscInt  nu = 0, N, Nu;
     if (sa->hit_f[i] < 0) continue;
     if (!ErmSelfavoidVertex(t, m, x, i, &ei, &nraw, raw_v, graw, Hraw, work)) break;
-    /* merge raw slots that are the same vertex (coarse periodic meshes, a hit face touching the star) */
+    /* in global numbers, merging raw slots that are the same vertex (coarse periodic meshes, a
+       hit face touching the star) */
     for (PetscInt a = 0; a < nraw; a++) {
-      PetscInt u = 0;
-      while (u < nu && uv[u] != raw_v[a]) u++;
-      if (u == nu) uv[nu++] = raw_v[a];
+      const PetscInt gv = a < nraw - 3 && sa->l2g ? sa->l2g[raw_v[a]] : raw_v[a];
+      PetscInt       u  = 0;
+      while (u < nu && uv[u] != gv) u++;
+      if (u == nu) uv[nu++] = gv;
       map[a] = u;
     }
     N  = 3 * nraw;
@@ -556,7 +629,7 @@ static PetscErrorCode ErmSelfavoidHessian(ErmTerm t, ErmMesh m, const PetscReal 
     PetscCall(PetscArrayzero(Hu, Nu * Nu));
     for (PetscInt a = 0; a < N; a++)
       for (PetscInt b = 0; b < N; b++) Hu[Nu * (3 * map[a / 3] + a % 3) + 3 * map[b / 3] + b % 3] += Hraw[N * a + b];
-    PetscCall(ErmMatAddBlocks(Hm, nu, uv, Hu));
+    PetscCall(MatSetValuesBlocked(Hm, nu, uv, nu, uv, Hu, ADD_VALUES));
   }
   PetscCall(PetscFree4(work, graw, Hraw, Hu));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -579,10 +652,10 @@ static PetscErrorCode ErmSelfavoidPattern(ErmTerm t, ErmMesh m, const PetscReal 
     for (PetscInt i = 0; i < m->nv_owned; i++) {
       PetscInt d;
       if (sa->hit_f[i] < 0) continue;
-      d            = ErmMeshVertexRing(m, i, ring, ERM_SA_MAX_STAR);
-      sa->clq_v[n++] = i;
-      for (PetscInt j = 0; j < d; j++) sa->clq_v[n++] = ring[j];
-      for (int k = 0; k < 3; k++) sa->clq_v[n++] = m->fv[3 * sa->hit_f[i] + k];
+      d              = ErmMeshVertexRing(m, i, ring, ERM_SA_MAX_STAR);
+      sa->clq_v[n++] = sa->l2g ? sa->l2g[i] : i;
+      for (PetscInt j = 0; j < d; j++) sa->clq_v[n++] = sa->l2g ? sa->l2g[ring[j]] : ring[j];
+      for (int k = 0; k < 3; k++) sa->clq_v[n++] = sa->sfv[3 * sa->hit_f[i] + k];
       sa->clq_off[++sa->nclq] = n;
     }
     sa->clq_state = sa->pattern_state;
@@ -604,12 +677,30 @@ static PetscErrorCode ErmSelfavoidAllocate(ErmTerm t, ErmMesh m)
   PetscFunctionBeginUser;
   if (sa->vf_off) PetscFunctionReturn(PETSC_SUCCESS);
   if (ErmSelfavoidSearchEvent < 0) PetscCall(PetscLogEventRegister("ErmSelfavoidSearch", PETSC_OBJECT_CLASSID, &ErmSelfavoidSearchEvent));
-  PetscCall(PetscCalloc1(m->nv + 1, &sa->vf_off));
-  PetscCall(PetscMalloc1(3 * m->nf + 1, &sa->vf));
-  for (PetscInt h = 0; h < 3 * m->nf; h++) sa->vf_off[m->fv[h] + 1]++;
-  for (PetscInt v = 0; v < m->nv; v++) sa->vf_off[v + 1] += sa->vf_off[v];
-  PetscCall(PetscCalloc1(m->nv, &fill));
-  for (PetscInt h = 0; h < 3 * m->nf; h++) sa->vf[sa->vf_off[m->fv[h]] + fill[m->fv[h]]++] = h;
+  if (m->distributed) {
+    PetscCall(ErmMeshGetAllFaces(m, &sa->snf, &sa->sfv_own, &sa->sfoff_own));
+    sa->sfv   = sa->sfv_own;
+    sa->sfoff = sa->sfoff_own;
+    sa->snv   = m->nv_global;
+    PetscCall(VecScatterCreateToAll(m->X, &sa->toall, &sa->Xall));
+    sa->ltog = m->ltog;
+    PetscCall(PetscObjectReference((PetscObject)sa->ltog));
+    PetscCall(ISLocalToGlobalMappingGetBlockIndices(sa->ltog, &sa->l2g));
+    PetscCall(PetscMalloc1(sa->snv, &sa->s2l));
+    for (PetscInt v = 0; v < sa->snv; v++) sa->s2l[v] = -1;
+    for (PetscInt v = 0; v < m->nv; v++) sa->s2l[sa->l2g[v]] = v;
+  } else {
+    sa->snf   = m->nf;
+    sa->snv   = m->nv;
+    sa->sfv   = m->fv;
+    sa->sfoff = m->foff;
+  }
+  PetscCall(PetscCalloc1(sa->snv + 1, &sa->vf_off));
+  PetscCall(PetscMalloc1(3 * sa->snf + 1, &sa->vf));
+  for (PetscInt h = 0; h < 3 * sa->snf; h++) sa->vf_off[sa->sfv[h] + 1]++;
+  for (PetscInt v = 0; v < sa->snv; v++) sa->vf_off[v + 1] += sa->vf_off[v];
+  PetscCall(PetscCalloc1(sa->snv, &fill));
+  for (PetscInt h = 0; h < 3 * sa->snf; h++) sa->vf[sa->vf_off[sa->sfv[h]] + fill[sa->sfv[h]]++] = h;
   PetscCall(PetscFree(fill));
   PetscCall(PetscMalloc4(m->nv, &sa->hit_f, m->nv, &sa->hit_f_prev, 3 * m->nv, &sa->hit_s, m->nv, &sa->hit_t));
   for (PetscInt v = 0; v < m->nv; v++) sa->hit_f[v] = -1;
@@ -625,8 +716,6 @@ static PetscErrorCode ErmSelfavoidNeeded(ErmTerm t, ErmMesh m, PetscBool *needed
   PetscFunctionBeginUser;
   *needed = PETSC_FALSE;
   if (!(t->params->B > 0) || m->nf_global == 0) PetscFunctionReturn(PETSC_SUCCESS);
-  /* the search sees only the local faces: across ranks it would miss other layers */
-  PetscCheck(!m->distributed, m->comm, PETSC_ERR_SUP, "Self-avoidance (-B > 0) runs on one rank for now; the spatial search does not cross rank boundaries yet");
   PetscCall(ErmSelfavoidAllocate(t, m));
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   PetscCall(ErmSelfavoidSearch(t, m, x, 2 * t->params->cutoff));
@@ -652,6 +741,17 @@ static PetscErrorCode ErmSelfavoidDestroy(ErmTerm t)
   ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
 
   PetscFunctionBeginUser;
+  if (sa->toall) {
+    if (sa->sx) PetscCall(VecRestoreArrayRead(sa->Xall, &sa->sx));
+    PetscCall(VecScatterDestroy(&sa->toall));
+    PetscCall(VecDestroy(&sa->Xall));
+  }
+  if (sa->l2g) PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(sa->ltog, &sa->l2g));
+  PetscCall(ISLocalToGlobalMappingDestroy(&sa->ltog));
+  PetscCall(PetscFree(sa->sfv_own));
+  PetscCall(PetscFree(sa->sfoff_own));
+  PetscCall(PetscFree(sa->s2l));
+  PetscCall(PetscFree2(sa->rem_i, sa->rem_v));
   PetscCall(PetscFree(sa->vf_off));
   PetscCall(PetscFree(sa->vf));
   PetscCall(PetscFree(sa->bin_off));
@@ -675,6 +775,7 @@ PetscErrorCode ErmTermCreate_Selfavoid(ErmTerm t)
   t->ops.needed          = ErmSelfavoidNeeded;
   t->ops.energy_gradient = ErmSelfavoidEnergyGradient;
   t->ops.hessian         = ErmSelfavoidHessian;
+  t->ops.gradient_remote = ErmSelfavoidGradientRemote;
   t->ops.pattern         = ErmSelfavoidPattern;
   t->ops.view            = ErmSelfavoidView;
   t->ops.destroy         = ErmSelfavoidDestroy;

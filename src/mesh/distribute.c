@@ -401,19 +401,24 @@ PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
 }
 
 /* Gather n elements of k vertices (global numbers) and their 3k offsets per rank to rank 0. */
-static PetscErrorCode ErmGatherElements(MPI_Comm comm, int k, PetscInt n, const PetscInt *v, const ErmOffset *o, PetscInt *ntot, PetscInt **allv, ErmOffset **allo)
+/* Gather the k-vertex elements (v, o) of every rank: to rank 0 (others get nothing), or to every
+   rank when all is true. */
+static PetscErrorCode ErmGatherElements(MPI_Comm comm, PetscBool all, int k, PetscInt n, const PetscInt *v, const ErmOffset *o, PetscInt *ntot, PetscInt **allv, ErmOffset **allo)
 {
   PetscMPIInt size, rank, nn = (PetscMPIInt)n, *cnt = NULL, *disp = NULL, *cnt3 = NULL, *disp3 = NULL;
+  PetscBool   root;
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  root  = all || rank == 0 ? PETSC_TRUE : PETSC_FALSE;
   *ntot = 0;
   *allv = NULL;
   *allo = NULL;
-  if (rank == 0) PetscCall(PetscMalloc4(size, &cnt, size + 1, &disp, size, &cnt3, size + 1, &disp3));
-  PetscCallMPI(MPI_Gather(&nn, 1, MPI_INT, cnt, 1, MPI_INT, 0, comm));
-  if (rank == 0) {
+  if (root) PetscCall(PetscMalloc4(size, &cnt, size + 1, &disp, size, &cnt3, size + 1, &disp3));
+  if (all) PetscCallMPI(MPI_Allgather(&nn, 1, MPI_INT, cnt, 1, MPI_INT, comm));
+  else PetscCallMPI(MPI_Gather(&nn, 1, MPI_INT, cnt, 1, MPI_INT, 0, comm));
+  if (root) {
     disp[0] = disp3[0] = 0;
     for (PetscMPIInt r = 0; r < size; r++) {
       cnt3[r]      = 3 * k * cnt[r];
@@ -425,9 +430,26 @@ static PetscErrorCode ErmGatherElements(MPI_Comm comm, int k, PetscInt n, const 
     PetscCall(PetscMalloc1(disp[size] + 1, allv));
     PetscCall(PetscMalloc1(disp3[size] + 1, allo));
   }
-  PetscCallMPI(MPI_Gatherv(v, k * nn, MPIU_INT, *allv, cnt, disp, MPIU_INT, 0, comm));
-  PetscCallMPI(MPI_Gatherv(o, 3 * k * nn, MPI_INT8_T, *allo, cnt3, disp3, MPI_INT8_T, 0, comm));
-  if (rank == 0) PetscCall(PetscFree4(cnt, disp, cnt3, disp3));
+  if (all) {
+    PetscCallMPI(MPI_Allgatherv(v, k * nn, MPIU_INT, *allv, cnt, disp, MPIU_INT, comm));
+    PetscCallMPI(MPI_Allgatherv(o, 3 * k * nn, MPI_INT8_T, *allo, cnt3, disp3, MPI_INT8_T, comm));
+  } else {
+    PetscCallMPI(MPI_Gatherv(v, k * nn, MPIU_INT, *allv, cnt, disp, MPIU_INT, 0, comm));
+    PetscCallMPI(MPI_Gatherv(o, 3 * k * nn, MPI_INT8_T, *allo, cnt3, disp3, MPI_INT8_T, 0, comm));
+  }
+  if (root) PetscCall(PetscFree4(cnt, disp, cnt3, disp3));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGetAllFaces(ErmMesh m, PetscInt *nf, PetscInt **fv, ErmOffset **foff)
+{
+  PetscInt *gfv;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc1(3 * m->nf_owned + 1, &gfv));
+  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf_owned, m->fv, gfv));
+  PetscCall(ErmGatherElements(m->comm, PETSC_TRUE, 3, m->nf_owned, gfv, m->foff, nf, fv, foff));
+  PetscCall(PetscFree(gfv));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -467,8 +489,8 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
   }
   PetscCallMPI(MPI_Gatherv(m->vflags, n, MPI_UINT8_T, allflags, cnt, disp, MPI_UINT8_T, 0, comm));
   PetscCallMPI(MPI_Gatherv(orig, n, MPIU_INT, allorig, cnt, disp, MPIU_INT, 0, comm));
-  PetscCall(ErmGatherElements(comm, 3, m->nf_owned, gfv, m->foff, &nf, &allfv, &allfo));
-  PetscCall(ErmGatherElements(comm, 2, m->ns_owned, gsv, m->soff, &ns, &allsv, &allso));
+  PetscCall(ErmGatherElements(comm, PETSC_FALSE, 3, m->nf_owned, gfv, m->foff, &nf, &allfv, &allfo));
+  PetscCall(ErmGatherElements(comm, PETSC_FALSE, 2, m->ns_owned, gsv, m->soff, &ns, &allsv, &allso));
   if (rank == 0) {
     /* position i of the gathered arrays is global vertex i; it goes back to allorig[i] */
     const PetscScalar *xa;

@@ -19,6 +19,7 @@ struct _p_ErmRelax {
   ErmEnergy energy;
   ErmGauge  gauge;
   Mat       B, H, Hr;
+  PetscObjectState Hr_nzstate; /* nonzero state of H when Hr's symbolic product was formed */
   Vec       X0, X, G;
   Tao       tao;
 
@@ -297,7 +298,6 @@ static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void 
   PetscReal f;
 
   PetscFunctionBeginUser;
-  (void)K;
   /* lambda, gradV and the mesh coordinates at X(u) */
   PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
@@ -311,7 +311,32 @@ static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void 
     PetscCall(MatAssemblyEnd(r->HV, MAT_FINAL_ASSEMBLY));
     PetscCall(MatAXPY(r->H, -r->lambda, r->HV, SUBSET_NONZERO_PATTERN));
   }
-  PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
+  {
+    /* MatPtAP's reuse needs the pattern of its symbolic product: when new self-avoidance contacts
+       have added nonzeros to H, form the product anew inside the same Mat object */
+    PetscObjectState nz;
+    PetscCall(MatGetNonzeroState(r->H, &nz));
+    if (nz == r->Hr_nzstate) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
+    else {
+      Mat T;
+      PetscCall(PetscInfo(Kpre, "the Hessian's nonzero pattern changed: new symbolic product\n"));
+      PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &T));
+      PetscCall(MatSetOption(T, MAT_SYMMETRIC, PETSC_TRUE));
+      PetscCall(MatHeaderReplace(Kpre, &T));
+      r->Hr_nzstate = nz;
+      {
+        /* and the factorisation's symbolic phase (the preconditioner would reuse the old one) */
+        KSP ksp;
+        PetscCall(TaoGetKSP(tao, &ksp));
+        if (ksp) {
+          PC pc;
+          PetscCall(KSPGetPC(ksp, &pc));
+          PetscCall(PCReset(pc));
+          PetscCall(KSPSetOperators(ksp, K, Kpre));
+        }
+      }
+    }
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -505,6 +530,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
     PetscCall(MatDestroy(&r->Kshell));
     PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
     PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
+    PetscCall(MatGetNonzeroState(r->H, &r->Hr_nzstate));
     PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
     if (r->vconstrained) {
       PetscCall(VecGetLocalSize(u, &m));

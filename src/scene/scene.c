@@ -108,16 +108,7 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
     if (!set) s->phase[0] = 0;
   }
   PetscCall(ErmSceneLoadMesh(s));
-  {
-    /* METIS partition on more than one rank; self-avoidance's spatial search does not cross rank
-       boundaries yet, so a scene with it keeps the mesh on rank 0 */
-    PetscReal B = 0;
-    PetscMPIInt size;
-    PetscCallMPI(MPI_Comm_size(s->comm, &size));
-    PetscCall(PetscOptionsGetReal(NULL, NULL, "-B", &B, NULL));
-    if (B > 0 && size > 1) PetscCall(PetscPrintf(s->comm, "ermorph: self-avoidance is not distributed yet; the mesh stays on rank 0\n"));
-    else PetscCall(ErmMeshDistribute(&s->mesh));
-  }
+  PetscCall(ErmMeshDistribute(&s->mesh)); /* METIS partition on more than one rank */
   PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));
   PetscCall(ErmEnergyCreate(s->mesh, &s->energy));
   PetscCall(ErmEnergySetFromOptions(s->energy));

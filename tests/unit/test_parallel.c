@@ -1,7 +1,8 @@
 /* np: 1 2 3
    Energy, gradient and Hessian of a METIS-distributed mesh equal the serial ones to 1e-12
-   relative, on meshes with periodic wraps, free edges, tubules and a junction (every term but
-   self-avoidance), and on Schwarz P with the periodic volume (pressure). Run on 1, 2 and 3 ranks.
+   relative, on meshes with periodic wraps, free edges, tubules and a junction, on Schwarz P with
+   the periodic volume (pressure), and on Schwarz P with self-avoidance, whose contacts cross the
+   partition (a wall sees the opposite wall). Run on 1, 2 and 3 ranks.
    Also: gathering the distributed mesh back gives the serial mesh. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
@@ -9,6 +10,9 @@
 
 
 typedef PetscErrorCode (*Builder)(MPI_Comm, ErmMesh *);
+
+static PetscReal   selfavoidEnergy; /* of the last Evaluate; 0 when the term was not built */
+static const char *onlyTerm;        /* evaluate this term alone (NULL: all) */
 
 static PetscErrorCode SheetWithEverything(MPI_Comm comm, ErmMesh *m) { return BuildSheet(comm, m, PETSC_TRUE, PETSC_TRUE); }
 
@@ -39,11 +43,17 @@ static PetscErrorCode Evaluate(ErmMesh mesh, PetscReal *E, PetscInt n, PetscReal
   PetscCallMPI(MPI_Comm_size(mesh->comm, &size));
   PetscCall(ErmEnergyCreate(mesh, &energy));
   PetscCall(ErmEnergySetFromOptions(energy));
+  if (onlyTerm) PetscCall(ErmEnergySetOnly(energy, onlyTerm));
   PetscCall(ErmMeshGetCoordinates(mesh, &X));
   PetscCall(VecDuplicate(X, &G));
   PetscCall(VecDuplicate(X, &R));
   PetscCall(VecDuplicate(X, &Y));
   PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, E, G));
+  {
+    PetscBool built;
+    PetscCall(ErmEnergyGetTermEnergy(energy, "selfavoid", &built, &selfavoidEnergy));
+    if (!built) selfavoidEnergy = 0;
+  }
   PetscCall(ErmEnergyCreateHessianMatrix(energy, &H));
   PetscCall(ErmEnergyComputeHessian(energy, X, H));
   nown = mesh->nv_owned;
@@ -141,6 +151,16 @@ int main(int argc, char **argv)
   PetscCall(Compare("sheet+hole+tubules", SheetWithEverything));
   PetscCall(PetscOptionsSetValue(NULL, "-pressure", "0.9"));
   PetscCall(Compare("schwarzp+pressure", SchwarzP));
+  CHECK(selfavoidEnergy == 0, "self-avoidance built without -B");
+  PetscCall(PetscOptionsClearValue(NULL, "-pressure"));
+  PetscCall(PetscOptionsSetValue(NULL, "-B", "0.8"));
+  PetscCall(PetscOptionsSetValue(NULL, "-Delta", "0.3"));
+  PetscCall(PetscOptionsSetValue(NULL, "-selfavoid_cutoff", "0.9"));
+  PetscCall(Compare("schwarzp+selfavoid", SchwarzP));
+  CHECK(selfavoidEnergy != 0, "self-avoidance found no contact on Schwarz P (energy %g)", (double)selfavoidEnergy);
+  onlyTerm = "selfavoid"; /* alone, so its share is not hidden under bending */
+  PetscCall(Compare("schwarzp selfavoid only", SchwarzP));
+  onlyTerm = NULL;
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;

@@ -27,11 +27,15 @@ typedef struct {
   PetscErrorCode (*setup)(ErmTerm, ErmMesh);
   /* Add the term's energy to *E and its gradient to g (local arrays, 3 per vertex; g may be NULL). */
   PetscErrorCode (*energy_gradient)(ErmTerm, ErmMesh, const PetscReal x[], PetscReal *E, PetscReal g[]);
-  /* Add the exact Hessian into H with MatSetValuesBlockedLocal(..., ADD_VALUES). */
+  /* Optional: add the gradient entries of the last energy_gradient that belong to vertices outside
+     the local portion (VecSetValues(G, ..., ADD_VALUES); the caller assembles G). */
+  PetscErrorCode (*gradient_remote)(ErmTerm, Vec G);
+  /* Add the exact Hessian into H with MatSetValuesBlocked[Local](..., ADD_VALUES). */
   PetscErrorCode (*hessian)(ErmTerm, ErmMesh, const PetscReal x[], Mat H);
   /* Optional: Hessian couplings the topology does not give (self-avoidance contacts) at x, as
      cliques (vertices of a clique are mutually coupled): clique c is verts[off[c] .. off[c+1]),
-     local vertex numbers, borrowed until the next call. *state identifies the set: equal states
+     global vertex numbers (a clique may reach vertices outside the local portion), borrowed until
+     the next call. *state identifies the set: equal states
      mean equal cliques. ErmEnergyCreateHessianMatrix preallocates them; ErmEnergyComputeHessian
      compares the state with the one the matrix was made for (see energy.c). */
   PetscErrorCode (*pattern)(ErmTerm, ErmMesh, const PetscReal x[], PetscInt *nclique, const PetscInt **off, const PetscInt **verts, PetscObjectState *state);

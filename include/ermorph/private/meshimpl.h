@@ -81,6 +81,9 @@ struct _p_ErmMesh {
 /* Local coordinates (owned + ghost), updated from X when X has changed. */
 PETSC_INTERN PetscErrorCode ErmMeshGetLocalCoordinates(ErmMesh, const PetscReal **);
 PETSC_INTERN PetscErrorCode ErmMeshRestoreLocalCoordinates(ErmMesh, const PetscReal **);
+/* Every face of the mesh on every rank, in global vertex numbers (collective; the caller frees
+   both arrays). On an undistributed mesh these are its faces. */
+PETSC_INTERN PetscErrorCode ErmMeshGetAllFaces(ErmMesh, PetscInt *nf, PetscInt **fv, ErmOffset **foff);
 
 /* Unwrapped corner positions of face f: p[k] = x[fv[3f+k]] + L .* foff[9f+3k..]. */
 static inline void ErmFaceCorners(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal p[3][3])

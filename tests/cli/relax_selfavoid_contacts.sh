@@ -1,0 +1,28 @@
+#!/bin/bash
+# Self-avoidance contacts that appear during a Newton cycle add Hessian nonzeros; the reduced
+# Hessian (MatPtAP) and its factorisation must then be formed anew, not reused with the old
+# pattern (that corrupted memory and crashed). A sponge with the walls inside the cutoff, one NLS
+# cycle with the volume held: it must finish, take the new-pattern path (-info says so), and give
+# finite energies and a stability verdict, on 1 and 2 ranks.
+set -u
+exe=$(realpath "${1:?usage: relax_selfavoid_contacts.sh ERMORPH}")
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fail=0
+opts="-phase sponge -phase_refine 1 -kappa 1 -kappa_G 0 -mu 1 -volume_fraction 0.5 -B 0.5 -Delta 0.3 -selfavoid_cutoff 0.9 -tao_type nls -relax_refine 0 -relax_cycles 1 -relax_quiet -stability -info :mat"
+for np in 1 2; do
+  rm -f s$np.json
+  timeout 120 mpiexec --oversubscribe -n $np "$exe" $opts -summary s$np.json >log$np 2>&1; rc=$?
+  n=$(grep -c "new symbolic product" log$np)
+  if [ $rc -ne 0 ] || [ ! -f s$np.json ]; then echo "FAIL np $np: exit $rc"; grep -v "^\[.\] <" log$np | tail -5; fail=1; continue; fi
+  if [ "$n" -lt 1 ]; then echo "FAIL np $np: the contacts never changed the Hessian pattern: the case tests nothing"; fail=1; fi
+  python3 - s$np.json $np $n <<'PY' || fail=1
+import json, math, sys
+d = json.load(open(sys.argv[1])); e = d["energy"]
+sa, tot = e["selfavoid"], e["total"]
+ok = sa is not None and sa != 0 and math.isfinite(sa) and math.isfinite(tot) and d["stability"]["verdict"] in ("stable", "unstable")
+print("ok  " if ok else "FAIL", "np %s: %s pattern changes; selfavoid %s, total %s, stability %s" % (sys.argv[2], sys.argv[3], sa, tot, d["stability"]["verdict"]))
+sys.exit(0 if ok else 1)
+PY
+done
+exit $fail
