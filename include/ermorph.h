@@ -354,6 +354,23 @@ typedef struct {
 } ErmSpongeModel;
 PETSC_EXTERN PetscErrorCode ErmSpongeFreeEnergyDensity(MPI_Comm, const ErmSpongeModel *, PetscReal lambda, PetscReal *f);
 PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, PetscReal lmin, PetscReal lmax, ErmPhaseMinimum *);
+/* Relaxed numeric phases (src/physics/lattice.c): phase "flat" (lattice d = -cell_perp) or a cubic
+   phase ("sponge": lambda = -cell_size), relaxed by ErmRelaxSolve at each lattice parameter, the
+   lattice parameter optimised by TAO BLMVM (prefix -diagram_) over ln l in [lo, hi] with df/dl from
+   the virial (central difference of the energy of the affinely scaled relaxed mesh), and the final
+   shape certified by ErmStability. opt: the options database to push (the point's values). */
+typedef struct {
+  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there */
+  PetscBool converged;              /* TAO converged */
+  PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
+  PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
+  PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
+  PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
+  char      tao_reason[64], relax_reason[64], verdict[64];
+} ErmLatticeResult;
+PETSC_EXTERN PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm, PetscOptions opt, const char phase[], PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *);
+/* One relaxation at lattice parameter l from the current options: f and the virial df/dl. */
+PETSC_EXTERN PetscErrorCode ErmLatticePhaseEvaluate(MPI_Comm, const char phase[], PetscReal l, PetscReal *f, PetscReal *dfdl);
 /* -diagram_x a:b:n (x = exp(-gamma)), -diagram_mu a:b:n, -diagram_phases flat,sponge, -diagram_csv,
    -diagram_resume, -diagram_range lo,hi, -diagram_subcomms: one CSV row per point and phase. */
 PETSC_EXTERN PetscErrorCode ErmPhaseDiagramRun(MPI_Comm);

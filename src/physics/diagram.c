@@ -19,12 +19,35 @@ static PetscErrorCode ErmParseRange(MPI_Comm comm, const char opt[], const char 
 
 static PetscReal ErmRangeValue(PetscReal a, PetscReal b, PetscInt n, PetscInt i) { return n == 1 ? a : a + (b - a) * (PetscReal)i / (PetscReal)(n - 1); }
 
-/* Does the CSV already hold the row key "x,mu,phase,"? (keys written with the same format) */
-static PetscBool ErmCSVHasKey(char **keys, PetscInt nkeys, const char key[])
+/* The finished row of the CSV whose key is "x,mu,phase," (keys written with the same format), or NULL. */
+static const char *ErmCSVFindRow(char **rows, PetscInt nrows, const char key[])
 {
-  for (PetscInt i = 0; i < nkeys; i++)
-    if (!strcmp(keys[i], key)) return PETSC_TRUE;
-  return PETSC_FALSE;
+  size_t n = strlen(key);
+  for (PetscInt i = 0; i < nrows; i++)
+    if (!strncmp(rows[i], key, n)) return rows[i];
+  return NULL;
+}
+
+/* Field i (0-based) of a CSV row as a real; PETSC_FALSE if empty or not a number. */
+static PetscBool ErmCSVField(const char row[], int i, PetscReal *v)
+{
+  const char *p = row;
+  char       *end;
+  double      x;
+  for (int k = 0; k < i && p; k++) p = (p = strchr(p, ',')) ? p + 1 : NULL;
+  if (!p || *p == ',' || *p == '\n' || !*p) return PETSC_FALSE;
+  x = strtod(p, &end);
+  if (end == p || (*end != ',' && *end != '\n' && *end)) return PETSC_FALSE;
+  *v = (PetscReal)x;
+  return PETSC_TRUE;
+}
+
+/* %.17g, or an empty field when not finite (the CSV never holds nan or inf) */
+static const char *ErmCSVReal(char buf[], size_t len, PetscReal x)
+{
+  if (PetscIsInfOrNanReal(x)) buf[0] = 0;
+  else PetscCallAbort(PETSC_COMM_SELF, PetscSNPrintf(buf, len, "%.17g", (double)x));
+  return buf;
 }
 
 static PetscErrorCode ErmCSVReadKeys(const char path[], PetscInt *nkeys, char ***keys)
@@ -37,11 +60,10 @@ static PetscErrorCode ErmCSVReadKeys(const char path[], PetscInt *nkeys, char **
   *nkeys = 0, *keys = NULL;
   if (!fp) PetscFunctionReturn(PETSC_SUCCESS);
   while (fgets(line, sizeof(line), fp)) {
-    char *c1, *c2, *c3;
+    char *c1, *c2;
     if (!strchr(line, '\n')) continue; /* a torn last line (crash mid-write) is not a finished point */
-    if (!(c1 = strchr(line, ',')) || !(c2 = strchr(c1 + 1, ',')) || !(c3 = strchr(c2 + 1, ','))) continue;
-    c3[1] = 0;
-    if (!strcmp(line, "x,mu,phase,")) continue;
+    if (!(c1 = strchr(line, ',')) || !(c2 = strchr(c1 + 1, ',')) || !strchr(c2 + 1, ',')) continue;
+    if (!strncmp(line, "x,mu,phase,", 11)) continue;
     if (*nkeys == cap) {
       char **more;
       cap = cap ? 2 * cap : 64;
@@ -71,41 +93,15 @@ static PetscErrorCode ErmCSVAppend(MPI_Comm comm, const char path[], const char 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The energy of the -phase mesh on comm at lattice parameter `lattice` (flat: d = cell_perp), from a
-   copy of the options database with the point's values, pushed as the default. f = E / V_cell. */
-static PetscErrorCode ErmDiagramRelaxedInner(MPI_Comm comm, PetscReal *f, PetscBool *converged)
-{
-  ErmMesh   mesh;
-  ErmEnergy energy;
-  Vec       X, G;
-  PetscReal E, L[3], gnorm;
-
-  PetscFunctionBeginUser;
-  /* The flat sheet is an exact stationary point (zero gradient), so the relaxation is the
-     identity; evaluate the mesh's energy and check the gradient. (A real ErmRelaxSolve per point
-     is not possible yet: ErmRelaxCreate registers a log stage and a second one in the same
-     process fails with "Duplicate stage name".) */
-  PetscCall(ErmPhaseCreateFromOptions(comm, &mesh));
-  PetscCall(ErmEnergyCreate(mesh, &energy));
-  PetscCall(ErmEnergySetFromOptions(energy));
-  PetscCall(ErmMeshGetCoordinates(mesh, &X));
-  PetscCall(VecDuplicate(X, &G));
-  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
-  PetscCall(VecNorm(G, NORM_2, &gnorm));
-  PetscCall(ErmMeshGetCell(mesh, L, NULL));
-  *f         = E / (L[0] * L[1] * L[2]);
-  *converged = (PetscBool)(gnorm <= 1e-10 * PetscMax(1.0, PetscAbsReal(E)));
-  PetscCall(VecDestroy(&G));
-  PetscCall(ErmEnergyDestroy(&energy));
-  PetscCall(ErmMeshDestroy(&mesh));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-static PetscErrorCode ErmDiagramRelaxed(MPI_Comm comm, const char phase[], PetscReal mu, PetscReal gamma, PetscReal lattice, PetscInt refine, const ErmRenormalization *r, PetscReal *f, PetscBool *converged, PetscErrorCode *ierr)
+/* A relaxed, lattice-optimised phase at one point (ErmLatticePhaseMinimize) from a copy of the
+   options database with the point's values pushed: -phase, -mu, -gamma, -phase_refine and, with
+   -scale cell, the flat's L (-cell_parallel) for flat (the mesh's longest edge may be d); the sponge
+   keeps -scale cell, so L = lambda as in the analytic f_SP. */
+static PetscErrorCode ErmDiagramRelaxed(MPI_Comm comm, const char phase[], PetscReal mu, PetscReal gamma, PetscReal lo, PetscReal hi, PetscReal start, PetscInt refine, const ErmRenormalization *r, ErmLatticeResult *res, PetscErrorCode *ierr)
 {
   PetscOptions opt;
   char        *all, v[64];
-  const char  *drop[] = {"-summary", "-vtu", "-checkpoint", "-mesh_out", "-stability", "-stability_only", "-eval_only", "-surface", "-mesh_file", "-restart", "-phase_diagram"};
+  const char  *drop[] = {"-summary", "-vtu", "-checkpoint", "-mesh_out", "-stability", "-stability_only", "-eval_only", "-surface", "-mesh_file", "-restart", "-phase_diagram", "-stability_vtu", "-stability_csv"};
   PetscBool    flat = (PetscBool)!strcmp(phase, "flat"), has;
 
   PetscFunctionBeginUser;
@@ -119,23 +115,22 @@ static PetscErrorCode ErmDiagramRelaxed(MPI_Comm comm, const char phase[], Petsc
   PetscCall(PetscOptionsSetValue(opt, "-mu", v));
   PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)gamma));
   PetscCall(PetscOptionsSetValue(opt, "-gamma", v));
-  PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)lattice));
-  PetscCall(PetscOptionsSetValue(opt, flat ? "-cell_perp" : "-cell_size", v));
   PetscCall(PetscSNPrintf(v, sizeof(v), "%" PetscInt_FMT, refine));
   PetscCall(PetscOptionsSetValue(opt, "-phase_refine", v));
   PetscCall(PetscOptionsSetValue(opt, "-relax_quiet", NULL));
-  if (r->active && r->scale_cell) {
-    /* the analytic flat's L (-cell_parallel), not the mesh's longest edge, which may be d */
+  if (flat && r->active && r->scale_cell) {
     PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)r->scale));
     PetscCall(PetscOptionsSetValue(opt, "-scale", v));
   }
+  /* remeshing between cycles wrecked the relaxed sponge at small lambda (lambda 0.2, mu 0.125: E
+     from -79 to +1688 after the first remesh, then a vertex of degree 32): off unless asked for */
+  PetscCall(PetscOptionsHasName(opt, NULL, "-relax_remesh", &has));
+  if (!has) PetscCall(PetscOptionsSetValue(opt, "-relax_remesh", "0"));
   PetscCall(PetscOptionsHasName(opt, NULL, "-volume_fraction", &has));
   if (!flat && !has) PetscCall(PetscOptionsSetValue(opt, "-volume_fraction", "0.5"));
-  PetscCall(PetscOptionsPush(opt));
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  *ierr = ErmDiagramRelaxedInner(comm, f, converged); /* on error the scene leaks; the row says error */
+  *ierr = ErmLatticePhaseMinimize(comm, opt, phase, lo, hi, start, res); /* on error objects leak; the row says error */
   PetscCall(PetscPopErrorHandler());
-  PetscCall(PetscOptionsPop());
   PetscCall(PetscOptionsDestroy(&opt));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -144,7 +139,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
 {
   char               sx[128] = "1:1:1", smu[128] = "0:0:1", csv[PETSC_MAX_PATH_LEN] = "phase_diagram.csv", *phases[8];
   PetscInt           nphase = 8, nx, nmu, nkeys = 0, nrange = 2, nsub = 0, npoints, mine = 0, idone = 0;
-  PetscReal          x0, x1, m0, m1, range[2] = {0, 0}, lpar = 1, cell[3];
+  PetscReal          x0, x1, m0, m1, range[2] = {0, 0}, lpar = 1, cell[3], prev[8];
   PetscBool          resume = PETSC_FALSE, phases_set, range_set, per[3] = {PETSC_TRUE, PETSC_TRUE, PETSC_FALSE};
   ErmCouplings       bare;
   ErmRenormalization r;
@@ -155,6 +150,9 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   char             **keys = NULL;
   PetscLogDouble     t0, tlast;
   PetscInt           refine = 1;
+  PetscBool          warm = PETSC_TRUE, lrange_set;
+  PetscReal          lrange[2] = {0, 0};
+  PetscInt           nlrange = 2;
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_size(comm, &size));
@@ -165,14 +163,16 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   PetscCall(PetscOptionsGetReal(NULL, NULL, "-Delta", &bare.Delta, NULL));
   PetscCall(PetscOptionsGetReal(NULL, NULL, "-B", &bare.B, NULL));
   PetscCall(PetscOptionsGetReal(NULL, NULL, "-cell_parallel", &lpar, NULL));
-  PetscOptionsBegin(comm, NULL, "Phase diagram of the analytic phases (docs/phase-diagram.md)", "ErmPhaseDiagramRun");
+  PetscOptionsBegin(comm, NULL, "Phase diagram of the analytic and relaxed phases (docs/phase-diagram.md)", "ErmPhaseDiagramRun");
   PetscCall(PetscOptionsString("-diagram_x", "Phase diagram: x = exp(-gamma) points a:b:n", "ErmPhaseDiagramRun", sx, sx, sizeof(sx), NULL));
   PetscCall(PetscOptionsString("-diagram_mu", "Phase diagram: mu points a:b:n", "ErmPhaseDiagramRun", smu, smu, sizeof(smu), NULL));
-  PetscCall(PetscOptionsStringArray("-diagram_phases", "Phase diagram: comma-separated phases: flat, sponge (analytic), flat_mesh", "ErmPhaseDiagramRun", phases, &nphase, &phases_set));
+  PetscCall(PetscOptionsStringArray("-diagram_phases", "Phase diagram: comma-separated phases: flat, sponge (analytic), flat_mesh, sponge_mesh (relaxed, lattice optimised)", "ErmPhaseDiagramRun", phases, &nphase, &phases_set));
   PetscCall(PetscOptionsString("-diagram_csv", "Phase diagram: CSV file, one row per point and phase, appended and fsync'ed", "ErmPhaseDiagramRun", csv, csv, sizeof(csv), NULL));
   PetscCall(PetscOptionsBool("-diagram_resume", "Phase diagram: skip the points and phases already in the CSV", "ErmPhaseDiagramRun", resume, &resume, NULL));
   PetscCall(PetscOptionsRealArray("-diagram_range", "Phase diagram: lo,hi of the lattice parameter d or lambda (default: a, or Delta/2 without renormalisation; hi = 1000 lo)", "ErmPhaseDiagramRun", range, &nrange, &range_set));
-  PetscCall(PetscOptionsInt("-diagram_refine", "Phase diagram: -phase_refine of the flat_mesh phase", "ErmPhaseDiagramRun", refine, &refine, NULL));
+  PetscCall(PetscOptionsRealArray("-diagram_lambda_range", "Phase diagram: lo,hi of the sponge's lambda, when it differs from -diagram_range (the relaxed sponge needs lambda clear of self-avoidance contact and of the small-lambda relaxation failure, docs/phase-diagram.md)", "ErmPhaseDiagramRun", lrange, &nlrange, &lrange_set));
+  PetscCall(PetscOptionsInt("-diagram_refine", "Phase diagram: -phase_refine of the relaxed phases (flat_mesh, sponge_mesh)", "ErmPhaseDiagramRun", refine, &refine, NULL));
+  PetscCall(PetscOptionsBool("-diagram_warm", "Phase diagram: start a relaxed phase's lattice optimisation at the previous mu's optimum on the same x row (else at the analytic optimum)", "ErmPhaseDiagramRun", warm, &warm, NULL));
   PetscCall(PetscOptionsInt("-diagram_subcomms", "Phase diagram: PetscSubcomm colours the points are spread over (default: one per rank)", "ErmPhaseDiagramRun", nsub, &nsub, NULL));
   PetscOptionsEnd();
   if (!phases_set) {
@@ -181,10 +181,11 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
     nphase = 2;
   }
   for (PetscInt p = 0; p < nphase; p++) {
-    PetscBool ok = (PetscBool)(!strcmp(phases[p], "flat") || !strcmp(phases[p], "sponge") || !strcmp(phases[p], "flat_mesh"));
-    PetscCheck(ok, comm, PETSC_ERR_SUP, "-diagram_phases %s: the phase diagram knows flat, sponge (analytic) and flat_mesh (the -phase flat mesh's energy at the analytic d*) so far; relaxed phases need one ErmRelaxSolve per point, which fails in one process (ErmRelaxCreate registers its log stage every time)", phases[p]);
+    PetscBool ok = (PetscBool)(!strcmp(phases[p], "flat") || !strcmp(phases[p], "sponge") || !strcmp(phases[p], "flat_mesh") || !strcmp(phases[p], "sponge_mesh"));
+    PetscCheck(ok, comm, PETSC_ERR_SUP, "-diagram_phases %s: the phase diagram knows flat, sponge (analytic), flat_mesh and sponge_mesh (relaxed -phase meshes with the lattice parameter optimised); the other -phase morphologies have no bounded lattice optimum with these energies (docs/phases.md)", phases[p]);
   }
   PetscCheck(!range_set || nrange == 2, comm, PETSC_ERR_ARG_WRONG, "-diagram_range takes lo,hi");
+  PetscCheck(!lrange_set || nlrange == 2, comm, PETSC_ERR_ARG_WRONG, "-diagram_lambda_range takes lo,hi");
   PetscCall(ErmParseRange(comm, "-diagram_x", sx, &x0, &x1, &nx));
   PetscCall(ErmParseRange(comm, "-diagram_mu", smu, &m0, &m1, &nmu));
   PetscCheck(x0 > 0 && x1 > 0, comm, PETSC_ERR_ARG_OUTOFRANGE, "-diagram_x: x = exp(-gamma) must be > 0");
@@ -195,6 +196,9 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
     range[0] = r.active ? r.cutoff : 0.5 * bare.Delta;
     range[1] = 1000 * range[0];
   }
+  if (!lrange_set) lrange[0] = range[0], lrange[1] = range[1];
+  PetscCheck(range[0] > 0 && range[1] > range[0] && lrange[0] > 0 && lrange[1] > lrange[0], comm, PETSC_ERR_ARG_OUTOFRANGE, "-diagram_range %g,%g / -diagram_lambda_range %g,%g: need 0 < lo < hi", (double)range[0], (double)range[1], (double)lrange[0], (double)lrange[1]);
+  PetscCheck(!r.active || (range[0] >= r.cutoff && lrange[0] >= r.cutoff), comm, PETSC_ERR_ARG_OUTOFRANGE, "-diagram_range / -diagram_lambda_range: the lattice parameters must stay >= the cut-off a = %g (d >= delta0 = a, lambda >= a)", (double)r.cutoff);
   if (nsub <= 0 || nsub > size) nsub = size;
   PetscCall(PetscSubcommCreate(comm, &sub));
   PetscCall(PetscSubcommSetNumber(sub, nsub));
@@ -244,13 +248,14 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
       FILE *fp = fopen(csv, "r");
       int   empty = !fp || fgetc(fp) == EOF;
       if (fp) fclose(fp);
-      if (empty) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, csv, "x,mu,phase,gamma,f,stable,lattice_name,lattice_parameter,status,renormalize,seconds\n"));
+      if (empty) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, csv, "x,mu,phase,gamma,f,stable,lattice_name,lattice_parameter,status,renormalize,negative_modes,lowest_eigenvalue,lattice_iterations,seconds\n"));
     }
     PetscCallMPI(MPI_Barrier(comm));
   }
+  /* whole x rows per colour, so the warm start along mu is the same whatever the distribution */
   npoints = nx * nmu;
   for (PetscInt k = 0; k < npoints; k++)
-    if (k % nsub == (PetscInt)sub->color) mine++;
+    if ((k / nmu) % nsub == (PetscInt)sub->color) mine++;
   sm.mode   = r.active ? r.mode : ERM_RENORMALIZE_NONE;
   sm.cutoff = r.cutoff;
   sm.scale  = r.scale_cell ? 0 : r.scale;
@@ -260,37 +265,49 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   tlast = t0;
   for (PetscInt k = 0; k < npoints; k++) {
     PetscInt  ix = k / nmu, im = k % nmu;
-    PetscReal x = ErmRangeValue(x0, x1, nx, ix), mu = ErmRangeValue(m0, m1, nmu, im);
-    if (k % nsub != (PetscInt)sub->color) continue;
+    PetscReal x = ErmRangeValue(x0, x1, nx, ix), mu = ErmRangeValue(m0, m1, nmu, im), gamma = 0.0 - PetscLogReal(x) + 0.0;
+    if (ix % nsub != (PetscInt)sub->color) continue;
+    if (im == 0)
+      for (PetscInt p = 0; p < nphase; p++) prev[p] = 0;
     for (PetscInt p = 0; p < nphase; p++) {
-      char            key[128], row[512];
-      ErmPhaseMinimum m;
-      ErmCouplings    b = bare, c;
-      PetscErrorCode  ierr;
-      PetscLogDouble  ts, te;
-      const char     *relaxed_status;
+      char             key[128], row[1024], sf[32], sl[32], se[32];
+      const char      *done, *status;
+      ErmPhaseMinimum  m;
+      ErmLatticeResult lr;
+      ErmCouplings     b = bare, c;
+      PetscErrorCode   ierr;
+      PetscLogDouble   ts, te;
+      PetscBool        flatlike = (PetscBool)!strncmp(phases[p], "flat", 4), mesh = (PetscBool)(strstr(phases[p], "_mesh") != NULL), stable;
+      PetscInt         nneg = -1, its = -1;
+      PetscReal        f, lat, low = PETSC_MAX_REAL;
       PetscCall(PetscSNPrintf(key, sizeof(key), "%.17g,%.17g,%s,", (double)x, (double)mu, phases[p]));
-      if (ErmCSVHasKey(keys, nkeys, key)) continue;
+      if ((done = ErmCSVFindRow(keys, nkeys, key))) {
+        /* done before: its optimum is the next mu's warm start, as in an uninterrupted run */
+        if (!ErmCSVField(done, 7, &prev[p])) prev[p] = 0;
+        continue;
+      }
       PetscCall(PetscTime(&ts));
       b.mu = mu;
       PetscCall(PetscMemzero(&m, sizeof(m)));
-      /* a failing point (kappa~ <= 0 at some lambda, ...) becomes a row with status error */
+      PetscCall(PetscMemzero(&lr, sizeof(lr)));
+      /* a failing point (kappa~ <= 0 at some lambda, a diverging relaxation, ...) becomes a row with status error */
       PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-      if (!strcmp(phases[p], "flat") || !strcmp(phases[p], "flat_mesh")) {
+      if (flatlike) {
         ierr = ErmRenormalize(PETSC_COMM_SELF, r.active ? r.mode : ERM_RENORMALIZE_NONE, r.cutoff, r.scale, &b, &c);
         if (!ierr) ierr = ErmFlatMinimize(PETSC_COMM_SELF, &c, range[0], range[1], &m);
       } else {
         sm.bare = b;
-        ierr    = ErmSpongeMinimize(PETSC_COMM_SELF, &sm, range[0], range[1], &m);
+        ierr    = ErmSpongeMinimize(PETSC_COMM_SELF, &sm, lrange[0], lrange[1], &m);
       }
       PetscCall(PetscPopErrorHandler());
-      if (!ierr && !strcmp(phases[p], "flat_mesh")) {
-        /* the -phase flat mesh at the analytic d* */
-        PetscBool conv = PETSC_FALSE;
-        PetscCall(ErmDiagramRelaxed(child, "flat", mu, 0.0 - PetscLogReal(x), m.x, refine, &r, &m.f, &conv, &ierr));
-        m.at_lower = m.at_upper = PETSC_FALSE;
-        relaxed_status = conv ? "mesh_stationary" : "mesh_not_stationary";
-      } else relaxed_status = NULL;
+      if (!ierr && mesh) {
+        /* relaxed, lattice optimised; starts at the previous mu's optimum (warm), else at the analytic
+           one, else (the analytic phase runs away to the lower bound) at max(2 lo, 4 Delta), clear of the
+           self-avoidance contact the mesh would meet at the bound */
+        const PetscReal *rg = flatlike ? range : lrange;
+        PetscReal        start = warm && prev[p] > 0 ? prev[p] : m.at_lower ? PetscMin(rg[1], PetscMax(2 * rg[0], 4 * bare.Delta)) : m.x;
+        PetscCall(ErmDiagramRelaxed(child, flatlike ? "flat" : "sponge", mu, gamma, rg[0], rg[1], start, refine, &r, &lr, &ierr));
+      }
       PetscCall(PetscTime(&te));
       if (ierr && crank == 0) {
         const char *text;
@@ -298,8 +315,21 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
         PetscCall(PetscErrorMessage(ierr, &text, &specific));
         PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: x %g, mu %g, %s: error: %s\n", (double)x, (double)mu, phases[p], specific && specific[0] ? specific : (text ? text : "?")));
       }
-      PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%.17g,%d,%s,%.17g,%s,%s,%.3g\n", key, (double)(0.0 - PetscLogReal(x)) + 0.0, ierr ? (double)NAN : (double)m.f, !ierr && !m.at_lower && !m.at_upper && (!relaxed_status || relaxed_status[5] == 's'), strncmp(phases[p], "flat", 4) ? "lambda" : "d", ierr ? (double)NAN : (double)m.x,
-                              ierr ? "error" : relaxed_status ? relaxed_status : (m.at_lower ? (strncmp(phases[p], "flat", 4) ? "uv_runaway_lower_bound" : "collapse_lower_bound") : (m.at_upper ? "unbound_upper_bound" : "interior")), ErmRenormalizeModes[r.active ? r.mode : ERM_RENORMALIZE_NONE], te - ts));
+      if (ierr) {
+        f = lat = PETSC_MAX_REAL, stable = PETSC_FALSE, status = "error";
+        prev[p] = 0;
+      } else if (mesh) {
+        f = lr.f, lat = lr.lattice, nneg = lr.negative_modes, its = lr.outer_iterations, low = lr.lowest_eigenvalue;
+        /* stable: a lattice minimum (TAO converged, not at a bound) and a stable shape (Hessian inertia) */
+        stable = (PetscBool)(lr.stable && lr.converged && !lr.at_lower && !lr.at_upper);
+        status = lr.at_lower ? (flatlike ? "collapse_lower_bound" : "uv_runaway_lower_bound") : lr.at_upper ? "unbound_upper_bound" : !lr.converged ? "lattice_not_converged" : lr.stable ? "relaxed_minimum" : "relaxed_unstable";
+        prev[p] = lr.lattice;
+      } else {
+        f = m.f, lat = m.x, stable = (PetscBool)(!m.at_lower && !m.at_upper);
+        status = m.at_lower ? (flatlike ? "collapse_lower_bound" : "uv_runaway_lower_bound") : (m.at_upper ? "unbound_upper_bound" : "interior");
+      }
+      PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%s,%d,%s,%s,%s,%s,%" PetscInt_FMT ",%s,%" PetscInt_FMT ",%.3g\n", key, (double)gamma, ErmCSVReal(sf, sizeof(sf), f == PETSC_MAX_REAL ? NAN : f), (int)stable, flatlike ? "d" : "lambda", ErmCSVReal(sl, sizeof(sl), lat == PETSC_MAX_REAL ? NAN : lat), status, ErmRenormalizeModes[r.active ? r.mode : ERM_RENORMALIZE_NONE], nneg,
+                              ErmCSVReal(se, sizeof(se), low == PETSC_MAX_REAL ? NAN : low), its, te - ts));
       if (crank == 0) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, csv, row));
     }
     idone++;
