@@ -3,6 +3,7 @@
    an independent Python evaluation of MODEL.md's formulas, docs/phase-diagram.md), the kappa~ <= 0
    error, the flat minimiser against its closed form and the sponge runaway. */
 #include <ermorph.h>
+#include <slepcsys.h>
 #include <math.h>
 #include <unistd.h>
 
@@ -232,13 +233,13 @@ static PetscErrorCode TestDiagram(void)
       PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram torn-row resume: %" PetscInt_FMT " lines, want 25\n", n));
     }
     {
-      /* every row whole: 11 fields */
+      /* every row whole: 14 fields */
       FILE *fp = fopen(path, "r");
       char  line[1024];
       while (fp && fgets(line, sizeof(line), fp)) {
         int commas = 0;
         for (char *c = line; *c; c++) commas += *c == ',';
-        if (commas != 10 || !strchr(line, '\n')) {
+        if (commas != 13 || !strchr(line, '\n') || strstr(line, "nan")) {
           nfail++;
           PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: malformed row %s\n", line));
         }
@@ -251,7 +252,8 @@ static PetscErrorCode TestDiagram(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* flat (analytic minimum) against flat_mesh (the -phase flat mesh's energy at that d*), renormalised */
+/* flat (analytic minimum) against flat_mesh (the -phase flat mesh relaxed, d optimised by TAO with
+   the virial df/dd), renormalised: f to 1e-12, d* to 1e-7, status relaxed_minimum */
 static PetscErrorCode TestDiagramMesh(void)
 {
   char        path[PETSC_MAX_PATH_LEN];
@@ -270,27 +272,28 @@ static PetscErrorCode TestDiagramMesh(void)
   if (rank == 0) {
     FILE     *fp = fopen(path, "r");
     char      line[1024], mus[8][64];
-    PetscReal fa[8], fm[8];
+    PetscReal fa[8], fm[8], da[8], dm[8];
     PetscInt  npairs = 0, nmu = 0;
     /* rows from different ranks interleave: pair them by mu */
     while (fp && fgets(line, sizeof(line), fp)) {
-      char *save = NULL, *tok = strtok_r(line, ",", &save);
-      char *field[11];
+      char *rest = line, *field[14];
       int   n = 0, k;
-      for (; tok && n < 11; tok = strtok_r(NULL, ",", &save)) field[n++] = tok;
+      /* empty fields (an error row's f) count: strsep, not strtok */
+      while (rest && n < 14) field[n++] = strsep(&rest, ",");
       if (n < 9 || !strcmp(field[0], "x")) continue;
       for (k = 0; k < nmu && strcmp(mus[k], field[1]); k++) {}
       if (k == nmu && nmu < 8) {
         PetscCall(PetscStrncpy(mus[nmu], field[1], sizeof(mus[0])));
-        fa[nmu] = fm[nmu] = NAN;
+        fa[nmu] = fm[nmu] = da[nmu] = dm[nmu] = NAN;
         nmu++;
       }
       if (k >= 8) continue;
-      if (!strcmp(field[2], "flat")) fa[k] = atof(field[4]);
+      if (!strcmp(field[2], "flat")) fa[k] = atof(field[4]), da[k] = atof(field[7]);
       else if (!strcmp(field[2], "flat_mesh")) {
         npairs++;
         fm[k] = atof(field[4]);
-        if (strcmp(field[8], "mesh_stationary")) {
+        dm[k] = atof(field[7]);
+        if (strcmp(field[8], "relaxed_minimum") || strcmp(field[5], "1") || strcmp(field[10], "0")) {
           nfail++;
           PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: flat mesh status %s\n", field[8]));
         }
@@ -298,6 +301,7 @@ static PetscErrorCode TestDiagramMesh(void)
     }
     if (fp) fclose(fp);
     for (PetscInt k = 0; k < nmu; k++) Check("diagram: flat_mesh f = analytic flat f*", fm[k], fa[k], 1e-12);
+    for (PetscInt k = 0; k < nmu; k++) Check("diagram: flat_mesh d* (TAO) = analytic flat d*", dm[k], da[k], 1e-7);
     if (npairs != 3 || nmu != 3) {
       nfail++;
       PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: %" PetscInt_FMT " flat/flat_mesh pairs, want 3\n", npairs));
@@ -307,16 +311,54 @@ static PetscErrorCode TestDiagramMesh(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The envelope theorem: the virial df/dl of one relaxed mesh (central difference of the energy of
+   the scaled mesh, no re-relaxation) against the central difference of f over two re-relaxations
+   at l (1 +- 1e-3); flat also against the analytic f_FL'(d). Bare couplings, B = 0 for the sponge. */
+static PetscErrorCode TestVirial(void)
+{
+  PetscReal f, g, fp, fm, gp, gm, l = 1.2, h = 1e-3;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsClearValue(NULL, "-renormalize"));
+  PetscCall(PetscOptionsClearValue(NULL, "-scale"));
+  PetscCall(PetscOptionsClearValue(NULL, "-cutoff"));
+  PetscCall(PetscOptionsSetValue(NULL, "-relax_quiet", NULL));
+  PetscCall(PetscOptionsSetValue(NULL, "-relax_remesh", "0"));
+  PetscCall(PetscOptionsSetValue(NULL, "-phase_refine", "1"));
+  PetscCall(PetscOptionsSetValue(NULL, "-kappa", "5"));
+  PetscCall(PetscOptionsSetValue(NULL, "-kappa_G", "5"));
+  PetscCall(PetscOptionsSetValue(NULL, "-mu", "0.1"));
+  {
+    /* flat, B = 1, Delta = 0.4, d = 0.5: f' analytic = -(mu + U)/d^2 + U'/d */
+    ErmCouplings c = {5, 5, 0.1, 0.4, 1};
+    PetscReal    d = 0.5, x = PetscPowReal(c.Delta / d, 6), U = 4 * c.B * (x * x - x), dU = 4 * c.B * (-12 * x * x + 6 * x) / d;
+    PetscCall(PetscOptionsSetValue(NULL, "-B", "1"));
+    PetscCall(ErmLatticePhaseEvaluate(PETSC_COMM_SELF, "flat", d, &f, &g));
+    Check("flat mesh f(d)", f, ErmFlatFreeEnergyDensity(&c, d), 1e-12);
+    Check("flat mesh virial df/dd = f_FL'(d)", g, -(c.mu + U) / (d * d) + dU / d, 1e-8);
+  }
+  PetscCall(PetscOptionsSetValue(NULL, "-B", "0"));
+  PetscCall(PetscOptionsSetValue(NULL, "-volume_fraction", "0.5"));
+  PetscCall(ErmLatticePhaseEvaluate(PETSC_COMM_SELF, "sponge", l, &f, &g));
+  PetscCall(ErmLatticePhaseEvaluate(PETSC_COMM_SELF, "sponge", l * (1 + h), &fp, &gp));
+  PetscCall(ErmLatticePhaseEvaluate(PETSC_COMM_SELF, "sponge", l * (1 - h), &fm, &gm));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "sponge lambda %g (level 1): f %.10g, virial df/dl %.10g, re-relaxed central difference %.10g\n", (double)l, (double)f, (double)g, (double)((fp - fm) / (2 * h * l))));
+  Check("sponge virial df/dl = re-relaxed central difference", g, (fp - fm) / (2 * h * l), 1e-4);
+  PetscCall(PetscOptionsClearValue(NULL, "-volume_fraction"));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
-  PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
+  PetscCall(SlepcInitialize(&argc, &argv, NULL, NULL)); /* the relaxed phases' certificate uses SLEPc */
   PetscCall(TestRenormalize());
   PetscCall(TestFlat());
   PetscCall(TestSponge());
   PetscCall(TestDiagram());
   PetscCall(TestDiagramMesh());
+  PetscCall(TestVirial());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "flat minimiser against the closed form: max rel. error d* %.2e, f* %.2e\n", (double)maxerr_d, (double)maxerr_f));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_physics: %s (%" PetscInt_FMT " failures)\n", nfail ? "FAIL" : "ok", nfail));
-  PetscCall(PetscFinalize());
+  PetscCall(SlepcFinalize());
   return nfail ? 1 : 0;
 }
