@@ -3,7 +3,7 @@
 
 usage: examples/plot_diagram.py phase_diagram.csv [out.png]
 
-Per (x, mu) point the winner is the phase of lowest f among the rows that are genuine, stable
+Per (x, mu) point the winner is the morphology (flat_mesh counts as flat) of the phase of lowest f among the rows that are genuine, stable
 minima: `stable` = 1 (analytic: an interior minimum; relaxed: a lattice minimum inside the range
 with a shape stable by the Hessian inertia). Rows at a bound of the lattice range (UV runaway,
 collapse, unbinding), unstable or unconverged rows and errors are listed as excluded, never
@@ -30,7 +30,9 @@ def winners_of(path):
         ok = [r for r in rs if r["stable"] == "1" and num(r["f"]) is not None]
         bad = [f"{r['phase']}:{r['status']}" for r in rs if r not in ok]
         best = min(ok, key=lambda r: float(r["f"])) if ok else None
-        win[(x, mu)] = best["phase"] if best else "none"
+        # the analytic and the relaxed row of one morphology (flat, flat_mesh) differ by round-off:
+        # the map shows the morphology
+        win[(x, mu)] = best["phase"].replace("_mesh", "") if best else "none"
         table.append(f"{x:g},{mu:g},{win[(x, mu)]},{best['f'] if best else ''},{' '.join(bad)}")
     return win, table
 
