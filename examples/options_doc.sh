@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# Write docs/options.md from `ermorph -help`: every option ermorph registers, with its help text.
+# Write docs/options.md from `ermorph -help` and `ermorph -phase_diagram -help`: every option
+# ermorph registers, with its help text.
 # usage: examples/options_doc.sh [ERMORPH] > docs/options.md
 set -euo pipefail
 cd "$(dirname "$0")/.."
-ermorph=${1:-build/ermorph}
+ermorph=$(realpath "${1:-build/ermorph}")
 # every quoted "-option" in the sources that -help lists is one of ours
 names=$(grep -rhoE '"-[a-z][A-Za-z_]*"' src | tr -d '"' | sort -u)
 echo "# ermorph options"
@@ -14,7 +15,11 @@ echo "PETSc options (\`-log_view\`, \`-options_left\`, \`-help\`, ...) work as w
 echo
 echo "| option | default | meaning |"
 echo "|---|---|---|"
-"$ermorph" -help -relax_cycles 1 -relax_quiet -surface_refine 0 2>/dev/null | sed -E 's/^ +//' | while IFS= read -r line; do
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+# a scene, then a one-point sweep with a relaxed phase (the -diagram_* blocks run only in a sweep)
+{ "$ermorph" -help -relax_cycles 1 -relax_quiet -surface_refine 0 2>/dev/null
+  (cd "$tmp" && "$ermorph" -help -phase_diagram -diagram_phases flat,sponge,flat_mesh -diagram_refine 0 2>/dev/null); } |
+  sed -E 's/^ +//' | while IFS= read -r line; do
   name=${line%%[ :]*}
   grep -qxF -- "$name" <<<"$names" || continue
   # "<now X : formerly D>" or "<X : D>": D is the default before any option was given

@@ -15,7 +15,7 @@ int main(int argc, char **argv)
   for (int i = 1; i < argc; i++)
     PetscCheck(strcmp(argv[i], "-Gamma"), PETSC_COMM_WORLD, PETSC_ERR_ARG_WRONG, "-Gamma cannot be told apart from -gamma (PETSc options ignore case): give the tubule line tension as -tubule_gamma");
   PetscOptionsBegin(PETSC_COMM_WORLD, NULL, "ermorph: what to run", "ermorph");
-  PetscCall(PetscOptionsBool("-phase_diagram", "Sweep the phase diagram (-diagram_*) instead of one scene", "ErmPhaseDiagramRun", diagram, &diagram, NULL));
+  PetscCall(PetscOptionsBool("-phase_diagram", "Sweep the phase diagram instead of one scene (-phase_diagram -help lists the -diagram_* options)", "ErmPhaseDiagramRun", diagram, &diagram, NULL));
   PetscOptionsEnd();
   if (diagram) PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
   else {
