@@ -94,10 +94,12 @@ PETSC_EXTERN PetscErrorCode ErmMeshGetGeometry(ErmMesh, const ErmGeometry **);
 PETSC_EXTERN PetscErrorCode ErmMeshGetGeometryCounts(ErmMesh, PetscInt counts[ERM_GEOM_NQUANTITIES]);
 
 /* Parallel layout (src/mesh/distribute.c). Distribute partitions a mesh held on rank 0 with METIS
-   and replaces it by the distributed one (no-op on one rank or if already distributed); Gather
-   builds the whole mesh on rank 0 again (a new mesh). -partition_view prints the edge cut and
-   the balance. */
-PETSC_EXTERN PetscErrorCode ErmMeshDistribute(ErmMesh *);
+   and replaces it by the distributed one (no-op if already distributed, and on one rank unless
+   -ordering metis renumbers it); Gather builds the whole mesh on rank 0 again (a new mesh).
+   -partition_view prints the edge cut and the balance. */
+typedef enum { ERM_ORDERING_NATURAL, ERM_ORDERING_METIS } ErmOrdering;
+PETSC_EXTERN const char *const ErmOrderings[];
+PETSC_EXTERN PetscErrorCode    ErmMeshDistribute(ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmMeshGather(ErmMesh, ErmMesh *);
 /* For each owned vertex, its global number before distribution (the identity if not distributed). */
 PETSC_EXTERN PetscErrorCode ErmMeshGetOriginalNumbers(ErmMesh, PetscInt orig[]);

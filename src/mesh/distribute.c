@@ -9,6 +9,8 @@
 #include <ermorph/private/meshimpl.h>
 #include <metis.h>
 
+const char *const ErmOrderings[] = {"natural", "metis", "ErmOrdering", "ERM_ORDERING_", NULL};
+
 /* Vertex adjacency (faces and segments) of the whole mesh on rank 0, CSR without self loops. */
 static PetscErrorCode ErmMeshAdjacency(ErmMesh m, idx_t **xadj, idx_t **adjncy)
 {
@@ -58,6 +60,43 @@ static PetscErrorCode ErmMeshAdjacency(ErmMesh m, idx_t **xadj, idx_t **adjncy)
   PetscCall(PetscFree2(deg, mark));
   *xadj   = xa;
   *adjncy = adj;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Renumber each part's vertices by METIS_NodeND of the part's own adjacency graph (nested
+   dissection: separators last, so a Cholesky factorisation in this order fills little):
+   newid[v] = start[part] + position of v in its part. */
+static PetscErrorCode ErmMeshOrderParts(PetscInt n, const idx_t *xadj, const idx_t *adjncy, const PetscInt *ipart, PetscMPIInt nparts, const PetscInt *start, PetscInt *newid)
+{
+  PetscInt *loc, *cnt;
+  idx_t    *sx, *sa, *perm, *iperm, options[METIS_NOPTIONS];
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc2(n + 1, &loc, nparts, &cnt));
+  PetscCall(PetscMalloc4(n + 1, &sx, xadj[n] + 1, &sa, n + 1, &perm, n + 1, &iperm));
+  for (PetscMPIInt r = 0; r < nparts; r++) cnt[r] = 0;
+  for (PetscInt v = 0; v < n; v++) loc[v] = cnt[ipart[v]]++;
+  METIS_SetDefaultOptions(options);
+  options[METIS_OPTION_SEED]      = 7;
+  options[METIS_OPTION_NUMBERING] = 0;
+  for (PetscMPIInt r = 0; r < nparts; r++) {
+    idx_t nv = (idx_t)cnt[r], k = 0, i = 0;
+    int   status;
+    if (!nv) continue;
+    sx[0] = 0;
+    for (PetscInt v = 0; v < n; v++) {
+      if (ipart[v] != r) continue;
+      for (idx_t a = xadj[v]; a < xadj[v + 1]; a++)
+        if (ipart[adjncy[a]] == r) sa[k++] = (idx_t)loc[adjncy[a]];
+      sx[++i] = k;
+    }
+    status = METIS_NodeND(&nv, sx, sa, NULL, options, perm, iperm);
+    PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS_NodeND failed (%d)", status);
+    for (PetscInt v = 0; v < n; v++)
+      if (ipart[v] == r) newid[v] = start[r] + (PetscInt)iperm[loc[v]];
+  }
+  PetscCall(PetscFree4(sx, sa, perm, iperm));
+  PetscCall(PetscFree2(loc, cnt));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -332,11 +371,16 @@ PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
   PetscReal   cellvol[8];
   ErmPortion  mine;
   PetscInt    edgecut = 0, maxpart = 0;
+  ErmOrdering ordering = ERM_ORDERING_NATURAL;
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
-  if (size == 1 || m->distributed) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscOptionsBegin(comm, NULL, "Mesh distribution", "ErmMeshDistribute");
+  PetscCall(PetscOptionsEnum("-ordering", "Vertex order within each rank: natural (as built, parts in METIS partition order) or metis (METIS_NodeND nested dissection of each part: less fill in factorisations that keep the matrix order, docs/benchmarks.md)", "ErmMeshDistribute", ErmOrderings, (PetscEnum)ordering, (PetscEnum *)&ordering, NULL));
+  PetscOptionsEnd();
+  /* one rank keeps the mesh as built unless it is to be reordered */
+  if ((size == 1 && ordering == ERM_ORDERING_NATURAL) || m->distributed) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCheck(m->setup, comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp first");
   PetscCheck(rank == 0 ? m->nv_owned == m->nv_global : m->nv_owned == 0, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONG, "ErmMeshDistribute needs the whole mesh on rank 0");
   for (int d = 0; d < 3; d++) {
@@ -357,10 +401,11 @@ PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
     METIS_SetDefaultOptions(options);
     options[METIS_OPTION_SEED]    = 7; /* the same partition on every run */
     options[METIS_OPTION_NUMBERING] = 0;
-    status = m->nv >= size ? METIS_PartGraphKway(&nvtxs, &ncon, xadj, adjncy, NULL, NULL, NULL, &nparts, NULL, NULL, options, &objval, part) : METIS_OK;
+    /* one part needs no partitioner (and METIS_PartGraphKway divides by zero with nparts = 1) */
+    status = m->nv >= size && size > 1 ? METIS_PartGraphKway(&nvtxs, &ncon, xadj, adjncy, NULL, NULL, NULL, &nparts, NULL, NULL, options, &objval, part) : METIS_OK;
     PetscCheck(status == METIS_OK, PETSC_COMM_SELF, PETSC_ERR_LIB, "METIS_PartGraphKway failed (%d)", status);
-    if (m->nv < size)
-      for (PetscInt v = 0; v < m->nv; v++) part[v] = (idx_t)v;
+    if (m->nv < size || size == 1)
+      for (PetscInt v = 0; v < m->nv; v++) part[v] = size == 1 ? 0 : (idx_t)v;
     PetscCall(PetscMalloc6(m->nv + 1, &ipart, m->nv + 1, &newid, size, &count, size + 1, &start, m->nv + 1, &level, m->nv + 1, &local));
     for (PetscMPIInt r = 0; r < size; r++) count[r] = 0;
     for (PetscInt v = 0; v < m->nv; v++) count[ipart[v] = part[v]]++;
@@ -370,7 +415,9 @@ PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
       maxpart      = PetscMax(maxpart, count[r]);
       count[r]     = 0;
     }
-    for (PetscInt v = 0; v < m->nv; v++) newid[v] = start[ipart[v]] + count[ipart[v]]++;
+    if (ordering == ERM_ORDERING_METIS) PetscCall(ErmMeshOrderParts(m->nv, xadj, adjncy, ipart, size, start, newid));
+    else
+      for (PetscInt v = 0; v < m->nv; v++) newid[v] = start[ipart[v]] + count[ipart[v]]++;
     edgecut = (PetscInt)objval;
     PetscCall(ErmMeshGetLocalCoordinates(m, &x));
     for (PetscMPIInt r = size - 1; r >= 0; r--) {

@@ -2,7 +2,7 @@
    Energy, gradient and Hessian of a METIS-distributed mesh equal the serial ones to 1e-12
    relative, on meshes with periodic wraps, free edges, tubules and a junction, on Schwarz P with
    the periodic volume (pressure), and on Schwarz P with self-avoidance, whose contacts cross the
-   partition (a wall sees the opposite wall). Run on 1, 2 and 3 ranks.
+   partition (a wall sees the opposite wall), and with -ordering metis. Run on 1, 2 and 3 ranks.
    Also: gathering the distributed mesh back gives the serial mesh. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
@@ -161,6 +161,27 @@ int main(int argc, char **argv)
   onlyTerm = "selfavoid"; /* alone, so its share is not hidden under bending */
   PetscCall(Compare("schwarzp selfavoid only", SchwarzP));
   onlyTerm = NULL;
+  PetscCall(PetscOptionsClearValue(NULL, "-B"));
+  /* -ordering metis renumbers each part (also on one rank): the same numbers, in the old order */
+  PetscCall(PetscOptionsSetValue(NULL, "-ordering", "metis"));
+  PetscCall(Compare("sheet, metis order", SheetWithEverything));
+  {
+    ErmMesh  m;
+    PetscInt n, moved = 0, *orig;
+    PetscCall(SheetWithEverything(PETSC_COMM_WORLD, &m));
+    PetscCall(ErmMeshDistribute(&m));
+    PetscCall(ErmMeshGetSizes(m, NULL, NULL, NULL, NULL));
+    n = m->nv_owned;
+    PetscCall(PetscMalloc1(n + 1, &orig));
+    PetscCall(ErmMeshGetOriginalNumbers(m, orig));
+    for (PetscInt v = 0; v < n; v++) moved += orig[v] != m->vstart + v;
+    PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &moved, 1, MPIU_INT, MPI_SUM, PETSC_COMM_WORLD));
+    CHECK(m->distributed && moved > 0, "-ordering metis left the numbering unchanged");
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "-ordering metis moved %" PetscInt_FMT " vertices\n", moved));
+    PetscCall(PetscFree(orig));
+    PetscCall(ErmMeshDestroy(&m));
+  }
+  PetscCall(PetscOptionsClearValue(NULL, "-ordering"));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
