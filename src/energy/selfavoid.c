@@ -44,6 +44,14 @@
 #define ERM_SA_MAX_STAR  32
 #define ERM_SA_CONTACT   1e-3 /* delta < 1e-3 Delta is contact: bad geometry */
 #define ERM_SA_MAX_NEAR  1024 /* vertex copies within exclude-1 rings */
+#define ERM_SA_TIE       1e-10 /* relative difference of two crossings' |t| taken as a tie */
+
+static inline PetscBool ErmLexLess(const PetscReal a[3], const PetscReal b[3])
+{
+  for (int d = 0; d < 3; d++)
+    if (a[d] != b[d]) return a[d] < b[d] ? PETSC_TRUE : PETSC_FALSE;
+  return PETSC_FALSE;
+}
 
 static PetscInt      ErmSelfavoidBuilds = 0;
 static PetscLogEvent ErmSelfavoidSearchEvent = -1;
@@ -328,7 +336,7 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
   ErmSelfavoidLastDmin = PETSC_MAX_REAL;
   ErmSelfavoidLastDmax = 0;
   for (PetscInt i = 0; i < m->nv_owned; i++) {
-    PetscReal mv[3], n[3], best = PETSC_MAX_REAL, s0[3], dir[3], tmax[3], tdel[3];
+    PetscReal mv[3], n[3], best = PETSC_MAX_REAL, bcen[3] = {0, 0, 0}, s0[3], dir[3], tmax[3], tdel[3];
     PetscInt  nf, k[3], step[3], nnear = -2, bf = -1, si = sa->l2g ? sa->l2g[i] : i;
     int       bs[3] = {0, 0, 0};
     sa->hit_f_prev[i] = sa->hit_f[i];
@@ -387,7 +395,7 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
           tt = ErmRayPlaneDistance(&x[3 * i], n, (const double(*)[3])q, &Q, NULL, NULL);
           ErmFaceCrossDerivatives((const double(*)[3])q, N, NULL);
           if (!(PetscAbsReal(Q) > 1e-12 * PetscSqrtReal(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]))) continue;
-          if (!(PetscAbsReal(tt) <= c) || !(PetscAbsReal(tt) < best)) continue;
+          if (!(PetscAbsReal(tt) <= c) || !(PetscAbsReal(tt) < best + ERM_SA_TIE * best)) continue;
           if (!ErmRayTriangleInside(&x[3 * i], n, (const double(*)[3])q, N, tt, 1e-12)) continue;
           if (nnear == -2) {
             nnear = ErmSelfavoidNear(sa, si, K - 1, near_v, near_o);
@@ -401,6 +409,15 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
               if (near_v[z] == u && near_o[z][0] == o[0] && near_o[z][1] == o[1] && near_o[z][2] == o[2]) excluded = PETSC_TRUE;
           }
           if (excluded) continue;
+          {
+            /* a tie (the ray through an edge or vertex of the other layer, as in a flat stack): keep
+               the face copy with the smallest centroid, so the choice, and with it the Hessian of
+               this kinked function, does not depend on the numbering or the partition */
+            PetscReal cen[3];
+            for (int d = 0; d < 3; d++) cen[d] = (q[0][d] + q[1][d] + q[2][d]) / 3;
+            if (PetscAbsReal(tt) > best - ERM_SA_TIE * best && !ErmLexLess(cen, bcen)) continue;
+            for (int d = 0; d < 3; d++) bcen[d] = cen[d];
+          }
           best = PetscAbsReal(tt);
           bf   = f;
           for (int d = 0; d < 3; d++) bs[d] = s[d];

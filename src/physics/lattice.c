@@ -99,6 +99,7 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
   ErmLatticeScale(c, s, v);
   PetscCall(ErmLatticeSetOption(c, s * c->l));
   PetscCall(ErmMeshScaledCopy(c->mesh, v, &m));
+  PetscCall(ErmMeshDistribute(&m));
   PetscCall(ErmEnergyCreate(m, &e));
   PetscCall(ErmEnergySetFromOptions(e));
   PetscCall(ErmMeshGetCoordinates(m, &X));
@@ -129,6 +130,7 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
     ErmLatticeScale(c, l / c->l, v);
     PetscCall(ErmMeshScaledCopy(c->mesh, v, &mesh));
   } else PetscCall(ErmPhaseCreateFromOptions(c->comm, &mesh));
+  PetscCall(ErmMeshDistribute(&mesh)); /* as a scene does: METIS on a colour of several ranks */
   PetscCall(ErmEnergyDestroy(&c->energy));
   PetscCall(ErmMeshDestroy(&c->mesh));
   PetscCall(ErmEnergyCreate(mesh, &energy));

@@ -177,7 +177,8 @@ static PetscErrorCode WDot(Vec w, Vec a, Vec b, PetscReal *d)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The enclosed volume's gradient (into g, may be NULL) and -lambda times its Hessian added to H. */
+/* The enclosed volume's gradient (into g, may be NULL) and -lambda times its Hessian added to H
+   (ErmMeshAddVolume: owned faces, so each face counts once over the ranks). */
 static PetscErrorCode ErmStabilityVolumeDerivatives(ErmStability S, Vec g, PetscReal lambda, Mat H)
 {
   ErmMesh          m = S->mesh;
@@ -187,19 +188,8 @@ static PetscErrorCode ErmStabilityVolumeDerivatives(ErmStability S, Vec g, Petsc
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   if (g) PetscCall(PetscCalloc1(3 * m->nv, &gl));
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal c[3][3], a[3][3], Vf, gf[9], Hf[81];
-    ErmFaceWrappedCorners(m, x, f, c, a);
-    PetscCall(PetscArrayzero(Hf, 81));
-    ErmTriangleTorusVolumeDerivatives(c, a, &Vf, gf, H ? Hf : NULL);
-    if (gl)
-      for (int k = 0; k < 3; k++)
-        for (int d = 0; d < 3; d++) gl[3 * m->fv[3 * f + k] + d] += gf[3 * k + d];
-    if (H) {
-      for (int i = 0; i < 81; i++) Hf[i] *= -lambda;
-      PetscCall(ErmMatAddBlocks(H, 3, &m->fv[3 * f], Hf));
-    }
-  }
+  if (g) PetscCall(ErmMeshAddVolume(m, x, 1, NULL, gl, NULL));
+  if (H) PetscCall(ErmMeshAddVolume(m, x, -lambda, NULL, NULL, H));
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   if (g) {
     PetscInt              *idx;

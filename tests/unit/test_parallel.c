@@ -28,6 +28,31 @@ static PetscErrorCode SchwarzP(MPI_Comm comm, ErmMesh *m)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A jittered, bumpy flat periodic sheet in the unit cube: every vertex sees its own periodic
+   images (self-avoidance through the lattice shift, the flat phase's stacking) */
+static PetscErrorCode FlatStack(MPI_Comm comm, ErmMesh *m)
+{
+  ErmSurfaceParams p;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmSurfaceParamsDefault(&p));
+  p.refine = 3;
+  p.jitter = 0.3;
+  PetscCall(ErmSurfaceCreate(comm, "flat", &p, m));
+  { /* bumps in z, so the normals tilt and the hits move (a flat sheet's gradient is zero) */
+    Vec          X;
+    PetscScalar *x;
+    PetscInt     n;
+    PetscCall(ErmMeshGetCoordinates(*m, &X));
+    PetscCall(VecGetLocalSize(X, &n));
+    PetscCall(VecGetArray(X, &x));
+    for (PetscInt i = 0; i < n; i += 3) x[i + 2] += 0.03 * PetscSinReal(2 * PETSC_PI * x[i]) * PetscCosReal(2 * PETSC_PI * x[i + 1]);
+    PetscCall(VecRestoreArray(X, &x));
+    PetscCall(ErmMeshSetCoordinates(*m, X));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* E, the gradient and H r for a fixed random r, in the serial vertex order, on every rank. */
 static PetscErrorCode Evaluate(ErmMesh mesh, PetscReal *E, PetscInt n, PetscReal g[], PetscReal Hr[])
 {
@@ -160,6 +185,10 @@ int main(int argc, char **argv)
   CHECK(selfavoidEnergy != 0, "self-avoidance found no contact on Schwarz P (energy %g)", (double)selfavoidEnergy);
   onlyTerm = "selfavoid"; /* alone, so its share is not hidden under bending */
   PetscCall(Compare("schwarzp selfavoid only", SchwarzP));
+  PetscCall(PetscOptionsSetValue(NULL, "-Delta", "0.8"));
+  PetscCall(PetscOptionsSetValue(NULL, "-selfavoid_cutoff", "1.5"));
+  PetscCall(Compare("flat stack selfavoid", FlatStack));
+  CHECK(selfavoidEnergy != 0, "self-avoidance found no image on the flat stack");
   onlyTerm = NULL;
   PetscCall(PetscOptionsClearValue(NULL, "-B"));
   /* -ordering metis renumbers each part (also on one rank): the same numbers, in the old order */
