@@ -162,7 +162,14 @@ static PetscErrorCode ErmSelfavoidBuild(ErmTerm t, ErmMesh m, const PetscReal x[
     area += 0.5 * PetscSqrtReal(mf[0] * mf[0] + mf[1] * mf[1] + mf[2] * mf[2]);
     for (int k = 0; k < 3; k++)
       for (int d = 0; d < 3; d++) lo[d] = PetscMin(lo[d], p[k][d]), hi[d] = PetscMax(hi[d], p[k][d]);
+    /* a wild trial point: a face wider than a period (or not finite) would be registered in
+       (extent / w)^3 bins, enough to overflow the entry count; such geometry is rejected */
+    for (int d = 0; d < 3 && !sa->bad[0]; d++) {
+      const PetscReal ext = PetscMax(p[0][d], PetscMax(p[1][d], p[2][d])) - PetscMin(p[0][d], PetscMin(p[1][d], p[2][d]));
+      if (!(ext <= (m->periodic[d] ? m->L[d] : PETSC_MAX_REAL))) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "face %" PetscInt_FMT " spans %g along %c, more than the cell period", f + 1, (double)ext, "xyz"[d]));
+    }
   }
+  if (sa->bad[0]) PetscFunctionReturn(PETSC_SUCCESS);
   h = m->nf ? PetscSqrtReal(2 * area / m->nf) : 1;
   if (!(h > 0)) h = 1;
   w = PetscMax(h, PetscCbrtReal(c * h * h / 8));
@@ -281,9 +288,14 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
   PetscCall(PetscObjectStateGet((PetscObject)m->X, &st));
   if (sa->valid && sa->xstate == st && sa->range == c) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscLogEventBegin(ErmSelfavoidSearchEvent, 0, 0, 0, 0));
-  PetscCall(ErmSelfavoidBuild(t, m, x, c));
-  PetscCall(PetscMalloc2(ERM_SA_MAX_NEAR, &near_v, ERM_SA_MAX_NEAR, &near_o));
   sa->bad[0] = 0;
+  PetscCall(ErmSelfavoidBuild(t, m, x, c));
+  if (sa->bad[0]) { /* rejected geometry: no search, the evaluation reports it */
+    sa->valid = PETSC_FALSE;
+    PetscCall(PetscLogEventEnd(ErmSelfavoidSearchEvent, 0, 0, 0, 0));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscMalloc2(ERM_SA_MAX_NEAR, &near_v, ERM_SA_MAX_NEAR, &near_o));
   sa->nhits  = 0;
   ErmSelfavoidLastDmin = PETSC_MAX_REAL;
   ErmSelfavoidLastDmax = 0;

@@ -19,6 +19,8 @@ struct _p_ErmRelax {
   ErmEnergy energy;
   ErmGauge  gauge;
   Mat       B, H, Hr;
+  Mat       Hpt;      /* B^T H B after H's pattern grew within a cycle (new contacts); copied into Hr */
+  PetscObjectState Hnz; /* nonzero state of H when the product behind Hr (or Hpt) was made */
   Vec       X0, X, G;
   Tao       tao;
 
@@ -125,6 +127,7 @@ static PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
   PetscCall(MatDestroy(&r->H));
   PetscCall(MatDestroy(&r->HV));
   PetscCall(MatDestroy(&r->Hr));
+  PetscCall(MatDestroy(&r->Hpt));
   PetscCall(MatDestroy(&r->Kshell));
   PetscCall(VecDestroy(&r->X0));
   PetscCall(VecDestroy(&r->X));
@@ -311,7 +314,27 @@ static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void 
     PetscCall(MatAssemblyEnd(r->HV, MAT_FINAL_ASSEMBLY));
     PetscCall(MatAXPY(r->H, -r->lambda, r->HV, SUBSET_NONZERO_PATTERN));
   }
-  PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
+  {
+    /* MAT_REUSE_MATRIX reuses the symbolic product made for H's nonzero pattern at the start of
+       the cycle. Self-avoidance contacts that appear at a trial point add nonzeros to H
+       (ErmEnergyComputeHessian allows them), and reusing the old symbolic product then reads
+       and writes out of range (the helicoid's SIGSEGV). When H's pattern has changed, form the
+       product afresh and copy it into Kpre, whose new nonzeros make the factorisation redo its
+       symbolic phase; Kpre is not reused as a product again in this cycle. */
+    PetscObjectState nz;
+    PetscCall(MatGetNonzeroState(r->H, &nz));
+    if (nz == r->Hnz && !r->Hpt) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
+    else {
+      if (nz != r->Hnz) {
+        PetscCall(PetscInfo(r->tao, "Hessian pattern changed within the cycle (new contacts): new symbolic B^T H B\n"));
+        PetscCall(MatDestroy(&r->Hpt));
+        PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hpt));
+        r->Hnz = nz;
+      } else PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &r->Hpt));
+      PetscCall(MatSetOption(Kpre, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
+      PetscCall(MatCopy(r->Hpt, Kpre, DIFFERENT_NONZERO_PATTERN));
+    }
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -504,7 +527,9 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
     PetscCall(MatDestroy(&r->Hr));
     PetscCall(MatDestroy(&r->Kshell));
     PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
+    PetscCall(MatDestroy(&r->Hpt));
     PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
+    PetscCall(MatGetNonzeroState(r->H, &r->Hnz));
     PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
     if (r->vconstrained) {
       PetscCall(VecGetLocalSize(u, &m));
