@@ -10,6 +10,7 @@ printf "%-6s %-9s %-8s %-7s %-12s %-8s %-10s %-10s\n" level vertices ordering so
 for n in $levels; do
   for o in natural metis; do
     for solver in ${SOLVERS:-mumps petsc}; do
+      if [ $solver = petsc ] && [ $o = natural ] && [ $n -gt 4 ]; then echo "$n  petsc natural: skipped (minutes per factorisation)"; continue; fi
       extra=""; [ $solver = petsc ] && extra="-tao_nls_pc_type cholesky -tao_nls_pc_factor_mat_solver_type petsc -tao_nls_pc_factor_mat_ordering_type natural"
       "$ermorph" -surface sphere -surface_refine $n -mu 1 -relax_quiet -relax_cycles 1 -tao_max_it 3 -ordering $o $extra \
         -tao_nls_ksp_view -log_view -summary s.json >log 2>&1 || { echo "level $n $o $solver: failed"; continue; }

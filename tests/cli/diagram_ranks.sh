@@ -3,7 +3,8 @@
 # rank and on 2 ranks (one point colour per rank, whole x rows per colour): the same CSV, every
 # column but the timing `seconds`, compared exactly (the %.17g text: each point is relaxed on a
 # one-rank colour, and the warm start along mu does not depend on the distribution). Also checks
-# the physics of the rows (docs/phase-diagram.md).
+# the physics of the rows (docs/phase-diagram.md), and a 2-rank colour (distributed relaxation and
+# spectrum) against the serial rows.
 set -euo pipefail
 exe=${1:?usage: diagram_ranks.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -34,5 +35,27 @@ awk -F, '
       n++ }
     printf "%d points: flat_mesh - flat: f %.2g, d* %.2g (rel.); sponge_mesh vs f_SP(0.8): %.3g (rel., level 1)\n", n, mf, md, ms
     exit (bad > 0 || n != 9) }' "$tmp/np1.cmp" || fail=1
+# one colour of 2 ranks: every point relaxed, certified and lattice-optimised on a distributed mesh;
+# the same rows to round-off (f 1e-12, lattice parameter 1e-9, lowest eigenvalue 1e-8 relative)
+mpiexec -n 2 --oversubscribe "$exe" "${opts[@]}" -diagram_subcomms 1 -diagram_csv "$tmp/c2.csv" >"$tmp/c2.log" 2>&1 || { cat "$tmp/c2.log"; exit 1; }
+python3 - "$tmp/np1.csv" "$tmp/c2.csv" <<'PY' || fail=1
+import csv, sys
+load = lambda f: {(r["x"], r["mu"], r["phase"]): r for r in csv.DictReader(open(f))}
+a, b = load(sys.argv[1]), load(sys.argv[2])
+tol = {"f": 1e-12, "lattice_parameter": 1e-9, "lowest_eigenvalue": 1e-8}
+worst, bad = {}, 0
+if a.keys() != b.keys(): print("FAIL: different points/phases"); sys.exit(1)
+for k in a:
+    for c in a[k]:
+        if c == "seconds": continue
+        u, v = a[k][c], b[k][c]
+        if c in tol and u and v:
+            d = abs(float(u) - float(v)) / max(abs(float(u)), 1e-300)
+            worst[c] = max(worst.get(c, 0), d)
+            if d > tol[c]: print("FAIL", k, c, u, v); bad += 1
+        elif u != v: print("FAIL", k, c, u, v); bad += 1
+print("np 2, one colour: %d rows; worst relative differences %s" % (len(a), {c: "%.1e" % d for c, d in worst.items()}))
+sys.exit(1 if bad else 0)
+PY
 grep -q ",nan\|,inf" "$tmp/np1.csv" && { echo "FAIL: nan/inf in the CSV"; fail=1; }
 exit $fail
