@@ -95,8 +95,15 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(PetscOptionsBool("-stability", "After relaxation (or with -eval_only on the mesh as loaded): spectrum, inertia certificate, fluctuation free energy", "ErmStabilitySolve", s->stability_run, &s->stability_run, NULL));
   PetscCall(PetscOptionsBool("-stability_only", "Same as -eval_only -stability", "ErmStabilitySolve", s->stability_only, &s->stability_only, NULL));
   PetscCall(PetscOptionsBool("-hessian_fd", "Assemble the Hessian by colored finite differences of the gradient (MatFDColoring), for checking", "ErmEnergyComputeHessianFD", s->hessian_fd, &s->hessian_fd, NULL));
+  {
+    const char *const fl[] = {"none", "hessian", "ErmFluctuations", "", NULL};
+    PetscEnum         v    = (PetscEnum)s->fluct_hessian;
+    PetscCall(PetscOptionsEnum("-fluctuations", "free_energy_density adds the thermal fluctuations: none, or hessian (the harmonic free energy (1/2) ln det of the stability Hessian, with the bare couplings, in place of the renormalisation estimate; implies -stability)", "ErmSceneWriteSummary", fl, v, &v, NULL));
+    s->fluct_hessian = v ? PETSC_TRUE : PETSC_FALSE;
+  }
   PetscOptionsEnd();
   if (s->stability_only) s->eval_only = s->stability_run = PETSC_TRUE;
+  if (s->fluct_hessian) s->stability_run = PETSC_TRUE;
   PetscCheck(s->eval_repeat >= 1, s->comm, PETSC_ERR_ARG_OUTOFRANGE, "-eval_repeat %" PetscInt_FMT " must be >= 1", s->eval_repeat);
   {
     /* -surface is read by the surface registry; note here whether it was given */
@@ -112,6 +119,11 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));
   PetscCall(ErmEnergyCreate(s->mesh, &s->energy));
   PetscCall(ErmEnergySetFromOptions(s->energy));
+  if (s->fluct_hessian) {
+    ErmRenormalization r;
+    PetscCall(ErmEnergyGetRenormalization(s->energy, &r));
+    PetscCheck(!r.active, s->comm, PETSC_ERR_ARG_INCOMP, "-fluctuations hessian takes the fluctuations from the Hessian in place of the renormalised couplings: give it without -scale and -cutoff (or with -renormalize none)");
+  }
   if (!s->eval_only) {
     PetscCall(ErmRelaxCreate(s->energy, &s->relax));
     PetscCall(ErmRelaxSetFromOptions(s->relax));

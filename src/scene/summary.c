@@ -75,10 +75,32 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     cJSON_AddItemToObject(energy, terms[i], ErmJSONNumber(E));
   }
   {
-    PetscReal E = 0, V = L[0] * L[1] * L[2];
+    /* per cell volume (0 when the cell has no volume, a free vesicle): the energy with the couplings
+       in use (bare or renormalised), plus with -fluctuations hessian the harmonic free energy of
+       the stability Hessian (defined only for a stable shape: null otherwise) */
+    PetscReal          E = 0, V = L[0] * L[1] * L[2], Ff = 0;
+    ErmRenormalization r;
+    cJSON             *parts;
+    const char        *how = "none";
     if (s->energy) PetscCall(ErmEnergyGetTermEnergy(s->energy, "total", NULL, &E));
-    /* energy per cell volume; 0 when the cell has no volume (a free vesicle) */
-    cJSON_AddItemToObject(root, "free_energy_density", ErmJSONNumber(V > 0 ? E / V : 0.0));
+    if (s->energy) {
+      PetscCall(ErmEnergyGetRenormalization(s->energy, &r));
+      if (r.active) how = "renormalized couplings";
+    }
+    if (s->fluct_hessian) {
+      ErmStabilityInfo info;
+      how = "hessian";
+      Ff  = (PetscReal)NAN;
+      if (s->stability) {
+        PetscCall(ErmStabilityGetInfo(s->stability, &info));
+        Ff = info.fluctuation_free_energy;
+      }
+    }
+    cJSON_AddItemToObject(root, "free_energy_density", ErmJSONNumber(V > 0 ? (E + Ff) / V : 0.0));
+    parts = cJSON_AddObjectToObject(root, "free_energy_parts");
+    cJSON_AddStringToObject(parts, "fluctuations", how);
+    cJSON_AddItemToObject(parts, "energy_density", ErmJSONNumber(V > 0 ? E / V : 0.0));
+    cJSON_AddItemToObject(parts, "fluctuation_density", ErmJSONNumber(V > 0 ? Ff / V : 0.0));
   }
   PetscCall(ErmPhysicsSummaryAdd(s->comm, s->energy, root)); /* "renormalization" (bare, renormalised couplings) */
   relax = cJSON_AddObjectToObject(root, "relax");
