@@ -16,29 +16,27 @@ static const char *onlyTerm;        /* evaluate this term alone (NULL: all) */
 
 static PetscErrorCode SheetWithEverything(MPI_Comm comm, ErmMesh *m) { return BuildSheet(comm, m, PETSC_TRUE, PETSC_TRUE); }
 
-static PetscErrorCode SchwarzP(MPI_Comm comm, ErmMesh *m)
+/* A jittered validation surface */
+static PetscErrorCode JitteredSurface(MPI_Comm comm, const char name[], PetscInt refine, PetscReal jitter, ErmMesh *m)
 {
   ErmSurfaceParams p;
 
   PetscFunctionBeginUser;
   PetscCall(ErmSurfaceParamsDefault(&p));
-  p.refine = 2;
-  p.jitter = 0.2;
-  PetscCall(ErmSurfaceCreate(comm, "schwarzp", &p, m));
+  p.refine = refine;
+  p.jitter = jitter;
+  PetscCall(ErmSurfaceCreate(comm, name, &p, m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+static PetscErrorCode SchwarzP(MPI_Comm comm, ErmMesh *m) { return JitteredSurface(comm, "schwarzp", 2, 0.2, m); }
 
 /* A jittered, bumpy flat periodic sheet in the unit cube: every vertex sees its own periodic
    images (self-avoidance through the lattice shift, the flat phase's stacking) */
 static PetscErrorCode FlatStack(MPI_Comm comm, ErmMesh *m)
 {
-  ErmSurfaceParams p;
-
   PetscFunctionBeginUser;
-  PetscCall(ErmSurfaceParamsDefault(&p));
-  p.refine = 3;
-  p.jitter = 0.3;
-  PetscCall(ErmSurfaceCreate(comm, "flat", &p, m));
+  PetscCall(JitteredSurface(comm, "flat", 3, 0.3, m));
   { /* bumps in z, so the normals tilt and the hits move (a flat sheet's gradient is zero) */
     Vec          X;
     PetscScalar *x;
