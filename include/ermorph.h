@@ -101,6 +101,9 @@ typedef enum { ERM_ORDERING_NATURAL, ERM_ORDERING_METIS } ErmOrdering;
 PETSC_EXTERN const char *const ErmOrderings[];
 PETSC_EXTERN PetscErrorCode    ErmMeshDistribute(ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmMeshGather(ErmMesh, ErmMesh *);
+/* Error (naming the caller) when a mesh on several ranks is held undistributed: solvers need the
+   distributed layout (ghosts, owned rows). */
+PETSC_EXTERN PetscErrorCode ErmMeshCheckDistributed(ErmMesh, const char caller[]);
 /* For each owned vertex, its global number before distribution (the identity if not distributed). */
 PETSC_EXTERN PetscErrorCode ErmMeshGetOriginalNumbers(ErmMesh, PetscInt orig[]);
 PETSC_EXTERN PetscErrorCode ErmMeshPartitionView(ErmMesh, PetscViewer);

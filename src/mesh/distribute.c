@@ -503,6 +503,16 @@ PetscErrorCode ErmMeshGetAllFaces(ErmMesh m, PetscInt *nf, PetscInt **fv, ErmOff
 /* The whole mesh on rank 0, in the vertex numbering it had before distribution, set up and
    validated; other ranks hold empty portions. A new mesh: the input is not changed. Remeshing a
    gathered mesh therefore sees exactly what a serial run sees. */
+PetscErrorCode ErmMeshCheckDistributed(ErmMesh m, const char caller[])
+{
+  PetscMPIInt size;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(m->comm, &size));
+  PetscCheck(size == 1 || m->distributed, m->comm, PETSC_ERR_ARG_WRONGSTATE, "%s: the mesh is held undistributed on %d ranks; call ErmMeshDistribute first (as ErmScene does)", caller, size);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
 {
   MPI_Comm     comm = m->comm;

@@ -602,12 +602,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
   r->mesh   = *mesh;
   r->energy = *energy;
   comm      = r->mesh->comm;
-  {
-    /* the relaxation's layout (ghosts, gauge, remeshing) is that of a distributed mesh */
-    PetscMPIInt size;
-    PetscCallMPI(MPI_Comm_size(comm, &size));
-    PetscCheck(size == 1 || r->mesh->distributed, comm, PETSC_ERR_ARG_WRONGSTATE, "ErmRelaxSolve: the mesh is held undistributed on %d ranks; call ErmMeshDistribute first (as ErmScene does)", size);
-  }
+  PetscCall(ErmMeshCheckDistributed(r->mesh, "ErmRelaxSolve"));
   PetscCall(PetscLogStagePush(r->stage));
   PetscCall(PetscTime(&t0));
   ErmRelaxInterrupted = 0;

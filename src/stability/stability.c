@@ -669,6 +669,7 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   PetscInt       N;
 
   PetscFunctionBeginUser;
+  PetscCall(ErmMeshCheckDistributed(ErmEnergyGetMesh(S->energy), "ErmStabilitySolve"));
   PetscCall(PetscTime(&t0));
   PetscCall(ErmStabilityReset(S));
   PetscCall(ErmStabilityBuildOperators(S));

@@ -3,7 +3,8 @@
    relative, on meshes with periodic wraps, free edges, tubules and a junction, on Schwarz P with
    the periodic volume (pressure), and on Schwarz P with self-avoidance, whose contacts cross the
    partition (a wall sees the opposite wall), and with -ordering metis. Run on 1, 2 and 3 ranks.
-   Also: gathering the distributed mesh back gives the serial mesh. */
+   Also: gathering the distributed mesh back gives the serial mesh, and the relaxation and the
+   stability analysis refuse a mesh held undistributed on several ranks. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
 #include "test_meshes.h"
@@ -162,6 +163,37 @@ static PetscErrorCode Compare(const char *name, Builder build)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A mesh held undistributed on several ranks is refused by the solvers, with the layout error */
+static PetscErrorCode CheckUndistributedRefused(void)
+{
+  ErmMesh        m;
+  ErmEnergy      energy;
+  ErmRelax       relax;
+  ErmStability   stab;
+  PetscErrorCode ierr_relax, ierr_stab;
+  PetscMPIInt    size;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(PETSC_COMM_WORLD, &size));
+  if (size == 1) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(SheetWithEverything(PETSC_COMM_WORLD, &m));
+  PetscCall(ErmEnergyCreate(m, &energy));
+  PetscCall(ErmEnergySetFromOptions(energy));
+  PetscCall(ErmRelaxCreate(energy, &relax));
+  PetscCall(ErmStabilityCreate(energy, &stab));
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+  ierr_relax = ErmRelaxSolve(relax, &m, &energy);
+  ierr_stab  = ErmStabilitySolve(stab);
+  PetscCall(PetscPopErrorHandler());
+  CHECK(ierr_relax == PETSC_ERR_ARG_WRONGSTATE, "ErmRelaxSolve on an undistributed mesh returned %d", (int)ierr_relax);
+  CHECK(ierr_stab == PETSC_ERR_ARG_WRONGSTATE, "ErmStabilitySolve on an undistributed mesh returned %d", (int)ierr_stab);
+  PetscCall(ErmStabilityDestroy(&stab));
+  PetscCall(ErmRelaxDestroy(&relax));
+  PetscCall(ErmEnergyDestroy(&energy));
+  PetscCall(ErmMeshDestroy(&m));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
@@ -209,6 +241,7 @@ int main(int argc, char **argv)
     PetscCall(ErmMeshDestroy(&m));
   }
   PetscCall(PetscOptionsClearValue(NULL, "-ordering"));
+  PetscCall(CheckUndistributedRefused());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
