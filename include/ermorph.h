@@ -213,8 +213,15 @@ PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
 
 /* 1-to-4 refinement: every face split at its edge midpoints (one shared midpoint per edge, keyed
    by its vertices and lattice wrap), free edges and tubule segments split too; a midpoint is fixed
-   iff both ends are. V' = V + E + S, F' = 4 F, S' = 2 S. Midpoints are not projected anywhere. */
-PETSC_EXTERN PetscErrorCode ErmMeshRefine(ErmMesh, ErmMesh *refined);
+   iff both ends are. V' = V + E + S, F' = 4 F, S' = 2 S. Where the new vertices go:
+   ERM_REFINE_MIDPOINT: the chord midpoints (the generators, which project them themselves);
+   ERM_REFINE_HERMITE: the midpoint of the cubic Hermite curve through the ends, with tangents in
+   the vertex tangent planes (surface edges) or along the curve (free edges, tubules), which puts it
+   on a smooth surface to O(h^3) instead of O(h^2) and keeps the discrete curvature of the refined
+   mesh close to the coarse one's (docs/remesh.md). */
+typedef enum { ERM_REFINE_MIDPOINT, ERM_REFINE_HERMITE } ErmRefineRule;
+PETSC_EXTERN const char *const ErmRefineRules[];
+PETSC_EXTERN PetscErrorCode    ErmMeshRefine(ErmMesh, ErmRefineRule, ErmMesh *refined);
 
 typedef struct {
   PetscBool flip;            /* Delaunay edge flips (-remesh_flip) */

@@ -1466,7 +1466,105 @@ static int SubdivKeyCompareH(const void *pa, const void *pb)
    vertices are numbered after the old ones in key order, then the segment midpoints. Midpoints are
    wrapped into the cell along periodic directions, and each corner's offset is recomputed from
    the unwrapped midpoint of its own face. A midpoint is fixed iff both ends are. */
-static PetscErrorCode RMRefine(const RM *r, RM *s)
+const char *const ErmRefineRules[] = {"midpoint", "hermite", "ErmRefineRule", "ERM_REFINE_", NULL};
+
+/* Tangent data for Hermite midpoints (ErmMeshRefine): area-weighted vertex normals, and for
+   vertices on a curve (a free edge, or a tubule of degree 2) the curve's tangent, from the unit
+   directions to its two curve neighbours; a vertex where the curve turns by more than 60 degrees
+   (a patch corner) or meets more than two curve edges (a junction) has none (ncurve != 2). */
+typedef struct {
+  PetscReal *nrm, *tan, *u1;
+  PetscInt  *ncurve;
+} HermiteFrames;
+
+static void HermiteAddCurveEdge(HermiteFrames *H, PetscInt a, PetscInt b, const PetscReal pa[3], const PetscReal pb[3])
+{
+  const PetscInt v[2] = {a, b};
+  PetscReal      u[3], l = Dist(pa, pb);
+  for (int d = 0; d < 3; d++) u[d] = (pb[d] - pa[d]) / l;
+  for (int k = 0; k < 2; k++) {
+    const PetscReal sg = k ? -1 : 1; /* the unit vector from v[k] towards the other end */
+    if (H->ncurve[v[k]]++ == 0)
+      for (int d = 0; d < 3; d++) H->u1[3 * v[k] + d] = sg * u[d];
+    else
+      for (int d = 0; d < 3; d++) H->tan[3 * v[k] + d] = H->u1[3 * v[k] + d] - sg * u[d];
+  }
+}
+
+/* The Hermite offset of the midpoint of chord e = pb - pa: (T_a - T_b) / 8, with T the end tangents
+   scaled to |e|. A curve end uses its curve tangent, a surface end the projection of e on its
+   tangent plane; an end with neither contributes e (no offset from that end). */
+static void HermiteOffset(const HermiteFrames *H, PetscInt a, PetscInt b, PetscBool curve, const PetscReal e[3], PetscReal off[3])
+{
+  const PetscInt v[2] = {a, b};
+  const PetscReal le  = Norm(e);
+  PetscReal       T[2][3];
+  for (int k = 0; k < 2; k++) {
+    const PetscReal *t = &H->tan[3 * v[k]], *n = &H->nrm[3 * v[k]];
+    const PetscReal  lt = Norm(t);
+    for (int d = 0; d < 3; d++) T[k][d] = e[d];
+    if (curve) {
+      if (H->ncurve[v[k]] == 2 && lt > 0) {
+        const PetscReal sg = Dot(t, e) < 0 ? -1 : 1;
+        for (int d = 0; d < 3; d++) T[k][d] = sg * le * t[d] / lt;
+      }
+    } else if (Dot(n, n) > 0) {
+      const PetscReal en = Dot(e, n);
+      for (int d = 0; d < 3; d++) T[k][d] = e[d] - en * n[d];
+    }
+  }
+  for (int d = 0; d < 3; d++) off[d] = (T[0][d] - T[1][d]) / 8;
+}
+
+static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, PetscInt nh, HermiteFrames *H)
+{
+  const PetscInt nv = r->nv;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscCalloc4(3 * nv + 1, &H->nrm, 3 * nv + 1, &H->tan, 3 * nv + 1, &H->u1, nv + 1, &H->ncurve));
+  for (PetscInt f = 0; f < r->nf; f++) {
+    PetscReal p[3][3], n[3];
+    for (int k = 0; k < 3; k++) RMCorner(r, 3 * f + k, NULL, p[k]);
+    TriNormal(p[0], p[1], p[2], n); /* |n| = twice the area: area weights */
+    for (int k = 0; k < 3; k++)
+      for (int d = 0; d < 3; d++) H->nrm[3 * r->fv[3 * f + k] + d] += n[d];
+  }
+  for (PetscInt v = 0; v < nv; v++) {
+    const PetscReal l = Norm(&H->nrm[3 * v]);
+    for (int d = 0; d < 3; d++) H->nrm[3 * v + d] = l > 0 ? H->nrm[3 * v + d] / l : 0;
+  }
+  /* free edges: the keys of an edge with one half-edge */
+  for (PetscInt i = 0; i < nh; i++) {
+    const PetscInt h = keys[i].h;
+    PetscReal      pa[3], pb[3];
+    if ((i > 0 && !SubdivKeyCompare(&keys[i - 1], &keys[i])) || (i + 1 < nh && !SubdivKeyCompare(&keys[i], &keys[i + 1]))) continue;
+    RMCorner(r, h, NULL, pa);
+    RMCorner(r, HNext(h), NULL, pb);
+    HermiteAddCurveEdge(H, r->fv[h], r->fv[HNext(h)], pa, pb);
+  }
+  for (PetscInt g = 0; g < r->ns; g++) {
+    PetscReal pa[3], pb[3];
+    for (int d = 0; d < 3; d++) {
+      pa[d] = r->x[3 * r->sv[2 * g] + d] + r->L[d] * r->so[6 * g + d];
+      pb[d] = r->x[3 * r->sv[2 * g + 1] + d] + r->L[d] * r->so[6 * g + 3 + d];
+    }
+    HermiteAddCurveEdge(H, r->sv[2 * g], r->sv[2 * g + 1], pa, pb);
+  }
+  for (PetscInt v = 0; v < nv; v++) { /* corners: the two directions are far from opposite */
+    const PetscReal *t = &H->tan[3 * v], *u = &H->u1[3 * v];
+    if (H->ncurve[v] == 2 && Dot(t, u) < 1 + PetscCosReal(PETSC_PI / 3)) H->ncurve[v] = 0; /* t.u1 = 1 + cos(turn) */
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode HermiteFramesDestroy(HermiteFrames *H)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree4(H->nrm, H->tan, H->u1, H->ncurve));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
 {
   const PetscInt   nv = r->nv, nf = r->nf, nh = 3 * nf;
   const PetscReal *x = r->x, *L = r->L;
@@ -1475,6 +1573,7 @@ static PetscErrorCode RMRefine(const RM *r, RM *s)
   const PetscBool *per = r->per;
   SubdivKey       *keys;
   PetscInt        *mid, ne = 0, nvn;
+  HermiteFrames    H = {0};
 
   PetscFunctionBeginUser;
   PetscCall(PetscMemzero(s, sizeof(*s)));
@@ -1513,12 +1612,22 @@ static PetscErrorCode RMRefine(const RM *r, RM *s)
     PetscCall(PetscArraycpy(s->x, x, 3 * nv));
     PetscCall(PetscArraycpy(s->fixed, r->fixed, nv));
   }
+  if (rule == ERM_REFINE_HERMITE) PetscCall(HermiteFramesCreate(r, keys, nh, &H));
   /* midpoint positions, from the first half-edge of each edge, wrapped into the cell */
   for (PetscInt i = 0; i < nh; i++) {
     const PetscInt h = keys[i].h, hn = HNext(h), e = mid[h];
+    PetscReal      pa[3], pb[3], off[3] = {0, 0, 0};
     if (i > 0 && !SubdivKeyCompare(&keys[i - 1], &keys[i])) continue;
+    RMCorner(r, h, NULL, pa);
+    RMCorner(r, hn, NULL, pb);
+    if (rule == ERM_REFINE_HERMITE) {
+      const PetscBool free_edge = i + 1 < nh && !SubdivKeyCompare(&keys[i], &keys[i + 1]) ? PETSC_FALSE : PETSC_TRUE;
+      PetscReal       ed[3];
+      for (int d = 0; d < 3; d++) ed[d] = pb[d] - pa[d];
+      HermiteOffset(&H, fv[h], fv[hn], free_edge, ed, off);
+    }
     for (int d = 0; d < 3; d++) {
-      PetscReal pa = x[3 * fv[h] + d] + L[d] * fo[3 * h + d], pb = x[3 * fv[hn] + d] + L[d] * fo[3 * hn + d], pm = 0.5 * (pa + pb);
+      PetscReal pm = 0.5 * (pa[d] + pb[d]) + off[d];
       if (per[d]) pm -= L[d] * PetscFloorReal(pm / L[d]);
       s->x[3 * e + d] = pm;
     }
@@ -1562,8 +1671,15 @@ static PetscErrorCode RMRefine(const RM *r, RM *s)
   for (PetscInt g = 0; g < r->ns; g++) {
     const PetscInt a = r->sv[2 * g], b = r->sv[2 * g + 1], m = nvn + g;
     PetscReal      pm[3];
+    PetscReal      pa[3], pb[3], ed[3], off[3] = {0, 0, 0};
     for (int d = 0; d < 3; d++) {
-      pm[d]           = 0.5 * (x[3 * a + d] + L[d] * r->so[6 * g + d] + x[3 * b + d] + L[d] * r->so[6 * g + 3 + d]);
+      pa[d] = x[3 * a + d] + L[d] * r->so[6 * g + d];
+      pb[d] = x[3 * b + d] + L[d] * r->so[6 * g + 3 + d];
+      ed[d] = pb[d] - pa[d];
+    }
+    if (rule == ERM_REFINE_HERMITE) HermiteOffset(&H, a, b, PETSC_TRUE, ed, off);
+    for (int d = 0; d < 3; d++) {
+      pm[d]           = 0.5 * (pa[d] + pb[d]) + off[d];
       s->x[3 * m + d] = per[d] ? pm[d] - L[d] * PetscFloorReal(pm[d] / L[d]) : pm[d];
     }
     s->fixed[m]             = (uint8_t)(r->fixed[a] && r->fixed[b]);
@@ -1579,19 +1695,20 @@ static PetscErrorCode RMRefine(const RM *r, RM *s)
       s->so[6 * (2 * g + 1) + 3 + d] = r->so[6 * g + 3 + d];
     }
   }
+  if (rule == ERM_REFINE_HERMITE) PetscCall(HermiteFramesDestroy(&H));
   PetscCall(PetscFree(keys));
   PetscCall(PetscFree(mid));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmMeshRefineSerial(ErmMesh m, ErmMesh *refined)
+static PetscErrorCode ErmMeshRefineSerial(ErmMesh m, ErmRefineRule rule, ErmMesh *refined)
 {
   RM r, s;
 
   PetscFunctionBeginUser;
   PetscCall(RMCheckLayout(m));
   PetscCall(RMFromMesh(m, &r));
-  PetscCall(RMRefine(&r, &s));
+  PetscCall(RMRefine(&r, rule, &s));
   PetscCall(RMToMesh(&s, m, refined));
   PetscCall(RMDestroy(&r));
   PetscCall(RMDestroy(&s));
@@ -1797,16 +1914,16 @@ static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *para
 
 /* A distributed mesh is gathered to rank 0, changed there, and distributed again
    (docs/remesh.md: the share of the run this costs is measured in docs/benchmarks.md). */
-PetscErrorCode ErmMeshRefine(ErmMesh m, ErmMesh *refined)
+PetscErrorCode ErmMeshRefine(ErmMesh m, ErmRefineRule rule, ErmMesh *refined)
 {
   PetscFunctionBeginUser;
   if (m->distributed) {
     ErmMesh whole;
     PetscCall(ErmMeshGather(m, &whole));
-    PetscCall(ErmMeshRefineSerial(whole, refined));
+    PetscCall(ErmMeshRefineSerial(whole, rule, refined));
     PetscCall(ErmMeshDestroy(&whole));
     PetscCall(ErmMeshDistribute(refined));
-  } else PetscCall(ErmMeshRefineSerial(m, refined));
+  } else PetscCall(ErmMeshRefineSerial(m, rule, refined));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

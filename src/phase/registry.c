@@ -65,7 +65,7 @@ PetscErrorCode ErmPhaseRefine(ErmMesh *mesh, PetscInt refine, ErmPhaseProjectFn 
     PetscCall(ErmMeshGetCoordinates(*mesh, &X));
     PetscCall(VecGetLocalSize(X, &nv_old));
     nv_old /= 3;
-    PetscCall(ErmMeshRefine(*mesh, &fine));
+    PetscCall(ErmMeshRefine(*mesh, ERM_REFINE_MIDPOINT, &fine));
     PetscCall(ErmMeshDestroy(mesh));
     *mesh = fine;
     if (project) {

@@ -25,6 +25,7 @@ struct _p_ErmRelax {
 
   /* options */
   PetscInt        cycle_its, max_cycles, refine_levels;
+  ErmRefineRule   refine_rule;
   PetscReal       refine_tol, energy_tol, unbounded_factor;
   PetscBool       quiet, remesh;
   ErmRemeshParams remesh_params;
@@ -56,6 +57,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->cycle_its        = 200;
   r->max_cycles       = 50;
   r->refine_tol       = 0.05;
+  r->refine_rule      = ERM_REFINE_HERMITE;
   r->energy_tol       = 0;
   r->unbounded_factor = 1e3;
   r->remesh           = PETSC_TRUE;
@@ -77,6 +79,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsReal("-relax_unbounded_factor", "Report the energy unbounded below when it falls below -factor times its initial scale", "ErmRelaxSolve", r->unbounded_factor, &r->unbounded_factor, NULL));
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
+  PetscCall(PetscOptionsEnum("-relax_refine_rule", "Where refinement puts the new vertices: midpoint (of the chords) or hermite (on the smooth curve through the ends)", "ErmMeshRefine", ErmRefineRules, (PetscEnum)r->refine_rule, (PetscEnum *)&r->refine_rule, NULL));
   PetscCall(PetscOptionsReal("-relax_energy_tol", "Stop refining when a refinement changes the energy by less than this fraction", "ErmRelaxSolve", r->energy_tol, &r->energy_tol, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   {
@@ -655,7 +658,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       }
       E_level = r->info.energy;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
-      PetscCall(ErmMeshRefine(r->mesh, &newmesh));
+      PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
       level++;
     } else if (r->remesh && r->info.cycles < r->max_cycles) { /* never end on an unrelaxed, remeshed mesh */
       ErmRemeshStats stats;

@@ -1,5 +1,6 @@
 /* Remeshing: 1-to-4 refinement of every validation surface (counts, topology, areas, offsets,
-   fixed flags, tubules); Delaunay flips on a jittered sphere and flat sheet; splits and collapses
+   fixed flags, tubules), and its Hermite midpoints (higher order on spheres, helical edges and
+   tubule circles); Delaunay flips on a jittered sphere and flat sheet; splits and collapses
    on very uneven meshes (edge lengths within bounds, topology unchanged); tangential smoothing
    (flat sheet stays exactly flat with area L^2, sphere vertices leave the sphere by O(h^2));
    fixed vertices never move; moves that would change the topology are refused. */
@@ -217,7 +218,7 @@ static PetscErrorCode TestRefine(void)
     sp.refine    = 1;
     sp.fix_outer = (PetscBool)(i == 5);
     PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, names[i], &sp, &m));
-    PetscCall(ErmMeshRefine(m, &r));
+    PetscCall(ErmMeshRefine(m, ERM_REFINE_MIDPOINT, &r));
     PetscCall(ErmMeshGetSizes(m, &nv, &nf, &nbe, NULL));
     PetscCall(ErmMeshGetSizes(r, &nv2, &nf2, &nbe2, NULL));
     PetscCall(ErmMeshGetEdgeCount(m, &ne));
@@ -273,7 +274,7 @@ static PetscErrorCode TestRefine(void)
     PetscCall(ErmMeshSetVertices(m, rank ? 0 : 3, x, NULL));
     PetscCall(ErmMeshSetSegments(m, rank ? 0 : 3, sv, so));
     PetscCall(ErmMeshSetUp(m));
-    PetscCall(ErmMeshRefine(m, &r));
+    PetscCall(ErmMeshRefine(m, ERM_REFINE_MIDPOINT, &r));
     PetscCall(ErmMeshGetSizes(r, &nv, NULL, NULL, &ns));
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  tubule loop: 3 vertices, 3 segments -> %" PetscInt_FMT " vertices, %" PetscInt_FMT " segments\n", nv, ns));
     CHECK(nv == 6 && ns == 6, "tubule refine gave %" PetscInt_FMT " vertices, %" PetscInt_FMT " segments; expected 6, 6", nv, ns);
@@ -293,6 +294,118 @@ static PetscErrorCode TestRefine(void)
     }
     PetscCall(ErmMeshDestroy(&m));
     PetscCall(ErmMeshDestroy(&r));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Largest distance error of the vertices from the exact curve/surface the mesh samples: the sphere
+   (radius 1 about the vertex centroid), the helicoid's edges (axis through the centroid, radii
+   R and r; edge vertices only), or a circle of radius rc about (cx, cy) in the plane z = const. */
+typedef enum { EXACT_SPHERE, EXACT_HELICOID_EDGES, EXACT_CIRCLE } ExactShape;
+static PetscErrorCode ExactError(ErmMesh m, ExactShape shape, PetscReal R, PetscReal r, PetscReal *err)
+{
+  View      v;
+  PetscReal c[3] = {0, 0, 0};
+
+  PetscFunctionBeginUser;
+  PetscCall(ViewGet(m, &v));
+  for (PetscInt k = 0; k < v.nv; k++)
+    for (int d = 0; d < 3; d++) c[d] += v.x[3 * k + d] / v.nv;
+  *err = 0;
+  for (PetscInt k = 0; k < v.nv; k++) {
+    const PetscReal *p = &v.x[3 * k];
+    PetscReal        rho = PetscSqrtReal(PetscSqr(p[0] - c[0]) + PetscSqr(p[1] - c[1])), e;
+    if (shape == EXACT_SPHERE) e = PetscAbsReal(PetscSqrtReal(PetscSqr(rho) + PetscSqr(p[2] - c[2])) - R);
+    else if (shape == EXACT_CIRCLE) e = PetscAbsReal(rho - R);
+    else if (v.flags[k] & ERM_VERTEX_EDGE) e = PetscMin(PetscAbsReal(rho - R), PetscAbsReal(rho - r));
+    else e = 0;
+    *err = PetscMax(*err, e);
+  }
+  PetscCall(ViewRestore(&v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A closed tubule: a regular n-gon of radius rc in the plane z = 1/2 of a unit cell */
+static PetscErrorCode TubuleCircle(PetscInt n, PetscReal rc, ErmMesh *m)
+{
+  const PetscReal L[3]   = {1, 1, 1};
+  const PetscBool per[3] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
+  PetscReal      *x;
+  PetscInt       *sv;
+  ErmOffset      *so;
+  PetscMPIInt     rank;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  PetscCall(PetscCalloc3(3 * n, &x, 2 * n, &sv, 6 * n, &so));
+  for (PetscInt k = 0; k < n; k++) {
+    x[3 * k]      = 0.5 + rc * PetscCosReal(2 * PETSC_PI * k / n);
+    x[3 * k + 1]  = 0.5 + rc * PetscSinReal(2 * PETSC_PI * k / n);
+    x[3 * k + 2]  = 0.5;
+    sv[2 * k]     = k;
+    sv[2 * k + 1] = (k + 1) % n;
+  }
+  PetscCall(ErmMeshCreate(PETSC_COMM_WORLD, m));
+  PetscCall(ErmMeshSetCell(*m, L, per));
+  PetscCall(ErmMeshSetVertices(*m, rank ? 0 : n, x, NULL));
+  PetscCall(ErmMeshSetSegments(*m, rank ? 0 : n, sv, so));
+  PetscCall(ErmMeshSetUp(*m));
+  PetscCall(PetscFree3(x, sv, so));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Hermite refinement puts the new vertices closer to the smooth surface/curve than the chord
+   midpoints (whose error is the sagitta, falling 4x per level): 16x per level on the helicoid's
+   helical free edges and on a tubule circle, 7-14x smaller than the midpoints' on the sphere; a
+   flat periodic sheet stays flat (area L^2). */
+static PetscErrorCode TestRefineHermite(void)
+{
+  const char *cases[] = {"sphere", "helicoid edges", "tubule circle"};
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "Refinement with Hermite midpoints (ERM_REFINE_HERMITE):\n"));
+  for (int c = 0; c < 3; c++) {
+    PetscReal err[2][3]; /* [rule][level] */
+    for (int lv = 0; lv < 3; lv++) {
+      ErmMesh          m, fine;
+      ErmSurfaceParams sp;
+      PetscReal        R = 1, r = 0;
+      PetscCall(ErmSurfaceParamsDefault(&sp));
+      sp.refine       = lv + 1;
+      sp.radius       = 1;
+      sp.minor_radius = r = 0.2;
+      if (c == 0) PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "sphere", &sp, &m));
+      else if (c == 1) PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "helicoid", &sp, &m));
+      else PetscCall(TubuleCircle(8 << lv, R = 0.3, &m));
+      for (int rule = 0; rule < 2; rule++) {
+        PetscCall(ErmMeshRefine(m, rule ? ERM_REFINE_HERMITE : ERM_REFINE_MIDPOINT, &fine));
+        PetscCall(ExactError(fine, c == 0 ? EXACT_SPHERE : c == 1 ? EXACT_HELICOID_EDGES : EXACT_CIRCLE, R, r, &err[rule][lv]));
+        PetscCall(ErmMeshDestroy(&fine));
+      }
+      PetscCall(ErmMeshDestroy(&m));
+    }
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "  %-14s max error, midpoint %.3e %.3e %.3e (ratios %.2f %.2f), hermite %.3e %.3e %.3e (ratios %.2f %.2f)\n", cases[c], (double)err[0][0], (double)err[0][1], (double)err[0][2], (double)(err[0][0] / err[0][1]), (double)(err[0][1] / err[0][2]), (double)err[1][0], (double)err[1][1], (double)err[1][2], (double)(err[1][0] / err[1][1]), (double)(err[1][1] / err[1][2])));
+    for (int lv = 1; lv < 3; lv++) {
+      /* curves: the tangents are exact to O(h^2), so the midpoint error is O(h^4); the sphere's
+         area-weighted vertex normals are off by O(h) at irregular vertices: O(h^2), 7x smaller */
+      const PetscReal rmid = err[0][lv - 1] / err[0][lv], rher = err[1][lv - 1] / err[1][lv];
+      CHECK(rmid > 3.5 && rmid < 4.5, "%s: the midpoint error ratio %.3g is not the sagitta's 4", cases[c], (double)rmid);
+      CHECK(c == 0 ? lv == 1 || rher > 3.5 : rher > 12, "%s: the Hermite error ratio %.3g is below %s", cases[c], (double)rher, c == 0 ? "second order" : "fourth order");
+      CHECK(err[1][lv] < 0.2 * err[0][lv], "%s: the Hermite error %.3g is not well below the midpoint error %.3g", cases[c], (double)err[1][lv], (double)err[0][lv]);
+    }
+  }
+  {
+    ErmMesh          m, fine;
+    ErmSurfaceParams sp;
+    PetscReal        A;
+    PetscCall(ErmSurfaceParamsDefault(&sp));
+    sp.refine = 1;
+    PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "flat", &sp, &m));
+    PetscCall(ErmMeshRefine(m, ERM_REFINE_HERMITE, &fine));
+    PetscCall(ErmMeshGetArea(fine, &A));
+    CHECK(PetscAbsReal(A - 1) <= 1e-14, "flat: Hermite-refined periodic sheet has area %.17g, not L^2 = 1", (double)A);
+    PetscCall(ErmMeshDestroy(&m));
+    PetscCall(ErmMeshDestroy(&fine));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -715,6 +828,7 @@ int main(int argc, char **argv)
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
   PetscCall(ErmInitialize());
   PetscCall(TestRefine());
+  PetscCall(TestRefineHermite());
   PetscCall(TestFlips());
   PetscCall(TestSplitCollapse());
   PetscCall(TestSmooth());

@@ -133,7 +133,7 @@ PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm comm, const ErmSurfaceParams *
   PetscCall(PetscFree(fo));
   for (PetscInt l = 0; l < p.refine; l++) {
     ErmMesh fine;
-    PetscCall(ErmMeshRefine(*mesh, &fine));
+    PetscCall(ErmMeshRefine(*mesh, ERM_REFINE_MIDPOINT, &fine));
     PetscCall(ErmMeshDestroy(mesh));
     *mesh = fine;
   }

@@ -101,7 +101,7 @@ PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm comm, const ErmSurfaceParams *gi
     ErmMesh      fine;
     PetscScalar *xf;
     PetscInt     nv_old = (*mesh)->nv;
-    PetscCall(ErmMeshRefine(*mesh, &fine));
+    PetscCall(ErmMeshRefine(*mesh, ERM_REFINE_MIDPOINT, &fine));
     PetscCall(ErmMeshDestroy(mesh));
     *mesh = fine;
     PetscCall(VecGetArray(fine->X, &xf));
