@@ -1493,27 +1493,33 @@ static void HermiteAddCurveEdge(HermiteFrames *H, PetscInt a, PetscInt b, const 
 
 /* The Hermite offset of the midpoint of chord e = pb - pa: (T_a - T_b) / 8, with T the end tangents
    scaled to |e|. A curve end uses its curve tangent, a surface end the projection of e on its
-   tangent plane; an end with neither contributes e (no offset from that end). */
+   tangent plane. With a tangent at one end only, the quadratic through both ends with that
+   tangent: (T_a - e) / 4 or (e - T_b) / 4; with none, no offset. */
 static void HermiteOffset(const HermiteFrames *H, PetscInt a, PetscInt b, PetscBool curve, const PetscReal e[3], PetscReal off[3])
 {
-  const PetscInt v[2] = {a, b};
-  const PetscReal le  = Norm(e);
+  const PetscInt  v[2] = {a, b};
+  const PetscReal le   = Norm(e);
   PetscReal       T[2][3];
+  PetscBool       has[2];
   for (int k = 0; k < 2; k++) {
     const PetscReal *t = &H->tan[3 * v[k]], *n = &H->nrm[3 * v[k]];
     const PetscReal  lt = Norm(t);
-    for (int d = 0; d < 3; d++) T[k][d] = e[d];
+    has[k]              = curve ? (PetscBool)(H->ncurve[v[k]] == 2 && lt > 0) : (PetscBool)(Dot(n, n) > 0);
+    if (!has[k]) continue;
     if (curve) {
-      if (H->ncurve[v[k]] == 2 && lt > 0) {
-        const PetscReal sg = Dot(t, e) < 0 ? -1 : 1;
-        for (int d = 0; d < 3; d++) T[k][d] = sg * le * t[d] / lt;
-      }
-    } else if (Dot(n, n) > 0) {
+      const PetscReal sg = Dot(t, e) < 0 ? -1 : 1;
+      for (int d = 0; d < 3; d++) T[k][d] = sg * le * t[d] / lt;
+    } else {
       const PetscReal en = Dot(e, n);
       for (int d = 0; d < 3; d++) T[k][d] = e[d] - en * n[d];
     }
   }
-  for (int d = 0; d < 3; d++) off[d] = (T[0][d] - T[1][d]) / 8;
+  for (int d = 0; d < 3; d++) {
+    if (has[0] && has[1]) off[d] = (T[0][d] - T[1][d]) / 8;
+    else if (has[0]) off[d] = (T[0][d] - e[d]) / 4;
+    else if (has[1]) off[d] = (e[d] - T[1][d]) / 4;
+    else off[d] = 0;
+  }
 }
 
 static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, PetscInt nh, HermiteFrames *H)
