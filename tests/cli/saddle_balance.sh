@@ -23,7 +23,7 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 lv=("" "-phase_refine 1" "-phase_refine 2" "-phase_refine 2 -relax_refine 1")
 for L in 1 2 3; do
-  timeout 120 "$exe" -phase saddle -cell_size 1,1,0.5 -patch_size 0.25 ${lv[$L]} -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 \
+  timeout 120 "$exe" -phase saddle -saddle_net flat -cell_size 1,1,0.5 -patch_size 0.25 ${lv[$L]} -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 \
     -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_quiet -summary s$L.json -vtu s$L.vtu >log$L 2>&1 || { echo "FAIL run level $L"; tail -5 log$L; exit 1; }
 done
 PYTHONPATH="$here" python3 - <<'PY'

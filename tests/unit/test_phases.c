@@ -14,17 +14,19 @@
 typedef struct {
   const char *name;
   PetscInt    nv0, nf0, chi, fe0, loops, seg0, junctions; /* level-0 counts; edges and segments double per level */
+  const char *option;                                     /* a layout option (name value) or NULL */
 } Case;
 
 /* level-0 counts of the generators with their default parameters (src/phase/) */
 static const Case cases[] = {
-  {"flat",      16,  32,  0,  0,  0, 0, 0},
-  {"helicoid",  76,  128, -4, 32, 4, 0, 0},
-  {"sponge",    20,  48,  -4, 0,  0, 0, 0},
-  {"droplet",   12,  20,  2,  0,  0, 0, 0},
-  {"nematic",   8,   0,   0,  0,  0, 8, 0},
-  {"yjunction", 9,   2,   2,  6,  2, 6, 6},
-  {"saddle",    11,  8,   1,  8,  1, 4, 4},
+  {"flat",      16,  32,  0,  0,  0, 0, 0, NULL},
+  {"helicoid",  76,  128, -4, 32, 4, 0, 0, NULL},
+  {"sponge",    20,  48,  -4, 0,  0, 0, 0, NULL},
+  {"droplet",   12,  20,  2,  0,  0, 0, 0, NULL},
+  {"nematic",   8,   0,   0,  0,  0, 8, 0, NULL},
+  {"yjunction", 9,   2,   2,  6,  2, 6, 6, NULL},
+  {"saddle",    44,  32,  4,  32, 4, 16, 16, NULL},                     /* -saddle_net burgers: 2 x 2 patches */
+  {"saddle",    11,  8,   1,  8,  1, 4,  4, "-saddle_net flat"},
 };
 
 static PetscErrorCode Energy(ErmMesh m, PetscReal *E, PetscReal *gnorm)
@@ -114,7 +116,9 @@ int main(int argc, char **argv)
       ErmPhaseTopology t;
       PetscInt         nv, nf, nbe, ns, ne, s = (PetscInt)1 << l, q = s * s;
       PetscReal        area;
+      if (k->option) PetscCall(PetscOptionsInsertString(NULL, k->option));
       PetscCall(ErmPhaseCreate(PETSC_COMM_WORLD, k->name, l, NULL, &m));
+      if (k->option) PetscCall(PetscOptionsClearValue(NULL, "-saddle_net"));
       PetscCall(ErmPhaseGetTopology(m, &t));
       PetscCall(ErmMeshGetSizes(m, &nv, &nf, &nbe, &ns));
       PetscCall(ErmMeshGetEdgeCount(m, &ne));
@@ -124,7 +128,7 @@ int main(int argc, char **argv)
       CHECK(nf == k->nf0 * q, "%s level %" PetscInt_FMT ": %" PetscInt_FMT " faces, expected %" PetscInt_FMT, k->name, l, nf, k->nf0 * q);
       /* V' = V + E + S per level; for sheets chi = V_sheet - E + F fixes V once E and F are known */
       if (l == 0) CHECK(nv == k->nv0, "%s level 0: %" PetscInt_FMT " vertices, expected %" PetscInt_FMT, k->name, nv, k->nv0);
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-9s level %" PetscInt_FMT ": %5" PetscInt_FMT " vertices %5" PetscInt_FMT " faces %5" PetscInt_FMT " edges, chi %2" PetscInt_FMT ", %4" PetscInt_FMT " free edges in %" PetscInt_FMT " loops, %4" PetscInt_FMT " segments, %" PetscInt_FMT " junctions, area %.6g\n", k->name, l, nv, nf, ne, t.chi, t.free_edges, t.loops, t.segments, t.junctions, (double)area));
+      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-9s %-16s level %" PetscInt_FMT ": %5" PetscInt_FMT " vertices %5" PetscInt_FMT " faces %5" PetscInt_FMT " edges, chi %2" PetscInt_FMT ", %4" PetscInt_FMT " free edges in %" PetscInt_FMT " loops, %4" PetscInt_FMT " segments, %" PetscInt_FMT " junctions, area %.6g\n", k->name, k->option ? k->option : "", l, nv, nf, ne, t.chi, t.free_edges, t.loops, t.segments, t.junctions, (double)area));
       if (!strcmp(k->name, "flat")) CHECK(PetscAbsReal(area - 1) < 1e-13, "flat: area %g, not lambda_par^2 = 1", (double)area);
       if (!strcmp(k->name, "sponge")) CHECK(PetscAbsReal(area - 3) < 1e-12, "sponge: area %g, not 3 lambda^2 (the mucube)", (double)area);
       if (!strcmp(k->name, "helicoid")) PetscCall(CheckHelicoid(m, 0.5));
