@@ -1,5 +1,5 @@
-# Junction forces of a relaxed patch + tubule mesh from its VTU (used by yjunction_balance.sh and
-# saddle_balance.sh). At each junction (an edge vertex where a tubule ends) the forces are the
+# Junction forces of a relaxed patch + tubule mesh from its VTU (used by yjunction_balance.sh,
+# saddle_balance.sh and saddle_burgers.sh), and the shape of the patches. At each junction (an edge vertex where a tubule ends) the forces are the
 # tubule tension Gamma t (t along each arm), the line tension gamma (u_1 + u_2) (u along the two
 # free edges at the corner) and the surface tension -mu dA/dx of the faces at the vertex.
 import math
@@ -24,7 +24,43 @@ def load(fn):
         for i in range(3):
             a, b = t[i], t[(i+1) % 3]; edges.setdefault(frozenset((vid[a], vid[b])), []).append((a, b))
     bnd = [v[0] for v in edges.values() if len(v) == 1]
-    return dict(P=P, vid=vid, pd=pd, tris=tris, segs=segs, bnd=bnd)
+    L = [float(x) for x in ET.parse(fn).getroot().find(".//DataArray[@Name='cell_lengths']").text.split()]
+    return dict(P=P, vid=vid, pd=pd, tris=tris, segs=segs, bnd=bnd, L=L)
+
+def angle(a, b, c):
+    """angle at a of the triangle a b c"""
+    u, v = sub(b, a), sub(c, a); return math.acos(max(-1.0, min(1.0, dot(u, v)/(nrm(u)*nrm(v)))))
+
+def shape(m):
+    """Int K (the angle deficits of the vertices off the edges, as the gauss term counts it), max |H|
+    over those vertices, and per patch (connected sheet) the saddle height h = (z_E + z_W - z_N - z_S)/4
+    of its junctions (E, W: the two farthest from the patch centre along x; h > 0: E, W up), as
+    (centre x, centre y, h)"""
+    P, vid, tris, H, L = m['P'], m['vid'], m['tris'], m['pd']['mean_curvature'], m['L']
+    bv = {vid[x] for e in m['bnd'] for x in e}
+    asum, par = {}, {}
+    def root(a):
+        while par.setdefault(a, a) != a: a = par[a]
+        return a
+    for t in tris:
+        for i in range(3):
+            asum[vid[t[i]]] = asum.get(vid[t[i]], 0) + angle(P[t[i]], P[t[(i+1) % 3]], P[t[(i+2) % 3]])
+            par[root(vid[t[i]])] = root(vid[t[0]])
+    inner = [v for v in asum if v not in bv]
+    IK = sum(2*math.pi - asum[v] for v in inner)
+    Hmax = max(abs(H[x]) for t in tris for x in t if vid[x] not in bv)
+    ends = {vid[x] for s in m['segs'] for x in s}
+    pos, patches = {vid[x]: P[x] for t in tris for x in t}, {}
+    for v in pos: patches.setdefault(root(v), []).append(v)
+    hs = []
+    for vs in patches.values():
+        ref = pos[vs[0]]   # corners as minimum images about one vertex of the patch
+        c = [tuple(d - Ld*round(d/Ld) for d, Ld in zip(sub(pos[v], ref), L)) for v in vs if v in ends]
+        ctr = sc(1/len(c), (sum(p[0] for p in c), sum(p[1] for p in c), sum(p[2] for p in c)))
+        c = [sub(p, ctr) for p in c]
+        h = (sum(p[2] for p in c if abs(p[0]) > abs(p[1])) - sum(p[2] for p in c if abs(p[0]) <= abs(p[1])))/4
+        hs.append(((ref[0] + ctr[0]) % L[0], (ref[1] + ctr[1]) % L[1], h))
+    return IK, Hmax, hs
 
 def junctions(m, mu, g, G):
     """[(F_tubule, F_line, F_area, corner angle in degrees)] per junction, by vertex id"""
