@@ -26,7 +26,7 @@ PetscErrorCode ErmPhaseCreate_Yjunction(MPI_Comm comm, PetscInt refine, ErmMesh 
   PetscFunctionBeginUser;
   PetscOptionsBegin(comm, NULL, "Phase yjunction: tubules with 3-way junctions on flat triangular patches", "ErmPhaseCreate");
   PetscCall(ErmPhaseOptionsCellSize(PetscOptionsObject, comm, "yjunction", PETSC_FALSE, L));
-  PetscCall(PetscOptionsReal("-patch_size", "yjunction: side of the triangular patches (default 0.2 lambda); saddle: half-diagonal a of the square saddle patches (default 0.3 min(Lx, Ly))", "ErmPhaseCreate", s, &s, NULL));
+  PetscCall(PetscOptionsReal("-patch_size", "yjunction: side of the triangular patches (default 0.2 lambda); saddle: half-diagonal a of the square saddle patches (default 0.3 of the patch pitch: min(Lx, Ly), or min(Lx, Ly)/2 for -saddle_net burgers)", "ErmPhaseCreate", s, &s, NULL));
   PetscOptionsEnd();
   if (s < 0) s = 0.2 * L[0];
   PetscCall(ErmPhaseCheckPositive(comm, "-patch_size", s));
