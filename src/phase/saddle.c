@@ -84,7 +84,7 @@ PetscErrorCode ErmPhaseCreate_Saddle(MPI_Comm comm, PetscInt refine, ErmMesh *me
   c.n[0] = c.n[1] = net == SADDLE_NET_BURGERS ? 2 : 1;
   c.L[0]          = c.n[0];
   c.L[1]          = c.n[1];
-  c.L[2]          = net == SADDLE_NET_BURGERS ? 1 : 0.5;
+  c.L[2]          = net == SADDLE_NET_BURGERS ? 2 : 0.5; /* burgers: the climb Lz/4 = 0.5 holds the net against its scissor mode (docs/phases.md) */
   PetscCall(ErmPhaseOptionsCellSize(PetscOptionsObject, comm, "saddle", PETSC_TRUE, c.L));
   PetscCall(PetscOptionsReal("-patch_size", "yjunction: side of the triangular patches (default 0.2 lambda); saddle: half-diagonal a of the square saddle patches (default 0.3 of the patch pitch: min(Lx, Ly), or min(Lx, Ly)/2 for -saddle_net burgers)", "ErmPhaseCreate", c.a, &c.a, NULL));
   PetscOptionsEnd();

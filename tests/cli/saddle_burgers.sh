@@ -11,10 +11,13 @@
 # 0.0344. -stability: unstable, one negative mode (-5.09, -4.00), the scissor mode of the square
 # net: every junction moves in the plane, across its tubule (tubules translate rigidly, the
 # patches' diagonals rotate against each other, which lowers their area and edge length).
+# The taller cell 2 x 2 x 2 (climb 0.5, the default) holds the net at level 1: E 7.883715, Int K
+# -1.5934, h 0.05871, -stability: stable, lowest 0.810 (the next 1.254, 2.555).
 # Checked: converged, chi 4, 4 patches with 16 junctions, the layout's signs of h, |h| and Int K
 # within 10% of the measured, Int K < 0, max|H| decreasing and within 25%, E to 1e-5, the
 # junction residuals as above (within 1.25x), one negative mode within 25% of the measured, and
-# the scissor shape of its junction displacements.
+# the scissor shape of its junction displacements; for the taller cell: converged, Int K and h within
+# 10%, stable with the lowest eigenvalue within 25% of the measured.
 set -u
 exe=${1:?usage: saddle_burgers.sh ERMORPH}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -25,6 +28,9 @@ for L in 1 2; do
     -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_quiet -stability -stability_nev 2 -stability_vtu m$L.vtu \
     -summary s$L.json -vtu s$L.vtu >log$L 2>&1 || { echo "FAIL run level $L"; tail -5 log$L; exit 1; }
 done
+timeout 120 "$exe" -phase saddle -saddle_net burgers -cell_size 2,2,2 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G 0 -mu 1 \
+  -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_quiet -stability -stability_nev 2 \
+  -summary t.json -vtu t.vtu >logt 2>&1 || { echo "FAIL run cell 2 x 2 x 2"; tail -5 logt; exit 1; }
 PYTHONPATH="$here" python3 - <<'PY'
 import json
 from junction_forces import load, junctions, shape, add, nrm, dot, unit, sub
@@ -60,5 +66,12 @@ for L in (1, 2):
           f"h {' '.join(f'{h:+.5f}' for *_, h in hs)}; {len(J)} junctions, residual {r1:.1e} (one-face corners), "
           f"{', '.join(f'{r:.4f}' for r in sorted(set(round(r, 6) for r in r2))) or '-'} (two-face); stability: {st['verdict']}, lowest {st['eigenvalues'][0]:.3f}, "
           f"mode at the junctions: along the tubule or z {across:.1e} of |u|")
+s = json.load(open('t.json')); IK, Hmax, hs = shape(load('t.vtu')); st = s['stability']
+good = (s['relax']['reason'].startswith('CONVERGED') and s['euler_characteristic'] == 4 and abs(IK + 1.5934) < 0.1*1.5934
+        and all(abs(abs(h) - 0.05871) < 0.1*0.05871 for *_, h in hs) and st['stable'] and st['negative_modes'] == 0
+        and abs(st['eigenvalues'][0] - 0.810) < 0.25*0.810)
+ok &= good
+print('ok  ' if good else 'FAIL', f"cell 2 x 2 x 2, level 1 ({s['vertices']} vertices, {s['relax']['reason']}): E {s['energy']['total']:.6f}, Int K {IK:.4f}, "
+      f"h {' '.join(f'{h:+.5f}' for *_, h in hs)}; stability: {st['verdict']}, lowest {st['eigenvalues'][0]:.3f}")
 raise SystemExit(0 if ok else 1)
 PY
