@@ -14,11 +14,16 @@
 static volatile sig_atomic_t ErmRelaxInterrupted = 0;
 static void                  ErmRelaxOnSignal(int sig) { ErmRelaxInterrupted = sig; }
 
+/* Initial Hessian of lmvm/blmvm: PETSc's own (a diagonal Broyden update from the identity), or the
+   diagonal of the reduced Hessian at the cycle start (docs/relax.md, "TAO types") */
+typedef enum { ERM_LMVM_H0_PETSC, ERM_LMVM_H0_DIAGONAL } ErmLMVMH0;
+static const char *const ErmLMVMH0Types[] = {"petsc", "diagonal", "ErmLMVMH0", "ERM_LMVM_H0_", NULL};
+
 struct _p_ErmRelax {
   ErmMesh   mesh;
   ErmEnergy energy;
   ErmGauge  gauge;
-  Mat       B, H, Hr;
+  Mat       B, H, Hr, H0; /* H0: the lmvm/blmvm initial Hessian */
   PetscObjectState Hr_nzstate; /* nonzero state of H when Hr's symbolic product was formed */
   Vec       X0, X, G;
   Tao       tao;
@@ -27,12 +32,13 @@ struct _p_ErmRelax {
   PetscInt        cycle_its, max_cycles, refine_levels;
   PetscReal       refine_tol, energy_tol, unbounded_factor;
   PetscBool       quiet, remesh;
+  ErmLMVMH0       lmvm_h0; /* the initial Hessian of lmvm/blmvm */
   ErmRemeshParams remesh_params;
 
   /* fixed-volume constraint: X(u) = X0 + B u + s(u) w with V(X(u)) = V0 exactly */
   PetscBool ls_fallback; /* the More-Thuente line search failed once: Armijo from then on */
   PetscBool vconstrained;
-  PetscReal V0, s, lambda; /* target, last correction, Lagrange multiplier (the pressure) */
+  PetscReal V0, lambda;    /* target, Lagrange multiplier (the pressure) */
   Vec       w, gradV;      /* correction direction B B^T dV(X0); dV at the last point */
   Mat       HV;            /* volume Hessian, same pattern as H */
   Mat       Kshell;        /* exact constrained reduced Hessian (PB)^T (H - lambda HV) (PB) */
@@ -59,6 +65,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->energy_tol       = 0;
   r->unbounded_factor = 1e3;
   r->remesh           = PETSC_TRUE;
+  r->lmvm_h0          = ERM_LMVM_H0_DIAGONAL;
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
   PetscCall(PetscStrncpy(r->info.reason, "not run", sizeof(r->info.reason)));
@@ -78,6 +85,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
   PetscCall(PetscOptionsReal("-relax_energy_tol", "Stop refining when a refinement changes the energy by less than this fraction", "ErmRelaxSolve", r->energy_tol, &r->energy_tol, NULL));
+  PetscCall(PetscOptionsEnum("-relax_lmvm_h0", "Initial Hessian of -tao_type lmvm/blmvm: PETSc's, or |diagonal| of the reduced Hessian at each cycle start", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   {
     PetscReal V = -1, f = -1;
@@ -126,6 +134,7 @@ static PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
   PetscCall(MatDestroy(&r->H));
   PetscCall(MatDestroy(&r->HV));
   PetscCall(MatDestroy(&r->Hr));
+  PetscCall(MatDestroy(&r->H0));
   PetscCall(MatDestroy(&r->Kshell));
   PetscCall(VecDestroy(&r->X0));
   PetscCall(VecDestroy(&r->X));
@@ -212,16 +221,17 @@ static PetscErrorCode ErmRelaxVolume(ErmRelax r, Vec X, PetscReal *V, Vec gradV)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* X <- X + s w with s solving V(X + s w) = V0 (Newton; V is cubic in s). On return gradV holds
-   dV at the projected point. ok is false if the projection cannot be made (then the trial point
-   is rejected). */
+/* X <- X + s w with s solving V(X + s w) = V0 (Newton from s = 0; V is cubic in s). On return
+   gradV holds dV at the projected point. ok is false if the projection cannot be made (then the
+   trial point is rejected). Newton starts from 0, not from the last trial point's s: after a wild
+   trial it reached another root, so X(u) depended on the evaluation history (lmvm on the cube
+   sphere: u = 0 evaluated to E 157 instead of 49, the cycle's displacement 0.96 at u = 0). */
 static PetscErrorCode ErmRelaxProject(ErmRelax r, Vec X, PetscBool *ok)
 {
   PetscReal V, d, tol = 1e-13 * PetscAbsReal(r->V0);
 
   PetscFunctionBeginUser;
   *ok = PETSC_FALSE;
-  PetscCall(VecAXPY(X, r->s, r->w));
   for (PetscInt it = 0; it < 30; it++) {
     PetscCall(ErmRelaxVolume(r, X, &V, r->gradV));
     if (PetscAbsReal(V - r->V0) <= tol) {
@@ -231,7 +241,6 @@ static PetscErrorCode ErmRelaxProject(ErmRelax r, Vec X, PetscBool *ok)
     PetscCall(VecDot(r->gradV, r->w, &d));
     if (!(PetscAbsReal(d) > 0) || PetscIsInfOrNanReal(V)) break;
     PetscCall(VecAXPY(X, -(V - r->V0) / d, r->w));
-    r->s -= (V - r->V0) / d;
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -462,6 +471,49 @@ static PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscBool ErmTaoTypeIsLMVM(const char *type) { return !strcmp(type, TAOLMVM) || !strcmp(type, TAOBLMVM) ? PETSC_TRUE : PETSC_FALSE; }
+
+/* lmvm/blmvm: H0 = the diagonal of Hr at X0 (r->Hr formed), its non-positive entries replaced by
+   the largest: the Newton scale of each coordinate, and a short step where the curvature is
+   negative. PETSc's own H0 starts from the identity, so the first step is -g, which moved the
+   sponge's vertices by 2.7 cell sizes, and its diagonal Broyden scaling stalls at |g| ~ 5e-5 on
+   the helicoid; |diagonal| instead of the largest overshoots on the cube sphere's negative
+   diagonal (docs/relax.md, "TAO types"). */
+static PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax r, Vec u)
+{
+  Vec          d;
+  PetscScalar *a;
+  PetscReal    amax;
+  PetscInt     n, m, M;
+  KSP          ksp;
+  PC           pc;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxFormHessian(r->tao, u, r->Hr, r->Hr, r)); /* with the volume multiplier at X0 */
+  PetscCall(MatCreateVecs(r->Hr, &d, NULL));
+  PetscCall(MatGetDiagonal(r->Hr, d));
+  PetscCall(VecNorm(d, NORM_INFINITY, &amax));
+  if (amax > 0) {
+    PetscCall(VecGetLocalSize(d, &n));
+    PetscCall(VecGetArray(d, &a));
+    for (PetscInt i = 0; i < n; i++)
+      if (!(PetscRealPart(a[i]) > 0)) a[i] = amax;
+    PetscCall(VecRestoreArray(d, &a));
+    PetscCall(MatGetLocalSize(r->Hr, &m, NULL));
+    PetscCall(MatGetSize(r->Hr, &M, NULL));
+    PetscCall(MatDestroy(&r->H0));
+    PetscCall(MatCreateAIJ(r->mesh->comm, m, m, M, M, 1, NULL, 0, NULL, &r->H0));
+    PetscCall(MatDiagonalSet(r->H0, d, INSERT_VALUES));
+    PetscCall(TaoLMVMSetH0(r->tao, r->H0));
+    PetscCall(TaoLMVMGetH0KSP(r->tao, &ksp));
+    PetscCall(KSPSetType(ksp, KSPPREONLY));
+    PetscCall(KSPGetPC(ksp, &pc));
+    PetscCall(PCSetType(pc, PCJACOBI)); /* exact for a diagonal */
+  }
+  PetscCall(VecDestroy(&d));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static const char *ErmTaoReasonName(TaoConvergedReason reason) { return TaoConvergedReasons[reason]; }
 
 /* Replace the mesh (remeshed or refined) and rebuild the energy on it. */
@@ -487,7 +539,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscInt  its, nf;
   PetscReal gnorm, E;
   TaoType   type;
-  PetscBool ok = PETSC_TRUE;
+  PetscBool ok = PETSC_TRUE, newton, lmvm_h0;
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
@@ -505,7 +557,6 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
     PetscCall(MatMultTranspose(r->B, r->gradV, c));
     PetscCall(MatMult(r->B, c, r->w));
     PetscCall(VecDestroy(&c));
-    r->s = 0;
   }
 
   PetscCall(TaoDestroy(&r->tao));
@@ -524,14 +575,18 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   }
   PetscCall(TaoGetType(r->tao, &type));
   PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
-  if (ErmTaoTypeUsesHessian(type)) {
-    PetscInt m, M;
+  newton  = ErmTaoTypeUsesHessian(type);
+  lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
+  if (newton || lmvm_h0) {
     PetscCall(MatDestroy(&r->Hr));
     PetscCall(MatDestroy(&r->Kshell));
     PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
     PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
     PetscCall(MatGetNonzeroState(r->H, &r->Hr_nzstate));
     PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
+  }
+  if (newton) {
+    PetscInt m, M;
     if (r->vconstrained) {
       PetscCall(VecGetLocalSize(u, &m));
       PetscCall(VecGetSize(u, &M));
@@ -541,6 +596,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
       PetscCall(TaoSetHessian(r->tao, r->Kshell, r->Hr, ErmRelaxFormHessian, r));
     } else PetscCall(TaoSetHessian(r->tao, r->Hr, r->Hr, ErmRelaxFormHessian, r));
   }
+  if (lmvm_h0) PetscCall(ErmRelaxSetLMVMH0(r, u));
   if (r->info.cycles == 0) PetscCall(ErmGaugeViewFromOptions(r->gauge, "-gauge_view"));
   {
     /* More-Thuente raises "dx * (stp-stx) >= 0.0" (PETSC_ERR_ARG_OUTOFRANGE) when the energy falls
@@ -657,7 +713,10 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRefine(r->mesh, &newmesh));
       level++;
-    } else if (r->remesh && r->info.cycles < r->max_cycles) { /* never end on an unrelaxed, remeshed mesh */
+    } else if (r->remesh && r->info.cycles < r->max_cycles && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
+      /* never end on an unrelaxed, remeshed mesh. A cycle that ran out of iterations with a small
+         move continues on the same mesh: a remesh moves the vertices by about what such a cycle
+         gains (lmvm on the helicoid crept by 8e-5 a cycle for ever) */
       ErmRemeshStats stats;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));

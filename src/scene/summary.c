@@ -66,6 +66,12 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   cJSON_AddNumberToObject(root, "edges_boundary", nbe);
   cJSON_AddNumberToObject(root, "tubule_segments", ns);
   cJSON_AddNumberToObject(root, "euler_characteristic", chi);
+  {
+    ErmPhaseTopology top; /* remeshing changes the counts above, never these */
+    PetscCall(ErmPhaseGetTopology(m, &top));
+    cJSON_AddNumberToObject(root, "boundary_loops", top.loops);
+    cJSON_AddNumberToObject(root, "junctions", top.junctions);
+  }
   cJSON_AddItemToObject(root, "area", ErmJSONNumber(area));
   cJSON_AddItemToObject(root, "volume", ErmJSONNumber(volume));
   energy = cJSON_AddObjectToObject(root, "energy");
