@@ -85,7 +85,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
   PetscCall(PetscOptionsReal("-relax_energy_tol", "Stop refining when a refinement changes the energy by less than this fraction", "ErmRelaxSolve", r->energy_tol, &r->energy_tol, NULL));
-  PetscCall(PetscOptionsEnum("-relax_lmvm_h0", "Initial Hessian of -tao_type lmvm/blmvm: PETSc's, or |diagonal| of the reduced Hessian at each cycle start", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
+  PetscCall(PetscOptionsEnum("-relax_lmvm_initial_hessian", "Initial Hessian H0 of -tao_type lmvm/blmvm: petsc (its own, from the identity) or diagonal (of the reduced Hessian at each cycle start; the largest where it is not positive)", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   {
     PetscReal V = -1, f = -1;

@@ -1,0 +1,59 @@
+#!/bin/bash
+# Every -phase relaxes through one refinement (-relax_refine 1, small levels) with -tao_type nls,
+# lmvm and blmvm, in the region where it is bounded (docs/phases.md, "TAO types"): each run exits 0,
+# reaches refine level 1, keeps the phase's topology (Euler characteristic, boundary loops,
+# junctions; segment and edge counts may change by remeshing) and ends at a finite energy that
+# agrees with nls's. Tolerances (relative to |E_nls|), from the measured spread:
+#  - flat, sponge, droplet, nematic, yjunction: lmvm/blmvm settle in the same cycles as nls, so they
+#    reach the same gauge-restricted minimum; measured |dE| <= 1e-12 relative: 1e-8 (TAO's grtol).
+#  - saddle: level 0 takes two more cycles (each cycle's gauge lets the vertices redistribute):
+#    measured -1.9e-7 relative: 1e-6.
+#  - helicoid: the same, 10 more cycles at level 1 (200 iterations each, stopped by no progress):
+#    measured -2.1e-5 relative: 1e-4.
+set -u
+exe=${1:?usage: phase_tao_types.sh ERMORPH}
+src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+declare -A opts
+opts[flat]="-options_file $src/options/flat.opts -phase_refine 1 -stability 0 -vtu flat.vtu"
+opts[sponge]="-options_file $src/tests/regress/phase_sponge.opts"
+opts[droplet]="-phase droplet -droplet_radius 0.3 -cell_size 1 -phase_refine 1 -kappa 5 -kappa_G 5 -mu 1 -gamma 2 -volume_keep"
+opts[nematic]="-phase nematic -nematic_spacing 0.8 -nematic_length 1.2 -phase_refine 1 -tubule_gamma 1.5 -mu 5"
+opts[helicoid]="-options_file $src/tests/regress/phase_helicoid_stable.opts"
+opts[yjunction]="-phase yjunction -cell_size 1 -patch_size 0.2 -phase_refine 1 -kappa 5 -kappa_G -1 -mu 0.3 -gamma 0.5 -tubule_gamma 0.9"
+opts[saddle]="-phase saddle -cell_size 1,1,0.5 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 -tubule_gamma 0.9"
+phases="flat sponge droplet nematic helicoid yjunction saddle"
+fail=0
+for ph in $phases; do
+  for t in nls lmvm blmvm; do
+    # shellcheck disable=SC2086
+    timeout 60 "$exe" ${opts[$ph]} -relax_refine 1 -relax_cycles 20 -tao_type $t -relax_quiet -summary $ph.$t.json >$ph.$t.log 2>&1 ||
+      { echo "FAIL $ph $t: exit $?"; tail -3 $ph.$t.log; fail=1; }
+  done
+done
+python3 - $phases <<'PY' || fail=1
+import json, math, sys
+# topology per phase: chi, boundary loops, junctions (docs/phases.md, "Topology")
+top = {'flat': (0, 0, 0), 'sponge': (-4, 0, 0), 'droplet': (2, 0, 0), 'nematic': (0, 0, 0),
+       'helicoid': (-4, 4, 0), 'yjunction': (2, 2, 6), 'saddle': (1, 1, 4)}
+rtol = {'saddle': 1e-6, 'helicoid': 1e-4}
+ok = True
+for ph in sys.argv[1:]:
+    ref = None
+    for t in ('nls', 'lmvm', 'blmvm'):
+        try: s = json.load(open(f'{ph}.{t}.json'))
+        except (OSError, ValueError): print(f'FAIL {ph} {t}: no summary'); ok = False; continue
+        r, E = s['relax'], s['energy']['total']
+        got = (s['euler_characteristic'], s['boundary_loops'], s['junctions'])
+        if t == 'nls': ref = E
+        tol = rtol.get(ph, 1e-8) * abs(ref) if ref is not None else 0
+        good = (r['tao_type'] == t and r['refine_level'] == 1 and got == top[ph] and E is not None and math.isfinite(E)
+                and ref is not None and abs(E - ref) <= tol and (ph != 'nematic' or s['tubule_segments'] > 0))
+        ok &= good
+        print('ok  ' if good else 'FAIL', f"{ph:9s} {t:5s}: level {r['refine_level']}, {s['vertices']} vertices, E {E:.10f} "
+              f"(nls {ref:.10f}, |dE| {abs(E - ref):.1e} <= {tol:.1e}), chi/loops/junctions {got} (want {top[ph]}), "
+              f"{r['reason']}, {r['cycles']} cycles, {r['iterations']} its, {r['seconds']:.2f} s")
+raise SystemExit(0 if ok else 1)
+PY
+exit $fail
