@@ -5,7 +5,7 @@
 # junctions; segment and edge counts may change by remeshing) and ends at a finite energy that
 # agrees with nls's. Tolerances (relative to |E_nls|), from the measured spread:
 #  - flat, sponge, droplet, nematic, yjunction: lmvm/blmvm settle in the same cycles as nls, so they
-#    reach the same gauge-restricted minimum; measured |dE| <= 1e-12 relative: 1e-8 (TAO's grtol).
+#    reach the same gauge-restricted minimum; measured |dE| <= 2e-13 relative: 1e-8 (TAO's grtol).
 #  - saddle: level 0 takes two more cycles (each cycle's gauge lets the vertices redistribute):
 #    measured -1.9e-7 relative: 1e-6.
 #  - helicoid: the same, 10 more cycles at level 1 (200 iterations each, stopped by no progress):
