@@ -38,5 +38,5 @@ for k in 1 2 3 4; do
   run droplet $((k + 1)) -phase droplet -droplet_radius 0.3 -cell_size 1 -phase_refine 1 -kappa 5 -kappa_G 5 -mu 1 -gamma 2 -volume_keep -relax_refine $k -relax_cycles 20
 done
 for k in 0 1 2; do
-  run saddle $((k + 2)) -phase saddle -cell_size 1,1,0.5 -patch_size 0.25 -phase_refine 2 -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 -tubule_gamma 0.9 -relax_refine $k -relax_cycles 20
+  run saddle $((k + 2)) -phase saddle -saddle_net flat -cell_size 1,1,0.5 -patch_size 0.25 -phase_refine 2 -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 -tubule_gamma 0.9 -relax_refine $k -relax_cycles 20
 done

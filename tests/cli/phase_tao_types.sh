@@ -22,7 +22,7 @@ opts[droplet]="-phase droplet -droplet_radius 0.3 -cell_size 1 -phase_refine 1 -
 opts[nematic]="-phase nematic -nematic_spacing 0.8 -nematic_length 1.2 -phase_refine 1 -tubule_gamma 1.5 -mu 5"
 opts[helicoid]="-options_file $src/tests/regress/phase_helicoid_stable.opts"
 opts[yjunction]="-phase yjunction -cell_size 1 -patch_size 0.2 -phase_refine 1 -kappa 5 -kappa_G -1 -mu 0.3 -gamma 0.5 -tubule_gamma 0.9"
-opts[saddle]="-phase saddle -cell_size 1,1,0.5 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 -tubule_gamma 0.9"
+opts[saddle]="-phase saddle -saddle_net flat -cell_size 1,1,0.5 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G -1 -mu 1 -gamma 0.5 -tubule_gamma 0.9"
 phases="flat sponge droplet nematic helicoid yjunction saddle"
 fail=0
 for ph in $phases; do
