@@ -178,6 +178,9 @@ PETSC_EXTERN PetscErrorCode ErmEnergySetOnly(ErmEnergy, const char name[]);
 /* Allowed directions of each vertex at the current coordinates: X = X0 + B u (DESIGN.md). */
 typedef struct _p_ErmGauge *ErmGauge;
 PETSC_EXTERN PetscErrorCode ErmGaugeCreate(ErmMesh, ErmGauge *);
+/* The same, with each free-edge vertex's conormal column carrying the interior vertices within
+   `rings` hops of the edge tangentially (rings 0: ErmGaugeCreate). */
+PETSC_EXTERN PetscErrorCode ErmGaugeCreateEdgeFollowing(ErmMesh, PetscInt rings, ErmGauge *);
 PETSC_EXTERN PetscErrorCode ErmGaugeDestroy(ErmGauge *);
 PETSC_EXTERN PetscErrorCode ErmGaugeGetMatrix(ErmGauge, Mat *);
 PETSC_EXTERN PetscErrorCode ErmGaugeCreateReducedVector(ErmGauge, Vec *);

@@ -82,14 +82,126 @@ static PetscInt SegmentDirections(ErmMesh m, const PetscReal x[], PetscInt v, Pe
   return n;
 }
 
-PetscErrorCode ErmGaugeCreate(ErmMesh m, ErmGauge *gauge)
+/* Edge following (rings > 0): the conormal column of each free-edge vertex also slides the
+   interior vertices within `rings` hops of the edge in their tangent planes, so that a uniform
+   conormal move of an edge carries its first row of vertices rigidly and the next rows
+   progressively less (weights 1, 1 - 1/rings, ..., 1/rings). Why: the discrete gauss energy
+   depends on the angle sums at the edge vertices, hence on where the first row is; moving an
+   edge vertex alone changes them by about half of what the continuum edge balance needs, at
+   every resolution (docs/relax.md, "Edge following"); the further rows spread the edge's travel.
+   A follower's share of each edge vertex is the mean of the shares of its neighbours one ring
+   closer to the edge, so the shares of a follower sum to one. */
+static PetscBool ErmGaugeIsFollower(uint8_t f) { return (PetscBool)((f & ERM_VERTEX_SHEET) && !(f & (ERM_VERTEX_FIXED | ERM_VERTEX_EDGE | ERM_VERTEX_TUBULE))); }
+
+/* Copy the owners' values of val[] (local vertices) to the ghosts. */
+static PetscErrorCode ErmGaugeUpdateGhosts(ErmMesh m, PetscInt val[])
+{
+  Vec                g, l;
+  PetscScalar       *a;
+  const PetscScalar *b;
+
+  PetscFunctionBeginUser;
+  if (!m->g2l) PetscFunctionReturn(PETSC_SUCCESS); /* no ghosts */
+  PetscCall(VecDuplicate(m->X, &g));
+  PetscCall(VecDuplicate(m->Xl, &l));
+  PetscCall(VecGetArrayWrite(g, &a));
+  for (PetscInt v = 0; v < m->nv_owned; v++) a[3 * v] = a[3 * v + 1] = a[3 * v + 2] = (PetscScalar)val[v];
+  PetscCall(VecRestoreArrayWrite(g, &a));
+  PetscCall(VecScatterBegin(m->g2l, g, l, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecScatterEnd(m->g2l, g, l, INSERT_VALUES, SCATTER_FORWARD));
+  PetscCall(VecGetArrayRead(l, &b));
+  for (PetscInt v = m->nv_owned; v < m->nv; v++) val[v] = (PetscInt)PetscFloorReal(PetscRealPart(b[3 * v]) + 0.5);
+  PetscCall(VecRestoreArrayRead(l, &b));
+  PetscCall(VecDestroy(&g));
+  PetscCall(VecDestroy(&l));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* T (vertices x vertices): T[u][v] = the weight with which follower u moves with edge vertex v. */
+static PetscErrorCode ErmGaugeFollowMatrix(ErmMesh m, PetscInt rings, const PetscInt edgecol[], Mat *T)
+{
+  const PetscInt *l2g;
+  PetscInt       *ring, *dnnz, *onnz, nb[64];
+  Mat             Tprev = NULL;
+
+  PetscFunctionBeginUser;
+  PetscCall(ISLocalToGlobalMappingGetBlockIndices(m->ltog, &l2g));
+  PetscCall(PetscMalloc3(m->nv, &ring, m->nv_owned, &dnnz, m->nv_owned, &onnz));
+  for (PetscInt v = 0; v < m->nv_owned; v++) ring[v] = edgecol[v] >= 0 ? 0 : -1;
+  PetscCall(ErmGaugeUpdateGhosts(m, ring));
+  *T = NULL;
+  for (PetscInt j = 1; j <= rings; j++) {
+    Mat       A, Tj;
+    PetscReal wj = 1 - (PetscReal)(j - 1) / rings;
+    /* ring j: followers not yet reached with a neighbour in ring j - 1 */
+    for (PetscInt u = 0; u < m->nv_owned; u++) {
+      PetscInt n = ErmGaugeIsFollower(m->vflags[u]) && ring[u] < 0 ? ErmMeshVertexRing(m, u, nb, 64) : 0;
+      dnnz[u] = onnz[u] = 0;
+      for (PetscInt i = 0; i < n; i++) {
+        const PetscInt g = l2g[nb[i]];
+        if (ring[nb[i]] != j - 1) continue;
+        if (g >= m->vstart && g < m->vstart + m->nv_owned) dnnz[u]++;
+        else onnz[u]++;
+      }
+    }
+    PetscCall(MatCreateAIJ(m->comm, m->nv_owned, m->nv_owned, m->nv_global, m->nv_global, 0, dnnz, 0, onnz, &A));
+    for (PetscInt u = 0; u < m->nv_owned; u++) {
+      const PetscInt count = dnnz[u] + onnz[u], n = count ? ErmMeshVertexRing(m, u, nb, 64) : 0;
+      for (PetscInt i = 0; i < n; i++)
+        if (ring[nb[i]] == j - 1) PetscCall(MatSetValue(A, m->vstart + u, l2g[nb[i]], 1.0 / count, ADD_VALUES));
+    }
+    PetscCall(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+    for (PetscInt u = 0; u < m->nv_owned; u++)
+      if (dnnz[u] + onnz[u]) ring[u] = j;
+    PetscCall(ErmGaugeUpdateGhosts(m, ring));
+    if (Tprev) {
+      PetscCall(MatMatMult(A, Tprev, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &Tj));
+      PetscCall(MatDestroy(&A));
+    } else Tj = A;
+    if (*T) PetscCall(MatAXPY(*T, wj, Tj, DIFFERENT_NONZERO_PATTERN));
+    else PetscCall(MatDuplicate(Tj, MAT_COPY_VALUES, T));
+    PetscCall(MatDestroy(&Tprev));
+    Tprev = Tj;
+  }
+  PetscCall(MatDestroy(&Tprev));
+  PetscCall(PetscFree3(ring, dnnz, onnz));
+  PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Q[d] (vertices x reduced coordinates) = T C[d], C[d][v][conormal column of v] = component d of
+   v's conormal: Q[d][u][c] is component d of what column c moves follower u by (before the
+   projection onto u's tangent plane). */
+static PetscErrorCode ErmGaugeFollowerMoves(ErmMesh m, PetscInt rings, const PetscInt edgecol[], const PetscReal dirs[], PetscInt mloc, PetscInt cstart, Mat Q[3])
+{
+  Mat T;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmGaugeFollowMatrix(m, rings, edgecol, &T));
+  for (int d = 0; d < 3; d++) {
+    Mat C;
+    PetscCall(MatCreateAIJ(m->comm, m->nv_owned, mloc, m->nv_global, PETSC_DETERMINE, 1, NULL, 0, NULL, &C));
+    for (PetscInt v = 0; v < m->nv_owned; v++)
+      if (edgecol[v] >= 0) PetscCall(MatSetValue(C, m->vstart + v, cstart + edgecol[v], dirs[9 * v + 3 + d], INSERT_VALUES));
+    PetscCall(MatAssemblyBegin(C, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatAssemblyEnd(C, MAT_FINAL_ASSEMBLY));
+    PetscCall(MatMatMult(T, C, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &Q[d]));
+    PetscCall(MatDestroy(&C));
+  }
+  PetscCall(MatDestroy(&T));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
 {
   ErmGauge           G;
   const ErmGeometry *geom;
   const PetscReal   *x;
-  PetscInt          *ndir, mloc = 0, cstart, rstart, l[4] = {0, 0, 0, 0};
+  PetscInt          *ndir, mloc = 0, cstart, cend, l[4] = {0, 0, 0, 0};
   PetscReal         *dirs; /* 9 per vertex: up to three unit columns */
-  PetscInt          *nseg;
+  PetscInt          *nseg, *edgecol, *dnnz, *onnz;
+  Mat                Q[3] = {NULL, NULL, NULL};
 
   PetscFunctionBeginUser;
   PetscCall(PetscNew(&G));
@@ -98,10 +210,12 @@ PetscErrorCode ErmGaugeCreate(ErmMesh m, ErmGauge *gauge)
   PetscCall(ErmMeshGetGeometry(m, &geom));
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   PetscCall(PetscCalloc3(m->nv_owned, &ndir, 9 * m->nv_owned, &dirs, m->nv, &nseg));
+  PetscCall(PetscMalloc3(m->nv_owned, &edgecol, 3 * m->nv_owned, &dnnz, 3 * m->nv_owned, &onnz));
   for (PetscInt i = 0; i < 2 * m->ns; i++) nseg[m->sv[i]]++;
   for (PetscInt v = 0; v < m->nv_owned; v++) {
     const uint8_t f = m->vflags[v];
     PetscReal    *c = &dirs[9 * v];
+    edgecol[v]      = -1;
     if (f & ERM_VERTEX_FIXED) ndir[v] = 0;
     else if ((f & ERM_VERTEX_JUNCTION) || ((f & ERM_VERTEX_TUBULE) && nseg[v] != 2)) {
       ndir[v] = 3;
@@ -120,7 +234,8 @@ PetscErrorCode ErmGaugeCreate(ErmMesh m, ErmGauge *gauge)
       for (int d = 0; d < 3; d++) c[d] = n[d];
       Cross(n, t, &c[3]); /* conormal: in the tangent plane, across the edge */
       Normalize(&c[3]);
-      ndir[v] = 2;
+      ndir[v]    = 2;
+      edgecol[v] = mloc + 1; /* the conormal's column, counted from this rank's first */
     } else {
       for (int d = 0; d < 3; d++) c[d] = geom->vertexNormals[3 * v + d];
       ndir[v] = 1;
@@ -128,24 +243,72 @@ PetscErrorCode ErmGaugeCreate(ErmMesh m, ErmGauge *gauge)
     mloc += ndir[v];
     l[ndir[v]]++;
   }
-  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
-  PetscCall(ErmMeshReleaseGeometry(m, ERM_GEOM_VERTEX_NORMALS));
   PetscCall(MPIU_Allreduce(l, G->counts, 4, MPIU_INT, MPI_SUM, m->comm));
+  PetscCallMPI(MPI_Scan(&mloc, &cend, 1, MPIU_INT, MPI_SUM, m->comm));
+  cstart = cend - mloc;
+  if (rings > 0) PetscCall(ErmGaugeFollowerMoves(m, rings, edgecol, dirs, mloc, cstart, Q));
+  for (PetscInt v = 0; v < m->nv_owned; v++) {
+    PetscInt        nc = 0, dn = 0, ncr;
+    const PetscInt *cols;
+    if (Q[0]) {
+      PetscCall(MatGetRow(Q[0], m->vstart + v, &ncr, &cols, NULL));
+      nc = ncr;
+      for (PetscInt i = 0; i < nc; i++) dn += cols[i] >= cstart && cols[i] < cend;
+      PetscCall(MatRestoreRow(Q[0], m->vstart + v, &ncr, &cols, NULL));
+    }
+    for (int d = 0; d < 3; d++) {
+      dnnz[3 * v + d] = ndir[v] + dn;
+      onnz[3 * v + d] = nc - dn;
+    }
+  }
 
-  PetscCall(MatCreateAIJ(m->comm, 3 * m->nv_owned, mloc, PETSC_DETERMINE, PETSC_DETERMINE, 3, NULL, 0, NULL, &G->B));
-  PetscCall(MatGetOwnershipRange(G->B, &rstart, NULL));
-  PetscCall(MatGetOwnershipRangeColumn(G->B, &cstart, NULL));
+  PetscCall(MatCreateAIJ(m->comm, 3 * m->nv_owned, mloc, PETSC_DETERMINE, PETSC_DETERMINE, 0, dnnz, 0, onnz, &G->B));
   for (PetscInt v = 0, col = cstart; v < m->nv_owned; v++)
     for (PetscInt k = 0; k < ndir[v]; k++, col++)
       for (int d = 0; d < 3; d++) {
-        PetscInt row = rstart + 3 * v + d;
+        PetscInt row = 3 * (m->vstart + v) + d;
         if (dirs[9 * v + 3 * k + d] != 0) PetscCall(MatSetValue(G->B, row, col, dirs[9 * v + 3 * k + d], INSERT_VALUES));
       }
+  if (Q[0])
+    for (PetscInt u = 0; u < m->nv_owned; u++) {
+      /* the follower's part of each conormal column, projected onto u's tangent plane */
+      const PetscReal   *n = &geom->vertexNormals[3 * u];
+      PetscInt           nc[3];
+      const PetscInt    *cols[3];
+      const PetscScalar *val[3];
+      for (int d = 0; d < 3; d++) PetscCall(MatGetRow(Q[d], m->vstart + u, &nc[d], &cols[d], &val[d]));
+      PetscCheck(nc[1] == nc[0] && nc[2] == nc[0], PETSC_COMM_SELF, PETSC_ERR_PLIB, "Edge following: component patterns differ");
+      for (PetscInt i = 0; i < nc[0]; i++) {
+        PetscReal t[3] = {PetscRealPart(val[0][i]), PetscRealPart(val[1][i]), PetscRealPart(val[2][i])};
+        PetscReal tn   = t[0] * n[0] + t[1] * n[1] + t[2] * n[2];
+        for (int d = 0; d < 3; d++) PetscCall(MatSetValue(G->B, 3 * (m->vstart + u) + d, cols[0][i], t[d] - tn * n[d], INSERT_VALUES));
+      }
+      for (int d = 0; d < 3; d++) PetscCall(MatRestoreRow(Q[d], m->vstart + u, &nc[d], &cols[d], &val[d]));
+    }
   PetscCall(MatAssemblyBegin(G->B, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(G->B, MAT_FINAL_ASSEMBLY));
   PetscCall(PetscObjectSetName((PetscObject)G->B, "gauge"));
+  for (int d = 0; d < 3; d++) PetscCall(MatDestroy(&Q[d]));
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(ErmMeshReleaseGeometry(m, ERM_GEOM_VERTEX_NORMALS));
   PetscCall(PetscFree3(ndir, dirs, nseg));
+  PetscCall(PetscFree3(edgecol, dnnz, onnz));
   *gauge = G;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmGaugeCreate(ErmMesh m, ErmGauge *gauge)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmGaugeBuild(m, 0, gauge));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmGaugeCreateEdgeFollowing(ErmMesh m, PetscInt rings, ErmGauge *gauge)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(rings >= 0, m->comm, PETSC_ERR_ARG_OUTOFRANGE, "rings %" PetscInt_FMT " must be >= 0", rings);
+  PetscCall(ErmGaugeBuild(m, rings, gauge));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

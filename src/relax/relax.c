@@ -24,7 +24,7 @@ struct _p_ErmRelax {
   Tao       tao;
 
   /* options */
-  PetscInt        cycle_its, max_cycles, refine_levels;
+  PetscInt        cycle_its, max_cycles, refine_levels, edge_rings;
   PetscReal       refine_tol, energy_tol, unbounded_factor;
   PetscBool       quiet, remesh;
   ErmRemeshParams remesh_params;
@@ -78,6 +78,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
   PetscCall(PetscOptionsReal("-relax_energy_tol", "Stop refining when a refinement changes the energy by less than this fraction", "ErmRelaxSolve", r->energy_tol, &r->energy_tol, NULL));
+  PetscCall(PetscOptionsInt("-relax_edge_rings", "Rows of interior vertices that a free edge's conormal move carries tangentially (0: none)", "ErmGaugeCreateEdgeFollowing", r->edge_rings, &r->edge_rings, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   {
     PetscReal V = -1, f = -1;
@@ -492,7 +493,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   PetscCall(ErmGaugeDestroy(&r->gauge));
-  PetscCall(ErmGaugeCreate(r->mesh, &r->gauge));
+  PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
   PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
   PetscCall(VecZeroEntries(u));
