@@ -59,6 +59,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->energy_tol       = 0;
   r->unbounded_factor = 1e3;
   r->remesh           = PETSC_TRUE;
+  r->edge_rings       = 8; /* the edge balance needs >= 1, the travel of an edge spreads over more: docs/relax.md, "Edge following" */
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
   PetscCall(PetscStrncpy(r->info.reason, "not run", sizeof(r->info.reason)));
