@@ -4,12 +4,13 @@
 # balance mu = gamma r/(r^2+c^2) + kappa_G c^2/(r^2+c^2)^2 (MODEL.md). With c = 0.25, gamma = 0.1,
 # kappa_G = -0.01, mu = 0.09 the balance gives r = 0.15003 (stable: E''(r) > 0; with kappa_G > 0 or
 # r > c the balance is an energy maximum for gamma > 0). Start at r = 0.2.
-# Measured (docs/relax.md): exact helicoids scanned in r (-eval_only) have their discrete energy
-# minimum at r = 0.150 (levels 2-4); the relaxed mesh ends at r = 0.1438 (level 2) and 0.1423
-# (level 3): within a cycle the interior vertices move only along their normals, so the first row of
-# triangles next to the edge widens as the edge moves in and its flat triangles under-estimate the
-# helicoid's area there. Accepted: bending < 1e-2 of the tension energy (0.0016 vs 0.31 at level 2), r within 7% of the balance
-# and moved from 0.2 to below 0.16, and the inner edge a circle of one radius (spread < 1e-6).
+# Measured (docs/relax.md, "Edge following"): with the default edge-following gauge
+# (-relax_edge_rings 8) the relaxed mesh ends at r = 0.14523 (level 2) and 0.14769 (level 3):
+# offsets 0.0048, 0.0023 below the balance, first order (the discrete gauss term's r-derivative is
+# first order, docs/phases.md). Without it (-relax_edge_rings 0) r = 0.1438 / 0.1423 (-4.2%, -5.2%),
+# not converging: the edge moved alone and the first row of triangles widened.
+# Accepted (level 2): bending < 1e-2 of the tension energy, 0 < r_b - r < 1.25 x 0.0048, and the
+# inner edge a circle of one radius (spread < 1e-6).
 set -u
 exe=${1:?usage: relax_helicoid.sh ERMORPH}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
@@ -34,7 +35,7 @@ for _ in range(60):
     m = (a+b)/2
     a, b = (a, m) if f(a)*f(m) <= 0 else (m, b)
 rb = (a+b)/2
-ok = e['bending'] < 1e-2*e['tension'] and abs(r/rb-1) < 0.07 and r < 0.16 and inner[-1]-inner[0] < 1e-6
+ok = e['bending'] < 1e-2*e['tension'] and 0 < rb - r < 1.25*0.0048 and inner[-1]-inner[0] < 1e-6
 print('ok  ' if ok else 'FAIL', f"helicoid: inner radius {r:.5f} (spread {inner[-1]-inner[0]:.2g}) vs edge balance {rb:.5f} ({100*(r/rb-1):+.2f}%), bending {e['bending']:.3g}, tension {e['tension']:.6g}, line {e['line']:.6g}, reason {d['relax']['reason']}")
 raise SystemExit(0 if ok else 1)
 PY

@@ -7,13 +7,18 @@
 # tension gamma (u_1 + u_2), patch surface tension -mu dA/dx of the corner's faces. The tubules are
 # horizontal (E/W corners are joined at one height, N/S at another), so nothing holds the saddle's
 # height: the patch relaxes flat (levels 2-3: bending < 1e-25, |Int K| = |gauss/kappa_G| < 3e-13,
-# z spread < 2e-15; level 1 stops at z spread 1.4e-5), H -> 0 holds but K < 0 does not. Continuum:
+# z spread < 2e-15 with -relax_edge_rings 0; level 1 stops at z spread 1.4e-5), H -> 0 holds but K < 0 does not. Continuum:
 # edges are arcs of radius gamma/mu = 0.5, corner angle theta with 2 gamma cos(theta/2) = Gamma
-# (51.684 deg), half-diagonal 0.2321, E = 1.716672. Measured: junction residual 4.3e-5 (level 1),
-# <= 7e-11 (levels 2, 3); |F_area| 0.0333, 0.0196, 0.0097 and corner angle offsets 8.16, 4.94,
-# 2.49 deg (levels 1-3, first order); E - E_continuum 8.4e-4, 2.0e-4, 5.0e-5 (second order).
-# Checked: converged, 4 junctions, chi 1, residual < 1e-4 (level 1) / 1e-6 Gamma, |F_tubule| = Gamma,
-# patch flat (z spread < 1e-4 / 1e-8, |Int K| < 1e-6, bending < 1e-10), area force and angle offset within 1.25x of
+# (51.684 deg), half-diagonal 0.2321, E = 1.716672. Measured with the default edge-following gauge
+# (-relax_edge_rings 8, docs/relax.md): junction residual 4.4e-5 (level 1), 4.1e-5 (level 2: one
+# Newton cycle, no remesh, 95 vertices, stops like level 1 on the soft saddle mode at z spread
+# 1.2e-5, |g| 8e-10), 1.2e-9 (level 3, flat to 4e-10); |F_area| 0.0333, 0.0076, 0.0038 and corner
+# angle offsets 8.16, 1.97, 0.99 deg (levels 1-3, first order); E - E_continuum 8.4e-4, 2.5e-4,
+# 6.4e-5 (second order). Without it (-relax_edge_rings 0) level 2's first cycle ended
+# DIVERGED_MAXITS (|g| 6.5), remeshing to 82 vertices went flat, and the offsets were 0.0196 / 4.94
+# deg and 0.0097 / 2.49 deg at levels 2, 3.
+# Checked: converged, 4 junctions, chi 1, residual < 1e-4 (levels 1, 2) / 1e-6 Gamma, |F_tubule| = Gamma,
+# patch flat (z spread < 1e-4 (levels 1, 2) / 1e-8, |Int K| < 1e-6, bending < 1e-10), area force and angle offset within 1.25x of
 # the measured ones and decreasing with the level, energy within 1.25x of its measured distance to
 # the continuum.
 set -u
@@ -39,8 +44,8 @@ def analyse(fn):
 th = 2*math.acos(G/(2*g)); R = g/mu; phi = math.pi/2 - th; c = 2*R*math.sin(phi/2); a = c/math.sqrt(2)
 E_c = G*2*(1 - 2*a) + g*4*R*phi + mu*(2*a*a - 4*R*R/2*(phi - math.sin(phi)))
 theta_c = math.degrees(th)
-meas = {1: (0.0333, 8.16, 8.4e-4), 2: (0.0196, 4.94, 2.0e-4), 3: (0.0097, 2.49, 5.0e-5)}
-flat = {1: 1e-4, 2: 1e-8, 3: 1e-8}   # level 1 stops with the saddle mode at 1e-5 (its junction residual 4e-5)
+meas = {1: (0.0333, 8.16, 8.4e-4), 2: (0.0076, 1.97, 2.5e-4), 3: (0.0038, 0.99, 6.4e-5)}
+flat = {1: 1e-4, 2: 1e-4, 3: 1e-8}   # levels 1, 2 stop with the saddle mode at 1e-5 (their junction residual 4e-5)
 ok = True; prev = None
 for L in (1, 2, 3):
     (J, Hmax, zsp), s = analyse(f's{L}.vtu'), json.load(open(f's{L}.json'))
@@ -48,7 +53,7 @@ for L in (1, 2, 3):
     res = max(nrm(add(add(a, b), c)) for a, b, c, _ in J)
     fa = max(nrm(c) for _, _, c, _ in J); dth = max(t for *_, t in J) - theta_c
     dE = e['total'] - E_c
-    good = (len(J) == 4 and s['euler_characteristic'] == 1 and s['relax']['reason'].startswith('CONVERGED') and res < (1e-4 if L == 1 else 1e-6*G)
+    good = (len(J) == 4 and s['euler_characteristic'] == 1 and s['relax']['reason'].startswith('CONVERGED') and res < (1e-4 if L < 3 else 1e-6*G)
             and all(abs(nrm(a) - G) < 1e-12 for a, *_ in J) and zsp < flat[L] and abs(IK) < 1e-6 and e['bending'] < 1e-10
             and fa < 1.25*meas[L][0] and 0 < dth < 1.25*meas[L][1] and 0 < dE < 1.25*meas[L][2]
             and (prev is None or (fa < prev[0] and dth < prev[1])))
