@@ -14,7 +14,8 @@
 # 0.1004 (start 0.10), not converging and start-dependent.
 # Checked: converged, chi -4, 32 2^L edge vertices; |r - r_f| < 0.25 (r_b - r_f) (a quarter of
 # the first-order family-root offset), the two starts within 0.25 (r_b - r_f) of each other, and
-# the offset r_b - r positive and halving (level 2 / level 3 in [1.6, 2.2]) for each start.
+# the offset r_b - r positive and halving (level 2 / level 3 in [1.6, 2.2]) for each start; level 2
+# from 0.10 on 2 ranks gives the 1-rank energy to 1e-9 (measured: equal to 1e-10).
 set -u
 exe=${1:?usage: helicoid_relaxed_balance.sh ERMORPH}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
@@ -29,6 +30,9 @@ for L in 2 3; do
       -summary g${L}_$r0.json -mesh_out g${L}_$r0.fe >log 2>&1 || { echo "FAIL relax L$L r0 $r0"; tail -5 log; exit 1; }
   done
 done
+# the follow weights on several ranks (sparse products, ghost ring numbers): the same relaxation
+timeout 60 mpiexec -n 2 "$exe" $model -helicoid_core 0.10 -phase_refine 2 -tao_type nls -relax_cycles 10 -relax_quiet \
+  -summary p2.json >log 2>&1 || { echo "FAIL relax on 2 ranks"; tail -5 log; exit 1; }
 python3 - <<'PY'
 import json, math
 c = 0.5/(2*math.pi); mu, g, kG = 8.0, 3.0, -1.0
@@ -72,5 +76,9 @@ for r0 in ('0.15', '0.10'):
     good = 1.6 < q < 2.2
     ok &= good
     print('ok  ' if good else 'FAIL', f"start {r0}: offset from the balance {off[(2, r0)]:.4f} -> {off[(3, r0)]:.4f}, ratio {q:.3f} (first order)")
+E1, E2 = (json.load(open(f))['energy']['total'] for f in ('g2_0.10.json', 'p2.json'))
+good = abs(E2 - E1) < 1e-9*abs(E1)
+ok &= good
+print('ok  ' if good else 'FAIL', f"level 2 start 0.10 on 2 ranks: E {E2:.12f} vs {E1:.12f} on 1")
 raise SystemExit(0 if ok else 1)
 PY
