@@ -7,7 +7,9 @@
      or junction                 all three axes                           (3)
      fixed vertex                none                                     (0)
    Tangential sliding of a fluid membrane costs nothing, so removing it takes the exact zero
-   modes out of the Hessian; B^T g and B^T H B are exact in u. */
+   modes out of the Hessian; B^T g and B^T H B are exact in u. With edge following
+   (ErmGaugeCreateEdgeFollowing, the relaxation's default) a free-edge vertex's conormal column
+   also slides the interior vertices near the edge tangentially (see below). */
 #include <ermorph/private/meshimpl.h>
 
 struct _p_ErmGauge {
