@@ -29,7 +29,7 @@ struct _p_ErmRelax {
   Tao       tao;
 
   /* options */
-  PetscInt        cycle_its, max_cycles, refine_levels;
+  PetscInt        cycle_its, max_cycles, refine_levels, edge_rings;
   ErmRefineRule   refine_rule;
   PetscReal       refine_tol, energy_tol, unbounded_factor;
   PetscBool       quiet, remesh;
@@ -68,6 +68,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->unbounded_factor = 1e3;
   r->remesh           = PETSC_TRUE;
   r->lmvm_h0          = ERM_LMVM_H0_DIAGONAL;
+  r->edge_rings       = 8; /* the edge balance needs >= 1, the travel of an edge spreads over more: docs/relax.md, "Edge following" */
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
   PetscCall(PetscStrncpy(r->info.reason, "not run", sizeof(r->info.reason)));
@@ -89,6 +90,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsEnum("-relax_refine_rule", "Where refinement puts the new vertices: midpoint (of the chords) or hermite (on the smooth curve through the ends)", "ErmMeshRefine", ErmRefineRules, (PetscEnum)r->refine_rule, (PetscEnum *)&r->refine_rule, NULL));
   PetscCall(PetscOptionsReal("-relax_energy_tol", "Stop refining when a refinement changes the energy by less than this fraction", "ErmRelaxSolve", r->energy_tol, &r->energy_tol, NULL));
   PetscCall(PetscOptionsEnum("-relax_lmvm_initial_hessian", "Initial Hessian H0 of -tao_type lmvm/blmvm: petsc (its own, from the identity) or diagonal (of the reduced Hessian at each cycle start; the largest where it is not positive)", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
+  PetscCall(PetscOptionsInt("-relax_edge_rings", "Rows of interior vertices that a free edge's conormal move carries tangentially (0: none)", "ErmGaugeCreateEdgeFollowing", r->edge_rings, &r->edge_rings, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   {
     PetscReal V = -1, f = -1;
@@ -547,7 +549,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   PetscCall(ErmGaugeDestroy(&r->gauge));
-  PetscCall(ErmGaugeCreate(r->mesh, &r->gauge));
+  PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
   PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
   PetscCall(VecZeroEntries(u));
