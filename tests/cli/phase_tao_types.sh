@@ -6,10 +6,11 @@
 # agrees with nls's. Tolerances (relative to |E_nls|), from the measured spread:
 #  - flat, sponge, droplet, nematic, yjunction: lmvm/blmvm settle in the same cycles as nls, so they
 #    reach the same gauge-restricted minimum; measured |dE| <= 2e-13 relative: 1e-8 (TAO's grtol).
-#  - saddle: level 0 takes two more cycles (each cycle's gauge lets the vertices redistribute):
-#    measured -1.9e-7 relative: 1e-6.
-#  - helicoid: the same, 10 more cycles at level 1 (200 iterations each, stopped by no progress):
-#    measured -2.1e-5 relative: 1e-4.
+#  - saddle: lmvm/blmvm take more cycles (each cycle's gauge, with the edge-following rows, lets
+#    the vertices redistribute to another gauge-restricted minimum): measured 1.6e-6 (lmvm) and
+#    4.7e-6 (blmvm) relative: 1e-5, far below the discretisation error (E moves by 5e-4 per level).
+#  - helicoid: the same, 16 cycles (200 iterations each, the last ones stopped by no progress or a
+#    line-search failure): measured -8.9e-5 relative (lmvm lower): 2e-4; E moves by 1e-2 per level.
 set -u
 exe=${1:?usage: phase_tao_types.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -37,7 +38,7 @@ import json, math, sys
 # topology per phase: chi, boundary loops, junctions (docs/phases.md, "Topology")
 top = {'flat': (0, 0, 0), 'sponge': (-4, 0, 0), 'droplet': (2, 0, 0), 'nematic': (0, 0, 0),
        'helicoid': (-4, 4, 0), 'yjunction': (2, 2, 6), 'saddle': (1, 1, 4)}
-rtol = {'saddle': 1e-6, 'helicoid': 1e-4}
+rtol = {'saddle': 1e-5, 'helicoid': 2e-4}
 ok = True
 for ph in sys.argv[1:]:
     ref = None
