@@ -201,6 +201,7 @@ PETSC_EXTERN PetscErrorCode ErmRelaxDestroy(ErmRelax *);
 typedef struct {
   char      tao_type[32], reason[64];
   PetscInt  cycles, level, iterations, nfunc, ngrad, nhess;
+  PetscInt  stalled; /* levels left (refined, or ended) by the no-progress rule while TAO had not converged */
   PetscReal energy, gnorm, displacement, pressure, seconds; /* pressure: the volume constraint's multiplier */
 } ErmRelaxInfo;
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
@@ -220,8 +221,9 @@ PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
    ERM_REFINE_MIDPOINT: the chord midpoints (the generators, which project them themselves);
    ERM_REFINE_HERMITE: the midpoint of the cubic Hermite curve through the ends, with tangents in
    the vertex tangent planes (surface edges) or along the curve (free edges, tubules), which puts it
-   on a smooth surface to O(h^3) instead of O(h^2) and keeps the discrete curvature of the refined
-   mesh close to the coarse one's (docs/remesh.md). */
+   much closer to the smooth surface or curve (fourth order on curves; on surfaces second order
+   with a 7-14x smaller constant) and keeps the refined mesh's discrete curvature close to the
+   coarse one's (docs/remesh.md). */
 typedef enum { ERM_REFINE_MIDPOINT, ERM_REFINE_HERMITE } ErmRefineRule;
 PETSC_EXTERN const char *const ErmRefineRules[];
 PETSC_EXTERN PetscErrorCode    ErmMeshRefine(ErmMesh, ErmRefineRule, ErmMesh *refined);

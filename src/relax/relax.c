@@ -685,7 +685,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
   }
   if (r->scale == 0) r->scale = 1;
   PetscCall(ErmRelaxCellSize(r, &size));
-  r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = 0;
+  r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
 
   for (r->info.cycles = 0; r->info.cycles < r->max_cycles;) {
     TaoConvergedReason reason;
@@ -708,6 +708,10 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
     }
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
     settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
+    if (settled && reason <= 0) { /* no progress, but not converged: say so rather than pass it off as settled */
+      r->info.stalled++;
+      PetscCall(PetscPrintf(comm, "ermorph: relaxation stalled at level %" PetscInt_FMT " (%s, |g| %.3e, the last cycle moved %.3g of the cell): this level's shape is not converged\n", level, r->info.reason, (double)r->info.gnorm, (double)(disp / size)));
+    }
     if (settled) {
       if (level >= r->refine_levels) break;
       if (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)) {

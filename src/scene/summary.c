@@ -119,6 +119,7 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     cJSON_AddStringToObject(relax, "tao_type", info.tao_type);
     cJSON_AddNumberToObject(relax, "cycles", info.cycles);
     cJSON_AddNumberToObject(relax, "refine_level", info.level);
+    cJSON_AddNumberToObject(relax, "stalled_levels", info.stalled);
     cJSON_AddItemToObject(relax, "pressure", ErmJSONNumber(info.pressure));
     cJSON_AddNumberToObject(relax, "iterations", info.iterations);
     cJSON_AddStringToObject(relax, "reason", info.reason);

@@ -3,7 +3,8 @@
 # lmvm and blmvm, in the region where it is bounded (docs/phases.md, "TAO types"): each run exits 0,
 # reaches refine level 1, keeps the phase's topology (Euler characteristic, boundary loops,
 # junctions; segment and edge counts may change by remeshing) and ends at a finite energy that
-# agrees with nls's. Tolerances (relative to |E_nls|), from the measured spread:
+# agrees with nls's; a run whose last TAO cycle did not converge reports stalled_levels > 0 (and
+# only then). Tolerances (relative to |E_nls|), from the measured spread:
 #  - flat, sponge, droplet, nematic, yjunction: lmvm/blmvm settle in the same cycles as nls, so they
 #    reach the same gauge-restricted minimum; measured |dE| <= 2e-13 relative: 1e-8 (TAO's grtol).
 #  - saddle: lmvm/blmvm take more cycles (each cycle's gauge, with the edge-following rows, lets
@@ -50,11 +51,12 @@ for ph in sys.argv[1:]:
         if t == 'nls': ref = E
         tol = rtol.get(ph, 1e-8) * abs(ref) if ref is not None else 0
         good = (r['tao_type'] == t and r['refine_level'] == 1 and got == top[ph] and E is not None and math.isfinite(E)
-                and ref is not None and abs(E - ref) <= tol and (ph != 'nematic' or s['tubule_segments'] > 0))
+                and ref is not None and abs(E - ref) <= tol and (ph != 'nematic' or s['tubule_segments'] > 0)
+                and (r['stalled_levels'] > 0) == (not r['reason'].startswith('CONVERGED')))  # a stall is reported
         ok &= good
         print('ok  ' if good else 'FAIL', f"{ph:9s} {t:5s}: level {r['refine_level']}, {s['vertices']} vertices, E {E:.10f} "
               f"(nls {ref:.10f}, |dE| {abs(E - ref):.1e} <= {tol:.1e}), chi/loops/junctions {got} (want {top[ph]}), "
-              f"{r['reason']}, {r['cycles']} cycles, {r['iterations']} its, {r['seconds']:.2f} s")
+              f"{r['reason']}, {r['cycles']} cycles, {r['iterations']} its, {r['stalled_levels']} stalled, {r['seconds']:.2f} s")
 raise SystemExit(0 if ok else 1)
 PY
 exit $fail
