@@ -905,6 +905,10 @@ static PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, P
 /* ------------------------------------------------------------------ neighbourhoods */
 
 #define RM_MAXRING 256
+/* No move makes a vertex with more neighbours than this: well below the bending Hessian's star
+   limit (ERM_BENDING_MAX_STAR, 32), which a crumpling run used to exceed ("a vertex has 32
+   neighbours"), and far above what a usable mesh has (6 on average) */
+#define RM_MAX_VALENCE 20
 
 /* The ring of v: distinct (neighbour, lattice offset relative to v's own corner); -1 if too large. */
 static PetscInt RMRing(const RM *r, PetscInt v, PetscInt nb[], int no[][3])
@@ -991,6 +995,15 @@ static PetscErrorCode RMPlanFlips(RM *r, const PlanParams *pp, Move **moves, Pet
       (*blocked)++;
       continue;
     }
+    {
+      static PetscInt nb[RM_MAXRING];
+      static int      no[RM_MAXRING][3];
+      const PetscInt  nc = RMRing(r, c, nb, no), nd = RMRing(r, d, nb, no);
+      if (nc < 0 || nd < 0 || nc + 1 > RM_MAX_VALENCE || nd + 1 > RM_MAX_VALENCE) { /* c and d gain the new edge */
+        (*blocked)++;
+        continue;
+      }
+    }
     TriNormal(pa, pd, pc, m1);
     TriNormal(pd, pb, pc, m2);
     for (int e = 0; e < 3; e++) s[e] = n1[e] / Norm(n1) + n2[e] / Norm(n2);
@@ -1020,9 +1033,9 @@ static PetscErrorCode RMPlanFlips(RM *r, const PlanParams *pp, Move **moves, Pet
 
 static PetscErrorCode RMPlanSplits(RM *r, const PlanParams *pp, Move **moves, PetscInt *nmoves)
 {
-  uint8_t *lock;
-  Move    *mv;
-  PetscInt n = 0, nm = 0;
+  uint8_t  *lock;
+  Move     *mv;
+  PetscInt  n = 0, nm = 0, *gain;
 
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(3 * r->nf + r->ns + 1, &mv));
@@ -1041,13 +1054,23 @@ static PetscErrorCode RMPlanSplits(RM *r, const PlanParams *pp, Move **moves, Pe
     n++;
   }
   qsort(mv, n, sizeof(Move), MoveCompare);
+  PetscCall(PetscCalloc1(r->nv + 1, &gain));
   for (PetscInt i = 0; i < n; i++) {
-    const PetscInt h = mv[i].h, t = r->twin[h];
+    const PetscInt h = mv[i].h, t = r->twin[h], c = r->fv[HPrev(h)], d = t >= 0 ? r->fv[HPrev(t)] : -1;
     if (lock[h / 3] || (t >= 0 && lock[t / 3])) continue;
+    { /* the corners opposite the edge gain an edge to the new vertex, once per split of this batch */
+      static PetscInt nb[RM_MAXRING];
+      static int      no[RM_MAXRING][3];
+      const PetscInt  nc = RMRing(r, c, nb, no), nd = d >= 0 ? RMRing(r, d, nb, no) : 0;
+      if (nc < 0 || nd < 0 || nc + gain[c] + 1 > RM_MAX_VALENCE || (d >= 0 && nd + gain[d] + 1 > RM_MAX_VALENCE)) continue;
+      gain[c]++;
+      if (d >= 0) gain[d]++;
+    }
     lock[h / 3] = 1;
     if (t >= 0) lock[t / 3] = 1;
     mv[nm++] = mv[i];
   }
+  PetscCall(PetscFree(gain));
   for (PetscInt s = 0; s < r->ns; s++) {
     PetscReal p[2][3];
     if (r->sv[2 * s] < 0) continue;
@@ -1117,6 +1140,7 @@ static PetscBool RMCollapseCheck(const RM *r, const PlanParams *pp, PetscInt h, 
       }
   }
   if (common != nfe) return PETSC_FALSE;
+  if (nk - 1 + nr - 1 - common > RM_MAX_VALENCE) return PETSC_FALSE; /* keep takes rem's other neighbours */
   /* geometry */
   *topological = PETSC_FALSE;
   tpos         = (pa == pb) ? 0.5 : 0;
