@@ -88,6 +88,23 @@ static PetscErrorCode ErmCheckFinite(MPI_Comm comm, const char opt[], PetscReal 
 }
 
 /* Refuse what makes no physical sense before any work; warn about legal but dangerous choices. */
+/* A parameter warning, printed once per value: the relaxation rebuilds its energy after every
+   remesh and refinement, which used to repeat the same warning every cycle. */
+static PetscErrorCode ErmParamWarnOnce(MPI_Comm comm, int kind, PetscReal value, const char fmt[])
+{
+  static PetscReal warned[4];
+  static PetscBool any[4];
+  char             msg[256];
+
+  PetscFunctionBeginUser;
+  if (any[kind] && warned[kind] == value) PetscFunctionReturn(PETSC_SUCCESS);
+  any[kind]    = PETSC_TRUE;
+  warned[kind] = value;
+  PetscCall(PetscSNPrintf(msg, sizeof(msg), fmt, (double)value));
+  PetscCall(PetscPrintf(comm, "ermorph: warning: %s\n", msg));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmParamsCheck(ErmEnergy e)
 {
   ErmParams *p = &e->params;
@@ -110,10 +127,10 @@ static PetscErrorCode ErmParamsCheck(ErmEnergy e)
   PetscCheck(p->cutoff >= p->Delta, comm, PETSC_ERR_ARG_OUTOFRANGE, "-selfavoid_cutoff %g is below -Delta %g: the search would miss the repulsive core", (double)p->cutoff, (double)p->Delta);
   PetscCheck(p->exclude >= 1, comm, PETSC_ERR_ARG_OUTOFRANGE, "-selfavoid_exclude %" PetscInt_FMT ": at least the first ring must be excluded", p->exclude);
   PetscCall(ErmMeshGetSizes(e->mesh, NULL, NULL, &nbe, &ns));
-  if (p->mu < 0) PetscCall(PetscPrintf(comm, "ermorph: warning: -mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)\n", (double)p->mu));
-  if (p->gamma < 0 && nbe) PetscCall(PetscPrintf(comm, "ermorph: warning: -gamma %g < 0: free edges can grow without bound\n", (double)p->gamma));
-  if (p->Gamma < 0 && ns) PetscCall(PetscPrintf(comm, "ermorph: warning: -tubule_gamma %g < 0: tubules can grow without bound\n", (double)p->Gamma));
-  if (p->kappa_G > 0 && nbe) PetscCall(PetscPrintf(comm, "ermorph: warning: -kappa_G %g > 0 with free edges: the energy may be unbounded below\n", (double)p->kappa_G));
+  if (p->mu < 0) PetscCall(ErmParamWarnOnce(comm, 0, p->mu, "-mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)"));
+  if (p->gamma < 0 && nbe) PetscCall(ErmParamWarnOnce(comm, 1, p->gamma, "-gamma %g < 0: free edges can grow without bound"));
+  if (p->Gamma < 0 && ns) PetscCall(ErmParamWarnOnce(comm, 2, p->Gamma, "-tubule_gamma %g < 0: tubules can grow without bound"));
+  if (p->kappa_G > 0 && nbe) PetscCall(ErmParamWarnOnce(comm, 3, p->kappa_G, "-kappa_G %g > 0 with free edges: the energy may be unbounded below"));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
