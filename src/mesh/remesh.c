@@ -933,6 +933,15 @@ static PetscInt RMRing(const RM *r, PetscInt v, PetscInt nb[], int no[][3])
   return n;
 }
 
+/* Whether vertex v can take `more` further neighbours without passing RM_MAX_VALENCE */
+static PetscBool RMValenceAllows(const RM *r, PetscInt v, PetscInt more)
+{
+  static PetscInt nb[RM_MAXRING];
+  static int      no[RM_MAXRING][3];
+  const PetscInt  n = RMRing(r, v, nb, no);
+  return (PetscBool)(n >= 0 && n + more <= RM_MAX_VALENCE);
+}
+
 /* Move priority: which end of a collapsed edge stays where it is. */
 static int RMPriority(const RM *r, PetscInt v)
 {
@@ -995,14 +1004,9 @@ static PetscErrorCode RMPlanFlips(RM *r, const PlanParams *pp, Move **moves, Pet
       (*blocked)++;
       continue;
     }
-    {
-      static PetscInt nb[RM_MAXRING];
-      static int      no[RM_MAXRING][3];
-      const PetscInt  nc = RMRing(r, c, nb, no), nd = RMRing(r, d, nb, no);
-      if (nc < 0 || nd < 0 || nc + 1 > RM_MAX_VALENCE || nd + 1 > RM_MAX_VALENCE) { /* c and d gain the new edge */
-        (*blocked)++;
-        continue;
-      }
+    if (!RMValenceAllows(r, c, 1) || !RMValenceAllows(r, d, 1)) { /* c and d gain the new edge */
+      (*blocked)++;
+      continue;
     }
     TriNormal(pa, pd, pc, m1);
     TriNormal(pd, pb, pc, m2);
@@ -1058,14 +1062,10 @@ static PetscErrorCode RMPlanSplits(RM *r, const PlanParams *pp, Move **moves, Pe
   for (PetscInt i = 0; i < n; i++) {
     const PetscInt h = mv[i].h, t = r->twin[h], c = r->fv[HPrev(h)], d = t >= 0 ? r->fv[HPrev(t)] : -1;
     if (lock[h / 3] || (t >= 0 && lock[t / 3])) continue;
-    { /* the corners opposite the edge gain an edge to the new vertex, once per split of this batch */
-      static PetscInt nb[RM_MAXRING];
-      static int      no[RM_MAXRING][3];
-      const PetscInt  nc = RMRing(r, c, nb, no), nd = d >= 0 ? RMRing(r, d, nb, no) : 0;
-      if (nc < 0 || nd < 0 || nc + gain[c] + 1 > RM_MAX_VALENCE || (d >= 0 && nd + gain[d] + 1 > RM_MAX_VALENCE)) continue;
-      gain[c]++;
-      if (d >= 0) gain[d]++;
-    }
+    /* the corners opposite the edge gain an edge to the new vertex, once per split of this batch */
+    if (!RMValenceAllows(r, c, gain[c] + 1) || (d >= 0 && !RMValenceAllows(r, d, gain[d] + 1))) continue;
+    gain[c]++;
+    if (d >= 0) gain[d]++;
     lock[h / 3] = 1;
     if (t >= 0) lock[t / 3] = 1;
     mv[nm++] = mv[i];
@@ -1546,6 +1546,11 @@ static void HermiteOffset(const HermiteFrames *H, PetscInt a, PetscInt b, PetscB
   }
 }
 
+/* In the sorted half-edge keys: whether keys[i] is the first of its edge, and whether it is the
+   only one (a free edge) */
+static PetscBool KeyFirst(const SubdivKey *keys, PetscInt i) { return (PetscBool)(i == 0 || SubdivKeyCompare(&keys[i - 1], &keys[i])); }
+static PetscBool KeyAlone(const SubdivKey *keys, PetscInt nh, PetscInt i) { return (PetscBool)(KeyFirst(keys, i) && (i + 1 == nh || SubdivKeyCompare(&keys[i], &keys[i + 1]))); }
+
 static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, PetscInt nh, HermiteFrames *H)
 {
   const PetscInt nv = r->nv;
@@ -1567,7 +1572,7 @@ static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, Pe
   for (PetscInt i = 0; i < nh; i++) {
     const PetscInt h = keys[i].h;
     PetscReal      pa[3], pb[3];
-    if ((i > 0 && !SubdivKeyCompare(&keys[i - 1], &keys[i])) || (i + 1 < nh && !SubdivKeyCompare(&keys[i], &keys[i + 1]))) continue;
+    if (!KeyAlone(keys, nh, i)) continue;
     RMCorner(r, h, NULL, pa);
     RMCorner(r, HNext(h), NULL, pb);
     HermiteAddCurveEdge(H, r->fv[h], r->fv[HNext(h)], pa, pb);
@@ -1647,11 +1652,11 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
   for (PetscInt i = 0; i < nh; i++) {
     const PetscInt h = keys[i].h, hn = HNext(h), e = mid[h];
     PetscReal      pa[3], pb[3], off[3] = {0, 0, 0};
-    if (i > 0 && !SubdivKeyCompare(&keys[i - 1], &keys[i])) continue;
+    if (!KeyFirst(keys, i)) continue;
     RMCorner(r, h, NULL, pa);
     RMCorner(r, hn, NULL, pb);
     if (rule == ERM_REFINE_HERMITE) {
-      const PetscBool free_edge = i + 1 < nh && !SubdivKeyCompare(&keys[i], &keys[i + 1]) ? PETSC_FALSE : PETSC_TRUE;
+      const PetscBool free_edge = KeyAlone(keys, nh, i);
       PetscReal       ed[3];
       for (int d = 0; d < 3; d++) ed[d] = pb[d] - pa[d];
       HermiteOffset(&H, fv[h], fv[hn], free_edge, ed, off);
