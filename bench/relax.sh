@@ -7,7 +7,7 @@
 # usage: [TYPES="nls ntr"] [TIMEOUT=s] bench/relax.sh [ERMORPH] [REPEAT] [OUT.csv]
 set -uo pipefail
 ermorph=${1:-build/ermorph} repeat=${2:-3} out=${3:-bench/relax.csv}
-shared=${ERM_SHARED:-$(cd "$(dirname "$0")/../.." && pwd)/shared}
+se=$(cd "$(dirname "$0")/.." && pwd)/tests/data/se
 types=${TYPES:-"nls ntr lmvm blmvm bncg"}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 echo "case,tao_type,level,vertices,error,seconds,reason" >"$out"
@@ -33,7 +33,7 @@ PY
 }
 for t in $types; do
   for k in 1 2 3 4; do run schwarzp $((k + 1)) "$t" -surface schwarzp -surface_refine 1 -mu 1 -kappa 0 -kappa_G 0 -volume_fraction 0.5 -relax_refine $k; done
-  for k in 2 3 4 5; do run sphere $k "$t" -mesh_file "$shared/se-examples/cube.fe" -kappa 1 -kappa_G 0 -relax_refine $k -relax_remesh 0; done
+  for k in 2 3 4 5; do run sphere $k "$t" -mesh_file "$se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine $k -relax_remesh 0; done
   for k in 1 2 3 4; do run tube $k "$t" -surface cylinder -surface_refine $k -surface_radius 0.5 -kappa 1 -mu 1 -kappa_G 0; done
 done
 # the plot (docs/relax_pareto.png); gnuplot-nox is installed here if missing, never by the tests

@@ -7,10 +7,10 @@ case $exe in /*) ;; *) exe=$(pwd)/$exe ;; esac
 [ -x "$exe" ] || { echo "FAIL: $exe is not an executable"; exit 1; }
 here=$(cd "$(dirname "$0")" && pwd)
 data=${ERM_TEST_DATA:-$here/../data}
-shared=${ERM_SHARED:-$here/../../../shared}
+se=${ERM_TEST_DATA:-$here/../data}/se
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 
-# file (relative to tests/data, or se: for the shared Surface Evolver examples) -> fragment.
+# file (relative to tests/data, or se: for the Surface Evolver examples in tests/data/se) -> fragment.
 # Kept in step with TestRefused() in tests/unit/test_io_fe.c.
 cases=(
   "bad/nonmanifold_edge.fe|edge 1-2 is non-manifold: it is shared by 3 faces"
@@ -45,7 +45,7 @@ for c in "${cases[@]}"; do
   file=${c%%|*}
   frag=${c#*|}
   case $file in
-    se:*) path=$shared/se-examples/${file#se:} ;;
+    se:*) path=$se/${file#se:} ;;
     *) path=$data/$file ;;
   esac
   if [ ! -f "$path" ]; then

@@ -8,10 +8,10 @@
 set -u
 exe=${1:?usage: relax_tao_types.sh ERMORPH}
 here=$(cd "$(dirname "$0")" && pwd)
-shared=${ERM_SHARED:-$here/../../../shared}
+se=${ERM_TEST_DATA:-$here/../data}/se
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-cube=$shared/se-examples/cube.fe
+cube=$se/cube.fe
 [ -f "$cube" ] || { echo "FAIL test input $cube is missing"; exit 1; }
 fail=0
 run_case() { # name, options...

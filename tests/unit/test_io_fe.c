@@ -15,7 +15,7 @@ static int nfail = 0, ncheck = 0;
     } \
   } while (0)
 
-static char data[PETSC_MAX_PATH_LEN], shared[PETSC_MAX_PATH_LEN];
+static char data[PETSC_MAX_PATH_LEN];
 
 typedef PetscErrorCode (*Loader)(MPI_Comm, const char[], ErmMesh *);
 
@@ -136,7 +136,7 @@ static PetscErrorCode TestCube(void)
   PetscReal vol, area, V;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se-examples/cube.fe", shared));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/cube.fe", data));
   PetscCall(ErmMeshLoadFE(PETSC_COMM_WORLD, path, &m));
   PetscCall(Counts(m, &nv, &nf, &chi));
   PetscCall(ErmMeshGetTargetVolume(m, &has, &vol));
@@ -290,11 +290,11 @@ static PetscErrorCode TestRefused(void)
     PetscCall(ExpectFail(ErmMeshLoadOFF, path, off[i][1]));
   }
   /* real Surface Evolver files that are not membranes */
-  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se-examples/octa.fe", shared));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/octa.fe", data));
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "is non-manifold: it is shared by 4 faces"));
-  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se-examples/twointor.fe", shared));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/twointor.fe", data));
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "is non-manifold: it is shared by 3 faces"));
-  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se-examples/cat.fe", shared));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/cat.fe", data));
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "cat.fe:8: 'boundary' is not supported by ermorph"));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -306,8 +306,6 @@ int main(int argc, char **argv)
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
   e = getenv("ERM_TEST_DATA");
   PetscCall(PetscStrncpy(data, e ? e : "tests/data", sizeof(data)));
-  e = getenv("ERM_SHARED");
-  PetscCall(PetscStrncpy(shared, e ? e : "../shared", sizeof(shared)));
   PetscCall(TestCube());
   PetscCall(TestSheet());
   PetscCall(TestExpressions());
