@@ -131,14 +131,6 @@ PetscErrorCode ErmMeshRaise(ErmMesh m, PetscBool failed, const char msg[])
 
 /* ------------------------------------------------------------------ validation */
 
-/* An undirected edge key: endpoints in canonical order and the lattice wrap from a to b. */
-typedef struct {
-  PetscInt a, b;
-  int      w[3];
-  int      dir; /* +1 if the half-edge runs a -> b, -1 if b -> a */
-  PetscInt id;  /* half-edge or segment number */
-} ErmEdgeKey;
-
 static int ErmWrapSign(const int w[3])
 {
   for (int d = 0; d < 3; d++)
@@ -146,7 +138,7 @@ static int ErmWrapSign(const int w[3])
   return 0;
 }
 
-static void ErmEdgeKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, ErmEdgeKey *k)
+void ErmEdgeKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, ErmEdgeKey *k)
 {
   int flip = a > b || (a == b && ErmWrapSign(w) < 0);
 
@@ -157,7 +149,7 @@ static void ErmEdgeKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, 
   for (int d = 0; d < 3; d++) k->w[d] = flip ? -w[d] : w[d];
 }
 
-static int ErmEdgeKeyCompare(const void *pa, const void *pb)
+int ErmEdgeKeyCompare(const void *pa, const void *pb)
 {
   const ErmEdgeKey *x = (const ErmEdgeKey *)pa, *y = (const ErmEdgeKey *)pb;
 
@@ -168,7 +160,7 @@ static int ErmEdgeKeyCompare(const void *pa, const void *pb)
   return 0;
 }
 
-static int ErmEdgeKeyCompareWithId(const void *pa, const void *pb)
+int ErmEdgeKeyCompareWithId(const void *pa, const void *pb)
 {
   const ErmEdgeKey *x = (const ErmEdgeKey *)pa, *y = (const ErmEdgeKey *)pb;
   int               c = ErmEdgeKeyCompare(pa, pb);
@@ -177,14 +169,7 @@ static int ErmEdgeKeyCompareWithId(const void *pa, const void *pb)
   return x->id < y->id ? -1 : (x->id > y->id);
 }
 
-/* A face key that does not depend on which corner is listed first, nor on orientation. */
-typedef struct {
-  PetscInt v[3];
-  int      o[9];
-  PetscInt f;
-} ErmFaceKey;
-
-static int ErmFaceKeyCompare(const void *pa, const void *pb)
+int ErmFaceKeyCompare(const void *pa, const void *pb)
 {
   const ErmFaceKey *x = (const ErmFaceKey *)pa, *y = (const ErmFaceKey *)pb;
 
@@ -195,7 +180,7 @@ static int ErmFaceKeyCompare(const void *pa, const void *pb)
   return 0;
 }
 
-static void ErmFaceKeyMake(const PetscInt *fv, const ErmOffset *fo, PetscInt f, ErmFaceKey *key)
+void ErmFaceKeyMake(const PetscInt *fv, const ErmOffset *fo, PetscInt f, ErmFaceKey *key)
 {
   int idx[3] = {0, 1, 2};
 
@@ -276,19 +261,11 @@ static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, Pet
           PetscFunctionReturn(PETSC_SUCCESS);
         }
     }
-  /* degenerate faces: |n| tiny against the squared edge lengths (scale-free) */
+  /* degenerate faces */
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], e1[3], e2[3], n[3], s = 0;
+    PetscReal p[3][3];
     ErmFaceCorners(m, m->xyz_in, f, p);
-    for (int d = 0; d < 3; d++) {
-      e1[d] = p[1][d] - p[0][d];
-      e2[d] = p[2][d] - p[0][d];
-      s += e1[d] * e1[d] + e2[d] * e2[d] + (p[2][d] - p[1][d]) * (p[2][d] - p[1][d]);
-    }
-    n[0] = e1[1] * e2[2] - e1[2] * e2[1];
-    n[1] = e1[2] * e2[0] - e1[0] * e2[2];
-    n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-    if (!(PetscSqrtReal(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]) > 1e-12 * s)) {
+    if (ErmTriangleDegenerate(p[0], p[1], p[2])) {
       PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " (vertices %" PetscInt_FMT " %" PetscInt_FMT " %" PetscInt_FMT ") is degenerate: its area is zero", f + 1, m->fv[3 * f] + 1, m->fv[3 * f + 1] + 1, m->fv[3 * f + 2] + 1));
       PetscFunctionReturn(PETSC_SUCCESS);
     }
@@ -312,12 +289,6 @@ static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, Pet
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static void ErmHalfedgeWrap(const struct _p_ErmMesh *m, PetscInt h, int w[3])
-{
-  const ErmOffset *o0 = &m->foff[3 * h], *o1 = &m->foff[3 * ErmHalfedgeNext(h)];
-  for (int d = 0; d < 3; d++) w[d] = o1[d] - o0[d];
-}
-
 /* Pair half-edges into twins and undirected edges; reject non-manifold and misoriented edges. */
 PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *bad)
 {
@@ -332,7 +303,7 @@ PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *ba
   PetscCall(PetscMalloc1(nh, &m->edge_he));
   for (PetscInt h = 0; h < nh; h++) {
     int w[3];
-    ErmHalfedgeWrap(m, h, w);
+    ErmHalfedgeWrap(m->foff, h, w);
     ErmEdgeKeyMake(ErmHalfedgeTail(m, h), ErmHalfedgeHead(m, h), w, h, &keys[h]);
     m->he_twin[h] = -1;
   }
@@ -499,33 +470,38 @@ PetscErrorCode ErmMeshCountLoops(ErmMesh m)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The local checks and derived topology of ErmMeshSetUp, stopping at the first failure (*bad, with
+   a message); not collective. The remesher validates its working copy through this too. */
+PetscErrorCode ErmMeshBuildTopology(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  PetscInt nsheet = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshCheckCellAndVertices(m, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshCheckElements(m, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshBuildEdges(m, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshBuildVertexFans(m, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshCheckSegments(m, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshDeriveFlags(m, msg, len, bad));
+  if (*bad) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshCountLoops(m));
+  for (PetscInt v = 0; v < m->nv; v++)
+    if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;
+  m->chi = nsheet - m->ne + m->nf;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshSetUp(ErmMesh m)
 {
   char      msg[PETSC_MAX_PATH_LEN * 2] = "";
   PetscBool bad;
-  PetscInt  nsheet = 0;
 
   PetscFunctionBeginUser;
   if (m->setup) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshFreeDerived(m)); /* a failed SetUp may have left some behind */
   m->nv_complete = m->nv;
-  PetscCall(ErmMeshCheckCellAndVertices(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshBuildTopology(m, msg, sizeof(msg), &bad));
   PetscCall(ErmMeshRaise(m, bad, msg));
-  PetscCall(ErmMeshCheckElements(m, msg, sizeof(msg), &bad));
-  PetscCall(ErmMeshRaise(m, bad, msg));
-  PetscCall(ErmMeshBuildEdges(m, msg, sizeof(msg), &bad));
-  PetscCall(ErmMeshRaise(m, bad, msg));
-  PetscCall(ErmMeshBuildVertexFans(m, msg, sizeof(msg), &bad));
-  PetscCall(ErmMeshRaise(m, bad, msg));
-  PetscCall(ErmMeshCheckSegments(m, msg, sizeof(msg), &bad));
-  PetscCall(ErmMeshRaise(m, bad, msg));
-  PetscCall(ErmMeshDeriveFlags(m, msg, sizeof(msg), &bad));
-  PetscCall(ErmMeshRaise(m, bad, msg));
-  PetscCall(ErmMeshCountLoops(m));
-
-  for (PetscInt v = 0; v < m->nv; v++)
-    if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;
-  m->chi = nsheet - m->ne + m->nf;
   {
     PetscInt l[7] = {m->nv_owned, m->nf, m->ns, m->ne, m->nbe, m->nloops, m->chi}, g[7];
     PetscCall(MPIU_Allreduce(l, g, 7, MPIU_INT, MPI_SUM, m->comm));

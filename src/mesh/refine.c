@@ -3,29 +3,6 @@
 
 /* ------------------------------------------------------------------ refinement */
 
-typedef struct {
-  PetscInt a, b;
-  int      w[3];
-  PetscInt h;
-} SubdivKey;
-
-static int SubdivKeyCompare(const void *pa, const void *pb)
-{
-  const SubdivKey *x = (const SubdivKey *)pa, *y = (const SubdivKey *)pb;
-  if (x->a != y->a) return x->a < y->a ? -1 : 1;
-  if (x->b != y->b) return x->b < y->b ? -1 : 1;
-  for (int d = 0; d < 3; d++)
-    if (x->w[d] != y->w[d]) return x->w[d] < y->w[d] ? -1 : 1;
-  return 0;
-}
-
-static int SubdivKeyCompareH(const void *pa, const void *pb)
-{
-  int c = SubdivKeyCompare(pa, pb);
-  if (c) return c;
-  return ((const SubdivKey *)pa)->h < ((const SubdivKey *)pb)->h ? -1 : 1;
-}
-
 /* 1 -> 4 midpoint subdivision of the arrays of r into s. Edge midpoints are shared through a map
    keyed by (vertices, lattice wrap), so an edge across the periodic boundary has one midpoint; new
    vertices are numbered after the old ones in key order, then the segment midpoints. Midpoints are
@@ -69,13 +46,13 @@ static void HermiteOffset(const HermiteFrames *H, PetscInt a, PetscInt b, PetscB
   for (int k = 0; k < 2; k++) {
     const PetscReal *t = &H->tan[3 * v[k]], *n = &H->nrm[3 * v[k]];
     const PetscReal  lt = Norm(t);
-    has[k]              = curve ? (PetscBool)(H->ncurve[v[k]] == 2 && lt > 0) : (PetscBool)(Dot(n, n) > 0);
+    has[k]              = curve ? (PetscBool)(H->ncurve[v[k]] == 2 && lt > 0) : (PetscBool)(erm_kern_dot(n, n) > 0);
     if (!has[k]) continue;
     if (curve) {
-      const PetscReal sg = Dot(t, e) < 0 ? -1 : 1;
+      const PetscReal sg = erm_kern_dot(t, e) < 0 ? -1 : 1;
       for (int d = 0; d < 3; d++) T[k][d] = sg * le * t[d] / lt;
     } else {
-      const PetscReal en = Dot(e, n);
+      const PetscReal en = erm_kern_dot(e, n);
       for (int d = 0; d < 3; d++) T[k][d] = e[d] - en * n[d];
     }
   }
@@ -89,10 +66,10 @@ static void HermiteOffset(const HermiteFrames *H, PetscInt a, PetscInt b, PetscB
 
 /* In the sorted half-edge keys: whether keys[i] is the first of its edge, and whether it is the
    only one (a free edge) */
-static PetscBool KeyFirst(const SubdivKey *keys, PetscInt i) { return (PetscBool)(i == 0 || SubdivKeyCompare(&keys[i - 1], &keys[i])); }
-static PetscBool KeyAlone(const SubdivKey *keys, PetscInt nh, PetscInt i) { return (PetscBool)(KeyFirst(keys, i) && (i + 1 == nh || SubdivKeyCompare(&keys[i], &keys[i + 1]))); }
+static PetscBool KeyFirst(const ErmEdgeKey *keys, PetscInt i) { return (PetscBool)(i == 0 || ErmEdgeKeyCompare(&keys[i - 1], &keys[i])); }
+static PetscBool KeyAlone(const ErmEdgeKey *keys, PetscInt nh, PetscInt i) { return (PetscBool)(KeyFirst(keys, i) && (i + 1 == nh || ErmEdgeKeyCompare(&keys[i], &keys[i + 1]))); }
 
-static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, PetscInt nh, HermiteFrames *H)
+static PetscErrorCode HermiteFramesCreate(const RM *r, const ErmEdgeKey *keys, PetscInt nh, HermiteFrames *H)
 {
   const PetscInt nv = r->nv;
 
@@ -111,12 +88,12 @@ static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, Pe
   }
   /* free edges: the keys of an edge with one half-edge */
   for (PetscInt i = 0; i < nh; i++) {
-    const PetscInt h = keys[i].h;
+    const PetscInt h = keys[i].id;
     PetscReal      pa[3], pb[3];
     if (!KeyAlone(keys, nh, i)) continue;
     RMCorner(r, h, NULL, pa);
-    RMCorner(r, HNext(h), NULL, pb);
-    HermiteAddCurveEdge(H, r->fv[h], r->fv[HNext(h)], pa, pb);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
+    HermiteAddCurveEdge(H, r->fv[h], r->fv[ErmHalfedgeNext(h)], pa, pb);
   }
   for (PetscInt g = 0; g < r->ns; g++) {
     PetscReal pa[3], pb[3];
@@ -128,7 +105,7 @@ static PetscErrorCode HermiteFramesCreate(const RM *r, const SubdivKey *keys, Pe
   }
   for (PetscInt v = 0; v < nv; v++) { /* corners: the two directions are far from opposite */
     const PetscReal *t = &H->tan[3 * v], *u = &H->u1[3 * v];
-    if (H->ncurve[v] == 2 && Dot(t, u) < 1 + PetscCosReal(PETSC_PI / 3)) H->ncurve[v] = 0; /* t.u1 = 1 + cos(turn) */
+    if (H->ncurve[v] == 2 && erm_kern_dot(t, u) < 1 + PetscCosReal(PETSC_PI / 3)) H->ncurve[v] = 0; /* t.u1 = 1 + cos(turn) */
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -147,7 +124,7 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
   const PetscInt  *fv = r->fv;
   const ErmOffset *fo = r->fo;
   const PetscBool *per = r->per;
-  SubdivKey       *keys;
+  ErmEdgeKey       *keys;
   PetscInt        *mid, ne = 0, nvn;
   HermiteFrames    H = {0};
 
@@ -160,23 +137,14 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
   PetscCall(PetscMalloc1(nh + 1, &keys));
   PetscCall(PetscMalloc1(nh + 1, &mid));
   for (PetscInt h = 0; h < nh; h++) {
-    const PetscInt hn = HNext(h);
-    PetscInt       a = fv[h], b = fv[hn];
-    int            w[3], sgn = 0, flip;
-    for (int d = 0; d < 3; d++) {
-      w[d] = fo[3 * hn + d] - fo[3 * h + d];
-      if (!sgn && w[d]) sgn = w[d] > 0 ? 1 : -1;
-    }
-    flip      = a > b || (a == b && sgn < 0);
-    keys[h].a = flip ? b : a;
-    keys[h].b = flip ? a : b;
-    for (int d = 0; d < 3; d++) keys[h].w[d] = flip ? -w[d] : w[d];
-    keys[h].h = h;
+    int w[3];
+    ErmHalfedgeWrap(fo, h, w);
+    ErmEdgeKeyMake(fv[h], fv[ErmHalfedgeNext(h)], w, h, &keys[h]);
   }
-  qsort(keys, nh, sizeof(*keys), SubdivKeyCompareH);
+  qsort(keys, nh, sizeof(*keys), ErmEdgeKeyCompareWithId);
   for (PetscInt i = 0; i < nh; i++) {
-    if (i > 0 && SubdivKeyCompare(&keys[i - 1], &keys[i])) ne++;
-    mid[keys[i].h] = nv + ne;
+    if (i > 0 && ErmEdgeKeyCompare(&keys[i - 1], &keys[i])) ne++;
+    mid[keys[i].id] = nv + ne;
   }
   if (nh) ne++;
   nvn = nv + ne;
@@ -191,7 +159,7 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
   if (rule == ERM_REFINE_HERMITE) PetscCall(HermiteFramesCreate(r, keys, nh, &H));
   /* midpoint positions, from the first half-edge of each edge, wrapped into the cell */
   for (PetscInt i = 0; i < nh; i++) {
-    const PetscInt h = keys[i].h, hn = HNext(h), e = mid[h];
+    const PetscInt h = keys[i].id, hn = ErmHalfedgeNext(h), e = mid[h];
     PetscReal      pa[3], pb[3], off[3] = {0, 0, 0};
     if (!KeyFirst(keys, i)) continue;
     RMCorner(r, h, NULL, pa);

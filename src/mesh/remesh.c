@@ -39,7 +39,7 @@ static void RMMeans(const RM *r, PetscReal *hmean, PetscReal *amean)
     PetscReal p[3], q[3];
     if (r->fv[h - h % 3] < 0 || (r->twin[h] >= 0 && r->twin[h] < h)) continue;
     RMCorner(r, h, NULL, p);
-    RMCorner(r, HNext(h), NULL, q);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, q);
     sl += Dist(p, q);
     nl++;
   }
@@ -153,7 +153,7 @@ static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *para
   PlanParams      pp;
   Invariants      inv0;
   PetscBool       ok;
-  const char     *why;
+  char            why[PETSC_MAX_PATH_LEN];
   PetscLogDouble  t0, t1;
   PetscReal       hmean, amean;
   PetscMPIInt     rank;
@@ -167,8 +167,8 @@ static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *para
   PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
   PetscCall(PetscMemzero(&st, sizeof(st)));
   PetscCall(RMFromMesh(m, &r));
-  PetscCall(RMBuild(&r, &ok, &why));
-  PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Remesh: the input mesh has %s", why);
+  PetscCall(RMBuild(&r, &ok, why, sizeof(why)));
+  PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Remesh: the input mesh is invalid: %s", why);
   inv0         = r.inv;
   st.nv_before = r.nv;
   st.nf_before = r.nf;

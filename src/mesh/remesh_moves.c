@@ -22,14 +22,14 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
   switch (mv->type) {
   case MOVE_FLIP: {
     const PetscInt h = mv->h, t = r->twin[h], f1 = h / 3, f2 = t / 3;
-    PetscInt       a = r->fv[h], b = r->fv[HNext(h)], c = r->fv[HPrev(h)], d = r->fv[HPrev(t)];
+    PetscInt       a = r->fv[h], b = r->fv[ErmHalfedgeNext(h)], c = r->fv[ErmHalfedgePrev(h)], d = r->fv[ErmHalfedgePrev(t)];
     int            oa[3], ob[3], oc[3], od[3];
     for (int e = 0; e < 3; e++) {
-      const int T = r->fo[3 * h + e] - r->fo[3 * HNext(t) + e]; /* f2 frame -> f1 frame */
+      const int T = r->fo[3 * h + e] - r->fo[3 * ErmHalfedgeNext(t) + e]; /* f2 frame -> f1 frame */
       oa[e]       = r->fo[3 * h + e];
-      ob[e]       = r->fo[3 * HNext(h) + e];
-      oc[e]       = r->fo[3 * HPrev(h) + e];
-      od[e]       = r->fo[3 * HPrev(t) + e] + T;
+      ob[e]       = r->fo[3 * ErmHalfedgeNext(h) + e];
+      oc[e]       = r->fo[3 * ErmHalfedgePrev(h) + e];
+      od[e]       = r->fo[3 * ErmHalfedgePrev(t) + e] + T;
       if (!OffsetFits(od[e])) *ok = PETSC_FALSE;
     }
     if (!*ok) break;
@@ -53,17 +53,17 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     const PetscInt h = mv->h, t = r->twin[h], m = r->nv;
     PetscReal      pa[3], pb[3], pm[3];
     int            om[3];
-    PetscInt       a = r->fv[h], b = r->fv[HNext(h)], c = r->fv[HPrev(h)];
+    PetscInt       a = r->fv[h], b = r->fv[ErmHalfedgeNext(h)], c = r->fv[ErmHalfedgePrev(h)];
     int            ob[3], oc[3];
     PetscCall(RMEnsure(r, r->nv + 1, r->nf + 2, r->ns));
     RMCorner(r, h, NULL, pa);
-    RMCorner(r, HNext(h), NULL, pb);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
     for (int e = 0; e < 3; e++) {
       pm[e] = 0.5 * (pa[e] + pb[e]);
       r->x[3 * m + e] = r->per[e] ? pm[e] - r->L[e] * PetscFloorReal(pm[e] / r->L[e]) : pm[e];
       om[e] = r->per[e] ? (int)ErmRound((pm[e] - r->x[3 * m + e]) / r->L[e]) : 0;
-      ob[e] = r->fo[3 * HNext(h) + e];
-      oc[e] = r->fo[3 * HPrev(h) + e];
+      ob[e] = r->fo[3 * ErmHalfedgeNext(h) + e];
+      oc[e] = r->fo[3 * ErmHalfedgePrev(h) + e];
     }
     r->fixed[m] = (uint8_t)(r->fixed[a] && r->fixed[b]);
     r->dead[m]  = 0;
@@ -71,12 +71,12 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     /* (a, b, c) -> (a, m, c) + (m, b, c) */
     {
       const PetscInt g = r->nf++;
-      r->fv[HNext(h)]   = m; /* b's corner of f1 */
+      r->fv[ErmHalfedgeNext(h)]   = m; /* b's corner of f1 */
       r->fv[3 * g]      = m;
       r->fv[3 * g + 1]  = b;
       r->fv[3 * g + 2]  = c;
       for (int e = 0; e < 3; e++) {
-        r->fo[3 * HNext(h) + e] = (ErmOffset)om[e];
+        r->fo[3 * ErmHalfedgeNext(h) + e] = (ErmOffset)om[e];
         r->fo[9 * g + e]      = (ErmOffset)om[e];
         r->fo[9 * g + 3 + e]  = (ErmOffset)ob[e];
         r->fo[9 * g + 6 + e]  = (ErmOffset)oc[e];
@@ -191,7 +191,7 @@ PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, PetscInt
 {
   RM          snap;
   PetscBool   ok, ok2;
-  const char *why;
+  char        why[PETSC_MAX_PATH_LEN];
 
   PetscFunctionBeginUser;
   *napplied = 0;
@@ -206,7 +206,7 @@ PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, PetscInt
     PetscCall(PetscMemzero(&test, sizeof(test)));
     PetscCall(RMCopyData(r, &test));
     PetscCall(RMCompact(&test));
-    PetscCall(RMBuild(&test, &ok2, &why));
+    PetscCall(RMBuild(&test, &ok2, why, sizeof(why)));
     ok = (PetscBool)(ok2 && InvEqual(&test.inv, inv0));
     PetscCall(RMDestroy(&test));
   }
@@ -233,7 +233,7 @@ PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, PetscInt
       if (ok) {
         PetscCall(RMCopyData(&cur, &test));
         PetscCall(RMCompact(&test));
-        PetscCall(RMBuild(&test, &ok2, &why));
+        PetscCall(RMBuild(&test, &ok2, why, sizeof(why)));
         ok = (PetscBool)(ok2 && InvEqual(&test.inv, inv0));
       }
       PetscCall(RMDestroy(&test));
@@ -252,8 +252,8 @@ PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, PetscInt
   }
   PetscCall(RMDestroy(&snap));
   PetscCall(RMCompact(r));
-  PetscCall(RMBuild(r, &ok, &why));
-  PetscCheck(ok && InvEqual(&r->inv, inv0), PETSC_COMM_SELF, PETSC_ERR_PLIB, "Remesh: an accepted batch left %s", ok ? "changed invariants" : why);
+  PetscCall(RMBuild(r, &ok, why, sizeof(why)));
+  PetscCheck(ok && InvEqual(&r->inv, inv0), PETSC_COMM_SELF, PETSC_ERR_PLIB, "Remesh: an accepted batch left %s%s", ok ? "changed invariants" : "an invalid mesh: ", ok ? "" : why);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -287,27 +287,27 @@ PetscErrorCode RMPlanFlips(RM *r, const PlanParams *pp, Move **moves, PetscInt *
     int            T[3], wcd[3];
     PetscInt       a, b, c, d;
     if (t < 0 || t < h || r->fv[h - h % 3] < 0) continue;
-    for (int e = 0; e < 3; e++) T[e] = r->fo[3 * h + e] - r->fo[3 * HNext(t) + e];
+    for (int e = 0; e < 3; e++) T[e] = r->fo[3 * h + e] - r->fo[3 * ErmHalfedgeNext(t) + e];
     a = r->fv[h];
-    b = r->fv[HNext(h)];
-    c = r->fv[HPrev(h)];
-    d = r->fv[HPrev(t)];
+    b = r->fv[ErmHalfedgeNext(h)];
+    c = r->fv[ErmHalfedgePrev(h)];
+    d = r->fv[ErmHalfedgePrev(t)];
     RMCorner(r, h, NULL, pa);
-    RMCorner(r, HNext(h), NULL, pb);
-    RMCorner(r, HPrev(h), NULL, pc);
-    RMCorner(r, HPrev(t), T, pd);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
+    RMCorner(r, ErmHalfedgePrev(h), NULL, pc);
+    RMCorner(r, ErmHalfedgePrev(t), T, pd);
     alpha = Angle(pc, pa, pb);
     beta  = Angle(pd, pa, pb);
     if (alpha + beta <= PETSC_PI + 1e-12) continue;
     /* from here on, a non-Delaunay edge that may stay so: count it when it is blocked */
     TriNormal(pa, pb, pc, n1);
     TriNormal(pb, pa, pd, n2);
-    cosd = Dot(n1, n2) / (Norm(n1) * Norm(n2));
+    cosd = erm_kern_dot(n1, n2) / (Norm(n1) * Norm(n2));
     if (!(cosd >= pp->cos_dihedral) || (r->fixed[a] && r->fixed[b])) {
       (*blocked)++;
       continue;
     }
-    for (int e = 0; e < 3; e++) wcd[e] = (r->fo[3 * HPrev(t) + e] + T[e]) - r->fo[3 * HPrev(h) + e];
+    for (int e = 0; e < 3; e++) wcd[e] = (r->fo[3 * ErmHalfedgePrev(t) + e] + T[e]) - r->fo[3 * ErmHalfedgePrev(h) + e];
     if ((c == d && !wcd[0] && !wcd[1] && !wcd[2]) || RMEdgeExists(r, c, d, wcd)) {
       (*blocked)++;
       continue;
@@ -324,7 +324,7 @@ PetscErrorCode RMPlanFlips(RM *r, const PlanParams *pp, Move **moves, PetscInt *
     TriNormal(pa, pd, pc, m1);
     TriNormal(pd, pb, pc, m2);
     for (int e = 0; e < 3; e++) s[e] = n1[e] / Norm(n1) + n2[e] / Norm(n2);
-    if (!(Dot(m1, s) > 0 && Dot(m2, s) > 0) || TriDegenerate(pa, pd, pc) || TriDegenerate(pd, pb, pc) || !(Angle(pa, pd, pc) + Angle(pb, pd, pc) < alpha + beta)) {
+    if (!(erm_kern_dot(m1, s) > 0 && erm_kern_dot(m2, s) > 0) || ErmTriangleDegenerate(pa, pd, pc) || ErmTriangleDegenerate(pd, pb, pc) || !(Angle(pa, pd, pc) + Angle(pb, pd, pc) < alpha + beta)) {
       (*blocked)++;
       continue;
     }
@@ -335,7 +335,7 @@ PetscErrorCode RMPlanFlips(RM *r, const PlanParams *pp, Move **moves, PetscInt *
   }
   qsort(mv, n, sizeof(Move), MoveCompare);
   for (PetscInt i = 0; i < n; i++) {
-    const PetscInt h = mv[i].h, t = r->twin[h], v[4] = {r->fv[h], r->fv[HNext(h)], r->fv[HPrev(h)], r->fv[HPrev(t)]};
+    const PetscInt h = mv[i].h, t = r->twin[h], v[4] = {r->fv[h], r->fv[ErmHalfedgeNext(h)], r->fv[ErmHalfedgePrev(h)], r->fv[ErmHalfedgePrev(t)]};
     if (lock[v[0]] || lock[v[1]] || lock[v[2]] || lock[v[3]]) continue;
     for (int k = 0; k < 4; k++) lock[v[k]] = 1;
     mv[nm++] = mv[i];
@@ -362,7 +362,7 @@ PetscErrorCode RMPlanSplits(RM *r, const PlanParams *pp, Move **moves, PetscInt 
     PetscReal      pa[3], pb[3], l;
     if (r->fv[h - h % 3] < 0 || (t >= 0 && t < h)) continue;
     RMCorner(r, h, NULL, pa);
-    RMCorner(r, HNext(h), NULL, pb);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
     l = Dist(pa, pb);
     if (l <= pp->split) continue;
     mv[n].type = MOVE_SPLIT;
@@ -373,7 +373,7 @@ PetscErrorCode RMPlanSplits(RM *r, const PlanParams *pp, Move **moves, PetscInt 
   qsort(mv, n, sizeof(Move), MoveCompare);
   PetscCall(PetscCalloc1(r->nv + 1, &gain));
   for (PetscInt i = 0; i < n; i++) {
-    const PetscInt h = mv[i].h, t = r->twin[h], c = r->fv[HPrev(h)], d = t >= 0 ? r->fv[HPrev(t)] : -1;
+    const PetscInt h = mv[i].h, t = r->twin[h], c = r->fv[ErmHalfedgePrev(h)], d = t >= 0 ? r->fv[ErmHalfedgePrev(t)] : -1;
     if (lock[h / 3] || (t >= 0 && lock[t / 3])) continue;
     /* the corners opposite the edge gain an edge to the new vertex, once per split of this batch */
     if (!RMValenceAllows(r, c, gain[c] + 1) || (d >= 0 && !RMValenceAllows(r, d, gain[d] + 1))) continue;
@@ -407,7 +407,7 @@ static PetscBool RMCollapseCheck(const RM *r, const PlanParams *pp, PetscInt h, 
 {
   static PetscInt nbk[RM_MAXRING], nbr[RM_MAXRING], nbc[RM_MAXRING];
   static int      ok_[RM_MAXRING][3], or_[RM_MAXRING][3], oc_[RM_MAXRING][3];
-  const PetscInt  t = r->twin[h], a = r->fv[h], b = r->fv[HNext(h)], nfe = t >= 0 ? 2 : 1;
+  const PetscInt  t = r->twin[h], a = r->fv[h], b = r->fv[ErmHalfedgeNext(h)], nfe = t >= 0 ? 2 : 1;
   const int       pa = RMPriority(r, a), pb = RMPriority(r, b);
   PetscInt        keep, rem, nk, nr, common = 0, hk;
   int             w[3];
@@ -423,8 +423,8 @@ static PetscBool RMCollapseCheck(const RM *r, const PlanParams *pp, PetscInt h, 
   if (t < 0 && r->looplen[r->hloop[h]] <= 3) return PETSC_FALSE;                                         /* the last edges of a boundary loop */
   keep = pb > pa ? b : a;
   rem  = keep == a ? b : a;
-  hk   = keep == a ? h : HNext(h); /* the corner of keep in face h/3 */
-  for (int d = 0; d < 3; d++) w[d] = (keep == a ? 1 : -1) * (r->fo[3 * HNext(h) + d] - r->fo[3 * h + d]);
+  hk   = keep == a ? h : ErmHalfedgeNext(h); /* the corner of keep in face h/3 */
+  for (int d = 0; d < 3; d++) w[d] = (keep == a ? 1 : -1) * (r->fo[3 * ErmHalfedgeNext(h) + d] - r->fo[3 * h + d]);
   (void)hk;
   /* link condition, with lattice offsets: the common neighbours are exactly the opposite corners */
   nk = RMRing(r, keep, nbk, ok_);
@@ -488,7 +488,7 @@ static PetscBool RMCollapseCheck(const RM *r, const PlanParams *pp, PetscInt h, 
       }
       TriNormal(p[0], p[1], p[2], n0);
       TriNormal(q[0], q[1], q[2], n1);
-      if (TriDegenerate(q[0], q[1], q[2]) || !(Dot(n0, n1) > pp->cos_fold * Norm(n0) * Norm(n1))) return PETSC_FALSE;
+      if (ErmTriangleDegenerate(q[0], q[1], q[2]) || !(erm_kern_dot(n0, n1) > pp->cos_fold * Norm(n0) * Norm(n1))) return PETSC_FALSE;
       for (int c = 0; c < 3; c++) {
         amin_old = PetscMin(amin_old, Angle(p[c], p[(c + 1) % 3], p[(c + 2) % 3]));
         amin_new = PetscMin(amin_new, Angle(q[c], q[(c + 1) % 3], q[(c + 2) % 3]));
@@ -535,7 +535,7 @@ PetscErrorCode RMPlanCollapses(RM *r, const PlanParams *pp, Move **moves, PetscI
     PetscReal      pa[3], pb[3];
     if (r->fv[h - h % 3] < 0 || (t >= 0 && t < h) || pp->collapse <= 0) continue;
     RMCorner(r, h, NULL, pa);
-    RMCorner(r, HNext(h), NULL, pb);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
     if (Dist(pa, pb) < pp->collapse) cand[h] = 1;
   }
   if (pp->weed_area > 0)
@@ -568,7 +568,7 @@ PetscErrorCode RMPlanCollapses(RM *r, const PlanParams *pp, Move **moves, PetscI
       continue;
     }
     RMCorner(r, h, NULL, pa);
-    RMCorner(r, HNext(h), NULL, pb);
+    RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
     mv[n++].key = Dist(pa, pb);
   }
   /* tubule segments: remove a pure-tubule vertex of degree 2 */

@@ -34,8 +34,8 @@ PetscErrorCode RMSmooth(RM *r, PetscInt iters, PetscReal step, PetscReal cos_fol
           PetscReal      p[3][3], n[3], a;
           for (int d = 0; d < 3; d++) s[d] = -r->fo[3 * h + d]; /* v's corner at offset 0 */
           RMCorner(r, h, s, p[0]);
-          RMCorner(r, HNext(h), s, p[1]);
-          RMCorner(r, HPrev(h), s, p[2]);
+          RMCorner(r, ErmHalfedgeNext(h), s, p[1]);
+          RMCorner(r, ErmHalfedgePrev(h), s, p[2]);
           TriNormal(p[0], p[1], p[2], n);
           a = 0.5 * Norm(n);
           for (int d = 0; d < 3; d++) {
@@ -51,12 +51,12 @@ PetscErrorCode RMSmooth(RM *r, PetscInt iters, PetscReal step, PetscReal cos_fol
         {
           PetscReal nn = Norm(nrm), dn;
           for (int d = 0; d < 3; d++) nrm[d] /= nn;
-          dn = Dot(disp, nrm);
+          dn = erm_kern_dot(disp, nrm);
           for (int d = 0; d < 3; d++) disp[d] -= dn * nrm[d];
         }
       } else {
         /* the boundary neighbours: head of the outgoing boundary half-edge, tail of the incoming one */
-        const PetscInt hout = fan[0], hin = HPrev(fan[nfan - 1]);
+        const PetscInt hout = fan[0], hin = ErmHalfedgePrev(fan[nfan - 1]);
         PetscReal      pn[3], pp[3], tg[3], tt, dt;
         int            s1[3], s2[3];
         if (r->twin[hout] >= 0 || r->twin[hin] >= 0) continue;
@@ -64,7 +64,7 @@ PetscErrorCode RMSmooth(RM *r, PetscInt iters, PetscReal step, PetscReal cos_fol
           s1[d] = -r->fo[3 * hout + d];
           s2[d] = -r->fo[3 * fan[nfan - 1] + d];
         }
-        RMCorner(r, HNext(hout), s1, pn);
+        RMCorner(r, ErmHalfedgeNext(hout), s1, pn);
         RMCorner(r, hin, s2, pp);
         for (int d = 0; d < 3; d++) tg[d] = pn[d] - pp[d];
         tt = Norm(tg);
@@ -73,7 +73,7 @@ PetscErrorCode RMSmooth(RM *r, PetscInt iters, PetscReal step, PetscReal cos_fol
           tg[d] /= tt;
           disp[d] = 0.5 * (pn[d] + pp[d]) - xv[d];
         }
-        dt = Dot(disp, tg);
+        dt = erm_kern_dot(disp, tg);
         for (int d = 0; d < 3; d++) disp[d] = dt * tg[d];
       }
       for (PetscInt i = 0; i < nfan; i++) {
@@ -89,7 +89,7 @@ PetscErrorCode RMSmooth(RM *r, PetscInt iters, PetscReal step, PetscReal cos_fol
           PetscReal p[3][3], n[3];
           for (int c = 0; c < 3; c++) RMCorner(r, 3 * (fan[i] / 3) + c, NULL, p[c]);
           TriNormal(p[0], p[1], p[2], n);
-          if (TriDegenerate(p[0], p[1], p[2]) || !(Dot(n, nold[i]) > cos_fold * Norm(n) * Norm(nold[i]))) good = PETSC_FALSE;
+          if (ErmTriangleDegenerate(p[0], p[1], p[2]) || !(erm_kern_dot(n, nold[i]) > cos_fold * Norm(n) * Norm(nold[i]))) good = PETSC_FALSE;
         }
         if (good) break;
         for (int d = 0; d < 3; d++) r->x[3 * v + d] = xv[d];

@@ -72,7 +72,6 @@ static PetscErrorCode RMFreeDerived(RM *r)
   PetscCall(PetscFree(r->sdeg));
   PetscCall(PetscFree(r->troot));
   PetscCall(PetscFree(r->tsegs));
-  PetscCall(PetscFree(r->ekeys));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -199,50 +198,6 @@ PetscErrorCode RMCompact(RM *r)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static void EKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, EKey *k)
-{
-  int sgn = 0, flip;
-  for (int d = 0; d < 3 && !sgn; d++)
-    if (w[d]) sgn = w[d] > 0 ? 1 : -1;
-  flip   = a > b || (a == b && sgn < 0);
-  k->a   = flip ? b : a;
-  k->b   = flip ? a : b;
-  k->dir = flip ? -1 : 1;
-  k->id  = id;
-  for (int d = 0; d < 3; d++) k->w[d] = flip ? -w[d] : w[d];
-}
-
-static int EKeyCompare(const void *pa, const void *pb)
-{
-  const EKey *x = (const EKey *)pa, *y = (const EKey *)pb;
-  if (x->a != y->a) return x->a < y->a ? -1 : 1;
-  if (x->b != y->b) return x->b < y->b ? -1 : 1;
-  for (int d = 0; d < 3; d++)
-    if (x->w[d] != y->w[d]) return x->w[d] < y->w[d] ? -1 : 1;
-  return 0;
-}
-
-static int EKeyCompareId(const void *pa, const void *pb)
-{
-  int c = EKeyCompare(pa, pb);
-  if (c) return c;
-  return ((const EKey *)pa)->id < ((const EKey *)pb)->id ? -1 : (((const EKey *)pa)->id > ((const EKey *)pb)->id);
-}
-
-/* Does the sheet edge a-b with lattice wrap w (from a to b) exist? */
-PetscBool RMEdgeExists(const RM *r, PetscInt a, PetscInt b, const int w[3])
-{
-  EKey k;
-  EKeyMake(a, b, w, 0, &k);
-  return bsearch(&k, r->ekeys, r->nkeys, sizeof(EKey), EKeyCompare) ? PETSC_TRUE : PETSC_FALSE;
-}
-
-static void RMHalfedgeWrap(const RM *r, PetscInt h, int w[3])
-{
-  for (int d = 0; d < 3; d++) w[d] = r->fo[3 * HNext(h) + d] - r->fo[3 * h + d];
-}
-
-
 static PetscInt UFind(PetscInt *p, PetscInt v)
 {
   while (p[v] != v) {
@@ -252,224 +207,78 @@ static PetscInt UFind(PetscInt *p, PetscInt v)
   return v;
 }
 
-typedef struct {
-  PetscInt v[3];
-  int      o[9];
-} FKey;
-static int FKeyCompare(const void *pa, const void *pb)
+/* Validate the working copy as ErmMeshSetUp does, through a mesh that borrows its arrays, and
+   derive twins, fans, flags, boundary loops, tubule components and the invariants; *ok is false
+   (with the validator's message) when ErmMeshSetUp would refuse it. The copy must be compacted. */
+PetscErrorCode RMBuild(RM *r, PetscBool *ok, char why[], size_t len)
 {
-  const FKey *x = (const FKey *)pa, *y = (const FKey *)pb;
-  for (int k = 0; k < 3; k++)
-    if (x->v[k] != y->v[k]) return x->v[k] < y->v[k] ? -1 : 1;
-  for (int k = 0; k < 9; k++)
-    if (x->o[k] != y->o[k]) return x->o[k] < y->o[k] ? -1 : 1;
-  return 0;
-}
-
-/* Derive twins, fans, flags, loops, tubule components and the invariants; *ok is false (with a
-   reason) when the working copy is not a mesh the validator would accept. */
-PetscErrorCode RMBuild(RM *r, PetscBool *ok, const char **why)
-{
-  const PetscInt nh = 3 * r->nf;
-  PetscInt      *ncorner, nsheet = 0, nfl = 0, nsl = 0, ntv = 0;
-  EKey          *k;
+  const PetscInt    nh = 3 * r->nf;
+  struct _p_ErmMesh m;
+  PetscBool         bad;
+  PetscInt          ntv = 0;
 
   PetscFunctionBeginUser;
-  *ok  = PETSC_FALSE;
-  *why = "";
+  *ok = PETSC_FALSE;
   PetscCall(RMFreeDerived(r));
-  PetscCall(PetscMalloc1(nh + 1, &r->twin));
-  PetscCall(PetscMalloc1(nh + 1, &r->hloop));
-  PetscCall(PetscMalloc1(r->nv + 1, &r->vhe));
-  PetscCall(PetscCalloc1(r->nv + 1, &r->flags));
+  PetscCall(PetscMemzero(&m, sizeof(m)));
+  m.comm = PETSC_COMM_SELF;
+  for (int d = 0; d < 3; d++) {
+    m.L[d]        = r->L[d];
+    m.periodic[d] = r->per[d];
+  }
+  m.nv = m.nv_owned = m.nv_complete = r->nv;
+  m.nf = m.nf_owned = r->nf;
+  m.ns = m.ns_owned = r->ns;
+  m.xyz_in          = r->x;
+  m.fv              = r->fv;
+  m.foff            = r->fo;
+  m.sv              = r->sv;
+  m.soff            = r->so;
+  PetscCall(PetscMalloc1(r->nv + 1, &r->flags));
+  for (PetscInt v = 0; v < r->nv; v++) r->flags[v] = r->fixed[v] ? ERM_VERTEX_FIXED : 0;
+  m.vflags = r->flags;
+  PetscCall(ErmMeshBuildTopology(&m, why, len, &bad));
+  r->twin = m.he_twin;
+  r->vhe  = m.v_he;
+  PetscCall(PetscFree(m.he_edge));
+  PetscCall(PetscFree(m.edge_he));
+  if (bad) PetscFunctionReturn(PETSC_SUCCESS);
+  /* tubule components: segment degrees and a union-find over the segments */
   PetscCall(PetscCalloc1(r->nv + 1, &r->sdeg));
   PetscCall(PetscMalloc1(r->nv + 1, &r->troot));
   PetscCall(PetscCalloc1(r->nv + 1, &r->tsegs));
-  PetscCall(PetscMalloc1(nh + 1, &r->ekeys));
-  PetscCall(PetscCalloc1(r->nv + 1, &ncorner));
-  k = r->ekeys;
-  /* degenerate faces */
-  for (PetscInt f = 0; f < r->nf; f++) {
-    PetscReal p[3][3];
-    if (r->fv[3 * f] < 0) continue;
-    nfl++;
-    for (int c = 0; c < 3; c++) RMCorner(r, 3 * f + c, NULL, p[c]);
-    if (TriDegenerate(p[0], p[1], p[2])) {
-      *why = "a degenerate face";
-      goto done;
-    }
-  }
-  /* twins */
-  r->nkeys = 0;
-  for (PetscInt h = 0; h < nh; h++) {
-    int w[3];
-    r->twin[h] = -1;
-    r->hloop[h] = -1;
-    if (r->fv[h - h % 3] < 0) continue;
-    RMHalfedgeWrap(r, h, w);
-    EKeyMake(r->fv[h], r->fv[HNext(h)], w, h, &k[r->nkeys++]);
-  }
-  qsort(k, r->nkeys, sizeof(EKey), EKeyCompareId);
-  r->ne = r->nbe = 0;
-  for (PetscInt i = 0; i < r->nkeys;) {
-    PetscInt j = i + 1;
-    while (j < r->nkeys && !EKeyCompare(&k[i], &k[j])) j++;
-    if (j - i > 2) {
-      *why = "a non-manifold edge";
-      goto done;
-    }
-    if (j - i == 2) {
-      if (k[i].dir == k[i + 1].dir) {
-        *why = "inconsistent orientation";
-        goto done;
-      }
-      r->twin[k[i].id]     = k[i + 1].id;
-      r->twin[k[i + 1].id] = k[i].id;
-    } else r->nbe++;
-    r->ne++;
-    i = j;
-  }
-  /* duplicate faces, in any orientation */
-  if (nfl) {
-    FKey    *fk;
-    PetscInt n = 0;
-    PetscCall(PetscMalloc1(nfl, &fk));
-    for (PetscInt f = 0; f < r->nf; f++) {
-      int idx[3] = {0, 1, 2};
-      if (r->fv[3 * f] < 0) continue;
-      for (int i = 0; i < 3; i++)
-        for (int j = i + 1; j < 3; j++) {
-          int a = idx[i], b = idx[j], swap = 0;
-          if (r->fv[3 * f + a] != r->fv[3 * f + b]) swap = r->fv[3 * f + a] > r->fv[3 * f + b];
-          else
-            for (int d = 0; d < 3; d++)
-              if (r->fo[9 * f + 3 * a + d] != r->fo[9 * f + 3 * b + d]) {
-                swap = r->fo[9 * f + 3 * a + d] > r->fo[9 * f + 3 * b + d];
-                break;
-              }
-          if (swap) {
-            idx[i] = b;
-            idx[j] = a;
-          }
-        }
-      for (int c = 0; c < 3; c++) {
-        fk[n].v[c] = r->fv[3 * f + idx[c]];
-        for (int d = 0; d < 3; d++) fk[n].o[3 * c + d] = r->fo[9 * f + 3 * idx[c] + d] - r->fo[9 * f + 3 * idx[0] + d];
-      }
-      n++;
-    }
-    qsort(fk, n, sizeof(FKey), FKeyCompare);
-    for (PetscInt i = 1; i < n; i++)
-      if (!FKeyCompare(&fk[i - 1], &fk[i])) {
-        *why = "a duplicate face";
-        break;
-      }
-    PetscCall(PetscFree(fk));
-    if (**why) goto done;
-  }
-  /* single fans; v_he is the boundary half-edge on edge vertices */
-  for (PetscInt v = 0; v < r->nv; v++) r->vhe[v] = -1;
-  for (PetscInt h = 0; h < nh; h++) {
-    if (r->fv[h - h % 3] < 0) continue;
-    ncorner[r->fv[h]]++;
-    r->vhe[r->fv[h]] = h;
-  }
-  for (PetscInt v = 0; v < r->nv; v++) {
-    PetscInt h0 = r->vhe[v], h, count = 0;
-    if (h0 < 0) continue;
-    h = h0;
-    while (r->twin[h] >= 0) {
-      h = HNext(r->twin[h]);
-      if (h == h0) break;
-    }
-    r->vhe[v] = h0 = h;
-    do {
-      count++;
-      PetscInt t = r->twin[HPrev(h)];
-      if (t < 0) break;
-      h = t;
-    } while (h != h0 && count <= ncorner[v]);
-    if (count != ncorner[v]) {
-      *why = "a non-manifold vertex";
-      goto done;
-    }
-  }
-  /* segments */
   for (PetscInt v = 0; v < r->nv; v++) r->troot[v] = v;
-  if (r->ns) {
-    EKey    *sk;
-    PetscInt n = 0;
-    PetscCall(PetscMalloc1(r->ns, &sk));
-    for (PetscInt s = 0; s < r->ns; s++) {
-      int       w[3];
-      PetscReal p[2][3];
-      if (r->sv[2 * s] < 0) continue;
-      nsl++;
-      for (int e = 0; e < 2; e++)
-        for (int d = 0; d < 3; d++) p[e][d] = r->x[3 * r->sv[2 * s + e] + d] + r->L[d] * r->so[6 * s + 3 * e + d];
-      if (!(Dist(p[0], p[1]) > 0)) *why = "a zero-length tubule segment";
-      for (int d = 0; d < 3; d++) w[d] = r->so[6 * s + 3 + d] - r->so[6 * s + d];
-      EKeyMake(r->sv[2 * s], r->sv[2 * s + 1], w, s, &sk[n++]);
-      r->sdeg[r->sv[2 * s]]++;
-      r->sdeg[r->sv[2 * s + 1]]++;
-      {
-        PetscInt ra = UFind(r->troot, r->sv[2 * s]), rb = UFind(r->troot, r->sv[2 * s + 1]);
-        if (ra != rb) r->troot[ra] = rb;
-      }
-    }
-    qsort(sk, n, sizeof(EKey), EKeyCompareId);
-    for (PetscInt i = 1; i < n; i++)
-      if (!EKeyCompare(&sk[i - 1], &sk[i])) *why = "a duplicate tubule segment";
-    PetscCall(PetscFree(sk));
-    if (**why) goto done;
+  for (PetscInt s = 0; s < r->ns; s++) {
+    const PetscInt a = r->sv[2 * s], b = r->sv[2 * s + 1], ra = UFind(r->troot, a), rb = UFind(r->troot, b);
+    r->sdeg[a]++;
+    r->sdeg[b]++;
+    if (ra != rb) r->troot[ra] = rb;
   }
   for (PetscInt v = 0; v < r->nv; v++) r->troot[v] = UFind(r->troot, v);
-  for (PetscInt s = 0; s < r->ns; s++)
-    if (r->sv[2 * s] >= 0) r->tsegs[r->troot[r->sv[2 * s]]]++;
-  /* flags */
-  for (PetscInt h = 0; h < nh; h++) {
-    if (r->fv[h - h % 3] < 0) continue;
-    r->flags[r->fv[h]] |= ERM_VERTEX_SHEET;
-    if (r->twin[h] < 0) r->flags[r->fv[h]] |= ERM_VERTEX_EDGE, r->flags[r->fv[HNext(h)]] |= ERM_VERTEX_EDGE;
-  }
+  for (PetscInt s = 0; s < r->ns; s++) r->tsegs[r->troot[r->sv[2 * s]]]++;
   r->inv.ntubes = 0;
-  for (PetscInt v = 0; v < r->nv; v++) {
-    if (r->dead[v]) continue;
-    if (r->fixed[v]) r->flags[v] |= ERM_VERTEX_FIXED;
+  for (PetscInt v = 0; v < r->nv; v++)
     if (r->sdeg[v]) {
-      r->flags[v] |= ERM_VERTEX_TUBULE;
       ntv++;
       if (r->troot[v] == v) r->inv.ntubes++;
-      if (r->flags[v] & ERM_VERTEX_EDGE) r->flags[v] |= ERM_VERTEX_JUNCTION;
-      else if (r->flags[v] & ERM_VERTEX_SHEET) {
-        *why = "a tubule joined to the interior of a sheet";
-        goto done;
-      }
     }
-    if (!(r->flags[v] & (ERM_VERTEX_SHEET | ERM_VERTEX_TUBULE))) {
-      *why = "a vertex in no face and no segment";
-      goto done;
-    }
-    if (r->flags[v] & ERM_VERTEX_SHEET) nsheet++;
-  }
-  /* boundary loops */
+  /* boundary loops, labelled on their half-edges */
+  PetscCall(PetscMalloc1(nh + 1, &r->hloop));
+  for (PetscInt h = 0; h < nh; h++) r->hloop[h] = -1;
   r->inv.nloops = 0;
   for (PetscInt h = 0; h < nh; h++) {
-    if (r->fv[h - h % 3] < 0 || r->twin[h] >= 0 || r->hloop[h] >= 0) continue;
-    for (PetscInt g = h; r->hloop[g] < 0; g = r->vhe[r->fv[HNext(g)]]) r->hloop[g] = r->inv.nloops;
+    if (r->twin[h] >= 0 || r->hloop[h] >= 0) continue;
+    for (PetscInt g = h; r->hloop[g] < 0; g = r->vhe[r->fv[ErmHalfedgeNext(g)]]) r->hloop[g] = r->inv.nloops;
     r->inv.nloops++;
   }
   PetscCall(PetscCalloc1(r->inv.nloops + 1, &r->looplen));
   for (PetscInt h = 0; h < nh; h++)
-    if (r->fv[h - h % 3] >= 0 && r->twin[h] < 0) r->looplen[r->hloop[h]]++;
-  r->inv.chi         = nsheet - r->ne + nfl;
-  r->inv.tube_cycles = nsl - ntv + r->inv.ntubes;
+    if (r->twin[h] < 0) r->looplen[r->hloop[h]]++;
+  r->inv.chi         = m.chi;
+  r->inv.tube_cycles = r->ns - ntv + r->inv.ntubes;
   *ok                = PETSC_TRUE;
-done:
-  PetscCall(PetscFree(ncorner));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
-
 
 /* Outgoing half-edges of v in fan order (starting at the boundary one); returns the count, or -1 if more than max. */
 PetscInt RMFan(const RM *r, PetscInt v, PetscInt he[], PetscInt max)
@@ -479,7 +288,7 @@ PetscInt RMFan(const RM *r, PetscInt v, PetscInt he[], PetscInt max)
   do {
     if (n >= max) return -1;
     he[n++]    = h;
-    PetscInt t = r->twin[HPrev(h)];
+    PetscInt t = r->twin[ErmHalfedgePrev(h)];
     if (t < 0) break;
     h = t;
   } while (h != h0);
@@ -492,7 +301,7 @@ PetscInt RMRing(const RM *r, PetscInt v, PetscInt nb[], int no[][3])
   PetscInt fan[RM_MAXRING], nfan = RMFan(r, v, fan, RM_MAXRING), n = 0;
   if (nfan < 0) return -1;
   for (PetscInt i = 0; i < nfan; i++) {
-    const PetscInt h = fan[i], c[2] = {HNext(h), HPrev(h)};
+    const PetscInt h = fan[i], c[2] = {ErmHalfedgeNext(h), ErmHalfedgePrev(h)};
     for (int j = 0; j < 2; j++) {
       int      o[3];
       PetscInt u = r->fv[c[j]], q;
@@ -509,6 +318,18 @@ PetscInt RMRing(const RM *r, PetscInt v, PetscInt nb[], int no[][3])
   return n;
 }
 
+
+/* Does the sheet edge a-b with lattice wrap w (from a to b) exist? (An overfull ring says yes.) */
+PetscBool RMEdgeExists(const RM *r, PetscInt a, PetscInt b, const int w[3])
+{
+  PetscInt       nb[RM_MAXRING];
+  int            no[RM_MAXRING][3];
+  const PetscInt n = RMRing(r, a, nb, no);
+  if (n < 0) return PETSC_TRUE;
+  for (PetscInt i = 0; i < n; i++)
+    if (nb[i] == b && no[i][0] == w[0] && no[i][1] == w[1] && no[i][2] == w[2]) return PETSC_TRUE;
+  return PETSC_FALSE;
+}
 
 /* ------------------------------------------------------------------ building the result */
 

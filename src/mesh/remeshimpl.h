@@ -8,14 +8,7 @@
 /* PETSc 3.18 has no PetscRoundReal */
 static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
 
-static inline void      Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
-{
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-static inline PetscReal Dot(const PetscReal a[3], const PetscReal b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-static inline PetscReal Norm(const PetscReal a[3]) { return PetscSqrtReal(Dot(a, a)); }
+static inline PetscReal Norm(const PetscReal a[3]) { return PetscSqrtReal(erm_kern_dot(a, a)); }
 static inline PetscReal Dist(const PetscReal a[3], const PetscReal b[3])
 {
   PetscReal d[3] = {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
@@ -29,8 +22,8 @@ static inline PetscReal Angle(const PetscReal p[3], const PetscReal q[3], const 
     u[d] = q[d] - p[d];
     w[d] = r[d] - p[d];
   }
-  Cross(u, w, c);
-  return PetscAtan2Real(Norm(c), Dot(u, w));
+  erm_kern_cross(u, w, c);
+  return PetscAtan2Real(Norm(c), erm_kern_dot(u, w));
 }
 /* (q - p) x (r - p) */
 static inline void TriNormal(const PetscReal p[3], const PetscReal q[3], const PetscReal r[3], PetscReal n[3])
@@ -40,31 +33,14 @@ static inline void TriNormal(const PetscReal p[3], const PetscReal q[3], const P
     u[d] = q[d] - p[d];
     w[d] = r[d] - p[d];
   }
-  Cross(u, w, n);
+  erm_kern_cross(u, w, n);
 }
-static inline PetscBool TriDegenerate(const PetscReal p[3], const PetscReal q[3], const PetscReal r[3])
-{
-  PetscReal n[3], s = 0;
-  TriNormal(p, q, r, n);
-  for (int d = 0; d < 3; d++) s += PetscSqr(q[d] - p[d]) + PetscSqr(r[d] - p[d]) + PetscSqr(r[d] - q[d]);
-  return (PetscBool) !(Norm(n) > 1e-12 * s); /* the validator's test */
-}
-
-static inline PetscInt HNext(PetscInt h) { return h - h % 3 + (h % 3 + 1) % 3; }
-static inline PetscInt HPrev(PetscInt h) { return h - h % 3 + (h % 3 + 2) % 3; }
 
 /* ------------------------------------------------------------------ working copy */
 
 typedef struct {
   PetscInt chi, nloops, ntubes, tube_cycles;
 } Invariants;
-
-typedef struct {
-  PetscInt a, b;
-  int      w[3];
-  int      dir;
-  PetscInt id;
-} EKey;
 
 typedef struct {
   PetscReal  L[3];
@@ -81,8 +57,6 @@ typedef struct {
   PetscInt  *looplen;                /* nloops */
   uint8_t   *flags;                  /* nv, ErmVertexFlag */
   PetscInt  *sdeg, *troot, *tsegs;   /* nv: segment degree, tubule component root, segments per root */
-  EKey      *ekeys;                  /* sorted half-edge keys, for edge look-up */
-  PetscInt   nkeys, ne, nbe;
   Invariants inv;
 } RM;
 
@@ -136,7 +110,7 @@ PETSC_INTERN PetscErrorCode RMCheckLayout(ErmMesh);
 PETSC_INTERN PetscErrorCode RMFromMesh(ErmMesh, RM *);
 PETSC_INTERN PetscErrorCode RMCompact(RM *);
 PETSC_INTERN PetscBool      RMEdgeExists(const RM *, PetscInt a, PetscInt b, const int w[3]);
-PETSC_INTERN PetscErrorCode RMBuild(RM *, PetscBool *ok, const char **why);
+PETSC_INTERN PetscErrorCode RMBuild(RM *, PetscBool *ok, char why[], size_t len);
 PETSC_INTERN PetscInt       RMFan(const RM *, PetscInt v, PetscInt he[], PetscInt max);
 PETSC_INTERN PetscInt       RMRing(const RM *, PetscInt v, PetscInt nb[], int no[][3]);
 PETSC_INTERN PetscErrorCode RMToMesh(const RM *, ErmMesh src, ErmMesh *out);

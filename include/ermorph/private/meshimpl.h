@@ -4,6 +4,7 @@
 
 #include <ermorph.h>
 #include <petsc/private/petscimpl.h> /* PetscObjectStateGet */
+#include <ermorph/private/kernels/triangle.h>
 
 /* Distribution (src/mesh/distribute.c). Each rank holds a local portion:
    - vertices: owned first (contiguous in the global numbering, which METIS orders by rank), then
@@ -146,6 +147,11 @@ static inline PetscInt ErmHalfedgePrev(PetscInt h) { return h - h % 3 + (h % 3 +
 static inline PetscInt ErmHalfedgeFace(PetscInt h) { return h / 3; }
 static inline PetscInt ErmHalfedgeTail(const struct _p_ErmMesh *m, PetscInt h) { return m->fv[h]; }
 static inline PetscInt ErmHalfedgeHead(const struct _p_ErmMesh *m, PetscInt h) { return m->fv[ErmHalfedgeNext(h)]; }
+/* The lattice wrap of half-edge h, w = o[head] - o[tail], from per-corner offsets fo (9 per face) */
+static inline void ErmHalfedgeWrap(const ErmOffset fo[], PetscInt h, int w[3])
+{
+  for (int d = 0; d < 3; d++) w[d] = fo[3 * ErmHalfedgeNext(h) + d] - fo[3 * h + d];
+}
 
 /* The neighbours of local vertex v across sheet edges, in fan order (at most max); returns the count. */
 PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], PetscInt max);
@@ -155,11 +161,46 @@ PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], Pe
 PETSC_INTERN PetscErrorCode ErmMeshAddVolume(ErmMesh, const PetscReal x[], PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
 
 /* Derived topology from the local faces (mesh.c), also used to set up distributed portions. */
+PETSC_INTERN PetscErrorCode ErmMeshBuildTopology(ErmMesh, char *msg, size_t len, PetscBool *bad);
 PETSC_INTERN PetscErrorCode ErmMeshBuildEdges(ErmMesh, char *msg, size_t len, PetscBool *bad);
 PETSC_INTERN PetscErrorCode ErmMeshBuildVertexFans(ErmMesh, char *msg, size_t len, PetscBool *bad);
 PETSC_INTERN PetscErrorCode ErmMeshCountLoops(ErmMesh);
 
 /* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
 PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);
+
+/* An undirected edge key: endpoints in canonical order and the lattice wrap from a to b. */
+typedef struct {
+  PetscInt a, b;
+  int      w[3];
+  int      dir; /* +1 if the half-edge runs a -> b, -1 if b -> a */
+  PetscInt id;  /* half-edge or segment number */
+} ErmEdgeKey;
+
+/* A face key that does not depend on which corner is listed first, nor on orientation. */
+typedef struct {
+  PetscInt v[3];
+  int      o[9];
+  PetscInt f;
+} ErmFaceKey;
+
+PETSC_INTERN void ErmEdgeKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, ErmEdgeKey *);
+PETSC_INTERN int  ErmEdgeKeyCompare(const void *, const void *);       /* by edge */
+PETSC_INTERN int  ErmEdgeKeyCompareWithId(const void *, const void *); /* by edge, then id */
+PETSC_INTERN void ErmFaceKeyMake(const PetscInt *fv, const ErmOffset *fo, PetscInt f, ErmFaceKey *); /* the corners of one face */
+PETSC_INTERN int  ErmFaceKeyCompare(const void *, const void *);
+
+/* The validator's degenerate-face test: |n| tiny against the squared edge lengths (scale-free). */
+static inline PetscBool ErmTriangleDegenerate(const PetscReal p[3], const PetscReal q[3], const PetscReal r[3])
+{
+  PetscReal u[3], w[3], n[3], s = 0;
+  for (int d = 0; d < 3; d++) {
+    u[d] = q[d] - p[d];
+    w[d] = r[d] - p[d];
+    s += u[d] * u[d] + w[d] * w[d] + (r[d] - q[d]) * (r[d] - q[d]);
+  }
+  erm_kern_cross(u, w, n);
+  return (PetscBool) !(PetscSqrtReal(erm_kern_dot(n, n)) > 1e-12 * s);
+}
 
 #endif
