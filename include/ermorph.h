@@ -208,6 +208,8 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+/* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
 
 /* ---- remeshing */
 /* Refinement and remeshing between relaxation cycles (docs/remesh.md). Both are collective and
@@ -400,8 +402,26 @@ PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+/* Exit codes of the ermorph program (README, "Exit codes"); mapped in src/scene/exitcode.c. */
+typedef enum {
+  ERM_EXIT_SUCCESS       = 0,   /* converged, or the requested evaluation is finite */
+  ERM_EXIT_USER          = 1,   /* bad option value, unknown name, bad input file, unwritable output */
+  ERM_EXIT_INTERNAL      = 2,   /* a PETSc/MPI/system failure that is not the user's mistake */
+  ERM_EXIT_NOT_CONVERGED = 3,   /* out of iterations or cycles */
+  ERM_EXIT_UNBOUNDED     = 4,   /* the energy is unbounded below */
+  ERM_EXIT_DEGENERATE    = 5,   /* a face collapsed, layers in contact, non-finite energy */
+  ERM_EXIT_SIGINT        = 130, /* interrupted by SIGINT (128 + 2) */
+  ERM_EXIT_SIGTERM       = 143  /* interrupted by SIGTERM (128 + 15) */
+} ErmExitCode;
+PETSC_EXTERN ErmExitCode    ErmExitCodeFromError(PetscErrorCode);
+PETSC_EXTERN PetscBool      ErmErrorIsUserError(PetscErrorCode);
+/* The exit code of a scene that ran to the end: its relaxation's verdict. */
+PETSC_EXTERN PetscErrorCode ErmSceneGetExitCode(ErmScene, ErmExitCode *);
 
 /* --------------------------------------------------------------- utilities */
+/* The version (CMake project version), and "ermorph X (PETSc a.b.c, SLEPc d.e.f)". */
+PETSC_EXTERN const char    *ErmGetVersion(void);
+PETSC_EXTERN PetscErrorCode ErmGetVersionString(char buf[], size_t len);
 /* A log stage by name, registered on first use (so objects can be created many times). */
 PETSC_EXTERN PetscErrorCode ErmLogStageGet(const char name[], PetscLogStage *);
 PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);

@@ -1,29 +1,207 @@
 /* ermorph: relax periodic membrane morphologies and certify their stability. */
 #include <ermorph.h>
 #include <slepcsys.h>
+#include <unistd.h>
 
 static const char help[] = "ermorph: shapes, phases and stability of fluid membranes (ER model).\n"
-                           "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n";
+                           "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n"
+                           "Exit codes: 0 success, 1 user error (bad option, unknown name, bad input file, unwritable\n"
+                           "output), 2 internal error, 3 not converged, 4 unbounded below, 5 degenerate mesh or\n"
+                           "non-finite energy, 130 interrupted by SIGINT, 143 interrupted by SIGTERM.\n"
+                           "Give -version for the versions, -debug_errors for PETSc's full trace of an error.\n";
 
-int main(int argc, char **argv)
+/* Errors: a user's mistake is one line, "ermorph: error: <what>", and an exit code (README, "Exit
+   codes"). The handler keeps the message of the error being raised; PETSc's trace is printed only
+   for internal failures or with -debug_errors. */
+static struct {
+  PetscBool      debug, initializing; /* a failing SlepcInitialize: the command line or an options file */
+  PetscErrorCode code;
+  char           message[4096];
+} ErmError;
+
+static PetscErrorCode ErmErrorHandler(MPI_Comm comm, int line, const char *fun, const char *file, PetscErrorCode n, PetscErrorType p, const char *mess, void *ctx)
+{
+  if (p == PETSC_ERROR_INITIAL) {
+    /* the latest error raised is the one reaching main: an earlier one was caught and handled */
+    ErmError.code = n;
+    const char *text = mess;
+    if (!text || !text[0] || !strcmp(text, " ")) (void)PetscErrorMessage(n, &text, NULL);
+    (void)PetscStrncpy(ErmError.message, text ? text : "unknown error", sizeof(ErmError.message));
+  }
+  if (ErmError.debug || !(ErmError.initializing || ErmErrorIsUserError(ErmError.code))) return PetscTraceBackErrorHandler(comm, line, fun, file, n, p, mess, ctx);
+  return n;
+}
+
+/* Did every rank fail? A collective check fails on all ranks at once; a rank-local failure leaves
+   the others waiting in a collective call, so it must abort them rather than wait for ever. */
+static PetscBool ErmErrorOnAllRanks(MPI_Comm errcomm)
+{
+  MPI_Request req;
+  int         done = 0;
+
+  if (MPI_Ibarrier(errcomm, &req)) return PETSC_FALSE;
+  for (int i = 0; i < 500 && !done; i++) {
+    if (MPI_Test(&req, &done, MPI_STATUS_IGNORE)) return PETSC_FALSE;
+    if (!done) (void)usleep(10000);
+  }
+  return done ? PETSC_TRUE : PETSC_FALSE;
+}
+
+static void ErmErrorPrint(int rank, int size, PetscBool all)
+{
+  char *c = ErmError.message;
+  for (char *q = c; *q; q++)
+    if (*q == '\n') *q = ' ';
+  for (size_t n = strlen(c); n > 0 && c[n - 1] == ' '; n--) c[n - 1] = 0;
+  if (size > 1 && !all) fprintf(stderr, "ermorph: error: [rank %d] %s\n", rank, c);
+  else if (rank == 0) fprintf(stderr, "ermorph: error: %s\n", c);
+  fflush(stderr);
+}
+
+/* Print the error once and leave: collectively if every rank failed, else abort the others. */
+static ErmExitCode ErmErrorExit(PetscErrorCode ierr, MPI_Comm errcomm)
+{
+  ErmExitCode code = ErmExitCodeFromError(ierr);
+  int         rank = 0, size = 1;
+  PetscBool   all;
+
+  (void)MPI_Comm_rank(errcomm, &rank);
+  (void)MPI_Comm_size(errcomm, &size);
+  if (!ErmError.code) {
+    ErmError.code = ierr;
+    (void)PetscStrncpy(ErmError.message, "failed", sizeof(ErmError.message));
+  }
+  all = size == 1 ? PETSC_TRUE : ErmErrorOnAllRanks(errcomm);
+  ErmErrorPrint(rank, size, all);
+  if (!all) MPI_Abort(MPI_COMM_WORLD, (int)code);
+  /* the run failed: no options-left report on top of the error */
+  (void)PetscOptionsSetValue(NULL, "-options_left", "no");
+  return code;
+}
+
+/* Options that PetscFinalize reads, so they are unused until then. */
+static PetscBool ErmOptionReadAtFinalize(const char *name)
+{
+  const char *late[] = {"log_view", "log_view_memory", "log_view_gpu_time", "log_all", "log_summary", "log_exclude", "log_trace", "log_mpe", "malloc_dump", "malloc_view", "malloc_view_threshold", "memory_view", "objects_dump", "options_view", "options_left", "citations"};
+  for (size_t i = 0; i < sizeof(late) / sizeof(late[0]); i++)
+    if (!strcmp(name, late[i])) return PETSC_TRUE;
+  return PETSC_FALSE;
+}
+
+/* Warn about every option given and never read (a typo, or an option this scene does not use).
+   -options_left no silences it; -options_left gives PETSc's own report instead. */
+static PetscErrorCode ErmWarnUnusedOptions(void)
+{
+  PetscInt  n;
+  char    **names, **values;
+  PetscBool set, left;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscOptionsGetBool(NULL, NULL, "-options_left", &left, &set));
+  if (set) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscOptionsLeftGet(NULL, &n, &names, &values));
+  for (PetscInt i = 0; i < n; i++) {
+    if (ErmOptionReadAtFinalize(names[i])) continue;
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ermorph: warning: option -%s%s%s was given but never used (misspelt, or not read by this run; -options_left no silences this)\n", names[i], values[i] ? " " : "", values[i] ? values[i] : ""));
+  }
+  PetscCall(PetscOptionsLeftRestore(NULL, &n, &names, &values));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmPrintVersion(void)
+{
+  char v[256];
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmGetVersionString(v, sizeof(v)));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", v));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Was a scene named? Without one, -help prints the options and runs nothing. */
+static PetscErrorCode ErmSceneGiven(PetscBool *given)
+{
+  const char *names[] = {"-phase", "-surface", "-mesh_file", "-restart"};
+  PetscBool   has;
+
+  PetscFunctionBeginUser;
+  *given = PETSC_FALSE;
+  for (size_t i = 0; i < sizeof(names) / sizeof(names[0]); i++) {
+    PetscCall(PetscOptionsHasName(NULL, NULL, names[i], &has));
+    if (has) *given = PETSC_TRUE;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCode *code)
 {
   ErmScene  scene;
-  PetscBool diagram = PETSC_FALSE;
+  PetscBool diagram = PETSC_FALSE, debug = ErmError.debug, help, given;
 
-  PetscCall(SlepcInitialize(&argc, &argv, NULL, help));
+  PetscFunctionBeginUser;
   /* PETSc option names are case-insensitive: "-Gamma" would silently set -gamma. */
   for (int i = 1; i < argc; i++)
     PetscCheck(strcmp(argv[i], "-Gamma"), PETSC_COMM_WORLD, PETSC_ERR_ARG_WRONG, "-Gamma cannot be told apart from -gamma (PETSc options ignore case): give the tubule line tension as -tubule_gamma");
   PetscOptionsBegin(PETSC_COMM_WORLD, NULL, "ermorph: what to run", "ermorph");
   PetscCall(PetscOptionsBool("-phase_diagram", "Sweep the phase diagram instead of one scene (-phase_diagram -help lists the -diagram_* options)", "ErmPhaseDiagramRun", diagram, &diagram, NULL));
+  PetscCall(PetscOptionsBool("-debug_errors", "On an error, print PETSc's full trace (by default a user's mistake is one line)", "main", debug, &debug, NULL));
   PetscOptionsEnd();
+  if (version) {
+    PetscCall(ErmPrintVersion());
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscOptionsHasHelp(NULL, &help));
+  PetscCall(ErmSceneGiven(&given));
   if (diagram) PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
   else {
     PetscCall(ErmSceneCreate(PETSC_COMM_WORLD, &scene));
     PetscCall(ErmSceneSetFromOptions(scene));
-    PetscCall(ErmSceneRun(scene));
+    if (!help || given) {
+      PetscCall(ErmSceneRun(scene));
+      PetscCall(ErmSceneGetExitCode(scene, code));
+    }
     PetscCall(ErmSceneDestroy(&scene));
   }
-  PetscCall(SlepcFinalize());
-  return 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Take a flag out of argv (so PETSc does not act on it too); true if it was there. */
+static PetscBool ErmTakeArgument(int *argc, char **argv, const char *flag)
+{
+  PetscBool found = PETSC_FALSE;
+  int       j     = 1;
+  for (int i = 1; i < *argc; i++) {
+    if (!strcmp(argv[i], flag)) found = PETSC_TRUE;
+    else argv[j++] = argv[i];
+  }
+  *argc = j;
+  argv[j] = NULL;
+  return found;
+}
+
+int main(int argc, char **argv)
+{
+  ErmExitCode    code = ERM_EXIT_SUCCESS;
+  PetscErrorCode ierr;
+  PetscBool      version;
+  MPI_Comm       errcomm = MPI_COMM_NULL;
+
+  version = ErmTakeArgument(&argc, argv, "-version"); /* PETSc would print its banner and go on */
+  for (int i = 1; i < argc; i++)
+    if (!strcmp(argv[i], "-debug_errors")) ErmError.debug = PETSC_TRUE;
+  (void)PetscPushErrorHandler(ErmErrorHandler, NULL);
+  ErmError.initializing = PETSC_TRUE;
+  ierr                  = SlepcInitialize(&argc, &argv, NULL, help);
+  ErmError.initializing = PETSC_FALSE;
+  if (ierr) {
+    ErmErrorPrint(0, 1, PETSC_TRUE);
+    return ierr == PETSC_ERR_MEM ? ERM_EXIT_INTERNAL : ERM_EXIT_USER;
+  }
+  if (MPI_Comm_dup(PETSC_COMM_WORLD, &errcomm)) return ERM_EXIT_INTERNAL;
+  ierr = ErmRun(argc, argv, version, &code);
+  if (ierr) code = ErmErrorExit(ierr, errcomm);
+  else if (ErmWarnUnusedOptions()) code = ErmErrorExit(ErmError.code, errcomm);
+  (void)MPI_Comm_free(&errcomm);
+  if (SlepcFinalize()) return ERM_EXIT_INTERNAL;
+  return (int)code;
 }

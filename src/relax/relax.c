@@ -756,3 +756,11 @@ PetscErrorCode ErmRelaxWasInterrupted(ErmRelax r, PetscBool *flg)
   *flg = ErmRelaxInterrupted ? PETSC_TRUE : PETSC_FALSE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax r, int *sig)
+{
+  PetscFunctionBeginUser;
+  (void)r;
+  *sig = (int)ErmRelaxInterrupted;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -195,6 +195,44 @@ static int ErmCompareReal(const void *a, const void *b)
   return (x > y) - (x < y);
 }
 
+/* A non-finite energy or gradient is never a result: on a valid mesh it means couplings whose
+   products overflow (e.g. -mu 1e308 times the area). Name the terms that are not finite. */
+static PetscErrorCode ErmSceneCheckFinite(ErmScene s, PetscReal E, PetscReal gnorm)
+{
+  PetscInt           n;
+  const char *const *names;
+  char               terms[256] = "";
+
+  PetscFunctionBeginUser;
+  if (!PetscIsInfOrNanReal(E) && !PetscIsInfOrNanReal(gnorm)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyGetTermNames(s->energy, &n, &names));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscReal Ei;
+    size_t    len;
+    PetscCall(ErmEnergyGetTermEnergy(s->energy, names[i], NULL, &Ei));
+    if (!PetscIsInfOrNanReal(Ei)) continue;
+    PetscCall(PetscStrlen(terms, &len));
+    (void)snprintf(terms + len, sizeof(terms) - len, "%s%s %g", len ? ", " : "", names[i], (double)Ei); /* C's "inf", not PETSc's "inf." */
+  }
+  SETERRQ(s->comm, PETSC_ERR_FP, "the energy is not finite on this mesh (%s): a coupling is too large for it (its product with the area, curvature or volume overflows); give a smaller value", terms[0] ? terms : (PetscIsInfOrNanReal(E) ? "total" : "gradient"));
+}
+
+/* Energy and gradient at the start of a relaxation: finite, or refused before TAO sees it. */
+static PetscErrorCode ErmSceneCheckInitialEnergy(ErmScene s)
+{
+  Vec       X, G;
+  PetscReal E, gnorm;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetCoordinates(s->mesh, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(ErmEnergyComputeObjectiveGradient(s->energy, X, &E, G));
+  PetscCall(VecNorm(G, NORM_2, &gnorm));
+  PetscCall(VecDestroy(&G));
+  PetscCall(ErmSceneCheckFinite(s, E, gnorm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Energy, gradient (and Hessian) on the current mesh, timed: medians over -eval_repeat runs. */
 static PetscErrorCode ErmSceneEvaluate(ErmScene s)
 {
@@ -223,8 +261,9 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
     th[r]  = t2 - t1;
   }
   PetscCall(ErmEnergyGetBadGeometry(s->energy, bad, sizeof(bad)));
-  PetscCheck(!bad[0], s->comm, PETSC_ERR_NOT_CONVERGED, "The energy is not finite on this mesh: %s", bad);
+  PetscCheck(!bad[0], s->comm, PETSC_ERR_FP, "The energy is not finite on this mesh: %s", bad);
   PetscCall(VecNorm(G, NORM_2, &s->gnorm));
+  PetscCall(ErmSceneCheckFinite(s, E, s->gnorm));
   qsort(teg, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
   qsort(th, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
   s->t_energy_gradient = teg[s->eval_repeat / 2];
@@ -245,6 +284,7 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
   if (s->relax) {
     PetscBool interrupted;
+    PetscCall(ErmSceneCheckInitialEnergy(s));
     PetscCall(ErmRelaxSolve(s->relax, &s->mesh, &s->energy));
     PetscCall(ErmRelaxWasInterrupted(s->relax, &interrupted));
     if (interrupted) {
