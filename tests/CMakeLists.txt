@@ -50,3 +50,6 @@ foreach(script ${ERM_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:ermorph_app>)
   set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "ERM_SOURCE_DIR=${CMAKE_SOURCE_DIR};ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data")
 endforeach()
+
+# The installed tree, used as a user would (pkg-config and find_package).
+add_test(NAME install.consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
