@@ -158,10 +158,21 @@ PETSC_EXTERN PetscFunctionList ErmSurfaceList;
 /* The discrete Hamiltonian of MODEL.md as a sum of registered terms. Only the terms a scene
    needs are built; the others cost nothing and report energy 0. */
 typedef struct _p_ErmEnergy *ErmEnergy;
+/* Create makes one of every registered term; SetFromOptions reads each term's options; SetUp
+   (called by the first evaluation if not before) builds the terms the mesh needs. */
 PETSC_EXTERN PetscErrorCode ErmEnergyCreate(ErmMesh, ErmEnergy *);
+PETSC_EXTERN PetscErrorCode ErmEnergySetOptionsPrefix(ErmEnergy, const char[]);
 PETSC_EXTERN PetscErrorCode ErmEnergySetFromOptions(ErmEnergy);
+PETSC_EXTERN PetscErrorCode ErmEnergySetUp(ErmEnergy);
 PETSC_EXTERN PetscErrorCode ErmEnergyDestroy(ErmEnergy *);
 PETSC_EXTERN ErmMesh        ErmEnergyGetMesh(ErmEnergy);
+/* Move the energy to another mesh (remeshed, refined), keeping every term's settings; the terms
+   are rebuilt for it at the next SetUp. Call it while the old mesh still exists. */
+PETSC_EXTERN PetscErrorCode ErmEnergySetMesh(ErmEnergy, ErmMesh);
+/* A term's coupling by its MODEL.md name (kappa, kappa_G, mu, gamma, Gamma, pressure, B, Delta,
+   ...). Setting one makes the terms decide again at the next SetUp whether they are needed. */
+PETSC_EXTERN PetscErrorCode ErmEnergyGetCoefficient(ErmEnergy, const char name[], PetscReal *);
+PETSC_EXTERN PetscErrorCode ErmEnergySetCoefficient(ErmEnergy, const char name[], PetscReal);
 PETSC_EXTERN PetscErrorCode ErmEnergyView(ErmEnergy, PetscViewer);
 /* Energy and gradient at X (global coordinate Vecs, block size 3); G may be NULL. */
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy, Vec X, PetscReal *E, Vec G);
@@ -169,9 +180,12 @@ PETSC_EXTERN PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy, Mat *);
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessian(ErmEnergy, Vec X, Mat H);
 /* Colored finite-difference Hessian of the analytic gradient (MatFDColoring), for checking. */
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy, Vec X, Mat H);
-/* Per-term energies of the last evaluation, by name: bending gauss tension line tubule selfavoid pressure. */
+/* Per-term energies of the last evaluation, by name ("total", or a name ErmEnergyGetTermNames
+   lists: every registered term, in registration order; a term not built reports 0). */
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy, const char name[], PetscBool *built, PetscReal *E);
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const char *const **names);
+/* What an unbounded descent of the term means physically (NULL if the term does not say). */
+PETSC_EXTERN PetscErrorCode ErmEnergyGetTermRunaway(ErmEnergy, const char name[], const char **what);
 /* Why the last evaluation was infinite (a degenerate face, ...), or "" when it was not. */
 PETSC_EXTERN PetscErrorCode ErmEnergyGetBadGeometry(ErmEnergy, char msg[], size_t len);
 /* Restrict evaluation to one term (NULL: all built terms); for tests. */
@@ -351,7 +365,10 @@ typedef struct {
 PETSC_EXTERN PetscErrorCode ErmRenormalize(MPI_Comm, ErmRenormalizeMode, PetscReal a, PetscReal L, const ErmCouplings *bare, ErmCouplings *out);
 /* Reads -renormalize, -cutoff, -scale; the layer is active only when -scale and -cutoff are given. */
 PETSC_EXTERN PetscErrorCode ErmRenormalizationSetFromOptions(MPI_Comm, const PetscReal cell[3], const PetscBool periodic[3], const ErmCouplings *bare, ErmRenormalization *);
-PETSC_EXTERN PetscErrorCode ErmEnergyGetRenormalization(ErmEnergy, ErmRenormalization *);
+/* Reads -renormalize, -cutoff, -scale and replaces the energy's couplings kappa, kappa_G, mu,
+   Delta, B by their renormalised values (r says which, bare and renormalised). Call it after
+   ErmEnergySetFromOptions, once: the energy then holds renormalised couplings. */
+PETSC_EXTERN PetscErrorCode ErmEnergyRenormalize(ErmEnergy, ErmRenormalization *r);
 typedef struct {
   PetscReal x, f;               /* minimiser (d or lambda) and f there */
   PetscBool at_lower, at_upper; /* the minimum is a bound of the range (runaway / unbinding) */

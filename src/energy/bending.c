@@ -17,18 +17,34 @@
 #define ERM_BENDING_MAX_STAR 32
 
 typedef struct {
+  PetscReal  kappa;
   PetscReal *K, *A; /* per local vertex: integrated mean-curvature normal and dual area */
 } ErmBending;
 
+static PetscErrorCode ErmBendingSetFromOptions(ErmTerm t)
+{
+  ErmBending *b = (ErmBending *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(t->comm, t->prefix, "Energy term bending (MODEL.md; energies in kT)", "ErmEnergy");
+  PetscCall(PetscOptionsReal("-kappa", "Bending modulus: kappa/2 Int (c1+c2)^2 dA", "ErmEnergy", b->kappa, &b->kappa, NULL));
+  PetscOptionsEnd();
+  PetscCall(ErmTermCheckFinite(t, "-kappa", b->kappa));
+  PetscCheck(b->kappa >= 0, t->comm, PETSC_ERR_ARG_OUTOFRANGE, "-kappa %g: the bending modulus must be >= 0", (double)b->kappa);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Built when kappa != 0 and some sheet vertex is not on a free edge. */
 static PetscErrorCode ErmBendingNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
-  PetscInt l = 0, g;
+  ErmBending *b = (ErmBending *)t->data;
+  PetscInt    l = 0, g;
 
   PetscFunctionBeginUser;
   for (PetscInt v = 0; v < m->nv_owned && !l; v++)
     if ((m->vflags[v] & ERM_VERTEX_SHEET) && !(m->vflags[v] & ERM_VERTEX_EDGE)) l = 1;
   PetscCall(MPIU_Allreduce(&l, &g, 1, MPIU_INT, MPI_MAX, m->comm));
-  *needed = (t->params->kappa != 0 && g) ? PETSC_TRUE : PETSC_FALSE;
+  *needed = (b->kappa != 0 && g) ? PETSC_TRUE : PETSC_FALSE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -37,8 +53,16 @@ static PetscErrorCode ErmBendingSetUp(ErmTerm t, ErmMesh m)
   ErmBending *b = (ErmBending *)t->data;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscFree2(b->K, b->A));
   PetscCall(PetscMalloc2(3 * m->nv, &b->K, m->nv, &b->A));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmBendingReset(ErmTerm t)
+{
+  ErmBending *b = (ErmBending *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree2(b->K, b->A));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -69,7 +93,7 @@ static PetscBool ErmBendingAccumulate(ErmTerm t, ErmMesh m, const PetscReal x[],
 static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
   ErmBending     *b     = (ErmBending *)t->data;
-  const PetscReal kappa = t->params->kappa;
+  const PetscReal kappa = b->kappa;
   PetscReal       e     = 0;
 
   PetscFunctionBeginUser;
@@ -107,7 +131,7 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
 static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   ErmBending     *b     = (ErmBending *)t->data;
-  const PetscReal kappa = t->params->kappa;
+  const PetscReal kappa = b->kappa;
   PetscInt        ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
   PetscReal      *Hloc, *J, *a, *r;
 
@@ -169,10 +193,8 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
 
 static PetscErrorCode ErmBendingDestroy(ErmTerm t)
 {
-  ErmBending *b = (ErmBending *)t->data;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscFree2(b->K, b->A));
+  PetscCall(ErmBendingReset(t));
   PetscCall(PetscFree(t->data));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -180,7 +202,8 @@ static PetscErrorCode ErmBendingDestroy(ErmTerm t)
 static PetscErrorCode ErmBendingView(ErmTerm t, PetscViewer viewer)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscViewerASCIIPrintf(viewer, "kappa %g; cotangent mean-curvature normal, barycentric dual areas, interior vertices only\n", (double)t->params->kappa));
+  (void)t;
+  PetscCall(PetscViewerASCIIPrintf(viewer, "cotangent mean-curvature normal, barycentric dual areas, interior vertices only\n"));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -190,7 +213,11 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
 
   PetscFunctionBeginUser;
   PetscCall(PetscNew(&b));
+  b->kappa               = 5;
   t->data                = b;
+  PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
+  t->ops.setfromoptions  = ErmBendingSetFromOptions;
+  t->ops.reset           = ErmBendingReset;
   t->coupling            = ERM_COUPLING_STAR;
   t->geometry            = 0; /* computes its own curvature normals with their derivatives */
   t->ops.needed          = ErmBendingNeeded;

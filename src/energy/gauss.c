@@ -5,16 +5,43 @@
 #include <ermorph/private/energyimpl.h>
 #include <ermorph/private/kernels/angle.h>
 
+typedef struct {
+  PetscReal kappa_G;
+} ErmGauss;
+
+static PetscErrorCode ErmGaussSetFromOptions(ErmTerm t)
+{
+  ErmGauss *g = (ErmGauss *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyGetCoefficient(t->energy, "kappa", &g->kappa_G)); /* MODEL.md: kappa_G = kappa */
+  PetscCall(ErmTermOptionsReal(t, "Energy term gauss (MODEL.md)", "-kappa_G", "Gaussian modulus: kappa_G Int K dA (default: kappa)", &g->kappa_G));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Built when kappa_G != 0 and there are faces; it acts only where there are free edges, but a
+   closed sheet's 2 pi chi kappa_G is part of the reported energy. */
 static PetscErrorCode ErmGaussNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscFunctionBeginUser;
-  *needed = (t->params->kappa_G != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  *needed = (((ErmGauss *)t->data)->kappa_G != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmGaussSetUp(ErmTerm t, ErmMesh m)
+{
+  const PetscReal kG = ((ErmGauss *)t->data)->kappa_G;
+  PetscInt        nbe;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
+  PetscCall(ErmTermWarn(t, kG > 0 && nbe ? PETSC_TRUE : PETSC_FALSE, "-kappa_G %g > 0 with free edges: the energy may be unbounded below", kG));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode ErmGaussEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  const PetscReal kG = t->params->kappa_G;
+  const PetscReal kG = ((ErmGauss *)t->data)->kappa_G;
   PetscReal       e  = 0;
   PetscMPIInt     rank;
 
@@ -42,7 +69,7 @@ static PetscErrorCode ErmGaussEnergyGradient(ErmTerm t, ErmMesh m, const PetscRe
 
 static PetscErrorCode ErmGaussHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
-  const PetscReal kG = t->params->kappa_G;
+  const PetscReal kG = ((ErmGauss *)t->data)->kappa_G;
 
   PetscFunctionBeginUser;
   for (PetscInt h = 0; h < 3 * m->nf; h++) {
@@ -58,7 +85,15 @@ static PetscErrorCode ErmGaussHessian(ErmTerm t, ErmMesh m, const PetscReal x[],
 
 PetscErrorCode ErmTermCreate_Gauss(ErmTerm t)
 {
+  ErmGauss *g;
+
   PetscFunctionBeginUser;
+  PetscCall(PetscNew(&g));
+  t->data    = g;
+  t->runaway = "kappa_G > 0 with free edges: the edges' geodesic curvature grows without bound";
+  PetscCall(ErmTermAddCoefficient(t, "kappa_G", &g->kappa_G));
+  t->ops.setfromoptions  = ErmGaussSetFromOptions;
+  t->ops.setup           = ErmGaussSetUp;
   t->coupling            = ERM_COUPLING_FACE;
   t->ops.needed          = ErmGaussNeeded;
   t->ops.energy_gradient = ErmGaussEnergyGradient;

@@ -1,13 +1,22 @@
 /* line: gamma * length of the free (boundary) edges of the sheets. */
 #include <ermorph/private/energyimpl.h>
 
+static PetscErrorCode ErmLineSetFromOptions(ErmTerm t)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmTermOptionsReal(t, "Energy term line (MODEL.md)", "-gamma", "Line tension of free edges: gamma * edge length", (PetscReal *)t->data));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Built when gamma != 0 and the sheets have free edges. */
 static PetscErrorCode ErmLineNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscInt nbe;
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
-  *needed = (t->params->gamma != 0 && nbe > 0) ? PETSC_TRUE : PETSC_FALSE;
+  *needed = (*(PetscReal *)t->data != 0 && nbe > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-gamma %g < 0: free edges can grow without bound", *(PetscReal *)t->data));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -34,7 +43,7 @@ static PetscErrorCode ErmLineEnergyGradient(ErmTerm t, ErmMesh m, const PetscRea
     PetscInt  v[2];
     if (m->he_twin[h] >= 0) continue;
     ErmBoundaryHalfedge(m, x, h, q, v);
-    if (!ErmLengthAdd(t->params->gamma, q, v, E, grad)) {
+    if (!ErmLengthAdd(*(PetscReal *)t->data, q, v, E, grad)) {
       PetscCall(PetscSNPrintf(t->bad, sizeof(t->bad), "free edge %" PetscInt_FMT "-%" PetscInt_FMT " has zero length", v[0] + 1, v[1] + 1));
       PetscFunctionReturn(PETSC_SUCCESS);
     }
@@ -50,14 +59,21 @@ static PetscErrorCode ErmLineHessian(ErmTerm t, ErmMesh m, const PetscReal x[], 
     PetscInt  v[2];
     if (m->he_twin[h] >= 0) continue;
     ErmBoundaryHalfedge(m, x, h, q, v);
-    PetscCall(ErmLengthAddHessian(t->params->gamma, q, v, H));
+    PetscCall(ErmLengthAddHessian(*(PetscReal *)t->data, q, v, H));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmTermCreate_Line(ErmTerm t)
 {
+  PetscReal *gamma;
+
   PetscFunctionBeginUser;
+  PetscCall(PetscNew(&gamma)); /* the term's data is its coupling gamma, default 0 */
+  t->data    = gamma;
+  t->runaway = "negative line tension: the free edges grow without bound";
+  PetscCall(ErmTermAddCoefficient(t, "gamma", gamma));
+  t->ops.setfromoptions  = ErmLineSetFromOptions;
   t->coupling            = ERM_COUPLING_FACE;
   t->ops.needed          = ErmLineNeeded;
   t->ops.energy_gradient = ErmLineEnergyGradient;

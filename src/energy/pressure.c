@@ -4,12 +4,20 @@
    of the sheet up to a constant, with exact derivatives. */
 #include <ermorph/private/energyimpl.h>
 
+static PetscErrorCode ErmPressureSetFromOptions(ErmTerm t)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmTermOptionsReal(t, "Energy term pressure (MODEL.md)", "-pressure", "Pressure: -p * enclosed volume", (PetscReal *)t->data));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Built when p != 0 and there are faces; then the surface must enclose a volume. */
 static PetscErrorCode ErmPressureNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscInt nbe;
 
   PetscFunctionBeginUser;
-  *needed = (t->params->pressure != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  *needed = (*(PetscReal *)t->data != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
   if (!*needed) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
   PetscCheck(nbe == 0, m->comm, PETSC_ERR_SUP, "-pressure needs a closed surface (in the periodic cell): this one has %" PetscInt_FMT " free edges and encloses no volume", nbe);
@@ -20,20 +28,26 @@ static PetscErrorCode ErmPressureNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 static PetscErrorCode ErmPressureEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshAddVolume(m, x, -t->params->pressure, E, grad, NULL));
+  PetscCall(ErmMeshAddVolume(m, x, -*(PetscReal *)t->data, E, grad, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode ErmPressureHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshAddVolume(m, x, -t->params->pressure, NULL, NULL, H));
+  PetscCall(ErmMeshAddVolume(m, x, -*(PetscReal *)t->data, NULL, NULL, H));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmTermCreate_Pressure(ErmTerm t)
 {
+  PetscReal *p;
+
   PetscFunctionBeginUser;
+  PetscCall(PetscNew(&p)); /* the term's data is its coupling p, default 0 */
+  t->data = p;
+  PetscCall(ErmTermAddCoefficient(t, "pressure", p));
+  t->ops.setfromoptions  = ErmPressureSetFromOptions;
   t->coupling            = ERM_COUPLING_FACE;
   t->ops.needed          = ErmPressureNeeded;
   t->ops.energy_gradient = ErmPressureEnergyGradient;

@@ -80,6 +80,15 @@ PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscIn
 }
 
 typedef struct {
+  PetscReal B, Delta;
+  PetscReal cutoff_given; /* -selfavoid_cutoff, if cutoff_set; otherwise 3 Delta at setup */
+  PetscBool cutoff_set;
+  PetscInt  exclude;
+} ErmSelfavoidOptions;
+
+typedef struct {
+  ErmSelfavoidOptions o;
+  PetscReal           cutoff; /* the search distance in use */
   /* The faces the search sees, in the numbering of its coordinates sx: the local mesh on an
      undistributed mesh (sx = local coordinates); every face in global numbers on a distributed one
      (sx = Xall). Hit faces and the exclusion rings use this numbering ("search numbers"). */
@@ -311,8 +320,8 @@ static PetscInt ErmSelfavoidNear(ErmSelfavoid *sa, PetscInt i, PetscInt r, Petsc
 static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal c)
 {
   ErmSelfavoid    *sa = (ErmSelfavoid *)t->data;
-  const PetscReal  Delta = t->params->Delta;
-  const PetscInt   K = t->params->exclude;
+  const PetscReal  Delta = sa->o.Delta;
+  const PetscInt   K = sa->o.exclude;
   PetscObjectState st;
   PetscBool        changed = PETSC_FALSE;
   PetscReal        p[ERM_SA_MAX_STAR][3][3];
@@ -472,7 +481,7 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
 static PetscBool ErmSelfavoidVertex(ErmTerm t, ErmMesh m, const PetscReal x[], PetscInt i, PetscReal *e, PetscInt *nraw, PetscInt raw_v[], PetscReal g[], PetscReal H[], PetscReal *work)
 {
   ErmSelfavoid   *sa = (ErmSelfavoid *)t->data;
-  const PetscReal B4 = 4 * t->params->B, Delta = t->params->Delta;
+  const PetscReal B4 = 4 * sa->o.B, Delta = sa->o.Delta;
   PetscReal       p[ERM_SA_MAX_STAR][3][3], q[3][3], A = 0, mv[3], n[3], Q, tt, phi, dphi, d2phi, gt[15], Ht[225];
   int             slot[ERM_SA_MAX_STAR][3];
   PetscInt        nf, nslot, N, ns3;
@@ -576,7 +585,7 @@ static PetscErrorCode ErmSelfavoidEnergyGradient(ErmTerm t, ErmMesh m, const Pet
   PetscInt      raw_v[ERM_SA_MAX_RAW], nraw;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmSelfavoidSearch(t, m, x, t->params->cutoff));
+  PetscCall(ErmSelfavoidSearch(t, m, x, sa->cutoff));
   if (sa->bad[0]) {
     PetscCall(PetscStrncpy(t->bad, sa->bad, sizeof(t->bad)));
     PetscFunctionReturn(PETSC_SUCCESS);
@@ -633,7 +642,7 @@ static PetscErrorCode ErmSelfavoidHessian(ErmTerm t, ErmMesh m, const PetscReal 
   PetscInt      raw_v[ERM_SA_MAX_RAW], nraw, uv[ERM_SA_MAX_RAW], map[ERM_SA_MAX_RAW];
 
   PetscFunctionBeginUser;
-  PetscCall(ErmSelfavoidSearch(t, m, x, t->params->cutoff));
+  PetscCall(ErmSelfavoidSearch(t, m, x, sa->cutoff));
   if (sa->bad[0]) {
     PetscCall(PetscStrncpy(t->bad, sa->bad, sizeof(t->bad)));
     PetscFunctionReturn(PETSC_SUCCESS);
@@ -669,7 +678,7 @@ static PetscErrorCode ErmSelfavoidPattern(ErmTerm t, ErmMesh m, const PetscReal 
   ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmSelfavoidSearch(t, m, x, t->params->cutoff));
+  PetscCall(ErmSelfavoidSearch(t, m, x, sa->cutoff));
   if (sa->clq_state != sa->pattern_state || !sa->clq_off) {
     PetscInt n = 0, ring[ERM_SA_MAX_STAR + 1];
     PetscCall(PetscFree(sa->clq_off));
@@ -736,6 +745,43 @@ static PetscErrorCode ErmSelfavoidAllocate(ErmTerm t, ErmMesh m)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode ErmSelfavoidSetFromOptions(ErmTerm t)
+{
+  ErmSelfavoidOptions *o = &((ErmSelfavoid *)t->data)->o;
+  PetscReal            cutoff = o->cutoff_set ? o->cutoff_given : 3 * o->Delta;
+  PetscBool            set;
+
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(t->comm, t->prefix, "Energy term selfavoid (MODEL.md, docs/model.md \"Self-avoidance\")", "ErmEnergy");
+  PetscCall(PetscOptionsReal("-B", "Self-avoidance strength: 4 B Int [(Delta/delta)^12 - (Delta/delta)^6] dA", "ErmEnergy", o->B, &o->B, NULL));
+  PetscCall(PetscOptionsReal("-Delta", "Self-avoidance length; the preferred spacing is 2^(1/6) Delta", "ErmEnergy", o->Delta, &o->Delta, NULL));
+  PetscCall(PetscOptionsReal("-selfavoid_cutoff", "Self-avoidance search distance (default: 3 Delta)", "ErmEnergy", cutoff, &cutoff, &set));
+  PetscCall(PetscOptionsInt("-selfavoid_exclude", "Self-avoidance: rings of the vertex's own neighbourhood that are not other layers", "ErmEnergy", o->exclude, &o->exclude, NULL));
+  PetscOptionsEnd();
+  if (set) {
+    o->cutoff_given = cutoff;
+    o->cutoff_set   = PETSC_TRUE;
+  }
+  PetscCall(ErmTermCheckFinite(t, "-B", o->B));
+  PetscCall(ErmTermCheckFinite(t, "-Delta", o->Delta));
+  PetscCall(ErmTermCheckFinite(t, "-selfavoid_cutoff", cutoff));
+  PetscCheck(o->exclude >= 1, t->comm, PETSC_ERR_ARG_OUTOFRANGE, "-selfavoid_exclude %" PetscInt_FMT ": at least the first ring must be excluded", o->exclude);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The couplings may have been renormalised since the options were read: check what is used. */
+static PetscErrorCode ErmSelfavoidCheck(ErmTerm t)
+{
+  ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
+
+  PetscFunctionBeginUser;
+  sa->cutoff = sa->o.cutoff_set ? sa->o.cutoff_given : 3 * sa->o.Delta;
+  PetscCheck(sa->o.B >= 0, t->comm, PETSC_ERR_ARG_OUTOFRANGE, "-B %g: the self-avoidance strength must be >= 0", (double)sa->o.B);
+  PetscCheck(sa->o.Delta > 0, t->comm, PETSC_ERR_ARG_OUTOFRANGE, "-Delta %g: the self-avoidance length must be > 0", (double)sa->o.Delta);
+  PetscCheck(sa->cutoff >= sa->o.Delta, t->comm, PETSC_ERR_ARG_OUTOFRANGE, "-selfavoid_cutoff %g is below -Delta %g: the search would miss the repulsive core", (double)sa->cutoff, (double)sa->o.Delta);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmSelfavoidNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   ErmSelfavoid    *sa = (ErmSelfavoid *)t->data;
@@ -744,10 +790,11 @@ static PetscErrorCode ErmSelfavoidNeeded(ErmTerm t, ErmMesh m, PetscBool *needed
 
   PetscFunctionBeginUser;
   *needed = PETSC_FALSE;
-  if (!(t->params->B > 0) || m->nf_global == 0) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmSelfavoidCheck(t));
+  if (!(sa->o.B > 0) || m->nf_global == 0) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmSelfavoidAllocate(t, m));
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  PetscCall(ErmSelfavoidSearch(t, m, x, 2 * t->params->cutoff));
+  PetscCall(ErmSelfavoidSearch(t, m, x, 2 * sa->cutoff));
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   l = sa->nhits;
   PetscCall(MPIU_Allreduce(&l, &g, 1, MPIU_INT, MPI_SUM, m->comm));
@@ -761,13 +808,15 @@ static PetscErrorCode ErmSelfavoidView(ErmTerm t, PetscViewer viewer)
   ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscViewerASCIIPrintf(viewer, "B %g, Delta %g, cutoff %g, exclude %" PetscInt_FMT " rings; cell list %" PetscInt_FMT " x %" PetscInt_FMT " x %" PetscInt_FMT " bins of %.4g x %.4g x %.4g, built %" PetscInt_FMT " times in this process\n", (double)t->params->B, (double)t->params->Delta, (double)t->params->cutoff, t->params->exclude, sa->nb[0], sa->nb[1], sa->nb[2], (double)sa->w[0], (double)sa->w[1], (double)sa->w[2], ErmSelfavoidBuilds));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "cutoff %g, exclude %" PetscInt_FMT " rings; cell list %" PetscInt_FMT " x %" PetscInt_FMT " x %" PetscInt_FMT " bins of %.4g x %.4g x %.4g, built %" PetscInt_FMT " times in this process\n", (double)sa->cutoff, sa->o.exclude, sa->nb[0], sa->nb[1], sa->nb[2], (double)sa->w[0], (double)sa->w[1], (double)sa->w[2], ErmSelfavoidBuilds));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmSelfavoidDestroy(ErmTerm t)
+/* Free everything sized to the mesh; the options stay. */
+static PetscErrorCode ErmSelfavoidReset(ErmTerm t)
 {
-  ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
+  ErmSelfavoid       *sa = (ErmSelfavoid *)t->data;
+  ErmSelfavoidOptions o  = sa->o;
 
   PetscFunctionBeginUser;
   if (sa->toall) {
@@ -788,7 +837,8 @@ static PetscErrorCode ErmSelfavoidDestroy(ErmTerm t)
   PetscCall(PetscFree4(sa->hit_f, sa->hit_f_prev, sa->hit_s, sa->hit_t));
   PetscCall(PetscFree(sa->clq_off));
   PetscCall(PetscFree(sa->clq_v));
-  PetscCall(PetscFree(t->data));
+  PetscCall(PetscMemzero(sa, sizeof(*sa)));
+  sa->o = o;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -798,7 +848,13 @@ PetscErrorCode ErmTermCreate_Selfavoid(ErmTerm t)
 
   PetscFunctionBeginUser;
   PetscCall(PetscNew(&sa));
+  sa->o.Delta            = 0.1;
+  sa->o.exclude          = 2;
   t->data                = sa;
+  PetscCall(ErmTermAddCoefficient(t, "B", &sa->o.B));
+  PetscCall(ErmTermAddCoefficient(t, "Delta", &sa->o.Delta));
+  t->ops.setfromoptions  = ErmSelfavoidSetFromOptions;
+  t->ops.reset           = ErmSelfavoidReset;
   t->coupling            = ERM_COUPLING_STAR; /* the star of i; the hit faces come from ops.pattern */
   t->geometry            = 0;
   t->ops.needed          = ErmSelfavoidNeeded;
@@ -807,6 +863,5 @@ PetscErrorCode ErmTermCreate_Selfavoid(ErmTerm t)
   t->ops.gradient_remote = ErmSelfavoidGradientRemote;
   t->ops.pattern         = ErmSelfavoidPattern;
   t->ops.view            = ErmSelfavoidView;
-  t->ops.destroy         = ErmSelfavoidDestroy;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -2,16 +2,25 @@
 #include <ermorph/private/energyimpl.h>
 #include <ermorph/private/kernels/triangle.h>
 
+static PetscErrorCode ErmTensionSetFromOptions(ErmTerm t)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmTermOptionsReal(t, "Energy term tension (MODEL.md)", "-mu", "Surface tension: mu * area", (PetscReal *)t->data));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Built when mu != 0 and there are faces. */
 static PetscErrorCode ErmTensionNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscFunctionBeginUser;
-  *needed = (t->params->mu != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  *needed = (*(PetscReal *)t->data != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)", *(PetscReal *)t->data));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode ErmTensionEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  const PetscReal mu = t->params->mu;
+  const PetscReal mu = *(PetscReal *)t->data;
   PetscReal       e  = 0;
 
   PetscFunctionBeginUser;
@@ -33,7 +42,7 @@ static PetscErrorCode ErmTensionEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
 
 static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
-  const PetscReal mu = t->params->mu;
+  const PetscReal mu = *(PetscReal *)t->data;
 
   PetscFunctionBeginUser;
   for (PetscInt f = 0; f < m->nf_owned; f++) {
@@ -48,7 +57,14 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
 
 PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
 {
+  PetscReal *mu;
+
   PetscFunctionBeginUser;
+  PetscCall(PetscNew(&mu)); /* the term's data is its coupling mu, default 0 */
+  t->data    = mu;
+  t->runaway = "negative surface tension: the area grows without bound, wrinkling at the mesh scale";
+  PetscCall(ErmTermAddCoefficient(t, "mu", mu));
+  t->ops.setfromoptions  = ErmTensionSetFromOptions;
   t->coupling            = ERM_COUPLING_FACE;
   t->ops.needed          = ErmTensionNeeded;
   t->ops.energy_gradient = ErmTensionEnergyGradient;

@@ -1,10 +1,24 @@
 /* tubule: Gamma * length of the tubule segments (Gamma defaults to 2 gamma: two merged edges). */
 #include <ermorph/private/energyimpl.h>
 
+static PetscErrorCode ErmTubuleSetFromOptions(ErmTerm t)
+{
+  PetscReal *Gamma = (PetscReal *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyGetCoefficient(t->energy, "gamma", Gamma));
+  *Gamma *= 2; /* two merged edges */
+  /* MODEL.md's Gamma: PETSc option names are case-insensitive, so "-Gamma" would be "-gamma" */
+  PetscCall(ErmTermOptionsReal(t, "Energy term tubule (MODEL.md)", "-tubule_gamma", "Line tension of tubules, Gamma: Gamma * tubule length (default: 2 gamma)", Gamma));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Built when Gamma != 0 and there are tubule segments. */
 static PetscErrorCode ErmTubuleNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscFunctionBeginUser;
-  *needed = (t->params->Gamma != 0 && m->ns_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  *needed = (*(PetscReal *)t->data != 0 && m->ns_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-tubule_gamma %g < 0: tubules can grow without bound", *(PetscReal *)t->data));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -14,7 +28,7 @@ static PetscErrorCode ErmTubuleEnergyGradient(ErmTerm t, ErmMesh m, const PetscR
   for (PetscInt s = 0; s < m->ns_owned; s++) {
     PetscReal q[2][3];
     ErmSegmentEnds(m, x, s, q);
-    if (!ErmLengthAdd(t->params->Gamma, q, &m->sv[2 * s], E, grad)) {
+    if (!ErmLengthAdd(*(PetscReal *)t->data, q, &m->sv[2 * s], E, grad)) {
       PetscCall(PetscSNPrintf(t->bad, sizeof(t->bad), "tubule segment %" PetscInt_FMT " has zero length", s + 1));
       PetscFunctionReturn(PETSC_SUCCESS);
     }
@@ -28,14 +42,21 @@ static PetscErrorCode ErmTubuleHessian(ErmTerm t, ErmMesh m, const PetscReal x[]
   for (PetscInt s = 0; s < m->ns_owned; s++) {
     PetscReal q[2][3];
     ErmSegmentEnds(m, x, s, q);
-    PetscCall(ErmLengthAddHessian(t->params->Gamma, q, &m->sv[2 * s], H));
+    PetscCall(ErmLengthAddHessian(*(PetscReal *)t->data, q, &m->sv[2 * s], H));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmTermCreate_Tubule(ErmTerm t)
 {
+  PetscReal *Gamma;
+
   PetscFunctionBeginUser;
+  PetscCall(PetscNew(&Gamma)); /* the term's data is its coupling Gamma */
+  t->data    = Gamma;
+  t->runaway = "negative tubule tension: the tubules grow without bound";
+  PetscCall(ErmTermAddCoefficient(t, "Gamma", Gamma));
+  t->ops.setfromoptions  = ErmTubuleSetFromOptions;
   t->coupling            = ERM_COUPLING_SEGMENT;
   t->ops.needed          = ErmTubuleNeeded;
   t->ops.energy_gradient = ErmTubuleEnergyGradient;

@@ -85,6 +85,18 @@ static void ErmLatticeScale(const ErmLatticeCtx *c, PetscReal s, PetscReal v[3])
   v[2]        = s;
 }
 
+/* The energy of a scene on mesh m: options, then the renormalisation (which follows the cell). */
+static PetscErrorCode ErmLatticeCreateEnergy(ErmMesh m, ErmEnergy *e)
+{
+  ErmRenormalization r;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyCreate(m, e));
+  PetscCall(ErmEnergySetFromOptions(*e));
+  PetscCall(ErmEnergyRenormalize(*e, &r));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Energy of the mesh scaled by s (a fresh energy from the pushed options: with -scale cell the
    couplings follow the scaled cell, so the virial includes their dependence on l). */
 static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, PetscReal *E)
@@ -100,8 +112,7 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
   PetscCall(ErmLatticeSetOption(c, s * c->l));
   PetscCall(ErmMeshScaledCopy(c->mesh, v, &m));
   PetscCall(ErmMeshDistribute(&m));
-  PetscCall(ErmEnergyCreate(m, &e));
-  PetscCall(ErmEnergySetFromOptions(e));
+  PetscCall(ErmLatticeCreateEnergy(m, &e));
   PetscCall(ErmMeshGetCoordinates(m, &X));
   PetscCall(ErmEnergyComputeObjectiveGradient(e, X, E, NULL));
   PetscCall(ErmEnergyGetBadGeometry(e, bad, sizeof(bad)));
@@ -133,8 +144,7 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
   PetscCall(ErmMeshDistribute(&mesh)); /* as a scene does: METIS on a colour of several ranks */
   PetscCall(ErmEnergyDestroy(&c->energy));
   PetscCall(ErmMeshDestroy(&c->mesh));
-  PetscCall(ErmEnergyCreate(mesh, &energy));
-  PetscCall(ErmEnergySetFromOptions(energy));
+  PetscCall(ErmLatticeCreateEnergy(mesh, &energy));
   PetscCall(ErmRelaxCreate(energy, &relax));
   PetscCall(ErmRelaxSetFromOptions(relax));
   PetscCall(ErmRelaxSolve(relax, &mesh, &energy));

@@ -26,7 +26,7 @@ static void ErmAddMinimum(cJSON *o, const char *name, const char *xname, const E
   cJSON_AddStringToObject(k, "message", m->message);
 }
 
-PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm comm, ErmEnergy e, cJSON *root)
+PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm comm, const ErmRenormalization *renorm, cJSON *root)
 {
   ErmRenormalization r;
   cJSON             *o;
@@ -35,7 +35,7 @@ PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm comm, ErmEnergy e, cJSON *root)
   PetscFunctionBeginUser;
   PetscCall(PetscMemzero(&r, sizeof(r)));
   r.mode = ERM_RENORMALIZE_NONE;
-  if (e) PetscCall(ErmEnergyGetRenormalization(e, &r));
+  if (renorm) r = *renorm;
   o = cJSON_AddObjectToObject(root, "renormalization");
   cJSON_AddStringToObject(o, "mode", ErmRenormalizeModes[r.mode]);
   cJSON_AddBoolToObject(o, "active", r.active);
@@ -50,7 +50,7 @@ PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm comm, ErmEnergy e, cJSON *root)
   ErmAddCouplings(o, "renormalized", &r.renormalized);
 
   PetscCall(PetscOptionsGetBool(NULL, NULL, "-analytic_phases", &analytic, NULL));
-  if (analytic && e) {
+  if (analytic && renorm) {
     PetscReal       range[2] = {0, 0};
     PetscInt        n        = 2;
     PetscBool       set;

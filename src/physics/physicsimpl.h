@@ -5,5 +5,6 @@
 
 struct cJSON;
 /* Adds "renormalization" (always) and, with -analytic_phases, "analytic_phases" to root. */
-PETSC_INTERN PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm, ErmEnergy, struct cJSON *root);
+/* r: the renormalisation applied to the run's energy (NULL: no energy). */
+PETSC_INTERN PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm, const ErmRenormalization *r, struct cJSON *root);
 #endif

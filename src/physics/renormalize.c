@@ -95,3 +95,30 @@ PetscErrorCode ErmRenormalizationSetFromOptions(MPI_Comm comm, const PetscReal c
   PetscCall(PetscStrncpy(r->note, r->mode == ERM_RENORMALIZE_PAPER ? "paper: B~ adds an energy per volume to an energy per area (dimensionally inconsistent)" : "consistent: B~ matches U''(2^(1/6) Delta~) to Helfrich's 9 pi^2/64 kT^2/(kappa~ d_f^4)", sizeof(r->note)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+PetscErrorCode ErmEnergyRenormalize(ErmEnergy e, ErmRenormalization *r)
+{
+  ErmMesh      m = ErmEnergyGetMesh(e);
+  ErmCouplings bare;
+  PetscReal    L[3];
+  PetscBool    per[3];
+  MPI_Comm     comm;
+  Vec          X;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetCoordinates(m, &X));
+  PetscCall(PetscObjectGetComm((PetscObject)X, &comm));
+  PetscCall(ErmEnergyGetCoefficient(e, "kappa", &bare.kappa));
+  PetscCall(ErmEnergyGetCoefficient(e, "kappa_G", &bare.kappa_G));
+  PetscCall(ErmEnergyGetCoefficient(e, "mu", &bare.mu));
+  PetscCall(ErmEnergyGetCoefficient(e, "Delta", &bare.Delta));
+  PetscCall(ErmEnergyGetCoefficient(e, "B", &bare.B));
+  PetscCall(ErmMeshGetCell(m, L, per));
+  PetscCall(ErmRenormalizationSetFromOptions(comm, L, per, &bare, r));
+  PetscCall(ErmEnergySetCoefficient(e, "kappa", r->renormalized.kappa));
+  PetscCall(ErmEnergySetCoefficient(e, "kappa_G", r->renormalized.kappa_G));
+  PetscCall(ErmEnergySetCoefficient(e, "mu", r->renormalized.mu));
+  PetscCall(ErmEnergySetCoefficient(e, "Delta", r->renormalized.Delta));
+  PetscCall(ErmEnergySetCoefficient(e, "B", r->renormalized.B));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -372,17 +372,18 @@ static PetscErrorCode ErmRelaxBlame(ErmRelax r, const PetscReal Eterm0[], char m
     }
   }
   if (worst < 0) PetscCall(PetscSNPrintf(msg, len, "the energy keeps falling"));
-  else if (!strcmp(names[worst], "line")) PetscCall(PetscSNPrintf(msg, len, "negative line tension: the free edges grow without bound (line energy fell by %g)", (double)-drop));
-  else if (!strcmp(names[worst], "tubule")) PetscCall(PetscSNPrintf(msg, len, "negative tubule tension: the tubules grow without bound (tubule energy fell by %g)", (double)-drop));
-  else if (!strcmp(names[worst], "tension")) PetscCall(PetscSNPrintf(msg, len, "negative surface tension: the area grows without bound, wrinkling at the mesh scale (tension energy fell by %g)", (double)-drop));
-  else if (!strcmp(names[worst], "gauss")) PetscCall(PetscSNPrintf(msg, len, "kappa_G > 0 with free edges: the edges' geodesic curvature grows without bound (gauss energy fell by %g)", (double)-drop));
-  else PetscCall(PetscSNPrintf(msg, len, "the %s energy fell by %g without bound", names[worst], (double)-drop));
+  else {
+    const char *what;
+    PetscCall(ErmEnergyGetTermRunaway(r->energy, names[worst], &what));
+    if (what) PetscCall(PetscSNPrintf(msg, len, "%s (%s energy fell by %g)", what, names[worst], (double)-drop));
+    else PetscCall(PetscSNPrintf(msg, len, "the %s energy fell by %g without bound", names[worst], (double)-drop));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 typedef struct {
   ErmRelax  r;
-  PetscReal Eterm0[16];
+  PetscReal *Eterm0; /* per term (ErmEnergyGetTermNames order), at the start */
 } ErmRelaxMonitorCtx;
 
 /* After each iteration: stop on Ctrl-C / SIGTERM, and on a descent past any physical scale. */
@@ -521,17 +522,15 @@ static PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax r, Vec u)
 
 static const char *ErmTaoReasonName(TaoConvergedReason reason) { return TaoConvergedReasons[reason]; }
 
-/* Replace the mesh (remeshed or refined) and rebuild the energy on it. */
-static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh newmesh, ErmMesh *mesh, ErmEnergy *energy)
+/* Replace the mesh (remeshed or refined) and move the energy, with its terms' settings, onto it. */
+static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh newmesh, ErmMesh *mesh)
 {
   PetscFunctionBeginUser;
   PetscCall(ErmRelaxResetMesh(r));
-  PetscCall(ErmEnergyDestroy(energy));
+  PetscCall(ErmEnergySetMesh(r->energy, newmesh)); /* while the old mesh exists */
   PetscCall(ErmMeshDestroy(mesh));
-  *mesh   = r->mesh = newmesh;
-  PetscCall(ErmEnergyCreate(newmesh, energy));
-  PetscCall(ErmEnergySetFromOptions(*energy));
-  r->energy = *energy;
+  *mesh = r->mesh = newmesh;
+  PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -678,8 +677,9 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
     PetscCheck(!bad[0], comm, PETSC_ERR_ARG_CORRUPT, "Cannot relax: the energy of the initial mesh is not finite (%s)", bad);
   }
   PetscCall(ErmEnergyGetTermNames(r->energy, &nterms, &names));
+  PetscCall(PetscMalloc1(nterms, &mc.Eterm0));
   r->scale = 0;
-  for (PetscInt i = 0; i < nterms && i < 16; i++) {
+  for (PetscInt i = 0; i < nterms; i++) {
     PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], NULL, &mc.Eterm0[i]));
     r->scale += PetscAbsReal(mc.Eterm0[i]);
   }
@@ -730,9 +730,10 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
     }
-    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh));
   }
   r->info.level = level;
+  PetscCall(PetscFree(mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);

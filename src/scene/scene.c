@@ -119,10 +119,10 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(ErmMeshViewFromOptions(s->mesh, "-mesh_view"));
   PetscCall(ErmEnergyCreate(s->mesh, &s->energy));
   PetscCall(ErmEnergySetFromOptions(s->energy));
+  PetscCall(ErmEnergyRenormalize(s->energy, &s->renorm));
+  PetscCall(ErmEnergySetUp(s->energy));
   if (s->fluct_hessian) {
-    ErmRenormalization r;
-    PetscCall(ErmEnergyGetRenormalization(s->energy, &r));
-    PetscCheck(!r.active, s->comm, PETSC_ERR_ARG_INCOMP, "-fluctuations hessian takes the fluctuations from the Hessian in place of the renormalised couplings: give it without -scale and -cutoff (or with -renormalize none)");
+    PetscCheck(!s->renorm.active, s->comm, PETSC_ERR_ARG_INCOMP, "-fluctuations hessian takes the fluctuations from the Hessian in place of the renormalised couplings: give it without -scale and -cutoff (or with -renormalize none)");
   }
   if (!s->eval_only) {
     PetscCall(ErmRelaxCreate(s->energy, &s->relax));

@@ -44,7 +44,6 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   PetscMPIInt    rank;
   char          *text = NULL, tmp[PETSC_MAX_PATH_LEN + 32];
   FILE          *fp;
-  const char    *terms[] = {"total", "bending", "gauss", "tension", "line", "tubule", "selfavoid", "pressure"};
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(s->comm, &rank));
@@ -75,24 +74,27 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   cJSON_AddItemToObject(root, "area", ErmJSONNumber(area));
   cJSON_AddItemToObject(root, "volume", ErmJSONNumber(volume));
   energy = cJSON_AddObjectToObject(root, "energy");
-  for (size_t i = 0; i < sizeof(terms) / sizeof(terms[0]); i++) {
-    PetscReal E = 0;
-    if (s->energy) PetscCall(ErmEnergyGetTermEnergy(s->energy, terms[i], NULL, &E));
-    cJSON_AddItemToObject(energy, terms[i], ErmJSONNumber(E));
+  if (s->energy) { /* "total", then every registered term in registration order */
+    PetscInt           n;
+    const char *const *names;
+    PetscReal          E;
+    PetscCall(ErmEnergyGetTermNames(s->energy, &n, &names));
+    PetscCall(ErmEnergyGetTermEnergy(s->energy, "total", NULL, &E));
+    cJSON_AddItemToObject(energy, "total", ErmJSONNumber(E));
+    for (PetscInt i = 0; i < n; i++) {
+      PetscCall(ErmEnergyGetTermEnergy(s->energy, names[i], NULL, &E));
+      cJSON_AddItemToObject(energy, names[i], ErmJSONNumber(E));
+    }
   }
   {
     /* per cell volume (0 when the cell has no volume, a free vesicle): the energy with the couplings
        in use (bare or renormalised), plus with -fluctuations hessian the harmonic free energy of
        the stability Hessian (defined only for a stable shape: null otherwise) */
-    PetscReal          E = 0, V = L[0] * L[1] * L[2], Ff = 0;
-    ErmRenormalization r;
-    cJSON             *parts;
-    const char        *how = "none";
+    PetscReal   E = 0, V = L[0] * L[1] * L[2], Ff = 0;
+    cJSON      *parts;
+    const char *how = "none";
     if (s->energy) PetscCall(ErmEnergyGetTermEnergy(s->energy, "total", NULL, &E));
-    if (s->energy) {
-      PetscCall(ErmEnergyGetRenormalization(s->energy, &r));
-      if (r.active) how = "renormalized couplings";
-    }
+    if (s->energy && s->renorm.active) how = "renormalized couplings";
     if (s->fluct_hessian) {
       ErmStabilityInfo info;
       how = "hessian";
@@ -108,7 +110,7 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     cJSON_AddItemToObject(parts, "energy_density", ErmJSONNumber(V > 0 ? E / V : 0.0));
     cJSON_AddItemToObject(parts, "fluctuation_density", ErmJSONNumber(V > 0 ? Ff / V : 0.0));
   }
-  PetscCall(ErmPhysicsSummaryAdd(s->comm, s->energy, root)); /* "renormalization" (bare, renormalised couplings) */
+  PetscCall(ErmPhysicsSummaryAdd(s->comm, s->energy ? &s->renorm : NULL, root)); /* "renormalization" (bare, renormalised couplings) */
   relax = cJSON_AddObjectToObject(root, "relax");
   {
     ErmRelaxInfo info;

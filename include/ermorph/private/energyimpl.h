@@ -4,13 +4,6 @@
 
 #include <ermorph/private/meshimpl.h>
 
-/* The physical parameters of MODEL.md, read once in one options block (ErmEnergySetFromOptions). */
-typedef struct {
-  PetscReal kappa, kappa_G, mu, gamma, Gamma, pressure;
-  PetscReal B, Delta, cutoff; /* self-avoidance */
-  PetscInt  exclude;          /* self-avoidance: neighbourhood rings excluded */
-} ErmParams;
-
 /* Which vertices a term's Hessian couples, so the matrix is preallocated from topology. */
 typedef enum {
   ERM_COUPLING_NONE    = 0,
@@ -21,10 +14,21 @@ typedef enum {
 
 typedef struct _p_ErmTerm *ErmTerm;
 
+/* A term is an ops table over its own data (like PETSc's TaoCreate_XXX): its create function fills
+   the ops, setfromoptions reads its own options (its couplings keep MODEL.md's names, -kappa, -mu,
+   ...; any other option of the term starts with the term's name), needed decides from those options
+   and the mesh whether this scene has anything for it to act on, and setup sizes it to the mesh.
+   An energy creates one of every registered term; only the needed ones are built (setup, events,
+   evaluation). Re-targeting the energy to a new mesh (ErmEnergySetMesh) keeps every term's options
+   and calls reset, needed and setup again. The evaluation interface (energy_gradient, hessian, and
+   the optional gradient_remote and pattern) takes the mesh and its local coordinates only. */
 typedef struct {
-  /* Is the term needed by this scene? (non-zero coefficient and something to act on) */
+  PetscErrorCode (*setfromoptions)(ErmTerm);
+  /* Is the term needed by this scene? (from its own options and the mesh) */
   PetscErrorCode (*needed)(ErmTerm, ErmMesh, PetscBool *);
   PetscErrorCode (*setup)(ErmTerm, ErmMesh);
+  /* Optional: free what setup sized to the mesh (the energy is being moved to another mesh). */
+  PetscErrorCode (*reset)(ErmTerm);
   /* Add the term's energy to *E and its gradient to g (local arrays, 3 per vertex; g may be NULL). */
   PetscErrorCode (*energy_gradient)(ErmTerm, ErmMesh, const PetscReal x[], PetscReal *E, PetscReal g[]);
   /* Optional: add the gradient entries of the last energy_gradient that belong to vertices outside
@@ -32,26 +36,42 @@ typedef struct {
   PetscErrorCode (*gradient_remote)(ErmTerm, Vec G);
   /* Add the exact Hessian into H with MatSetValuesBlocked[Local](..., ADD_VALUES). */
   PetscErrorCode (*hessian)(ErmTerm, ErmMesh, const PetscReal x[], Mat H);
-  /* Optional: Hessian couplings the topology does not give (self-avoidance contacts) at x, as
-     cliques (vertices of a clique are mutually coupled): clique c is verts[off[c] .. off[c+1]),
-     global vertex numbers (a clique may reach vertices outside the local portion), borrowed until
-     the next call. *state identifies the set: equal states
-     mean equal cliques. ErmEnergyCreateHessianMatrix preallocates them; ErmEnergyComputeHessian
-     compares the state with the one the matrix was made for (see energy.c). */
+  /* Optional: Hessian couplings the topology kinds (ErmCoupling) do not give, at x, as cliques
+     (vertices of a clique are mutually coupled): clique c is verts[off[c] .. off[c+1]), global
+     vertex numbers (a clique may reach vertices outside the local portion), borrowed until the
+     next call. *state identifies the set: equal states mean equal cliques.
+     ErmEnergyCreateHessianMatrix preallocates them; ErmEnergyComputeHessian compares the state
+     with the one the matrix was made for (see energy.c). */
   PetscErrorCode (*pattern)(ErmTerm, ErmMesh, const PetscReal x[], PetscInt *nclique, const PetscInt **off, const PetscInt **verts, PetscObjectState *state);
   PetscErrorCode (*view)(ErmTerm, PetscViewer);
   PetscErrorCode (*destroy)(ErmTerm);
 } ErmTermOps;
 
+/* A named coupling of a term (kappa, mu, ...): what the renormalisation and other terms' defaults
+   read and set through ErmEnergyGet/SetCoefficient. */
+#define ERM_TERM_MAX_COEFFICIENTS 4
+typedef struct {
+  const char *name;
+  PetscReal  *value; /* in the term's data */
+} ErmTermCoefficient;
+
 struct _p_ErmTerm {
-  char             name[32];
-  ErmTermOps       ops;
-  const ErmParams *params;
-  void            *data;
-  PetscInt         geometry; /* ErmGeometryQuantity bits the term reads from the cache */
-  PetscInt         coupling; /* ErmCoupling bits */
-  PetscReal        energy;   /* from the last evaluation */
-  PetscLogEvent    event_energy, event_hessian;
+  char               name[32];
+  MPI_Comm           comm;
+  ErmEnergy          energy; /* the energy holding the term (borrowed) */
+  const char        *prefix; /* the energy's options prefix (borrowed; may be NULL) */
+  ErmTermOps         ops;
+  void              *data;
+  ErmTermCoefficient coef[ERM_TERM_MAX_COEFFICIENTS];
+  PetscInt           ncoef;
+  /* What an unbounded descent of this term means, for the relaxation's message (may be NULL). */
+  const char   *runaway;
+  PetscBool     built;    /* needed by the current mesh and set up */
+  PetscBool     warned;   /* parameter warnings are printed once per term */
+  PetscInt      geometry; /* ErmGeometryQuantity bits the term reads from the cache */
+  PetscInt      coupling; /* ErmCoupling bits */
+  PetscReal     energy_value; /* from the last evaluation */
+  PetscLogEvent event_energy, event_hessian;
   /* A term that meets bad geometry (a degenerate face, a vertex on top of a layer) returns an
      infinite energy and says where and why here, so callers can report or back off. */
   char bad[256];
@@ -59,15 +79,37 @@ struct _p_ErmTerm {
 
 typedef PetscErrorCode (*ErmTermCreateFn)(ErmTerm);
 PETSC_INTERN PetscErrorCode ErmTermRegister(const char[], ErmTermCreateFn);
+/* Make a coupling of the term visible by name (value points into the term's data). */
+PETSC_INTERN PetscErrorCode ErmTermAddCoefficient(ErmTerm, const char name[], PetscReal *value);
+/* If cond, warn (fmt with one %g for value), once per term: a relaxation moves its energy to a
+   new mesh after every remesh, and the warning is about the options, not the mesh. */
+PETSC_INTERN PetscErrorCode ErmTermWarn(ErmTerm, PetscBool cond, const char fmt[], PetscReal value);
+/* A term's options block with one real option (its coupling), checked finite. */
+PETSC_INTERN PetscErrorCode ErmTermOptionsReal(ErmTerm, const char title[], const char opt[], const char help[], PetscReal *value);
+/* Error unless v is finite (opt: the option's name). The energy frees t->data after ops.destroy. */
+PETSC_INTERN PetscErrorCode ErmTermCheckFinite(ErmTerm, const char opt[], PetscReal v);
 
-/* The term constructors, one file each under src/energy/. */
-PETSC_INTERN PetscErrorCode ErmTermCreate_Bending(ErmTerm);
-PETSC_INTERN PetscErrorCode ErmTermCreate_Gauss(ErmTerm);
-PETSC_INTERN PetscErrorCode ErmTermCreate_Tension(ErmTerm);
-PETSC_INTERN PetscErrorCode ErmTermCreate_Line(ErmTerm);
-PETSC_INTERN PetscErrorCode ErmTermCreate_Tubule(ErmTerm);
-PETSC_INTERN PetscErrorCode ErmTermCreate_Pressure(ErmTerm);
-PETSC_INTERN PetscErrorCode ErmTermCreate_Selfavoid(ErmTerm);
+/* The term constructors, one file each under src/energy/, listed once in energyterms.h. */
+#define ERM_TERM(name, Name) PETSC_INTERN PetscErrorCode ErmTermCreate_##Name(ErmTerm);
+#include <ermorph/private/energyterms.h>
+#undef ERM_TERM
+
+/* The energy: one of every registered term, in registration order (built or not). */
+struct _p_ErmEnergy {
+  ErmMesh      mesh;
+  char        *prefix;
+  PetscInt     nterms;
+  ErmTerm     *terms;
+  const char **names; /* the terms' names, for ErmEnergyGetTermNames */
+  PetscInt     only;  /* -1: all; otherwise the index of the one term evaluated */
+  PetscBool    setupcalled;
+  PetscReal    total;
+  Vec          Gl; /* local gradient (owned + ghosts) on distributed meshes */
+};
+
+/* Term i is built and not excluded by ErmEnergySetOnly. */
+PETSC_INTERN PetscBool      ErmEnergyActive(ErmEnergy, PetscInt i);
+PETSC_INTERN PetscErrorCode ErmTermRegisterDestroy(void);
 
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major) to H. */
 PETSC_INTERN PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);

@@ -9,6 +9,7 @@ struct _p_ErmScene {
   ErmMesh   mesh;
   ErmEnergy energy;
   ErmRelax  relax;
+  ErmRenormalization renorm; /* what ErmEnergyRenormalize did to the energy's couplings */
   ErmStability stability;                  /* -stability (src/stability); NULL when not asked for */
   PetscBool    stability_run, stability_only; /* -stability, -stability_only (= -eval_only -stability) */
   PetscBool    fluct_hessian;                 /* -fluctuations hessian: f adds the Hessian's harmonic free energy */
