@@ -1,19 +1,11 @@
 /* Object File Format (.off) import and export: plain, non-periodic triangle meshes. */
-#include <ermorph/private/meshimpl.h>
+#include "ioimpl.h"
 #include <ctype.h>
-#include <errno.h>
 
 #ifndef ERM_VERSION
   #define ERM_VERSION "unknown"
 #endif
 
-#define OFF_MSG_LEN (PETSC_MAX_PATH_LEN * 2)
-
-/* shared with io_fe.c */
-PETSC_INTERN PetscErrorCode ErmReadTextFile(const char[], char **, PetscBool *, char[], size_t);
-PETSC_INTERN PetscErrorCode ErmRaiseFromRoot(MPI_Comm, PetscBool, const char[]);
-PETSC_INTERN PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm, PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], PetscReal[3], PetscBool[3], ErmMesh *);
-PETSC_INTERN PetscErrorCode ErmMeshCheckOnRoot(ErmMesh, const char[]);
 
 typedef struct {
   const char *path;
@@ -21,22 +13,18 @@ typedef struct {
   char       *s;           /* cursor in the current line */
   int         line, nextline;
   PetscBool   failed;
-  char        msg[OFF_MSG_LEN];
+  char        msg[ERM_IO_MSG_LEN];
 } OffReader;
 
 static PetscErrorCode OffFail(OffReader *r, const char fmt[], ...)
 {
   va_list ap;
-  size_t  n;
 
   PetscFunctionBeginUser;
   if (r->failed) PetscFunctionReturn(PETSC_SUCCESS);
   r->failed = PETSC_TRUE;
-  PetscCall(PetscSNPrintf(r->msg, sizeof(r->msg), "%s:%d: ", r->path, r->line));
-  PetscCall(PetscStrlen(r->msg, &n));
   va_start(ap, fmt);
-  /* C's %g: PETSc's would print 0 as "0." */
-  (void)vsnprintf(r->msg + n, sizeof(r->msg) - n, fmt, ap);
+  ErmFileLineMessage(r->msg, sizeof(r->msg), r->path, r->line, fmt, ap);
   va_end(ap);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -80,18 +68,31 @@ static PetscBool OffAtEnd(OffReader *r)
   return *r->s ? PETSC_FALSE : PETSC_TRUE;
 }
 
-static PetscErrorCode OffInt(OffReader *r, const char what[], PetscInt *v)
+/* An integer; *written is the number as it stands in the file (for messages). */
+static PetscErrorCode OffIntAs(OffReader *r, const char what[], PetscInt *v, PetscBool *range, char written[], size_t len)
 {
-  char *end;
-  long  l;
+  const char  *end;
+  ErmIntStatus st;
 
   PetscFunctionBeginUser;
+  *range = PETSC_FALSE;
   if (OffAtEnd(r)) OFF_FAIL(r, "expected %s, found the end of the line", what);
-  errno = 0;
-  l     = strtol(r->s, &end, 10);
-  if (end == r->s || errno || (*end && !isspace((unsigned char)*end))) OFF_FAIL(r, "expected %s (an integer), found '%.20s'", what, r->s);
-  r->s = end;
-  *v   = (PetscInt)l;
+  st = ErmParseInt(r->s, &end, v);
+  if (st == ERM_INT_NONE || (*end && !isspace((unsigned char)*end))) OFF_FAIL(r, "expected %s (an integer), found '%.20s'", what, r->s);
+  (void)snprintf(written, len, "%.*s", (int)(end - r->s), r->s);
+  *range = st == ERM_INT_RANGE ? PETSC_TRUE : PETSC_FALSE;
+  r->s   = (char *)end; /* end points into r->s */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode OffInt(OffReader *r, const char what[], PetscInt *v)
+{
+  char      written[48];
+  PetscBool range;
+
+  PetscFunctionBeginUser;
+  PetscCall(OffIntAs(r, what, v, &range, written, sizeof(written)));
+  if (!r->failed && range) OFF_FAIL(r, "%s is %s, out of range (integers here go up to %d)", what, written, PETSC_MAX_INT);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -184,8 +185,10 @@ static PetscErrorCode OffParse(OffReader *r, OffMesh *m)
       PetscCall(PetscRealloc(cap * sizeof(PetscInt), &poly));
     }
     for (PetscInt k = 0; k < n && !r->failed; k++) {
-      PetscCall(OffInt(r, "a vertex index", &poly[k]));
-      if (!r->failed && (poly[k] < 0 || poly[k] >= nv)) PetscCall(OffFail(r, "face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT " (OFF counts from 0)", f, poly[k], nv - 1));
+      char      written[48];
+      PetscBool range;
+      PetscCall(OffIntAs(r, "a vertex index", &poly[k], &range, written, sizeof(written)));
+      if (!r->failed && (range || poly[k] < 0 || poly[k] >= nv)) PetscCall(OffFail(r, "face %" PetscInt_FMT " refers to vertex %s, out of range 0..%" PetscInt_FMT " (OFF counts from 0)", f, written, nv - 1));
     }
     if (r->failed) break;
     /* anything after the indices is a face colour, which carries no geometry */
@@ -269,15 +272,9 @@ static PetscErrorCode ErmMeshSaveOFFSerial(ErmMesh m, const char path[])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Distributed meshes are gathered to rank 0 first. */
 PetscErrorCode ErmMeshSaveOFF(ErmMesh m, const char path[])
 {
   PetscFunctionBeginUser;
-  if (m->distributed) {
-    ErmMesh whole;
-    PetscCall(ErmMeshGather(m, &whole));
-    PetscCall(ErmMeshSaveOFFSerial(whole, path));
-    PetscCall(ErmMeshDestroy(&whole));
-  } else PetscCall(ErmMeshSaveOFFSerial(m, path));
+  PetscCall(ErmMeshSaveWhole(m, path, ErmMeshSaveOFFSerial));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

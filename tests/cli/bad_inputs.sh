@@ -13,7 +13,7 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # file (relative to tests/data, or se: for the Surface Evolver examples in tests/data/se) -> fragment.
 # Kept in step with TestRefused() in tests/unit/test_io_fe.c.
 cases=(
-  "bad/nonmanifold_edge.fe|edge 1-2 is non-manifold: it is shared by 3 faces"
+  "bad/nonmanifold_edge.fe|nonmanifold_edge.fe:9: edge 1 is shared by 3 faces (1, 2, 3): edges shared by three or more faces are junctions"
   "bad/bowtie.fe|vertex 1 is non-manifold"
   "bad/orientation.fe|have inconsistent orientation"
   "bad/degenerate.fe|is degenerate: its area is zero"
@@ -23,16 +23,16 @@ cases=(
   "bad/nan.fe|nan.fe:4: vertex 2 has a NaN or Inf coordinate"
   "bad/period_zero.fe|period_zero.fe:3: period 2 is (0, 0, 0): periods must be finite and positive"
   "bad/period_skew.fe|non-orthorhombic periods are not supported"
-  "bad/constraint.fe|constraint.fe:2: 'constraint' is not supported by ermorph"
+  "bad/constraint.fe|constraint.fe:2: 'constraint' not supported (also line 5)"
   "bad/loop_open.fe|loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"
   "bad/two_bodies.fe|2 bodies: ermorph holds at most one body volume"
   "bad/vertex_range.off|vertex_range.off:6: face 0 refers to vertex 7, out of range 0..2"
   "bad/nan.off|nan.off:5: vertex 1 has a NaN or Inf coordinate"
   "bad/header.off|header.off:1: expected the header 'OFF'"
   "bad/truncated.off|the file ends after 1 of 2 faces"
-  "se:octa.fe|is non-manifold: it is shared by 4 faces"
-  "se:twointor.fe|is non-manifold: it is shared by 3 faces"
-  "se:cat.fe|cat.fe:8: 'boundary' is not supported by ermorph"
+  "se:octa.fe|octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"
+  "se:twointor.fe|twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"
+  "se:cat.fe|cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"
 )
 
 work=$(mktemp -d)

@@ -239,8 +239,41 @@ static PetscErrorCode TestExpressions(void)
   PetscCall(ErmMeshDestroy(&m));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "expressions: parameters, ^ ** sqrt cos abs exp log atan pi, list minus, comments, read\n"));
 
+  /* #define macros (re-scanned, defined in any order before use), SE's comma and colon blanks,
+     two-argument functions; a body's volconst is subtracted from its target */
+  text = "#define R 2*H\n#define H (1+1)\nPARAMETER s := 3\n"
+         "view_transform_generators 1\nswap_colors 1 0 0 0  0 1 0 0\n 0 0 1 0  0 0 0 1\nintegral_order 4\n"
+         "vertices\n"
+         "1 R, 0, 0\n"                                /* 4, 0, 0 */
+         "2 atan2(1, -1)*4/pi maximum(1,2) minimum(3,-s)\n" /* 3, 2, -3 */
+         "3 sqr(2) cosh(0) floor(2.5)\n"             /* 4, 1, 2 */
+         "4 0 0 1\n"
+         "edges\n1 1 2\n2 2 3\n3 3 1\n4 1 4\n5 2 4\n6 3 4\n"
+         "faces\n1 -3 -2 -1\n2 1 5 -4\n3 2 6 -5\n4 3 4 -6\n"
+         "bodies\n1 1 2 3 4 volume 2 volconst 0.5\n";
+  PetscCall(WriteText("expr_define.fe", text));
+  PetscCall(ErmMeshLoadFE(PETSC_COMM_WORLD, "expr_define.fe", &m));
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  if (m->nv == 4) {
+    const PetscReal want[9] = {4, 0, 0, 3, 2, -3, 4, 1, 2};
+    for (int i = 0; i < 9; i++) CHECK(PetscAbsReal(x[i] - want[i]) < 1e-14, "expr_define.fe: coordinate %d is %.17g, expected %g", i, (double)x[i], (double)want[i]);
+  } else CHECK(m->nv_global == 4 && m->nv == 0, "expr_define.fe: %" PetscInt_FMT " vertices, expected 4", m->nv_global);
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  {
+    PetscBool has;
+    PetscReal vol;
+    PetscCall(ErmMeshGetTargetVolume(m, &has, &vol));
+    CHECK(has && vol == 1.5, "expr_define.fe: target volume %g, expected volume - volconst = 1.5", (double)vol);
+  }
+  PetscCall(ErmMeshDestroy(&m));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "#define macros, commas, atan2 maximum minimum sqr cosh floor, volconst, ignored view controls\n"));
+  PetscCall(WriteText("expr_macro_loop.fe", "#define A B+1\n#define B A+1\nvertices\n1 A 0 0\n"));
+  PetscCall(ExpectFail(ErmMeshLoadFE, "expr_macro_loop.fe", "expr_macro_loop.fe:4: the #define macros on this line expand without end"));
+  PetscCall(WriteText("expr_huge.fe", "vertices\n1 1e999 0 0\n"));
+  PetscCall(ExpectFail(ErmMeshLoadFE, "expr_huge.fe", "expr_huge.fe:2: the number '1e999' is out of range for double precision"));
+
   PetscCall(WriteText("expr_bad.fe", "vertices\n1 0 0 foo\n"));
-  PetscCall(ExpectFail(ErmMeshLoadFE, "expr_bad.fe", "expr_bad.fe:2: 'foo' on vertices is not supported by ermorph"));
+  PetscCall(ExpectFail(ErmMeshLoadFE, "expr_bad.fe", "expr_bad.fe:2: 'foo' not supported"));
   PetscCall(WriteText("expr_paren.fe", "vertices\n1 0 0 (1+2\n"));
   PetscCall(ExpectFail(ErmMeshLoadFE, "expr_paren.fe", "expr_paren.fe:2: missing ')'"));
   PetscCall(WriteText("expr_undef.fe", "PARAMETER r = 2*q\n"));
@@ -259,7 +292,7 @@ static PetscErrorCode TestRefused(void)
   char path[PETSC_MAX_PATH_LEN];
   /* name, fragment: kept in step with tests/cli/bad_inputs.sh */
   const char *fe[][2] = {
-    {"nonmanifold_edge.fe", "edge 1-2 is non-manifold: it is shared by 3 faces"},
+    {"nonmanifold_edge.fe", "nonmanifold_edge.fe:9: edge 1 is shared by 3 faces (1, 2, 3): edges shared by three or more faces are junctions"},
     {"bowtie.fe", "vertex 1 is non-manifold"},
     {"orientation.fe", "have inconsistent orientation"},
     {"degenerate.fe", "is degenerate: its area is zero"},
@@ -269,7 +302,7 @@ static PetscErrorCode TestRefused(void)
     {"nan.fe", "nan.fe:4: vertex 2 has a NaN or Inf coordinate"},
     {"period_zero.fe", "period_zero.fe:3: period 2 is (0, 0, 0): periods must be finite and positive"},
     {"period_skew.fe", "non-orthorhombic periods are not supported"},
-    {"constraint.fe", "constraint.fe:2: 'constraint' is not supported by ermorph"},
+    {"constraint.fe", "constraint.fe:2: 'constraint' not supported (also line 5)"},
     {"loop_open.fe", "loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"},
     {"two_bodies.fe", "2 bodies: ermorph holds at most one body volume"},
   };
@@ -291,11 +324,11 @@ static PetscErrorCode TestRefused(void)
   }
   /* real Surface Evolver files that are not membranes */
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/octa.fe", data));
-  PetscCall(ExpectFail(ErmMeshLoadFE, path, "is non-manifold: it is shared by 4 faces"));
+  PetscCall(ExpectFail(ErmMeshLoadFE, path, "octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/twointor.fe", data));
-  PetscCall(ExpectFail(ErmMeshLoadFE, path, "is non-manifold: it is shared by 3 faces"));
+  PetscCall(ExpectFail(ErmMeshLoadFE, path, "twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/cat.fe", data));
-  PetscCall(ExpectFail(ErmMeshLoadFE, path, "cat.fe:8: 'boundary' is not supported by ermorph"));
+  PetscCall(ExpectFail(ErmMeshLoadFE, path, "cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
