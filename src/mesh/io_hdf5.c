@@ -13,7 +13,8 @@
      /mesh/segment_offsets  int     [ns][6]
 
    Empty arrays are not written (HDF5 cannot chunk a zero-length dataset); the counts say so. */
-#include <ermorph/private/meshimpl.h>
+#include "ioimpl.h"
+#include <errno.h>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -246,7 +247,13 @@ static PetscErrorCode ErmH5ReadInt(PetscViewer viewer, const char path[], const 
   PetscFunctionBeginUser;
   PetscCall(PetscViewerHDF5HasAttribute(viewer, parent, name, &has));
   PetscCheck(has, PetscObjectComm((PetscObject)viewer), PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is incomplete: attribute %s of %s is missing", path, name, parent);
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, parent, name, PETSC_INT, NULL, value));
+  {
+    /* read 64 bits so that a larger number is refused as it is, not clipped to 32 bits */
+    long v;
+    PetscCall(PetscViewerHDF5ReadAttribute(viewer, parent, name, PETSC_LONG, NULL, &v));
+    PetscCheck(v >= -PETSC_MAX_INT && v <= PETSC_MAX_INT, PetscObjectComm((PetscObject)viewer), PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: attribute %s of %s is %ld, out of range for this build's integers (at most %d)", path, name, parent, v, PETSC_MAX_INT);
+    *value = (PetscInt)v;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -287,6 +294,8 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "faces", &nf));
   PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "segments", &ns));
   PetscCheck(nv >= 0 && nf >= 0 && ns >= 0, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: negative element counts", path);
+  /* 9 nf offsets must be addressable */
+  PetscCheck(nv <= PETSC_MAX_INT / 9 && nf <= PETSC_MAX_INT / 9 && ns <= PETSC_MAX_INT / 9, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s holds %" PetscInt_FMT " vertices, %" PetscInt_FMT " faces and %" PetscInt_FMT " segments: more than this build of ermorph can index (at most %d each)", path, nv, nf, ns, PETSC_MAX_INT / 9);
   for (int d = 0; d < 3; d++) {
     char     name[32];
     PetscInt p;
@@ -332,6 +341,33 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     PetscCall(ErmH5ReadOffsets(viewer, comm, path, "segment_offsets", 6 * nsl, 6 * ns, 6, &soff));
   }
   PetscCall(PetscViewerHDF5PopGroup(viewer));
+  {
+    /* indices were read into PetscInt: HDF5 clips a larger stored number to the limit, so the
+       range check also catches those */
+    char      msg[ERM_IO_MSG_LEN] = "";
+    PetscBool bad                 = PETSC_FALSE;
+    for (PetscInt i = 0; i < 3 * nfl && !bad; i++)
+      if (fv[i] < 0 || fv[i] >= nv) {
+        PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 3, fv[i], nv - 1, fv[i] == PETSC_MAX_INT || fv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+        bad = PETSC_TRUE;
+      }
+    for (PetscInt i = 0; i < 2 * nsl && !bad; i++)
+      if (sv[i] < 0 || sv[i] >= nv) {
+        PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: segment %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 2, sv[i], nv - 1, sv[i] == PETSC_MAX_INT || sv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+        bad = PETSC_TRUE;
+      }
+    if (rank) bad = PETSC_FALSE; /* rank 0 holds the whole mesh */
+    PetscCallMPI(MPI_Bcast(&bad, 1, MPIU_BOOL, 0, comm));
+    if (bad) {
+      PetscCall(PetscFree(xyz));
+      PetscCall(PetscFree(fixed));
+      PetscCall(PetscFree(fv));
+      PetscCall(PetscFree(foff));
+      PetscCall(PetscFree(sv));
+      PetscCall(PetscFree(soff));
+    }
+    PetscCall(ErmRaiseFromRoot(comm, bad, msg));
+  }
 
   PetscCall(ErmMeshCreate(comm, &m));
   PetscCall(ErmMeshSetCell(m, L, periodic));
@@ -381,7 +417,8 @@ static PetscBool ErmFileIsHDF5(const char path[])
 PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, char **params)
 {
   PetscMPIInt    rank;
-  int            st[2] = {1, 1}; /* exists, is HDF5 */
+  PetscBool      bad = PETSC_FALSE;
+  char           msg[ERM_IO_MSG_LEN] = "";
   PetscViewer    viewer;
   PetscErrorCode ierr;
 
@@ -390,12 +427,16 @@ PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, 
   if (params) *params = NULL;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   if (rank == 0) {
-    st[0] = access(path, R_OK) == 0;
-    st[1] = st[0] && ErmFileIsHDF5(path);
+    if (!ErmFileIsRegular(path, "checkpoint", msg, sizeof(msg))) bad = PETSC_TRUE;
+    else if (access(path, R_OK)) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Cannot open checkpoint %s: %s", path, strerror(errno)));
+      bad = PETSC_TRUE;
+    } else if (!ErmFileIsHDF5(path)) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s is not an HDF5 file, so it is not an ermorph checkpoint", path));
+      bad = PETSC_TRUE;
+    }
   }
-  PetscCallMPI(MPI_Bcast(st, 2, MPI_INT, 0, comm));
-  PetscCheck(st[0], comm, PETSC_ERR_FILE_OPEN, "Cannot open checkpoint %s: no such file, or it is not readable", path);
-  PetscCheck(st[1], comm, PETSC_ERR_FILE_UNEXPECTED, "%s is not an HDF5 file, so it is not an ermorph checkpoint", path);
+  PetscCall(ErmRaiseFromRoot(comm, bad, msg));
   PetscCall(PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer));
   ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
   PetscCall(PetscViewerDestroy(&viewer));

@@ -10,7 +10,8 @@ data=${ERM_TEST_DATA:-$here/../data}
 se=${ERM_TEST_DATA:-$here/../data}/se
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 
-# file (relative to tests/data, or se: for the Surface Evolver examples in tests/data/se) -> fragment.
+# file (relative to tests/data, se: for the Surface Evolver examples in tests/data/se, work: for
+# the non-regular files made below) -> fragment.
 # Kept in step with TestRefused() in tests/unit/test_io_fe.c.
 cases=(
   "bad/nonmanifold_edge.fe|nonmanifold_edge.fe:9: edge 1 is shared by 3 faces (1, 2, 3): edges shared by three or more faces are junctions"
@@ -30,6 +31,14 @@ cases=(
   "bad/nan.off|nan.off:5: vertex 1 has a NaN or Inf coordinate"
   "bad/header.off|header.off:1: expected the header 'OFF'"
   "bad/truncated.off|the file ends after 1 of 2 faces"
+  "bad/id_range.fe|id_range.fe:4: '2147483648' is out of range for a vertex number"
+  "bad/unsupported.fe|unsupported.fe:27: 'density' not supported"
+  "bad/index_range.off|index_range.off:7: face 0 refers to vertex 4294967296, out of range 0..2"
+  "bad/count_range.off|count_range.off:2: the number of vertices is 9223372036854775807, out of range"
+  "work:dir.fe|dir.fe: it is a directory"
+  "work:dir.off|dir.off: it is a directory"
+  "work:dir.h5|dir.h5: it is a directory"
+  "work:fifo.fe|fifo.fe: it is a pipe"
   "se:octa.fe|octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"
   "se:twointor.fe|twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"
   "se:cat.fe|cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"
@@ -38,6 +47,8 @@ cases=(
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work" || exit 1
+# inputs that are not regular files: refused by name, and a pipe without a writer must not block
+mkdir dir.fe dir.off dir.h5 && mkfifo fifo.fe || exit 1
 ulimit -c unlimited 2>/dev/null || true
 fail=0
 n=0
@@ -46,9 +57,10 @@ for c in "${cases[@]}"; do
   frag=${c#*|}
   case $file in
     se:*) path=$se/${file#se:} ;;
+    work:*) path=$work/${file#work:} ;;
     *) path=$data/$file ;;
   esac
-  if [ ! -f "$path" ]; then
+  if [ ! -e "$path" ]; then
     echo "FAIL $file: test input $path is missing"
     fail=$((fail + 1))
     continue

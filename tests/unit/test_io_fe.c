@@ -305,12 +305,18 @@ static PetscErrorCode TestRefused(void)
     {"constraint.fe", "constraint.fe:2: 'constraint' not supported (also line 5)"},
     {"loop_open.fe", "loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"},
     {"two_bodies.fe", "2 bodies: ermorph holds at most one body volume"},
+    {"id_range.fe", "id_range.fe:4: '2147483648' is out of range for a vertex number"},
+    {"unsupported.fe", "unsupported.fe:2: 'SYMMETRIC_CONTENT' not supported\n"},
+    {"unsupported.fe", "unsupported.fe:4: 'constraint' not supported (also lines 15-17)\n"},
+    {"unsupported.fe", "unsupported.fe:27: 'density' not supported"},
   };
   const char *off[][2] = {
     {"vertex_range.off", "vertex_range.off:6: face 0 refers to vertex 7, out of range 0..2"},
     {"nan.off", "nan.off:5: vertex 1 has a NaN or Inf coordinate"},
     {"header.off", "header.off:1: expected the header 'OFF'"},
     {"truncated.off", "the file ends after 1 of 2 faces"},
+    {"index_range.off", "index_range.off:7: face 0 refers to vertex 4294967296, out of range 0..2"},
+    {"count_range.off", "count_range.off:2: the number of vertices is 9223372036854775807, out of range"},
   };
 
   PetscFunctionBeginUser;
@@ -327,6 +333,10 @@ static PetscErrorCode TestRefused(void)
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/twointor.fe", data));
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"));
+  /* a directory is refused by name (ftell on one reports LONG_MAX) */
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/bad", data));
+  PetscCall(ExpectFail(ErmMeshLoadFE, path, "bad: it is a directory"));
+  PetscCall(ExpectFail(ErmMeshLoadOFF, path, "bad: it is a directory"));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/cat.fe", data));
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -622,7 +622,7 @@ static PetscErrorCode CheckFailures(MPI_Comm comm, ErmMesh m, const MeshData *d)
   }
 
   /* loading: missing file, a file that is not HDF5, HDF5 that is not ours, wrong version */
-  EXPECT_ERROR(ErmMeshLoadHDF5(comm, OUTDIR "/missing.h5", &r, NULL), "no such file");
+  EXPECT_ERROR(ErmMeshLoadHDF5(comm, OUTDIR "/missing.h5", &r, NULL), "Cannot open checkpoint test_io_vtu_hdf5.d/missing.h5: No such file");
   EXPECT_ERROR(ErmMeshLoadHDF5(comm, OUTDIR "/text.h5", &r, NULL), "not an HDF5 file");
   {
     PetscViewer viewer;
@@ -645,6 +645,22 @@ static PetscErrorCode CheckFailures(MPI_Comm comm, ErmMesh m, const MeshData *d)
     PetscCall(PetscViewerDestroy(&viewer));
   }
   EXPECT_ERROR(ErmMeshLoadHDF5(comm, OUTDIR "/future.h5", &r, NULL), "format version 99");
+  CHECK(r == NULL, "a failed load returned a mesh");
+  {
+    /* a count beyond 32 bits is refused as stored, not clipped */
+    PetscViewer viewer;
+    long        huge = 1L << 40;
+    PetscCall(ErmMeshSaveHDF5(m, OUTDIR "/huge.h5", NULL));
+    hid_t       file;
+    PetscCall(PetscViewerHDF5Open(comm, OUTDIR "/huge.h5", FILE_MODE_APPEND, &viewer));
+    /* recreate the attribute as 64-bit: writing into the 32-bit one would clip the value */
+    PetscCall(PetscViewerHDF5GetFileId(viewer, &file));
+    CHECK(H5Adelete_by_name(file, "/mesh", "vertices", H5P_DEFAULT) >= 0, "could not delete the vertices attribute");
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "vertices", PETSC_LONG, &huge));
+    PetscCall(PetscViewerDestroy(&viewer));
+  }
+  EXPECT_ERROR(ErmMeshLoadHDF5(comm, OUTDIR "/huge.h5", &r, NULL), "attribute vertices of /mesh is 1099511627776, out of range");
+  EXPECT_ERROR(ErmMeshLoadHDF5(comm, OUTDIR, &r, NULL), "it is a directory");
   CHECK(r == NULL, "a failed load returned a mesh");
   (void)d;
   PetscFunctionReturn(PETSC_SUCCESS);
