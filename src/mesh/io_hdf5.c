@@ -276,8 +276,9 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscInt   *fv = NULL, *sv = NULL, *ifixed = NULL;
   ErmOffset  *foff = NULL, *soff = NULL;
   PetscReal   L[3], tv, *xyz = NULL;
-  char       *format = NULL;
-  ErmMesh     m;
+  char       *format = NULL, msg[ERM_IO_MSG_LEN] = "";
+  PetscBool   bad = PETSC_FALSE;
+  ErmMesh     m = NULL;
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
@@ -341,46 +342,34 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     PetscCall(ErmH5ReadOffsets(viewer, comm, path, "segment_offsets", 6 * nsl, 6 * ns, 6, &soff));
   }
   PetscCall(PetscViewerHDF5PopGroup(viewer));
-  {
-    /* indices were read into PetscInt: HDF5 clips a larger stored number to the limit, so the
-       range check also catches those */
-    char      msg[ERM_IO_MSG_LEN] = "";
-    PetscBool bad                 = PETSC_FALSE;
-    for (PetscInt i = 0; i < 3 * nfl && !bad; i++)
-      if (fv[i] < 0 || fv[i] >= nv) {
-        PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 3, fv[i], nv - 1, fv[i] == PETSC_MAX_INT || fv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
-        bad = PETSC_TRUE;
-      }
-    for (PetscInt i = 0; i < 2 * nsl && !bad; i++)
-      if (sv[i] < 0 || sv[i] >= nv) {
-        PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: segment %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 2, sv[i], nv - 1, sv[i] == PETSC_MAX_INT || sv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
-        bad = PETSC_TRUE;
-      }
-    if (rank) bad = PETSC_FALSE; /* rank 0 holds the whole mesh */
-    PetscCallMPI(MPI_Bcast(&bad, 1, MPIU_BOOL, 0, comm));
-    if (bad) {
-      PetscCall(PetscFree(xyz));
-      PetscCall(PetscFree(fixed));
-      PetscCall(PetscFree(fv));
-      PetscCall(PetscFree(foff));
-      PetscCall(PetscFree(sv));
-      PetscCall(PetscFree(soff));
+  /* indices were read into PetscInt: HDF5 clips a larger stored number to the limit, so the range
+     check also catches those; rank 0 holds the whole mesh */
+  for (PetscInt i = 0; i < 3 * nfl && !bad; i++)
+    if (fv[i] < 0 || fv[i] >= nv) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 3, fv[i], nv - 1, fv[i] == PETSC_MAX_INT || fv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+      bad = PETSC_TRUE;
     }
-    PetscCall(ErmRaiseFromRoot(comm, bad, msg));
+  for (PetscInt i = 0; i < 2 * nsl && !bad; i++)
+    if (sv[i] < 0 || sv[i] >= nv) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: segment %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 2, sv[i], nv - 1, sv[i] == PETSC_MAX_INT || sv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+      bad = PETSC_TRUE;
+    }
+  PetscCallMPI(MPI_Bcast(&bad, 1, MPIU_BOOL, 0, comm));
+  if (!bad) {
+    PetscCall(ErmMeshCreate(comm, &m));
+    PetscCall(ErmMeshSetCell(m, L, periodic));
+    PetscCall(ErmMeshSetVertices(m, nvl, xyz, fixed));
+    PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
+    PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
+    PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
   }
-
-  PetscCall(ErmMeshCreate(comm, &m));
-  PetscCall(ErmMeshSetCell(m, L, periodic));
-  PetscCall(ErmMeshSetVertices(m, nvl, xyz, fixed));
-  PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
-  PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
-  PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
   PetscCall(PetscFree(xyz));
   PetscCall(PetscFree(fixed));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(foff));
   PetscCall(PetscFree(sv));
   PetscCall(PetscFree(soff));
+  PetscCall(ErmRaiseFromRoot(comm, bad, msg));
   {
     /* a file that passes the format checks can still hold an invalid mesh: say so, do not leak */
     PetscErrorCode ierr = ErmMeshSetUp(m);
