@@ -126,11 +126,13 @@ PetscErrorCode ErmRaiseFromRoot(MPI_Comm comm, PetscBool failed, const char msg[
   SETERRQ(comm, PETSC_ERR_FILE_UNEXPECTED, "%s", buf);
 }
 
-PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm comm, PetscInt nv, const PetscReal x[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscReal L[3], PetscBool periodic[3], ErmMesh *mesh)
+PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm comm, const char path[], PetscInt nv, const PetscReal x[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscReal L[3], PetscBool periodic[3], ErmMesh *mesh)
 {
   PetscMPIInt    rank;
   PetscErrorCode ierr;
   int            per[3];
+  const char    *text;
+  char          *specific = NULL, msg[ERM_IO_MSG_LEN];
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
@@ -143,12 +145,16 @@ PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm comm, PetscInt nv, const PetscReal 
   PetscCall(ErmMeshSetCell(*mesh, L, periodic));
   PetscCall(ErmMeshSetVertices(*mesh, nv, x, fixed));
   PetscCall(ErmMeshSetFaces(*mesh, nf, fv, foff));
+  /* the set-up's verdict (collective) is raised again naming the file, as one message */
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
   ierr = ErmMeshSetUp(*mesh);
-  if (ierr) {
-    PetscCall(ErmMeshDestroy(mesh));
-    PetscCall(ierr);
-  }
-  PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscPopErrorHandler());
+  if (!ierr) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscErrorMessage(ierr, &text, &specific));
+  PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s: %s", path, specific && specific[0] ? specific : text));
+  PetscCall(ErmMeshDestroy(mesh));
+  /* a surface the file describes badly is a bad file (PETSc's "corrupt argument" means memory) */
+  SETERRQ(comm, ierr == PETSC_ERR_MEM ? ierr : PETSC_ERR_FILE_UNEXPECTED, "%s", msg);
 }
 
 PetscErrorCode ErmMeshSaveWhole(ErmMesh m, const char path[], PetscErrorCode (*save)(ErmMesh, const char[]))

@@ -682,7 +682,7 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
   else if (rank == 0) PetscCall(FeNoteIgnored(&p));
   if (failed) PetscCall(FeParserDestroy(&p));
   PetscCall(ErmRaiseFromRoot(comm, failed, msg));
-  ierr = ErmMeshBuildFromRoot(comm, nv, x, fixed, p.nt, p.tv, p.toff, L, periodic, mesh);
+  ierr = ErmMeshBuildFromRoot(comm, path, nv, x, fixed, p.nt, p.tv, p.toff, L, periodic, mesh);
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fixed));
   PetscCall(FeParserDestroy(&p));

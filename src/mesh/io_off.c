@@ -236,7 +236,7 @@ PetscErrorCode ErmMeshLoadOFF(MPI_Comm comm, const char path[], ErmMesh *mesh)
     PetscCall(PetscFree(m.tv));
   }
   PetscCall(ErmRaiseFromRoot(comm, r.failed, r.msg));
-  ierr = ErmMeshBuildFromRoot(comm, m.nv, m.x, NULL, m.nt, m.tv, NULL, L, periodic, mesh);
+  ierr = ErmMeshBuildFromRoot(comm, path, m.nv, m.x, NULL, m.nt, m.tv, NULL, L, periodic, mesh);
   PetscCall(PetscFree(m.x));
   PetscCall(PetscFree(m.tv));
   PetscCall(ierr);

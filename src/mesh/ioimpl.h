@@ -18,8 +18,9 @@ PETSC_INTERN PetscBool ErmFileIsRegular(const char path[], const char what[], ch
 /* Collective: rank 0's verdict (failed, msg) is raised on every rank, so mpiexec never hangs. */
 PETSC_INTERN PetscErrorCode ErmRaiseFromRoot(MPI_Comm, PetscBool failed, const char msg[]);
 
-/* Hand arrays (meaningful on rank 0) to a new mesh and set it up; frees the mesh on error. */
-PETSC_INTERN PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm, PetscInt nv, const PetscReal x[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscReal L[3], PetscBool periodic[3], ErmMesh *);
+/* Hand arrays (meaningful on rank 0) to a new mesh and set it up; on error the mesh is freed and
+   the set-up's message is raised naming the file ("path: face 3 is degenerate ..."). */
+PETSC_INTERN PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm, const char path[], PetscInt nv, const PetscReal x[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscReal L[3], PetscBool periodic[3], ErmMesh *);
 
 /* Writers: the whole mesh must be on rank 0 (ErmMeshCheckOnRoot); ErmMeshSaveWhole gathers a
    distributed mesh first and calls save on the whole. Collective. */
