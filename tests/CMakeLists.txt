@@ -50,3 +50,6 @@ foreach(script ${ERM_CLI_TESTS})
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:ermorph_app>)
   set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "ERM_SOURCE_DIR=${CMAKE_SOURCE_DIR};ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data")
 endforeach()
+
+# Fuzz campaign over the mesh readers.
+add_subdirectory(fuzz)

@@ -472,6 +472,8 @@ static PetscErrorCode FeElement(FeParser *p)
 /* A top-level keyword line (the cursor is after the keyword). */
 static PetscErrorCode FeKeyword(FeParser *p, const char kw[])
 {
+  const int line = p->line; /* a control's values may run over several lines */
+
   PetscFunctionBeginUser;
   if (FeIs(kw, "vertices")) PetscCall(FeEnterSection(p, FE_VERTICES, kw));
   else if (FeIs(kw, "edges")) PetscCall(FeEnterSection(p, FE_EDGES, kw));
@@ -492,16 +494,20 @@ static PetscErrorCode FeKeyword(FeParser *p, const char kw[])
     if (*p->s == '=') p->s++;
     else if (p->s[0] == ':' && p->s[1] == '=') p->s += 2;
     PetscCall(FeReadNumbers(p, 1, kw, &v));
+    p->line = line;
     PetscCall(FeIgnored(p, kw));
   } else if (FeInList(kw, FeControls)) {
     if (!FeAtEnd(p)) FE_FAIL(p, "unexpected '%.20s' after '%s'", p->s, kw);
+    p->line = line;
     PetscCall(FeIgnored(p, kw));
   } else if (FeIs(kw, "view_matrix")) {
     PetscReal v[16];
     PetscCall(FeReadNumbers(p, 16, "'view_matrix' (4 rows of 4)", v));
+    p->line = line;
     PetscCall(FeIgnored(p, kw));
   } else if (FeIs(kw, "view_transforms") || FeIs(kw, "view_transform_generators")) {
     PetscCall(FeSkipMatrices(p, kw));
+    p->line = line;
     PetscCall(FeIgnored(p, kw));
   } else {
     PetscCall(FeUnsupported(p, kw));

@@ -719,7 +719,7 @@ PetscErrorCode FeReadNumbers(FeParser *p, PetscInt n, const char what[], PetscRe
       FE_CHECK(p);
       if (eof) FE_FAIL(p, "the file ends inside %s (%" PetscInt_FMT " numbers needed)", what, n);
     }
-    if (!FeExprStarts(p)) FE_FAIL(p, "%s needs %" PetscInt_FMT " numbers; found '%.20s'", what, n, p->s);
+    if (!FeExprStarts(p)) FE_FAIL(p, "%s needs %" PetscInt_FMT " number%s; found '%.20s'", what, n, n > 1 ? "s" : "", p->s);
     PetscCall(FeExpr(p, PETSC_TRUE, &v[i]));
     FE_CHECK(p);
   }

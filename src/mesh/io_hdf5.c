@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include <petscviewerhdf5.h>
+#include <petsclayouthdf5.h> /* PetscViewerHDF5ReadSizes */
 
 #define ERM_CHECKPOINT_FORMAT  "ermorph checkpoint"
 #define ERM_CHECKPOINT_VERSION 1
@@ -257,6 +258,21 @@ static PetscErrorCode ErmH5ReadInt(PetscViewer viewer, const char path[], const 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A dataset of the current group must hold n entries before anything of that size is allocated. */
+static PetscErrorCode ErmH5CheckSize(PetscViewer viewer, const char path[], const char name[], PetscInt n)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)viewer);
+  PetscBool has;
+  PetscInt  bs, N;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5HasDataset(viewer, name, &has));
+  PetscCheck(has, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is incomplete: dataset /mesh/%s is missing", path, name);
+  PetscCall(PetscViewerHDF5ReadSizes(viewer, name, &bs, &N));
+  PetscCheck(N == n, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: dataset /mesh/%s holds %" PetscInt_FMT " entries where the counts in /mesh need %" PetscInt_FMT, path, name, N, n);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmH5ReadReal(PetscViewer viewer, const char path[], const char parent[], const char name[], PetscReal *value)
 {
   PetscBool has;
@@ -314,6 +330,12 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   nfl = rank ? 0 : nf;
   nsl = rank ? 0 : ns;
   PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
+  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "coordinates", 3 * nv));
+  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "vertex_fixed", nv));
+  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "faces", 3 * nf));
+  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "face_offsets", 9 * nf));
+  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segments", 2 * ns));
+  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segment_offsets", 6 * ns));
   if (nv) {
     Vec                X;
     const PetscScalar *x;
@@ -426,9 +448,27 @@ PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, 
     }
   }
   PetscCall(ErmRaiseFromRoot(comm, bad, msg));
-  PetscCall(PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer));
-  ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
-  PetscCall(PetscViewerDestroy(&viewer));
-  PetscCall(ierr);
+  {
+    /* a damaged file is a file error with one message: HDF5's own error stack stays quiet, and a
+       library failure (a bad superblock, a truncated object) is said to be the file's */
+    H5E_auto2_t hfunc;
+    void       *hdata;
+    const char *text;
+    char       *specific = NULL;
+    PetscCheck(H5Eget_auto2(H5E_DEFAULT, &hfunc, &hdata) >= 0 && H5Eset_auto2(H5E_DEFAULT, NULL, NULL) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error reporting cannot be set");
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer);
+    if (!ierr) {
+      ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
+      (void)PetscViewerDestroy(&viewer);
+    }
+    PetscCall(PetscPopErrorHandler());
+    PetscCheck(H5Eset_auto2(H5E_DEFAULT, hfunc, hdata) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error reporting cannot be restored");
+    if (!ierr) PetscFunctionReturn(PETSC_SUCCESS);
+    PetscCall(PetscErrorMessage(ierr, &text, &specific));
+    if (!specific || !specific[0]) specific = (char *)text;
+    PetscCheck(ierr == PETSC_ERR_MEM || strstr(specific, path), comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is damaged: %s (%s)", path, ierr == PETSC_ERR_LIB ? "the HDF5 library cannot read it" : "it does not hold what a checkpoint holds", specific);
+    SETERRQ(comm, ierr == PETSC_ERR_MEM ? ierr : PETSC_ERR_FILE_UNEXPECTED, "%s", specific);
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
