@@ -19,7 +19,7 @@ bad() { echo "FAIL $*"; sed 's/^/    /' log | head -12; fail=1; }
 
 # name | expected exit code | fragment of the message | options
 cases=(
-  "nonmanifold|1|non-manifold|-mesh_file $data/bad/nonmanifold_edge.fe"
+  "nonmanifold|1|shared by 3 faces|-mesh_file $data/bad/nonmanifold_edge.fe"
   "phase_bogus|1|Unknown -phase bogus|-phase bogus"
   "kappa_negative|1|-kappa -3|-kappa -3 -surface sphere -eval_only"
   "options_file_missing|1|nope.opts|-options_file nope.opts"

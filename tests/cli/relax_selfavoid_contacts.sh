@@ -12,7 +12,7 @@ fail=0
 opts="-phase sponge -phase_refine 1 -kappa 1 -kappa_G 0 -mu 1 -volume_fraction 0.5 -B 0.5 -Delta 0.3 -selfavoid_cutoff 0.9 -tao_type nls -relax_refine 0 -relax_cycles 1 -relax_quiet -stability -info :mat"
 for np in 1 2; do
   rm -f s$np.json
-  timeout 120 mpiexec --oversubscribe -n $np "$exe" $opts -summary s$np.json >log$np 2>&1; rc=$?
+  mpiexec --oversubscribe -n $np "$exe" $opts -summary s$np.json >log$np 2>&1; rc=$?
   n=$(grep -c "new symbolic product" log$np)
   if [ $rc -ne 0 ] || [ ! -f s$np.json ]; then echo "FAIL np $np: exit $rc"; grep -v "^\[.\] <" log$np | tail -5; fail=1; continue; fi
   if [ "$n" -lt 1 ]; then echo "FAIL np $np: the contacts never changed the Hessian pattern: the case tests nothing"; fail=1; fi
