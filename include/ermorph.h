@@ -66,6 +66,10 @@ PETSC_EXTERN PetscErrorCode ErmMeshSetVertices(ErmMesh, PetscInt nv, const Petsc
 PETSC_EXTERN PetscErrorCode ErmMeshSetFaces(ErmMesh, PetscInt nf, const PetscInt fv[], const ErmOffset foff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetSegments(ErmMesh, PetscInt ns, const PetscInt sv[], const ErmOffset soff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetUp(ErmMesh);
+/* All of the above in one call (fixed, foff, soff may be NULL). Each rank passes its portion: the
+   generators and readers pass the whole mesh on rank 0 and empty portions elsewhere. On an
+   invalid mesh the validator's collective error is returned and nothing is left allocated. */
+PETSC_EXTERN PetscErrorCode ErmMeshCreateFromArrays(MPI_Comm, const PetscReal L[3], const PetscBool periodic[3], PetscInt nv, const PetscReal xyz[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscInt ns, const PetscInt sv[], const ErmOffset soff[], ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmMeshView(ErmMesh, PetscViewer);
 PETSC_EXTERN PetscErrorCode ErmMeshViewFromOptions(ErmMesh, const char[]);
 

@@ -2,14 +2,6 @@
    only again after the coordinates change (tracked through the PetscObjectState of X). */
 #include <ermorph/private/meshimpl.h>
 
-static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
-{
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-static PetscReal Dot(const PetscReal a[3], const PetscReal b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
 /* What each quantity is computed from. */
 static PetscInt ErmGeometryClosure(PetscInt q)
 {
@@ -78,8 +70,8 @@ static PetscErrorCode ErmGeometryComputeFaces(ErmMesh m, const PetscReal *x, Pet
       e1[d] = p[1][d] - p[0][d];
       e2[d] = p[2][d] - p[0][d];
     }
-    Cross(e1, e2, n);
-    nn = PetscSqrtReal(Dot(n, n));
+    erm_kern_cross(e1, e2, n);
+    nn = PetscSqrtReal(erm_kern_dot(n, n));
     if (todo & ERM_GEOM_FACE_AREAS) m->faceAreas[f] = 0.5 * nn;
     if (todo & ERM_GEOM_FACE_NORMALS)
       for (int d = 0; d < 3; d++) m->faceNormals[3 * f + d] = nn > 0 ? n[d] / nn : 0;
@@ -92,8 +84,8 @@ static PetscErrorCode ErmGeometryComputeFaces(ErmMesh m, const PetscReal *x, Pet
           u[d] = p[a][d] - p[c][d];
           w[d] = p[b][d] - p[c][d];
         }
-        if (todo & ERM_GEOM_HALFEDGE_COTANS) m->halfedgeCotans[3 * f + k] = Dot(u, w) / nn;
-        if (todo & ERM_GEOM_VERTEX_ANGLE_SUMS) m->vertexAngleSums[m->fv[3 * f + c]] += PetscAtan2Real(nn, Dot(u, w));
+        if (todo & ERM_GEOM_HALFEDGE_COTANS) m->halfedgeCotans[3 * f + k] = erm_kern_dot(u, w) / nn;
+        if (todo & ERM_GEOM_VERTEX_ANGLE_SUMS) m->vertexAngleSums[m->fv[3 * f + c]] += PetscAtan2Real(nn, erm_kern_dot(u, w));
       }
   }
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -119,12 +111,12 @@ static PetscErrorCode ErmGeometryComputeVertices(ErmMesh m, const PetscReal *x, 
         e1[d] = p[1][d] - p[0][d];
         e2[d] = p[2][d] - p[0][d];
       }
-      Cross(e1, e2, n);
+      erm_kern_cross(e1, e2, n);
       for (int k = 0; k < 3; k++)
         for (int d = 0; d < 3; d++) vn[3 * m->fv[3 * f + k] + d] += n[d];
     }
     for (PetscInt v = 0; v < m->nv; v++) {
-      PetscReal nn = PetscSqrtReal(Dot(&vn[3 * v], &vn[3 * v]));
+      PetscReal nn = PetscSqrtReal(erm_kern_dot(&vn[3 * v], &vn[3 * v]));
       for (int d = 0; d < 3; d++) vn[3 * v + d] = nn > 0 ? vn[3 * v + d] / nn : 0;
     }
   }
@@ -260,9 +252,9 @@ PetscErrorCode ErmMeshCheckEnclosesVolume(ErmMesh m, const char what[])
       e1[d] = p[1][d] - p[0][d];
       e2[d] = p[2][d] - p[0][d];
     }
-    Cross(e1, e2, n);
+    erm_kern_cross(e1, e2, n);
     for (int d = 0; d < 3; d++) l[d] += 0.5 * n[d];
-    l[3] += 0.5 * PetscSqrtReal(Dot(n, n));
+    l[3] += 0.5 * PetscSqrtReal(erm_kern_dot(n, n));
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   PetscCall(MPIU_Allreduce(l, g, 4, MPIU_REAL, MPIU_SUM, m->comm));

@@ -141,18 +141,13 @@ PetscErrorCode ErmMeshBuildFromRoot(MPI_Comm comm, const char path[], PetscInt n
   PetscCallMPI(MPI_Bcast(per, 3, MPI_INT, 0, comm));
   for (int d = 0; d < 3; d++) periodic[d] = per[d] ? PETSC_TRUE : PETSC_FALSE;
   if (rank) nv = nf = 0;
-  PetscCall(ErmMeshCreate(comm, mesh));
-  PetscCall(ErmMeshSetCell(*mesh, L, periodic));
-  PetscCall(ErmMeshSetVertices(*mesh, nv, x, fixed));
-  PetscCall(ErmMeshSetFaces(*mesh, nf, fv, foff));
   /* the set-up's verdict (collective) is raised again naming the file, as one message */
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr = ErmMeshSetUp(*mesh);
+  ierr = ErmMeshCreateFromArrays(comm, L, periodic, nv, x, fixed, nf, fv, foff, 0, NULL, NULL, mesh);
   PetscCall(PetscPopErrorHandler());
   if (!ierr) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscErrorMessage(ierr, &text, &specific));
   PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s: %s", path, specific && specific[0] ? specific : text));
-  PetscCall(ErmMeshDestroy(mesh));
   /* a surface the file describes badly is a bad file (PETSc's "corrupt argument" means memory) */
   SETERRQ(comm, ierr == PETSC_ERR_MEM ? ierr : PETSC_ERR_FILE_UNEXPECTED, "%s", msg);
 }

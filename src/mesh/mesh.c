@@ -536,6 +536,25 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmMeshCreateFromArrays(MPI_Comm comm, const PetscReal L[3], const PetscBool periodic[3], PetscInt nv, const PetscReal xyz[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscInt ns, const PetscInt sv[], const ErmOffset soff[], ErmMesh *mesh)
+{
+  ErmMesh        m = NULL;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  *mesh = NULL;
+  PetscCall(ErmMeshCreate(comm, &m));
+  PetscCall(ErmMeshSetCell(m, L, periodic));
+  PetscCall(ErmMeshSetVertices(m, nv, xyz, fixed));
+  PetscCall(ErmMeshSetFaces(m, nf, fv, foff));
+  PetscCall(ErmMeshSetSegments(m, ns, sv, soff));
+  ierr = ErmMeshSetUp(m);
+  if (ierr) PetscCall(ErmMeshDestroy(&m));
+  PetscCall(ierr);
+  *mesh = m;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* ------------------------------------------------------------------ access */
 
 PetscInt ErmMeshVertexRing(ErmMesh m, PetscInt v, PetscInt ring[], PetscInt max)

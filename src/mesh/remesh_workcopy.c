@@ -335,7 +335,6 @@ PetscBool RMEdgeExists(const RM *r, PetscInt a, PetscInt b, const int w[3])
 
 PetscErrorCode RMToMesh(const RM *r, ErmMesh src, ErmMesh *out)
 {
-  ErmMesh    m;
   PetscBool *fixed;
   PetscBool  has;
   PetscReal  vol;
@@ -343,15 +342,9 @@ PetscErrorCode RMToMesh(const RM *r, ErmMesh src, ErmMesh *out)
   PetscFunctionBeginUser;
   PetscCall(PetscMalloc1(r->nv + 1, &fixed));
   for (PetscInt v = 0; v < r->nv; v++) fixed[v] = r->fixed[v] ? PETSC_TRUE : PETSC_FALSE;
-  PetscCall(ErmMeshCreate(src->comm, &m));
-  PetscCall(ErmMeshSetCell(m, r->L, r->per));
-  PetscCall(ErmMeshSetVertices(m, r->nv, r->x, fixed));
-  PetscCall(ErmMeshSetFaces(m, r->nf, r->fv, r->fo));
-  PetscCall(ErmMeshSetSegments(m, r->ns, r->sv, r->so));
+  PetscCall(ErmMeshCreateFromArrays(src->comm, r->L, r->per, r->nv, r->x, fixed, r->nf, r->fv, r->fo, r->ns, r->sv, r->so, out));
   PetscCall(PetscFree(fixed));
   PetscCall(ErmMeshGetTargetVolume(src, &has, &vol));
-  PetscCall(ErmMeshSetTargetVolume(m, has, vol));
-  PetscCall(ErmMeshSetUp(m));
-  *out = m;
+  PetscCall(ErmMeshSetTargetVolume(*out, has, vol));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

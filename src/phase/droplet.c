@@ -38,7 +38,7 @@ PetscErrorCode ErmPhaseCreate_Droplet(MPI_Comm comm, PetscInt refine, ErmMesh *m
   PetscCall(VecGetArrayRead(X, &xs));
   for (PetscInt i = 0; i < 3 * n; i++) x[i] = xs[i] + 0.5 * L[i % 3];
   PetscCall(VecRestoreArrayRead(X, &xs));
-  PetscCall(ErmPhaseBuildMesh(comm, L, per, n, x, nf, fv, fo, 0, NULL, NULL, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, n, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(ErmMeshDestroy(&sphere));
   want->chi        = 2;

@@ -40,7 +40,7 @@ PetscErrorCode ErmPhaseCreate_Flat(MPI_Comm comm, PetscInt refine, ErmMesh *mesh
       }
     ErmPeriodicGridFaces(n, fv, fo);
   }
-  PetscCall(ErmPhaseBuildMesh(comm, L, per, nv, x, nf, fv, fo, 0, NULL, NULL, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));

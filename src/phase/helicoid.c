@@ -167,7 +167,7 @@ PetscErrorCode ErmPhaseCreate_Helicoid(MPI_Comm comm, PetscInt refine, ErmMesh *
         }
     PetscCall(PetscFree4(raw, id, key, ro));
   }
-  PetscCall(ErmPhaseBuildMesh(comm, L, per, nv, x, nf, fv, fo, 0, NULL, NULL, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));

@@ -44,7 +44,7 @@ PetscErrorCode ErmPhaseCreate_Nematic(MPI_Comm comm, PetscInt refine, ErmMesh *m
         so[6 * v + 5]    = (ErmOffset)(k == nseg - 1); /* the last segment closes through z */
       }
   }
-  PetscCall(ErmPhaseBuildMesh(comm, L, per, nv, x, 0, NULL, NULL, ns, sv, so, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, 0, NULL, NULL, ns, sv, so, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(sv));
   PetscCall(PetscFree(so));

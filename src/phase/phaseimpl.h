@@ -19,8 +19,6 @@ ERM_PHASE_DECLARE(Saddle);
 /* Called on every vertex a refinement added (flags: ErmVertexFlag, x: its 3 coordinates). */
 typedef void (*ErmPhaseProjectFn)(void *ctx, uint8_t flags, PetscScalar x[3]);
 
-/* Rank 0 passes the whole level-0 mesh, the other ranks empty portions. */
-PETSC_INTERN PetscErrorCode ErmPhaseBuildMesh(MPI_Comm, const PetscReal L[3], const PetscBool per[3], PetscInt nv, const PetscReal xyz[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscInt ns, const PetscInt sv[], const ErmOffset soff[], ErmMesh *);
 /* refine 1-to-4 splits (ErmMeshRefine), each followed by project (may be NULL) on the new vertices. */
 PETSC_INTERN PetscErrorCode ErmPhaseRefine(ErmMesh *, PetscInt refine, ErmPhaseProjectFn project, void *ctx);
 PETSC_INTERN PetscErrorCode ErmPhaseCheckPositive(MPI_Comm, const char opt[], PetscReal);

@@ -40,21 +40,6 @@ PetscErrorCode ErmPhaseRegister(const char name[], ErmPhaseGenerator gen)
 
 /* ------------------------------------------------------------------ helpers for generators */
 
-PetscErrorCode ErmPhaseBuildMesh(MPI_Comm comm, const PetscReal L[3], const PetscBool per[3], PetscInt nv, const PetscReal xyz[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscInt ns, const PetscInt sv[], const ErmOffset soff[], ErmMesh *mesh)
-{
-  ErmMesh m;
-
-  PetscFunctionBeginUser;
-  PetscCall(ErmMeshCreate(comm, &m));
-  PetscCall(ErmMeshSetCell(m, L, per));
-  PetscCall(ErmMeshSetVertices(m, nv, xyz, NULL));
-  PetscCall(ErmMeshSetFaces(m, nf, fv, foff));
-  PetscCall(ErmMeshSetSegments(m, ns, sv, soff));
-  PetscCall(ErmMeshSetUp(m));
-  *mesh = m;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 PetscErrorCode ErmPhaseRefine(ErmMesh *mesh, PetscInt refine, ErmPhaseProjectFn project, void *ctx)
 {
   PetscFunctionBeginUser;

@@ -165,7 +165,7 @@ PetscErrorCode ErmPhaseCreate_Saddle(MPI_Comm comm, PetscInt refine, ErmMesh *me
       }
     ns = 4 * np;
   }
-  PetscCall(ErmPhaseBuildMesh(comm, c.L, per, nv, x, nf, fv, fo, ns, sv, so, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, c.L, per, nv, x, NULL, nf, fv, fo, ns, sv, so, mesh));
   PetscCall(ErmPhaseRefine(mesh, refine, SaddleProject, &c));
   want->chi        = np;
   want->loops      = np;

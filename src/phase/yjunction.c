@@ -84,7 +84,7 @@ PetscErrorCode ErmPhaseCreate_Yjunction(MPI_Comm comm, PetscInt refine, ErmMesh 
     fv[4] = 5;
     fv[5] = 4;
   }
-  PetscCall(ErmPhaseBuildMesh(comm, L, per, nv, x, nf, fv, fo, ns, sv, so, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, ns, sv, so, mesh));
   PetscCall(ErmPhaseRefine(mesh, refine, NULL, NULL));
   want->chi        = 2;
   want->loops      = 2;

@@ -25,13 +25,6 @@ static void Normalize(PetscReal v[3])
     for (int d = 0; d < 3; d++) v[d] /= n;
 }
 
-static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
-{
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
 /* Two unit vectors orthogonal to the unit vector t (and to each other). */
 static void OrthogonalPair(const PetscReal t[3], PetscReal a[3], PetscReal b[3])
 {
@@ -41,9 +34,9 @@ static void OrthogonalPair(const PetscReal t[3], PetscReal a[3], PetscReal b[3])
   for (int d = 1; d < 3; d++)
     if (PetscAbsReal(t[d]) < PetscAbsReal(t[k])) k = d;
   e[k] = 1;
-  Cross(t, e, a);
+  erm_kern_cross(t, e, a);
   Normalize(a);
-  Cross(t, a, b);
+  erm_kern_cross(t, a, b);
   Normalize(b);
 }
 
@@ -234,7 +227,7 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
       const PetscReal *n = &geom->vertexNormals[3 * v];
       BoundaryTangent(m, x, v, t);
       for (int d = 0; d < 3; d++) c[d] = n[d];
-      Cross(n, t, &c[3]); /* conormal: in the tangent plane, across the edge */
+      erm_kern_cross(n, t, &c[3]); /* conormal: in the tangent plane, across the edge */
       Normalize(&c[3]);
       ndir[v]    = 2;
       edgecol[v] = mloc + 1; /* the conormal's column, counted from this rank's first */

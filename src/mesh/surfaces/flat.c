@@ -4,7 +4,6 @@
    2 4^N faces, chi = 0, no free edges. Faces across x = L or y = L use lattice offsets. */
 #include <ermorph/private/meshimpl.h>
 
-PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Flat(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -49,7 +48,7 @@ PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm comm, const ErmSurfaceParams *give
       }
     ErmPeriodicGridFaces(n, fv, fo);
   }
-  PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));

@@ -10,7 +10,6 @@
 /* PETSc 3.18 has no PetscRoundReal */
 static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
 
-PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Helicoid(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -94,7 +93,7 @@ PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm comm, const ErmSurfaceParams *
           }
       }
   }
-  PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, fixed, nf, fv, fo, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, fixed, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fixed));
   PetscCall(PetscFree(fv));

@@ -21,7 +21,6 @@ ERM_SURFACE_DECLARE(SchwarzP);
 ERM_SURFACE_DECLARE(Helicoid);
 
 /* Internal helpers shared with the generators (prototypes repeated there). */
-PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 
 static PetscErrorCode ErmSurfaceFinalize(void)
@@ -81,21 +80,6 @@ PetscErrorCode ErmSurfaceParamsDefault(ErmSurfaceParams *p)
 }
 
 /* ------------------------------------------------------------------ helpers for generators */
-
-/* The mesh layout gives rank 0 the whole mesh for now: other ranks pass empty portions. */
-PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm comm, const PetscReal L[3], const PetscBool per[3], PetscInt nv, const PetscReal xyz[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], ErmMesh *mesh)
-{
-  ErmMesh m;
-
-  PetscFunctionBeginUser;
-  PetscCall(ErmMeshCreate(comm, &m));
-  PetscCall(ErmMeshSetCell(m, L, per));
-  PetscCall(ErmMeshSetVertices(m, nv, xyz, fixed));
-  PetscCall(ErmMeshSetFaces(m, nf, fv, foff));
-  PetscCall(ErmMeshSetUp(m));
-  *mesh = m;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
 
 #define ERM_SURFACE_MAX_FACES 5.0e7
 
@@ -164,13 +148,6 @@ static PetscErrorCode ErmSurfaceParamsView(PetscViewer viewer, const char name[]
 
 /* ------------------------------------------------------------------ jitter */
 
-static void ErmCross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
-{
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
 static void ErmFaceNormal(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal n[3])
 {
   PetscReal p[3][3], e1[3], e2[3];
@@ -180,7 +157,7 @@ static void ErmFaceNormal(const struct _p_ErmMesh *m, const PetscReal *x, PetscI
     e1[d] = p[1][d] - p[0][d];
     e2[d] = p[2][d] - p[0][d];
   }
-  ErmCross(e1, e2, n);
+  erm_kern_cross(e1, e2, n);
 }
 
 /* Move each non-fixed vertex by s * (mean incident edge length) along a random direction of its
@@ -238,7 +215,7 @@ static PetscErrorCode ErmSurfaceJitter(ErmMesh m, PetscReal s, PetscInt seed)
     for (int d = 0; d < 3; d++) t1[d] = a[d] - n[dmin] * n[d];
     tt = PetscSqrtReal(t1[0] * t1[0] + t1[1] * t1[1] + t1[2] * t1[2]);
     for (int d = 0; d < 3; d++) t1[d] /= tt;
-    ErmCross(n, t1, t2);
+    erm_kern_cross(n, t1, t2);
     amp = s * len[v] / cnt[v];
     for (int d = 0; d < 3; d++) x[3 * v + d] += amp * (PetscCosReal(ang) * t1[d] + PetscSinReal(ang) * t2[d]);
   }

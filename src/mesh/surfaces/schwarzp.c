@@ -13,7 +13,6 @@
    Level N: N 1->4 midpoint subdivisions by ErmMeshRefine (flat, no projection). */
 #include <ermorph/private/meshimpl.h>
 
-PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_SchwarzP(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -127,7 +126,7 @@ PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm comm, const ErmSurfaceParams *
     nv = 20;
     nf = 48;
   }
-  PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));

@@ -3,7 +3,6 @@
    sphere). chi = 2. */
 #include <ermorph/private/meshimpl.h>
 
-PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Sphere(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -93,7 +92,7 @@ PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm comm, const ErmSurfaceParams *gi
       for (int d = 0; d < 3; d++) x[3 * v + d] *= p.radius / r;
     }
   }
-  PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, fo, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscCall(PetscFree(fo));

@@ -9,7 +9,6 @@
 /* PETSc 3.18 has no PetscRoundReal */
 static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
 
-PETSC_INTERN PetscErrorCode ErmSurfaceBuildMesh(MPI_Comm, const PetscReal[3], const PetscBool[3], PetscInt, const PetscReal[], const PetscBool[], PetscInt, const PetscInt[], const ErmOffset[], ErmMesh *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Torus(MPI_Comm, ErmSurfaceParams *);
 PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
@@ -73,7 +72,7 @@ PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm comm, const ErmSurfaceParams *giv
           for (int k = 0; k < 3; k++) fv[3 * f + k] = v[tri[t][k]];
       }
   }
-  PetscCall(ErmSurfaceBuildMesh(comm, L, per, nv, x, NULL, nf, fv, NULL, mesh));
+  PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, NULL, 0, NULL, NULL, mesh));
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fv));
   PetscFunctionReturn(PETSC_SUCCESS);
