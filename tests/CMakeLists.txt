@@ -48,8 +48,13 @@ file(GLOB ERM_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
 foreach(script ${ERM_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME cli.${name} COMMAND bash ${script} $<TARGET_FILE:ermorph_app>)
-  set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "ERM_SOURCE_DIR=${CMAKE_SOURCE_DIR};ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data")
+  # a hang fails here, not through wall-clock limits inside the scripts
+  set_tests_properties(cli.${name} PROPERTIES ENVIRONMENT "ERM_SOURCE_DIR=${CMAKE_SOURCE_DIR};ERM_TEST_DATA=${CMAKE_CURRENT_SOURCE_DIR}/data" TIMEOUT 900)
 endforeach()
+
+# The layers of src/ point one way (docs/architecture.md).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME cli.layers COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/cli/layers.py ${CMAKE_SOURCE_DIR})
 
 # The installed tree, used as a user would (pkg-config and find_package).
 add_test(NAME install.consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})

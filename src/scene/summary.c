@@ -2,7 +2,7 @@
    Every key is always present; terms and stages that did not run report 0. */
 #include <ermorph/private/sceneimpl.h>
 #include <cjson/cJSON.h>
-#include "../physics/physicsimpl.h"
+#include <ermorph/private/modelimpl.h>
 #include <math.h>
 
 #ifndef ERM_VERSION

@@ -30,7 +30,7 @@ fail=0
 for ph in $phases; do
   for t in nls lmvm blmvm; do
     # shellcheck disable=SC2086
-    timeout 60 "$exe" ${opts[$ph]} -relax_refine 1 -relax_cycles 20 -tao_type $t -relax_quiet -summary $ph.$t.json >$ph.$t.log 2>&1 ||
+    "$exe" ${opts[$ph]} -relax_refine 1 -relax_cycles 20 -tao_type $t -relax_quiet -summary $ph.$t.json >$ph.$t.log 2>&1 ||
       { echo "FAIL $ph $t: exit $?"; tail -3 $ph.$t.log; fail=1; }
   done
 done

@@ -19,7 +19,7 @@ run_case() { # name, options...
   local ref=""
   for t in nls lmvm blmvm ntr bncg cg bqnls; do
     rm -f s.json
-    timeout 60 "$exe" "$@" -tao_type $t -relax_quiet -summary s.json >log 2>&1; rc=$?
+    "$exe" "$@" -tao_type $t -relax_quiet -summary s.json >log 2>&1; rc=$?
     if [ $rc -ne 0 ] || [ ! -f s.json ]; then echo "FAIL $name $t: exit $rc"; tail -3 log; fail=1; continue; fi
     line=$(python3 -c "
 import json, math; d=json.load(open('s.json')); r=d['relax']; E=d['energy']['total']

@@ -1,6 +1,6 @@
-/* The physics layer's keys in the run summary: "renormalization" (always) and, with
+/* The model layer's keys in the run summary: "renormalization" (always) and, with
    -analytic_phases, "analytic_phases" (the flat and sponge minima of docs/phase-diagram.md). */
-#include "physicsimpl.h"
+#include <ermorph/private/modelimpl.h>
 #include <cjson/cJSON.h>
 #include <math.h>
 
