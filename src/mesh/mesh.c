@@ -129,6 +129,25 @@ PetscErrorCode ErmMeshRaise(ErmMesh m, PetscBool failed, const char msg[])
   SETERRQ(m->comm, PETSC_ERR_ARG_CORRUPT, "Invalid mesh: %s", buf);
 }
 
+PetscErrorCode ErmMeshRunLocal(ErmMesh m, PetscErrorCode (*fn)(void *), void *ctx)
+{
+  PetscErrorCode ierr;
+  char           msg[PETSC_MAX_PATH_LEN] = "";
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+  ierr = fn(ctx);
+  PetscCall(PetscPopErrorHandler());
+  if (ierr) {
+    const char *text;
+    char       *specific = NULL;
+    PetscCall(PetscErrorMessage(ierr, &text, &specific));
+    PetscCall(PetscStrncpy(msg, specific && specific[0] ? specific : text, sizeof(msg)));
+  }
+  PetscCall(ErmMeshRaise(m, ierr ? PETSC_TRUE : PETSC_FALSE, msg));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* ------------------------------------------------------------------ validation */
 
 static int ErmWrapSign(const int w[3])

@@ -245,6 +245,22 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+typedef struct {
+  const RM     *r;
+  ErmRefineRule rule;
+  RM           *s;
+} RMRefineCtx;
+
+/* on rank 0, which holds the mesh: its errors are raised on every rank */
+static PetscErrorCode RMRefineRun(void *ctx)
+{
+  RMRefineCtx *c = (RMRefineCtx *)ctx;
+
+  PetscFunctionBeginUser;
+  PetscCall(RMRefine(c->r, c->rule, c->s));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmMeshRefineSerial(ErmMesh m, ErmRefineRule rule, ErmMesh *refined)
 {
   RM r, s;
@@ -252,7 +268,16 @@ static PetscErrorCode ErmMeshRefineSerial(ErmMesh m, ErmRefineRule rule, ErmMesh
   PetscFunctionBeginUser;
   PetscCall(RMCheckLayout(m));
   PetscCall(RMFromMesh(m, &r));
-  PetscCall(RMRefine(&r, rule, &s));
+  PetscCall(PetscMemzero(&s, sizeof(s)));
+  {
+    RMRefineCtx    c    = {&r, rule, &s};
+    PetscErrorCode ierr = ErmMeshRunLocal(m, RMRefineRun, &c);
+    if (ierr) {
+      PetscCall(RMDestroy(&r));
+      PetscCall(RMDestroy(&s));
+    }
+    PetscCall(ierr);
+  }
   PetscCall(RMToMesh(&s, m, refined));
   PetscCall(RMDestroy(&r));
   PetscCall(RMDestroy(&s));

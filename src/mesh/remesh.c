@@ -145,18 +145,96 @@ static PetscErrorCode RMFlipAll(RM *r, const PlanParams *pp, const Invariants *i
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The moves, on the rank that holds the working copy (rank 0; its errors are raised on every rank
+   by the caller). */
+static PetscErrorCode RMRemeshLocal(RM *r, const ErmRemeshParams *p, ErmRemeshStats *st)
+{
+  PlanParams pp;
+  Invariants inv0;
+  PetscBool  ok;
+  char       why[PETSC_MAX_PATH_LEN];
+  PetscReal  hmean, amean;
+
+  PetscFunctionBeginUser;
+  PetscCall(RMBuild(r, &ok, why, sizeof(why)));
+  PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Remesh: the input mesh is invalid: %s", why);
+  inv0         = r->inv;
+  st->nv_before = r->nv;
+  st->nf_before = r->nf;
+  st->ns_before = r->ns;
+  RMMeans(r, &hmean, &amean);
+  st->mean_edge_length = hmean;
+  st->min_angle_before = RMMinAngle(r);
+  pp.flip             = p->flip;
+  pp.cos_dihedral     = PetscCosReal(p->flip_dihedral * PETSC_PI / 180);
+  pp.split            = p->split_length * hmean;
+  pp.collapse         = p->collapse_length * hmean;
+  pp.weed_area        = p->weed_area * amean;
+  pp.cos_fold         = 0.5;                /* a collapse or smoothing step may turn a face by at most 60 degrees */
+  pp.min_angle        = 20 * PETSC_PI / 180; /* a collapse may not make angles below this, unless they were */
+  if (r->nv) {
+    if (p->flip) {
+      PlanParams pf = pp; /* the first flips may make long or short edges: the splits and collapses follow */
+      pf.split = pf.collapse = 0;
+      PetscCall(RMFlipAll(r, &pf, &inv0, p->max_passes, st));
+    }
+    if (p->split_length > 0)
+      for (PetscInt pass = 0; pass < p->max_passes; pass++) {
+        Move    *mv;
+        PetscInt n = 0, applied = 0;
+        PetscCall(RMPlanSplits(r, &pp, &mv, &n));
+        PetscCall(RMApplyBatch(r, &inv0, mv, n, &applied, &st->refused_topology));
+        PetscCall(PetscFree(mv));
+        st->splits += applied;
+        if (!applied) break;
+      }
+    if (p->collapse_length > 0 || p->weed_area > 0) {
+      PetscInt rt = 0, rg = 0;
+      for (PetscInt pass = 0; pass < p->max_passes; pass++) {
+        Move    *mv;
+        PetscInt n = 0, applied = 0;
+        /* refusals are those of the last planning pass: the edges left outside the bounds */
+        PetscCall(RMPlanCollapses(r, &pp, &mv, &n, &rt, &rg));
+        PetscCall(RMApplyBatch(r, &inv0, mv, n, &applied, &st->refused_topology));
+        PetscCall(PetscFree(mv));
+        st->collapses += applied;
+        if (!applied) break;
+      }
+      st->refused_topology += rt;
+      st->refused_geometry += rg;
+    }
+    /* splits and collapses leave non-Delaunay edges behind: flip once more */
+    if (p->flip && (st->splits || st->collapses)) PetscCall(RMFlipAll(r, &pp, &inv0, p->max_passes, st));
+    if (p->smooth > 0) PetscCall(RMSmooth(r, p->smooth, p->smooth_step, pp.cos_fold, &st->smooth_max_displacement, &st->smooth_rms_displacement, &st->smoothed));
+  }
+  st->min_angle_after = RMMinAngle(r);
+  st->nv_after        = r->nv;
+  st->nf_after        = r->nf;
+  st->ns_after        = r->ns;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+typedef struct {
+  RM                    *r;
+  const ErmRemeshParams *p;
+  ErmRemeshStats        *st;
+} RMRemeshCtx;
+
+static PetscErrorCode RMRemeshRun(void *ctx)
+{
+  RMRemeshCtx *c = (RMRemeshCtx *)ctx;
+
+  PetscFunctionBeginUser;
+  PetscCall(RMRemeshLocal(c->r, c->p, c->st));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *params, ErmMesh *out, ErmRemeshStats *stats)
 {
   ErmRemeshParams p;
   ErmRemeshStats  st;
   RM              r;
-  PlanParams      pp;
-  Invariants      inv0;
-  PetscBool       ok;
-  char            why[PETSC_MAX_PATH_LEN];
   PetscLogDouble  t0, t1;
-  PetscReal       hmean, amean;
-  PetscMPIInt     rank;
 
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&t0));
@@ -164,64 +242,14 @@ static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *para
   else PetscCall(ErmRemeshParamsDefault(&p));
   PetscCall(ErmRemeshParamsCheck(m->comm, &p));
   PetscCall(RMCheckLayout(m));
-  PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
   PetscCall(PetscMemzero(&st, sizeof(st)));
   PetscCall(RMFromMesh(m, &r));
-  PetscCall(RMBuild(&r, &ok, why, sizeof(why)));
-  PetscCheck(ok, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Remesh: the input mesh is invalid: %s", why);
-  inv0         = r.inv;
-  st.nv_before = r.nv;
-  st.nf_before = r.nf;
-  st.ns_before = r.ns;
-  RMMeans(&r, &hmean, &amean);
-  st.mean_edge_length = hmean;
-  st.min_angle_before = RMMinAngle(&r);
-  pp.flip             = p.flip;
-  pp.cos_dihedral     = PetscCosReal(p.flip_dihedral * PETSC_PI / 180);
-  pp.split            = p.split_length * hmean;
-  pp.collapse         = p.collapse_length * hmean;
-  pp.weed_area        = p.weed_area * amean;
-  pp.cos_fold         = 0.5;                /* a collapse or smoothing step may turn a face by at most 60 degrees */
-  pp.min_angle        = 20 * PETSC_PI / 180; /* a collapse may not make angles below this, unless they were */
-  if (r.nv) {
-    if (p.flip) {
-      PlanParams pf = pp; /* the first flips may make long or short edges: the splits and collapses follow */
-      pf.split = pf.collapse = 0;
-      PetscCall(RMFlipAll(&r, &pf, &inv0, p.max_passes, &st));
-    }
-    if (p.split_length > 0)
-      for (PetscInt pass = 0; pass < p.max_passes; pass++) {
-        Move    *mv;
-        PetscInt n = 0, applied = 0;
-        PetscCall(RMPlanSplits(&r, &pp, &mv, &n));
-        PetscCall(RMApplyBatch(&r, &inv0, mv, n, &applied, &st.refused_topology));
-        PetscCall(PetscFree(mv));
-        st.splits += applied;
-        if (!applied) break;
-      }
-    if (p.collapse_length > 0 || p.weed_area > 0) {
-      PetscInt rt = 0, rg = 0;
-      for (PetscInt pass = 0; pass < p.max_passes; pass++) {
-        Move    *mv;
-        PetscInt n = 0, applied = 0;
-        /* refusals are those of the last planning pass: the edges left outside the bounds */
-        PetscCall(RMPlanCollapses(&r, &pp, &mv, &n, &rt, &rg));
-        PetscCall(RMApplyBatch(&r, &inv0, mv, n, &applied, &st.refused_topology));
-        PetscCall(PetscFree(mv));
-        st.collapses += applied;
-        if (!applied) break;
-      }
-      st.refused_topology += rt;
-      st.refused_geometry += rg;
-    }
-    /* splits and collapses leave non-Delaunay edges behind: flip once more */
-    if (p.flip && (st.splits || st.collapses)) PetscCall(RMFlipAll(&r, &pp, &inv0, p.max_passes, &st));
-    if (p.smooth > 0) PetscCall(RMSmooth(&r, p.smooth, p.smooth_step, pp.cos_fold, &st.smooth_max_displacement, &st.smooth_rms_displacement, &st.smoothed));
+  {
+    RMRemeshCtx c = {&r, &p, &st};
+    PetscErrorCode ierr = ErmMeshRunLocal(m, RMRemeshRun, &c);
+    if (ierr) PetscCall(RMDestroy(&r));
+    PetscCall(ierr);
   }
-  st.min_angle_after = RMMinAngle(&r);
-  st.nv_after        = r.nv;
-  st.nf_after        = r.nf;
-  st.ns_after        = r.ns;
   PetscCall(RMToMesh(&r, m, out));
   PetscCall(RMDestroy(&r));
   PetscCall(PetscTime(&t1));

@@ -168,6 +168,9 @@ PETSC_INTERN PetscErrorCode ErmMeshCountLoops(ErmMesh);
 
 /* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
 PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);
+/* Run fn(ctx), this rank's part of a collective operation on the mesh's communicator; its error is
+   raised on every rank (through ErmMeshRaise), so the other ranks do not wait for one that left. */
+PETSC_INTERN PetscErrorCode ErmMeshRunLocal(ErmMesh, PetscErrorCode (*fn)(void *), void *ctx);
 
 /* An undirected edge key: endpoints in canonical order and the lattice wrap from a to b. */
 typedef struct {
