@@ -5,19 +5,8 @@
 #include <ermorph/private/energyimpl.h>
 #include <ermorph/private/selfavoidimpl.h>
 
-static int nfail = 0;
 
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "FAIL: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-      nfail++; \
-    } else { \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "ok: " __VA_ARGS__)); \
-      PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n")); \
-    } \
-  } while (0)
+#include "test_check.h"
 
 /* How often the log event of a term ran (0 if the term registered none: it was never built). */
 static PetscErrorCode EventCount(const char name[], PetscInt *count)
@@ -61,12 +50,27 @@ int main(int argc, char **argv)
   PetscCall(ErmMeshGetCoordinates(mesh, &X));
   PetscCall(VecDuplicate(X, &G));
   {
-    PetscInt before[ERM_GEOM_NQUANTITIES], changed = 0;
-    for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++) before[i] = counts[i];
-    for (int r = 0; r < 3; r++) PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
+    /* the cache computes a quantity once per configuration, and only what a consumer requires:
+       face areas required here (as a term would), whatever the terms require on top */
+    const ErmGeometry *g;
+    PetscInt           before[ERM_GEOM_NQUANTITIES], most = 0;
+    PetscCall(ErmMeshRequireGeometry(mesh, ERM_GEOM_FACE_AREAS));
+    PetscCall(ErmMeshGetGeometryCounts(mesh, before));
+    for (int r = 0; r < 3; r++) {
+      PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
+      PetscCall(ErmMeshGetGeometry(mesh, &g));
+    }
     PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
-    for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++) changed += counts[i] - before[i];
-    CHECK(changed == 0, "a bending-only scene makes the geometry cache compute nothing (%" PetscInt_FMT " quantity computations in 3 evaluations)", changed);
+    for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++) most = PetscMax(most, counts[i] - before[i]);
+    CHECK(counts[0] - before[0] == 1, "the required face areas are computed once in 3 evaluations at one configuration (%" PetscInt_FMT " times)", counts[0] - before[0]);
+    CHECK(most <= 1, "no quantity is computed more than once at one configuration (most: %" PetscInt_FMT " times)", most);
+    CHECK(counts[8] == before[8], "segment lengths, which nothing requires on a sphere, are not computed (%" PetscInt_FMT " times)", counts[8] - before[8]);
+    PetscCall(VecScale(X, 1.01)); /* a new configuration */
+    PetscCall(ErmMeshGetGeometry(mesh, &g));
+    PetscCall(ErmMeshGetGeometryCounts(mesh, before));
+    CHECK(before[0] == counts[0] + 1, "moving the vertices makes the face areas computed again (%" PetscInt_FMT " times)", before[0] - counts[0]);
+    PetscCall(VecScale(X, 1 / 1.01));
+    PetscCall(ErmMeshReleaseGeometry(mesh, ERM_GEOM_FACE_AREAS));
   }
   PetscCall(ErmEnergyGetTermEnergy(energy, "line", &built, &E));
   CHECK(!built && E == 0, "no free edges: the line term is not built although -gamma 1 (energy %g)", (double)E);
@@ -84,7 +88,7 @@ int main(int argc, char **argv)
   PetscCall(VecDestroy(&G));
   PetscCall(ErmEnergyDestroy(&energy));
   PetscCall(ErmMeshDestroy(&mesh));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
+  ERM_TEST_END("test_only_needed");
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
 }

@@ -6,10 +6,7 @@
    do not). Runs on 1 or more ranks. */
 #include <ermorph.h>
 
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) SETERRQ(PETSC_COMM_WORLD, PETSC_ERR_PLIB, __VA_ARGS__); \
-  } while (0)
+#include "test_check.h"
 
 typedef struct {
   const char *name;
@@ -204,7 +201,7 @@ int main(int argc, char **argv)
     PetscCall(PetscOptionsClearValue(NULL, "-droplet_radius"));
     PetscCall(ErmMeshDestroy(&m));
   }
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_phases: all checks passed\n"));
+  ERM_TEST_END("test_phases");
   PetscCall(PetscFinalize());
-  return 0;
+  return nfail ? 1 : 0;
 }

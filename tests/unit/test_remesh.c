@@ -6,10 +6,7 @@
    fixed vertices never move; moves that would change the topology are refused. */
 #include <ermorph.h>
 
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) SETERRQ(PETSC_COMM_WORLD, PETSC_ERR_PLIB, __VA_ARGS__); \
-  } while (0)
+#include "test_check.h"
 
 static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
 {
@@ -835,7 +832,7 @@ int main(int argc, char **argv)
   PetscCall(TestFixed());
   PetscCall(TestRefused());
   PetscCall(TestOptions());
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_remesh: all checks passed\n"));
+  ERM_TEST_END("test_remesh");
   PetscCall(PetscFinalize());
-  return 0;
+  return nfail ? 1 : 0;
 }

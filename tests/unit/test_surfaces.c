@@ -2,10 +2,7 @@
    dual areas, orientation, discrete Gauss-Bonnet, jitter, and rejection of bad options. */
 #include <ermorph.h>
 
-#define CHECK(cond, ...) \
-  do { \
-    if (!(cond)) SETERRQ(PETSC_COMM_WORLD, PETSC_ERR_PLIB, __VA_ARGS__); \
-  } while (0)
+#include "test_check.h"
 
 typedef enum { KIND_SPHERE, KIND_CYLINDER, KIND_TORUS, KIND_FLAT, KIND_SCHWARZP, KIND_HELICOID } Kind;
 
@@ -345,7 +342,7 @@ static PetscErrorCode RunCase(const Case *c)
       vol_prev = ve;
     }
     if (Serial && c->kind == KIND_SCHWARZP && N <= 2) {
-      PetscReal frac, L[3];
+      PetscReal frac = -1, L[3];
       PetscCall(ErmMeshGetCell(mesh, L, NULL));
       PetscCall(PVolumeFraction(mesh, 16, &frac));
       PetscCall(PetscPrintf(PETSC_COMM_WORLD, "    area/L^2 %.10g (Schwarz P: 2.345103), volume fraction of the centre side %.6f\n", (double)(area / (L[0] * L[0])), (double)frac));
@@ -535,7 +532,7 @@ int main(int argc, char **argv)
   for (size_t i = 0; i < sizeof(cases) / sizeof(cases[0]); i++) PetscCall(RunCase(&cases[i]));
   if (Serial) PetscCall(TestJitter());
   PetscCall(TestBadOptions());
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_surfaces: all checks passed\n"));
+  ERM_TEST_END("test_surfaces");
   PetscCall(PetscFinalize());
-  return 0;
+  return nfail ? 1 : 0;
 }
