@@ -84,8 +84,8 @@ typedef struct {
 
 #define RM_MAXRING 256
 /* No move makes a vertex with more neighbours than this: well below the bending Hessian's star
-   limit (ERM_BENDING_MAX_STAR, 32), which a crumpling run used to exceed ("a vertex has 32
-   neighbours"), and far above what a usable mesh has (6 on average) */
+   limit (ERM_BENDING_MAX_STAR, 32), which a crumpling run can otherwise reach, and far above what
+   a usable mesh has (6 on average) */
 #define RM_MAX_VALENCE 20
 
 /* Move priority: which end of a collapsed edge stays where it is. */
