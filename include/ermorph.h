@@ -133,9 +133,48 @@ typedef struct {
 } ErmPointField;
 PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
 
-/* Body volume constraints carried by a file (Surface Evolver `bodies ... volume V`). */
+/* One volume constraint on the whole surface (the side its normals point away from): -volume,
+   or a file with one body. */
 PETSC_EXTERN PetscErrorCode ErmMeshSetTargetVolume(ErmMesh, PetscBool has, PetscReal volume);
 PETSC_EXTERN PetscErrorCode ErmMeshGetTargetVolume(ErmMesh, PetscBool *has, PetscReal *volume);
+
+/* Per-vertex data of Surface Evolver files (src/mesh/bodies.c, docs/mesh.md): the bodies on the
+   two sides of the vertex's connected surface and the boundary wire it lies on. */
+typedef struct {
+  PetscInt  body[2]; /* body[0]: behind its faces (their normals point out of it); body[1]: in front; -1: none */
+  PetscInt  wire;    /* boundary wire (ErmMeshSetWires), -1: none */
+  PetscReal param;   /* the vertex's parameter on its wire: x = wire(param) */
+} ErmVertexTag;
+/* Local vertices, after ErmMeshSetVertices and before ErmMeshSetUp (copied; NULL: none). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetVertexTags(ErmMesh, const ErmVertexTag[]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetVertexTags(ErmMesh, const ErmVertexTag **); /* NULL if none */
+/* Bodies (Surface Evolver `bodies`): body b's volume is the torus volume of the faces whose
+   vertices name it, + behind, - in front; has_volume[b]: held at volume[b] (a constraint). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetBodies(ErmMesh, PetscInt n, const PetscBool has_volume[], const PetscReal volume[]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetBodies(ErmMesh, PetscInt *n, const PetscBool **has_volume, const PetscReal **volume);
+/* Collective: every body's volume (in a 3-periodic cell, the representative nearest its target). */
+PETSC_EXTERN PetscErrorCode ErmMeshGetBodyVolumes(ErmMesh, PetscReal V[]);
+/* The independent volume constraints (collective): the bodies with a volume, less those whose
+   volume the others imply (bodies that fill the cell: their volumes sum to the cell's); body -1 is
+   the whole-surface target. Error when an implied volume disagrees with its target. */
+#define ERM_MAX_VOLUME_CONSTRAINTS 8
+PETSC_EXTERN PetscErrorCode ErmMeshGetVolumeConstraints(ErmMesh, PetscInt *n, PetscInt body[], PetscReal target[]);
+
+/* Boundary wires x(p) (Surface Evolver `boundary N parameters 1`), shared by the meshes derived
+   from one another (reference counted). A wire vertex is fixed or slides along its wire. */
+typedef struct _p_ErmWires *ErmWires;
+typedef PetscErrorCode (*ErmWireFunction)(void *ctx, PetscInt wire, PetscReal p, PetscReal x[3]);
+PETSC_EXTERN PetscErrorCode ErmWiresCreate(PetscInt n, ErmWireFunction, void *ctx, PetscErrorCode (*destroy)(void *), ErmWires *);
+PETSC_EXTERN PetscErrorCode ErmWiresDestroy(ErmWires *);
+PETSC_EXTERN PetscErrorCode ErmWiresGetSize(ErmWires, PetscInt *);
+/* x(p) and, if dxdp is not NULL, dx/dp (central difference, relative error ~1e-10). */
+PETSC_EXTERN PetscErrorCode ErmWiresEvaluate(ErmWires, PetscInt wire, PetscReal p, PetscReal x[3], PetscReal dxdp[3]);
+/* The parameter of the point of the wire nearest y, by Newton from p0 (a local search). */
+PETSC_EXTERN PetscErrorCode ErmWiresProject(ErmWires, PetscInt wire, const PetscReal y[3], PetscReal p0, PetscReal *p);
+PETSC_EXTERN PetscErrorCode ErmMeshSetWires(ErmMesh, ErmWires); /* takes a reference */
+PETSC_EXTERN PetscErrorCode ErmMeshGetWires(ErmMesh, ErmWires *);  /* borrowed; NULL if none */
+/* Put every sliding wire vertex back on its wire (nearest point, parameter updated); collective. */
+PETSC_EXTERN PetscErrorCode ErmMeshProjectToWires(ErmMesh);
 
 /* ----------------------------------------------------- validation surfaces */
 /* One option scheme for all surfaces (-surface_refine, -surface_radius, ...). A real value < 0

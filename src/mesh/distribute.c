@@ -362,6 +362,28 @@ static PetscErrorCode ErmMeshFromPortion(MPI_Comm comm, ErmPortion *p, const Erm
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Bodies, wires and the vertex tags (looked up by each local vertex's number in the whole mesh). */
+static PetscErrorCode ErmMeshDistributeTags(ErmMesh whole, ErmMesh dist)
+{
+  PetscMPIInt   rank;
+  PetscInt      has, nv = whole->nv_global;
+  ErmVertexTag *all;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(whole->comm, &rank));
+  PetscCall(ErmMeshCopyBodiesAndWires(whole, dist));
+  has = whole->vtag ? 1 : 0;
+  PetscCallMPI(MPI_Bcast(&has, 1, MPIU_INT, 0, whole->comm));
+  if (!has) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscMalloc1(nv + 1, &all));
+  if (rank == 0) PetscCall(PetscArraycpy(all, whole->vtag, nv));
+  PetscCallMPI(MPI_Bcast(all, (PetscMPIInt)(nv * sizeof(ErmVertexTag)), MPI_BYTE, 0, whole->comm));
+  PetscCall(PetscMalloc1(dist->nv + 1, &dist->vtag));
+  for (PetscInt v = 0; v < dist->nv; v++) dist->vtag[v] = all[dist->vorig[v]];
+  PetscCall(PetscFree(all));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
 {
   ErmMesh     m = *mesh, dist = NULL;
@@ -437,6 +459,7 @@ PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
   PetscCallMPI(MPI_Bcast(glob, 7, MPIU_INT, 0, comm));
   PetscCall(ErmMeshFromPortion(comm, &mine, m, glob, cellvol, &dist));
   PetscCall(ErmPortionFree(&mine));
+  PetscCall(ErmMeshDistributeTags(m, dist));
   PetscCallMPI(MPI_Bcast(&edgecut, 1, MPIU_INT, 0, comm));
   PetscCallMPI(MPI_Bcast(&maxpart, 1, MPIU_INT, 0, comm));
   dist->edgecut = edgecut;
@@ -521,6 +544,7 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
   PetscReal   *xyz = NULL;
   PetscBool   *fixed = NULL;
   uint8_t     *allflags = NULL;
+  ErmVertexTag *alltag = NULL, *tag = NULL;
   PetscInt    *allfv = NULL, *allsv = NULL;
   ErmOffset   *allfo = NULL, *allso = NULL;
   Vec          Xall;
@@ -546,6 +570,24 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
   }
   PetscCallMPI(MPI_Gatherv(m->vflags, n, MPI_UINT8_T, allflags, cnt, disp, MPI_UINT8_T, 0, comm));
   PetscCallMPI(MPI_Gatherv(orig, n, MPIU_INT, allorig, cnt, disp, MPIU_INT, 0, comm));
+  {
+    PetscInt has = m->vtag ? 1 : 0, ghas;
+    PetscCall(MPIU_Allreduce(&has, &ghas, 1, MPIU_INT, MPI_MAX, comm));
+    if (ghas) {
+      const PetscMPIInt sz = (PetscMPIInt)sizeof(ErmVertexTag);
+      PetscMPIInt      *bcnt = NULL, *bdisp = NULL;
+      if (rank == 0) {
+        PetscCall(PetscMalloc3(nv + 1, &alltag, size, &bcnt, size, &bdisp));
+        for (PetscMPIInt r = 0; r < size; r++) bcnt[r] = sz * cnt[r], bdisp[r] = sz * disp[r];
+      }
+      PetscCallMPI(MPI_Gatherv(m->vtag, sz * n, MPI_BYTE, alltag, bcnt, bdisp, MPI_BYTE, 0, comm));
+      if (rank == 0) {
+        PetscCall(PetscMalloc1(nv + 1, &tag));
+        for (PetscInt i = 0; i < nv; i++) tag[allorig[i]] = alltag[i];
+        PetscCall(PetscFree3(alltag, bcnt, bdisp));
+      } else PetscCall(PetscMalloc1(1, &tag));
+    }
+  }
   PetscCall(ErmGatherElements(comm, PETSC_FALSE, 3, m->nf_owned, gfv, m->foff, &nf, &allfv, &allfo));
   PetscCall(ErmGatherElements(comm, PETSC_FALSE, 2, m->ns_owned, gsv, m->soff, &ns, &allsv, &allso));
   if (rank == 0) {
@@ -566,6 +608,9 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
   PetscCall(ErmMeshSetFaces(*whole, nf, allfv, allfo));
   PetscCall(ErmMeshSetSegments(*whole, ns, allsv, allso));
   PetscCall(ErmMeshSetTargetVolume(*whole, m->has_target_volume, m->target_volume));
+  PetscCall(ErmMeshSetVertexTags(*whole, tag));
+  PetscCall(ErmMeshCopyBodiesAndWires(m, *whole));
+  PetscCall(PetscFree(tag));
   PetscCall(ErmMeshSetUp(*whole));
   if (rank == 0) {
     PetscCall(PetscFree4(allflags, allorig, xyz, fixed));

@@ -44,6 +44,9 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   PetscCall(PetscFree(m->xyz_in));
   PetscCall(PetscFree(m->vflags));
   PetscCall(PetscFree(m->vorig));
+  PetscCall(PetscFree(m->vtag));
+  PetscCall(PetscFree2(m->body_has_volume, m->body_volume));
+  PetscCall(ErmWiresDestroy(&m->wires));
   PetscCall(PetscFree(m->fv));
   PetscCall(PetscFree(m->foff));
   PetscCall(PetscFree(m->sv));
@@ -74,6 +77,7 @@ PetscErrorCode ErmMeshSetVertices(ErmMesh m, PetscInt nv, const PetscReal xyz[],
   PetscCheck(nv >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative vertex count %" PetscInt_FMT, nv);
   PetscCall(PetscFree(m->xyz_in));
   PetscCall(PetscFree(m->vflags));
+  PetscCall(PetscFree(m->vtag)); /* tags belong to the vertices they were set for */
   m->nv = m->nv_owned = nv;
   PetscCall(PetscMalloc1(3 * nv, &m->xyz_in));
   PetscCall(PetscCalloc1(nv, &m->vflags));
@@ -522,6 +526,10 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
   PetscCall(ErmMeshDeriveFlags(m, msg, sizeof(msg), &bad));
   PetscCall(ErmMeshRaise(m, bad, msg));
   PetscCall(ErmMeshCountLoops(m));
+  PetscCall(ErmMeshCheckTags(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshCheckOnWires(m, m->xyz_in, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
 
   for (PetscInt v = 0; v < m->nv; v++)
     if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;

@@ -8,6 +8,7 @@
    PETSC_INFINITY, which a backtracking line search rejects; an energy that keeps falling past
    any physical scale is reported as unbounded below, with the term that drives it. */
 #include <ermorph/private/energyimpl.h>
+#include "volume_constraint.h"
 #include <petsctao.h>
 #include <signal.h>
 
@@ -36,14 +37,13 @@ struct _p_ErmRelax {
   ErmLMVMH0       lmvm_h0; /* the initial Hessian of lmvm/blmvm */
   ErmRemeshParams remesh_params;
 
-  /* fixed-volume constraint: X(u) = X0 + B u + s(u) w with V(X(u)) = V0 exactly */
+  /* fixed-volume constraints: X(u) = X0 + B u + W s(u) with V_i(X(u)) = target_i exactly */
   PetscBool ls_fallback; /* the More-Thuente line search failed once: Armijo from then on */
   PetscBool vconstrained;
-  PetscReal V0, lambda;    /* target, Lagrange multiplier (the pressure) */
-  Vec       w, gradV;      /* correction direction B B^T dV(X0); dV at the last point */
-  Mat       HV;            /* volume Hessian, same pattern as H */
-  Mat       Kshell;        /* exact constrained reduced Hessian (PB)^T (H - lambda HV) (PB) */
-  Vec       t3a, t3b;      /* 3n work vectors for the shell */
+  PetscBool voption;       /* the constraint is -volume/-volume_fraction/-volume_keep (V0), not the mesh's */
+  PetscReal V0;            /* target of the option */
+  ErmVolumeConstraint vc;  /* the constraints, their directions and multipliers (the pressures) */
+  Mat       Kshell;        /* exact constrained reduced Hessian (PB)^T (H - sum lambda_i HV_i) (PB) */
 
   /* state */
   PetscReal    E0, scale; /* energy at the start and its scale, for the unbounded test */
@@ -95,13 +95,13 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   {
     PetscReal V = -1, f = -1;
     PetscBool keep = PETSC_FALSE, vfree = PETSC_FALSE, setV, setf, setkeep;
-    PetscCall(ErmMeshGetTargetVolume(r->mesh, &r->vconstrained, &r->V0));
     PetscCall(PetscOptionsReal("-volume", "Hold the enclosed volume at this value", "ErmRelaxSolve", V, &V, &setV));
     PetscCall(PetscOptionsReal("-volume_fraction", "Hold the volume on the inner side at this fraction of the cell volume", "ErmRelaxSolve", f, &f, &setf));
     PetscCall(PetscOptionsBool("-volume_keep", "Hold the enclosed volume at its initial value", "ErmRelaxSolve", keep, &keep, &setkeep));
     PetscCall(PetscOptionsBool("-volume_free", "Drop any volume constraint a file or checkpoint carries", "ErmRelaxSolve", vfree, &vfree, NULL));
     PetscCheck((setV ? 1 : 0) + (setf ? 1 : 0) + (keep ? 1 : 0) <= 1, r->mesh->comm, PETSC_ERR_ARG_INCOMP, "Give only one of -volume, -volume_fraction and -volume_keep");
     PetscCheck(!vfree || !(setV || setf || keep), r->mesh->comm, PETSC_ERR_ARG_INCOMP, "-volume_free contradicts -volume, -volume_fraction or -volume_keep");
+    r->voption = (PetscBool)(setV || setf || keep);
     if (setV) {
       PetscCheck(V > 0 && !PetscIsInfOrNanReal(V), r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-volume %g must be positive", (double)V);
       r->vconstrained = PETSC_TRUE;
@@ -118,8 +118,17 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
       r->vconstrained = PETSC_TRUE;
       PetscCall(ErmMeshGetVolume(r->mesh, &r->V0));
     }
-    if (vfree) r->vconstrained = PETSC_FALSE;
-    if (r->vconstrained) PetscCall(ErmMeshCheckEnclosesVolume(r->mesh, "a volume constraint"));
+    {
+      /* without an option: the mesh's own (a file's bodies, a checkpoint's target) */
+      PetscInt  k = 1, body[ERM_MAX_VOLUME_CONSTRAINTS] = {-1};
+      PetscReal target[ERM_MAX_VOLUME_CONSTRAINTS];
+      if (!r->voption && !vfree) {
+        PetscCall(ErmMeshGetVolumeConstraints(r->mesh, &k, body, target));
+        r->vconstrained = (PetscBool)(k > 0);
+      }
+      if (vfree) r->vconstrained = PETSC_FALSE;
+      if (r->vconstrained && body[0] < 0) PetscCall(ErmMeshCheckEnclosesVolume(r->mesh, "a volume constraint"));
+    }
   }
   PetscOptionsEnd();
   PetscCall(ErmRemeshSetFromOptions(r->mesh->comm, &r->remesh_params));
@@ -137,17 +146,13 @@ static PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
   PetscCall(ErmGaugeDestroy(&r->gauge));
   r->B = NULL;
   PetscCall(MatDestroy(&r->H));
-  PetscCall(MatDestroy(&r->HV));
   PetscCall(MatDestroy(&r->Hr));
   PetscCall(MatDestroy(&r->H0));
   PetscCall(MatDestroy(&r->Kshell));
   PetscCall(VecDestroy(&r->X0));
   PetscCall(VecDestroy(&r->X));
   PetscCall(VecDestroy(&r->G));
-  PetscCall(VecDestroy(&r->w));
-  PetscCall(VecDestroy(&r->gradV));
-  PetscCall(VecDestroy(&r->t3a));
-  PetscCall(VecDestroy(&r->t3b));
+  PetscCall(ErmVolumeConstraintReset(&r->vc));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -163,11 +168,14 @@ static PetscErrorCode ErmRelaxSetUpMesh(ErmRelax r)
   PetscCall(VecCopy(X, r->X0));
   PetscCall(ErmEnergyCreateHessianMatrix(r->energy, &r->H));
   if (r->vconstrained) {
-    PetscCall(VecDuplicate(X, &r->w));
-    PetscCall(VecDuplicate(X, &r->gradV));
-    PetscCall(VecDuplicate(X, &r->t3a));
-    PetscCall(VecDuplicate(X, &r->t3b));
-    PetscCall(MatDuplicate(r->H, MAT_DO_NOT_COPY_VALUES, &r->HV));
+    /* the option's one whole-surface volume, or the mesh's independent body volumes (carried
+       through remeshing and refinement) */
+    if (r->voption) {
+      r->vc.k         = 1;
+      r->vc.body[0]   = -1;
+      r->vc.target[0] = r->V0;
+    } else PetscCall(ErmMeshGetVolumeConstraints(r->mesh, &r->vc.k, r->vc.body, r->vc.target));
+    PetscCall(ErmVolumeConstraintSetUp(&r->vc, X));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -192,67 +200,9 @@ PetscErrorCode ErmRelaxGetInfo(ErmRelax r, ErmRelaxInfo *info)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Volume at X and, if gradV, its gradient (global Vec). Moves the mesh coordinates to X. */
-static PetscErrorCode ErmRelaxVolume(ErmRelax r, Vec X, PetscReal *V, Vec gradV)
-{
-  ErmMesh          m = r->mesh;
-  const PetscReal *x;
-  PetscScalar     *g = NULL;
-  PetscReal        v = 0;
-  Vec              Gl = NULL; /* local gradient (owned + ghosts) on distributed meshes */
-
-  PetscFunctionBeginUser;
-  PetscCall(ErmMeshSetCoordinates(m, X));
-  if (gradV) {
-    PetscCall(VecZeroEntries(gradV));
-    if (m->g2l) {
-      PetscCall(VecDuplicate(m->Xl, &Gl));
-      PetscCall(VecZeroEntries(Gl));
-    }
-    PetscCall(VecGetArray(Gl ? Gl : gradV, &g));
-  }
-  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  PetscCall(ErmMeshAddVolume(m, x, 1, &v, g, NULL));
-  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
-  if (gradV) {
-    PetscCall(VecRestoreArray(Gl ? Gl : gradV, &g));
-    if (Gl) {
-      PetscCall(VecScatterBegin(m->g2l, Gl, gradV, ADD_VALUES, SCATTER_REVERSE));
-      PetscCall(VecScatterEnd(m->g2l, Gl, gradV, ADD_VALUES, SCATTER_REVERSE));
-      PetscCall(VecDestroy(&Gl));
-    }
-  }
-  PetscCall(MPIU_Allreduce(&v, V, 1, MPIU_REAL, MPIU_SUM, m->comm));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-/* X <- X + s w with s solving V(X + s w) = V0 (Newton from s = 0; V is cubic in s). On return
-   gradV holds dV at the projected point. ok is false if the projection cannot be made (then the
-   trial point is rejected). Newton starts from 0, not from the last trial point's s: after a wild
-   trial it reached another root, so X(u) depended on the evaluation history (lmvm on the cube
-   sphere: u = 0 evaluated to E 157 instead of 49, the cycle's displacement 0.96 at u = 0). */
-static PetscErrorCode ErmRelaxProject(ErmRelax r, Vec X, PetscBool *ok)
-{
-  PetscReal V, d, tol = 1e-13 * PetscAbsReal(r->V0);
-
-  PetscFunctionBeginUser;
-  *ok = PETSC_FALSE;
-  for (PetscInt it = 0; it < 30; it++) {
-    PetscCall(ErmRelaxVolume(r, X, &V, r->gradV));
-    if (PetscAbsReal(V - r->V0) <= tol) {
-      *ok = PETSC_TRUE;
-      break;
-    }
-    PetscCall(VecDot(r->gradV, r->w, &d));
-    if (!(PetscAbsReal(d) > 0) || PetscIsInfOrNanReal(V)) break;
-    PetscCall(VecAXPY(X, -(V - r->V0) / d, r->w));
-  }
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-/* X(u) = X0 + B u (+ s(u) w on the constraint); f = E(X(u)), gu = (dX/du)^T g. With the
-   constraint, (dX/du)^T g = B^T (g - lambda dV), lambda = (w . g) / (w . dV): the Lagrange
-   multiplier, i.e. the pressure that holds the volume. */
+/* X(u) = X0 + B u (+ W s(u) on the constraints); f = E(X(u)), gu = (dX/du)^T g. With the
+   constraints, (dX/du)^T g = B^T (g - D lambda), lambda the Lagrange multipliers, i.e. the
+   pressures that hold the volumes (volume_constraint.h). */
 static PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu, void *ctx)
 {
   ErmRelax  r = (ErmRelax)ctx;
@@ -261,7 +211,7 @@ static PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f,
   PetscFunctionBeginUser;
   (void)tao;
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
-  if (r->vconstrained) PetscCall(ErmRelaxProject(r, r->X, &ok));
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
   if (!ok) {
     *f = PETSC_INFINITY;
     if (gu) PetscCall(VecZeroEntries(gu));
@@ -272,39 +222,25 @@ static PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f,
     if (gu) PetscCall(VecZeroEntries(gu));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  if (r->vconstrained) {
-    PetscReal wg, wv;
-    PetscCall(VecDot(r->w, r->G, &wg));
-    PetscCall(VecDot(r->w, r->gradV, &wv));
-    r->lambda = wg / wv;
-    PetscCall(VecAXPY(r->G, -r->lambda, r->gradV));
-  }
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintReduceGradient(&r->vc, r->G));
   if (gu) PetscCall(MatMultTranspose(r->B, r->G, gu));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The exact constrained reduced Hessian (P B)^T (H - lambda HV) (P B), P = I - w dV^T / (dV . w),
-   applied without forming the dense P B: y = B^T P^T H' P B v. */
+/* The exact constrained reduced Hessian (P B)^T (H - sum lambda_i HV_i) (P B), applied without
+   forming the dense P B. */
 static PetscErrorCode ErmRelaxConstrainedHessianMult(Mat K, Vec v, Vec y)
 {
-  ErmRelax  r;
-  PetscReal alpha, c;
+  ErmRelax r;
 
   PetscFunctionBeginUser;
   PetscCall(MatShellGetContext(K, &r));
-  PetscCall(VecDot(r->gradV, r->w, &alpha));
-  PetscCall(MatMult(r->B, v, r->t3a));
-  PetscCall(VecDot(r->gradV, r->t3a, &c));
-  PetscCall(VecAXPY(r->t3a, -c / alpha, r->w));
-  PetscCall(MatMult(r->H, r->t3a, r->t3b));
-  PetscCall(VecDot(r->w, r->t3b, &c));
-  PetscCall(VecAXPY(r->t3b, -c / alpha, r->gradV));
-  PetscCall(MatMultTranspose(r->B, r->t3b, y));
+  PetscCall(ErmVolumeConstraintHessianMult(&r->vc, r->B, r->H, v, y));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 /* Hessian of f(u). Without the constraint B^T H B. With it, the exact operator is a shell (above)
-   and B^T (H - lambda HV) B, which differs from it by rank two, is the matrix factored as the
+   and B^T (H - sum lambda_i HV_i) B, which differs from it by rank 2k, is the matrix factored as the
    preconditioner, so the Newton Krylov solve converges in a few iterations. */
 static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
 {
@@ -315,16 +251,7 @@ static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void 
   /* lambda, gradV and the mesh coordinates at X(u) */
   PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
-  if (r->vconstrained) {
-    const PetscReal *x;
-    PetscCall(MatZeroEntries(r->HV));
-    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
-    PetscCall(ErmMeshAddVolume(r->mesh, x, 1, NULL, NULL, r->HV));
-    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
-    PetscCall(MatAssemblyBegin(r->HV, MAT_FINAL_ASSEMBLY));
-    PetscCall(MatAssemblyEnd(r->HV, MAT_FINAL_ASSEMBLY));
-    PetscCall(MatAXPY(r->H, -r->lambda, r->HV, SUBSET_NONZERO_PATTERN));
-  }
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintAddHessian(&r->vc, r->mesh, r->H));
   {
     /* MatPtAP's reuse needs the pattern of its symbolic product: when new self-avoidance contacts
        have added nonzeros to H, form the product anew inside the same Mat object */
@@ -553,16 +480,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
   PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
   PetscCall(VecZeroEntries(u));
-  if (r->vconstrained) {
-    /* the correction direction: the volume gradient at X0 within the allowed directions */
-    Vec c;
-    PetscReal V;
-    PetscCall(ErmRelaxVolume(r, r->X0, &V, r->gradV));
-    PetscCall(MatCreateVecs(r->B, &c, NULL));
-    PetscCall(MatMultTranspose(r->B, r->gradV, c));
-    PetscCall(MatMult(r->B, c, r->w));
-    PetscCall(VecDestroy(&c));
-  }
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintBeginCycle(&r->vc, r->mesh, r->B, r->X0)); /* the correction directions: the volume gradients at X0 within the allowed directions */
 
   PetscCall(TaoDestroy(&r->tao));
   PetscCall(TaoCreate(comm, &r->tao));
@@ -626,7 +544,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
   PetscCall(TaoGetSolution(r->tao, &u));
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
-  if (r->vconstrained) PetscCall(ErmRelaxProject(r, r->X, &ok));
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
   PetscCheck(ok, comm, PETSC_ERR_NOT_CONVERGED, "The volume constraint cannot be met at the end of cycle %" PetscInt_FMT, r->info.cycles + 1);
   PetscCall(ErmRelaxDisplacement(r, disp));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
@@ -644,7 +562,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   r->info.energy       = E;
   r->info.gnorm        = gnorm;
   r->info.displacement = *disp;
-  r->info.pressure     = r->vconstrained ? r->lambda : 0;
+  r->info.pressure     = r->vconstrained ? r->vc.lambda[0] : 0;
   PetscCall(PetscStrncpy(r->info.reason, ErmTaoReasonName(*reason), sizeof(r->info.reason)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

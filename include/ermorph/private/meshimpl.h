@@ -64,9 +64,16 @@ struct _p_ErmMesh {
   /* global topology, computed before distribution (local portions cannot recount it) */
   PetscInt  ne_global, nbe_global, nloops_global, chi_global;
 
-  /* body volume constraint from a file */
+  /* whole-surface volume constraint (-volume, a file with one body) */
   PetscBool has_target_volume;
   PetscReal target_volume;
+
+  /* Surface Evolver bodies and wires (src/mesh/bodies.c, wire.c) */
+  ErmVertexTag *vtag;            /* nv local; NULL when the mesh has neither */
+  PetscInt      nbodies;
+  PetscBool    *body_has_volume; /* nbodies */
+  PetscReal    *body_volume;     /* nbodies */
+  ErmWires      wires;
 
   /* geometry cache */
   PetscInt         geom_refs[ERM_GEOM_NQUANTITIES]; /* consumers holding each quantity */
@@ -153,6 +160,16 @@ PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], Pe
 /* Add coef * V, its gradient (local array) and Hessian (ADD_VALUES into H) on the local faces;
    V, grad and H may each be NULL. The caller sums V over ranks. */
 PETSC_INTERN PetscErrorCode ErmMeshAddVolume(ErmMesh, const PetscReal x[], PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
+/* The same for body b's volume (b = -1: the whole surface, ErmMeshAddVolume). */
+PETSC_INTERN PetscErrorCode ErmMeshAddBodyVolume(ErmMesh, const PetscReal x[], PetscInt b, PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
+/* Body b's raw volume at the mesh's coordinates (summed over ranks) and its gradient (global Vec, may be NULL). */
+PETSC_INTERN PetscErrorCode ErmMeshComputeBodyVolume(ErmMesh, PetscInt b, PetscReal *V, Vec grad);
+/* Bodies and wires of src carried over to dst (tags are set separately); before dst's SetUp. */
+PETSC_INTERN PetscErrorCode ErmMeshCopyBodiesAndWires(ErmMesh src, ErmMesh dst);
+/* SetUp check: the three corners of a face name the same bodies; wire vertices sit on their wires. */
+PETSC_INTERN PetscErrorCode ErmMeshCheckTags(ErmMesh, char *msg, size_t len, PetscBool *bad);
+PETSC_INTERN PetscErrorCode ErmVertexTagMidpoint(ErmWires, const ErmVertexTag *a, const ErmVertexTag *b, PetscBool free_edge, const PetscReal xb[3], ErmVertexTag *mid, PetscReal x[3], PetscBool *onwire);
+PETSC_INTERN PetscErrorCode ErmMeshCheckOnWires(ErmMesh, const PetscReal x[], char *msg, size_t len, PetscBool *bad);
 
 /* Derived topology from the local faces (mesh.c), also used to set up distributed portions. */
 PETSC_INTERN PetscErrorCode ErmMeshBuildEdges(ErmMesh, char *msg, size_t len, PetscBool *bad);
