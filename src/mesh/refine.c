@@ -157,6 +157,8 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
     s->L[d]   = L[d];
     s->per[d] = per[d];
   }
+  s->tagged = r->tagged;
+  s->wires  = r->wires;
   PetscCall(PetscMalloc1(nh + 1, &keys));
   PetscCall(PetscMalloc1(nh + 1, &mid));
   for (PetscInt h = 0; h < nh; h++) {
@@ -187,6 +189,7 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
   if (nv) {
     PetscCall(PetscArraycpy(s->x, x, 3 * nv));
     PetscCall(PetscArraycpy(s->fixed, r->fixed, nv));
+    if (s->tagged) PetscCall(PetscArraycpy(s->tag, r->tag, nv));
   }
   if (rule == ERM_REFINE_HERMITE) PetscCall(HermiteFramesCreate(r, keys, nh, &H));
   /* midpoint positions, from the first half-edge of each edge, wrapped into the cell */
@@ -201,6 +204,13 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
       PetscReal       ed[3];
       for (int d = 0; d < 3; d++) ed[d] = pb[d] - pa[d];
       HermiteOffset(&H, fv[h], fv[hn], free_edge, ed, off);
+    }
+    if (s->tagged) {
+      /* a free edge along a wire: the new vertex on the wire, at the parameter midpoint */
+      PetscBool onwire;
+      PetscReal xw[3];
+      PetscCall(ErmVertexTagMidpoint(r->wires, &r->tag[fv[h]], &r->tag[fv[hn]], KeyAlone(keys, nh, i), pb, &s->tag[e], xw, &onwire));
+      for (int d = 0; onwire && d < 3; d++) off[d] = xw[d] - 0.5 * (pa[d] + pb[d]);
     }
     for (int d = 0; d < 3; d++) {
       PetscReal pm = 0.5 * (pa[d] + pb[d]) + off[d];
@@ -259,6 +269,10 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
       s->x[3 * m + d] = per[d] ? pm[d] - L[d] * PetscFloorReal(pm[d] / L[d]) : pm[d];
     }
     s->fixed[m]             = (uint8_t)(r->fixed[a] && r->fixed[b]);
+    if (s->tagged) {
+      s->tag[m]      = r->tag[a];
+      s->tag[m].wire = -1;
+    }
     s->sv[2 * (2 * g)]      = a;
     s->sv[2 * (2 * g) + 1]  = m;
     s->sv[2 * (2 * g + 1)]  = m;

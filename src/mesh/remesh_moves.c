@@ -67,6 +67,13 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     }
     r->fixed[m] = (uint8_t)(r->fixed[a] && r->fixed[b]);
     r->dead[m]  = 0;
+    if (r->tagged) {
+      PetscReal xw[3];
+      PetscBool onwire;
+      PetscCall(ErmVertexTagMidpoint(r->wires, &r->tag[a], &r->tag[b], (PetscBool)(t < 0), pb, &r->tag[m], xw, &onwire));
+      /* on a wire: the wire's midpoint, in the chord midpoint's cell (wires do not wrap) */
+      for (int e = 0; onwire && e < 3; e++) r->x[3 * m + e] = xw[e] - (r->per[e] ? r->L[e] * om[e] : 0);
+    }
     r->nv++;
     /* (a, b, c) -> (a, m, c) + (m, b, c) */
     {
@@ -126,6 +133,10 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     }
     r->fixed[m] = (uint8_t)(r->fixed[r->sv[2 * s]] && r->fixed[r->sv[2 * s + 1]]);
     r->dead[m]  = 0;
+    if (r->tagged) {
+      r->tag[m]      = r->tag[r->sv[2 * s]];
+      r->tag[m].wire = -1;
+    }
     r->nv++;
     {
       const PetscInt g = r->ns++;

@@ -10,6 +10,13 @@ PetscErrorCode RMEnsure(RM *r, PetscInt nv, PetscInt nf, PetscInt ns)
     PetscInt   c = PetscMax(nv, 2 * r->cv + 16);
     PetscReal *x;
     uint8_t   *fx, *dd;
+    if (r->tagged) {
+      ErmVertexTag *t;
+      PetscCall(PetscMalloc1(c, &t));
+      if (r->nv) PetscCall(PetscArraycpy(t, r->tag, r->nv));
+      PetscCall(PetscFree(r->tag));
+      r->tag = t;
+    }
     PetscCall(PetscMalloc1(3 * c, &x));
     PetscCall(PetscCalloc1(c, &fx));
     PetscCall(PetscCalloc1(c, &dd));
@@ -83,6 +90,7 @@ PetscErrorCode RMDestroy(RM *r)
   PetscCall(PetscFree(r->x));
   PetscCall(PetscFree(r->fixed));
   PetscCall(PetscFree(r->dead));
+  PetscCall(PetscFree(r->tag));
   PetscCall(PetscFree(r->fv));
   PetscCall(PetscFree(r->fo));
   PetscCall(PetscFree(r->sv));
@@ -100,6 +108,11 @@ PetscErrorCode RMCopyData(const RM *src, RM *dst)
     dst->per[d] = src->per[d];
   }
   dst->nv = dst->nf = dst->ns = 0;
+  dst->wires = src->wires;
+  if (src->tagged && !dst->tagged) {
+    dst->tagged = PETSC_TRUE;
+    PetscCall(PetscMalloc1(dst->cv + 1, &dst->tag));
+  }
   PetscCall(RMEnsure(dst, src->nv, src->nf, src->ns));
   dst->nv = src->nv;
   dst->nf = src->nf;
@@ -108,6 +121,7 @@ PetscErrorCode RMCopyData(const RM *src, RM *dst)
     PetscCall(PetscArraycpy(dst->x, src->x, 3 * src->nv));
     PetscCall(PetscArraycpy(dst->fixed, src->fixed, src->nv));
     PetscCall(PetscArraycpy(dst->dead, src->dead, src->nv));
+    if (src->tagged) PetscCall(PetscArraycpy(dst->tag, src->tag, src->nv));
   }
   if (src->nf) {
     PetscCall(PetscArraycpy(dst->fv, src->fv, 3 * src->nf));
@@ -145,7 +159,10 @@ PetscErrorCode RMFromMesh(ErmMesh m, RM *r)
     r->L[d]   = m->L[d];
     r->per[d] = m->periodic[d];
   }
+  r->tagged = (PetscBool)(m->vtag != NULL);
+  r->wires  = m->wires;
   PetscCall(RMEnsure(r, m->nv, m->nf, m->ns));
+  if (r->tagged && m->nv) PetscCall(PetscArraycpy(r->tag, m->vtag, m->nv));
   r->nv = m->nv;
   r->nf = m->nf;
   r->ns = m->ns;
@@ -178,6 +195,7 @@ PetscErrorCode RMCompact(RM *r)
     for (int d = 0; d < 3; d++) r->x[3 * nv + d] = r->x[3 * v + d];
     r->fixed[nv] = r->fixed[v];
     r->dead[nv]  = 0;
+    if (r->tagged) r->tag[nv] = r->tag[v];
     nv++;
   }
   for (PetscInt f = 0; f < r->nf; f++) {
@@ -530,6 +548,20 @@ PetscErrorCode RMToMesh(const RM *r, ErmMesh src, ErmMesh *out)
   PetscCall(PetscFree(fixed));
   PetscCall(ErmMeshGetTargetVolume(src, &has, &vol));
   PetscCall(ErmMeshSetTargetVolume(m, has, vol));
+  PetscCall(ErmMeshCopyBodiesAndWires(src, m));
+  if (r->tagged) {
+    /* sliding wire vertices that a move took off their wire go back onto it */
+    ErmVertexTag *tag;
+    PetscCall(PetscMalloc1(r->nv + 1, &tag));
+    if (r->nv) PetscCall(PetscArraycpy(tag, r->tag, r->nv));
+    for (PetscInt v = 0; v < r->nv; v++)
+      if (tag[v].wire >= 0 && !r->fixed[v]) {
+        PetscCall(ErmWiresProject(r->wires, tag[v].wire, &r->x[3 * v], tag[v].param, &tag[v].param));
+        PetscCall(ErmWiresEvaluate(r->wires, tag[v].wire, tag[v].param, &m->xyz_in[3 * v], NULL));
+      }
+    PetscCall(ErmMeshSetVertexTags(m, tag));
+    PetscCall(PetscFree(tag));
+  }
   PetscCall(ErmMeshSetUp(m));
   *out = m;
   PetscFunctionReturn(PETSC_SUCCESS);

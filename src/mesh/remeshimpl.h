@@ -76,6 +76,9 @@ typedef struct {
   ErmOffset *fo;                     /* 9 nf */
   PetscInt  *sv;                     /* 2 ns; sv[2s] < 0: deleted segment */
   ErmOffset *so;                     /* 6 ns */
+  ErmVertexTag *tag;                 /* nv, when tagged: bodies and wires (bodies.c, wire.c) */
+  PetscBool     tagged;
+  ErmWires      wires;               /* borrowed from the source mesh */
   /* derived by RMBuild */
   PetscInt  *twin, *vhe, *hloop;     /* 3 nf, nv, 3 nf (boundary loop of a free half-edge) */
   PetscInt  *looplen;                /* nloops */
