@@ -12,14 +12,27 @@
 #include <ermorph/private/meshimpl.h>
 #include <ermorph/private/kernels/dense.h>
 
+/* On a set-up mesh (a reader's, still undistributed) this is collective and validates at once. */
 PetscErrorCode ErmMeshSetVertexTags(ErmMesh m, const ErmVertexTag tags[])
 {
   PetscFunctionBeginUser;
-  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Vertex tags are set before ErmMeshSetUp");
+  PetscCheck(!m->distributed, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Vertex tags are set before ErmMeshDistribute");
   PetscCall(PetscFree(m->vtag));
-  if (!tags) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscMalloc1(m->nv + 1, &m->vtag));
-  if (m->nv) PetscCall(PetscArraycpy(m->vtag, tags, m->nv));
+  if (tags) {
+    PetscCall(PetscMalloc1(m->nv + 1, &m->vtag));
+    if (m->nv) PetscCall(PetscArraycpy(m->vtag, tags, m->nv));
+  }
+  if (m->setup) {
+    char             msg[PETSC_MAX_PATH_LEN * 2] = "";
+    PetscBool        bad;
+    const PetscReal *x;
+    PetscCall(ErmMeshCheckTags(m, msg, sizeof(msg), &bad));
+    PetscCall(ErmMeshRaise(m, bad, msg));
+    PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+    PetscCall(ErmMeshCheckOnWires(m, x, msg, sizeof(msg), &bad));
+    PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+    PetscCall(ErmMeshRaise(m, bad, msg));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

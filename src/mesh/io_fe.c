@@ -13,6 +13,8 @@ static PetscErrorCode FeGrowVertices(FeParser *p)
   PetscCall(PetscRealloc(3 * p->maxv * sizeof(PetscReal), &p->vx));
   PetscCall(PetscRealloc(p->maxv * sizeof(PetscBool), &p->vfix));
   PetscCall(PetscRealloc(p->maxv * sizeof(int), &p->vline));
+  PetscCall(PetscRealloc(p->maxv * sizeof(PetscInt), &p->vwire));
+  PetscCall(PetscRealloc(p->maxv * sizeof(PetscReal), &p->vpar));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -38,6 +40,7 @@ static PetscErrorCode FeGrowTriangles(FeParser *p)
   p->maxt = PetscMax(2 * p->maxt, 64);
   PetscCall(PetscRealloc(3 * p->maxt * sizeof(PetscInt), &p->tv));
   PetscCall(PetscRealloc(9 * p->maxt * sizeof(ErmOffset), &p->toff));
+  PetscCall(PetscRealloc(p->maxt * sizeof(PetscInt), &p->tface));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -71,10 +74,11 @@ static PetscInt FeLookup(PetscInt n, const PetscInt sid[], const PetscInt sidx[]
 
 /* ------------------------------------------------------------------ constructs */
 
-/* Attributes after an element's data: 'fixed', a body's 'volume' and 'volconst', and display
-   attributes (ignored). Any other attribute is reported as unsupported and ends the element's
-   line; *unsupported tells the caller to skip its checks (the file is refused anyway). */
-static PetscErrorCode FeAttributes(FeParser *p, PetscBool *fixed, PetscBool *has_volume, PetscReal *volume, PetscReal *volconst, PetscBool *unsupported)
+/* Attributes after an element's data: 'fixed', a body's 'volume' and 'volconst', a vertex's or
+   edge's 'boundary N' (boundary not NULL; -1 if absent), and display attributes (ignored). Any
+   other attribute is reported as unsupported and ends the element's line; *unsupported tells the
+   caller to skip its checks (the file is refused anyway). */
+static PetscErrorCode FeAttributes(FeParser *p, PetscBool *fixed, PetscBool *has_volume, PetscReal *volume, PetscReal *volconst, PetscInt *boundary, PetscBool *unsupported)
 {
   char        name[FE_NAME_LEN];
   const char *end;
@@ -82,11 +86,16 @@ static PetscErrorCode FeAttributes(FeParser *p, PetscBool *fixed, PetscBool *has
   PetscFunctionBeginUser;
   *fixed       = PETSC_FALSE;
   *unsupported = PETSC_FALSE;
+  if (boundary) *boundary = -1;
   while (!FeAtEnd(p)) {
     FePeekWord(p, name, &end);
     if (!name[0]) FE_FAIL(p, "unexpected '%.20s' after the element's numbers", p->s);
     p->s = end;
     if (FeIs(name, "fixed")) *fixed = PETSC_TRUE;
+    else if (boundary && FeIs(name, "boundary")) {
+      PetscCall(FeReadInt(p, "a boundary number", boundary));
+      FE_CHECK(p);
+    }
     else if (has_volume && (FeIs(name, "volume") || FeIs(name, "volconst"))) {
       PetscBool vc = FeIs(name, "volconst");
       PetscReal v;
@@ -118,7 +127,7 @@ static PetscErrorCode FeAttributes(FeParser *p, PetscBool *fixed, PetscBool *has
 
 static PetscErrorCode FeVertex(FeParser *p)
 {
-  PetscInt  id, nc = 0;
+  PetscInt  id, nc = 0, boundary, w = -1;
   PetscReal x[3] = {0, 0, 0};
   PetscBool fixed, unsupported;
 
@@ -133,10 +142,14 @@ static PetscErrorCode FeVertex(FeParser *p)
     if (nc < 3) x[nc] = c;
     nc++;
   }
-  PetscCall(FeAttributes(p, &fixed, NULL, NULL, NULL, &unsupported));
+  PetscCall(FeAttributes(p, &fixed, NULL, NULL, NULL, &boundary, &unsupported));
   FE_CHECK(p);
-  if (unsupported) nc = 3; /* e.g. a boundary parameter instead of x y z; refused below */
-  if (nc != 3) FE_FAIL(p, "vertex %" PetscInt_FMT " has %" PetscInt_FMT " coordinates; ermorph needs x y z", id, nc);
+  if (unsupported) nc = boundary >= 0 ? 1 : 3; /* refused below */
+  if (boundary >= 0) {
+    PetscCall(FeLookupWire(p, boundary, &w));
+    FE_CHECK(p);
+    if (nc != 1) FE_FAIL(p, "vertex %" PetscInt_FMT " is on boundary %" PetscInt_FMT " and has %" PetscInt_FMT " numbers; give its parameter on the boundary (one number)", id, boundary, nc);
+  } else if (nc != 3) FE_FAIL(p, "vertex %" PetscInt_FMT " has %" PetscInt_FMT " coordinates; ermorph needs x y z", id, nc);
   for (int d = 0; d < 3; d++)
     if (PetscIsInfOrNanReal(x[d])) FE_FAIL(p, "vertex %" PetscInt_FMT " has a NaN or Inf coordinate (%g, %g, %g)", id, (double)x[0], (double)x[1], (double)x[2]);
   PetscCall(FeGrowVertices(p));
@@ -144,13 +157,15 @@ static PetscErrorCode FeVertex(FeParser *p)
   for (int d = 0; d < 3; d++) p->vx[3 * p->nv + d] = x[d];
   p->vfix[p->nv]  = fixed;
   p->vline[p->nv] = p->line;
+  p->vwire[p->nv] = -1;
+  if (w >= 0) PetscCall(FeVertexOnWire(p, p->nv, w, x[0]));
   p->nv++;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode FeEdge(FeParser *p)
 {
-  PetscInt  id, t, h, a, b;
+  PetscInt  id, t, h, a, b, boundary;
   int       w[3] = {0, 0, 0}, nw = 0;
   PetscBool fixed, unsupported;
 
@@ -172,7 +187,8 @@ static PetscErrorCode FeEdge(FeParser *p)
   }
   if (nw && !p->torus) FE_FAIL(p, "edge %" PetscInt_FMT " has wrap symbols, but the file does not declare TORUS or TORUS_FILLED before it", id);
   if (nw && nw != 3) FE_FAIL(p, "edge %" PetscInt_FMT " has %d wrap symbols; give one of * + - for each of x y z", id, nw);
-  PetscCall(FeAttributes(p, &fixed, NULL, NULL, NULL, &unsupported));
+  /* an edge's boundary is implied by its ends (a free edge with both ends on one wire) */
+  PetscCall(FeAttributes(p, &fixed, NULL, NULL, NULL, &boundary, &unsupported));
   FE_CHECK(p);
   a = FeLookup(p->nv, p->vsort_id, p->vsort_idx, t);
   b = FeLookup(p->nv, p->vsort_id, p->vsort_idx, h);
@@ -212,7 +228,7 @@ static PetscErrorCode FeFace(FeParser *p)
     }
     loop[n++] = e;
   }
-  if (!p->failed) PetscCall(FeAttributes(p, &fixed, NULL, NULL, NULL, &unsupported));
+  if (!p->failed) PetscCall(FeAttributes(p, &fixed, NULL, NULL, NULL, NULL, &unsupported));
   if (!p->failed && !unsupported && n < 3) PetscCall(FeFail(p, "face %" PetscInt_FMT " has %" PetscInt_FMT " edges; a face needs at least 3", id, n));
   if (!p->failed && !unsupported) {
     PetscCall(PetscMalloc1(n + 1, &cv));
@@ -256,6 +272,7 @@ static PetscErrorCode FeFace(FeParser *p)
       p->tv[3 * p->nt + k] = cv[k];
       for (int d = 0; d < 3; d++) p->toff[9 * p->nt + 3 * k + d] = (ErmOffset)off[3 * k + d];
     }
+    p->tface[p->nt] = p->nfc;
     p->nt++;
   } else if (!p->failed && n) {
     /* a polygon: fan around a new centre vertex at the unwrapped centroid, as Surface Evolver does */
@@ -267,6 +284,7 @@ static PetscErrorCode FeFace(FeParser *p)
     p->vid[c]   = -1;
     p->vfix[c]  = fixed;
     p->vline[c] = p->line;
+    p->vwire[c] = -1;
     for (int d = 0; d < 3; d++) {
       PetscReal s = 0;
       for (PetscInt k = 0; k < n; k++) s += p->vx[3 * cv[k] + d] + L[d] * off[3 * k + d];
@@ -282,6 +300,7 @@ static PetscErrorCode FeFace(FeParser *p)
         p->toff[9 * p->nt + 3 + d] = (ErmOffset)off[3 * (k + 1) + d];
         p->toff[9 * p->nt + 6 + d] = 0;
       }
+      p->tface[p->nt] = p->nfc;
       p->nt++;
     }
   }
@@ -303,7 +322,7 @@ static PetscErrorCode FeFace(FeParser *p)
 
 static PetscErrorCode FeBody(FeParser *p)
 {
-  PetscInt  id, f;
+  PetscInt  id, f, loc, n = 0, cap = 0, *faces = NULL;
   PetscBool fixed, has = PETSC_FALSE, unsupported;
   PetscReal vol = 0, volconst = 0;
 
@@ -313,12 +332,33 @@ static PetscErrorCode FeBody(FeParser *p)
   for (;;) {
     if (!FeIntStarts(p)) break;
     PetscCall(FeReadInt(p, "a face number", &f));
-    FE_CHECK(p);
-    if (f == 0 || PetscFindInt(PetscAbsInt(f), p->nfc, p->fsort_id, &f) || f < 0) FE_FAIL(p, "body %" PetscInt_FMT " refers to a face that is not defined in 'faces'", id);
+    if (p->failed) break;
+    if (f == 0 || PetscFindInt(PetscAbsInt(f), p->nfc, p->fsort_id, &loc) || loc < 0) {
+      PetscCall(FeFail(p, "body %" PetscInt_FMT " refers to a face that is not defined in 'faces'", id));
+      break;
+    }
+    if (n == cap) {
+      cap = PetscMax(2 * cap, 16);
+      PetscCall(PetscRealloc(cap * sizeof(PetscInt), &faces));
+    }
+    faces[n++] = f;
   }
-  PetscCall(FeAttributes(p, &fixed, &has, &vol, &volconst, &unsupported));
+  if (!p->failed) PetscCall(FeAttributes(p, &fixed, &has, &vol, &volconst, NULL, &unsupported));
+  if (!p->failed && fixed) PetscCall(FeFail(p, "'fixed' on a body is not supported by ermorph (use 'volume V')"));
+  if (!p->failed) {
+    if (p->nbody == p->maxbody) {
+      p->maxbody = PetscMax(2 * p->maxbody, 4);
+      PetscCall(PetscRealloc(p->maxbody * sizeof(PetscInt), &p->bid));
+      PetscCall(PetscRealloc(p->maxbody * sizeof(PetscBool), &p->bhas));
+      PetscCall(PetscRealloc(p->maxbody * sizeof(PetscReal), &p->bvol));
+    }
+    p->bid[p->nbody]  = id;
+    p->bhas[p->nbody] = has;
+    p->bvol[p->nbody] = vol - volconst; /* SE adds volconst to the computed volume */
+    PetscCall(FeBodyFaces(p, p->nbody, n, faces));
+  }
+  PetscCall(PetscFree(faces));
   FE_CHECK(p);
-  if (fixed) FE_FAIL(p, "'fixed' on a body is not supported by ermorph (use 'volume V')");
   p->nbody++;
   if (p->nbody == 1) {
     p->has_volume = has;
@@ -342,9 +382,7 @@ static PetscErrorCode FeEnterSection(FeParser *p, FeSection s, const char name[]
     FE_CHECK(p);
   }
   if (s >= FE_BODIES && !p->fsort_id) {
-    PetscInt *idx;
-    PetscCall(FeIndex(p, "face", p->nfc, p->fid, p->fline, &p->fsort_id, &idx));
-    PetscCall(PetscFree(idx));
+    PetscCall(FeIndex(p, "face", p->nfc, p->fid, p->fline, &p->fsort_id, &p->fsort_idx));
     FE_CHECK(p);
   }
   p->section = s;
@@ -478,6 +516,7 @@ static PetscErrorCode FeKeyword(FeParser *p, const char kw[])
   else if (FeIs(kw, "faces") || FeIs(kw, "facets")) PetscCall(FeEnterSection(p, FE_FACES, kw));
   else if (FeIs(kw, "bodies")) PetscCall(FeEnterSection(p, FE_BODIES, kw));
   else if (FeIs(kw, "parameter")) PetscCall(FeParameter(p));
+  else if (FeIs(kw, "boundary")) PetscCall(FeBoundary(p));
   else if (FeIs(kw, "torus") || FeIs(kw, "torus_filled")) {
     if (p->section != FE_NONE) FE_FAIL(p, "'%s' must come before the vertices", kw);
     p->torus      = PETSC_TRUE;
@@ -526,6 +565,12 @@ static PetscErrorCode FeParse(FeParser *p)
     /* lines that belong to an unsupported construct above */
     if (p->skip_block && (FeIsContinuation(p) || (p->section == FE_NONE && FeIntStarts(p)))) continue;
     p->skip_block = PETSC_FALSE;
+    if (p->open_wire >= 0 && FeWireFormulaLine(p)) {
+      PetscCall(FeWireFormula(p));
+      FE_CHECK(p);
+      continue;
+    }
+    p->open_wire = -1;
     if (FeIntStarts(p)) {
       PetscCall(FeElement(p));
       FE_CHECK(p);
@@ -573,7 +618,7 @@ static PetscErrorCode FeCheckJunctions(FeParser *p)
 }
 
 /* Fixed edges fix their ends; vertices used by no face are dropped (they carry no surface). */
-static PetscErrorCode FeFinish(FeParser *p, PetscInt *nv, PetscReal **x, PetscBool **fixed)
+static PetscErrorCode FeFinish(FeParser *p, PetscInt *nv, PetscReal **x, PetscBool **fixed, PetscInt **vmap)
 {
   PetscInt *map, n = 0, nunused_e = 0;
 
@@ -597,8 +642,8 @@ static PetscErrorCode FeFinish(FeParser *p, PetscInt *nv, PetscReal **x, PetscBo
       (*fixed)[map[v]] = p->vfix[v];
     }
   for (PetscInt i = 0; i < 3 * p->nt; i++) p->tv[i] = map[p->tv[i]];
-  *nv = n;
-  PetscCall(PetscFree(map));
+  *nv   = n;
+  *vmap = map;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -607,6 +652,7 @@ static PetscErrorCode FeParserDestroy(FeParser *p)
   PetscFunctionBeginUser;
   PetscCall(PetscFree(p->text));
   PetscCall(FeLexDestroy(p));
+  PetscCall(FeBodiesDestroy(p));
   PetscCall(PetscFree(p->vid));
   PetscCall(PetscFree(p->vsort_id));
   PetscCall(PetscFree(p->vsort_idx));
@@ -634,7 +680,7 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
 {
   FeParser       p;
   PetscMPIInt    rank;
-  PetscInt       nv = 0, nbody = 0;
+  PetscInt       nv = 0, nbody = 0, *vmap = NULL;
   PetscReal     *x  = NULL, L[3] = {0, 0, 0}, vol[2] = {0, 0};
   PetscBool     *fixed = NULL, periodic[3] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE}, ok, failed;
   int            body_line2 = 0;
@@ -644,7 +690,8 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
   PetscFunctionBeginUser;
   *mesh = NULL;
   PetscCall(PetscMemzero(&p, sizeof(p)));
-  p.path = path;
+  p.path      = path;
+  p.open_wire = -1;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   if (rank == 0) {
     PetscCall(ErmReadTextFile(path, &p.text, &ok, p.msg, sizeof(p.msg)));
@@ -670,7 +717,7 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
         }
       }
     }
-    if (!p.failed && !p.unsupported.n) PetscCall(FeFinish(&p, &nv, &x, &fixed));
+    if (!p.failed && !p.unsupported.n) PetscCall(FeFinish(&p, &nv, &x, &fixed, &vmap));
     nbody = p.nbody;
     /* SE's volconst is added to the computed volume: the surface itself encloses volume - volconst */
     vol[0]     = p.has_volume ? 1 : 0;
@@ -685,17 +732,16 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
   ierr = ErmMeshBuildFromRoot(comm, nv, x, fixed, p.nt, p.tv, p.toff, L, periodic, mesh);
   PetscCall(PetscFree(x));
   PetscCall(PetscFree(fixed));
+  /* the surface is valid; now its bodies and wires (several bodies: io_fe_bodies.c) */
+  if (!ierr) ierr = FeBodiesAndWiresToMesh(&p, comm, nv, vmap, *mesh);
+  if (ierr) PetscCall(ErmMeshDestroy(mesh));
+  PetscCall(PetscFree(vmap));
   PetscCall(FeParserDestroy(&p));
   PetscCall(ierr);
-  /* the surface is valid; now the one constraint ermorph can hold */
   PetscCallMPI(MPI_Bcast(&nbody, 1, MPIU_INT, 0, comm));
-  PetscCallMPI(MPI_Bcast(&body_line2, 1, MPI_INT, 0, comm));
   PetscCallMPI(MPI_Bcast(vol, 2, MPIU_REAL, 0, comm));
-  if (nbody > 1) {
-    PetscCall(ErmMeshDestroy(mesh));
-    SETERRQ(comm, PETSC_ERR_SUP, "%s:%d: %" PetscInt_FMT " bodies: ermorph holds at most one body volume (one closed membrane); split the file or remove the extra bodies", path, body_line2, nbody);
-  }
-  if (vol[0] != 0) PetscCall(ErmMeshSetTargetVolume(*mesh, PETSC_TRUE, vol[1]));
+  (void)body_line2;
+  if (nbody == 1 && vol[0] != 0) PetscCall(ErmMeshSetTargetVolume(*mesh, PETSC_TRUE, vol[1]));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

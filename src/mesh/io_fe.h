@@ -100,7 +100,32 @@ typedef struct {
   int       body_line2;
   PetscBool has_volume;
   PetscReal volume, volconst;
+
+  /* several bodies and boundary wires (io_fe_bodies.c) */
+  PetscInt  *fsort_idx; /* face lookup: sorted ids -> index */
+  PetscInt  *tface;     /* per triangle: the file face it comes from */
+  PetscInt  *fbody;     /* 2 per file face: the body behind it (listed +), in front (listed -); -1 */
+  PetscInt   maxbody;
+  PetscInt  *bid;       /* file id of each body */
+  PetscBool *bhas;
+  PetscReal *bvol;      /* volume - volconst */
+  PetscInt   nwire, maxwire, open_wire; /* open_wire: the boundary whose x1: x2: x3: lines follow, -1 */
+  PetscInt  *wid;
+  int       *wline;
+  ErmExpr   *wx;        /* 3 per wire */
+  PetscInt  *vwire;     /* per vertex: wire index, -1 */
+  PetscReal *vpar;      /* per vertex: parameter on its wire */
 } FeParser;
+
+/* Bodies and wires (io_fe_bodies.c) */
+PETSC_INTERN PetscErrorCode FeBoundary(FeParser *);
+PETSC_INTERN PetscBool      FeWireFormulaLine(FeParser *);
+PETSC_INTERN PetscErrorCode FeWireFormula(FeParser *);
+PETSC_INTERN PetscErrorCode FeLookupWire(FeParser *, PetscInt id, PetscInt *w);
+PETSC_INTERN PetscErrorCode FeVertexOnWire(FeParser *, PetscInt v, PetscInt w, PetscReal param);
+PETSC_INTERN PetscErrorCode FeBodyFaces(FeParser *, PetscInt body, PetscInt nf, const PetscInt faces[]);
+PETSC_INTERN PetscErrorCode FeBodiesAndWiresToMesh(FeParser *, MPI_Comm, PetscInt nv, const PetscInt map[], ErmMesh);
+PETSC_INTERN PetscErrorCode FeBodiesDestroy(FeParser *);
 
 /* Report a file error once (file:line: ...); parsing stops at the next FE_CHECK. */
 PETSC_INTERN PetscErrorCode FeFail(FeParser *, const char fmt[], ...) PETSC_ATTRIBUTE_FORMAT(2, 3);
@@ -131,6 +156,7 @@ PETSC_INTERN PetscErrorCode FeExpr(FeParser *, PetscBool list, PetscReal *);
 PETSC_INTERN PetscErrorCode FeExprCompile(FeParser *, PetscBool list, PetscInt nvar, const char *const var[], ErmExpr *);
 PETSC_INTERN PetscReal      ErmExprEvaluate(ErmExpr, const PetscReal var[]);
 PETSC_INTERN PetscErrorCode ErmExprDestroy(ErmExpr *);
+PETSC_INTERN PetscErrorCode ErmExprBcast(MPI_Comm, ErmExpr *);
 PETSC_INTERN PetscErrorCode FeReadNumbers(FeParser *, PetscInt n, const char what[], PetscReal v[]);
 PETSC_INTERN PetscErrorCode FeParameter(FeParser *);
 

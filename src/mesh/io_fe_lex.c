@@ -775,3 +775,24 @@ PetscErrorCode FeLexDestroy(FeParser *p)
   PetscCall(FeReportsDestroy(&p->ignored));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* Rank 0's compiled program on every rank (the others pass *e = NULL and get a new one). */
+PetscErrorCode ErmExprBcast(MPI_Comm comm, ErmExpr *e)
+{
+  PetscMPIInt rank;
+  PetscInt    nd[2] = {0, 0};
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (rank == 0) nd[0] = (*e)->n, nd[1] = (*e)->maxdepth;
+  PetscCallMPI(MPI_Bcast(nd, 2, MPIU_INT, 0, comm));
+  if (rank) {
+    PetscCall(PetscNew(e));
+    (*e)->n = (*e)->cap = nd[0];
+    (*e)->maxdepth      = nd[1];
+    PetscCall(PetscMalloc1(nd[0] + 1, &(*e)->code));
+    PetscCall(PetscMalloc1(PetscMax(nd[1], 1), &(*e)->stack));
+  }
+  PetscCallMPI(MPI_Bcast((*e)->code, (PetscMPIInt)(nd[0] * sizeof(FeOp)), MPI_BYTE, 0, comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
