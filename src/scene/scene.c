@@ -261,8 +261,11 @@ PetscErrorCode ErmSceneRun(ErmScene s)
     PetscCall(ErmStabilitySetFromOptions(s->stability));
     if (s->relax) {
       PetscBool    V, f, keep = PETSC_FALSE, vfree = PETSC_FALSE, has;
-      /* the relaxation held the volume: the spectrum lives on its tangent space */
-      PetscCall(ErmMeshGetTargetVolume(s->mesh, &has, NULL));
+      PetscInt     k, body[ERM_MAX_VOLUME_CONSTRAINTS];
+      PetscReal    target[ERM_MAX_VOLUME_CONSTRAINTS];
+      /* the relaxation held the volumes: the spectrum lives on their tangent space */
+      PetscCall(ErmMeshGetVolumeConstraints(s->mesh, &k, body, target));
+      has = (PetscBool)(k > 0);
       PetscCall(PetscOptionsHasName(NULL, NULL, "-volume", &V));
       PetscCall(PetscOptionsHasName(NULL, NULL, "-volume_fraction", &f));
       PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));

@@ -12,6 +12,7 @@
    shift-and-invert of the bordered matrix (STSHELL), which is the exact constrained problem. */
 #include "stabilityimpl.h"
 #include <ermorph/private/kernels/volume.h>
+#include <ermorph/private/kernels/dense.h>
 #include <math.h>
 
 #define ERM_STAB_REPRESENTABLE 1e-8  /* smallest representable fraction of a translation that is removed */
@@ -28,10 +29,12 @@ struct _p_ErmStability {
   PetscReal tol_factor, tol_user;
   char      vtu[PETSC_MAX_PATH_LEN], csv[PETSC_MAX_PATH_LEN];
 
-  /* constraint */
+  /* constraints: the given gradient, or the mesh's independent body volumes (the whole enclosed
+     volume when it has none) */
   PetscBool has_constraint;
   Vec       dVdX; /* NULL: computed from the mesh */
-  PetscReal multiplier;
+  PetscInt  ncons, cbody[ERM_MAX_VOLUME_CONSTRAINTS];
+  PetscReal multiplier[ERM_MAX_VOLUME_CONSTRAINTS];
 
   /* operators */
   ErmGauge gauge;
@@ -177,38 +180,18 @@ static PetscErrorCode WDot(Vec w, Vec a, Vec b, PetscReal *d)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The enclosed volume's gradient (into g, may be NULL) and -lambda times its Hessian added to H
-   (ErmMeshAddVolume: owned faces, so each face counts once over the ranks). */
-static PetscErrorCode ErmStabilityVolumeDerivatives(ErmStability S, Vec g, PetscReal lambda, Mat H)
+/* -lambda times body b's volume Hessian added to H (b = -1: the enclosed volume; owned faces, so
+   each face counts once over the ranks). */
+static PetscErrorCode ErmStabilityAddVolumeHessian(ErmStability S, PetscInt b, PetscReal lambda, Mat H)
 {
-  ErmMesh          m = S->mesh;
   const PetscReal *x;
-  PetscReal       *gl = NULL;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  if (g) PetscCall(PetscCalloc1(3 * m->nv, &gl));
-  if (g) PetscCall(ErmMeshAddVolume(m, x, 1, NULL, gl, NULL));
-  if (H) PetscCall(ErmMeshAddVolume(m, x, -lambda, NULL, NULL, H));
-  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
-  if (g) {
-    PetscInt              *idx;
-    ISLocalToGlobalMapping ltog;
-    PetscCall(PetscMalloc1(m->nv, &idx));
-    for (PetscInt v = 0; v < m->nv; v++) idx[v] = v;
-    PetscCall(VecGetLocalToGlobalMapping(g, &ltog));
-    if (!ltog) PetscCall(VecSetLocalToGlobalMapping(g, m->ltog));
-    PetscCall(VecZeroEntries(g));
-    PetscCall(VecSetValuesBlockedLocal(g, m->nv, idx, gl, ADD_VALUES));
-    PetscCall(PetscFree(idx));
-    PetscCall(VecAssemblyBegin(g));
-    PetscCall(VecAssemblyEnd(g));
-    PetscCall(PetscFree(gl));
-  }
-  if (H) {
-    PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
-    PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
-  }
+  PetscCall(ErmMeshGetLocalCoordinates(S->mesh, &x));
+  PetscCall(ErmMeshAddBodyVolume(S->mesh, x, b, -lambda, NULL, NULL, H));
+  PetscCall(ErmMeshRestoreLocalCoordinates(S->mesh, &x));
+  PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -216,7 +199,7 @@ static PetscErrorCode ErmStabilityVolumeDerivatives(ErmStability S, Vec g, Petsc
 static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
 {
   ErmMesh            m = S->mesh;
-  Vec                X, Ml, cr = NULL;
+  Vec                X, Ml, cr[ERM_MAX_VOLUME_CONSTRAINTS] = {NULL};
   const ErmGeometry *geom;
   PetscScalar       *ml;
 
@@ -236,25 +219,32 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     PetscCall(ErmEnergyCreateHessianMatrix(S->energy, &S->H));
     PetscCall(ErmEnergyComputeHessian(S->energy, X, S->H));
     if (S->has_constraint) {
-      /* multiplier from B^T g = lambda B^T dV in the M^-1 metric (M_l^-1 before reduction is enough
-         for the least squares: both vectors are reduced the same way) */
-      Vec       dV, gr, vr;
-      PetscReal gv, vv;
+      /* multipliers from B^T g = sum_i lambda_i B^T dV_i in the least-squares sense (M_l^-1 before
+         reduction is not needed: both sides are reduced the same way) */
+      PetscReal G2[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS], target[ERM_MAX_VOLUME_CONSTRAINTS];
+      Vec       dV, gr;
       PetscCheck(m->nf_global > 0, S->comm, PETSC_ERR_ARG_WRONG, "A volume constraint needs a closed surface");
+      S->ncons    = 1;
+      S->cbody[0] = -1;
+      if (!S->dVdX) {
+        PetscCall(ErmMeshGetVolumeConstraints(m, &S->ncons, S->cbody, target));
+        if (!S->ncons) S->ncons = 1; /* -stability_fixed_volume on a mesh without targets: the enclosed volume */
+      }
       PetscCall(VecDuplicate(X, &dV));
-      if (S->dVdX) PetscCall(VecCopy(S->dVdX, dV));
-      else PetscCall(ErmStabilityVolumeDerivatives(S, dV, 0, NULL));
       PetscCall(MatCreateVecs(S->B, &gr, NULL));
-      PetscCall(VecDuplicate(gr, &vr));
       PetscCall(MatMultTranspose(S->B, G, gr));
-      PetscCall(MatMultTranspose(S->B, dV, vr));
-      PetscCall(VecDot(gr, vr, &gv));
-      PetscCall(VecDot(vr, vr, &vv));
-      PetscCheck(vv > 0, S->comm, PETSC_ERR_ARG_WRONG, "The constraint gradient vanishes in the allowed directions");
-      S->multiplier = PetscRealPart(gv) / PetscRealPart(vv);
+      for (PetscInt i = 0; i < S->ncons; i++) {
+        PetscReal V;
+        if (S->dVdX) PetscCall(VecCopy(S->dVdX, dV));
+        else PetscCall(ErmMeshComputeBodyVolume(m, S->cbody[i], &V, dV));
+        PetscCall(VecDuplicate(gr, &cr[i]));
+        PetscCall(MatMultTranspose(S->B, dV, cr[i]));
+        PetscCall(VecDot(gr, cr[i], &S->multiplier[i]));
+      }
+      for (PetscInt i = 0; i < S->ncons; i++) PetscCall(VecMDot(cr[i], S->ncons, cr, &G2[i * S->ncons]));
+      PetscCheck(!ErmDenseSolve((int)S->ncons, G2, S->multiplier, 1e-12), S->comm, PETSC_ERR_ARG_WRONG, "The constraint gradients vanish or are dependent in the allowed directions");
       PetscCall(MatSetOption(S->H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
-      PetscCall(ErmStabilityVolumeDerivatives(S, NULL, S->multiplier, S->H));
-      cr = vr;
+      for (PetscInt i = 0; i < S->ncons; i++) PetscCall(ErmStabilityAddVolumeHessian(S, S->cbody[i], S->multiplier[i], S->H));
       PetscCall(VecDestroy(&gr));
       PetscCall(VecDestroy(&dV));
     }
@@ -344,13 +334,13 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     for (PetscInt j = 0; j < S->ntrans; j++)
       if (1 - S->represented[j] > ERM_STAB_EXACT) S->exact = PETSC_FALSE;
     /* removed vectors z (M^-1 C) M-orthonormal; C = M z */
-    for (PetscInt j = 0; j < S->ntrans + (cr ? 1 : 0); j++) {
+    for (PetscInt j = 0; j < S->ntrans + (S->has_constraint ? S->ncons : 0); j++) {
       Vec       z;
       PetscReal nrm0, nrm;
       if (j < S->ntrans) z = c[j];
       else {
-        PetscCall(VecDuplicate(cr, &z));
-        PetscCall(VecPointwiseDivide(z, cr, S->Mdiag));
+        PetscCall(VecDuplicate(cr[j - S->ntrans], &z));
+        PetscCall(VecPointwiseDivide(z, cr[j - S->ntrans], S->Mdiag));
       }
       PetscCall(WDot(S->Mdiag, z, z, &nrm0));
       for (PetscInt pass = 0; pass < 2; pass++)
@@ -372,7 +362,7 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     }
     PetscCall(VecDestroy(&t));
     PetscCall(VecDestroy(&w));
-    PetscCall(VecDestroy(&cr));
+    for (PetscInt i = 0; i < ERM_MAX_VOLUME_CONSTRAINTS; i++) PetscCall(VecDestroy(&cr[i]));
   }
   PetscCall(VecDestroy(&Ml));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -676,8 +666,8 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   PetscCall(MatGetSize(S->K, &N, NULL));
   S->info.dof            = N;
   S->info.nev            = S->index_only ? 0 : S->nev;
-  S->info.deflated_modes = S->nc - (S->has_constraint ? 1 : 0);
-  S->info.constraints    = S->has_constraint ? 1 : 0;
+  S->info.deflated_modes = S->nc - (S->has_constraint ? S->ncons : 0);
+  S->info.constraints    = S->has_constraint ? S->ncons : 0;
   PetscCheck(N > S->nc, S->comm, PETSC_ERR_ARG_WRONG, "Stability: no reduced coordinates left after removing %" PetscInt_FMT " directions", S->nc);
   PetscCall(ErmStabilityCertify(S));
   S->info.seconds_factor = S->bord->seconds;
@@ -841,7 +831,10 @@ PetscErrorCode ErmStabilityView(ErmStability S, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPushTab(viewer));
   PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " translations removed, %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->constraints, S->exact ? " (exact zero modes: SLEPc deflation)" : " (constrained: bordered shift-and-invert)"));
   for (PetscInt j = 0; j < S->ntrans; j++) PetscCall(PetscViewerASCIIPrintf(viewer, "translation %c: represented fraction %.12g, Rayleigh quotient %.6g\n", ax[S->ndir[j]], (double)S->represented[j], (double)S->rayleigh[j]));
-  if (S->has_constraint) PetscCall(PetscViewerASCIIPrintf(viewer, "volume constraint: Lagrange multiplier %.10g\n", (double)S->multiplier));
+  for (PetscInt i = 0; S->has_constraint && i < S->ncons; i++) {
+    if (S->cbody[i] < 0) PetscCall(PetscViewerASCIIPrintf(viewer, "volume constraint: Lagrange multiplier %.10g\n", (double)S->multiplier[i]));
+    else PetscCall(PetscViewerASCIIPrintf(viewer, "volume constraint on body %" PetscInt_FMT ": Lagrange multiplier %.10g\n", S->cbody[i] + 1, (double)S->multiplier[i]));
+  }
   PetscCall(PetscViewerASCIIPrintf(viewer, "|lambda| <= rho = %.6g; tolerance %.6g; negative %" PetscInt_FMT ", marginal %" PetscInt_FMT "; shift %.6g\n", (double)I_->rho, (double)I_->tolerance, I_->negative_modes, I_->marginal_modes, (double)I_->sigma));
   PetscCall(PetscViewerASCIIPrintf(viewer, "ln prod lambda %.12g, fluctuation free energy %.12g kT (per volume %.12g)\n", (double)I_->log_det, (double)I_->fluctuation_free_energy, (double)I_->fluctuation_free_energy_density));
   if (S->bord) PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " LDL^T factorisations (MUMPS), %.3g s\n", S->bord->nfactor, (double)S->bord->seconds));
