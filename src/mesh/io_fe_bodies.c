@@ -172,9 +172,10 @@ static PetscErrorCode FeBuildTags(FeParser *p, PetscInt nv, const PetscInt map[]
         tg->body[0] = b[0];
         tg->body[1] = b[1];
       } else if (tg->body[0] != b[0] || tg->body[1] != b[1]) {
-        p->line = p->fline[f];
+        const PetscInt f0 = from[v];
+        p->line           = p->fline[f];
         PetscCall(PetscFree(from));
-        FE_FAIL(p, "faces %" PetscInt_FMT " and %" PetscInt_FMT " meet but do not separate the same bodies: each connected surface must have the same body on each side all over", p->fid[from[v]], p->fid[f]);
+        FE_FAIL(p, "faces %" PetscInt_FMT " and %" PetscInt_FMT " meet but do not separate the same bodies: each connected surface must have the same body on each side all over", p->fid[f0], p->fid[f]);
       }
     }
   }

@@ -25,14 +25,14 @@ cases=(
   "bad/period_skew.fe|non-orthorhombic periods are not supported"
   "bad/constraint.fe|constraint.fe:2: 'constraint' not supported (also line 5)"
   "bad/loop_open.fe|loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"
-  "bad/two_bodies.fe|2 bodies: ermorph holds at most one body volume"
+  "bad/body_sides.fe|body_sides.fe:17: faces 1 and 3 meet but do not separate the same bodies"
+  "bad/boundary_surface.fe|boundary_surface.fe:2: boundary 1 has 2 parameters: ermorph's boundaries are wires"
   "bad/vertex_range.off|vertex_range.off:6: face 0 refers to vertex 7, out of range 0..2"
   "bad/nan.off|nan.off:5: vertex 1 has a NaN or Inf coordinate"
   "bad/header.off|header.off:1: expected the header 'OFF'"
   "bad/truncated.off|the file ends after 1 of 2 faces"
   "se:octa.fe|octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"
   "se:twointor.fe|twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"
-  "se:cat.fe|cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"
 )
 
 work=$(mktemp -d)

@@ -304,7 +304,8 @@ static PetscErrorCode TestRefused(void)
     {"period_skew.fe", "non-orthorhombic periods are not supported"},
     {"constraint.fe", "constraint.fe:2: 'constraint' not supported (also line 5)"},
     {"loop_open.fe", "loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"},
-    {"two_bodies.fe", "2 bodies: ermorph holds at most one body volume"},
+    {"body_sides.fe", "body_sides.fe:17: faces 1 and 3 meet but do not separate the same bodies"},
+    {"boundary_surface.fe", "boundary_surface.fe:2: boundary 1 has 2 parameters: ermorph's boundaries are wires"},
   };
   const char *off[][2] = {
     {"vertex_range.off", "vertex_range.off:6: face 0 refers to vertex 7, out of range 0..2"},
@@ -327,8 +328,81 @@ static PetscErrorCode TestRefused(void)
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"));
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/twointor.fe", data));
   PetscCall(ExpectFail(ErmMeshLoadFE, path, "twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Several bodies: the sides of each face, the body volumes, the independent constraints. */
+static PetscErrorCode TestBodies(void)
+{
+  char             path[PETSC_MAX_PATH_LEN];
+  ErmMesh          m;
+  PetscInt         nb, k, body[ERM_MAX_VOLUME_CONSTRAINTS];
+  PetscReal        V[2], target[ERM_MAX_VOLUME_CONSTRAINTS];
+  const PetscBool *has;
+  const PetscReal *vol;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/two_tetrahedra.fe", data));
+  PetscCall(ErmMeshLoadFE(PETSC_COMM_WORLD, path, &m));
+  PetscCall(ErmMeshGetBodies(m, &nb, &has, &vol));
+  PetscCall(ErmMeshGetBodyVolumes(m, V));
+  PetscCall(ErmMeshGetVolumeConstraints(m, &k, body, target));
+  CHECK(nb == 2 && has[0] && has[1] && vol[0] == 0.2 && vol[1] == 0.2, "two tetrahedra: %" PetscInt_FMT " bodies, targets %g %g", nb, (double)vol[0], (double)vol[1]);
+  CHECK(PetscAbsReal(V[0] - 1.0 / 6) < 1e-15 && PetscAbsReal(V[1] - 1.0 / 6) < 1e-15, "two tetrahedra: body volumes %.17g %.17g, want 1/6", (double)V[0], (double)V[1]);
+  CHECK(k == 2 && body[0] == 0 && body[1] == 1, "two separate bodies: %" PetscInt_FMT " independent constraints, want 2", k);
+  PetscCall(ErmMeshDestroy(&m));
+
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/schwarzp_bodies.fe", data));
+  PetscCall(ErmMeshLoadFE(PETSC_COMM_WORLD, path, &m));
+  PetscCall(ErmMeshGetBodyVolumes(m, V));
+  PetscCall(ErmMeshGetVolumeConstraints(m, &k, body, target));
+  /* the bars are 12 a^2 - 16 a^3 = 1/2 of the cell at a = 1/4; the labyrinths fill the cell */
+  CHECK(PetscAbsReal(V[0] - 0.5) < 1e-14 && PetscAbsReal(V[1] - 0.5) < 1e-14, "labyrinths: body volumes %.17g %.17g, want 1/2", (double)V[0], (double)V[1]);
+  CHECK(k == 1 && body[0] == 0 && target[0] == 0.5, "bodies filling the cell: %" PetscInt_FMT " independent constraints, want 1 (body 2's is implied)", k);
+  PetscCall(ErmMeshDestroy(&m));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* SE's catenoid: ring vertices given by their parameter, fixed, exactly on their boundary. */
+static PetscErrorCode TestWires(void)
+{
+  char                path[PETSC_MAX_PATH_LEN];
+  ErmMesh             m;
+  ErmWires            w;
+  const ErmVertexTag *tag;
+  const uint8_t      *flags;
+  const PetscReal     R = 1.5088795;
+  PetscInt            nv, nw, on = 0, fixed = 0;
+  PetscReal           dmax = 0, tdot = 0;
+  Vec                 X;
+  const PetscScalar  *x;
+
+  PetscFunctionBeginUser;
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/se/cat.fe", data));
-  PetscCall(ExpectFail(ErmMeshLoadFE, path, "cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"));
+  PetscCall(ErmMeshLoadFE(PETSC_COMM_WORLD, path, &m));
+  PetscCall(ErmMeshGetSizes(m, &nv, NULL, NULL, NULL));
+  PetscCall(ErmMeshGetWires(m, &w));
+  PetscCall(ErmWiresGetSize(w, &nw));
+  PetscCall(ErmMeshGetVertexTags(m, &tag));
+  PetscCall(ErmMeshGetVertexFlags(m, &flags));
+  PetscCall(ErmMeshGetCoordinates(m, &X));
+  PetscCall(VecGetArrayRead(X, &x));
+  for (PetscInt v = 0; v < nv; v++) {
+    PetscReal r, t[3], y[3];
+    if (tag[v].wire < 0) continue;
+    on++;
+    if (flags[v] & ERM_VERTEX_FIXED) fixed++;
+    r    = PetscSqrtReal(PetscSqr(x[3 * v]) + PetscSqr(x[3 * v + 1]));
+    dmax = PetscMax(dmax, PetscMax(PetscAbsReal(r - R), PetscAbsReal(PetscAbsReal(x[3 * v + 2]) - 1)));
+    /* the tangent (central difference, h = 1e-5 (1 + p): error h^2 R / 6 < 1e-8) against R (-sin p, cos p, 0) */
+    PetscCall(ErmWiresEvaluate(w, tag[v].wire, tag[v].param, y, t));
+    tdot = PetscMax(tdot, PetscAbsReal(t[0] + R * PetscSinReal(tag[v].param)) + PetscAbsReal(t[1] - R * PetscCosReal(tag[v].param)) + PetscAbsReal(t[2]));
+  }
+  PetscCall(VecRestoreArrayRead(X, &x));
+  CHECK(nw == 2 && nv == 18 && on == 12 && fixed == 12, "cat.fe: %" PetscInt_FMT " wires, %" PetscInt_FMT " vertices, %" PetscInt_FMT " on wires (%" PetscInt_FMT " fixed); want 2, 18, 12, 12", nw, nv, on, fixed);
+  CHECK(dmax < 1e-14, "cat.fe: ring vertices %g off their rings", (double)dmax);
+  CHECK(tdot < 1e-8, "cat.fe: wire tangent off by %g", (double)tdot);
+  PetscCall(ErmMeshDestroy(&m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -343,6 +417,8 @@ int main(int argc, char **argv)
   PetscCall(TestSheet());
   PetscCall(TestExpressions());
   PetscCall(TestRefused());
+  PetscCall(TestBodies());
+  PetscCall(TestWires());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_io_fe: %d checks, %d failed\n", ncheck, nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
