@@ -217,7 +217,7 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
       if (per[d]) pm -= L[d] * PetscFloorReal(pm / L[d]);
       s->x[3 * e + d] = pm;
     }
-    s->fixed[e] = (uint8_t)(r->fixed[fv[h]] && r->fixed[fv[hn]]);
+    s->fixed[e] = (uint8_t)(r->fixed[fv[h]] && r->fixed[fv[hn]] && !RMLeavesWires(s, r->tag, fv[h], fv[hn], e));
   }
   for (PetscInt f = 0; f < nf; f++) {
     PetscInt  cv[6];

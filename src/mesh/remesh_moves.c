@@ -73,6 +73,7 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
       PetscCall(ErmVertexTagMidpoint(r->wires, &r->tag[a], &r->tag[b], (PetscBool)(t < 0), pb, &r->tag[m], xw, &onwire));
       /* on a wire: the wire's midpoint, in the chord midpoint's cell (wires do not wrap) */
       for (int e = 0; onwire && e < 3; e++) r->x[3 * m + e] = xw[e] - (r->per[e] ? r->L[e] * om[e] : 0);
+      if (RMLeavesWires(r, r->tag, a, b, m)) r->fixed[m] = 0;
     }
     r->nv++;
     /* (a, b, c) -> (a, m, c) + (m, b, c) */

@@ -89,6 +89,13 @@ typedef struct {
   Invariants inv;
 } RM;
 
+/* Ends fixed on wires (as Surface Evolver's boundary vertices are) fix the edge only along a wire:
+   is the new vertex m of the edge a-b off the wires while both ends are on one? Then it is free. */
+static inline PetscBool RMLeavesWires(const RM *s, const ErmVertexTag *tag, PetscInt a, PetscInt b, PetscInt m)
+{
+  return (PetscBool)(s->tagged && tag[a].wire >= 0 && tag[b].wire >= 0 && s->tag[m].wire < 0);
+}
+
 /* Corner k of face f unwrapped, shifted by the lattice vector s (in cells). */
 static inline void RMCorner(const RM *r, PetscInt h, const int s[3], PetscReal p[3])
 {

@@ -62,22 +62,25 @@ PetscErrorCode ErmWiresEvaluate(ErmWires w, PetscInt wire, PetscReal p, PetscRea
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Gauss-Newton on |x(p) - y|^2: quadratic when y is on the wire, linear (rate ~ distance x
-   curvature) otherwise. */
+/* Newton on phi(p) = |x(p) - y|^2 / 2: phi' = (x - y) . x', phi'' = x' . x' + (x - y) . x''
+   (x'' by central difference); Gauss-Newton (phi'' = x' . x') where phi'' is not positive. */
 PetscErrorCode ErmWiresProject(ErmWires w, PetscInt wire, const PetscReal y[3], PetscReal p0, PetscReal *p)
 {
   PetscReal q = p0;
 
   PetscFunctionBeginUser;
   for (PetscInt it = 0; it < 100; it++) {
-    PetscReal x[3], t[3], num = 0, den = 0, dq;
+    PetscReal x[3], t[3], a[3], b[3], h = ErmWireStep(q, 1e-4), num = 0, den = 0, curv = 0, dq;
     PetscCall(ErmWiresEvaluate(w, wire, q, x, t));
+    PetscCall(w->f(w->ctx, wire, q + h, a));
+    PetscCall(w->f(w->ctx, wire, q - h, b));
     for (int d = 0; d < 3; d++) {
       num += (x[d] - y[d]) * t[d];
       den += t[d] * t[d];
+      curv += (x[d] - y[d]) * (a[d] - 2 * x[d] + b[d]) / (h * h);
     }
     PetscCheck(den > 0, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONG, "Wire %" PetscInt_FMT " has a zero tangent at parameter %g", wire + 1, (double)q);
-    dq = -num / den;
+    dq = den + curv > 0.1 * den ? -num / (den + curv) : -num / den;
     q += dq;
     if (PetscAbsReal(dq) <= 1e-15 * (1 + PetscAbsReal(q))) break;
   }

@@ -5,6 +5,7 @@
      tubule vertex (2 segments)  the two directions normal to the curve   (2)
      tubule end, branch point,
      or junction                 all three axes                           (3)
+     wire vertex (sliding)       the wire's unit tangent                  (1)
      fixed vertex                none                                     (0)
    Tangential sliding of a fluid membrane costs nothing, so removing it takes the exact zero
    modes out of the Hessian; B^T g and B^T H B are exact in u. With edge following
@@ -219,7 +220,13 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
     PetscReal    *c = &dirs[9 * v];
     edgecol[v]      = -1;
     if (f & ERM_VERTEX_FIXED) ndir[v] = 0;
-    else if ((f & ERM_VERTEX_JUNCTION) || ((f & ERM_VERTEX_TUBULE) && nseg[v] != 2)) {
+    else if (m->vtag && m->vtag[v].wire >= 0) {
+      /* a sliding wire vertex moves along its wire only: the unit tangent */
+      PetscReal y[3];
+      PetscCall(ErmWiresEvaluate(m->wires, m->vtag[v].wire, m->vtag[v].param, y, c));
+      Normalize(c);
+      ndir[v] = 1;
+    } else if ((f & ERM_VERTEX_JUNCTION) || ((f & ERM_VERTEX_TUBULE) && nseg[v] != 2)) {
       ndir[v] = 3;
       c[0] = c[4] = c[8] = 1;
     } else if (f & ERM_VERTEX_TUBULE) {

@@ -544,6 +544,10 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
   PetscCall(TaoGetSolution(r->tao, &u));
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
+  /* sliding wire vertices moved along their tangents: back onto the wires (exact within a cycle, X0 + B u) */
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
+  PetscCall(ErmMeshProjectToWires(r->mesh));
+  PetscCall(VecCopy(r->mesh->X, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
   PetscCheck(ok, comm, PETSC_ERR_NOT_CONVERGED, "The volume constraint cannot be met at the end of cycle %" PetscInt_FMT, r->info.cycles + 1);
   PetscCall(ErmRelaxDisplacement(r, disp));
