@@ -167,7 +167,7 @@ PETSC_EXTERN PetscErrorCode ErmEnergySetUp(ErmEnergy);
 PETSC_EXTERN PetscErrorCode ErmEnergyDestroy(ErmEnergy *);
 PETSC_EXTERN ErmMesh        ErmEnergyGetMesh(ErmEnergy);
 /* Move the energy to another mesh (remeshed, refined), keeping every term's settings; the terms
-   are rebuilt for it at the next SetUp. Call it while the old mesh still exists. */
+   are rebuilt for it at the next SetUp. The energy holds a reference to its mesh. */
 PETSC_EXTERN PetscErrorCode ErmEnergySetMesh(ErmEnergy, ErmMesh);
 /* A term's coupling by its MODEL.md name (kappa, kappa_G, mu, gamma, Gamma, pressure, B, Delta,
    ...). Setting one makes the terms decide again at the next SetUp whether they are needed. */
@@ -209,8 +209,17 @@ PETSC_EXTERN PetscErrorCode ErmGaugeViewFromOptions(ErmGauge, const char[]);
 typedef struct _p_ErmRelax *ErmRelax;
 PETSC_EXTERN PetscErrorCode ErmRelaxCreate(ErmEnergy, ErmRelax *);
 PETSC_EXTERN PetscErrorCode ErmRelaxSetFromOptions(ErmRelax);
-/* May replace *mesh and *energy (destroying the old ones) when it remeshes or refines. */
-PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax, ErmMesh *mesh, ErmEnergy *energy);
+/* Ownership: the relaxation holds a reference to its energy, the energy to its mesh. Remeshing
+   and refinement make new meshes and move the energy onto them (ErmEnergySetMesh: the terms keep
+   their settings); the caller's mesh is never destroyed, only released by the energy. After
+   Solve, ErmRelaxGetMesh gives the relaxed mesh (borrowed: PetscObjectReference it to keep it
+   beyond the relaxation and the energy); the energy is the one given to ErmRelaxCreate. */
+PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetMesh(ErmRelax, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetEnergy(ErmRelax, ErmEnergy *);
+/* The fixed-volume constraint the relaxation holds (decided once, in ErmRelaxSetFromOptions, from
+   the mesh's target volume and -volume, -volume_fraction, -volume_keep, -volume_free). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax, PetscBool *held, PetscReal *V0);
 PETSC_EXTERN PetscErrorCode ErmRelaxDestroy(ErmRelax *);
 typedef struct {
   char      tao_type[32], reason[64];

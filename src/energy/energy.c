@@ -6,7 +6,8 @@
    a coefficient changes (ErmEnergySetCoefficient: the renormalisation of src/physics). */
 #include <ermorph/private/energyimpl.h>
 
-static PetscFunctionList ErmTermList = NULL;
+static PetscFunctionList ErmTermList      = NULL;
+static PetscClassId      ErmEnergyClassId = 0;
 
 PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
 {
@@ -94,7 +95,9 @@ PetscErrorCode ErmEnergyCreate(ErmMesh mesh, ErmEnergy *energy)
 
   PetscFunctionBeginUser;
   PetscCall(ErmTermRegisterAll());
-  PetscCall(PetscNew(&e));
+  if (!ErmEnergyClassId) PetscCall(PetscClassIdRegister("ErmEnergy", &ErmEnergyClassId));
+  PetscCall(PetscHeaderCreate(e, ErmEnergyClassId, "ErmEnergy", "Sum of energy terms", "ErmEnergy", mesh->comm, ErmEnergyDestroy, ErmEnergyView));
+  PetscCall(PetscObjectReference((PetscObject)mesh));
   e->mesh = mesh;
   e->only = -1;
   PetscCall(PetscFunctionListGet(ErmTermList, &names, &n));
@@ -126,9 +129,8 @@ ErmMesh ErmEnergyGetMesh(ErmEnergy e)
 PetscErrorCode ErmEnergySetOptionsPrefix(ErmEnergy e, const char prefix[])
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(e->prefix));
-  if (prefix) PetscCall(PetscStrallocpy(prefix, &e->prefix));
-  for (PetscInt i = 0; i < e->nterms; i++) e->terms[i]->prefix = e->prefix;
+  PetscCall(PetscObjectSetOptionsPrefix((PetscObject)e, prefix));
+  for (PetscInt i = 0; i < e->nterms; i++) e->terms[i]->prefix = ((PetscObject)e)->prefix;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -138,6 +140,10 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
 
   PetscFunctionBeginUser;
   if (!energy || !*energy) PetscFunctionReturn(PETSC_SUCCESS);
+  if (--((PetscObject)(*energy))->refct > 0) {
+    *energy = NULL;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   e = *energy;
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];
@@ -147,10 +153,9 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
     PetscCall(PetscFree(t));
   }
   PetscCall(PetscFree2(e->terms, e->names));
-  PetscCall(PetscFree(e->prefix));
   PetscCall(VecDestroy(&e->Gl));
-  PetscCall(PetscFree(e));
-  *energy = NULL;
+  PetscCall(ErmMeshDestroy(&e->mesh));
+  PetscCall(PetscHeaderDestroy(energy));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -194,8 +199,9 @@ PetscErrorCode ErmEnergySetUp(ErmEnergy e)
 PetscErrorCode ErmEnergySetMesh(ErmEnergy e, ErmMesh mesh)
 {
   PetscFunctionBeginUser;
-  /* the terms release what they hold of the old mesh while it still exists */
+  PetscCall(PetscObjectReference((PetscObject)mesh));
   for (PetscInt i = 0; i < e->nterms; i++) PetscCall(ErmTermUnbuild(e, e->terms[i]));
+  PetscCall(ErmMeshDestroy(&e->mesh));
   e->mesh        = mesh;
   e->setupcalled = PETSC_FALSE;
   for (PetscInt i = 0; i < e->nterms; i++) e->terms[i]->comm = mesh->comm;
@@ -242,7 +248,7 @@ PetscErrorCode ErmEnergySetCoefficient(ErmEnergy e, const char name[], PetscReal
 PetscErrorCode ErmEnergyView(ErmEnergy e, PetscViewer viewer)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscViewerASCIIPrintf(viewer, "ErmEnergy: %" PetscInt_FMT " registered terms%s%s\n", e->nterms, e->prefix ? ", options prefix " : "", e->prefix ? e->prefix : ""));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "ErmEnergy: %" PetscInt_FMT " registered terms%s%s\n", e->nterms, ((PetscObject)e)->prefix ? ", options prefix " : "", ((PetscObject)e)->prefix ? ((PetscObject)e)->prefix : ""));
   PetscCall(PetscViewerASCIIPushTab(viewer));
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];

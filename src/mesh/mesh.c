@@ -1,12 +1,15 @@
 /* ErmMesh: construction, validation and derived topology of periodic triangulated membranes. */
 #include <ermorph/private/meshimpl.h>
 
+static PetscClassId ErmMeshClassId = 0;
+
 PetscErrorCode ErmMeshCreate(MPI_Comm comm, ErmMesh *mesh)
 {
   ErmMesh m;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&m));
+  if (!ErmMeshClassId) PetscCall(PetscClassIdRegister("ErmMesh", &ErmMeshClassId));
+  PetscCall(PetscHeaderCreate(m, ErmMeshClassId, "ErmMesh", "Periodic triangulated membrane", "ErmMesh", comm, ErmMeshDestroy, ErmMeshView));
   m->comm = comm;
   *mesh   = m;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -39,6 +42,10 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
 
   PetscFunctionBeginUser;
   if (!mesh || !*mesh) PetscFunctionReturn(PETSC_SUCCESS);
+  if (--((PetscObject)(*mesh))->refct > 0) {
+    *mesh = NULL;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   m = *mesh;
   PetscCall(ErmMeshFreeDerived(m));
   PetscCall(PetscFree(m->xyz_in));
@@ -52,8 +59,7 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   PetscCall(VecDestroy(&m->Xl));
   PetscCall(VecScatterDestroy(&m->g2l));
   PetscCall(ISLocalToGlobalMappingDestroy(&m->ltog));
-  PetscCall(PetscFree(m));
-  *mesh = NULL;
+  PetscCall(PetscHeaderDestroy(mesh));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

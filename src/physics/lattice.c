@@ -15,6 +15,7 @@ typedef struct {
   PetscInt     kind;      /* 0: flat (d = Lz; scale z only, V = Lx Ly d); 1: cubic (scale x, y, z; V = l^3) */
   PetscReal    h;         /* relative step of the virial's central difference */
   PetscBool    warm;      /* start each relaxation from the last relaxed mesh, scaled */
+  PetscBool    vheld;     /* the last relaxation held the volume (ErmRelaxGetVolumeConstraint) */
   ErmMesh      mesh;      /* the last relaxed mesh and its energy, at lattice parameter l */
   ErmEnergy    energy;
   PetscReal    l, E, f, dfdl, gnorm;
@@ -147,7 +148,15 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
   PetscCall(ErmLatticeCreateEnergy(mesh, &energy));
   PetscCall(ErmRelaxCreate(energy, &relax));
   PetscCall(ErmRelaxSetFromOptions(relax));
-  PetscCall(ErmRelaxSolve(relax, &mesh, &energy));
+  PetscCall(ErmRelaxSolve(relax));
+  {
+    ErmMesh relaxed; /* the relaxation's mesh, which the energy is now on */
+    PetscCall(ErmRelaxGetMesh(relax, &relaxed));
+    PetscCall(PetscObjectReference((PetscObject)relaxed));
+    PetscCall(ErmMeshDestroy(&mesh));
+    mesh = relaxed;
+  }
+  PetscCall(ErmRelaxGetVolumeConstraint(relax, &c->vheld, NULL));
   PetscCall(ErmRelaxGetInfo(relax, &info));
   PetscCall(ErmRelaxGetUnboundedCause(relax, &cause));
   PetscCheck(!cause || !cause[0], c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation at lattice parameter %g: %s", (double)l, cause);
@@ -302,14 +311,9 @@ static PetscErrorCode ErmLatticePhaseMinimizeInner(MPI_Comm comm, PetscOptions o
     ErmStabilityInfo info;
     PetscInt         n;
     const PetscReal *ev;
-    PetscBool        V, fr, keep = PETSC_FALSE, vfree = PETSC_FALSE;
     PetscCall(ErmStabilityCreate(c.energy, &S));
     PetscCall(ErmStabilitySetFromOptions(S));
-    PetscCall(PetscOptionsHasName(NULL, NULL, "-volume", &V));
-    PetscCall(PetscOptionsHasName(NULL, NULL, "-volume_fraction", &fr));
-    PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
-    PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_free", &vfree, NULL));
-    if ((V || fr || keep) && !vfree) PetscCall(ErmStabilitySetConstraint(S, NULL));
+    if (c.vheld) PetscCall(ErmStabilitySetConstraint(S, NULL));
     PetscCall(ErmStabilitySolve(S));
     PetscCall(ErmStabilityGetInfo(S, &info));
     PetscCall(ErmStabilityGetEigenvalues(S, &n, &ev, NULL));

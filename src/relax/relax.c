@@ -20,8 +20,9 @@ typedef enum { ERM_LMVM_H0_PETSC, ERM_LMVM_H0_DIAGONAL } ErmLMVMH0;
 static const char *const ErmLMVMH0Types[] = {"petsc", "diagonal", "ErmLMVMH0", "ERM_LMVM_H0_", NULL};
 
 struct _p_ErmRelax {
-  ErmMesh   mesh;
-  ErmEnergy energy;
+  PETSCHEADER(ErmObjectOps);
+  ErmMesh   mesh;   /* the energy's current mesh (the energy holds the reference) */
+  ErmEnergy energy; /* referenced */
   ErmGauge  gauge;
   Mat       B, H, Hr, H0; /* H0: the lmvm/blmvm initial Hessian */
   PetscObjectState Hr_nzstate; /* nonzero state of H when Hr's symbolic product was formed */
@@ -52,12 +53,16 @@ struct _p_ErmRelax {
   PetscLogStage stage;
 };
 
+static PetscClassId ErmRelaxClassId = 0;
+
 PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
 {
   ErmRelax r;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&r));
+  if (!ErmRelaxClassId) PetscCall(PetscClassIdRegister("ErmRelax", &ErmRelaxClassId));
+  PetscCall(PetscHeaderCreate(r, ErmRelaxClassId, "ErmRelax", "Relaxation on gauge-reduced coordinates", "ErmRelax", ErmEnergyGetMesh(energy)->comm, ErmRelaxDestroy, NULL));
+  PetscCall(PetscObjectReference((PetscObject)energy));
   r->energy           = energy;
   r->mesh             = ErmEnergyGetMesh(energy);
   r->cycle_its        = 200;
@@ -178,10 +183,36 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
 
   PetscFunctionBeginUser;
   if (!relax || !*relax) PetscFunctionReturn(PETSC_SUCCESS);
+  if (--((PetscObject)(*relax))->refct > 0) {
+    *relax = NULL;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   r = *relax;
   PetscCall(ErmRelaxResetMesh(r));
-  PetscCall(PetscFree(r));
-  *relax = NULL;
+  PetscCall(ErmEnergyDestroy(&r->energy));
+  PetscCall(PetscHeaderDestroy(relax));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetMesh(ErmRelax r, ErmMesh *mesh)
+{
+  PetscFunctionBeginUser;
+  *mesh = r->mesh;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetEnergy(ErmRelax r, ErmEnergy *energy)
+{
+  PetscFunctionBeginUser;
+  *energy = r->energy;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax r, PetscBool *held, PetscReal *V0)
+{
+  PetscFunctionBeginUser;
+  if (held) *held = r->vconstrained;
+  if (V0) *V0 = r->V0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -522,14 +553,15 @@ static PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax r, Vec u)
 
 static const char *ErmTaoReasonName(TaoConvergedReason reason) { return TaoConvergedReasons[reason]; }
 
-/* Replace the mesh (remeshed or refined) and move the energy, with its terms' settings, onto it. */
-static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh newmesh, ErmMesh *mesh)
+/* Move the energy, with its terms' settings, onto the remeshed or refined mesh (which it then
+   holds; the old mesh lives on only if someone else holds it, e.g. the caller's original). */
+static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh *newmesh)
 {
   PetscFunctionBeginUser;
   PetscCall(ErmRelaxResetMesh(r));
-  PetscCall(ErmEnergySetMesh(r->energy, newmesh)); /* while the old mesh exists */
-  PetscCall(ErmMeshDestroy(mesh));
-  *mesh = r->mesh = newmesh;
+  PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
+  r->mesh = *newmesh;
+  PetscCall(ErmMeshDestroy(newmesh));
   PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -648,7 +680,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
+PetscErrorCode ErmRelaxSolve(ErmRelax r)
 {
   MPI_Comm           comm;
   ErmRelaxMonitorCtx mc;
@@ -659,9 +691,8 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
   void (*old_int)(int), (*old_term)(int);
 
   PetscFunctionBeginUser;
-  r->mesh   = *mesh;
-  r->energy = *energy;
-  comm      = r->mesh->comm;
+  r->mesh = ErmEnergyGetMesh(r->energy);
+  comm    = r->mesh->comm;
   PetscCall(ErmMeshCheckDistributed(r->mesh, "ErmRelaxSolve"));
   PetscCall(PetscLogStagePush(r->stage));
   PetscCall(PetscTime(&t0));
@@ -730,7 +761,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
     }
-    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh));
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
   }
   r->info.level = level;
   PetscCall(PetscFree(mc.Eterm0));

@@ -245,7 +245,12 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
   if (s->relax) {
     PetscBool interrupted;
-    PetscCall(ErmRelaxSolve(s->relax, &s->mesh, &s->energy));
+    ErmMesh relaxed;
+    PetscCall(ErmRelaxSolve(s->relax));
+    PetscCall(ErmRelaxGetMesh(s->relax, &relaxed));
+    PetscCall(PetscObjectReference((PetscObject)relaxed));
+    PetscCall(ErmMeshDestroy(&s->mesh));
+    s->mesh = relaxed;
     PetscCall(ErmRelaxWasInterrupted(s->relax, &interrupted));
     if (interrupted) {
       /* never lose the run: write a checkpoint even if none was asked for */
@@ -255,19 +260,15 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   }
   PetscCall(ErmSceneEvaluate(s));
   if (s->stability_run) {
-    /* relaxation may have replaced the mesh and energy: rebuild on the final ones */
+    /* on the relaxed mesh (the energy is the scene's, now on that mesh) */
     PetscCall(ErmStabilityDestroy(&s->stability));
     PetscCall(ErmStabilityCreate(s->energy, &s->stability));
     PetscCall(ErmStabilitySetFromOptions(s->stability));
     if (s->relax) {
-      PetscBool    V, f, keep = PETSC_FALSE, vfree = PETSC_FALSE, has;
+      PetscBool held;
       /* the relaxation held the volume: the spectrum lives on its tangent space */
-      PetscCall(ErmMeshGetTargetVolume(s->mesh, &has, NULL));
-      PetscCall(PetscOptionsHasName(NULL, NULL, "-volume", &V));
-      PetscCall(PetscOptionsHasName(NULL, NULL, "-volume_fraction", &f));
-      PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
-      PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_free", &vfree, NULL));
-      if ((has || V || f || keep) && !vfree) PetscCall(ErmStabilitySetConstraint(s->stability, NULL));
+      PetscCall(ErmRelaxGetVolumeConstraint(s->relax, &held, NULL));
+      if (held) PetscCall(ErmStabilitySetConstraint(s->stability, NULL));
     }
     PetscCall(ErmStabilitySolve(s->stability));
   }

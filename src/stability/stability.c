@@ -62,8 +62,10 @@ PetscErrorCode ErmStabilityCreate(ErmEnergy energy, ErmStability *stab)
 
   PetscFunctionBeginUser;
   PetscCall(PetscNew(&S));
-  S->energy     = energy;
+  S->energy     = energy; /* referenced, with its mesh at creation */
   S->mesh       = ErmEnergyGetMesh(energy);
+  PetscCall(PetscObjectReference((PetscObject)S->energy));
+  PetscCall(PetscObjectReference((PetscObject)S->mesh));
   S->comm       = S->mesh->comm;
   S->nev        = 10;
   S->wave_max   = 4;
@@ -153,6 +155,8 @@ PetscErrorCode ErmStabilityDestroy(ErmStability *stab)
   if (!stab || !*stab) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmStabilityReset(*stab));
   PetscCall(VecDestroy(&(*stab)->dVdX));
+  PetscCall(ErmEnergyDestroy(&(*stab)->energy));
+  PetscCall(ErmMeshDestroy(&(*stab)->mesh));
   PetscCall(PetscFree(*stab));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

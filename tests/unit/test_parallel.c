@@ -182,7 +182,7 @@ static PetscErrorCode CheckUndistributedRefused(void)
   PetscCall(ErmRelaxCreate(energy, &relax));
   PetscCall(ErmStabilityCreate(energy, &stab));
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr_relax = ErmRelaxSolve(relax, &m, &energy);
+  ierr_relax = ErmRelaxSolve(relax);
   ierr_stab  = ErmStabilitySolve(stab);
   PetscCall(PetscPopErrorHandler());
   CHECK(ierr_relax == PETSC_ERR_ARG_WRONGSTATE, "ErmRelaxSolve on an undistributed mesh returned %d", (int)ierr_relax);

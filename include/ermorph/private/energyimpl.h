@@ -96,8 +96,8 @@ PETSC_INTERN PetscErrorCode ErmTermCheckFinite(ErmTerm, const char opt[], PetscR
 
 /* The energy: one of every registered term, in registration order (built or not). */
 struct _p_ErmEnergy {
-  ErmMesh      mesh;
-  char        *prefix;
+  PETSCHEADER(ErmObjectOps);
+  ErmMesh      mesh; /* referenced */
   PetscInt     nterms;
   ErmTerm     *terms;
   const char **names; /* the terms' names, for ErmEnergyGetTermNames */

@@ -17,8 +17,15 @@
    in local arrays and are added back to their owners (SCATTER_REVERSE, ADD_VALUES). A mesh built
    through the setters lives on the ranks that gave the data (readers and generators give it all
    on rank 0) until ErmMeshDistribute partitions it. */
+/* ErmMesh, ErmEnergy and ErmRelax are PETSc objects (reference counts, options prefixes, views)
+   with no ops of their own. */
+typedef struct {
+  PetscErrorCode (*unused)(void);
+} ErmObjectOps;
+
 struct _p_ErmMesh {
-  MPI_Comm  comm;
+  PETSCHEADER(ErmObjectOps);
+  MPI_Comm  comm; /* the communicator given at creation */
   PetscBool setup;
 
   /* cell */
