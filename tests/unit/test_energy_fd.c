@@ -120,6 +120,8 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsSetValue(NULL, "-gamma", "0.6"));
   PetscCall(PetscOptionsSetValue(NULL, "-tubule_gamma", "1.1"));
   PetscCall(PetscOptionsSetValue(NULL, "-tubule_bending_kappa", "0.8"));
+  PetscCall(PetscOptionsSetValue(NULL, "-edge_bending_kappa", "0.7"));
+  PetscCall(PetscOptionsSetValue(NULL, "-edge_bending_curvature", "0.3"));
 
   PetscCall(BuildSheet(PETSC_COMM_WORLD, &mesh, PETSC_TRUE, PETSC_TRUE));
   PetscCall(RunMesh(mesh, "sheet+hole+tubules"));
