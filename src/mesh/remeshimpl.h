@@ -76,6 +76,9 @@ typedef struct {
   ErmOffset *fo;                     /* 9 nf */
   PetscInt  *sv;                     /* 2 ns; sv[2s] < 0: deleted segment */
   ErmOffset *so;                     /* 6 ns */
+  ErmVertexTag *tag;                 /* nv, when tagged: bodies and wires (bodies.c, wire.c) */
+  PetscBool     tagged;
+  ErmWires      wires;               /* borrowed from the source mesh */
   /* derived by RMBuild */
   PetscInt  *twin, *vhe, *hloop;     /* 3 nf, nv, 3 nf (boundary loop of a free half-edge) */
   PetscInt  *looplen;                /* nloops */
@@ -85,6 +88,13 @@ typedef struct {
   PetscInt   nkeys, ne, nbe;
   Invariants inv;
 } RM;
+
+/* Ends fixed on wires (as Surface Evolver's boundary vertices are) fix the edge only along a wire:
+   is the new vertex m of the edge a-b off the wires while both ends are on one? Then it is free. */
+static inline PetscBool RMLeavesWires(const RM *s, const ErmVertexTag *tag, PetscInt a, PetscInt b, PetscInt m)
+{
+  return (PetscBool)(s->tagged && tag[a].wire >= 0 && tag[b].wire >= 0 && s->tag[m].wire < 0);
+}
 
 /* Corner k of face f unwrapped, shifted by the lattice vector s (in cells). */
 static inline void RMCorner(const RM *r, PetscInt h, const int s[3], PetscReal p[3])
