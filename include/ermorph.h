@@ -224,7 +224,8 @@ PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessian(ErmEnergy, Vec X, Mat H);
 /* Colored finite-difference Hessian of the analytic gradient (MatFDColoring), for checking. */
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy, Vec X, Mat H);
 /* Per-term energies of the last evaluation, by name ("total", or a name ErmEnergyGetTermNames
-   lists: every registered term, in registration order; a term not built reports 0). */
+   lists: every registered term, in registration order; a term not built reports 0). Collective:
+   sets the energy up if it is not. */
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy, const char name[], PetscBool *built, PetscReal *E);
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const char *const **names);
 /* What an unbounded descent of the term means physically (NULL if the term does not say). */

@@ -73,12 +73,43 @@ PetscErrorCode ErmTermOptionsReal(ErmTerm t, const char title[], const char opt[
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode ErmTermPatternCliques(ErmTerm t, ErmMesh m, const PetscReal x[], PetscInt *n, const PetscInt **off, const PetscInt **verts, PetscObjectState *state)
+{
+  PetscFunctionBeginUser;
+  (void)m;
+  (void)x;
+  *n     = t->nclq;
+  *off   = t->clq_off;
+  *verts = t->clq_v;
+  *state = t->clq_state;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmTermSetCliques(ErmTerm t, ErmMesh m, PetscInt n, const PetscInt off[], const PetscInt local[])
+{
+  const PetscInt *l2g;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree2(t->clq_off, t->clq_v));
+  PetscCall(PetscMalloc2(n + 1, &t->clq_off, off[n] + 1, &t->clq_v));
+  PetscCall(ISLocalToGlobalMappingGetBlockIndices(m->ltog, &l2g));
+  for (PetscInt i = 0; i < off[n]; i++) t->clq_v[i] = l2g[local[i]];
+  PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
+  PetscCall(PetscArraycpy(t->clq_off, off, n + 1));
+  t->nclq = n;
+  t->clq_state++;
+  t->ops.pattern = ErmTermPatternCliques;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Undo setup: the term no longer acts on the energy's mesh. reset also runs for a term that is
    not built, whose needed() may have sized data to the mesh to decide. */
 static PetscErrorCode ErmTermUnbuild(ErmEnergy e, ErmTerm t)
 {
   PetscFunctionBeginUser;
   if (t->ops.reset) PetscCall(t->ops.reset(t));
+  PetscCall(PetscFree2(t->clq_off, t->clq_v));
+  t->nclq = 0;
   if (!t->built) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshReleaseGeometry(e->mesh, t->geometry));
   t->built        = PETSC_FALSE;
@@ -373,6 +404,7 @@ PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy e, const char name[], PetscBool 
     *E = e->total;
     PetscFunctionReturn(PETSC_SUCCESS);
   }
+  PetscCall(ErmEnergySetUp(e)); /* "built" is a property of the set-up energy */
   PetscCall(ErmEnergyFindTerm(e, name, &t));
   if (built) *built = t->built;
   *E = t->built ? t->energy_value : 0;
