@@ -208,6 +208,9 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+/* Whether the relaxation holds the enclosed volume (-volume, -volume_fraction, -volume_keep, a
+   file's body volume; not with -volume_free) and at which value: the one place this is decided. */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax, PetscBool *held, PetscReal *V0);
 
 /* ---- remeshing */
 /* Refinement and remeshing between relaxation cycles (docs/remesh.md). Both are collective and
@@ -371,8 +374,8 @@ typedef struct {
 } ErmSpongeModel;
 PETSC_EXTERN PetscErrorCode ErmSpongeFreeEnergyDensity(MPI_Comm, const ErmSpongeModel *, PetscReal lambda, PetscReal *f);
 PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, PetscReal lmin, PetscReal lmax, ErmPhaseMinimum *);
-/* Relaxed numeric phases (src/physics/lattice.c): phase "flat" (lattice d = -cell_perp) or a cubic
-   phase ("sponge": lambda = -cell_size), relaxed by ErmRelaxSolve at each lattice parameter, the
+/* Relaxed numeric phases (src/physics/lattice.c): any -phase; the lattice parameter scales the
+   generator's cell (flat: d = Lz; nematic: the spacing, x and y; the others all three, l = Lx), relaxed by ErmRelaxSolve at each lattice parameter, the
    lattice parameter optimised by TAO BLMVM (prefix -diagram_) over ln l in [lo, hi] with df/dl from
    the virial (central difference of the energy of the affinely scaled relaxed mesh), and the final
    shape certified by ErmStability. opt: the options database to push (the point's values). */
@@ -381,9 +384,10 @@ typedef struct {
   PetscBool converged;              /* TAO converged */
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
+  PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
   PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
   PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
-  char      tao_reason[64], relax_reason[64], verdict[64];
+  char      tao_reason[64], relax_reason[64], verdict[64], cause[256];
 } ErmLatticeResult;
 PETSC_EXTERN PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm, PetscOptions opt, const char phase[], PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *);
 /* One relaxation at lattice parameter l from the current options: f and the virial df/dl. */
@@ -400,6 +404,15 @@ PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+/* Borrowed references to the scene's current objects (NULL when the scene has none). */
+PETSC_EXTERN PetscErrorCode ErmSceneGetEnergy(ErmScene, ErmEnergy *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetRelax(ErmScene, ErmRelax *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetStability(ErmScene, ErmStability *);
+/* Before ErmSceneSetFromOptions: use this mesh (the scene takes it over) instead of -phase,
+   -surface, -mesh_file or -restart. */
+PETSC_EXTERN PetscErrorCode ErmSceneSetMesh(ErmScene, ErmMesh);
+/* No "energy ..." line and no "wrote ..." lines (sweeps that run many scenes). */
+PETSC_EXTERN PetscErrorCode ErmSceneSetQuiet(ErmScene, PetscBool);
 
 /* --------------------------------------------------------------- utilities */
 /* A log stage by name, registered on first use (so objects can be created many times). */

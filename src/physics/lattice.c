@@ -8,18 +8,69 @@
    module (inertia and lowest eigenvalue). */
 #include <ermorph.h>
 
+/* Relaxed numeric phases (docs/phase-diagram.md, "Relaxed phases"). ErmPhaseMeshRun: one -phase
+   mesh through an ErmScene (mesh, energy, relaxation), then the Hessian certificate of the result.
+   ErmLatticePhaseMinimize: an outer TAO bounded solve (BLMVM, prefix -diagram_) over t = ln(l) of
+   f(l) = E*(l) / V(l), E*(l) the energy of the mesh relaxed at lattice parameter l; df/dl by the
+   envelope theorem: at a relaxed shape d E*(l) / dl is the derivative of the energy under the affine
+   scaling of the relaxed mesh with its cell (a virial), a central finite difference of the energy
+   of the scaled mesh (no re-relaxation inside the difference). */
+#include <ermorph.h>
+#include "physicsimpl.h"
+
+/* How each phase's lattice parameter scales its cell: z only (the flat's spacing d), x and y (the
+   nematic's tubule spacing), or all three (the cubic and orthorhombic cells: l = Lx). */
+typedef enum { ERM_SCALE_Z, ERM_SCALE_ISO, ERM_SCALE_XY } ErmLatticeScaling;
+static const struct {
+  const char       *phase, *lattice_name;
+  ErmLatticeScaling scaling;
+} ErmLatticeKinds[] = {
+  {"flat",      "d",      ERM_SCALE_Z  },
+  {"helicoid",  "Lx",     ERM_SCALE_ISO},
+  {"sponge",    "lambda", ERM_SCALE_ISO},
+  {"droplet",   "lambda", ERM_SCALE_ISO},
+  {"nematic",   "s",      ERM_SCALE_XY },
+  {"yjunction", "lambda", ERM_SCALE_ISO},
+  {"saddle",    "Lx",     ERM_SCALE_ISO},
+};
+
+static PetscErrorCode ErmLatticeKind(MPI_Comm comm, const char phase[], ErmLatticeScaling *sc, const char **name)
+{
+  PetscFunctionBeginUser;
+  for (size_t i = 0; i < sizeof(ErmLatticeKinds) / sizeof(ErmLatticeKinds[0]); i++)
+    if (!strcmp(phase, ErmLatticeKinds[i].phase)) {
+      if (sc) *sc = ErmLatticeKinds[i].scaling;
+      if (name) *name = ErmLatticeKinds[i].lattice_name;
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  SETERRQ(comm, PETSC_ERR_ARG_UNKNOWN_TYPE, "phase %s has no lattice parameter (flat, helicoid, sponge, droplet, nematic, yjunction, saddle)", phase);
+}
+
+PetscErrorCode ErmLatticeName(const char phase[], const char **name)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmLatticeKind(PETSC_COMM_SELF, phase, NULL, name));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static void ErmLatticeScaleVector(ErmLatticeScaling sc, PetscReal s, PetscReal v[3])
+{
+  v[0] = v[1] = sc == ERM_SCALE_Z ? 1.0 : s;
+  v[2]        = sc == ERM_SCALE_XY ? 1.0 : s;
+}
+
+static PetscReal ErmLatticeOf(ErmLatticeScaling sc, const PetscReal L[3]) { return sc == ERM_SCALE_Z ? L[2] : L[0]; }
+
 typedef struct {
-  MPI_Comm     comm;
-  PetscOptions opt;       /* the point's options; the lattice option is set per evaluation */
-  const char  *lattice_option;
-  PetscInt     kind;      /* 0: flat (d = Lz; scale z only, V = Lx Ly d); 1: cubic (scale x, y, z; V = l^3) */
-  PetscReal    h;         /* relative step of the virial's central difference */
-  PetscBool    warm;      /* start each relaxation from the last relaxed mesh, scaled */
-  ErmMesh      mesh;      /* the last relaxed mesh and its energy, at lattice parameter l */
-  ErmEnergy    energy;
-  PetscReal    l, E, f, dfdl, gnorm;
-  PetscInt     evaluations, relax_iterations;
-  char         relax_reason[64];
+  MPI_Comm          comm;
+  ErmLatticeScaling scaling;
+  PetscReal         h;    /* relative step of the virial's central difference */
+  PetscBool         warm; /* start each relaxation from the last relaxed mesh, scaled */
+  ErmMesh           mesh; /* the last relaxed mesh, at lattice parameter l */
+  PetscReal         l, E, f, dfdl;
+  PetscInt          evaluations, relax_iterations;
+  PetscBool         unbounded;
+  char              relax_reason[64], cause[256];
 } ErmLatticeCtx;
 
 /* The mesh scaled by s[d] along each axis with its cell (and its target volume), whole on rank 0
@@ -69,23 +120,7 @@ static PetscErrorCode ErmMeshScaledCopy(ErmMesh m, const PetscReal s[3], ErmMesh
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmLatticeSetOption(ErmLatticeCtx *c, PetscReal l)
-{
-  char v[64];
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)l));
-  PetscCall(PetscOptionsSetValue(c->opt, c->lattice_option, v));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-static void ErmLatticeScale(const ErmLatticeCtx *c, PetscReal s, PetscReal v[3])
-{
-  v[0] = v[1] = c->kind ? s : 1.0;
-  v[2]        = s;
-}
-
-/* Energy of the mesh scaled by s (a fresh energy from the pushed options: with -scale cell the
+/* Energy of the last relaxed mesh scaled by s (a fresh energy from the options: with -scale cell the
    couplings follow the scaled cell, so the virial includes their dependence on l). */
 static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, PetscReal *E)
 {
@@ -96,8 +131,7 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
   char      bad[256];
 
   PetscFunctionBeginUser;
-  ErmLatticeScale(c, s, v);
-  PetscCall(ErmLatticeSetOption(c, s * c->l));
+  ErmLatticeScaleVector(c->scaling, s, v);
   PetscCall(ErmMeshScaledCopy(c->mesh, v, &m));
   PetscCall(ErmMeshDistribute(&m));
   PetscCall(ErmEnergyCreate(m, &e));
@@ -108,65 +142,158 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
   PetscCheck(!bad[0] && !PetscIsInfOrNanReal(*E), c->comm, PETSC_ERR_FP, "lattice virial: the energy of the mesh scaled by %g is not finite: %s", (double)s, bad);
   PetscCall(ErmEnergyDestroy(&e));
   PetscCall(ErmMeshDestroy(&m));
-  PetscCall(ErmLatticeSetOption(c, c->l));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Relax at lattice parameter l (options pushed by the caller); f, df/dl into c. */
-static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
+/* The Hessian certificate of the energy's mesh, on the volume constraint's tangent space when the
+   relaxation held the volume (ErmRelaxGetVolumeConstraint decides). */
+static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMeshRun *res)
 {
-  ErmMesh      mesh;
-  ErmEnergy    energy;
-  ErmRelax     relax;
-  ErmRelaxInfo info;
-  const char  *cause;
-  Vec          X, G;
-  PetscReal    L[3], V, Ep, Em, Ec;
+  ErmStability     S;
+  ErmStabilityInfo info;
+  PetscInt         n;
+  const PetscReal *ev;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmLatticeSetOption(c, l));
-  if (c->warm && c->mesh) {
-    PetscReal v[3];
-    ErmLatticeScale(c, l / c->l, v);
-    PetscCall(ErmMeshScaledCopy(c->mesh, v, &mesh));
-  } else PetscCall(ErmPhaseCreateFromOptions(c->comm, &mesh));
-  PetscCall(ErmMeshDistribute(&mesh)); /* as a scene does: METIS on a colour of several ranks */
-  PetscCall(ErmEnergyDestroy(&c->energy));
-  PetscCall(ErmMeshDestroy(&c->mesh));
-  PetscCall(ErmEnergyCreate(mesh, &energy));
-  PetscCall(ErmEnergySetFromOptions(energy));
-  PetscCall(ErmRelaxCreate(energy, &relax));
-  PetscCall(ErmRelaxSetFromOptions(relax));
-  PetscCall(ErmRelaxSolve(relax, &mesh, &energy));
-  PetscCall(ErmRelaxGetInfo(relax, &info));
-  PetscCall(ErmRelaxGetUnboundedCause(relax, &cause));
-  PetscCheck(!cause || !cause[0], c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation at lattice parameter %g: %s", (double)l, cause);
-  PetscCall(PetscStrncpy(c->relax_reason, info.reason, sizeof(c->relax_reason)));
-  c->relax_iterations += info.iterations;
-  PetscCall(ErmRelaxDestroy(&relax));
-  c->mesh   = mesh;
-  c->energy = energy;
-  c->l      = l;
+  PetscCall(ErmStabilityCreate(energy, &S));
+  PetscCall(ErmStabilitySetFromOptions(S));
+  if (held) PetscCall(ErmStabilitySetConstraint(S, NULL));
+  PetscCall(ErmStabilitySolve(S));
+  PetscCall(ErmStabilityGetInfo(S, &info));
+  PetscCall(ErmStabilityGetEigenvalues(S, &n, &ev, NULL));
+  res->certified      = PETSC_TRUE;
+  res->stable         = info.stable;
+  res->negative_modes = info.negative_modes;
+  if (n > 0) res->lowest_eigenvalue = ev[0];
+  PetscCall(PetscStrncpy(res->verdict, info.verdict, sizeof(res->verdict)));
+  PetscCall(ErmStabilityDestroy(&S));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMesh start, PetscBool relax, PetscBool certify, ErmMeshRun *res, ErmMesh *copy, ErmMesh *relaxed)
+{
+  ErmMesh   mesh;
+  ErmEnergy energy;
+  ErmRelax  rx;
+  Vec       X;
+  PetscBool held = PETSC_FALSE;
+  char      bad[256];
+
+  PetscFunctionBeginUser;
+  if (start) PetscCall(ErmSceneSetMesh(scene, start));
+  PetscCall(ErmSceneSetQuiet(scene, PETSC_TRUE));
+  PetscCall(ErmSceneSetFromOptions(scene));
+  PetscCall(ErmSceneGetMesh(scene, &mesh));
+  PetscCall(ErmSceneGetEnergy(scene, &energy));
+  PetscCall(ErmSceneGetRelax(scene, &rx));
+  PetscCheck(!relax || rx, comm, PETSC_ERR_ARG_INCOMP, "a phase-diagram mesh run needs a relaxation (no -eval_only)");
   PetscCall(ErmMeshGetCoordinates(mesh, &X));
-  PetscCall(VecDuplicate(X, &G));
-  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &c->E, G));
-  PetscCall(VecNorm(G, NORM_2, &c->gnorm));
-  PetscCall(VecDestroy(&G));
-  {
-    char bad[256];
-    PetscCall(ErmEnergyGetBadGeometry(energy, bad, sizeof(bad)));
-    PetscCheck(!bad[0] && !PetscIsInfOrNanReal(c->E), c->comm, PETSC_ERR_FP, "the relaxed energy at lattice parameter %g is not finite: %s", (double)l, bad[0] ? bad : "inf or nan");
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &res->E0, NULL));
+  PetscCall(ErmMeshGetCell(mesh, res->L, NULL));
+  res->V = res->L[0] * res->L[1] * res->L[2];
+  if (rx) PetscCall(ErmRelaxGetVolumeConstraint(rx, &held, NULL));
+  if (certify) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, copy));
+  if (relax) {
+    ErmRelaxInfo info;
+    const char  *cause;
+    PetscCall(ErmSceneRun(scene));
+    PetscCall(ErmRelaxGetInfo(rx, &info));
+    PetscCall(ErmRelaxGetUnboundedCause(rx, &cause));
+    res->unbounded  = (PetscBool)(cause && cause[0]);
+    res->converged  = (PetscBool)(!res->unbounded && !strncmp(info.reason, "CONVERGED", 9));
+    res->iterations = info.iterations;
+    PetscCall(PetscStrncpy(res->reason, info.reason, sizeof(res->reason)));
+    if (res->unbounded) PetscCall(PetscStrncpy(res->cause, cause, sizeof(res->cause)));
+    PetscCall(ErmSceneGetMesh(scene, &mesh));
+    PetscCall(ErmSceneGetEnergy(scene, &energy));
+    PetscCall(ErmMeshGetCoordinates(mesh, &X));
   }
+  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &res->E, NULL));
+  PetscCall(ErmEnergyGetBadGeometry(energy, bad, sizeof(bad)));
+  res->finite = (PetscBool)(!bad[0] && !PetscIsInfOrNanReal(res->E));
+  PetscCall(ErmMeshGetSizes(mesh, &res->nv, NULL, NULL, NULL));
+  if (relaxed) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, relaxed));
+  /* the certificate of the relaxed shape; of the start when the relaxation ran away (its index
+     says how unstable the pinned shape is) */
+  if (certify && res->finite && !res->unbounded) PetscCall(ErmMeshRunCertify(energy, held, res));
+  else if (certify && res->unbounded) {
+    ErmEnergy e0;
+    PetscCall(ErmMeshDistribute(copy));
+    PetscCall(ErmEnergyCreate(*copy, &e0));
+    PetscCall(ErmEnergySetFromOptions(e0));
+    res->certified_start = PETSC_TRUE;
+    PetscCall(ErmMeshRunCertify(e0, held, res));
+    PetscCall(ErmEnergyDestroy(&e0));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmPhaseMeshRun(MPI_Comm comm, PetscOptions opt, ErmMesh start, PetscBool relax, PetscBool certify, ErmMeshRun *res, ErmMesh *relaxed)
+{
+  ErmScene       scene = NULL;
+  ErmMesh        copy  = NULL;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(res, sizeof(*res)));
+  res->lowest_eigenvalue = PETSC_MAX_REAL;
+  res->negative_modes    = -1;
+  if (relaxed) *relaxed = NULL;
+  if (opt) PetscCall(PetscOptionsPush(opt));
+  ierr = ErmSceneCreate(comm, &scene);
+  if (!ierr) ierr = ErmPhaseMeshRunScene(comm, scene, start, relax, certify, res, &copy, relaxed);
+  /* on every path: the scene, the start copy, the caller's options database */
+  PetscCall(ErmSceneDestroy(&scene));
+  PetscCall(ErmMeshDestroy(&copy));
+  if (opt) PetscCall(PetscOptionsPop());
+  PetscCall(ierr);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Relax at lattice parameter l; f, df/dl into c. The first mesh is the generator's (-phase from the
+   options), scaled to l; later ones the last relaxed mesh, scaled (warm) or the generator's again. */
+static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
+{
+  ErmMesh    start, relaxed;
+  ErmMeshRun run;
+  PetscReal  v[3], L[3], Ep, Em, Ec, l0;
+
+  PetscFunctionBeginUser;
+  if (c->warm && c->mesh) {
+    ErmLatticeScaleVector(c->scaling, l / c->l, v);
+    PetscCall(ErmMeshScaledCopy(c->mesh, v, &start));
+  } else {
+    ErmMesh gen;
+    PetscCall(ErmPhaseCreateFromOptions(c->comm, &gen));
+    PetscCall(ErmMeshGetCell(gen, L, NULL));
+    l0 = ErmLatticeOf(c->scaling, L);
+    ErmLatticeScaleVector(c->scaling, l / l0, v);
+    PetscCall(ErmMeshScaledCopy(gen, v, &start));
+    PetscCall(ErmMeshDestroy(&gen));
+  }
+  PetscCall(ErmMeshDestroy(&c->mesh));
+  PetscCall(ErmPhaseMeshRun(c->comm, NULL, start, PETSC_TRUE, PETSC_FALSE, &run, &relaxed));
+  c->relax_iterations += run.iterations;
+  PetscCall(PetscStrncpy(c->relax_reason, run.reason, sizeof(c->relax_reason)));
+  if (run.unbounded) {
+    /* the relaxation's verdict ends the lattice optimisation: no f(l) to optimise */
+    c->unbounded = PETSC_TRUE;
+    PetscCall(PetscSNPrintf(c->cause, sizeof(c->cause), "at lattice parameter %g: %s", (double)l, run.cause));
+    PetscCall(ErmMeshDestroy(&relaxed));
+    SETERRQ(c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation %s", c->cause);
+  }
+  PetscCheck(run.finite, c->comm, PETSC_ERR_FP, "the relaxed energy at lattice parameter %g is not finite", (double)l);
+  c->mesh = relaxed;
+  c->l    = l;
+  c->E    = run.E;
   /* the copy must reproduce the energy it is a copy of (s = 1), else the virial is meaningless */
   PetscCall(ErmLatticeScaledEnergy(c, 1.0, &Ec));
   PetscCheck(PetscAbsReal(Ec - c->E) <= 1e-10 * PetscMax(1.0, PetscAbsReal(c->E)), c->comm, PETSC_ERR_PLIB, "lattice virial: the rebuilt mesh has energy %.17g, the relaxed one %.17g", (double)Ec, (double)c->E);
   PetscCall(ErmLatticeScaledEnergy(c, 1.0 + c->h, &Ep));
   PetscCall(ErmLatticeScaledEnergy(c, 1.0 - c->h, &Em));
-  PetscCall(ErmMeshGetCell(mesh, L, NULL));
-  V       = L[0] * L[1] * L[2];
-  c->f    = c->E / V;
-  /* d(E/V)/dl = E'/V - (dV/dl) E / V^2, dV/dl = (kind ? 3 : 1) V / l */
-  c->dfdl = (Ep - Em) / (2 * c->h * l) / V - (c->kind ? 3.0 : 1.0) * c->f / l;
+  c->f = c->E / run.V;
+  /* d(E/V)/dl = E'/V - (dV/dl) E / V^2, dV/dl = k V / l with k the number of scaled axes */
+  c->dfdl = (Ep - Em) / (2 * c->h * l) / run.V - (c->scaling == ERM_SCALE_ISO ? 3.0 : c->scaling == ERM_SCALE_XY ? 2.0 : 1.0) * c->f / l;
   c->evaluations++;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -187,83 +314,68 @@ static PetscErrorCode ErmLatticeFormFunctionGradient(Tao tao, Vec T, PetscReal *
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode ErmLatticeCtxInit(MPI_Comm comm, const char phase[], ErmLatticeCtx *c)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(c, sizeof(*c)));
+  c->comm = comm;
+  c->h    = 1e-5;
+  c->warm = PETSC_TRUE;
+  PetscCall(ErmLatticeKind(comm, phase, &c->scaling, NULL));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmLatticePhaseEvaluate(MPI_Comm comm, const char phase[], PetscReal l, PetscReal *f, PetscReal *dfdl)
 {
-  ErmLatticeCtx c;
-  PetscBool     flat = (PetscBool)!strcmp(phase, "flat");
+  ErmLatticeCtx  c;
+  PetscOptions   opt;
   char          *all;
   PetscErrorCode ierr;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscMemzero(&c, sizeof(c)));
-  c.comm           = comm;
-  c.kind           = flat ? 0 : 1;
-  c.lattice_option = flat ? "-cell_perp" : "-cell_size";
-  c.h              = 1e-5;
+  PetscCall(ErmLatticeCtxInit(comm, phase, &c));
   PetscCall(PetscOptionsGetReal(NULL, NULL, "-diagram_fd_step", &c.h, NULL));
   PetscCall(PetscOptionsGetAll(NULL, &all));
-  PetscCall(PetscOptionsCreate(&c.opt));
-  PetscCall(PetscOptionsInsertString(c.opt, all));
+  PetscCall(PetscOptionsCreate(&opt));
+  PetscCall(PetscOptionsInsertString(opt, all));
   PetscCall(PetscFree(all));
-  PetscCall(PetscOptionsSetValue(c.opt, "-phase", phase));
-  PetscCall(PetscOptionsPush(c.opt));
+  PetscCall(PetscOptionsSetValue(opt, "-phase", phase));
+  PetscCall(PetscOptionsPush(opt));
   ierr = ErmLatticeEvaluate(&c, l);
   PetscCall(PetscOptionsPop());
+  PetscCall(PetscOptionsDestroy(&opt));
   PetscCall(ierr);
   *f    = c.f;
   *dfdl = c.dfdl;
-  PetscCall(ErmEnergyDestroy(&c.energy));
   PetscCall(ErmMeshDestroy(&c.mesh));
-  PetscCall(PetscOptionsDestroy(&c.opt));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmLatticePhaseMinimizeInner(MPI_Comm comm, PetscOptions opt, const char phase[], PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *res)
+static PetscErrorCode ErmLatticePhaseMinimizeTao(ErmLatticeCtx *c, Tao tao, PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *res)
 {
-  ErmLatticeCtx      c;
-  Tao                tao;
   Vec                T, TL, TU;
   PetscMPIInt        rank;
   PetscReal          t, l, tl = PetscLogReal(lo), tu = PetscLogReal(hi);
   PetscInt           its;
   TaoConvergedReason reason;
-  PetscBool          flat = (PetscBool)!strcmp(phase, "flat"), has;
 
   PetscFunctionBeginUser;
-  PetscCheck(lo > 0 && hi > lo, comm, PETSC_ERR_ARG_OUTOFRANGE, "lattice range [%g, %g]: need 0 < lo < hi", (double)lo, (double)hi);
-  PetscCall(PetscMemzero(&c, sizeof(c)));
-  PetscCall(PetscMemzero(res, sizeof(*res)));
-  res->lowest_eigenvalue = PETSC_MAX_REAL; /* none computed */
-  c.comm           = comm;
-  c.opt            = opt;
-  c.kind           = flat ? 0 : 1;
-  c.lattice_option = flat ? "-cell_perp" : "-cell_size";
-  c.h              = 1e-5;
-  c.warm           = PETSC_TRUE;
-  PetscOptionsBegin(comm, NULL, "Relaxed phases in the phase diagram (docs/phase-diagram.md)", "ErmLatticePhaseMinimize");
-  PetscCall(PetscOptionsReal("-diagram_fd_step", "Phase diagram: relative step of the central difference of the energy of the scaled relaxed mesh (the virial dE/dl)", "ErmLatticePhaseMinimize", c.h, &c.h, NULL));
-  PetscCall(PetscOptionsBool("-diagram_warm_lattice", "Phase diagram: start each relaxation of a lattice optimisation from the last relaxed mesh, scaled", "ErmLatticePhaseMinimize", c.warm, &c.warm, NULL));
-  PetscOptionsEnd();
-  {
-    /* a refining relaxation would refine the warm mesh again at every evaluation */
-    PetscInt nref = 0;
-    PetscCall(PetscOptionsGetInt(NULL, NULL, "-relax_refine", &nref, &has));
-    if (nref > 0) c.warm = PETSC_FALSE;
-  }
-  PetscCheck(c.h > 0 && c.h < 0.1, comm, PETSC_ERR_ARG_OUTOFRANGE, "-diagram_fd_step %g must be in (0, 0.1)", (double)c.h);
-  PetscCallMPI(MPI_Comm_rank(comm, &rank));
-  PetscCall(VecCreateMPI(comm, rank == 0 ? 1 : 0, 1, &T));
+  PetscCallMPI(MPI_Comm_rank(c->comm, &rank));
+  PetscCall(VecCreateMPI(c->comm, rank == 0 ? 1 : 0, 1, &T));
   PetscCall(VecDuplicate(T, &TL));
   PetscCall(VecDuplicate(T, &TU));
   PetscCall(VecSet(TL, tl));
   PetscCall(VecSet(TU, tu));
   PetscCall(VecSet(T, PetscMin(PetscMax(PetscLogReal(start), tl), tu)));
-  PetscCall(TaoCreate(comm, &tao));
   PetscCall(TaoSetType(tao, TAOBLMVM));
   PetscCall(TaoSetOptionsPrefix(tao, "diagram_"));
   PetscCall(TaoSetSolution(tao, T));
   PetscCall(TaoSetVariableBounds(tao, TL, TU));
-  PetscCall(TaoSetObjectiveAndGradient(tao, NULL, ErmLatticeFormFunctionGradient, &c));
+  PetscCall(VecDestroy(&TL));
+  PetscCall(VecDestroy(&TU));
+  PetscCall(VecDestroy(&T));
+  PetscCall(TaoGetSolution(tao, &T));
+  PetscCall(TaoSetObjectiveAndGradient(tao, NULL, ErmLatticeFormFunctionGradient, c));
   PetscCall(TaoSetTolerances(tao, 1e-10, 1e-9, 0));
   PetscCall(TaoSetMaximumIterations(tao, 60));
   PetscCall(TaoSetFromOptions(tao));
@@ -273,59 +385,72 @@ static PetscErrorCode ErmLatticePhaseMinimizeInner(MPI_Comm comm, PetscOptions o
   PetscCall(VecSum(T, &t));
   l = PetscExpReal(t);
   /* the line search may have evaluated elsewhere last: the certificate is for the solution */
-  if (!c.mesh || c.l != l) PetscCall(ErmLatticeEvaluate(&c, l));
+  if (!c->mesh || c->l != l) PetscCall(ErmLatticeEvaluate(c, l));
   res->lattice          = l;
-  res->f                = c.f;
-  res->dfdl             = c.dfdl;
+  res->f                = c->f;
+  res->dfdl             = c->dfdl;
   res->outer_iterations = its;
-  res->evaluations      = c.evaluations;
-  res->relax_iterations = c.relax_iterations;
   res->converged        = (PetscBool)(reason > 0);
-  res->at_lower         = (PetscBool)(t <= tl + 1e-12 * PetscMax(1.0, PetscAbsReal(tl)) && c.dfdl > 0);
-  res->at_upper         = (PetscBool)(t >= tu - 1e-12 * PetscMax(1.0, PetscAbsReal(tu)) && c.dfdl < 0);
+  res->at_lower         = (PetscBool)(t <= tl + 1e-12 * PetscMax(1.0, PetscAbsReal(tl)) && c->dfdl > 0);
+  res->at_upper         = (PetscBool)(t >= tu - 1e-12 * PetscMax(1.0, PetscAbsReal(tu)) && c->dfdl < 0);
   PetscCall(PetscStrncpy(res->tao_reason, TaoConvergedReasons[reason], sizeof(res->tao_reason)));
-  PetscCall(PetscStrncpy(res->relax_reason, c.relax_reason, sizeof(res->relax_reason)));
-  PetscCall(ErmMeshGetSizes(c.mesh, &res->nv, NULL, NULL, NULL));
   {
-    /* stability certificate of the relaxed shape at the solution (at fixed volume when held) */
-    ErmStability     S;
-    ErmStabilityInfo info;
-    PetscInt         n;
-    const PetscReal *ev;
-    PetscBool        V, fr, keep = PETSC_FALSE, vfree = PETSC_FALSE;
-    PetscCall(ErmStabilityCreate(c.energy, &S));
-    PetscCall(ErmStabilitySetFromOptions(S));
-    PetscCall(PetscOptionsHasName(NULL, NULL, "-volume", &V));
-    PetscCall(PetscOptionsHasName(NULL, NULL, "-volume_fraction", &fr));
-    PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
-    PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_free", &vfree, NULL));
-    if ((V || fr || keep) && !vfree) PetscCall(ErmStabilitySetConstraint(S, NULL));
-    PetscCall(ErmStabilitySolve(S));
-    PetscCall(ErmStabilityGetInfo(S, &info));
-    PetscCall(ErmStabilityGetEigenvalues(S, &n, &ev, NULL));
-    res->stable         = info.stable;
-    res->negative_modes = info.negative_modes;
-    if (n > 0) res->lowest_eigenvalue = ev[0];
-    PetscCall(PetscStrncpy(res->verdict, info.verdict, sizeof(res->verdict)));
-    PetscCall(ErmStabilityDestroy(&S));
+    /* the certificate of the relaxed shape at the solution (scene: the volume constraint as relaxed) */
+    ErmMesh    m;
+    ErmMeshRun run;
+    PetscCall(ErmMeshScaledCopy(c->mesh, (PetscReal[3]){1, 1, 1}, &m));
+    PetscCall(ErmPhaseMeshRun(c->comm, NULL, m, PETSC_FALSE, PETSC_TRUE, &run, NULL));
+    res->stable            = run.stable;
+    res->negative_modes    = run.negative_modes;
+    res->lowest_eigenvalue = run.lowest_eigenvalue;
+    res->nv                = run.nv;
+    PetscCall(PetscStrncpy(res->verdict, run.verdict, sizeof(res->verdict)));
   }
-  PetscCall(TaoDestroy(&tao));
-  PetscCall(VecDestroy(&T));
-  PetscCall(VecDestroy(&TL));
-  PetscCall(VecDestroy(&TU));
-  PetscCall(ErmEnergyDestroy(&c.energy));
-  PetscCall(ErmMeshDestroy(&c.mesh));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmLatticeSetFromOptions(ErmLatticeCtx *c)
+{
+  PetscInt nref = 0;
+
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(c->comm, NULL, "Relaxed phases in the phase diagram (docs/phase-diagram.md)", "ErmLatticePhaseMinimize");
+  PetscCall(PetscOptionsReal("-diagram_fd_step", "Phase diagram: relative step of the central difference of the energy of the scaled relaxed mesh (the virial dE/dl)", "ErmLatticePhaseMinimize", c->h, &c->h, NULL));
+  PetscCall(PetscOptionsBool("-diagram_warm_lattice", "Phase diagram: start each relaxation of a lattice optimisation from the last relaxed mesh, scaled", "ErmLatticePhaseMinimize", c->warm, &c->warm, NULL));
+  PetscOptionsEnd();
+  PetscCheck(c->h > 0 && c->h < 0.1, c->comm, PETSC_ERR_ARG_OUTOFRANGE, "-diagram_fd_step %g must be in (0, 0.1)", (double)c->h);
+  /* a refining relaxation would refine the warm mesh again at every evaluation */
+  PetscCall(PetscOptionsGetInt(NULL, NULL, "-relax_refine", &nref, NULL));
+  if (nref > 0) c->warm = PETSC_FALSE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm comm, PetscOptions opt, const char phase[], PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *res)
 {
+  ErmLatticeCtx  c;
+  Tao            tao = NULL;
   PetscErrorCode ierr;
 
   PetscFunctionBeginUser;
+  PetscCheck(lo > 0 && hi > lo, comm, PETSC_ERR_ARG_OUTOFRANGE, "lattice range [%g, %g]: need 0 < lo < hi", (double)lo, (double)hi);
+  PetscCall(PetscMemzero(res, sizeof(*res)));
+  res->lowest_eigenvalue = PETSC_MAX_REAL; /* none computed */
+  res->negative_modes    = -1;
+  PetscCall(ErmLatticeCtxInit(comm, phase, &c));
   PetscCall(PetscOptionsPush(opt));
-  ierr = ErmLatticePhaseMinimizeInner(comm, opt, phase, lo, hi, start, res);
-  PetscCall(PetscOptionsPop()); /* also after an error, so the caller's database is the default again */
+  ierr = ErmLatticeSetFromOptions(&c);
+  if (!ierr) ierr = TaoCreate(comm, &tao);
+  if (!ierr) ierr = ErmLatticePhaseMinimizeTao(&c, tao, lo, hi, start, res);
+  /* on every path: the outer solver, the last mesh, the caller's options database */
+  res->evaluations      = c.evaluations;
+  res->relax_iterations = c.relax_iterations;
+  res->unbounded        = c.unbounded;
+  PetscCall(PetscStrncpy(res->relax_reason, c.relax_reason, sizeof(res->relax_reason)));
+  PetscCall(PetscStrncpy(res->cause, c.cause, sizeof(res->cause)));
+  PetscCall(TaoDestroy(&tao));
+  PetscCall(ErmMeshDestroy(&c.mesh));
+  PetscCall(PetscOptionsPop());
+  if (c.unbounded) PetscFunctionReturn(PETSC_SUCCESS); /* an outcome, not an error: res says so */
   PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

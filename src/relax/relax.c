@@ -749,6 +749,14 @@ PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax r, const char **cause)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax r, PetscBool *held, PetscReal *V0)
+{
+  PetscFunctionBeginUser;
+  if (held) *held = r->vconstrained;
+  if (V0) *V0 = r->vconstrained ? r->V0 : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmRelaxWasInterrupted(ErmRelax r, PetscBool *flg)
 {
   PetscFunctionBeginUser;

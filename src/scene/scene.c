@@ -37,6 +37,42 @@ PetscErrorCode ErmSceneGetMesh(ErmScene s, ErmMesh *mesh)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmSceneGetEnergy(ErmScene s, ErmEnergy *energy)
+{
+  PetscFunctionBeginUser;
+  *energy = s->energy;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneGetRelax(ErmScene s, ErmRelax *relax)
+{
+  PetscFunctionBeginUser;
+  *relax = s->relax;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneGetStability(ErmScene s, ErmStability *stability)
+{
+  PetscFunctionBeginUser;
+  *stability = s->stability;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneSetMesh(ErmScene s, ErmMesh mesh)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "ErmSceneSetMesh: the scene has a mesh already");
+  s->mesh = mesh;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSceneSetQuiet(ErmScene s, PetscBool quiet)
+{
+  PetscFunctionBeginUser;
+  s->quiet = quiet;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Insert the parameters stored in a checkpoint, except those given on the command line. */
 static PetscErrorCode ErmSceneInsertCheckpointParameters(const char *params)
 {
@@ -62,6 +98,7 @@ static PetscErrorCode ErmSceneLoadMesh(ErmScene s)
   PetscBool has_file = s->mesh_file[0] != 0, has_restart = s->restart[0] != 0;
 
   PetscFunctionBeginUser;
+  if (s->mesh) PetscFunctionReturn(PETSC_SUCCESS); /* given by ErmSceneSetMesh */
   PetscCheck((has_file ? 1 : 0) + (has_restart ? 1 : 0) + (s->surface[0] ? 1 : 0) + (s->phase[0] ? 1 : 0) <= 1, s->comm, PETSC_ERR_ARG_INCOMP, "Give only one of -mesh_file, -restart, -surface and -phase");
   if (has_restart) {
     char *params = NULL;
@@ -182,6 +219,7 @@ static PetscErrorCode ErmSceneWriteOutputs(ErmScene s)
   }
   if (s->summary[0]) PetscCall(ErmSceneWriteSummary(s, s->summary));
   PetscCall(PetscLogStagePop());
+  if (s->quiet) PetscFunctionReturn(PETSC_SUCCESS);
   if (s->vtu[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s (open it in ParaView)\n", s->vtu));
   if (s->mesh_out[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s\n", s->mesh_out));
   if (s->checkpoint[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s\n", s->checkpoint));
@@ -229,8 +267,8 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
   qsort(th, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
   s->t_energy_gradient = teg[s->eval_repeat / 2];
   s->t_hessian         = H ? th[s->eval_repeat / 2] : 0;
-  PetscCall(PetscPrintf(s->comm, "ermorph: energy %.12g, |gradient| %.6g; energy+gradient %.3g s%s", (double)E, (double)s->gnorm, (double)s->t_energy_gradient, H ? ", Hessian " : "\n"));
-  if (H) PetscCall(PetscPrintf(s->comm, "%.3g s (median of %" PetscInt_FMT ")\n", (double)s->t_hessian, s->eval_repeat));
+  if (!s->quiet) PetscCall(PetscPrintf(s->comm, "ermorph: energy %.12g, |gradient| %.6g; energy+gradient %.3g s%s", (double)E, (double)s->gnorm, (double)s->t_energy_gradient, H ? ", Hessian " : "\n"));
+  if (H && !s->quiet) PetscCall(PetscPrintf(s->comm, "%.3g s (median of %" PetscInt_FMT ")\n", (double)s->t_hessian, s->eval_repeat));
   if (H) PetscCall(MatViewFromOptions(H, NULL, "-hessian_view"));
   PetscCall(PetscFree2(teg, th));
   PetscCall(MatDestroy(&H));
@@ -260,14 +298,10 @@ PetscErrorCode ErmSceneRun(ErmScene s)
     PetscCall(ErmStabilityCreate(s->energy, &s->stability));
     PetscCall(ErmStabilitySetFromOptions(s->stability));
     if (s->relax) {
-      PetscBool    V, f, keep = PETSC_FALSE, vfree = PETSC_FALSE, has;
+      PetscBool held;
       /* the relaxation held the volume: the spectrum lives on its tangent space */
-      PetscCall(ErmMeshGetTargetVolume(s->mesh, &has, NULL));
-      PetscCall(PetscOptionsHasName(NULL, NULL, "-volume", &V));
-      PetscCall(PetscOptionsHasName(NULL, NULL, "-volume_fraction", &f));
-      PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
-      PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_free", &vfree, NULL));
-      if ((has || V || f || keep) && !vfree) PetscCall(ErmStabilitySetConstraint(s->stability, NULL));
+      PetscCall(ErmRelaxGetVolumeConstraint(s->relax, &held, NULL));
+      if (held) PetscCall(ErmStabilitySetConstraint(s->stability, NULL));
     }
     PetscCall(ErmStabilitySolve(s->stability));
   }

@@ -11,6 +11,7 @@ struct _p_ErmScene {
   ErmRelax  relax;
   ErmStability stability;                  /* -stability (src/stability); NULL when not asked for */
   PetscBool    stability_run, stability_only; /* -stability, -stability_only (= -eval_only -stability) */
+  PetscBool    quiet;                         /* ErmSceneSetQuiet: no energy / wrote lines */
   PetscBool    fluct_hessian;                 /* -fluctuations hessian: f adds the Hessian's harmonic free energy */
 
   /* evaluation mode: energy and gradient (and Hessian) on the mesh as loaded */
