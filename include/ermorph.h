@@ -380,11 +380,12 @@ PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, 
    the virial (central difference of the energy of the affinely scaled relaxed mesh), and the final
    shape certified by ErmStability. opt: the options database to push (the point's values). */
 typedef struct {
-  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there */
+  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there; unbounded: where it ran away */
   PetscBool converged;              /* TAO converged */
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
   PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
+  PetscBool relax_converged;        /* the last shape relaxation ended CONVERGED_* */
   PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
   PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
   char      tao_reason[64], relax_reason[64], verdict[64], cause[256];

@@ -69,41 +69,6 @@ static PetscBool ErmHasVolumeOption(PetscOptions opt)
   return (PetscBool)(a || b || c);
 }
 
-static PetscErrorCode ErmDiagramRelaxed(ErmDiagram *d, const char phase[], PetscReal mu, PetscReal gamma, PetscReal start, ErmDiagramRow *row)
-{
-  PetscOptions     opt;
-  ErmLatticeResult lr;
-  PetscBool        flat = (PetscBool)!strcmp(phase, "flat");
-  const PetscReal *rg   = flat ? d->range : d->lrange;
-  const char      *ln;
-
-  PetscFunctionBeginUser;
-  PetscCall(ErmDiagramPointOptions(d, phase, mu, gamma, &opt));
-  if (flat && d->r.active && d->r.scale_cell) { /* the flat's L is -cell_parallel, not its longest edge d */
-    char v[64];
-    PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)d->r.scale));
-    PetscCall(PetscOptionsSetValue(opt, "-scale", v));
-  }
-  /* the closed cells hold their volume (else mu > 0 shrinks a droplet to nothing) */
-  if (!strcmp(phase, "sponge") && !ErmHasVolumeOption(opt)) PetscCall(PetscOptionsSetValue(opt, "-volume_fraction", "0.5"));
-  if (!strcmp(phase, "droplet") && !ErmHasVolumeOption(opt)) PetscCall(PetscOptionsSetValue(opt, "-volume_keep", NULL));
-  PetscCall(ErmLatticePhaseMinimize(d->child, opt, phase, rg[0], rg[1], start, &lr));
-  PetscCall(PetscOptionsDestroy(&opt));
-  PetscCall(ErmLatticeName(phase, &ln));
-  PetscCall(PetscStrncpy(row->lattice_name, ln, sizeof(row->lattice_name)));
-  row->iterations = lr.outer_iterations;
-  PetscCall(PetscStrncpy(row->mesh, lr.unbounded ? "unbounded_below" : lr.relax_reason, sizeof(row->mesh)));
-  if (lr.unbounded) {
-    PetscCall(PetscStrncpy(row->status, "unbounded_below", sizeof(row->status)));
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
-  row->f = lr.f, row->lattice = lr.lattice, row->negative_modes = lr.negative_modes, row->lowest = lr.lowest_eigenvalue;
-  row->stable   = (PetscBool)(lr.stable && lr.converged && !lr.at_lower && !lr.at_upper);
-  row->eligible = row->stable;
-  PetscCall(PetscStrncpy(row->status, lr.at_lower ? "at_lower_bound" : lr.at_upper ? "at_upper_bound" : !lr.converged ? "lattice_not_converged" : lr.stable ? "interior_minimum" : "unstable", sizeof(row->status)));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 static PetscErrorCode ErmDiagramAnalytic(ErmDiagram *d, const char phase[], PetscReal mu, ErmDiagramRow *row)
 {
   ErmPhaseMinimum m;
@@ -126,6 +91,48 @@ static PetscErrorCode ErmDiagramAnalytic(ErmDiagram *d, const char phase[], Pets
   PetscCall(PetscStrncpy(row->lattice_name, flat ? "d" : "lambda", sizeof(row->lattice_name)));
   PetscCall(PetscStrncpy(row->status, m.at_lower ? (flat ? "collapse_lower_bound" : "uv_runaway_lower_bound") : (m.at_upper ? "unbound_upper_bound" : "interior"), sizeof(row->status)));
   PetscCall(PetscStrncpy(row->mesh, "none", sizeof(row->mesh)));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmDiagramRelaxed(ErmDiagram *d, const char phase[], PetscReal mu, PetscReal gamma, PetscReal start, ErmDiagramRow *row)
+{
+  PetscOptions     opt;
+  ErmLatticeResult lr;
+  PetscBool        flat = (PetscBool)!strcmp(phase, "flat");
+  const PetscReal *rg   = flat ? d->range : d->lrange;
+  const char      *ln;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmDiagramPointOptions(d, phase, mu, gamma, &opt));
+  if (flat && d->r.active && d->r.scale_cell) { /* the flat's L is -cell_parallel, not its longest edge d */
+    char v[64];
+    PetscCall(PetscSNPrintf(v, sizeof(v), "%.17g", (double)d->r.scale));
+    PetscCall(PetscOptionsSetValue(opt, "-scale", v));
+  }
+  /* the closed cells hold their volume (else mu > 0 shrinks a droplet to nothing) */
+  if (!strcmp(phase, "sponge") && !ErmHasVolumeOption(opt)) PetscCall(PetscOptionsSetValue(opt, "-volume_fraction", "0.5"));
+  if (!strcmp(phase, "droplet") && !ErmHasVolumeOption(opt)) PetscCall(PetscOptionsSetValue(opt, "-volume_keep", NULL));
+  if (flat && start <= 0) { /* no warm start: the analytic flat optimum (exact for the flat mesh) */
+    ErmDiagramRow a;
+    PetscCall(ErmDiagramAnalytic(d, phase, mu, &a));
+    start = a.lattice;
+  }
+  PetscCall(ErmLatticePhaseMinimize(d->child, opt, phase, rg[0], rg[1], start, &lr));
+  PetscCall(PetscOptionsDestroy(&opt));
+  PetscCall(ErmLatticeName(phase, &ln));
+  PetscCall(PetscStrncpy(row->lattice_name, ln, sizeof(row->lattice_name)));
+  row->iterations = lr.outer_iterations;
+  PetscCall(PetscStrncpy(row->mesh, lr.unbounded ? "unbounded_below" : lr.relax_reason, sizeof(row->mesh)));
+  if (lr.unbounded) { /* the lattice column: where the relaxation ran away */
+    row->lattice = lr.lattice;
+    PetscCall(PetscStrncpy(row->status, "unbounded_below", sizeof(row->status)));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  row->f = lr.f, row->lattice = lr.lattice, row->negative_modes = lr.negative_modes, row->lowest = lr.lowest_eigenvalue;
+  row->stable   = (PetscBool)(lr.stable && lr.converged && lr.relax_converged && !lr.at_lower && !lr.at_upper);
+  row->eligible = row->stable;
+  /* the shape's relaxation first: a lattice "optimum" of unrelaxed shapes is none */
+  PetscCall(PetscStrncpy(row->status, !lr.relax_converged ? "relax_not_converged" : lr.at_lower ? "at_lower_bound" : lr.at_upper ? "at_upper_bound" : !lr.converged ? "lattice_not_converged" : lr.stable ? "interior_minimum" : "unstable", sizeof(row->status)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -163,8 +170,15 @@ static PetscErrorCode ErmDiagramPaper(ErmDiagram *d, const char phase[], PetscRe
     PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
     ierr = ErmPhaseMeshRun(d->child, opt, NULL, PETSC_TRUE, (PetscBool)(certify && d->paper.certify), &run, NULL);
     PetscCall(PetscPopErrorHandler());
-    if (ierr) PetscCall(PetscStrncpy(row->mesh, "error", sizeof(row->mesh)));
-    else {
+    if (ierr) {
+      const char *text;
+      char       *specific = NULL;
+      PetscMPIInt crank;
+      PetscCall(PetscErrorMessage(ierr, &text, &specific));
+      PetscCallMPI(MPI_Comm_rank(d->child, &crank));
+      if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: mu %g, gamma %g, %s: the pinned mesh failed: %s\n", (double)mu, (double)gamma, phase, specific && specific[0] ? specific : (text ? text : "?")));
+      PetscCall(PetscStrncpy(row->mesh, "error", sizeof(row->mesh)));
+    } else {
       PetscCall(PetscStrncpy(row->mesh, run.unbounded ? "unbounded_below" : !run.finite ? "non_finite" : run.converged ? "converged" : "not_converged", sizeof(row->mesh)));
       row->negative_modes = run.negative_modes, row->lowest = run.lowest_eigenvalue, row->stable = (PetscBool)(run.stable && run.converged);
       row->iterations = run.iterations;
@@ -380,17 +394,18 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
       char           key[128], row[1024], sf[32], sl[32], se[32];
       const char    *done;
       ErmDiagramRow  r;
+      PetscReal      skip;
       PetscLogDouble ts, te;
       PetscCall(PetscSNPrintf(key, sizeof(key), "%.17g,%.17g,%s,", (double)x, (double)mu, d.phases[p]));
       if ((done = ErmCSVFindRow(keys, nkeys, key))) {
         /* done before: its optimum is the next mu's warm start, as in an uninterrupted run */
-        if (!ErmCSVField(done, 7, &prev[p])) prev[p] = 0;
+        if (!ErmCSVField(done, 7, &prev[p]) || !ErmCSVField(done, 4, &skip)) prev[p] = 0;
         continue;
       }
       PetscCall(PetscTime(&ts));
       PetscCall(ErmDiagramEvaluate(&d, d.phases[p], x, mu, PETSC_TRUE, warm ? prev[p] : 0, &r));
       PetscCall(PetscTime(&te));
-      prev[p] = d.protocol == ERM_PROTOCOL_RELAXED && r.lattice != PETSC_MAX_REAL ? r.lattice : 0;
+      prev[p] = d.protocol == ERM_PROTOCOL_RELAXED && r.f != PETSC_MAX_REAL ? r.lattice : 0;
       PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%s,%d,%s,%s,%s,%s,%" PetscInt_FMT ",%s,%" PetscInt_FMT ",%s,%d,%s,%.3g\n", key, (double)(0.0 - PetscLogReal(x) + 0.0), ErmCSVReal(sf, sizeof(sf), r.f), (int)r.stable, r.lattice_name, ErmCSVReal(sl, sizeof(sl), r.lattice), r.status, renorm, r.negative_modes, ErmCSVReal(se, sizeof(se), r.lowest), r.iterations,
                               ErmDiagramProtocols[d.protocol], (int)r.eligible, r.mesh, te - ts));
       if (crank == 0) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, d.csv, row));

@@ -69,7 +69,8 @@ typedef struct {
   ErmMesh           mesh; /* the last relaxed mesh, at lattice parameter l */
   PetscReal         l, E, f, dfdl;
   PetscInt          evaluations, relax_iterations;
-  PetscBool         unbounded;
+  PetscBool         unbounded, relax_converged; /* of the last relaxation */
+  PetscReal         l_unbounded;                /* where the relaxation ran away */
   char              relax_reason[64], cause[256];
 } ErmLatticeCtx;
 
@@ -274,10 +275,12 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
   PetscCall(ErmMeshDestroy(&c->mesh));
   PetscCall(ErmPhaseMeshRun(c->comm, NULL, start, PETSC_TRUE, PETSC_FALSE, &run, &relaxed));
   c->relax_iterations += run.iterations;
+  c->relax_converged = run.converged;
   PetscCall(PetscStrncpy(c->relax_reason, run.reason, sizeof(c->relax_reason)));
   if (run.unbounded) {
     /* the relaxation's verdict ends the lattice optimisation: no f(l) to optimise */
-    c->unbounded = PETSC_TRUE;
+    c->unbounded   = PETSC_TRUE;
+    c->l_unbounded = l;
     PetscCall(PetscSNPrintf(c->cause, sizeof(c->cause), "at lattice parameter %g: %s", (double)l, run.cause));
     PetscCall(ErmMeshDestroy(&relaxed));
     SETERRQ(c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation %s", c->cause);
@@ -360,6 +363,14 @@ static PetscErrorCode ErmLatticePhaseMinimizeTao(ErmLatticeCtx *c, Tao tao, Pets
   TaoConvergedReason reason;
 
   PetscFunctionBeginUser;
+  if (start <= 0) { /* no start given: the generator's own lattice parameter */
+    ErmMesh   gen;
+    PetscReal L[3];
+    PetscCall(ErmPhaseCreateFromOptions(c->comm, &gen));
+    PetscCall(ErmMeshGetCell(gen, L, NULL));
+    start = ErmLatticeOf(c->scaling, L);
+    PetscCall(ErmMeshDestroy(&gen));
+  }
   PetscCallMPI(MPI_Comm_rank(c->comm, &rank));
   PetscCall(VecCreateMPI(c->comm, rank == 0 ? 1 : 0, 1, &T));
   PetscCall(VecDuplicate(T, &TL));
@@ -445,6 +456,8 @@ PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm comm, PetscOptions opt, const ch
   res->evaluations      = c.evaluations;
   res->relax_iterations = c.relax_iterations;
   res->unbounded        = c.unbounded;
+  res->relax_converged  = c.relax_converged;
+  if (c.unbounded) res->lattice = c.l_unbounded;
   PetscCall(PetscStrncpy(res->relax_reason, c.relax_reason, sizeof(res->relax_reason)));
   PetscCall(PetscStrncpy(res->cause, c.cause, sizeof(res->cause)));
   PetscCall(TaoDestroy(&tao));

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# Kill and resume (docs/phase-diagram.md): the 3 x 3 relaxed-phase diagram of
+# Kill and resume (docs/phase-diagram.md): the 3 x 3 seven-phase diagram of
 # options/diagram_test.opts is SIGKILLed once its CSV holds some but not all rows (the file is
 # polled), then continued with -diagram_resume; the result must equal an uninterrupted run in
-# every column but `seconds` (exactly: the warm start of a point after the cut is read back from
-# the CSV's %.17g text). The test fails if the kill came too late to interrupt anything.
+# every column but `seconds`, and the transition lines (bisected from the finished CSV) must be
+# the same file. The test fails if the kill came too late to interrupt anything.
 set -euo pipefail
 exe=${1:?usage: diagram_resume.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -12,15 +12,15 @@ pid=
 cleanup() { [ -n "$pid" ] && kill -9 "$pid" 2>/dev/null; rm -rf "$tmp"; }
 trap cleanup EXIT
 opts=(-phase_diagram -options_file "$src/options/diagram_test.opts")
-want=37 # header + 3 x 3 points x 4 phases
+want=64 # header + 3 x 3 points x 7 phases
 "$exe" "${opts[@]}" -diagram_csv "$tmp/full.csv" >"$tmp/full.log" 2>&1 || { cat "$tmp/full.log"; exit 1; }
 [ "$(wc -l <"$tmp/full.csv")" -eq $want ] || { echo "FAIL: uninterrupted run wrote $(wc -l <"$tmp/full.csv") lines, want $want"; exit 1; }
 "$exe" "${opts[@]}" -diagram_csv "$tmp/cut.csv" >"$tmp/cut.log" 2>&1 &
 pid=$!
-# kill once at least 6 rows (header + 5) are there: past the first point, before the end
+# kill once at least 12 rows (header + 11) are there: past the first point, before the end
 for _ in $(seq 1 6000); do
   n=$( [ -f "$tmp/cut.csv" ] && wc -l <"$tmp/cut.csv" || echo 0)
-  [ "$n" -ge 6 ] && break
+  [ "$n" -ge 12 ] && break
   kill -0 "$pid" 2>/dev/null || break
   sleep 0.01
 done
@@ -37,4 +37,9 @@ if cmp -s "$tmp/full.cmp" "$tmp/cut.cmp"; then
   echo "resumed = uninterrupted: $(wc -l <"$tmp/cut.cmp") rows identical (all columns but seconds), no duplicates"
 else
   echo "FAIL: resumed CSV differs from the uninterrupted one:"; diff "$tmp/full.cmp" "$tmp/cut.cmp" | head -20; exit 1
+fi
+if cmp -s "$tmp/full_lines.csv" "$tmp/cut_lines.csv"; then
+  echo "resumed = uninterrupted: the same $(($(wc -l <"$tmp/cut_lines.csv") - 1)) transition points"
+else
+  echo "FAIL: the transition lines differ:"; diff "$tmp/full_lines.csv" "$tmp/cut_lines.csv" | head; exit 1
 fi

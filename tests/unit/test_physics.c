@@ -193,6 +193,8 @@ static PetscErrorCode TestDiagram(void)
   PetscCall(PetscSNPrintf(path, sizeof(path), "/tmp/erm_test_physics_%d.csv", pid));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_x", "0.5:1:3"));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_mu", "-2:1:4"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_protocol", "analytic"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_line_tol", "0"));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_phases", "flat,sponge"));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_csv", path));
   PetscCall(PetscOptionsSetValue(NULL, "-B", "1"));
@@ -233,13 +235,13 @@ static PetscErrorCode TestDiagram(void)
       PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram torn-row resume: %" PetscInt_FMT " lines, want 25\n", n));
     }
     {
-      /* every row whole: 14 fields */
+      /* every row whole: 17 fields */
       FILE *fp = fopen(path, "r");
       char  line[1024];
       while (fp && fgets(line, sizeof(line), fp)) {
         int commas = 0;
         for (char *c = line; *c; c++) commas += *c == ',';
-        if (commas != 13 || !strchr(line, '\n') || strstr(line, "nan")) {
+        if (commas != 16 || !strchr(line, '\n') || strstr(line, "nan")) {
           nfail++;
           PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: malformed row %s\n", line));
         }
@@ -252,8 +254,9 @@ static PetscErrorCode TestDiagram(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* flat (analytic minimum) against flat_mesh (the -phase flat mesh relaxed, d optimised by TAO with
-   the virial df/dd), renormalised: f to 1e-12, d* to 1e-7, status relaxed_minimum */
+/* flat under the analytic protocol (closed-form minimum) against flat under the relaxed protocol
+   (the -phase flat mesh relaxed, d optimised by TAO with the virial df/dd), renormalised: f to
+   1e-12, d* to 1e-7, status interior_minimum, stable with 0 negative modes */
 static PetscErrorCode TestDiagramMesh(void)
 {
   char        path[PETSC_MAX_PATH_LEN];
@@ -266,20 +269,33 @@ static PetscErrorCode TestDiagramMesh(void)
   PetscCall(PetscSNPrintf(path, sizeof(path), "/tmp/erm_test_physics_mesh_%d.csv", pid));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_x", "1:1:1"));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_mu", "-2:0.5:3"));
-  PetscCall(PetscOptionsSetValue(NULL, "-diagram_phases", "flat,flat_mesh"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_phases", "flat"));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_protocol", "analytic"));
   PetscCall(PetscOptionsSetValue(NULL, "-diagram_csv", path));
   PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
   if (rank == 0) {
-    FILE     *fp = fopen(path, "r");
-    char      line[1024], mus[8][64];
+    char a[PETSC_MAX_PATH_LEN + 4];
+    PetscCall(PetscSNPrintf(a, sizeof(a), "%s.a", path));
+    PetscCheck(rename(path, a) == 0, PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "rename failed");
+  }
+  PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
+  PetscCall(PetscOptionsSetValue(NULL, "-diagram_protocol", "relaxed"));
+  PetscCall(ErmPhaseDiagramRun(PETSC_COMM_WORLD));
+  PetscCall(PetscOptionsClearValue(NULL, "-diagram_protocol"));
+  if (rank == 0) {
+    char      line[1024], mus[8][64], a[PETSC_MAX_PATH_LEN + 4];
     PetscReal fa[8], fm[8], da[8], dm[8];
     PetscInt  npairs = 0, nmu = 0;
-    /* rows from different ranks interleave: pair them by mu */
-    while (fp && fgets(line, sizeof(line), fp)) {
-      char *rest = line, *field[14];
+    FILE     *fp, *files[2];
+    PetscCall(PetscSNPrintf(a, sizeof(a), "%s.a", path));
+    files[0] = fopen(a, "r"), files[1] = fopen(path, "r");
+    /* rows from different ranks interleave: pair them by mu; file 0 analytic, file 1 relaxed */
+    for (int which = 0; which < 2; which++)
+    for (fp = files[which]; fp && fgets(line, sizeof(line), fp);) {
+      char *rest = line, *field[17];
       int   n = 0, k;
       /* empty fields (an error row's f) count: strsep, not strtok */
-      while (rest && n < 14) field[n++] = strsep(&rest, ",");
+      while (rest && n < 17) field[n++] = strsep(&rest, ",");
       if (n < 9 || !strcmp(field[0], "x")) continue;
       for (k = 0; k < nmu && strcmp(mus[k], field[1]); k++) {}
       if (k == nmu && nmu < 8) {
@@ -288,18 +304,20 @@ static PetscErrorCode TestDiagramMesh(void)
         nmu++;
       }
       if (k >= 8) continue;
-      if (!strcmp(field[2], "flat")) fa[k] = atof(field[4]), da[k] = atof(field[7]);
-      else if (!strcmp(field[2], "flat_mesh")) {
+      if (!which) fa[k] = atof(field[4]), da[k] = atof(field[7]);
+      else {
         npairs++;
         fm[k] = atof(field[4]);
         dm[k] = atof(field[7]);
-        if (strcmp(field[8], "relaxed_minimum") || strcmp(field[5], "1") || strcmp(field[10], "0")) {
+        if (strcmp(field[8], "interior_minimum") || strcmp(field[5], "1") || strcmp(field[10], "0")) {
           nfail++;
           PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: flat mesh status %s\n", field[8]));
         }
       }
     }
-    if (fp) fclose(fp);
+    for (int which = 0; which < 2; which++)
+      if (files[which]) fclose(files[which]);
+    remove(a);
     for (PetscInt k = 0; k < nmu; k++) Check("diagram: flat_mesh f = analytic flat f*", fm[k], fa[k], 1e-12);
     for (PetscInt k = 0; k < nmu; k++) Check("diagram: flat_mesh d* (TAO) = analytic flat d*", dm[k], da[k], 1e-7);
     if (npairs != 3 || nmu != 3) {

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# The relaxed protocol's statuses against the relaxation's verdicts (docs/phase-diagram.md): the
+# 2 x 2 seven-phase sweep of options/diagram_relaxed_test.opts (no warm starts, so every relaxation
+# starts from the generator's mesh at its lattice parameter); then every row's mesh is relaxed
+# again by a plain `ermorph -phase ... -stability` at the row's lattice parameter (for an
+# unbounded row: where its relaxation ran away) and must give the row's verdict: unbounded below;
+# not converged; or converged with the row's negative-mode count.
+set -euo pipefail
+exe=${1:?usage: diagram_relaxed.sh ERMORPH}
+src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+"$exe" -phase_diagram -options_file "$src/options/diagram_relaxed_test.opts" -diagram_warm 0 -diagram_warm_lattice 0 -diagram_csv "$tmp/r.csv" >"$tmp/r.log" 2>&1 || { cat "$tmp/r.log"; exit 1; }
+python3 - "$tmp/r.csv" "$exe" "$tmp" <<'PY'
+import csv, json, math, subprocess, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+exe, tmp = sys.argv[2], sys.argv[3]
+bad, seen = 0, {}
+def mesh(ph, l):  # the generator's options at lattice parameter l (docs/phases.md defaults, scaled)
+    return {"flat": ["-cell_perp", l], "sponge": ["-cell_size", l, "-volume_fraction", "0.5"],
+            "droplet": ["-cell_size", l, "-droplet_radius", repr(0.3 * float(l)), "-volume_keep"],
+            "nematic": ["-nematic_spacing", l, "-nematic_length", "1"], "yjunction": ["-cell_size", l],
+            "helicoid": ["-helicoid_spacing", repr(float(l) / 2), "-helicoid_pitch", repr(float(l) / 4), "-helicoid_core", repr(0.075 * float(l))],
+            "saddle": ["-cell_size", l, "-patch_size", repr(0.15 * float(l))]}[ph]
+for r in rows:
+    ph, st = r["phase"], r["status"]
+    seen[ph] = seen.get(ph, 0) + 1
+    if st == "error" or not r["lattice_parameter"]:
+        print("FAIL %s x %s mu %s: status %s without a lattice parameter" % (ph, r["x"], r["mu"], st)); bad += 1; continue
+    args = [exe, "-phase", ph, "-phase_refine", "1", "-relax_remesh", "0", "-relax_quiet", "-kappa", "5", "-kappa_G", "5", "-B", "1", "-Delta", "0.1",
+            "-mu", r["mu"], "-gamma", r["gamma"], "-stability", "-summary", tmp + "/s.json"] + mesh(ph, r["lattice_parameter"])
+    p = subprocess.run(args, capture_output=True, text=True)
+    s = json.load(open(tmp + "/s.json"))
+    reason = s["relax"]["reason"]
+    unb = "unbounded" in reason
+    conv = reason.startswith("CONVERGED")
+    neg = s["stability"]["negative_modes"] if s.get("stability") else None
+    want = {"unbounded_below": unb, "relax_not_converged": not conv and not unb}.get(st, conv and neg == int(r["negative_modes"]))
+    print("%-9s x %-6.3g mu %-3s %-20s plain run: %-22s negative modes %s (row %s) %s" % (ph, float(r["x"]), r["mu"], st, reason, neg, r["negative_modes"], "ok" if want else "FAIL"))
+    if not want: bad += 1
+if len(seen) != 7 or any(v != 4 for v in seen.values()): print("FAIL: rows per phase", seen); bad += 1
+sys.exit(1 if bad else 0)
+PY
