@@ -121,6 +121,18 @@ static PetscErrorCode ErmMeshScaledCopy(ErmMesh m, const PetscReal s[3], ErmMesh
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The energy of a scene on mesh m: options, then the renormalisation (which follows the cell). */
+static PetscErrorCode ErmLatticeCreateEnergy(ErmMesh m, ErmEnergy *e)
+{
+  ErmRenormalization r;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyCreate(m, e));
+  PetscCall(ErmEnergySetFromOptions(*e));
+  PetscCall(ErmEnergyRenormalize(*e, &r));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Energy of the last relaxed mesh scaled by s (a fresh energy from the options: with -scale cell the
    couplings follow the scaled cell, so the virial includes their dependence on l). */
 static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, PetscReal *E)
@@ -135,8 +147,7 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
   ErmLatticeScaleVector(c->scaling, s, v);
   PetscCall(ErmMeshScaledCopy(c->mesh, v, &m));
   PetscCall(ErmMeshDistribute(&m));
-  PetscCall(ErmEnergyCreate(m, &e));
-  PetscCall(ErmEnergySetFromOptions(e));
+  PetscCall(ErmLatticeCreateEnergy(m, &e));
   PetscCall(ErmMeshGetCoordinates(m, &X));
   PetscCall(ErmEnergyComputeObjectiveGradient(e, X, E, NULL));
   PetscCall(ErmEnergyGetBadGeometry(e, bad, sizeof(bad)));
@@ -220,8 +231,7 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
   else if (certify && res->unbounded) {
     ErmEnergy e0;
     PetscCall(ErmMeshDistribute(copy));
-    PetscCall(ErmEnergyCreate(*copy, &e0));
-    PetscCall(ErmEnergySetFromOptions(e0));
+    PetscCall(ErmLatticeCreateEnergy(*copy, &e0));
     res->certified_start = PETSC_TRUE;
     PetscCall(ErmMeshRunCertify(e0, held, res));
     PetscCall(ErmEnergyDestroy(&e0));

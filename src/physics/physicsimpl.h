@@ -5,7 +5,8 @@
 
 struct cJSON;
 /* Adds "renormalization" (always) and, with -analytic_phases, "analytic_phases" to root. */
-PETSC_INTERN PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm, ErmEnergy, struct cJSON *root);
+/* r: the renormalisation applied to the run's energy (NULL: no energy). */
+PETSC_INTERN PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm, const ErmRenormalization *r, struct cJSON *root);
 
 /* One -phase mesh through an ErmScene (src/physics/lattice.c): the generator's mesh from the current
    options (start NULL) or start (taken over), relaxed (relax) and certified by the Hessian

@@ -10,10 +10,11 @@ data=${ERM_TEST_DATA:-$here/../data}
 se=${ERM_TEST_DATA:-$here/../data}/se
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 
-# file (relative to tests/data, or se: for the Surface Evolver examples in tests/data/se) -> fragment.
+# file (relative to tests/data, se: for the Surface Evolver examples in tests/data/se, work: for
+# the non-regular files made below) -> fragment.
 # Kept in step with TestRefused() in tests/unit/test_io_fe.c.
 cases=(
-  "bad/nonmanifold_edge.fe|edge 1-2 is non-manifold: it is shared by 3 faces"
+  "bad/nonmanifold_edge.fe|nonmanifold_edge.fe:9: edge 1 is shared by 3 faces (1, 2, 3): edges shared by three or more faces are junctions"
   "bad/bowtie.fe|vertex 1 is non-manifold"
   "bad/orientation.fe|have inconsistent orientation"
   "bad/degenerate.fe|is degenerate: its area is zero"
@@ -23,21 +24,31 @@ cases=(
   "bad/nan.fe|nan.fe:4: vertex 2 has a NaN or Inf coordinate"
   "bad/period_zero.fe|period_zero.fe:3: period 2 is (0, 0, 0): periods must be finite and positive"
   "bad/period_skew.fe|non-orthorhombic periods are not supported"
-  "bad/constraint.fe|constraint.fe:2: 'constraint' is not supported by ermorph"
+  "bad/constraint.fe|constraint.fe:2: 'constraint' not supported (also line 5)"
   "bad/loop_open.fe|loop_open.fe:12: face 1: edge 3 does not start where edge 2 ends"
   "bad/two_bodies.fe|2 bodies: ermorph holds at most one body volume"
   "bad/vertex_range.off|vertex_range.off:6: face 0 refers to vertex 7, out of range 0..2"
   "bad/nan.off|nan.off:5: vertex 1 has a NaN or Inf coordinate"
   "bad/header.off|header.off:1: expected the header 'OFF'"
   "bad/truncated.off|the file ends after 1 of 2 faces"
-  "se:octa.fe|is non-manifold: it is shared by 4 faces"
-  "se:twointor.fe|is non-manifold: it is shared by 3 faces"
-  "se:cat.fe|cat.fe:8: 'boundary' is not supported by ermorph"
+  "bad/id_range.fe|id_range.fe:4: '2147483648' is out of range for a vertex number"
+  "bad/unsupported.fe|unsupported.fe:27: 'density' not supported"
+  "bad/index_range.off|index_range.off:7: face 0 refers to vertex 4294967296, out of range 0..2"
+  "bad/count_range.off|count_range.off:2: the number of vertices is 9223372036854775807, out of range"
+  "work:dir.fe|dir.fe: it is a directory"
+  "work:dir.off|dir.off: it is a directory"
+  "work:dir.h5|dir.h5: it is a directory"
+  "work:fifo.fe|fifo.fe: it is a pipe"
+  "se:octa.fe|octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"
+  "se:twointor.fe|twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"
+  "se:cat.fe|cat.fe:8: 'boundary' not supported (also lines 13, 19-30, 33-44)"
 )
 
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 cd "$work" || exit 1
+# inputs that are not regular files: refused by name, and a pipe without a writer must not block
+mkdir dir.fe dir.off dir.h5 && mkfifo fifo.fe || exit 1
 ulimit -c unlimited 2>/dev/null || true
 fail=0
 n=0
@@ -46,9 +57,10 @@ for c in "${cases[@]}"; do
   frag=${c#*|}
   case $file in
     se:*) path=$se/${file#se:} ;;
+    work:*) path=$work/${file#work:} ;;
     *) path=$data/$file ;;
   esac
-  if [ ! -f "$path" ]; then
+  if [ ! -e "$path" ]; then
     echo "FAIL $file: test input $path is missing"
     fail=$((fail + 1))
     continue
