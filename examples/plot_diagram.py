@@ -1,92 +1,127 @@
 #!/usr/bin/env python3
-"""Phase-diagram CSV (ErmPhaseDiagramRun, docs/phase-diagram.md) to a winner table and a PNG map.
+"""Phase-diagram CSVs (ErmPhaseDiagramRun, docs/phase-diagram.md) to winner tables and a PNG map.
 
-usage: examples/plot_diagram.py phase_diagram.csv [out.png]
+usage: examples/plot_diagram.py [--out map.png] [--exclude PHASE,...] [--title T ...] A.csv [B.csv ...]
 
-Per (x, mu) point the winner is the morphology (flat_mesh counts as flat) of the phase of lowest f among the rows that are genuine, stable
-minima: `stable` = 1 (analytic: an interior minimum; relaxed: a lattice minimum inside the range
-with a shape stable by the Hessian inertia). Rows at a bound of the lattice range (UV runaway,
-collapse, unbinding), unstable or unconverged rows and errors are listed as excluded, never
-winners. With an output name the map is drawn (x = exp(-gamma) against mu, one colour per winner,
-black lines where the winner changes between neighbouring points); matplotlib comes from
-/usr/bin/python3 (apt-get install python3-matplotlib if it is missing)."""
+Per (x, mu) point the winner is the phase of lowest f among the rows with `eligible` = 1 (paper
+protocol: every phase whose f is defined there; relaxed and analytic protocols: certified minima,
+an interior lattice optimum with a shape stable by the Hessian). A winner whose mesh is not a
+stable shape (`stable` = 0: negative modes, a relaxation that ran away or did not converge, or no
+mesh) gets a black dot. --exclude drops phases before the winner is chosen (a diagnostic map: what
+wins among the others), and the panel title says so. The transition lines are read from the CSV's
+_lines.csv (bisected in mu by ermorph) and drawn as white lines through the bisected points. One
+panel per CSV, side by side. matplotlib comes from /usr/bin/python3 (apt-get install
+python3-matplotlib)."""
+import argparse
 import csv
+import math
+import os
 import sys
+
+COLOURS = {"flat": "#4c72b0", "helicoid": "#dd8452", "sponge": "#55a868", "droplet": "#c44e52",
+           "nematic": "#8172b3", "yjunction": "#937860", "saddle": "#da8bc3", "none": "#bbbbbb"}
 
 
 def num(s):
     try:
-        return float(s)
-    except ValueError:
+        v = float(s)
+        return v if math.isfinite(v) else None
+    except (TypeError, ValueError):
         return None
 
 
-def winners_of(path):
+def winners_of(path, exclude):
     points = {}
     for r in csv.DictReader(open(path)):
+        if r["phase"] in exclude:
+            continue
         points.setdefault((float(r["x"]), float(r["mu"])), []).append(r)
     win, table = {}, []
     for (x, mu), rs in sorted(points.items()):
-        ok = [r for r in rs if r["stable"] == "1" and num(r["f"]) is not None]
-        bad = [f"{r['phase']}:{r['status']}" for r in rs if r not in ok]
+        ok = [r for r in rs if r.get("eligible", r["stable"]) == "1" and num(r["f"]) is not None]
         best = min(ok, key=lambda r: float(r["f"])) if ok else None
-        # the analytic and the relaxed row of one morphology (flat, flat_mesh) differ by round-off:
-        # the map shows the morphology
-        win[(x, mu)] = best["phase"].replace("_mesh", "") if best else "none"
-        table.append(f"{x:g},{mu:g},{win[(x, mu)]},{best['f'] if best else ''},{' '.join(bad)}")
+        win[(x, mu)] = (best["phase"], best["stable"] == "1") if best else ("none", True)
+        table.append("%g,%g,%s,%s,%s,%s" % (x, mu, win[(x, mu)][0], best["f"] if best else "", best["status"] if best else "",
+                                           best["negative_modes"] if best else ""))
     return win, table
 
 
-def draw(win, out):
+def lines_of(path, exclude):
+    stem = path[:-4] if path.endswith(".csv") else path
+    p = stem + "_lines.csv"
+    if exclude or not os.path.exists(p):
+        return []
+    return [(float(r["x"]), float(r["mu_line"]), r["phase_lo"], r["phase_hi"]) for r in csv.DictReader(open(p))]
+
+
+def draw(ax, win, lines, title):
+    xs = sorted({k[0] for k in win})
+    ms = sorted({k[1] for k in win})
+    names = [n for n in COLOURS if n in {w[0] for w in win.values()}]
+    code = {n: i for i, n in enumerate(names)}
+    grid = [[code[win[(x, m)][0]] for x in xs] for m in ms]
+
+    def edges(v, log):
+        t = [math.log(a) for a in v] if log else list(v)
+        if len(t) == 1:
+            e = [t[0] - 0.5, t[0] + 0.5]
+        else:
+            mid = [(a + b) / 2 for a, b in zip(t, t[1:])]
+            e = [t[0] - (mid[0] - t[0])] + mid + [t[-1] + (t[-1] - mid[-1])]
+        return [math.exp(a) for a in e] if log else e
+
+    from matplotlib.colors import ListedColormap
+    ax.pcolormesh(edges(xs, True), edges(ms, False), grid, cmap=ListedColormap([COLOURS[n] for n in names]), vmin=-0.5,
+                  vmax=len(names) - 0.5, shading="flat")
+    ux = [x for (x, m), w in win.items() if not w[1] and w[0] != "none"]
+    um = [m for (x, m), w in win.items() if not w[1] and w[0] != "none"]
+    ax.plot(ux, um, "k.", ms=4, label="winner not a stable shape")
+    # a line through the bisected points of each pair of phases, x by x
+    pairs = {}
+    for x, m, a, b in lines:
+        pairs.setdefault(tuple(sorted((a, b))), []).append((x, m))
+    for pts in pairs.values():
+        pts.sort()
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "w-", lw=1.5)
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], "wo", ms=2.5)
+    for n in names:
+        ax.plot([], [], "s", color=COLOURS[n], ms=9, label=n)
+    ax.set_xscale("log")
+    ax.set_xlabel("x = exp(-gamma)")
+    ax.set_ylabel("mu")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.85)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("csv", nargs="+")
+    ap.add_argument("--out")
+    ap.add_argument("--exclude", action="append", default=[], help="PHASE[,PHASE] left out of the winner (per CSV, in order; '' none)")
+    ap.add_argument("--title", action="append", default=[])
+    a = ap.parse_args()
+    panels = []
+    for i, path in enumerate(a.csv):
+        ex = set(filter(None, (a.exclude[i] if i < len(a.exclude) else "").split(",")))
+        win, table = winners_of(path, ex)
+        print("# %s%s\nx,mu,winner,f,status,negative_modes" % (path, " without " + ",".join(sorted(ex)) if ex else ""))
+        print("\n".join(table))
+        title = a.title[i] if i < len(a.title) else os.path.basename(path)
+        panels.append((win, lines_of(path, ex), title + (" (without %s)" % ",".join(sorted(ex)) if ex else "")))
+    if not a.out:
+        return
     try:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        from matplotlib.colors import ListedColormap
     except ImportError:
-        sys.exit("matplotlib is not installed (apt-get install python3-matplotlib): printed the table only")
-    xs = sorted({k[0] for k in win})
-    ms = sorted({k[1] for k in win})
-    names = sorted(set(win.values()))
-    code = {n: i for i, n in enumerate(names)}
-    grid = [[code[win.get((x, m), "none")] for x in xs] for m in ms]
-
-    def edges(v):
-        if len(v) == 1:
-            return [v[0] - 0.5, v[0] + 0.5]
-        mid = [(a + b) / 2 for a, b in zip(v, v[1:])]
-        return [v[0] - (mid[0] - v[0])] + mid + [v[-1] + (v[-1] - mid[-1])]
-
-    ex, em = edges(xs), edges(ms)
-    colours = ["#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#bbbbbb"]
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    ax.pcolormesh(ex, em, grid, cmap=ListedColormap(colours[: len(names)]), vmin=-0.5, vmax=len(names) - 0.5, shading="flat")
-    # phase boundaries: cell faces between points with different winners
-    for j, m in enumerate(ms):
-        for i, x in enumerate(xs):
-            if i + 1 < len(xs) and grid[j][i] != grid[j][i + 1]:
-                ax.plot([ex[i + 1]] * 2, [em[j], em[j + 1]], "k-", lw=2)
-            if j + 1 < len(ms) and grid[j][i] != grid[j + 1][i]:
-                ax.plot([ex[i], ex[i + 1]], [em[j + 1]] * 2, "k-", lw=2)
-    for n in names:
-        ax.plot([], [], "s", color=colours[code[n]], ms=10, label=n)
-    ax.set_xlabel("x = exp(-gamma)")
-    ax.set_ylabel("mu")
-    ax.set_title("lowest f among stable minima")
-    ax.legend(loc="best", framealpha=0.9)
+        sys.exit("matplotlib is not installed (apt-get install python3-matplotlib): printed the tables only")
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.6), squeeze=False)
+    for ax, (win, lines, title) in zip(axes[0], panels):
+        draw(ax, win, lines, title)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
-    print(f"wrote {out}")
-
-
-def main():
-    if len(sys.argv) < 2:
-        sys.exit(__doc__)
-    win, table = winners_of(sys.argv[1])
-    print("x,mu,winner,f,excluded")
-    print("\n".join(table))
-    if len(sys.argv) > 2:
-        draw(win, sys.argv[2])
+    fig.savefig(a.out, dpi=120)
+    print("wrote %s" % a.out)
 
 
 if __name__ == "__main__":

@@ -179,7 +179,13 @@ static PetscErrorCode ErmDiagramPaper(ErmDiagram *d, const char phase[], PetscRe
       if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: mu %g, gamma %g, %s: the pinned mesh failed: %s\n", (double)mu, (double)gamma, phase, specific && specific[0] ? specific : (text ? text : "?")));
       PetscCall(PetscStrncpy(row->mesh, "error", sizeof(row->mesh)));
     } else {
-      PetscCall(PetscStrncpy(row->mesh, run.unbounded ? "unbounded_below" : !run.finite ? "non_finite" : run.converged ? "converged" : "not_converged", sizeof(row->mesh)));
+      if (run.failed) {
+        PetscMPIInt crank;
+        PetscCallMPI(MPI_Comm_rank(d->child, &crank));
+        if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: mu %g, gamma %g, %s: the relaxation of the pinned mesh failed: %s\n", (double)mu, (double)gamma, phase, run.cause));
+      }
+      PetscCall(PetscStrncpy(row->mesh, run.failed ? "relax_error" : run.unbounded ? "unbounded_below" : !run.finite ? "non_finite" : run.converged ? "converged" : "not_converged", sizeof(row->mesh)));
+      if (certify && d->paper.certify && !run.certified) PetscCall(PetscStrlcat(row->mesh, "_uncertified", sizeof(row->mesh)));
       row->negative_modes = run.negative_modes, row->lowest = run.lowest_eigenvalue, row->stable = (PetscBool)(run.stable && run.converged);
       row->iterations = run.iterations;
       if (junction) {

@@ -182,6 +182,41 @@ static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMes
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The certificate, a failure of which (e.g. a singular border at Gamma = 0) leaves the run's
+   energies valid and says so in the verdict */
+static PetscErrorCode ErmMeshRunCertifyCaught(ErmEnergy energy, PetscBool held, ErmMeshRun *res)
+{
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+  ierr = ErmMeshRunCertify(energy, held, res);
+  PetscCall(PetscPopErrorHandler());
+  if (ierr) {
+    const char *text;
+    char       *specific = NULL;
+    PetscCall(PetscErrorMessage(ierr, &text, &specific));
+    res->certified = PETSC_FALSE, res->negative_modes = -1, res->lowest_eigenvalue = PETSC_MAX_REAL;
+    PetscCall(PetscStrncpy(res->verdict, "certificate failed", sizeof(res->verdict)));
+    PetscCall(PetscInfo(NULL, "certificate failed: %s\n", specific && specific[0] ? specific : (text ? text : "?")));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The certificate of the start shape (a copy kept before relaxing), when the relaxation ran away or failed */
+static PetscErrorCode ErmMeshRunCertifyStart(ErmMesh *copy, PetscBool held, ErmMeshRun *res)
+{
+  ErmEnergy e0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshDistribute(copy));
+  PetscCall(ErmLatticeCreateEnergy(*copy, &e0));
+  res->certified_start = PETSC_TRUE;
+  PetscCall(ErmMeshRunCertifyCaught(e0, held, res));
+  PetscCall(ErmEnergyDestroy(&e0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMesh start, PetscBool relax, PetscBool certify, ErmMeshRun *res, ErmMesh *copy, ErmMesh *relaxed)
 {
   ErmMesh   mesh;
@@ -206,9 +241,23 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
   if (rx) PetscCall(ErmRelaxGetVolumeConstraint(rx, &held, NULL));
   if (certify) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, copy));
   if (relax) {
-    ErmRelaxInfo info;
-    const char  *cause;
-    PetscCall(ErmSceneRun(scene));
+    ErmRelaxInfo   info;
+    const char    *cause;
+    PetscErrorCode ierr;
+    /* a relaxation that fails (TAO, a degenerate face) is an outcome here: the start stays valid */
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = ErmSceneRun(scene);
+    PetscCall(PetscPopErrorHandler());
+    if (ierr) {
+      const char *text;
+      char       *specific = NULL;
+      PetscCall(PetscErrorMessage(ierr, &text, &specific));
+      res->failed = PETSC_TRUE;
+      PetscCall(PetscSNPrintf(res->reason, sizeof(res->reason), "error"));
+      PetscCall(PetscStrncpy(res->cause, specific && specific[0] ? specific : (text ? text : "?"), sizeof(res->cause)));
+      if (certify) PetscCall(ErmMeshRunCertifyStart(copy, held, res));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
     PetscCall(ErmRelaxGetInfo(rx, &info));
     PetscCall(ErmRelaxGetUnboundedCause(rx, &cause));
     res->unbounded  = (PetscBool)(cause && cause[0]);
@@ -227,15 +276,8 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
   if (relaxed) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, relaxed));
   /* the certificate of the relaxed shape; of the start when the relaxation ran away (its index
      says how unstable the pinned shape is) */
-  if (certify && res->finite && !res->unbounded) PetscCall(ErmMeshRunCertify(energy, held, res));
-  else if (certify && res->unbounded) {
-    ErmEnergy e0;
-    PetscCall(ErmMeshDistribute(copy));
-    PetscCall(ErmLatticeCreateEnergy(*copy, &e0));
-    res->certified_start = PETSC_TRUE;
-    PetscCall(ErmMeshRunCertify(e0, held, res));
-    PetscCall(ErmEnergyDestroy(&e0));
-  }
+  if (certify && res->unbounded) PetscCall(ErmMeshRunCertifyStart(copy, held, res));
+  else if (certify && res->finite) PetscCall(ErmMeshRunCertifyCaught(energy, held, res));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -295,6 +337,7 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
     PetscCall(ErmMeshDestroy(&relaxed));
     SETERRQ(c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation %s", c->cause);
   }
+  PetscCheck(!run.failed, c->comm, PETSC_ERR_NOT_CONVERGED, "the relaxation at lattice parameter %g failed: %s", (double)l, run.cause);
   PetscCheck(run.finite, c->comm, PETSC_ERR_FP, "the relaxed energy at lattice parameter %g is not finite", (double)l);
   c->mesh = relaxed;
   c->l    = l;

@@ -15,6 +15,7 @@ typedef struct {
   PetscReal E0, E, V, L[3];             /* energy of the start and of the end; the cell */
   PetscBool finite;                     /* the end energy is finite */
   PetscBool converged, unbounded;       /* TAO's last reason CONVERGED_*; the relaxation's unbounded-below verdict */
+  PetscBool failed;                     /* the relaxation raised an error (cause says which); E0 stays valid */
   PetscBool certified, certified_start; /* a certificate was computed; of the start shape */
   PetscBool stable;
   PetscInt  negative_modes, iterations, nv;
