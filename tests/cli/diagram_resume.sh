@@ -38,6 +38,12 @@ if cmp -s "$tmp/full.cmp" "$tmp/cut.cmp"; then
 else
   echo "FAIL: resumed CSV differs from the uninterrupted one:"; diff "$tmp/full.cmp" "$tmp/cut.cmp" | head -20; exit 1
 fi
+# the sponge wins every point, so the lines are those among the other six (nothing recomputed)
+six=(-diagram_resume -diagram_phases flat,helicoid,droplet,nematic,yjunction,saddle -diagram_line_tol 1e-2)
+for f in full cut; do
+  "$exe" "${opts[@]}" "${six[@]}" -diagram_csv "$tmp/$f.csv" >"$tmp/$f.six.log" 2>&1 || { cat "$tmp/$f.six.log"; exit 1; }
+done
+[ "$(wc -l <"$tmp/full_lines.csv")" -ge 2 ] || { echo "FAIL: no transition lines among the six"; exit 1; }
 if cmp -s "$tmp/full_lines.csv" "$tmp/cut_lines.csv"; then
   echo "resumed = uninterrupted: the same $(($(wc -l <"$tmp/cut_lines.csv") - 1)) transition points"
 else
