@@ -1,12 +1,15 @@
 /* ErmMesh: construction, validation and derived topology of periodic triangulated membranes. */
 #include <ermorph/private/meshimpl.h>
 
+static PetscClassId ErmMeshClassId = 0;
+
 PetscErrorCode ErmMeshCreate(MPI_Comm comm, ErmMesh *mesh)
 {
   ErmMesh m;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&m));
+  if (!ErmMeshClassId) PetscCall(PetscClassIdRegister("ErmMesh", &ErmMeshClassId));
+  PetscCall(PetscHeaderCreate(m, ErmMeshClassId, "ErmMesh", "Periodic triangulated membrane", "ErmMesh", comm, ErmMeshDestroy, ErmMeshView));
   m->comm = comm;
   *mesh   = m;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -39,11 +42,18 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
 
   PetscFunctionBeginUser;
   if (!mesh || !*mesh) PetscFunctionReturn(PETSC_SUCCESS);
+  if (--((PetscObject)(*mesh))->refct > 0) {
+    *mesh = NULL;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   m = *mesh;
   PetscCall(ErmMeshFreeDerived(m));
   PetscCall(PetscFree(m->xyz_in));
   PetscCall(PetscFree(m->vflags));
   PetscCall(PetscFree(m->vorig));
+  PetscCall(PetscFree(m->vtag));
+  PetscCall(PetscFree2(m->body_has_volume, m->body_volume));
+  PetscCall(ErmWiresDestroy(&m->wires));
   PetscCall(PetscFree(m->fv));
   PetscCall(PetscFree(m->foff));
   PetscCall(PetscFree(m->sv));
@@ -52,8 +62,7 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   PetscCall(VecDestroy(&m->Xl));
   PetscCall(VecScatterDestroy(&m->g2l));
   PetscCall(ISLocalToGlobalMappingDestroy(&m->ltog));
-  PetscCall(PetscFree(m));
-  *mesh = NULL;
+  PetscCall(PetscHeaderDestroy(mesh));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -74,6 +83,7 @@ PetscErrorCode ErmMeshSetVertices(ErmMesh m, PetscInt nv, const PetscReal xyz[],
   PetscCheck(nv >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative vertex count %" PetscInt_FMT, nv);
   PetscCall(PetscFree(m->xyz_in));
   PetscCall(PetscFree(m->vflags));
+  PetscCall(PetscFree(m->vtag)); /* tags belong to the vertices they were set for */
   m->nv = m->nv_owned = nv;
   PetscCall(PetscMalloc1(3 * nv, &m->xyz_in));
   PetscCall(PetscCalloc1(nv, &m->vflags));
@@ -522,6 +532,10 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
   PetscCall(ErmMeshDeriveFlags(m, msg, sizeof(msg), &bad));
   PetscCall(ErmMeshRaise(m, bad, msg));
   PetscCall(ErmMeshCountLoops(m));
+  PetscCall(ErmMeshCheckTags(m, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
+  PetscCall(ErmMeshCheckOnWires(m, m->xyz_in, msg, sizeof(msg), &bad));
+  PetscCall(ErmMeshRaise(m, bad, msg));
 
   for (PetscInt v = 0; v < m->nv; v++)
     if (m->vflags[v] & ERM_VERTEX_SHEET) nsheet++;

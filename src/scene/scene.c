@@ -323,7 +323,12 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   if (s->relax) {
     PetscBool interrupted;
     PetscCall(ErmSceneCheckInitialEnergy(s));
-    PetscCall(ErmRelaxSolve(s->relax, &s->mesh, &s->energy));
+    ErmMesh relaxed;
+    PetscCall(ErmRelaxSolve(s->relax));
+    PetscCall(ErmRelaxGetMesh(s->relax, &relaxed));
+    PetscCall(PetscObjectReference((PetscObject)relaxed));
+    PetscCall(ErmMeshDestroy(&s->mesh));
+    s->mesh = relaxed;
     PetscCall(ErmRelaxWasInterrupted(s->relax, &interrupted));
     if (interrupted) {
       /* never lose the run: write a checkpoint even if none was asked for */
@@ -333,7 +338,7 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   }
   PetscCall(ErmSceneEvaluate(s));
   if (s->stability_run) {
-    /* relaxation may have replaced the mesh and energy: rebuild on the final ones */
+    /* on the relaxed mesh (the energy is the scene's, now on that mesh) */
     PetscCall(ErmStabilityDestroy(&s->stability));
     PetscCall(ErmStabilityCreate(s->energy, &s->stability));
     PetscCall(ErmStabilitySetFromOptions(s->stability));
