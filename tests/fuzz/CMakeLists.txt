@@ -5,3 +5,16 @@ target_compile_options(fuzz_campaign PRIVATE ${ERM_WARNINGS})
 target_link_libraries(fuzz_campaign PRIVATE ermorph)
 add_test(NAME fuzz.readers COMMAND fuzz_campaign -fuzz_corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus -fuzz_work fuzz_work -fuzz_mutants 100 -options_left no)
 set_tests_properties(fuzz.readers PROPERTIES TIMEOUT 600)
+
+# Coverage-guided targets for bench/fuzz.sh (clang, with the library built under
+# -fsanitize=fuzzer-no-link,address,undefined): one binary per reader.
+option(ERM_LIBFUZZER "Build libFuzzer targets for the mesh readers (clang)" OFF)
+if(ERM_LIBFUZZER)
+  foreach(fmt fe off h5)
+    add_executable(fuzz_${fmt} fuzz_target.c)
+    target_compile_definitions(fuzz_${fmt} PRIVATE ERM_LIBFUZZER ERM_FUZZ_FORMAT_NAME="${fmt}")
+    target_compile_options(fuzz_${fmt} PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_${fmt} PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_${fmt} PRIVATE ermorph)
+  endforeach()
+endif()

@@ -55,11 +55,18 @@ PetscErrorCode ErmFuzzLoad(const char dir[], int format, const unsigned char dat
 }
 
 #if defined(ERM_LIBFUZZER)
-/* The format is fixed at compile time (-DERM_FUZZ_FORMAT=0, 1 or 2): one binary per reader. */
+/* The format is fixed at compile time (-DERM_FUZZ_FORMAT_NAME="fe", "off" or "h5"): one binary
+   per reader. PETSc sees no options: libFuzzer's own (-max_total_time=...) are not PETSc's. */
+static int format = -1;
+
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
-  PetscCall(PetscInitialize(argc, argv, NULL, NULL));
-  return 0;
+  (void)argc;
+  (void)argv;
+  PetscCall(PetscInitializeNoArguments());
+  for (int f = 0; f < ERM_FUZZ_NFORMATS; f++)
+    if (!strcmp(ErmFuzzFormats[f], ERM_FUZZ_FORMAT_NAME)) format = f;
+  return format < 0;
 }
 
 int LLVMFuzzerTestOneInput(const unsigned char *data, size_t size)
@@ -70,9 +77,9 @@ int LLVMFuzzerTestOneInput(const unsigned char *data, size_t size)
 
   (void)snprintf(dir, sizeof(dir), "/tmp/ermfuzz.%d", (int)getpid());
   (void)mkdir(dir, 0700);
-  if (ErmFuzzLoad(dir, ERM_FUZZ_FORMAT, data, size, &out, why, sizeof(why))) abort();
+  if (ErmFuzzLoad(dir, format, data, size, &out, why, sizeof(why))) abort();
   if (out == ERM_FUZZ_FINDING) {
-    fprintf(stderr, "ermorph fuzz finding (%s reader): %s\n", ErmFuzzFormats[ERM_FUZZ_FORMAT], why);
+    fprintf(stderr, "ermorph fuzz finding (%s reader): %s\n", ErmFuzzFormats[format], why);
     abort();
   }
   return 0;
