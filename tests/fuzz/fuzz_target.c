@@ -4,7 +4,6 @@
    message, a mesh left behind) is a finding. Used by fuzz_campaign.c (deterministic, in the
    suite) and, built with -DERM_LIBFUZZER, as a libFuzzer target (bench/fuzz.sh). */
 #include "fuzz_target.h"
-#include <ermorph/private/meshimpl.h>
 #include <unistd.h>
 
 const char *ErmFuzzFormats[ERM_FUZZ_NFORMATS] = {"fe", "off", "h5"};
