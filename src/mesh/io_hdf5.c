@@ -202,6 +202,7 @@ static PetscErrorCode ErmH5ReadInts(PetscViewer viewer, MPI_Comm comm, const cha
   PetscLayout     map;
   const PetscInt *idx;
   PetscInt        n;
+  PetscErrorCode  ierr;
 
   PetscFunctionBeginUser;
   PetscCall(PetscLayoutCreate(comm, &map));
@@ -212,8 +213,11 @@ static PetscErrorCode ErmH5ReadInts(PetscViewer viewer, MPI_Comm comm, const cha
   PetscCall(PetscObjectSetName((PetscObject)is, name));
   PetscCall(ISSetLayout(is, map));
   PetscCall(PetscLayoutDestroy(&map));
-  PetscCall(ISLoad(is, viewer));
+  ierr = ISLoad(is, viewer);
+  if (ierr) PetscCall(ISDestroy(&is));
+  PetscCall(ierr);
   PetscCall(ISGetLocalSize(is, &n));
+  if (n != nlocal) PetscCall(ISDestroy(&is));
   PetscCheck(n == nlocal, PETSC_COMM_SELF, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint dataset %s has %" PetscInt_FMT " entries here, expected %" PetscInt_FMT, name, n, nlocal);
   PetscCall(PetscMalloc1(nlocal, vals));
   PetscCall(ISGetIndices(is, &idx));
@@ -237,6 +241,7 @@ static PetscErrorCode ErmH5ReadOffsets(PetscViewer viewer, MPI_Comm comm, const 
   }
   PetscCall(PetscFree(tmp));
   PetscCall(MPIU_Allreduce(&bad, &anybad, 1, MPIU_BOOL, MPI_LOR, comm));
+  if (anybad) PetscCall(PetscFree(*off));
   PetscCheck(!anybad, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: %s holds a lattice offset outside -128..127", path, name);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -284,14 +289,79 @@ static PetscErrorCode ErmH5ReadReal(PetscViewer viewer, const char path[], const
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The mesh arrays of a checkpoint (meaningful on rank 0), freed together on any failure. */
+typedef struct {
+  PetscReal *xyz;
+  PetscBool *fixed;
+  PetscInt  *fv, *sv;
+  ErmOffset *foff, *soff;
+} ErmH5Arrays;
+
+static PetscErrorCode ErmH5ArraysFree(ErmH5Arrays *A)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(A->xyz));
+  PetscCall(PetscFree(A->fixed));
+  PetscCall(PetscFree(A->fv));
+  PetscCall(PetscFree(A->foff));
+  PetscCall(PetscFree(A->sv));
+  PetscCall(PetscFree(A->soff));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmH5ReadArrays(PetscViewer viewer, MPI_Comm comm, const char path[], PetscInt nv, PetscInt nf, PetscInt ns, PetscInt nvl, PetscInt nfl, PetscInt nsl, ErmH5Arrays *A)
+{
+  PetscInt      *ifixed = NULL;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
+  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "coordinates", 3 * nv));
+  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "vertex_fixed", nv));
+  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "faces", 3 * nf));
+  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "face_offsets", 9 * nf));
+  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segments", 2 * ns));
+  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segment_offsets", 6 * ns));
+  if (nv) {
+    Vec                X;
+    const PetscScalar *x;
+    PetscCall(VecCreate(comm, &X));
+    PetscCall(VecSetSizes(X, 3 * nvl, 3 * nv));
+    PetscCall(VecSetBlockSize(X, 3));
+    PetscCall(VecSetType(X, VECSTANDARD));
+    PetscCall(PetscObjectSetName((PetscObject)X, "coordinates"));
+    ierr = VecLoad(X, viewer);
+    if (ierr) PetscCall(VecDestroy(&X));
+    PetscCall(ierr);
+    PetscCall(PetscMalloc1(3 * nvl, &A->xyz));
+    PetscCall(VecGetArrayRead(X, &x));
+    for (PetscInt i = 0; i < 3 * nvl; i++) A->xyz[i] = PetscRealPart(x[i]);
+    PetscCall(VecRestoreArrayRead(X, &x));
+    PetscCall(VecDestroy(&X));
+    PetscCall(ErmH5ReadInts(viewer, comm, "vertex_fixed", nvl, nv, 1, &ifixed));
+    PetscCall(PetscMalloc1(nvl, &A->fixed));
+    for (PetscInt v = 0; v < nvl; v++) A->fixed[v] = ifixed[v] ? PETSC_TRUE : PETSC_FALSE;
+    PetscCall(PetscFree(ifixed));
+  }
+  if (nf) {
+    PetscCall(ErmH5ReadInts(viewer, comm, "faces", 3 * nfl, 3 * nf, 3, &A->fv));
+    PetscCall(ErmH5ReadOffsets(viewer, comm, path, "face_offsets", 9 * nfl, 9 * nf, 9, &A->foff));
+  }
+  if (ns) {
+    PetscCall(ErmH5ReadInts(viewer, comm, "segments", 2 * nsl, 2 * ns, 2, &A->sv));
+    PetscCall(ErmH5ReadOffsets(viewer, comm, path, "segment_offsets", 6 * nsl, 6 * ns, 6, &A->soff));
+  }
+  PetscCall(PetscViewerHDF5PopGroup(viewer));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer, const char path[], ErmMesh *mesh, char **params)
 {
   PetscMPIInt rank;
-  PetscBool   has, periodic[3], *fixed = NULL;
+  PetscBool   has, periodic[3];
   PetscInt    version, nv, nf, ns, nvl, nfl, nsl, has_tv;
-  PetscInt   *fv = NULL, *sv = NULL, *ifixed = NULL;
-  ErmOffset  *foff = NULL, *soff = NULL;
-  PetscReal   L[3], tv, *xyz = NULL;
+  ErmH5Arrays A = {0};
+  PetscReal   L[3], tv;
   char       *format = NULL, msg[ERM_IO_MSG_LEN] = "";
   PetscBool   bad = PETSC_FALSE;
   ErmMesh     m = NULL;
@@ -329,68 +399,33 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   nvl = rank ? 0 : nv;
   nfl = rank ? 0 : nf;
   nsl = rank ? 0 : ns;
-  PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
-  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "coordinates", 3 * nv));
-  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "vertex_fixed", nv));
-  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "faces", 3 * nf));
-  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "face_offsets", 9 * nf));
-  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segments", 2 * ns));
-  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segment_offsets", 6 * ns));
-  if (nv) {
-    Vec                X;
-    const PetscScalar *x;
-    PetscCall(VecCreate(comm, &X));
-    PetscCall(VecSetSizes(X, 3 * nvl, 3 * nv));
-    PetscCall(VecSetBlockSize(X, 3));
-    PetscCall(VecSetType(X, VECSTANDARD));
-    PetscCall(PetscObjectSetName((PetscObject)X, "coordinates"));
-    PetscCall(VecLoad(X, viewer));
-    PetscCall(PetscMalloc1(3 * nvl, &xyz));
-    PetscCall(VecGetArrayRead(X, &x));
-    for (PetscInt i = 0; i < 3 * nvl; i++) xyz[i] = PetscRealPart(x[i]);
-    PetscCall(VecRestoreArrayRead(X, &x));
-    PetscCall(VecDestroy(&X));
-    PetscCall(ErmH5ReadInts(viewer, comm, "vertex_fixed", nvl, nv, 1, &ifixed));
-    PetscCall(PetscMalloc1(nvl, &fixed));
-    for (PetscInt v = 0; v < nvl; v++) fixed[v] = ifixed[v] ? PETSC_TRUE : PETSC_FALSE;
-    PetscCall(PetscFree(ifixed));
+  {
+    PetscErrorCode ierr = ErmH5ReadArrays(viewer, comm, path, nv, nf, ns, nvl, nfl, nsl, &A);
+    if (ierr) PetscCall(ErmH5ArraysFree(&A));
+    PetscCall(ierr);
   }
-  if (nf) {
-    PetscCall(ErmH5ReadInts(viewer, comm, "faces", 3 * nfl, 3 * nf, 3, &fv));
-    PetscCall(ErmH5ReadOffsets(viewer, comm, path, "face_offsets", 9 * nfl, 9 * nf, 9, &foff));
-  }
-  if (ns) {
-    PetscCall(ErmH5ReadInts(viewer, comm, "segments", 2 * nsl, 2 * ns, 2, &sv));
-    PetscCall(ErmH5ReadOffsets(viewer, comm, path, "segment_offsets", 6 * nsl, 6 * ns, 6, &soff));
-  }
-  PetscCall(PetscViewerHDF5PopGroup(viewer));
   /* indices were read into PetscInt: HDF5 clips a larger stored number to the limit, so the range
      check also catches those; rank 0 holds the whole mesh */
   for (PetscInt i = 0; i < 3 * nfl && !bad; i++)
-    if (fv[i] < 0 || fv[i] >= nv) {
-      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 3, fv[i], nv - 1, fv[i] == PETSC_MAX_INT || fv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+    if (A.fv[i] < 0 || A.fv[i] >= nv) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 3, A.fv[i], nv - 1, A.fv[i] == PETSC_MAX_INT || A.fv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
       bad = PETSC_TRUE;
     }
   for (PetscInt i = 0; i < 2 * nsl && !bad; i++)
-    if (sv[i] < 0 || sv[i] >= nv) {
-      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: segment %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 2, sv[i], nv - 1, sv[i] == PETSC_MAX_INT || sv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+    if (A.sv[i] < 0 || A.sv[i] >= nv) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: segment %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 2, A.sv[i], nv - 1, A.sv[i] == PETSC_MAX_INT || A.sv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
       bad = PETSC_TRUE;
     }
   PetscCallMPI(MPI_Bcast(&bad, 1, MPIU_BOOL, 0, comm));
   if (!bad) {
     PetscCall(ErmMeshCreate(comm, &m));
     PetscCall(ErmMeshSetCell(m, L, periodic));
-    PetscCall(ErmMeshSetVertices(m, nvl, xyz, fixed));
-    PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
-    PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
+    PetscCall(ErmMeshSetVertices(m, nvl, A.xyz, A.fixed));
+    PetscCall(ErmMeshSetFaces(m, nfl, A.fv, A.foff));
+    PetscCall(ErmMeshSetSegments(m, nsl, A.sv, A.soff));
     PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
   }
-  PetscCall(PetscFree(xyz));
-  PetscCall(PetscFree(fixed));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(foff));
-  PetscCall(PetscFree(sv));
-  PetscCall(PetscFree(soff));
+  PetscCall(ErmH5ArraysFree(&A));
   PetscCall(ErmRaiseFromRoot(comm, bad, msg));
   {
     /* a file that passes the format checks can still hold an invalid mesh: say so, do not leak */
@@ -425,12 +460,26 @@ static PetscBool ErmFileIsHDF5(const char path[])
   return found;
 }
 
+/* Does the HDF5 library open the file (superblock and root group intact)? Quietly. */
+static PetscBool ErmFileOpensAsHDF5(const char path[])
+{
+  H5E_auto2_t func;
+  void       *data;
+  hid_t       f;
+
+  if (H5Eget_auto2(H5E_DEFAULT, &func, &data) < 0 || H5Eset_auto2(H5E_DEFAULT, NULL, NULL) < 0) return PETSC_FALSE;
+  f = H5Fopen(path, H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (f >= 0) (void)H5Fclose(f);
+  (void)H5Eset_auto2(H5E_DEFAULT, func, data);
+  return f >= 0 ? PETSC_TRUE : PETSC_FALSE;
+}
+
 PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, char **params)
 {
   PetscMPIInt    rank;
   PetscBool      bad = PETSC_FALSE;
   char           msg[ERM_IO_MSG_LEN] = "";
-  PetscViewer    viewer;
+  PetscViewer    viewer = NULL;
   PetscErrorCode ierr;
 
   PetscFunctionBeginUser;
@@ -444,6 +493,10 @@ PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, 
       bad = PETSC_TRUE;
     } else if (!ErmFileIsHDF5(path)) {
       PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s is not an HDF5 file, so it is not an ermorph checkpoint", path));
+      bad = PETSC_TRUE;
+    } else if (!ErmFileOpensAsHDF5(path)) {
+      /* found here, before PETSc's viewer, which leaks itself when its open fails */
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is damaged: the HDF5 library cannot open it", path));
       bad = PETSC_TRUE;
     }
   }

@@ -173,11 +173,19 @@ static PetscErrorCode OffParse(OffReader *r, OffMesh *m)
   for (PetscInt f = 0; f < nf; f++) {
     PetscInt n;
     OffNextLine(r, &eof);
-    if (eof) OFF_FAIL(r, "the file ends after %" PetscInt_FMT " of %" PetscInt_FMT " faces", f, nf);
+    if (eof) {
+      PetscCall(OffFail(r, "the file ends after %" PetscInt_FMT " of %" PetscInt_FMT " faces", f, nf));
+      break;
+    }
     PetscCall(OffInt(r, "the number of face vertices", &n));
     if (r->failed) break;
     if (n < 3) {
       PetscCall(OffFail(r, "face %" PetscInt_FMT " has %" PetscInt_FMT " vertices; a face needs at least 3", f, n));
+      break;
+    }
+    /* each index takes two characters at least: a larger n cannot be on this line (and must not size a buffer) */
+    if ((size_t)n > strlen(r->s) / 2 + 1) {
+      PetscCall(OffFail(r, "face %" PetscInt_FMT " announces %" PetscInt_FMT " vertices, more than its line holds", f, n));
       break;
     }
     if (n > cap) {

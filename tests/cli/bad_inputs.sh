@@ -35,6 +35,7 @@ cases=(
   "bad/unsupported.fe|unsupported.fe:27: 'density' not supported"
   "bad/index_range.off|index_range.off:7: face 0 refers to vertex 4294967296, out of range 0..2"
   "bad/count_range.off|count_range.off:2: the number of vertices is 9223372036854775807, out of range"
+  "bad/face_size.off|face_size.off:7: face 0 announces 2000000000 vertices, more than its line holds"
   "work:dir.fe|dir.fe: it is a directory"
   "work:dir.off|dir.off: it is a directory"
   "work:dir.h5|dir.h5: it is a directory"

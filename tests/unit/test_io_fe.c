@@ -317,6 +317,7 @@ static PetscErrorCode TestRefused(void)
     {"truncated.off", "the file ends after 1 of 2 faces"},
     {"index_range.off", "index_range.off:7: face 0 refers to vertex 4294967296, out of range 0..2"},
     {"count_range.off", "count_range.off:2: the number of vertices is 9223372036854775807, out of range"},
+    {"face_size.off", "face_size.off:7: face 0 announces 2000000000 vertices, more than its line holds"},
   };
 
   PetscFunctionBeginUser;
