@@ -5,6 +5,9 @@ target_compile_options(fuzz_campaign PRIVATE ${ERM_WARNINGS})
 target_link_libraries(fuzz_campaign PRIVATE ermorph)
 add_test(NAME fuzz.readers COMMAND fuzz_campaign -fuzz_corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus -fuzz_work fuzz_work -fuzz_mutants 100 -options_left no)
 set_tests_properties(fuzz.readers PROPERTIES TIMEOUT 600)
+# on two ranks: rank 0 reads, every rank must get the same verdict and none may hang
+add_test(NAME fuzz.readers.np2 COMMAND ${MPIEXEC_EXECUTABLE} -n 2 --oversubscribe $<TARGET_FILE:fuzz_campaign> -fuzz_corpus ${CMAKE_CURRENT_SOURCE_DIR}/corpus -fuzz_work fuzz_work_np2 -fuzz_mutants 20 -options_left no)
+set_tests_properties(fuzz.readers.np2 PROPERTIES TIMEOUT 600 ENVIRONMENT "OMPI_ALLOW_RUN_AS_ROOT=1;OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1;OMPI_MCA_rmaps_base_oversubscribe=1")
 
 # Coverage-guided targets for bench/fuzz.sh (clang, with the library built under
 # -fsanitize=fuzzer-no-link,address,undefined): one binary per reader.

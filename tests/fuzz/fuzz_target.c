@@ -14,21 +14,27 @@ PetscErrorCode ErmFuzzLoad(const char dir[], int format, const unsigned char dat
   FILE          *fp;
   ErmMesh        m = NULL;
   PetscErrorCode ierr;
+  PetscMPIInt    rank;
 
   PetscFunctionBeginUser;
   *out   = ERM_FUZZ_FINDING;
   why[0] = 0;
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/mutant.%s", dir, ErmFuzzFormats[format]));
-  fp = fopen(path, "wb");
-  PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write the fuzz input %s", path);
-  PetscCheck(fwrite(data, 1, size, fp) == size && !fclose(fp), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot write the fuzz input %s", path);
+  /* rank 0 writes, every rank reads: a refusal must reach all ranks without a hang */
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  if (rank == 0) {
+    fp = fopen(path, "wb");
+    PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write the fuzz input %s", path);
+    PetscCheck(fwrite(data, 1, size, fp) == size && !fclose(fp), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot write the fuzz input %s", path);
+  }
+  PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
 
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr = ErmMeshLoad(PETSC_COMM_SELF, path, &m);
+  ierr = ErmMeshLoad(PETSC_COMM_WORLD, path, &m);
   PetscCall(PetscPopErrorHandler());
   if (!ierr) {
     PetscInt nv, nf;
-    PetscCall(ErmMeshGetSizes(m, &nv, &nf, NULL, NULL));
+    PetscCall(ErmMeshGetSizes(m, &nv, &nf, NULL, NULL)); /* global counts */
     if (nv > 0 && nf > 0)
       *out = ERM_FUZZ_LOADED;
     else
@@ -49,7 +55,8 @@ PetscErrorCode ErmFuzzLoad(const char dir[], int format, const unsigned char dat
       PetscCall(PetscSNPrintf(why, len, "%s", specific));
     }
   }
-  (void)unlink(path);
+  PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
+  if (rank == 0) (void)unlink(path);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
