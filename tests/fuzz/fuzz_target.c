@@ -4,7 +4,6 @@
    message, a mesh left behind) is a finding. Used by fuzz_campaign.c (deterministic, in the
    suite) and, built with -DERM_LIBFUZZER, as a libFuzzer target (bench/fuzz.sh). */
 #include "fuzz_target.h"
-#include <ermorph/private/meshimpl.h>
 #include <unistd.h>
 
 const char *ErmFuzzFormats[ERM_FUZZ_NFORMATS] = {"fe", "off", "h5"};
@@ -15,21 +14,27 @@ PetscErrorCode ErmFuzzLoad(const char dir[], int format, const unsigned char dat
   FILE          *fp;
   ErmMesh        m = NULL;
   PetscErrorCode ierr;
+  PetscMPIInt    rank;
 
   PetscFunctionBeginUser;
   *out   = ERM_FUZZ_FINDING;
   why[0] = 0;
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/mutant.%s", dir, ErmFuzzFormats[format]));
-  fp = fopen(path, "wb");
-  PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write the fuzz input %s", path);
-  PetscCheck(fwrite(data, 1, size, fp) == size && !fclose(fp), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot write the fuzz input %s", path);
+  /* rank 0 writes, every rank reads: a refusal must reach all ranks without a hang */
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  if (rank == 0) {
+    fp = fopen(path, "wb");
+    PetscCheck(fp, PETSC_COMM_SELF, PETSC_ERR_FILE_OPEN, "Cannot write the fuzz input %s", path);
+    PetscCheck(fwrite(data, 1, size, fp) == size && !fclose(fp), PETSC_COMM_SELF, PETSC_ERR_FILE_WRITE, "Cannot write the fuzz input %s", path);
+  }
+  PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
 
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr = ErmMeshLoad(PETSC_COMM_SELF, path, &m);
+  ierr = ErmMeshLoad(PETSC_COMM_WORLD, path, &m);
   PetscCall(PetscPopErrorHandler());
   if (!ierr) {
     PetscInt nv, nf;
-    PetscCall(ErmMeshGetSizes(m, &nv, &nf, NULL, NULL));
+    PetscCall(ErmMeshGetSizes(m, &nv, &nf, NULL, NULL)); /* global counts */
     if (nv > 0 && nf > 0)
       *out = ERM_FUZZ_LOADED;
     else
@@ -50,16 +55,24 @@ PetscErrorCode ErmFuzzLoad(const char dir[], int format, const unsigned char dat
       PetscCall(PetscSNPrintf(why, len, "%s", specific));
     }
   }
-  (void)unlink(path);
+  PetscCallMPI(MPI_Barrier(PETSC_COMM_WORLD));
+  if (rank == 0) (void)unlink(path);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 #if defined(ERM_LIBFUZZER)
-/* The format is fixed at compile time (-DERM_FUZZ_FORMAT=0, 1 or 2): one binary per reader. */
+/* The format is fixed at compile time (-DERM_FUZZ_FORMAT_NAME="fe", "off" or "h5"): one binary
+   per reader. PETSc sees no options: libFuzzer's own (-max_total_time=...) are not PETSc's. */
+static int format = -1;
+
 int LLVMFuzzerInitialize(int *argc, char ***argv)
 {
-  PetscCall(PetscInitialize(argc, argv, NULL, NULL));
-  return 0;
+  (void)argc;
+  (void)argv;
+  PetscCall(PetscInitializeNoArguments());
+  for (int f = 0; f < ERM_FUZZ_NFORMATS; f++)
+    if (!strcmp(ErmFuzzFormats[f], ERM_FUZZ_FORMAT_NAME)) format = f;
+  return format < 0;
 }
 
 int LLVMFuzzerTestOneInput(const unsigned char *data, size_t size)
@@ -70,9 +83,9 @@ int LLVMFuzzerTestOneInput(const unsigned char *data, size_t size)
 
   (void)snprintf(dir, sizeof(dir), "/tmp/ermfuzz.%d", (int)getpid());
   (void)mkdir(dir, 0700);
-  if (ErmFuzzLoad(dir, ERM_FUZZ_FORMAT, data, size, &out, why, sizeof(why))) abort();
+  if (ErmFuzzLoad(dir, format, data, size, &out, why, sizeof(why))) abort();
   if (out == ERM_FUZZ_FINDING) {
-    fprintf(stderr, "ermorph fuzz finding (%s reader): %s\n", ErmFuzzFormats[ERM_FUZZ_FORMAT], why);
+    fprintf(stderr, "ermorph fuzz finding (%s reader): %s\n", ErmFuzzFormats[format], why);
     abort();
   }
   return 0;
