@@ -208,6 +208,24 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+/* How a relaxation ended (docs/relax.md, "Verdicts"). Only CONVERGED is a success: a stationary
+   point with a finite energy, reached by a cycle whose solver converged on a settled shape.
+   ErmRelaxVerdictExitCode gives the program's exit status for each (README, "Exit codes"). */
+typedef enum {
+  ERM_RELAX_NOT_RUN,
+  ERM_RELAX_CONVERGED,
+  ERM_RELAX_NOT_CONVERGED,   /* out of iterations or cycles, a line search that failed, an energy that rose */
+  ERM_RELAX_UNBOUNDED_BELOW, /* the energy falls without limit; the detail names the term and direction */
+  ERM_RELAX_DEGENERATE_MESH, /* a face collapsed, layers in contact, a non-finite energy; the detail names the element */
+  ERM_RELAX_INTERRUPTED      /* SIGINT or SIGTERM */
+} ErmRelaxVerdict;
+PETSC_EXTERN const char *const ErmRelaxVerdicts[]; /* "not_run", "converged", "not_converged", ... */
+/* The verdict and a one-line detail (the last |g|, the direction and term, or the element). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVerdict(ErmRelax, ErmRelaxVerdict *, const char **detail);
+/* Exit status: 0 converged (and not run), 3 not_converged, 4 unbounded_below, 5 degenerate_mesh,
+   128 + signal when interrupted (130 SIGINT, 143 SIGTERM). */
+PETSC_EXTERN int ErmRelaxVerdictExitCode(ErmRelaxVerdict, int signal);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetSignal(ErmRelax, int *);
 
 /* ---- remeshing */
 /* Refinement and remeshing between relaxation cycles (docs/remesh.md). Both are collective and
@@ -400,6 +418,8 @@ PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+/* The relaxation's verdict (ERM_RELAX_NOT_RUN without relaxation) and the signal that interrupted it. */
+PETSC_EXTERN PetscErrorCode ErmSceneGetRelaxVerdict(ErmScene, ErmRelaxVerdict *, int *signal);
 
 /* --------------------------------------------------------------- utilities */
 /* A log stage by name, registered on first use (so objects can be created many times). */

@@ -9,6 +9,7 @@ int main(int argc, char **argv)
 {
   ErmScene  scene;
   PetscBool diagram = PETSC_FALSE;
+  int       status  = 0;
 
   PetscCall(SlepcInitialize(&argc, &argv, NULL, help));
   /* PETSc option names are case-insensitive: "-Gamma" would silently set -gamma. */
@@ -22,8 +23,15 @@ int main(int argc, char **argv)
     PetscCall(ErmSceneCreate(PETSC_COMM_WORLD, &scene));
     PetscCall(ErmSceneSetFromOptions(scene));
     PetscCall(ErmSceneRun(scene));
+    {
+      /* the exit status of the shared contract (README, "Exit codes"): only a converged run is 0 */
+      ErmRelaxVerdict verdict;
+      int             sig;
+      PetscCall(ErmSceneGetRelaxVerdict(scene, &verdict, &sig));
+      status = ErmRelaxVerdictExitCode(verdict, sig);
+    }
     PetscCall(ErmSceneDestroy(&scene));
   }
   PetscCall(SlepcFinalize());
-  return 0;
+  return status;
 }

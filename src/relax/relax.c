@@ -8,6 +8,7 @@
    PETSC_INFINITY, which a backtracking line search rejects; an energy that keeps falling past
    any physical scale is reported as unbounded below, with the term that drives it. */
 #include <ermorph/private/energyimpl.h>
+#include <ermorph/private/relaximpl.h>
 #include <petsctao.h>
 #include <signal.h>
 
@@ -48,6 +49,20 @@ struct _p_ErmRelax {
   /* state */
   PetscReal    E0, scale; /* energy at the start and its scale, for the unbounded test */
   char         unbounded[256];
+  PetscReal    rise_tol;  /* a remesh or cycle may raise E by at most this x the energy scale */
+  PetscReal    quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */
+  PetscReal    sliver_angle;  /* degrees: a cycle that makes a corner this small stops */
+  PetscReal    remesh_growth; /* a remesh may raise the vertex count to at most this x the level's */
+  PetscInt     nv_level;      /* vertices when the current refinement level began */
+  ErmRemeshParams regularise;  /* flips and smoothing only: the vertex count stays */
+  Vec          Xw;             /* work: the current iterate X0 + B u, for the quality watch */
+  PetscReal    angle0;         /* radians: the smallest corner angle at the cycle start */
+  PetscBool    poor;           /* the cycle was stopped because the mesh quality fell */
+  PetscBool    stale;          /* the cycle was stopped because it moved too far on one gauge */
+  PetscReal    stale_move;     /* that distance, in mean edge lengths (0: no limit) */
+  PetscReal    hmean;          /* mean edge length at the cycle start */
+  ErmRelaxVerdict verdict;
+  char            detail[512];
   ErmRelaxInfo info;
   PetscLogStage stage;
 };
@@ -66,6 +81,12 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->refine_rule      = ERM_REFINE_HERMITE;
   r->energy_tol       = 0;
   r->unbounded_factor = 1e3;
+  r->rise_tol         = 0.1; /* a coarse sponge's remesh legitimately raises E by 2.6% of its scale; the helicoid's that blew up, by 76% */
+  r->quality_angle    = 10;
+  r->sliver_angle     = 1;
+  r->remesh_growth    = 2;
+  r->stale_move       = 0; /* off: on the jittered sphere it only sped up the slide to a degenerate mesh (docs/relax.md) */
+  r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
   r->lmvm_h0          = ERM_LMVM_H0_DIAGONAL;
   r->edge_rings       = 8; /* the edge balance needs >= 1, the travel of an edge spreads over more: docs/relax.md, "Edge following" */
@@ -77,6 +98,53 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The regularising remesh: the user's flip settings, no splits, collapses or weeding (the vertex
+   count stays), and more smoothing (-relax_regularise_smooth). */
+static PetscErrorCode ErmRelaxRegulariseSetFromOptions(ErmRelax r)
+{
+  PetscFunctionBeginUser;
+  r->regularise                 = r->remesh_params;
+  r->regularise.split_length    = 0;
+  r->regularise.collapse_length = 0;
+  r->regularise.weed_area       = 0;
+  r->regularise.smooth          = 10; /* Schwarz P from the generator: 2 iterations leave 0.005-degree slivers (docs/relax.md, "Fine starts") */
+  PetscOptionsBegin(r->mesh->comm, NULL, "Relaxation: mesh regularisation", "ErmRelax");
+  PetscCall(PetscOptionsInt("-relax_regularise_smooth", "Tangential smoothing iterations of the regularising remesh (flips and smoothing only; -relax_quality_angle)", "ErmRelaxSolve", r->regularise.smooth, &r->regularise.smooth, NULL));
+  PetscOptionsEnd();
+  PetscCheck(r->regularise.smooth >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_regularise_smooth must be >= 0, not %" PetscInt_FMT, r->regularise.smooth);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* An energy of bending (and gauss) terms alone on a closed surface in open space is invariant
+   under dilation, an exact zero mode along the normals that the gauge does not remove: Newton's
+   steps drift in scale without bound (a sphere: displacements 0.9, 2.8, 5.8, 28 cell sizes in four
+   cycles, then a collapsed face). Holding the enclosed volume removes it and changes nothing else:
+   at a stationary point of a dilation-invariant E at fixed V the multiplier is
+   (dE . x) / (dV . x) = 0 / 3V = 0, so the constrained stationary points are the free ones.
+   -volume_free keeps the problem free. */
+static PetscErrorCode ErmRelaxHoldScale(ErmRelax r)
+{
+  ErmMesh            m = r->mesh;
+  PetscInt           n;
+  const char *const *names;
+  PetscBool          closed = (PetscBool)(!m->periodic[0] && !m->periodic[1] && !m->periodic[2] && m->nbe_global == 0 && m->ns_global == 0), scalefree = PETSC_TRUE;
+
+  PetscFunctionBeginUser;
+  if (!closed) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyGetTermNames(r->energy, &n, &names));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscBool built;
+    PetscReal E;
+    PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], &built, &E));
+    if (built && strcmp(names[i], "bending") && strcmp(names[i], "gauss")) scalefree = PETSC_FALSE;
+  }
+  if (!scalefree) PetscFunctionReturn(PETSC_SUCCESS);
+  r->vconstrained = PETSC_TRUE;
+  PetscCall(ErmMeshGetVolume(m, &r->V0));
+  PetscCall(PetscPrintf(m->comm, "ermorph: bending alone on a closed surface is invariant under dilation: holding the enclosed volume at %g removes that mode and leaves the stationary points unchanged (-volume_free to keep it free)\n", (double)r->V0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
 {
   PetscFunctionBeginUser;
@@ -85,6 +153,11 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsInt("-relax_cycles", "Maximum number of relaxation cycles", "ErmRelaxSolve", r->max_cycles, &r->max_cycles, NULL));
   PetscCall(PetscOptionsReal("-relax_refine_tol", "A cycle whose largest vertex displacement is below this fraction of the cell size has settled", "ErmRelaxSolve", r->refine_tol, &r->refine_tol, NULL));
   PetscCall(PetscOptionsReal("-relax_unbounded_factor", "Report the energy unbounded below when it falls below -factor times its initial scale", "ErmRelaxSolve", r->unbounded_factor, &r->unbounded_factor, NULL));
+  PetscCall(PetscOptionsReal("-relax_rise_tol", "Stop with a verdict when a cycle or a remesh raises the energy by more than this fraction of its scale (the sum of |term energies|)", "ErmRelaxSolve", r->rise_tol, &r->rise_tol, NULL));
+  PetscCall(PetscOptionsReal("-relax_quality_angle", "Regularise the mesh (flips and tangential smoothing, -relax_regularise_smooth iterations) before the first cycle and after any unsettled one when its smallest corner angle is below this (degrees; 0: never)", "ErmRelaxSolve", r->quality_angle, &r->quality_angle, NULL));
+  PetscCall(PetscOptionsReal("-relax_sliver_angle", "Stop a cycle (and regularise) when it makes a corner angle below this (degrees; 0: never), if its mesh started above -relax_quality_angle", "ErmRelaxSolve", r->sliver_angle, &r->sliver_angle, NULL));
+  PetscCall(PetscOptionsReal("-relax_remesh_growth", "A remesh may raise the vertex count to at most this times the count at the start of the refinement level; beyond, it only flips and smooths", "ErmRelaxSolve", r->remesh_growth, &r->remesh_growth, NULL));
+  PetscCall(PetscOptionsReal("-relax_stale_move", "Stop a cycle (and regularise) when a vertex has moved more than this many mean edge lengths on its gauge (0: no limit)", "ErmRelaxSolve", r->stale_move, &r->stale_move, NULL));
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
   PetscCall(PetscOptionsEnum("-relax_refine_rule", "Where refinement puts the new vertices: midpoint (of the chords) or hermite (on the smooth curve through the ends)", "ErmMeshRefine", ErmRefineRules, (PetscEnum)r->refine_rule, (PetscEnum *)&r->refine_rule, NULL));
@@ -119,11 +192,15 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
       PetscCall(ErmMeshGetVolume(r->mesh, &r->V0));
     }
     if (vfree) r->vconstrained = PETSC_FALSE;
+    if (!r->vconstrained && !vfree) PetscCall(ErmRelaxHoldScale(r));
     if (r->vconstrained) PetscCall(ErmMeshCheckEnclosesVolume(r->mesh, "a volume constraint"));
   }
   PetscOptionsEnd();
   PetscCall(ErmRemeshSetFromOptions(r->mesh->comm, &r->remesh_params));
+  PetscCall(ErmRelaxRegulariseSetFromOptions(r));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
+  PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);
+  PetscCheck(r->rise_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_rise_tol must be >= 0, not %g", (double)r->rise_tol);
   PetscCheck(r->refine_tol > 0 && r->unbounded_factor > 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine_tol must be > 0 and -relax_unbounded_factor > 1");
   PetscCheck(r->refine_levels >= 0 && r->energy_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine and -relax_energy_tol must be >= 0");
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -144,6 +221,7 @@ static PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
   PetscCall(VecDestroy(&r->X0));
   PetscCall(VecDestroy(&r->X));
   PetscCall(VecDestroy(&r->G));
+  PetscCall(VecDestroy(&r->Xw));
   PetscCall(VecDestroy(&r->w));
   PetscCall(VecDestroy(&r->gradV));
   PetscCall(VecDestroy(&r->t3a));
@@ -160,6 +238,7 @@ static PetscErrorCode ErmRelaxSetUpMesh(ErmRelax r)
   PetscCall(VecDuplicate(X, &r->X0));
   PetscCall(VecDuplicate(X, &r->X));
   PetscCall(VecDuplicate(X, &r->G));
+  PetscCall(VecDuplicate(X, &r->Xw));
   PetscCall(VecCopy(X, r->X0));
   PetscCall(ErmEnergyCreateHessianMatrix(r->energy, &r->H));
   if (r->vconstrained) {
@@ -355,7 +434,7 @@ static PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void 
 }
 
 /* Which energy term fell the most since the start: the cause of an unbounded descent. */
-static PetscErrorCode ErmRelaxBlame(ErmRelax r, const PetscReal Eterm0[], char msg[], size_t len)
+static PetscErrorCode ErmRelaxBlame(ErmRelax r, const PetscReal Eterm0[], char msg[], size_t len, PetscReal *Eworst)
 {
   PetscInt           n, worst = -1;
   const char *const *names;
@@ -369,6 +448,7 @@ static PetscErrorCode ErmRelaxBlame(ErmRelax r, const PetscReal Eterm0[], char m
     if (E - Eterm0[i] < drop) {
       drop  = E - Eterm0[i];
       worst = i;
+      if (Eworst) *Eworst = E;
     }
   }
   if (worst < 0) PetscCall(PetscSNPrintf(msg, len, "the energy keeps falling"));
@@ -384,6 +464,79 @@ typedef struct {
   ErmRelax  r;
   PetscReal Eterm0[16];
 } ErmRelaxMonitorCtx;
+
+static PetscBool ErmTaoTypeUsesHessian(const char *type)
+{
+  const char *newton[] = {TAONLS, TAONTR, TAONTL, TAOBNLS, TAOBNTR, TAOBNTL, TAOTRON, TAOGPCG, TAOBQPIP};
+  for (size_t i = 0; i < sizeof(newton) / sizeof(newton[0]); i++)
+    if (!strcmp(type, newton[i])) return PETSC_TRUE;
+  return PETSC_FALSE;
+}
+
+/* max over vertices of |v| for a 3n vector */
+static PetscErrorCode ErmRelaxMaxVertexNorm(Vec v, MPI_Comm comm, PetscReal *vmax)
+{
+  const PetscScalar *a;
+  PetscInt           n;
+  PetscReal          d = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecGetLocalSize(v, &n));
+  PetscCall(VecGetArrayRead(v, &a));
+  for (PetscInt i = 0; i < n; i += 3) d = PetscMax(d, PetscSqr(PetscRealPart(a[i])) + PetscSqr(PetscRealPart(a[i + 1])) + PetscSqr(PetscRealPart(a[i + 2])));
+  PetscCall(VecRestoreArrayRead(v, &a));
+  d = PetscSqrtReal(d);
+  PetscCall(MPIU_Allreduce(&d, vmax, 1, MPIU_REAL, MPIU_MAX, comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Normal moves on a fixed gauge can shear triangles into slivers, which a later remesh cannot
+   undo once they have folded (Schwarz P from the generator: a 200-iteration cycle ends with a
+   0.0007-degree corner that flips and smoothing leave as it is, and Newton then converges on that
+   mesh 6% above the minimum). So a cycle whose mesh was good at its start stops when a corner
+   falls below -relax_sliver_angle, and the loop regularises it. */
+static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
+{
+  Vec              u;
+  PetscReal        angle;
+  PetscInt         face;
+  const PetscReal *x;
+
+  PetscFunctionBeginUser;
+  if (!r->remesh) PetscFunctionReturn(PETSC_SUCCESS);
+  {
+    /* a scan costs about an energy evaluation: every iteration for Newton, every 10th otherwise */
+    TaoType  type;
+    PetscInt it;
+    PetscCall(TaoGetType(tao, &type));
+    PetscCall(TaoGetIterationNumber(tao, &it));
+    if (!ErmTaoTypeUsesHessian(type) && it % 10) PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(TaoGetSolution(tao, &u));
+  if (r->stale_move > 0) {
+    /* the normals of the gauge are those of X0: a move of several edge lengths on them drags the
+       vertices tangentially, by the change of the normal times the move */
+    PetscReal bu;
+    PetscCall(MatMult(r->B, u, r->Xw));
+    PetscCall(ErmRelaxMaxVertexNorm(r->Xw, r->mesh->comm, &bu));
+    if (bu > r->stale_move * r->hmean) {
+      r->stale = PETSC_TRUE;
+      PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  if (!(r->sliver_angle > 0) || r->angle0 * 180 / PETSC_PI < r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(MatMultAdd(r->B, u, r->X0, r->Xw));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->Xw));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  if (angle * 180 / PETSC_PI < r->sliver_angle) {
+    r->poor = PETSC_TRUE;
+    PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
 
 /* After each iteration: stop on Ctrl-C / SIGTERM, and on a descent past any physical scale. */
 static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
@@ -401,24 +554,38 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
   }
   PetscCall(TaoGetSolutionStatus(tao, NULL, &f, NULL, NULL, NULL, NULL));
   if (f < r->E0 - r->unbounded_factor * r->scale) {
-    PetscCall(ErmRelaxBlame(r, mc->Eterm0, r->unbounded, sizeof(r->unbounded)));
+    PetscCall(ErmRelaxBlame(r, mc->Eterm0, r->unbounded, sizeof(r->unbounded), NULL));
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
   }
+  PetscCall(ErmRelaxWatchQuality(tao, r));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Largest vertex displacement |X - X0| of the cycle. */
+/* Largest vertex displacement |X - X0| of the cycle, less the mean translation when no vertex is
+   fixed: a rigid translation is an exact zero mode that Newton's factorisation may move along
+   (a flat sheet after regularisation: 1.08 cells in z with the shape unchanged), not a change of
+   shape. */
 static PetscErrorCode ErmRelaxDisplacement(ErmRelax r, PetscReal *dmax)
 {
   const PetscScalar *x, *x0;
-  PetscInt           n;
-  PetscReal          d = 0;
+  PetscInt           n, nfixed = 0;
+  PetscReal          d = 0, mean[4] = {0, 0, 0, 0}, gmean[4];
+  const uint8_t     *flags;
 
   PetscFunctionBeginUser;
   PetscCall(VecGetLocalSize(r->X, &n));
   PetscCall(VecGetArrayRead(r->X, &x));
   PetscCall(VecGetArrayRead(r->X0, &x0));
-  for (PetscInt i = 0; i < n; i += 3) d = PetscMax(d, PetscSqr(x[i] - x0[i]) + PetscSqr(x[i + 1] - x0[i + 1]) + PetscSqr(x[i + 2] - x0[i + 2]));
+  PetscCall(ErmMeshGetVertexFlags(r->mesh, &flags));
+  for (PetscInt i = 0; i < n; i += 3) {
+    if (flags[i / 3] & ERM_VERTEX_FIXED) nfixed++;
+    for (int k = 0; k < 3; k++) mean[k] += PetscRealPart(x[i + k] - x0[i + k]);
+  }
+  mean[3] = (PetscReal)(n / 3);
+  PetscCall(MPIU_Allreduce(mean, gmean, 4, MPIU_REAL, MPIU_SUM, r->mesh->comm));
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &nfixed, 1, MPIU_INT, MPI_SUM, r->mesh->comm));
+  for (int k = 0; k < 3; k++) gmean[k] = nfixed || !(gmean[3] > 0) ? 0 : gmean[k] / gmean[3];
+  for (PetscInt i = 0; i < n; i += 3) d = PetscMax(d, PetscSqr(x[i] - x0[i] - gmean[0]) + PetscSqr(x[i + 1] - x0[i + 1] - gmean[1]) + PetscSqr(x[i + 2] - x0[i + 2] - gmean[2]));
   PetscCall(VecRestoreArrayRead(r->X, &x));
   PetscCall(VecRestoreArrayRead(r->X0, &x0));
   d = PetscSqrtReal(d);
@@ -438,14 +605,6 @@ static PetscErrorCode ErmRelaxCellSize(ErmRelax r, PetscReal *size)
   for (int d = 0; d < 3; d++) *size += PetscSqr(r->mesh->periodic[d] ? r->mesh->L[d] : hi[d] - lo[d]);
   *size = PetscSqrtReal(*size);
   PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-static PetscBool ErmTaoTypeUsesHessian(const char *type)
-{
-  const char *newton[] = {TAONLS, TAONTR, TAONTL, TAOBNLS, TAOBNTR, TAOBNTL, TAOTRON, TAOGPCG, TAOBQPIP};
-  for (size_t i = 0; i < sizeof(newton) / sizeof(newton[0]); i++)
-    if (!strcmp(type, newton[i])) return PETSC_TRUE;
-  return PETSC_FALSE;
 }
 
 /* Newton types: factor the reduced Hessian (MUMPS LDL^T, also indefinite) instead of the
@@ -548,6 +707,15 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  {
+    const PetscReal *x;
+    PetscInt         face;
+    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+    PetscCall(ErmRelaxWorstFace(r->mesh, x, &r->angle0, &face, NULL, &r->hmean));
+    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+    r->poor  = PETSC_FALSE;
+    r->stale = PETSC_FALSE;
+  }
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
@@ -645,7 +813,240 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   r->info.gnorm        = gnorm;
   r->info.displacement = *disp;
   r->info.pressure     = r->vconstrained ? r->lambda : 0;
-  PetscCall(PetscStrncpy(r->info.reason, ErmTaoReasonName(*reason), sizeof(r->info.reason)));
+  PetscCall(PetscStrncpy(r->info.reason, r->poor ? "STOPPED_POOR_MESH" : r->stale ? "STOPPED_STALE_GAUGE" : ErmTaoReasonName(*reason), sizeof(r->info.reason)));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* ---- verdicts (docs/relax.md, "Verdicts") */
+
+static PetscErrorCode ErmRelaxSetVerdict(ErmRelax r, ErmRelaxVerdict v, const char fmt[], ...)
+{
+  va_list ap;
+  size_t  n;
+
+  PetscFunctionBeginUser;
+  r->verdict = v;
+  va_start(ap, fmt);
+  PetscCall(PetscVSNPrintf(r->detail, sizeof(r->detail), fmt, &n, ap));
+  va_end(ap);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The sum of |term energies| of the last evaluation: the scale a rise is measured against. */
+static PetscErrorCode ErmRelaxEnergyScale(ErmEnergy e, PetscReal *scale)
+{
+  PetscInt           n;
+  const char *const *names;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyGetTermNames(e, &n, &names));
+  *scale = 0;
+  for (PetscInt i = 0; i < n; i++) {
+    PetscReal E;
+    PetscCall(ErmEnergyGetTermEnergy(e, names[i], NULL, &E));
+    *scale += PetscAbsReal(E);
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A face with a corner below this (radians, 0.006 degrees; edge ratio ~1e4) counts as collapsed. */
+#define ERM_RELAX_COLLAPSED_ANGLE 1e-4
+
+/* If the mesh at X0 has a collapsed face, the verdict is degenerate_mesh naming it. */
+static PetscErrorCode ErmRelaxCheckCollapsed(ErmRelax r, const char when[], PetscBool *collapsed)
+{
+  PetscReal        angle;
+  PetscInt         face;
+  const PetscReal *x;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  *collapsed = angle < ERM_RELAX_COLLAPSED_ANGLE ? PETSC_TRUE : PETSC_FALSE;
+  if (*collapsed) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "face %" PetscInt_FMT " collapsed (a corner of %.3g degrees) %s", face + 1, (double)(angle * 180 / PETSC_PI), when));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before a cycle: the energy at X0, which must be finite (a remesh or refinement may have made it
+   not: then the mesh is degenerate and the bad element is named). */
+static PetscErrorCode ErmRelaxCycleStart(ErmRelax r, PetscReal *E, PetscBool *stop)
+{
+  char bad[256];
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, E, r->G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  *stop = PETSC_FALSE;
+  if (bad[0] || PetscIsInfOrNanReal(*E) || *E >= PETSC_INFINITY) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "the energy is not finite before cycle %" PetscInt_FMT " (%s)", r->info.cycles + 1, bad[0] ? bad : "non-finite energy"));
+    *stop = PETSC_TRUE;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After a cycle: interrupted, unbounded below, a non-finite end, an energy that rose, or a line
+   search that failed on a collapsed face end the run with their verdict. */
+static PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, PetscReal Estart, PetscReal *Escale, PetscBool *stop)
+{
+  MPI_Comm  comm = r->mesh->comm;
+  char      bad[256];
+  PetscReal E    = r->info.energy;
+
+  PetscFunctionBeginUser;
+  *stop = PETSC_TRUE;
+  if (ErmRelaxInterrupted) {
+    PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxInterrupted == SIGTERM ? "SIGTERM" : "SIGINT", r->info.cycles, (double)r->info.gnorm));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  if (r->unbounded[0]) {
+    PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s", r->unbounded));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "the energy is not finite at the end of cycle %" PetscInt_FMT " (%s)", r->info.cycles, bad[0] ? bad : "non-finite energy"));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmRelaxEnergyScale(r->energy, Escale));
+  if (E > Estart + r->rise_tol * *Escale) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the energy rose in cycle %" PetscInt_FMT " from %.12g to %.12g (%s, |g| %.3e)", r->info.cycles, (double)Estart, (double)E, r->info.reason, (double)r->info.gnorm));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  if (E > Estart && !r->quiet) PetscCall(PetscPrintf(comm, "relax: cycle %" PetscInt_FMT " raised the energy by %.3g (%.3g of its scale; -relax_rise_tol %g)\n", r->info.cycles, (double)(E - Estart), (double)((E - Estart) / *Escale), (double)r->rise_tol));
+  if (reason == TAO_DIVERGED_LS_FAILURE) {
+    PetscBool collapsed;
+    char      when[128];
+    PetscCall(PetscSNPrintf(when, sizeof(when), "where the line search of cycle %" PetscInt_FMT " failed", r->info.cycles));
+    PetscCall(ErmRelaxCheckCollapsed(r, when, &collapsed));
+    if (collapsed) PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  *stop = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The last level has settled: converged only if TAO converged on a finite energy. */
+static PetscErrorCode ErmRelaxSettledVerdict(ErmRelax r, TaoConvergedReason reason, PetscInt level)
+{
+  PetscFunctionBeginUser;
+  if (reason > 0) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_CONVERGED, "a stationary point at level %" PetscInt_FMT ": E %.12g, |g| %.3e (%s), %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->info.cycles, r->info.iterations));
+  else {
+    PetscBool collapsed;
+    PetscCall(ErmRelaxCheckCollapsed(r, "where the relaxation stalled", &collapsed));
+    if (!collapsed) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "stalled at level %" PetscInt_FMT ": cycle %" PetscInt_FMT " ended %s at |g| %.3e without moving", level, r->info.cycles, r->info.reason, (double)r->info.gnorm));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A remesh may not raise the energy past -relax_rise_tol (nor make it non-finite): then it is
+   discarded, the mesh before it is kept, and the run stops with a verdict. */
+static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *stop)
+{
+  ErmEnergy e;
+  Vec       X, G;
+  PetscReal E, Eold = r->info.energy;
+  char      bad[256];
+
+  PetscFunctionBeginUser;
+  *stop = PETSC_FALSE;
+  if (!*newmesh) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyCreate(*newmesh, &e));
+  PetscCall(ErmEnergySetFromOptions(e));
+  PetscCall(ErmMeshGetCoordinates(*newmesh, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(ErmEnergyComputeObjectiveGradient(e, X, &E, G));
+  PetscCall(ErmEnergyGetBadGeometry(e, bad, sizeof(bad)));
+  PetscCall(VecDestroy(&G));
+  PetscCall(ErmEnergyDestroy(&e));
+  if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) made the energy non-finite (%s); the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, bad[0] ? bad : "non-finite energy"));
+    *stop = PETSC_TRUE;
+  } else if (E > Eold + r->rise_tol * Escale) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) raised the energy from %.12g to %.12g, more than -relax_rise_tol %g of its scale %g; the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, (double)Eold, (double)E, (double)r->rise_tol, (double)Escale));
+    *stop = PETSC_TRUE;
+  } else if (E > Eold && !r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: the remesh after cycle %" PetscInt_FMT " raised the energy by %.3g (%.3g of its scale; -relax_rise_tol %g)\n", r->info.cycles, (double)(E - Eold), (double)((E - Eold) / Escale), (double)r->rise_tol));
+  if (*stop) PetscCall(ErmMeshDestroy(newmesh));
+  if (*stop && !fatal) {
+    PetscCall(PetscPrintf(r->mesh->comm, "ermorph: regularisation discarded: %s\n", r->detail));
+    r->verdict   = ERM_RELAX_NOT_RUN;
+    r->detail[0] = 0;
+    *stop        = PETSC_FALSE;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* When the mesh at X0 has a corner below -relax_quality_angle: the regularised mesh (flips and
+   smoothing), else NULL. */
+static PetscErrorCode ErmRelaxRegularise(ErmRelax r, ErmMesh *newmesh)
+{
+  PetscReal        angle;
+  PetscInt         face;
+  const PetscReal *x;
+  ErmRemeshStats   stats;
+
+  PetscFunctionBeginUser;
+  *newmesh = NULL;
+  if (!(r->quality_angle > 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  if (angle * 180 / PETSC_PI >= r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, newmesh, &stats));
+  if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: regularised the mesh (smallest angle %.3g -> %.3g degrees, %" PetscInt_FMT " flips, %" PetscInt_FMT " vertices smoothed)\n", (double)(angle * 180 / PETSC_PI), (double)stats.min_angle_after, stats.flips, stats.smoothed));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A run that stopped unconverged after its energy fell by more than ten times its initial scale,
+   driven by a term that has gone negative (edges or area growing against a negative tension, or
+   the gauss term with kappa_G > 0 on free edges), is on its way down an unbounded descent: the
+   remesh of such a stretched mesh is what stopped it (kappa_G = 1 on the level-2 helicoid: E from
+   3.3 to -201 in two cycles, then a remesh raised it to -115). */
+static PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax r, const PetscReal Eterm0[])
+{
+  PetscReal Eworst = 0;
+  char      why[256], stopped[512];
+
+  PetscFunctionBeginUser;
+  if (r->verdict != ERM_RELAX_NOT_CONVERGED || !(r->E0 - r->info.energy > 10 * r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->info.energy, r->G));
+  PetscCall(ErmRelaxBlame(r, Eterm0, why, sizeof(why), &Eworst));
+  if (!(Eworst < 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscStrncpy(stopped, r->detail, sizeof(stopped)));
+  PetscCall(PetscStrncpy(r->unbounded, why, sizeof(r->unbounded)));
+  PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s; E fell from %.6g to %.6g (%.3g times its initial scale) before the run stopped: %s", why, (double)r->E0, (double)r->info.energy, (double)((r->E0 - r->info.energy) / r->scale), stopped));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One plain-language line for every run. */
+static PetscErrorCode ErmRelaxPrintVerdict(ErmRelax r)
+{
+  MPI_Comm comm = r->mesh->comm;
+
+  PetscFunctionBeginUser;
+  switch (r->verdict) {
+  case ERM_RELAX_CONVERGED:
+    PetscCall(PetscPrintf(comm, "ermorph: relaxation converged: %s\n", r->detail));
+    break;
+  case ERM_RELAX_NOT_CONVERGED:
+    PetscCall(PetscPrintf(comm, "ermorph: relaxation NOT converged: %s\n", r->detail));
+    break;
+  case ERM_RELAX_UNBOUNDED_BELOW:
+    PetscCall(PetscPrintf(comm, "ermorph: the energy is unbounded below: %s\n", r->detail));
+    break;
+  case ERM_RELAX_DEGENERATE_MESH:
+    PetscCall(PetscPrintf(comm, "ermorph: the mesh degenerated: %s\n", r->detail));
+    break;
+  case ERM_RELAX_INTERRUPTED:
+    PetscCall(PetscPrintf(comm, "ermorph: relaxation interrupted %s\n", r->detail));
+    break;
+  case ERM_RELAX_NOT_RUN:
+    break;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -687,25 +1088,32 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
   PetscCall(ErmRelaxCellSize(r, &size));
   r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
 
+  r->verdict = ERM_RELAX_NOT_RUN;
+  r->detail[0] = 0;
+  r->nv_level  = r->mesh->nv_global;
+  if (r->remesh) {
+    /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
+    ErmMesh   newmesh = NULL;
+    PetscBool stop;
+    r->info.energy = r->E0;
+    PetscCall(ErmRelaxRegularise(r, &newmesh));
+    PetscCall(ErmRelaxCheckRemesh(r, &newmesh, r->scale, PETSC_FALSE, &stop));
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
+  }
   for (r->info.cycles = 0; r->info.cycles < r->max_cycles;) {
     TaoConvergedReason reason;
-    PetscReal          disp;
-    PetscBool          settled;
+    PetscReal          disp, Estart = 0, Escale = 0;
+    PetscBool          settled, stop = PETSC_FALSE;
     ErmMesh            newmesh = NULL;
 
     PetscCall(PetscTime(&tc));
+    PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
+    if (stop) break;
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
     PetscCall(PetscTime(&t1));
     if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
-    if (ErmRelaxInterrupted) {
-      PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
-      break;
-    }
-    if (r->unbounded[0]) {
-      PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
-      PetscCall(PetscPrintf(comm, "ermorph: the energy is unbounded below: %s\n", r->unbounded));
-      break;
-    }
+    PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
+    if (stop) break;
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
     settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
     if (settled && reason <= 0) { /* no progress, but not converged: say so rather than pass it off as settled */
@@ -713,31 +1121,54 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       PetscCall(PetscPrintf(comm, "ermorph: relaxation stalled at level %" PetscInt_FMT " (%s, |g| %.3e, the last cycle moved %.3g of the cell): this level's shape is not converged\n", level, r->info.reason, (double)r->info.gnorm, (double)(disp / size)));
     }
     if (settled) {
-      if (level >= r->refine_levels) break;
+      if (level >= r->refine_levels) {
+        PetscCall(ErmRelaxSettledVerdict(r, reason, level));
+        break;
+      }
       if (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)) {
         PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
+        PetscCall(ErmRelaxSettledVerdict(r, reason, level));
         break;
       }
       E_level = r->info.energy;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
+      r->nv_level = newmesh->nv_global;
       level++;
-    } else if (r->remesh && r->info.cycles < r->max_cycles && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
+    } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
       /* never end on an unrelaxed, remeshed mesh. A cycle that ran out of iterations with a small
          move continues on the same mesh: a remesh moves the vertices by about what such a cycle
          gains (lmvm on the helicoid crept by 8e-5 a cycle for ever) */
       ErmRemeshStats stats;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
+      if (newmesh->nv_global > r->remesh_growth * r->nv_level) {
+        /* nothing asked for refinement: a remesh that keeps splitting follows a drift (a soft
+           mode of the energy), not the shape */
+        PetscCall(PetscPrintf(comm, "ermorph: the remesh after cycle %" PetscInt_FMT " would raise the vertex count to %" PetscInt_FMT ", more than -relax_remesh_growth %g times the level's %" PetscInt_FMT ": flips and smoothing only\n", r->info.cycles, newmesh->nv_global, (double)r->remesh_growth, r->nv_level));
+        PetscCall(ErmMeshDestroy(&newmesh));
+        PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, &newmesh, &stats));
+      }
+      PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &stop));
+      if (stop) break;
+    } else if (r->remesh && r->info.cycles < r->max_cycles) {
+      /* a small move on a poor mesh: flips and smoothing only (slivers stall Newton: Schwarz P
+         from the generator, docs/relax.md "Fine starts") */
+      PetscCall(ErmRelaxRegularise(r, &newmesh));
+      PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &stop));
+      if (stop) break;
     }
     if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
   }
+  if (r->verdict == ERM_RELAX_NOT_RUN) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "out of cycles (-relax_cycles %" PetscInt_FMT ") at level %" PetscInt_FMT ", the last one %s with |g| %.3e and a displacement of %.3g of the cell", r->max_cycles, level, r->info.reason, (double)r->info.gnorm, (double)(r->info.displacement / size)));
   r->info.level = level;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
   PetscCall(PetscTime(&t1));
   r->info.seconds = t1 - t0;
+  PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
+  PetscCall(ErmRelaxPrintVerdict(r));
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -754,5 +1185,21 @@ PetscErrorCode ErmRelaxWasInterrupted(ErmRelax r, PetscBool *flg)
   PetscFunctionBeginUser;
   (void)r;
   *flg = ErmRelaxInterrupted ? PETSC_TRUE : PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetVerdict(ErmRelax r, ErmRelaxVerdict *verdict, const char **detail)
+{
+  PetscFunctionBeginUser;
+  if (verdict) *verdict = r->verdict;
+  if (detail) *detail = r->detail;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetSignal(ErmRelax r, int *sig)
+{
+  PetscFunctionBeginUser;
+  (void)r;
+  *sig = (int)ErmRelaxInterrupted;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -274,3 +274,15 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+PetscErrorCode ErmSceneGetRelaxVerdict(ErmScene s, ErmRelaxVerdict *verdict, int *sig)
+{
+  PetscFunctionBeginUser;
+  *verdict = ERM_RELAX_NOT_RUN;
+  *sig     = 0;
+  if (s->relax) {
+    PetscCall(ErmRelaxGetVerdict(s->relax, verdict, NULL));
+    PetscCall(ErmRelaxGetSignal(s->relax, sig));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

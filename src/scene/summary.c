@@ -134,6 +134,13 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
       PetscCall(ErmRelaxGetUnboundedCause(s->relax, &cause));
       if (cause[0]) cJSON_AddStringToObject(relax, "unbounded_cause", cause);
     }
+    {
+      ErmRelaxVerdict verdict = ERM_RELAX_NOT_RUN;
+      const char     *detail  = "";
+      if (s->relax) PetscCall(ErmRelaxGetVerdict(s->relax, &verdict, &detail));
+      cJSON_AddStringToObject(relax, "verdict", ErmRelaxVerdicts[verdict]);
+      cJSON_AddStringToObject(relax, "verdict_detail", detail);
+    }
   }
   stab = cJSON_AddObjectToObject(root, "stability");
   {

@@ -1,10 +1,9 @@
 #!/bin/bash
 # Every -phase relaxes through one refinement (-relax_refine 1, small levels) with -tao_type nls,
-# lmvm and blmvm, in the region where it is bounded (docs/phases.md, "TAO types"): each run exits 0,
+# lmvm and blmvm, in the region where it is bounded (docs/phases.md, "TAO types"): each run
 # reaches refine level 1, keeps the phase's topology (Euler characteristic, boundary loops,
 # junctions; segment and edge counts may change by remeshing) and ends at a finite energy that
-# agrees with nls's; a run whose last TAO cycle did not converge reports stalled_levels > 0 (and
-# only then). Tolerances (relative to |E_nls|), from the measured spread:
+# agrees with nls's; a run whose last TAO cycle did not converge reports stalled_levels > 0, the verdict not_converged and exit status 3; every other run converged and exits 0. Tolerances (relative to |E_nls|), from the measured spread:
 #  - flat, sponge, droplet, nematic, yjunction: lmvm/blmvm settle in the same cycles as nls, so they
 #    reach the same gauge-restricted minimum; measured |dE| <= 2e-13 relative: 1e-8 (TAO's grtol).
 #  - saddle: lmvm/blmvm take more cycles (each cycle's gauge, with the edge-following rows, lets
@@ -30,8 +29,9 @@ fail=0
 for ph in $phases; do
   for t in nls lmvm blmvm; do
     # shellcheck disable=SC2086
-    timeout 60 "$exe" ${opts[$ph]} -relax_refine 1 -relax_cycles 20 -tao_type $t -relax_quiet -summary $ph.$t.json >$ph.$t.log 2>&1 ||
-      { echo "FAIL $ph $t: exit $?"; tail -3 $ph.$t.log; fail=1; }
+    timeout 60 "$exe" ${opts[$ph]} -relax_refine 1 -relax_cycles 20 -tao_type $t -relax_quiet -summary $ph.$t.json >$ph.$t.log 2>&1
+    rc=$?; echo $rc >$ph.$t.rc
+    [ $rc -eq 0 ] || [ $rc -eq 3 ] || { echo "FAIL $ph $t: exit $rc"; tail -3 $ph.$t.log; fail=1; }
   done
 done
 python3 - $phases <<'PY' || fail=1
@@ -47,16 +47,18 @@ for ph in sys.argv[1:]:
         try: s = json.load(open(f'{ph}.{t}.json'))
         except (OSError, ValueError): print(f'FAIL {ph} {t}: no summary'); ok = False; continue
         r, E = s['relax'], s['energy']['total']
+        rc = int(open(f'{ph}.{t}.rc').read())
         got = (s['euler_characteristic'], s['boundary_loops'], s['junctions'])
         if t == 'nls': ref = E
         tol = rtol.get(ph, 1e-8) * abs(ref) if ref is not None else 0
         good = (r['tao_type'] == t and r['refine_level'] == 1 and got == top[ph] and E is not None and math.isfinite(E)
                 and ref is not None and abs(E - ref) <= tol and (ph != 'nematic' or s['tubule_segments'] > 0)
-                and (r['stalled_levels'] > 0) == (not r['reason'].startswith('CONVERGED')))  # a stall is reported
+                and (r['stalled_levels'] > 0 or r['reason'].startswith('CONVERGED'))  # a stall is reported (an intermediate level's too)
+                and (r['verdict'] == 'converged') == r['reason'].startswith('CONVERGED') and rc == (0 if r['verdict'] == 'converged' else 3))
         ok &= good
         print('ok  ' if good else 'FAIL', f"{ph:9s} {t:5s}: level {r['refine_level']}, {s['vertices']} vertices, E {E:.10f} "
               f"(nls {ref:.10f}, |dE| {abs(E - ref):.1e} <= {tol:.1e}), chi/loops/junctions {got} (want {top[ph]}), "
-              f"{r['reason']}, {r['cycles']} cycles, {r['iterations']} its, {r['stalled_levels']} stalled, {r['seconds']:.2f} s")
+              f"{r['reason']}, {r['verdict']} (exit {rc}), {r['cycles']} cycles, {r['iterations']} its, {r['stalled_levels']} stalled, {r['seconds']:.2f} s")
 raise SystemExit(0 if ok else 1)
 PY
 exit $fail

@@ -13,7 +13,9 @@ fail=0
 field() { python3 -c "import json,sys;d=json.load(open('$1'));print(eval(sys.argv[1]))" "$2"; }
 cyl=(-surface cylinder -surface_refine 2 -surface_radius 0.5 -kappa 1 -mu 1 -kappa_G 0 -relax_cycle_its 1 -relax_quiet)
 timeout 60 "$exe" "${cyl[@]}" -summary full.json >log 2>&1 || { echo "FAIL uninterrupted run"; tail log; exit 1; }
-timeout 60 "$exe" "${cyl[@]}" -relax_cycles 1 -checkpoint ck.h5 -summary part.json >log 2>&1 || { echo "FAIL first part"; tail log; exit 1; }
+# one cycle is not a converged relaxation: exit 3 (not_converged), checkpoint written all the same
+timeout 60 "$exe" "${cyl[@]}" -relax_cycles 1 -checkpoint ck.h5 -summary part.json >log 2>&1; rc=$?
+[ $rc -eq 3 ] && [ -f ck.h5 ] || { echo "FAIL first part (exit $rc, want 3)"; tail log; exit 1; }
 [ -f ck.h5 ] || { echo "FAIL no checkpoint written"; exit 1; }
 timeout 60 "$exe" -restart ck.h5 -relax_cycles 50 -summary rest.json >log 2>&1 || { echo "FAIL restart"; tail log; exit 1; }
 python3 - <<'PY' || fail=1
@@ -30,12 +32,12 @@ sph=(-surface sphere -surface_refine 3 -surface_jitter 0.2 -volume_keep -kappa 1
 t0=$(date +%s)
 timeout --preserve-status -s TERM 3 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1; rc=$?
 t1=$(date +%s)
-if [ $rc -ne 0 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
+if [ $rc -ne 143 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
 else
-  echo "ok   SIGTERM: exit 0 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
+  echo "ok   SIGTERM: exit 143 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
   V0=$(field term.json "d['volume']")
   timeout 60 "$exe" -restart term.h5 -relax_cycles 1 -relax_cycle_its 5 -summary again.json >log 2>&1; rc=$?
-  if [ $rc -ne 0 ]; then echo "FAIL restart from the SIGTERM checkpoint: exit $rc"; tail -5 log; fail=1
+  if [ $rc -ne 0 ] && [ $rc -ne 3 ]; then echo "FAIL restart from the SIGTERM checkpoint: exit $rc"; tail -5 log; fail=1
   else
     python3 -c "
 import json; a=json.load(open('again.json')); V0=$V0

@@ -14,7 +14,8 @@ for np in 1 2; do
   rm -f s$np.json
   timeout 120 mpiexec --oversubscribe -n $np "$exe" $opts -summary s$np.json >log$np 2>&1; rc=$?
   n=$(grep -c "new symbolic product" log$np)
-  if [ $rc -ne 0 ] || [ ! -f s$np.json ]; then echo "FAIL np $np: exit $rc"; grep -v "^\[.\] <" log$np | tail -5; fail=1; continue; fi
+  # one cycle: converged (0) or not (3), never a crash
+  if { [ $rc -ne 0 ] && [ $rc -ne 3 ]; } || [ ! -f s$np.json ]; then echo "FAIL np $np: exit $rc"; grep -v "^\[.\] <" log$np | tail -5; fail=1; continue; fi
   if [ "$n" -lt 1 ]; then echo "FAIL np $np: the contacts never changed the Hessian pattern: the case tests nothing"; fail=1; fi
   python3 - s$np.json $np $n <<'PY' || fail=1
 import json, math, sys

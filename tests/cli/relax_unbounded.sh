@@ -14,9 +14,10 @@ expect_unbounded() { # name, fragment, options...
   local name=$1 frag=$2; shift 2
   rm -f s.json
   timeout 60 "$exe" "$@" -relax_quiet -summary s.json >log 2>&1; rc=$?
-  if [ $rc -ne 0 ] || [ ! -f s.json ]; then echo "FAIL $name: exit $rc"; tail -5 log; fail=1; return; fi
+  if [ $rc -ne 4 ] || [ ! -f s.json ]; then echo "FAIL $name: exit $rc (want 4, unbounded_below)"; tail -5 log; fail=1; return; fi
   reason=$(field s.json "d['relax']['reason']"); cause=$(field s.json "d['relax'].get('unbounded_cause','')")
-  if [ "$reason" = "unbounded below" ] && [[ $cause == *"$frag"* ]]; then echo "ok   $name: $reason: $cause"
+  verdict=$(field s.json "d['relax']['verdict']")
+  if [ "$reason" = "unbounded below" ] && [ "$verdict" = unbounded_below ] && [[ $cause == *"$frag"* ]]; then echo "ok   $name: $verdict: $cause"
   else echo "FAIL $name: reason '$reason', cause '$cause' (want 'unbounded below', '$frag')"; fail=1; fi
 }
 expect_unbounded helicoid_gamma_negative "negative line tension" -surface helicoid -surface_refine 2 -gamma -1 -kappa 0.1 -kappa_G 0

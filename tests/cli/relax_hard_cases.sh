@@ -1,0 +1,83 @@
+#!/bin/bash
+# Hard starts of the relaxation (issue 13, docs/relax.md "Hard cases"): every run ends with a
+# verdict in the summary that matches its exit status (0 converged, 3 not_converged,
+# 4 unbounded_below, 5 degenerate_mesh), and the verdict is the right one:
+#  - Schwarz P started at level 3 from the generator (kappa 0, mu 1, V = 1/2): converged, area
+#    within 8e-3 of 2.345102884 (the coarse-to-fine path's level-3 error is 3.2e-3; before the
+#    sliver watch this start stalled 7.6% above after 50 cycles);
+#  - a jittered fine sphere (cube.fe relaxed three levels, 770 vertices, then every coordinate
+#    moved randomly by up to 0.15 of an edge): not solved yet (docs/relax.md): the normal-only
+#    cycles slide along a mesh-scale descent of the bending energy below 8 pi until a face
+#    collapses; asserted: the verdict is honest (not_converged or degenerate_mesh, or converged
+#    with bending within 1% of 8 pi, the level-3 discretisation error being 0.4%);
+#  - bending alone on a closed sphere with no constraint (dilation-invariant): converged, the
+#    vertex count unchanged, bending within 1% of 8 pi;
+#  - a flat sheet at mu < 0 without self-avoidance: the exactly flat sheet at kappa 1 is a stable
+#    stationary point (the lowest mode kappa q^4 + mu q^2 > 0 at q = 2 pi): converged and stable;
+#    a bumpy sheet at kappa 0.01 (unstable at the cell scale): unbounded_below naming the tension;
+#  - the paper-region helicoid (options/helicoid.opts): not converged, unbounded or degenerate,
+#    never converged, and no cycle energy beyond 1e30;
+#  - kappa_G > 0 with free edges: unbounded_below naming the gauss term;
+#  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1).
+set -u
+exe=${1:?usage: relax_hard_cases.sh ERMORPH}
+src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fail=0
+# run NAME WANT_VERDICT PYTHON_CHECK options...: the exit status must be the verdict's
+run() {
+  local name=$1 want=$2 check=$3; shift 3
+  rm -f "$name.json"
+  "$exe" "$@" -summary "$name.json" >"$name.log" 2>&1
+  local rc=$?
+  python3 - "$name" "$rc" "$want" "$check" <<'PY' || fail=1
+import json, math, re, sys
+name, rc, want, check = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+codes = {'converged': 0, 'not_converged': 3, 'unbounded_below': 4, 'degenerate_mesh': 5}
+try:
+    d = json.load(open(name + '.json'))
+except (OSError, ValueError):
+    print(f'FAIL {name}: exit {rc}, no summary'); sys.exit(1)
+r = d['relax']
+v = r['verdict']
+log = open(name + '.log').read()
+Es = [float(x) for x in re.findall(r'relax cycle .*?, E (\S+),', log)]
+ok = v in want.split('|') and rc == codes.get(v, -1) and all(math.isfinite(E) and abs(E) < 1e30 for E in Es)
+ok = ok and bool(eval(check, {'d': d, 'r': r, 'math': math, 'log': log}))
+print('ok  ' if ok else 'FAIL', f"{name}: {v} (exit {rc}; want {want}), {r['cycles']} cycles, {r['iterations']} its, "
+      f"{d['vertices']} vertices, E {d['energy']['total']}, area {d['area']}: {r['verdict_detail']}")
+sys.exit(0 if ok else 1)
+PY
+}
+pi8=25.132741228718345
+run schwarzp_fine converged "abs(d['area'] - 2.345102884) <= 8e-3 * 2.345102884" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_refine 0 -relax_quiet
+
+"$exe" -mesh_file "$src/tests/data/se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine 3 -relax_remesh 0 -relax_quiet \
+  -mesh_out sphere3.fe >sphere3.log 2>&1 || { echo "FAIL making the level-3 sphere"; tail -3 sphere3.log; fail=1; }
+awk 'BEGIN { srand(7) } /^vertices/ { s = 1; print; next } /^edges/ { s = 0 }
+  { if (s && NF >= 4) for (k = 2; k <= 4; k++) $k += 0.3 * 0.09 * (rand() - 0.5); print }' sphere3.fe >jitter.fe
+run sphere_jitter "converged|not_converged|degenerate_mesh" "r['verdict'] != 'converged' or abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8" \
+  -mesh_file jitter.fe -kappa 1 -kappa_G 0 -relax_refine 0 -relax_quiet
+
+run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
+  -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 0 -relax_quiet
+
+run flat_mu_negative converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12" \
+  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -stability -relax_quiet
+"$exe" -surface flat -surface_refine 3 -eval_only -mesh_out flat.fe >/dev/null 2>&1
+awk '/^vertices/{s=1;print;next} /^edges/{s=0} {if(s&&NF>=4){$4=0.02*sin(6.283185307*$2)*cos(6.283185307*$3)} print}' flat.fe >bumpy.fe
+run flat_mu_negative_soft unbounded_below "'surface tension' in r['verdict_detail']" -mesh_file bumpy.fe -mu -1 -kappa 0.01 -relax_quiet
+
+mkdir -p out/helicoid
+run helicoid_paper "not_converged|unbounded_below|degenerate_mesh" "True" -options_file "$src/options/helicoid.opts" -stability 0 -vtu h.vtu
+
+run gauss_free_edges unbounded_below "'kappa_G > 0' in r['verdict_detail']" \
+  -surface helicoid -surface_refine 2 -kappa 0.1 -kappa_G 1 -gamma 0 -mu 0 -relax_quiet
+
+# a sliver: one vertex moved to 1e-3 of an edge from its neighbour, on a bumpy sheet
+awk '/^vertices/{s=1;print;next} /^edges/{s=0} {if(s&&NF>=4){if($2==0.375&&$3==0.375){$2=0.375+0.999*0.125} $4=0.02*sin(6.283185307*$2)*cos(6.283185307*$3)} print}' flat.fe >sliver.fe
+grep -q "0.499875 0.375" sliver.fe || { echo "FAIL the sliver was not made"; fail=1; }
+run sliver converged "abs(d['area'] - 1) < 1e-9 and 'regularised the mesh' in log" -mesh_file sliver.fe -mu 1 -kappa 1
+exit $fail
