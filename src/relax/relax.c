@@ -131,6 +131,7 @@ static PetscErrorCode ErmRelaxHoldScale(ErmRelax r)
 
   PetscFunctionBeginUser;
   if (!closed) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergySetUp(r->energy)); /* the terms a scene needs are built in the setup */
   PetscCall(ErmEnergyGetTermNames(r->energy, &n, &names));
   for (PetscInt i = 0; i < n; i++) {
     PetscBool built;
@@ -452,17 +453,18 @@ static PetscErrorCode ErmRelaxBlame(ErmRelax r, const PetscReal Eterm0[], char m
     }
   }
   if (worst < 0) PetscCall(PetscSNPrintf(msg, len, "the energy keeps falling"));
-  else if (!strcmp(names[worst], "line")) PetscCall(PetscSNPrintf(msg, len, "negative line tension: the free edges grow without bound (line energy fell by %g)", (double)-drop));
-  else if (!strcmp(names[worst], "tubule")) PetscCall(PetscSNPrintf(msg, len, "negative tubule tension: the tubules grow without bound (tubule energy fell by %g)", (double)-drop));
-  else if (!strcmp(names[worst], "tension")) PetscCall(PetscSNPrintf(msg, len, "negative surface tension: the area grows without bound, wrinkling at the mesh scale (tension energy fell by %g)", (double)-drop));
-  else if (!strcmp(names[worst], "gauss")) PetscCall(PetscSNPrintf(msg, len, "kappa_G > 0 with free edges: the edges' geodesic curvature grows without bound (gauss energy fell by %g)", (double)-drop));
-  else PetscCall(PetscSNPrintf(msg, len, "the %s energy fell by %g without bound", names[worst], (double)-drop));
+  else {
+    const char *what;
+    PetscCall(ErmEnergyGetTermRunaway(r->energy, names[worst], &what));
+    if (what) PetscCall(PetscSNPrintf(msg, len, "%s (%s energy fell by %g)", what, names[worst], (double)-drop));
+    else PetscCall(PetscSNPrintf(msg, len, "the %s energy fell by %g without bound", names[worst], (double)-drop));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 typedef struct {
   ErmRelax  r;
-  PetscReal Eterm0[16];
+  PetscReal *Eterm0; /* per term (ErmEnergyGetTermNames order), at the start */
 } ErmRelaxMonitorCtx;
 
 static PetscBool ErmTaoTypeUsesHessian(const char *type)
@@ -680,17 +682,15 @@ static PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax r, Vec u)
 
 static const char *ErmTaoReasonName(TaoConvergedReason reason) { return TaoConvergedReasons[reason]; }
 
-/* Replace the mesh (remeshed or refined) and rebuild the energy on it. */
-static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh newmesh, ErmMesh *mesh, ErmEnergy *energy)
+/* Replace the mesh (remeshed or refined) and move the energy, with its terms' settings, onto it. */
+static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh newmesh, ErmMesh *mesh)
 {
   PetscFunctionBeginUser;
   PetscCall(ErmRelaxResetMesh(r));
-  PetscCall(ErmEnergyDestroy(energy));
+  PetscCall(ErmEnergySetMesh(r->energy, newmesh)); /* while the old mesh exists */
   PetscCall(ErmMeshDestroy(mesh));
-  *mesh   = r->mesh = newmesh;
-  PetscCall(ErmEnergyCreate(newmesh, energy));
-  PetscCall(ErmEnergySetFromOptions(*energy));
-  r->energy = *energy;
+  *mesh = r->mesh = newmesh;
+  PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -945,7 +945,6 @@ static PetscErrorCode ErmRelaxSettledVerdict(ErmRelax r, TaoConvergedReason reas
    discarded, the mesh before it is kept, and the run stops with a verdict. */
 static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *stop)
 {
-  ErmEnergy e;
   Vec       X, G;
   PetscReal E, Eold = r->info.energy;
   char      bad[256];
@@ -953,14 +952,16 @@ static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscRea
   PetscFunctionBeginUser;
   *stop = PETSC_FALSE;
   if (!*newmesh) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(ErmEnergyCreate(*newmesh, &e));
-  PetscCall(ErmEnergySetFromOptions(e));
+  /* the relaxation's energy, with its settings, evaluated on the candidate and moved back */
+  PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
+  PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmMeshGetCoordinates(*newmesh, &X));
   PetscCall(VecDuplicate(X, &G));
-  PetscCall(ErmEnergyComputeObjectiveGradient(e, X, &E, G));
-  PetscCall(ErmEnergyGetBadGeometry(e, bad, sizeof(bad)));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, &E, G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
   PetscCall(VecDestroy(&G));
-  PetscCall(ErmEnergyDestroy(&e));
+  PetscCall(ErmEnergySetMesh(r->energy, r->mesh));
+  PetscCall(ErmEnergySetUp(r->energy));
   if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) made the energy non-finite (%s); the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, bad[0] ? bad : "non-finite energy"));
     *stop = PETSC_TRUE;
@@ -1079,8 +1080,9 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
     PetscCheck(!bad[0], comm, PETSC_ERR_ARG_CORRUPT, "Cannot relax: the energy of the initial mesh is not finite (%s)", bad);
   }
   PetscCall(ErmEnergyGetTermNames(r->energy, &nterms, &names));
+  PetscCall(PetscMalloc1(nterms, &mc.Eterm0));
   r->scale = 0;
-  for (PetscInt i = 0; i < nterms && i < 16; i++) {
+  for (PetscInt i = 0; i < nterms; i++) {
     PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], NULL, &mc.Eterm0[i]));
     r->scale += PetscAbsReal(mc.Eterm0[i]);
   }
@@ -1098,7 +1100,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
     r->info.energy = r->E0;
     PetscCall(ErmRelaxRegularise(r, &newmesh));
     PetscCall(ErmRelaxCheckRemesh(r, &newmesh, r->scale, PETSC_FALSE, &stop));
-    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh));
   }
   for (r->info.cycles = 0; r->info.cycles < r->max_cycles;) {
     TaoConvergedReason reason;
@@ -1158,10 +1160,11 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &stop));
       if (stop) break;
     }
-    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh));
   }
   if (r->verdict == ERM_RELAX_NOT_RUN) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "out of cycles (-relax_cycles %" PetscInt_FMT ") at level %" PetscInt_FMT ", the last one %s with |g| %.3e and a displacement of %.3g of the cell", r->max_cycles, level, r->info.reason, (double)r->info.gnorm, (double)(r->info.displacement / size)));
   r->info.level = level;
+  PetscCall(PetscFree(mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
@@ -1196,7 +1199,7 @@ PetscErrorCode ErmRelaxGetVerdict(ErmRelax r, ErmRelaxVerdict *verdict, const ch
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmRelaxGetSignal(ErmRelax r, int *sig)
+PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax r, int *sig)
 {
   PetscFunctionBeginUser;
   (void)r;

@@ -4,25 +4,6 @@
 
 const char *const ErmRelaxVerdicts[] = {"not_run", "converged", "not_converged", "unbounded_below", "degenerate_mesh", "interrupted", "ErmRelaxVerdict", "ERM_RELAX_", NULL};
 
-/* The shared exit-code contract (README, "Exit codes"): only a converged relaxation succeeds. */
-int ErmRelaxVerdictExitCode(ErmRelaxVerdict v, int sig)
-{
-  switch (v) {
-  case ERM_RELAX_NOT_RUN:
-  case ERM_RELAX_CONVERGED:
-    return 0;
-  case ERM_RELAX_NOT_CONVERGED:
-    return 3;
-  case ERM_RELAX_UNBOUNDED_BELOW:
-    return 4;
-  case ERM_RELAX_DEGENERATE_MESH:
-    return 5;
-  case ERM_RELAX_INTERRUPTED:
-    return 128 + (sig > 0 ? sig : 2);
-  }
-  return 2;
-}
-
 /* Smallest corner angle (radians) of the local faces and the face that has it, reduced over the
    ranks (the face is the global position on the rank that holds it; -1 if there are no faces);
    the largest edge ratio of a face and the mean face-edge length (each may be NULL). */
