@@ -59,6 +59,7 @@ struct _p_ErmRelax {
   PetscReal    angle0;         /* radians: the smallest corner angle at the cycle start */
   PetscBool    poor;           /* the cycle was stopped because the mesh quality fell */
   PetscBool    stale;          /* the cycle was stopped because it moved too far on one gauge */
+  PetscBool    unwatched;      /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal    stale_move;     /* that distance, in mean edge lengths (0: no limit) */
   PetscReal    hmean;          /* mean edge length at the cycle start */
   ErmRelaxVerdict verdict;
@@ -527,7 +528,7 @@ static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
       PetscFunctionReturn(PETSC_SUCCESS);
     }
   }
-  if (!(r->sliver_angle > 0) || r->angle0 * 180 / PETSC_PI < r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!(r->sliver_angle > 0) || r->unwatched || r->angle0 * 180 / PETSC_PI < r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatMultAdd(r->B, u, r->X0, r->Xw));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->Xw));
   PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
@@ -1157,20 +1158,28 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
       /* a small move on a poor mesh: flips and smoothing only (slivers stall Newton: Schwarz P
          from the generator, docs/relax.md "Fine starts") */
       PetscCall(ErmRelaxRegularise(r, &newmesh));
-      PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &stop));
-      if (stop) break;
+      if (newmesh) {
+        /* a regularisation that raises E past the tolerance (a coarse mesh, where smoothing moves
+           the shape: the saddle's 31-vertex level 0, +15%) is discarded, and the cycles go on
+           without the sliver stop on this mesh */
+        PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_FALSE, &stop));
+        if (!newmesh) r->unwatched = PETSC_TRUE;
+      }
     }
-    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh));
+    if (newmesh) {
+      PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh));
+      r->unwatched = PETSC_FALSE;
+    }
   }
   if (r->verdict == ERM_RELAX_NOT_RUN) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "out of cycles (-relax_cycles %" PetscInt_FMT ") at level %" PetscInt_FMT ", the last one %s with |g| %.3e and a displacement of %.3g of the cell", r->max_cycles, level, r->info.reason, (double)r->info.gnorm, (double)(r->info.displacement / size)));
   r->info.level = level;
+  PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
   PetscCall(PetscFree(mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
   PetscCall(PetscTime(&t1));
   r->info.seconds = t1 - t0;
-  PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
   PetscCall(ErmRelaxPrintVerdict(r));
   PetscCall(PetscLogStagePop());
   PetscFunctionReturn(PETSC_SUCCESS);

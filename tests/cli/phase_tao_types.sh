@@ -8,7 +8,9 @@
 #    reach the same gauge-restricted minimum; measured |dE| <= 2e-13 relative: 1e-8 (TAO's grtol).
 #  - saddle: lmvm/blmvm take more cycles (each cycle's gauge, with the edge-following rows, lets
 #    the vertices redistribute to another gauge-restricted minimum): measured 1.6e-6 (lmvm) and
-#    4.7e-6 (blmvm) relative: 1e-5, far below the discretisation error (E moves by 5e-4 per level).
+#    4.7e-6 (blmvm) relative against an nls run that remeshed after a rigid drift; nls now settles
+#    without that remesh (the drift is not counted as a move), 1.0e-5 relative: 2e-5, far below the
+#    discretisation error (E moves by 5e-4 per level).
 #  - helicoid: the same, 16 cycles (200 iterations each, the last ones stopped by no progress or a
 #    line-search failure): measured -8.9e-5 relative (lmvm lower): 2e-4; E moves by 1e-2 per level.
 set -u
@@ -39,7 +41,7 @@ import json, math, sys
 # topology per phase: chi, boundary loops, junctions (docs/phases.md, "Topology")
 top = {'flat': (0, 0, 0), 'sponge': (-4, 0, 0), 'droplet': (2, 0, 0), 'nematic': (0, 0, 0),
        'helicoid': (-4, 4, 0), 'yjunction': (2, 2, 6), 'saddle': (1, 1, 4)}
-rtol = {'saddle': 1e-5, 'helicoid': 2e-4}
+rtol = {'saddle': 2e-5, 'helicoid': 2e-4}
 ok = True
 for ph in sys.argv[1:]:
     ref = None

@@ -3,8 +3,9 @@
 #  - the sphere at fixed volume (Surface Evolver's cube.fe, volume 1, bending only, 2 refinements,
 #    194 vertices; remeshing off as in tests/regress/relax_sphere.opts)
 #  - the periodic cylinder (tension + bending, level 2, 1280 vertices)
-# Each run must exit 0 with a finite energy within 1e-7 relative of the nls answer (all types reach
-# the same discrete minimum to 1e-10; first-order types may stop at -relax_cycles with MAXITS).
+# Each run must end with a finite energy within 1e-7 relative of the nls answer (all types reach
+# the same discrete minimum to 1e-10; first-order types may stop at -relax_cycles with MAXITS,
+# which is verdict not_converged and exit 3; every other run converged and exits 0).
 set -u
 exe=${1:?usage: relax_tao_types.sh ERMORPH}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -20,7 +21,9 @@ run_case() { # name, options...
   for t in nls lmvm blmvm ntr bncg cg bqnls; do
     rm -f s.json
     timeout 60 "$exe" "$@" -tao_type $t -relax_quiet -summary s.json >log 2>&1; rc=$?
-    if [ $rc -ne 0 ] || [ ! -f s.json ]; then echo "FAIL $name $t: exit $rc"; tail -3 log; fail=1; continue; fi
+    if { [ $rc -ne 0 ] && [ $rc -ne 3 ]; } || [ ! -f s.json ]; then echo "FAIL $name $t: exit $rc"; tail -3 log; fail=1; continue; fi
+    v=$(python3 -c "import json; print(json.load(open('s.json'))['relax']['verdict'])")
+    if [ "$v" != "$([ $rc -eq 0 ] && echo converged || echo not_converged)" ]; then echo "FAIL $name $t: verdict $v with exit $rc"; fail=1; continue; fi
     line=$(python3 -c "
 import json, math; d=json.load(open('s.json')); r=d['relax']; E=d['energy']['total']
 print('%.12g %s %s %d %d %.3g' % (E if E is not None else float('nan'), r['tao_type'], r['reason'].replace(' ','_'), r['cycles'], r['iterations'], r['seconds']))")

@@ -2,7 +2,7 @@
 # A crumpling relaxation must end cleanly, not with "Vertex N has 32 neighbours; the bending Hessian
 # supports fewer than 32": the saddle net at kappa_G = 5 > 0 (free edges crumple, docs/phases.md)
 # used to die after 6 cycles when remeshing piled neighbours onto one vertex. Remeshing now makes no
-# vertex with more than 20 neighbours (RM_MAX_VALENCE). Checked: a verdict exit status (0, 3 or 4), a summary with a finite
+# vertex with more than 20 neighbours (RM_MAX_VALENCE). Checked: a verdict exit status (0, 3, 4 or 5), a summary with a finite
 # energy and a TAO reason, at most 20 neighbours per vertex in the final mesh (from the VTU), and
 # the kappa_G > 0 parameter warning printed once although the energy is rebuilt after every remesh.
 set -u
@@ -12,8 +12,8 @@ export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 timeout 120 "$exe" -phase saddle -cell_size 2,2,1 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G 5 -mu 1 -gamma 0.5 \
   -tubule_gamma 0.9 -tao_type nls -relax_cycles 8 -relax_quiet -summary s.json -vtu s.vtu >log 2>&1
 rc=$?
-# eight cycles of a crumpling net: a verdict (not_converged 3 or unbounded_below 4), never a crash
-[ $rc -eq 0 ] || [ $rc -eq 3 ] || [ $rc -eq 4 ] || { echo "FAIL exit $rc"; grep -m3 "ERROR" log; exit 1; }
+# eight cycles of a crumpling net: a verdict (not_converged 3, unbounded_below 4 or degenerate_mesh 5), never a crash
+[ $rc -eq 0 ] || [ $rc -eq 3 ] || [ $rc -eq 4 ] || [ $rc -eq 5 ] || { echo "FAIL exit $rc"; grep -m3 "ERROR" log; exit 1; }
 # the kappa_G > 0 warning once, not again after each of the remeshes (it used to repeat every cycle)
 nwarn=$(grep -c "warning: -kappa_G" log)
 [ "$nwarn" -eq 1 ] || { echo "FAIL the kappa_G warning printed $nwarn times (want 1)"; exit 1; }
