@@ -275,6 +275,20 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+/* How a relaxation ended (docs/relax.md, "Verdicts"). Only CONVERGED is a success: a stationary
+   point with a finite energy, reached by a cycle whose solver converged on a settled shape.
+   ErmSceneGetExitCode maps each to the program's exit status (README, "Exit codes"). */
+typedef enum {
+  ERM_RELAX_NOT_RUN,
+  ERM_RELAX_CONVERGED,
+  ERM_RELAX_NOT_CONVERGED,   /* out of iterations or cycles, a line search that failed, an energy that rose */
+  ERM_RELAX_UNBOUNDED_BELOW, /* the energy falls without limit; the detail names the term and direction */
+  ERM_RELAX_DEGENERATE_MESH, /* a face collapsed, layers in contact, a non-finite energy; the detail names the element */
+  ERM_RELAX_INTERRUPTED      /* SIGINT or SIGTERM */
+} ErmRelaxVerdict;
+PETSC_EXTERN const char *const ErmRelaxVerdicts[]; /* "not_run", "converged", "not_converged", ... */
+/* The verdict and a one-line detail (the last |g|, the direction and term, or the element). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVerdict(ErmRelax, ErmRelaxVerdict *, const char **detail);
 /* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
 

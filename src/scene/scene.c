@@ -353,3 +353,4 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
