@@ -101,31 +101,42 @@ PetscErrorCode ErmBorderedDestroy(ErmBordered **b)
   if (!b || !*b) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatDestroy(&(*b)->A));
   PetscCall(MatDestroy(&(*b)->F));
+  PetscCall(VecDestroy(&(*b)->D0));
+  PetscCall(VecDestroy(&(*b)->Mb));
   PetscCall(VecDestroy(&(*b)->rhs));
   PetscCall(VecDestroy(&(*b)->sol));
   PetscCall(PetscFree(*b));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A(0) once; then A(tau) = A(0) - tau Mb on the diagonal (same pattern, so MUMPS reuses its analysis). */
 static PetscErrorCode ErmBorderedAssemble(ErmBordered *b, PetscReal tau)
 {
   PetscInt           rstart, rend;
   const PetscScalar *md, *c[ERM_STAB_MAXC];
+  PetscScalar       *mb;
 
   PetscFunctionBeginUser;
-  PetscCall(MatZeroEntries(b->A));
+  if (b->assembled) {
+    Vec d;
+    PetscCall(VecDuplicate(b->D0, &d));
+    PetscCall(VecWAXPY(d, -tau, b->Mb, b->D0));
+    PetscCall(MatDiagonalSet(b->A, d, INSERT_VALUES));
+    PetscCall(VecDestroy(&d));
+    b->tau = tau;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(MatGetOwnershipRange(b->K, &rstart, &rend));
-  PetscCall(VecGetArrayRead(b->Mdiag, &md));
   for (PetscInt j = 0; j < b->k; j++) PetscCall(VecGetArrayRead(b->C[j], &c[j]));
   for (PetscInt i = rstart; i < rend; i++) {
     PetscInt           ncols;
     const PetscInt    *cols;
     const PetscScalar *vals;
-    PetscScalar        d = -tau * md[i - rstart];
+    PetscScalar        zero = 0;
     PetscCall(MatGetRow(b->K, i, &ncols, &cols, &vals));
     PetscCall(MatSetValues(b->A, 1, &i, ncols, cols, vals, ADD_VALUES));
     PetscCall(MatRestoreRow(b->K, i, &ncols, &cols, &vals));
-    PetscCall(MatSetValues(b->A, 1, &i, 1, &i, &d, ADD_VALUES));
+    PetscCall(MatSetValues(b->A, 1, &i, 1, &i, &zero, ADD_VALUES)); /* the diagonal exists for tau M */
     for (PetscInt j = 0; j < b->k; j++) {
       PetscInt    col = b->n + j;
       PetscScalar v   = c[j][i - rstart];
@@ -139,9 +150,20 @@ static PetscErrorCode ErmBorderedAssemble(ErmBordered *b, PetscReal tau)
     PetscCall(MatSetValues(b->A, 1, &row, 1, &row, &zero, ADD_VALUES));
   }
   for (PetscInt j = 0; j < b->k; j++) PetscCall(VecRestoreArrayRead(b->C[j], &c[j]));
-  PetscCall(VecRestoreArrayRead(b->Mdiag, &md));
   PetscCall(MatAssemblyBegin(b->A, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(b->A, MAT_FINAL_ASSEMBLY));
+  PetscCall(VecDuplicate(b->rhs, &b->D0));
+  PetscCall(VecDuplicate(b->rhs, &b->Mb));
+  PetscCall(MatGetDiagonal(b->A, b->D0));
+  PetscCall(VecGetArrayRead(b->Mdiag, &md));
+  PetscCall(VecGetArray(b->Mb, &mb));
+  for (PetscInt i = 0; i < b->nloc; i++) mb[i] = md[i];
+  for (PetscInt j = 0; j < b->kloc; j++) mb[b->nloc + j] = 0;
+  PetscCall(VecRestoreArray(b->Mb, &mb));
+  PetscCall(VecRestoreArrayRead(b->Mdiag, &md));
+  b->assembled = PETSC_TRUE;
+  b->tau       = 0;
+  if (tau != 0) PetscCall(ErmBorderedAssemble(b, tau));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -151,6 +173,7 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
   PetscLogDouble t0, t1;
 
   PetscFunctionBeginUser;
+  if (b->factored && b->tau == tau && (b->det || !det)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscTime(&t0));
   PetscCall(ErmBorderedAssemble(b, tau));
   PetscCall(MatFactorInfoInitialize(&info));
@@ -176,7 +199,8 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
     PetscCall(MatGetInfo(b->F, MAT_GLOBAL_SUM, &fi));
     PetscCall(PetscInfo(b->A, "bordered matrix: %g nonzeros used, %g allocated, %g mallocs; factor %g nonzeros\n", ai.nz_used, ai.nz_allocated, ai.mallocs, fi.nz_used));
   }
-  b->tau = tau;
+  b->factored = PETSC_TRUE;
+  b->det      = det;
   b->nfactor++;
   PetscCall(PetscTime(&t1));
   b->seconds += t1 - t0;

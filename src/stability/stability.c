@@ -46,7 +46,8 @@ struct _p_ErmStability {
   Vec       C[ERM_STAB_MAXC], Z[ERM_STAB_MAXC]; /* border columns; M-orthonormal M^-1 C */
   PetscBool exact;                              /* every removed vector is an exact zero mode */
 
-  ErmBordered *bord, *bshell; /* certificate; constrained shift-and-invert */
+  ErmBordered *bord;              /* certificate, determinant and the constrained shift-and-invert */
+  PetscBool    count_tol_pending; /* nothing <= 0; the count at +tol not yet known */
   EPS          eps;
 
   /* results */
@@ -125,7 +126,6 @@ static PetscErrorCode ErmStabilityReset(ErmStability S)
 {
   PetscFunctionBeginUser;
   PetscCall(ErmBorderedDestroy(&S->bord));
-  PetscCall(ErmBorderedDestroy(&S->bshell));
   PetscCall(EPSDestroy(&S->eps));
   for (PetscInt j = 0; j < S->nc; j++) {
     PetscCall(VecDestroy(&S->C[j]));
@@ -415,38 +415,70 @@ static PetscErrorCode ErmStabilityCount(ErmStability S, PetscReal tau, PetscBool
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The certificate: counts at -tol and +tol, determinant at 0, and the shift for the eigensolver. */
-static PetscErrorCode ErmStabilityCertify(ErmStability S)
+static PetscErrorCode ErmStabilitySetVerdict(ErmStability S, PetscInt nneg, PetscInt nbelow)
 {
   ErmStabilityInfo *I_ = &S->info;
-  PetscInt          nneg, nbelow;
-  PetscReal         tol;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmStabilitySpectralBound(S, &I_->rho));
-  tol = I_->tolerance = S->tol_user > 0 ? S->tol_user : S->tol_factor * PETSC_MACHINE_EPSILON * I_->rho;
-  PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
-  PetscCall(ErmStabilityCount(S, -tol, PETSC_FALSE, &nneg));
-  PetscCall(ErmStabilityCount(S, tol, PETSC_FALSE, &nbelow));
   I_->negative_modes = nneg;
   I_->marginal_modes = nbelow - nneg;
   I_->stable         = (nneg == 0 && nbelow == 0) ? PETSC_TRUE : PETSC_FALSE;
   if (nneg) PetscCall(PetscSNPrintf(I_->verdict, sizeof(I_->verdict), "unstable (%" PetscInt_FMT " negative modes)", nneg));
   else if (nbelow) PetscCall(PetscSNPrintf(I_->verdict, sizeof(I_->verdict), "marginal (%" PetscInt_FMT " modes within tol)", nbelow));
   else PetscCall(PetscStrncpy(I_->verdict, "stable", sizeof(I_->verdict)));
+  if (!I_->stable) I_->log_det = I_->fluctuation_free_energy = I_->fluctuation_free_energy_density = (PetscReal)NAN;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Nothing is <= 0: the marginal modes are those in (0, tol], counted by A(tol). */
+static PetscErrorCode ErmStabilityCountTol(ErmStability S)
+{
+  PetscInt nbelow = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmStabilityCount(S, S->info.tolerance, PETSC_FALSE, &nbelow));
+  PetscCall(ErmStabilitySetVerdict(S, 0, nbelow));
+  S->count_tol_pending = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The certificate, with as few LDL^T factorisations as the answer allows (all share one symbolic
+   analysis, and the eigensolver's shift-and-invert reuses the last one):
+   - A(0) with its determinant. No eigenvalue <= 0 (the usual case): nothing is negative, the
+     determinant is the fluctuation free energy's, and sigma = 0. The marginal count (eigenvalues
+     in (0, tol]) then follows from the eigensolver's inertia-checked spectrum when that reaches
+     above tol (ErmStabilityMarginalFromSpectrum), else from A(tol) (S->count_tol_pending).
+   - Otherwise counts at -tol and +tol, and the shift below the lowest eigenvalue by bisection. */
+static PetscErrorCode ErmStabilityCertify(ErmStability S)
+{
+  ErmStabilityInfo *I_ = &S->info;
+  PetscInt          nneg = 0, nbelow = 0, n0 = 0, sign = 0;
+  PetscReal         tol, ld;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmStabilitySpectralBound(S, &I_->rho));
+  tol = I_->tolerance = S->tol_user > 0 ? S->tol_user : S->tol_factor * PETSC_MACHINE_EPSILON * I_->rho;
+  PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
   I_->log_det = I_->fluctuation_free_energy = I_->fluctuation_free_energy_density = (PetscReal)NAN;
-  if (I_->stable) {
-    PetscInt  sign, n0;
-    PetscReal ld, V = S->mesh->L[0] * S->mesh->L[1] * S->mesh->L[2];
-    PetscCall(ErmStabilityCount(S, 0, PETSC_TRUE, &n0));
+  PetscCall(ErmStabilityCount(S, 0, PETSC_TRUE, &n0));
+  if (!n0) {
     PetscCall(ErmBorderedLogDet(S->bord, &ld, &sign));
-    if (sign > 0 && n0 == 0) {
-      const PetscInt modes = I_->dof - S->nc;
-      I_->log_det                 = ld;
-      I_->fluctuation_free_energy = 0.5 * ld - 0.5 * modes * PetscLogReal(2 * PETSC_PI);
+    PetscCall(ErmStabilitySetVerdict(S, 0, 0));
+    I_->sigma            = 0;
+    S->count_tol_pending = PETSC_TRUE;
+    if (sign > 0) {
+      const PetscInt  modes = I_->dof - S->nc;
+      const PetscReal V     = S->mesh->L[0] * S->mesh->L[1] * S->mesh->L[2];
+      I_->log_det                         = ld;
+      I_->fluctuation_free_energy         = 0.5 * ld - 0.5 * modes * PetscLogReal(2 * PETSC_PI);
       I_->fluctuation_free_energy_density = V > 0 ? I_->fluctuation_free_energy / V : 0;
     }
+    if (S->index_only) PetscCall(ErmStabilityCountTol(S));
+    PetscFunctionReturn(PETSC_SUCCESS);
   }
+  PetscCall(ErmStabilityCount(S, -tol, PETSC_FALSE, &nneg));
+  PetscCall(ErmStabilityCount(S, tol, PETSC_FALSE, &nbelow));
+  PetscCall(ErmStabilitySetVerdict(S, nneg, nbelow));
   /* shift: just below 0 when nothing is negative; else below the lowest eigenvalue, found by
      bisection of log|tau| between -tol (count > 0) and -rho (count 0) to a factor 2 */
   if (!nneg) I_->sigma = -100 * tol;
@@ -464,17 +496,19 @@ static PetscErrorCode ErmStabilityCertify(ErmStability S)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* STSHELL: y = (K_W - sigma M_W)^-1 M x through the bordered factor at tau = sigma. */
-/* SLEPc's STSHELL has no bilinear form, so the constrained problem is posed as a standard one in
-   y = M^{1/2} u (M is diagonal): T y = M^{1/2} (K_W - sigma M_W)^-1 M^{1/2} y, A = M^-1/2 K M^-1/2. */
+/* STSHELL: (K_W - sigma M_W)^-1 M through the bordered factor at tau = sigma (refactored only when
+   an inertia count in between has replaced it). SLEPc's STSHELL has no bilinear form, so the
+   problem is posed as a standard one in y = M^{1/2} u (M is diagonal): T y = M^{1/2} (K_W - sigma
+   M_W)^-1 M^{1/2} y, A = M^-1/2 K M^-1/2. */
 static PetscErrorCode ErmStabilityShellApply(ST st, Vec x, Vec y)
 {
   ErmStability S;
 
   PetscFunctionBeginUser;
   PetscCall(STShellGetContext(st, &S));
+  PetscCall(ErmBorderedFactor(S->bord, S->info.sigma, PETSC_FALSE));
   PetscCall(VecPointwiseMult(y, x, S->Mhalf));
-  PetscCall(ErmBorderedSolve(S->bshell, y, y));
+  PetscCall(ErmBorderedSolve(S->bord, y, y));
   PetscCall(VecPointwiseMult(y, y, S->Mhalf));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -540,7 +574,8 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
 {
   ST             st;
   PetscInt       nev = PetscMin(S->nev, S->info.dof - S->nc), nf = 0, want = nev, round;
-  PetscReal     *lam;
+  PetscReal     *lam, complete = PETSC_NINFINITY; /* the counts show every eigenvalue below it found */
+  PetscBool      plain;
   Vec           *found, *defl, zeps[ERM_STAB_MAXC];
   PetscLogDouble t0, t1;
 
@@ -548,7 +583,16 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
   PetscCall(PetscTime(&t0));
   PetscCall(PetscMalloc3(2 * nev + 64, &lam, 2 * nev + 64, &found, S->nc + 2 * nev + 64, &defl));
   PetscCall(EPSCreate(S->comm, &S->eps));
-  if (S->exact) {
+  {
+    /* a user's ST on exact zero modes gets the GHEP (K, M) with SLEPc deflation */
+    const char *prefix;
+    char        opt[256];
+    PetscCall(EPSGetOptionsPrefix(S->eps, &prefix));
+    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%sst_type", prefix ? prefix : ""));
+    PetscCall(PetscOptionsHasName(NULL, NULL, opt, &plain));
+    plain = plain && S->exact ? PETSC_TRUE : PETSC_FALSE;
+  }
+  if (plain) {
     PetscCall(EPSSetOperators(S->eps, S->K, S->M));
     PetscCall(EPSSetProblemType(S->eps, EPS_GHEP));
     for (PetscInt j = 0; j < S->nc; j++) zeps[j] = S->Z[j];
@@ -572,7 +616,7 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
   if (S->nc) PetscCall(EPSSetDeflationSpace(S->eps, S->nc, zeps));
   PetscCall(EPSGetST(S->eps, &st));
   PetscCall(EPSSetTarget(S->eps, S->info.sigma));
-  if (S->exact) {
+  if (plain) {
     KSP ksp;
     PC  pc;
     PetscCall(STSetType(st, STSINVERT));
@@ -582,17 +626,17 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
     PetscCall(KSPGetPC(ksp, &pc));
     PetscCall(PCSetType(pc, PCCHOLESKY));
     PetscCall(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
-    PetscCall(EPSSetWhichEigenpairs(S->eps, EPS_TARGET_MAGNITUDE));
-  } else {
-    PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bshell));
-    PetscCall(ErmBorderedFactor(S->bshell, S->info.sigma, PETSC_FALSE));
-    PetscCall(STSetType(st, STSHELL));
-    PetscCall(STShellSetContext(st, S));
-    PetscCall(STShellSetApply(st, ErmStabilityShellApply));
-    PetscCall(STShellSetBackTransform(st, ErmStabilityShellBackTransform));
-    PetscCall(EPSSetWhichEigenpairs(S->eps, EPS_TARGET_MAGNITUDE)); /* sorted after the back-transform */
-  }
+  } else PetscCall(STSetType(st, STSHELL));
+  PetscCall(STShellSetContext(st, S));
+  PetscCall(STShellSetApply(st, ErmStabilityShellApply));
+  PetscCall(STShellSetBackTransform(st, ErmStabilityShellBackTransform));
+  PetscCall(EPSSetWhichEigenpairs(S->eps, EPS_TARGET_MAGNITUDE)); /* sorted after the back-transform */
   PetscCall(EPSSetFromOptions(S->eps));
+  {
+    PetscBool shell;
+    PetscCall(PetscObjectTypeCompare((PetscObject)st, STSHELL, &shell));
+    if (shell) PetscCall(EPSGetTarget(S->eps, &S->info.sigma)); /* -eps_target moves the shift */
+  }
   for (round = 0; round < 8 && want > 0; round++) {
     PetscInt nconv, take;
     if (round) {
@@ -633,9 +677,19 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
         want = c - below; /* missing: replace the top ones */
         for (PetscInt i = below; i < nf; i++) PetscCall(VecDestroy(&found[i]));
         nf = below;
-      }
+      } else complete = lam[nf - 1] - delta;
     }
     S->info.eps_rounds = round + 1;
+  }
+  if (S->count_tol_pending) {
+    /* every eigenvalue below `complete` was found: if that is above tol, they give the count at tol */
+    if (complete > S->info.tolerance) {
+      PetscInt nbelow = 0;
+      for (PetscInt i = 0; i < nf; i++)
+        if (lam[i] <= S->info.tolerance) nbelow++;
+      PetscCall(ErmStabilitySetVerdict(S, 0, nbelow));
+      S->count_tol_pending = PETSC_FALSE;
+    } else PetscCall(ErmStabilityCountTol(S));
   }
   {
     EPSType type;
@@ -648,12 +702,12 @@ static PetscErrorCode ErmStabilityEigen(ErmStability S)
   S->nconv = nf;
   PetscCall(PetscMalloc2(S->nconv, &S->lambda, S->nconv, &S->resid));
   PetscCall(PetscMalloc1(S->nconv, &S->modes));
-  if (!S->exact)
+  if (!plain)
     for (PetscInt j = 0; j < S->nc; j++) PetscCall(VecDestroy(&zeps[j]));
   for (PetscInt i = 0; i < S->nconv; i++) {
     S->lambda[i] = lam[i];
     S->modes[i]  = found[i];
-    if (!S->exact) PetscCall(VecPointwiseDivide(S->modes[i], S->modes[i], S->Mhalf)); /* u = M^-1/2 y */
+    if (!plain) PetscCall(VecPointwiseDivide(S->modes[i], S->modes[i], S->Mhalf)); /* u = M^-1/2 y */
     PetscCall(ErmStabilityResidual(S, S->modes[i], S->lambda[i], &S->resid[i]));
   }
   PetscCall(PetscFree3(lam, found, defl));
@@ -680,8 +734,8 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   S->info.constraints    = S->has_constraint ? 1 : 0;
   PetscCheck(N > S->nc, S->comm, PETSC_ERR_ARG_WRONG, "Stability: no reduced coordinates left after removing %" PetscInt_FMT " directions", S->nc);
   PetscCall(ErmStabilityCertify(S));
-  S->info.seconds_factor = S->bord->seconds;
   if (!S->index_only) PetscCall(ErmStabilityEigen(S));
+  S->info.seconds_factor = S->bord->seconds;
   PetscCall(PetscTime(&t1));
   S->info.seconds = t1 - t0;
   PetscCall(PetscPrintf(S->comm, "stability: %s; %" PetscInt_FMT " reduced coordinates, %" PetscInt_FMT " removed, tolerance %.3g, %" PetscInt_FMT " factorisations %.3g s", S->info.verdict, N, S->nc, (double)S->info.tolerance, S->bord->nfactor, (double)S->info.seconds_factor));
@@ -839,12 +893,12 @@ PetscErrorCode ErmStabilityView(ErmStability S, PetscViewer viewer)
   PetscFunctionBeginUser;
   PetscCall(PetscViewerASCIIPrintf(viewer, "ErmStability: %s\n", I_->verdict));
   PetscCall(PetscViewerASCIIPushTab(viewer));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " translations removed, %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->constraints, S->exact ? " (exact zero modes: SLEPc deflation)" : " (constrained: bordered shift-and-invert)"));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " translations removed, %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->constraints, S->exact ? " (exact zero modes)" : " (constrained)"));
   for (PetscInt j = 0; j < S->ntrans; j++) PetscCall(PetscViewerASCIIPrintf(viewer, "translation %c: represented fraction %.12g, Rayleigh quotient %.6g\n", ax[S->ndir[j]], (double)S->represented[j], (double)S->rayleigh[j]));
   if (S->has_constraint) PetscCall(PetscViewerASCIIPrintf(viewer, "volume constraint: Lagrange multiplier %.10g\n", (double)S->multiplier));
   PetscCall(PetscViewerASCIIPrintf(viewer, "|lambda| <= rho = %.6g; tolerance %.6g; negative %" PetscInt_FMT ", marginal %" PetscInt_FMT "; shift %.6g\n", (double)I_->rho, (double)I_->tolerance, I_->negative_modes, I_->marginal_modes, (double)I_->sigma));
   PetscCall(PetscViewerASCIIPrintf(viewer, "ln prod lambda %.12g, fluctuation free energy %.12g kT (per volume %.12g)\n", (double)I_->log_det, (double)I_->fluctuation_free_energy, (double)I_->fluctuation_free_energy_density));
-  if (S->bord) PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " LDL^T factorisations (MUMPS), %.3g s\n", S->bord->nfactor, (double)S->bord->seconds));
+  if (S->bord) PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " LDL^T factorisations of the bordered matrix (MUMPS, one symbolic analysis), %.3g s, shared by the certificate and the shift-and-invert\n", S->bord->nfactor, (double)S->bord->seconds));
   if (S->eps) {
     PetscCall(EPSView(S->eps, viewer));
     PetscCall(EPSConvergedReasonView(S->eps, viewer));

@@ -18,8 +18,9 @@ typedef struct {
   PetscInt  n, k, nloc, kloc;
   Vec       C[ERM_STAB_MAXC]; /* borrowed */
   Mat       A, F;
-  PetscBool symbolic;
-  PetscReal tau;               /* of the current numeric factor */
+  Vec       D0, Mb;            /* A(0)'s diagonal; M's diagonal in the bordered layout (0 on the border) */
+  PetscBool symbolic, assembled, factored, det; /* det: the factor has MUMPS's determinant */
+  PetscReal tau;               /* of the assembled matrix and of the current numeric factor */
   Vec       rhs, sol;          /* bordered layout */
   PetscReal logdetG;           /* ln det(C^T M^-1 C) */
   PetscInt  nfactor;           /* numeric factorisations done */
@@ -28,7 +29,8 @@ typedef struct {
 
 PETSC_INTERN PetscErrorCode ErmBorderedCreate(Mat K, Vec Mdiag, PetscInt k, const Vec C[], ErmBordered **);
 PETSC_INTERN PetscErrorCode ErmBorderedDestroy(ErmBordered **);
-/* Factor A(tau) (symbolic once). */
+/* Factor A(tau): one symbolic analysis for every tau (A(tau) - A(0) is diagonal); a no-op when
+   the current factor is at tau (and has the determinant, if asked). */
 PETSC_INTERN PetscErrorCode ErmBorderedFactor(ErmBordered *, PetscReal tau, PetscBool det);
 /* Of the constrained pencil at the current tau: eigenvalues below tau, numerically zero pivots. */
 PETSC_INTERN PetscErrorCode ErmBorderedInertia(ErmBordered *, PetscInt *nbelow, PetscInt *nzero);

@@ -6,7 +6,10 @@
    (c) sphere (icosphere level 3, kappa 1, mu 1, p = 2 mu / R): one negative (breathing) mode
        unconstrained, stable at fixed volume; the multiplier of the constraint recovers p;
    (d) ln prod lambda (bordered LDL^T determinant) = sum over q != 0 of ln(symbol);
-   (e) -stability_vtu: a VTU file with the mode fields. */
+   (e) -stability_vtu: a VTU file with the mode fields;
+   (f) marginal count with -stability_tol between symbol clusters: the count at +tol equals the
+       number of symbol values <= tol, from the eigensolver's spectrum when that reaches above tol
+       and from an LDL^T at +tol otherwise (-stability_index, or nev smaller than the count). */
 #include <ermorph.h>
 #include "test_check.h"
 #include <slepcsys.h>
@@ -192,6 +195,40 @@ static PetscErrorCode FlatNegative(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode FlatMarginal(void)
+{
+  const PetscInt  N = 16;
+  const PetscReal tol = 5000; /* between the symbol clusters at level 4 */
+  PetscReal      *sym;
+  PetscInt        expect = 0;
+  char            tols[32];
+
+  PetscFunctionBeginUser;
+  PetscCall(SetParams("1", "0.5", "0"));
+  PetscCall(Symbol(N, 1, 0.5, &sym));
+  for (PetscInt i = 0; i < N * N - 1; i++)
+    if (sym[i] <= tol) expect++;
+  PetscCheck(expect > 0 && sym[expect] > 1.01 * tol, PETSC_COMM_WORLD, PETSC_ERR_PLIB, "test setup: tol %g is not between symbol clusters", (double)tol);
+  PetscCall(PetscSNPrintf(tols, sizeof(tols), "%g", (double)tol));
+  PetscCall(PetscOptionsSetValue(NULL, "-stability_tol", tols));
+  for (int c = 0; c < 3; c++) {
+    const PetscInt   nev = c == 1 ? expect - 2 : expect + 4; /* c = 1: the spectrum stops below tol */
+    ErmMesh          mesh;
+    ErmEnergy        energy;
+    ErmStability     stab;
+    ErmStabilityInfo info;
+    PetscCall(Run("flat", 4, nev, c == 2 ? PETSC_TRUE : PETSC_FALSE, PETSC_FALSE, NULL, &mesh, &energy, &stab));
+    PetscCall(ErmStabilityGetInfo(stab, &info));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(f) flat level 4, tol %g, %s: marginal %" PetscInt_FMT ", symbol values <= tol %" PetscInt_FMT "; verdict \"%s\"\n", (double)tol, c == 2 ? "index only" : (c == 1 ? "nev below the count" : "nev above the count"), info.marginal_modes, expect, info.verdict));
+    CHECK(info.marginal_modes == expect && info.negative_modes == 0 && !info.stable, "flat marginal (case %d): %" PetscInt_FMT " marginal, expected %" PetscInt_FMT, c, info.marginal_modes, expect);
+    CHECK(PetscIsNanReal(info.log_det), "flat marginal: no determinant is reported for a marginal state (got %g)", (double)info.log_det);
+    PetscCall(Done(&mesh, &energy, &stab));
+  }
+  PetscCall(PetscOptionsClearValue(NULL, "-stability_tol"));
+  PetscCall(PetscFree(sym));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode Sphere(void)
 {
   ErmMesh          mesh;
@@ -257,6 +294,7 @@ int main(int argc, char **argv)
   PetscCall(FlatSymbol());
   PetscCall(FlatConvergence());
   PetscCall(FlatNegative());
+  PetscCall(FlatMarginal());
   PetscCall(Sphere());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s\n", nfail ? "test_stability: FAILED" : "test_stability: all checks passed"));
   PetscCall(SlepcFinalize());
