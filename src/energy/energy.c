@@ -1,5 +1,6 @@
 /* ErmEnergy: the registry of energy terms, the parameters, and the sum over the built terms. */
 #include <ermorph/private/energyimpl.h>
+#include <ermorph/private/hessasm.h>
 
 /* Fixed order: the summary lists every term in this order, built or not. */
 static const char *const ErmTermNames[] = {"bending", "gauss", "tension", "line", "tubule", "selfavoid", "pressure"};
@@ -15,7 +16,13 @@ struct _p_ErmEnergy {
   PetscReal     total;
   Vec           Gl;                /* local gradient (owned + ghosts) on distributed meshes */
   ErmRenormalization renorm;       /* bare and renormalised couplings (src/physics/renormalize.c) */
+  ErmHessAsm    hasm;              /* preassembled Hessian rows (hessasm.c), made at the first Hessian */
 };
+
+/* The assembly that ErmMatAddBlocks adds into while ErmEnergyComputeHessian runs the terms
+   (the terms' hessian ops receive only the Mat). */
+static ErmHessAsm ErmHessAsmActive  = NULL;
+static Mat        ErmHessAsmActiveH = NULL;
 
 PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
 {
@@ -75,6 +82,7 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
     PetscCall(PetscFree(t));
   }
   PetscCall(VecDestroy(&e->Gl));
+  PetscCall(ErmHessAsmDestroy(&e->hasm));
   PetscCall(PetscFree(e));
   *energy = NULL;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -612,7 +620,8 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
 PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[])
 {
   PetscFunctionBeginUser;
-  PetscCall(MatSetValuesBlockedLocal(H, n, verts, n, verts, vals, ADD_VALUES));
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAdd(ErmHessAsmActive, H, n, verts, vals));
+  else PetscCall(MatSetValuesBlockedLocal(H, n, verts, n, verts, vals, ADD_VALUES));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -655,12 +664,17 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
   PetscCall(MatZeroEntries(H));
-  {
-    /* every diagonal block exists, even for vertices no active term touches (factorisations and
-       colourings need the diagonal) */
-    const PetscReal zero[9] = {0};
-    for (PetscInt v = 0; v < m->nv_owned; v++) PetscCall(MatSetValuesBlockedLocal(H, 1, &v, 1, &v, zero, ADD_VALUES));
+  if (!e->hasm) {
+    PetscInt which = 0;
+    for (PetscInt i = 0; i < ERM_NTERMS; i++)
+      if (e->terms[i]) which |= e->terms[i]->coupling;
+    PetscCall(ErmHessAsmCreate(m, which, &e->hasm));
   }
+  /* every owned row is flushed with its diagonal block, even for vertices no active term touches
+     (factorisations and colourings need the diagonal) */
+  PetscCall(ErmHessAsmZero(e->hasm));
+  ErmHessAsmActive  = e->hasm;
+  ErmHessAsmActiveH = H;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt i = 0; i < ERM_NTERMS; i++) {
     ErmTerm t = e->terms[i];
@@ -670,6 +684,9 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(PetscLogEventEnd(t->event_hessian, 0, 0, 0, 0));
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  ErmHessAsmActive  = NULL;
+  ErmHessAsmActiveH = NULL;
+  PetscCall(ErmHessAsmFlush(e->hasm, H));
   PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -1,0 +1,178 @@
+/* Hessian assembly through preassembled block rows (include/ermorph/private/hessasm.h).
+
+   The terms add dense blocks over a few vertices (a face, a vertex star, a segment). Sent to
+   PETSc one block at a time (MatSetValuesBlockedLocal), each 3 x 3 block is mapped local-to-global
+   and searched for in its row of the matrix, and an AIJ matrix searches once per scalar row.
+   Here the local block-CSR pattern (the cliques the topology gives: every local face, the star of
+   every owned interior sheet vertex, every segment) is built once; terms add into it with a short
+   search in the local row, and ErmHessAsmFlush sends each row to the matrix in one sorted
+   MatSetValuesBlocked call. A block outside the pattern (a dynamic coupling) goes to the matrix
+   directly, so the result never depends on the pattern being complete. */
+#include <ermorph/private/hessasm.h>
+
+struct _n_ErmHessAsm {
+  PetscInt   nrow, nblk; /* local vertices (owned, then ghosts); blocks in the pattern */
+  PetscInt  *rp;         /* nrow + 1 */
+  PetscInt  *cl, *cg;    /* per block: local and global column vertex, rows sorted by global column */
+  PetscInt  *rg;         /* per row: global vertex */
+  PetscReal *val;        /* row v: a 3 x 3 nb(v) row-major array at 9 rp[v] (MatSetValuesBlocked's layout) */
+  PetscBool *touched;    /* per row: received values in the current assembly */
+  PetscInt   nowned;
+  PetscInt   nfallback; /* blocks sent directly in the current assembly */
+};
+
+static PetscErrorCode ErmHessAsmAddClique(PetscInt n, const PetscInt v[], PetscInt *cnt, PetscInt **rows, PetscInt pass)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt a = 0; a < n; a++)
+    for (PetscInt b = 0; b < n; b++) {
+      if (pass) rows[v[a]][cnt[v[a]]] = v[b];
+      cnt[v[a]]++;
+    }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Every clique of the couplings in `which`, in two passes: count (pass 0), then fill (pass 1).
+   These are within the matrix's preallocation (ErmEnergyCreateHessianMatrix), so the zero blocks
+   of a flushed row never add nonzeros. */
+static PetscErrorCode ErmHessAsmCliques(ErmMesh m, PetscInt which, PetscInt *cnt, PetscInt **rows, PetscInt pass)
+{
+  PetscInt ring[ERM_HESSASM_MAX_STAR], star[ERM_HESSASM_MAX_STAR + 1];
+
+  PetscFunctionBeginUser;
+  if (which & (ERM_COUPLING_FACE | ERM_COUPLING_STAR))
+    for (PetscInt f = 0; f < m->nf; f++) PetscCall(ErmHessAsmAddClique(3, &m->fv[3 * f], cnt, rows, pass));
+  if (which & ERM_COUPLING_SEGMENT)
+    for (PetscInt s = 0; s < m->ns; s++) PetscCall(ErmHessAsmAddClique(2, &m->sv[2 * s], cnt, rows, pass));
+  for (PetscInt v = 0; v < m->nv_owned && (which & ERM_COUPLING_STAR); v++) {
+    PetscInt d;
+    if (!(m->vflags[v] & ERM_VERTEX_SHEET) || (m->vflags[v] & ERM_VERTEX_EDGE)) continue;
+    d = ErmMeshVertexRing(m, v, ring, ERM_HESSASM_MAX_STAR);
+    if (d >= ERM_HESSASM_MAX_STAR) continue; /* such a star goes through the fallback */
+    star[0] = v;
+    for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
+    PetscCall(ErmHessAsmAddClique(d + 1, star, cnt, rows, pass));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *out)
+{
+  ErmHessAsm      a;
+  PetscInt       *cnt, **rows, *work, total = 0;
+  const PetscInt *l2g;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(&a));
+  a->nrow   = m->nv;
+  a->nowned = m->nv_owned;
+  PetscCall(PetscCalloc1(m->nv + 1, &cnt));
+  PetscCall(PetscMalloc1(m->nv + 1, &rows));
+  PetscCall(ErmHessAsmCliques(m, which, cnt, rows, 0));
+  for (PetscInt v = 0; v < m->nv; v++) total += cnt[v] + 1; /* + the diagonal */
+  PetscCall(PetscMalloc1(total + 1, &work));
+  for (PetscInt v = 0, o = 0; v < m->nv; v++) {
+    rows[v] = &work[o];
+    o += cnt[v] + 1;
+    cnt[v] = 0;
+  }
+  PetscCall(ErmHessAsmCliques(m, which, cnt, rows, 1));
+  PetscCall(ISLocalToGlobalMappingGetBlockIndices(m->ltog, &l2g));
+  PetscCall(PetscMalloc2(m->nv + 1, &a->rp, m->nv, &a->rg));
+  a->rp[0] = 0;
+  for (PetscInt v = 0; v < m->nv; v++) {
+    PetscInt n   = cnt[v];
+    rows[v][n++] = v;
+    for (PetscInt i = 0; i < n; i++) rows[v][i] = l2g[rows[v][i]]; /* sort and dedupe in global numbers */
+    PetscCall(PetscSortRemoveDupsInt(&n, rows[v]));
+    cnt[v]       = n;
+    a->rp[v + 1] = a->rp[v] + n;
+    a->rg[v]     = l2g[v];
+  }
+  a->nblk = a->rp[m->nv];
+  PetscCall(PetscMalloc4(a->nblk, &a->cl, a->nblk, &a->cg, 9 * a->nblk, &a->val, m->nv, &a->touched));
+  {
+    /* global -> local for the local vertices: ghosts are few, so a sorted table of (global, local) */
+    PetscInt *gs, *ls;
+    PetscCall(PetscMalloc2(m->nv, &gs, m->nv, &ls));
+    for (PetscInt v = 0; v < m->nv; v++) gs[v] = l2g[v], ls[v] = v;
+    PetscCall(PetscSortIntWithArray(m->nv, gs, ls));
+    for (PetscInt v = 0; v < m->nv; v++)
+      for (PetscInt i = 0; i < cnt[v]; i++) {
+        PetscInt loc;
+        PetscCall(PetscFindInt(rows[v][i], m->nv, gs, &loc));
+        PetscCheck(loc >= 0, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Hessian pattern: global vertex %" PetscInt_FMT " is not local", rows[v][i]);
+        a->cg[a->rp[v] + i] = rows[v][i];
+        a->cl[a->rp[v] + i] = ls[loc];
+      }
+    PetscCall(PetscFree2(gs, ls));
+  }
+  PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
+  PetscCall(PetscFree(work));
+  PetscCall(PetscFree(rows));
+  PetscCall(PetscFree(cnt));
+  PetscCall(PetscInfo(NULL, "Hessian assembly pattern: %" PetscInt_FMT " local rows, %" PetscInt_FMT " 3x3 blocks\n", a->nrow, a->nblk));
+  *out = a;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *a)
+{
+  PetscFunctionBeginUser;
+  if (!a || !*a) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscFree2((*a)->rp, (*a)->rg));
+  PetscCall(PetscFree4((*a)->cl, (*a)->cg, (*a)->val, (*a)->touched));
+  PetscCall(PetscFree(*a));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmZero(ErmHessAsm a)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PetscArrayzero(a->val, 9 * a->nblk));
+  PetscCall(PetscArrayzero(a->touched, a->nrow));
+  a->nfallback = 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[])
+{
+  const PetscInt N = 3 * n;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt  v = verts[i], r0 = a->rp[v], nb = a->rp[v + 1] - r0, ld = 3 * nb;
+    const PetscInt *cl  = &a->cl[r0];
+    PetscReal      *row = &a->val[9 * r0];
+    a->touched[v]       = PETSC_TRUE;
+    for (PetscInt j = 0; j < n; j++) {
+      const PetscInt   u   = verts[j];
+      const PetscReal *blk = &vals[3 * i * N + 3 * j];
+      PetscInt         b   = 0;
+      while (b < nb && cl[b] != u) b++;
+      if (b == nb) { /* outside the pattern */
+        PetscReal tmp[9];
+        for (int r = 0; r < 3; r++)
+          for (int c = 0; c < 3; c++) tmp[3 * r + c] = blk[r * N + c];
+        PetscCall(MatSetValuesBlockedLocal(H, 1, &v, 1, &u, tmp, ADD_VALUES));
+        a->nfallback++;
+        continue;
+      }
+      for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) row[r * ld + 3 * b + c] += blk[r * N + c];
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmFlush(ErmHessAsm a, Mat H)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt v = 0; v < a->nrow; v++) {
+    const PetscInt r0 = a->rp[v], nb = a->rp[v + 1] - r0;
+    if (v >= a->nowned && !a->touched[v]) continue;
+    PetscCall(MatSetValuesBlocked(H, 1, &a->rg[v], nb, &a->cg[r0], &a->val[9 * r0], ADD_VALUES));
+  }
+  if (a->nfallback) PetscCall(PetscInfo(H, "%" PetscInt_FMT " Hessian blocks outside the topological pattern were added directly\n", a->nfallback));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
