@@ -451,6 +451,10 @@ static PetscBool ErmTaoTypeUsesHessian(const char *type)
 /* Newton types: factor the reduced Hessian (MUMPS LDL^T, also indefinite) instead of the
    default incomplete factorisation, which stalls the trust-region CG on membrane Hessians
    (cylinder, level 2: 4000 iterations and 51 s with the default, 5 and 0.13 s with this).
+   Large second-order problems (no bending) use Krylov with algebraic multigrid instead: Schwarz P
+   tension-only, process CPU (docs/benchmarks.md): 98,300 vertices MUMPS 9.8 s, CG + BoomerAMG
+   10.3 s, CG + GAMG > 65 s (stalls); 393,212 vertices MUMPS 40.5 s, BoomerAMG 26.7 s. Bending
+   is fourth order, where AMG on B^T H B is not robust, so it keeps MUMPS at every size.
    Called after TaoSetFromOptions; a -tao_<type>_pc_type given by the user wins. */
 static PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
 {
@@ -459,7 +463,10 @@ static PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
   TaoType     type;
   const char *prefix;
   char        opt[256];
-  PetscBool   set;
+  PetscBool   set, bending = PETSC_FALSE;
+  PetscInt    amg_min = 100000, n;
+  Vec         u;
+  void       *ctx;
 
   PetscFunctionBeginUser;
   PetscCall(TaoGetType(tao, &type));
@@ -470,9 +477,28 @@ static PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
   PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%spc_type", prefix ? prefix : ""));
   PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
   if (set) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscOptionsBegin(PetscObjectComm((PetscObject)tao), NULL, "Newton linear solver", "ErmRelax");
+  PetscCall(PetscOptionsInt("-relax_newton_amg_min", "Newton steps without bending on at least this many reduced unknowns: CG + hypre BoomerAMG instead of MUMPS Cholesky", "ErmRelaxSolve", amg_min, &amg_min, NULL));
+  PetscOptionsEnd();
+  PetscCall(TaoGetSolution(tao, &u));
+  PetscCall(VecGetSize(u, &n));
+  PetscCall(TaoGetObjectiveAndGradient(tao, NULL, NULL, &ctx));
+  if (ctx) {
+    PetscReal E;
+    PetscCall(ErmEnergyGetTermEnergy(((ErmRelax)ctx)->energy, "bending", &bending, &E));
+  }
   PetscCall(KSPGetPC(ksp, &pc));
-  PetscCall(PCSetType(pc, PCCHOLESKY));
-  PetscCall(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
+  if (n >= amg_min && !bending) {
+    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%sksp_type", prefix ? prefix : ""));
+    PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
+    if (!set && (!strcmp(type, TAONLS) || !strcmp(type, TAOBNLS))) PetscCall(KSPSetType(ksp, KSPCG)); /* line-search Newton: plain CG; trust-region types keep theirs */
+    PetscCall(PCSetType(pc, PCHYPRE));
+    PetscCall(PCHYPRESetType(pc, "boomeramg"));
+    PetscCall(PetscInfo(tao, "Newton: %" PetscInt_FMT " unknowns, no bending: CG + BoomerAMG\n", n));
+  } else {
+    PetscCall(PCSetType(pc, PCCHOLESKY));
+    PetscCall(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
