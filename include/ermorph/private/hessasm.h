@@ -6,8 +6,6 @@
 
 #define ERM_HESSASM_MAX_STAR 32 /* larger vertex stars are added outside the pattern */
 
-typedef struct _n_ErmHessAsm *ErmHessAsm;
-
 /* The local block pattern of the couplings in `which` (ErmCoupling bits) on m's topology. */
 PETSC_INTERN PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *);
 PETSC_INTERN PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *);
