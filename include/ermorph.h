@@ -39,16 +39,17 @@ typedef enum {
   ERM_GEOM_VERTEX_DUAL_AREAS                    = 1 << 2, /* barycentric: sum of A_f/3 */
   ERM_GEOM_VERTEX_NORMALS                       = 1 << 3, /* unit, area-weighted face normals */
   ERM_GEOM_HALFEDGE_COTANS                      = 1 << 4, /* cot of the angle opposite each half-edge */
-  ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS = 1 << 5, /* grad_x A = (1/2) sum cot (x_i - x_j) */
+  ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS = 1 << 5, /* grad_x A = sum of the incident faces' area gradients = (1/2) sum cot (x_i - x_j) */
   ERM_GEOM_VERTEX_ANGLE_SUMS                    = 1 << 6,
   ERM_GEOM_EDGE_LENGTHS                         = 1 << 7, /* undirected sheet edges */
   ERM_GEOM_SEGMENT_LENGTHS                      = 1 << 8,
-  ERM_GEOM_NQUANTITIES                          = 9
+  ERM_GEOM_FACE_AREA_GRADIENTS                  = 1 << 9, /* dA_f/dx of the 3 corners, 9 per face */
+  ERM_GEOM_NQUANTITIES                          = 10
 } ErmGeometryQuantity;
 
 /* Read-only view of the cache. Arrays are NULL unless required. Indices are local. */
 typedef struct {
-  const PetscReal *faceAreas, *faceNormals;
+  const PetscReal *faceAreas, *faceNormals, *faceAreaGradients;
   const PetscReal *vertexDualAreas, *vertexNormals;
   const PetscReal *halfedgeCotans;
   const PetscReal *vertexIntegratedMeanCurvatureNormals;

@@ -17,8 +17,7 @@
 #define ERM_BENDING_MAX_STAR 32
 
 typedef struct {
-  PetscReal  kappa;
-  PetscReal *K, *A; /* per local vertex: integrated mean-curvature normal and dual area */
+  PetscReal kappa;
 } ErmBending;
 
 static PetscErrorCode ErmBendingSetFromOptions(ErmTerm t)
@@ -48,70 +47,57 @@ static PetscErrorCode ErmBendingNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmBendingSetUp(ErmTerm t, ErmMesh m)
-{
-  ErmBending *b = (ErmBending *)t->data;
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscMalloc2(3 * m->nv, &b->K, m->nv, &b->A));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-static PetscErrorCode ErmBendingReset(ErmTerm t)
-{
-  ErmBending *b = (ErmBending *)t->data;
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscFree2(b->K, b->A));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 static PetscBool ErmBendingInterior(ErmMesh m, PetscInt v) { return (m->vflags[v] & ERM_VERTEX_SHEET) && !(m->vflags[v] & ERM_VERTEX_EDGE) ? PETSC_TRUE : PETSC_FALSE; }
 
-/* Pass 1: K_i and A_i for every vertex; false (with a message) on a degenerate face. */
-static PetscBool ErmBendingAccumulate(ErmTerm t, ErmMesh m, const PetscReal x[], ErmBending *b)
+/* K_i (grad_x A), A_i and the face area gradients from the geometry cache: one fused pass over
+   the faces per configuration, shared with tension (ErmGeometryComputeAreaGradients). False
+   (with a message) on a degenerate face. */
+static PetscErrorCode ErmBendingGeometry(ErmTerm t, ErmMesh m, const ErmGeometry **g, PetscBool *ok)
 {
-  PetscArrayzero(b->K, 3 * m->nv);
-  PetscArrayzero(b->A, m->nv);
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetGeometry(m, g));
+  *ok = PETSC_TRUE;
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], A, g[9];
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaGradient(p, &A, g);
+    const PetscReal A = (*g)->faceAreas[f];
     if (!(A > 0) || PetscIsInfOrNanReal(A)) {
-      PetscSNPrintf(t->bad, sizeof(t->bad), "face %" PetscInt_FMT " is degenerate (area %g)", f + 1, (double)A);
-      return PETSC_FALSE;
-    }
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      b->A[v] += A / 3;
-      for (int d = 0; d < 3; d++) b->K[3 * v + d] += g[3 * k + d];
+      PetscCall(PetscSNPrintf(t->bad, sizeof(t->bad), "face %" PetscInt_FMT " is degenerate (area %g)", f + 1, (double)A));
+      *ok = PETSC_FALSE;
+      break;
     }
   }
-  return PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  ErmBending     *b     = (ErmBending *)t->data;
-  const PetscReal kappa = b->kappa;
-  PetscReal       e     = 0;
+  ErmBending        *b     = (ErmBending *)t->data;
+  const PetscReal    kappa = b->kappa;
+  PetscReal          e     = 0;
+  const ErmGeometry *geo;
+  const PetscReal   *Kv, *Av, *G;
+  PetscBool          ok;
 
   PetscFunctionBeginUser;
-  if (!ErmBendingAccumulate(t, m, x, b)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmBendingGeometry(t, m, &geo, &ok));
+  if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
+  Kv = geo->vertexIntegratedMeanCurvatureNormals;
+  Av = geo->vertexDualAreas;
+  G  = geo->faceAreaGradients;
   for (PetscInt v = 0; v < m->nv_owned; v++)
-    if (ErmBendingInterior(m, v)) e += 0.5 * kappa * (PetscSqr(b->K[3 * v]) + PetscSqr(b->K[3 * v + 1]) + PetscSqr(b->K[3 * v + 2])) / b->A[v];
+    if (ErmBendingInterior(m, v)) e += 0.5 * kappa * (PetscSqr(Kv[3 * v]) + PetscSqr(Kv[3 * v + 1]) + PetscSqr(Kv[3 * v + 2])) / Av[v];
   *E += e;
   if (!grad) PetscFunctionReturn(PETSC_SUCCESS);
   /* Pass 2, per face: grad += H_f delta + c g_f, delta_k = kappa K_k / A_k, c = -kappa/6 sum Q_k/A_k^2 */
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], delta[9], Hd[9], A, g[9], c = 0;
-    PetscBool any = PETSC_FALSE;
+    PetscReal        p[3][3], delta[9], Hd[9], c = 0;
+    const PetscReal *g   = &G[9 * f];
+    PetscBool        any = PETSC_FALSE;
     for (int k = 0; k < 3; k++) {
       PetscInt v = m->fv[3 * f + k];
       if (v < m->nv_owned && ErmBendingInterior(m, v)) { /* each vertex's term on its owner */
-        const PetscReal *K = &b->K[3 * v];
-        for (int d = 0; d < 3; d++) delta[3 * k + d] = kappa * K[d] / b->A[v];
-        c -= kappa / 6 * (K[0] * K[0] + K[1] * K[1] + K[2] * K[2]) / PetscSqr(b->A[v]);
+        const PetscReal *K = &Kv[3 * v];
+        for (int d = 0; d < 3; d++) delta[3 * k + d] = kappa * K[d] / Av[v];
+        c -= kappa / 6 * (K[0] * K[0] + K[1] * K[1] + K[2] * K[2]) / PetscSqr(Av[v]);
         any = PETSC_TRUE;
       } else
         for (int d = 0; d < 3; d++) delta[3 * k + d] = 0;
@@ -119,7 +105,6 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
     if (!any) continue;
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaHessianVector(p, delta, Hd);
-    ErmTriangleAreaGradient(p, &A, g);
     for (int k = 0; k < 3; k++) {
       PetscInt v = m->fv[3 * f + k];
       for (int d = 0; d < 3; d++) grad[3 * v + d] += Hd[3 * k + d] + c * g[3 * k + d];
@@ -130,18 +115,21 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
 
 static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
-  ErmBending     *b     = (ErmBending *)t->data;
-  const PetscReal kappa = b->kappa;
-  PetscInt        ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
-  PetscReal      *Hloc, *J, *a, *r;
+  ErmBending        *b     = (ErmBending *)t->data;
+  const PetscReal    kappa = b->kappa;
+  PetscInt           ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
+  PetscReal         *Hloc, *J, *a, *r;
+  const ErmGeometry *geo;
+  PetscBool          ok;
 
   PetscFunctionBeginUser;
-  if (!ErmBendingAccumulate(t, m, x, b)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmBendingGeometry(t, m, &geo, &ok));
+  if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &r));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscInt         d, n, N, h;
-    const PetscReal *K = &b->K[3 * i];
-    PetscReal        A = b->A[i], Q;
+    const PetscReal *K = &geo->vertexIntegratedMeanCurvatureNormals[3 * i];
+    PetscReal        A = geo->vertexDualAreas[i], Q;
     if (!ErmBendingInterior(m, i)) continue;
     d = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
     PetscCheck(d < ERM_BENDING_MAX_STAR, PETSC_COMM_SELF, PETSC_ERR_SUP, "Vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", i + 1, d, ERM_BENDING_MAX_STAR);
@@ -191,14 +179,6 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmBendingDestroy(ErmTerm t)
-{
-  PetscFunctionBeginUser;
-  PetscCall(ErmBendingReset(t));
-  PetscCall(PetscFree(t->data));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 static PetscErrorCode ErmBendingView(ErmTerm t, PetscViewer viewer)
 {
   PetscFunctionBeginUser;
@@ -217,14 +197,11 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
   t->data                = b;
   PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
   t->ops.setfromoptions  = ErmBendingSetFromOptions;
-  t->ops.reset           = ErmBendingReset;
   t->coupling            = ERM_COUPLING_STAR;
-  t->geometry            = 0; /* computes its own curvature normals with their derivatives */
+  t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
   t->ops.needed          = ErmBendingNeeded;
-  t->ops.setup           = ErmBendingSetUp;
   t->ops.energy_gradient = ErmBendingEnergyGradient;
   t->ops.hessian         = ErmBendingHessian;
   t->ops.view            = ErmBendingView;
-  t->ops.destroy         = ErmBendingDestroy;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -18,25 +18,25 @@ static PetscErrorCode ErmTensionNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Face areas and their gradients from the geometry cache (the fused face pass bending shares). */
 static PetscErrorCode ErmTensionEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  const PetscReal mu = *(PetscReal *)t->data;
-  PetscReal       e  = 0;
+  const PetscReal    mu = *(PetscReal *)t->data;
+  PetscReal          e  = 0;
+  const ErmGeometry *geo;
 
   PetscFunctionBeginUser;
-  for (PetscInt f = 0; f < m->nf_owned; f++) {
-    PetscReal p[3][3], A, g[9];
-    ErmFaceCorners(m, x, f, p);
-    if (!grad) {
-      e += ErmTriangleArea(p);
-      continue;
-    }
-    ErmTriangleAreaGradient(p, &A, g);
-    e += A;
-    for (int k = 0; k < 3; k++)
-      for (int d = 0; d < 3; d++) grad[3 * m->fv[3 * f + k] + d] += mu * g[3 * k + d];
-  }
+  (void)x;
+  PetscCall(ErmMeshGetGeometry(m, &geo));
+  for (PetscInt f = 0; f < m->nf_owned; f++) e += geo->faceAreas[f];
   *E += mu * e;
+  if (!grad) PetscFunctionReturn(PETSC_SUCCESS);
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
+    const PetscInt  *fv = &m->fv[3 * f];
+    const PetscReal *g  = &geo->faceAreaGradients[9 * f];
+    for (int k = 0; k < 3; k++)
+      for (int d = 0; d < 3; d++) grad[3 * fv[k] + d] += mu * g[3 * k + d];
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -66,6 +66,7 @@ PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
   PetscCall(ErmTermAddCoefficient(t, "mu", mu));
   t->ops.setfromoptions  = ErmTensionSetFromOptions;
   t->coupling            = ERM_COUPLING_FACE;
+  t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS;
   t->ops.needed          = ErmTensionNeeded;
   t->ops.energy_gradient = ErmTensionEnergyGradient;
   t->ops.hessian         = ErmTensionHessian;

@@ -1,6 +1,7 @@
 /* Geometry cache: each consumer requires the quantities it needs; only those are computed, and
    only again after the coordinates change (tracked through the PetscObjectState of X). */
 #include <ermorph/private/meshimpl.h>
+#include <ermorph/private/kernels/triangle.h>
 
 static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
 {
@@ -14,7 +15,8 @@ static PetscReal Dot(const PetscReal a[3], const PetscReal b[3]) { return a[0] *
 static PetscInt ErmGeometryClosure(PetscInt q)
 {
   if (q & ERM_GEOM_VERTEX_DUAL_AREAS) q |= ERM_GEOM_FACE_AREAS;
-  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_HALFEDGE_COTANS;
+  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_FACE_AREA_GRADIENTS;
+  if (q & ERM_GEOM_FACE_AREA_GRADIENTS) q |= ERM_GEOM_FACE_AREAS;
   return q;
 }
 
@@ -61,9 +63,49 @@ static PetscErrorCode ErmGeometryAlloc(PetscReal **a, PetscInt n)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The face areas, their gradients and what sums them per vertex (dual areas, grad_x A), in one
+   pass over the faces: what bending and tension read, computed once per configuration. Returns
+   the vertex quantities it has done. */
+static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal *x, PetscInt todo, PetscInt *done)
+{
+  const PetscBool dual = (todo & ERM_GEOM_VERTEX_DUAL_AREAS) ? PETSC_TRUE : PETSC_FALSE;
+  const PetscBool mcn  = (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) ? PETSC_TRUE : PETSC_FALSE;
+  PetscReal      *A, *G, *Av = NULL, *K = NULL;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmGeometryAlloc(&m->faceAreas, m->nf));
+  PetscCall(ErmGeometryAlloc(&m->faceAreaGradients, 9 * m->nf));
+  A = m->faceAreas;
+  G = m->faceAreaGradients;
+  if (dual) {
+    PetscCall(ErmGeometryAlloc(&m->vertexDualAreas, m->nv));
+    Av = m->vertexDualAreas;
+    PetscCall(PetscArrayzero(Av, m->nv));
+  }
+  if (mcn) {
+    PetscCall(ErmGeometryAlloc(&m->vertexIntegratedMeanCurvatureNormals, 3 * m->nv));
+    K = m->vertexIntegratedMeanCurvatureNormals;
+    PetscCall(PetscArrayzero(K, 3 * m->nv));
+  }
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal       p[3][3], *g = &G[9 * f];
+    const PetscInt *fv = &m->fv[3 * f];
+    ErmFaceCorners(m, x, f, p);
+    ErmTriangleAreaGradient(p, &A[f], g);
+    if (dual)
+      for (int k = 0; k < 3; k++) Av[fv[k]] += A[f] / 3;
+    if (mcn)
+      for (int k = 0; k < 3; k++)
+        for (int d = 0; d < 3; d++) K[3 * fv[k] + d] += g[3 * k + d];
+  }
+  *done = (dual ? ERM_GEOM_VERTEX_DUAL_AREAS : 0) | (mcn ? ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS : 0);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmGeometryComputeFaces(ErmMesh m, const PetscReal *x, PetscInt todo)
 {
   PetscFunctionBeginUser;
+  if (!(todo & (ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_NORMALS | ERM_GEOM_HALFEDGE_COTANS | ERM_GEOM_VERTEX_ANGLE_SUMS))) PetscFunctionReturn(PETSC_SUCCESS);
   if (todo & ERM_GEOM_FACE_AREAS) PetscCall(ErmGeometryAlloc(&m->faceAreas, m->nf));
   if (todo & ERM_GEOM_FACE_NORMALS) PetscCall(ErmGeometryAlloc(&m->faceNormals, 3 * m->nf));
   if (todo & ERM_GEOM_HALFEDGE_COTANS) PetscCall(ErmGeometryAlloc(&m->halfedgeCotans, 3 * m->nf));
@@ -128,25 +170,13 @@ static PetscErrorCode ErmGeometryComputeVertices(ErmMesh m, const PetscReal *x, 
       for (int d = 0; d < 3; d++) vn[3 * v + d] = nn > 0 ? vn[3 * v + d] / nn : 0;
     }
   }
-  if (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) {
-    PetscReal *hn;
+  if (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) { /* from face gradients computed earlier */
+    PetscReal *K;
     PetscCall(ErmGeometryAlloc(&m->vertexIntegratedMeanCurvatureNormals, 3 * m->nv));
-    hn = m->vertexIntegratedMeanCurvatureNormals;
-    PetscCall(PetscArrayzero(hn, 3 * m->nv));
-    /* grad_{x_i} A = (1/2) sum over half-edges i->j of cot(opposite) (x_i - x_j) */
-    for (PetscInt f = 0; f < m->nf; f++) {
-      PetscReal p[3][3];
-      ErmFaceCorners(m, x, f, p);
-      for (int k = 0; k < 3; k++) {
-        const PetscInt  i = m->fv[3 * f + k], j = m->fv[3 * f + (k + 1) % 3];
-        const PetscReal c = 0.5 * m->halfedgeCotans[3 * f + k];
-        for (int d = 0; d < 3; d++) {
-          const PetscReal e = c * (p[k][d] - p[(k + 1) % 3][d]);
-          hn[3 * i + d] += e;
-          hn[3 * j + d] -= e;
-        }
-      }
-    }
+    K = m->vertexIntegratedMeanCurvatureNormals;
+    PetscCall(PetscArrayzero(K, 3 * m->nv));
+    for (PetscInt h = 0; h < 3 * m->nf; h++)
+      for (int d = 0; d < 3; d++) K[3 * m->fv[h] + d] += m->faceAreaGradients[3 * h + d];
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -188,9 +218,11 @@ PetscErrorCode ErmMeshGetGeometry(ErmMesh m, const ErmGeometry **geom)
   if (state != m->geom_state) m->geom_valid = 0;
   todo = ErmGeometryRequired(m) & ~m->geom_valid;
   if (todo) {
+    PetscInt done = 0;
     PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-    PetscCall(ErmGeometryComputeFaces(m, x, todo));
-    PetscCall(ErmGeometryComputeVertices(m, x, todo));
+    if (todo & ERM_GEOM_FACE_AREA_GRADIENTS) PetscCall(ErmGeometryComputeAreaGradients(m, x, todo, &done));
+    PetscCall(ErmGeometryComputeFaces(m, x, todo & ~(done | ((todo & ERM_GEOM_FACE_AREA_GRADIENTS) ? ERM_GEOM_FACE_AREAS : 0))));
+    PetscCall(ErmGeometryComputeVertices(m, x, todo & ~done));
     PetscCall(ErmGeometryComputeLengths(m, x, todo));
     PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
     for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
@@ -200,6 +232,7 @@ PetscErrorCode ErmMeshGetGeometry(ErmMesh m, const ErmGeometry **geom)
   }
   m->geom.faceAreas                            = (m->geom_valid & ERM_GEOM_FACE_AREAS) ? m->faceAreas : NULL;
   m->geom.faceNormals                          = (m->geom_valid & ERM_GEOM_FACE_NORMALS) ? m->faceNormals : NULL;
+  m->geom.faceAreaGradients                    = (m->geom_valid & ERM_GEOM_FACE_AREA_GRADIENTS) ? m->faceAreaGradients : NULL;
   m->geom.vertexDualAreas                      = (m->geom_valid & ERM_GEOM_VERTEX_DUAL_AREAS) ? m->vertexDualAreas : NULL;
   m->geom.vertexNormals                        = (m->geom_valid & ERM_GEOM_VERTEX_NORMALS) ? m->vertexNormals : NULL;
   m->geom.halfedgeCotans                       = (m->geom_valid & ERM_GEOM_HALFEDGE_COTANS) ? m->halfedgeCotans : NULL;

@@ -20,6 +20,7 @@ static PetscErrorCode ErmMeshFreeDerived(ErmMesh m)
   PetscCall(PetscFree(m->edge_he));
   PetscCall(PetscFree(m->v_he));
   PetscCall(PetscFree(m->faceAreas));
+  PetscCall(PetscFree(m->faceAreaGradients));
   PetscCall(PetscFree(m->faceNormals));
   PetscCall(PetscFree(m->vertexDualAreas));
   PetscCall(PetscFree(m->vertexNormals));

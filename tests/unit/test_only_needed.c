@@ -1,7 +1,7 @@
 /* "Model only what a scene needs", checked through counters and log events, not by trust:
    a term with a non-zero coefficient but nothing to act on is not built and never evaluated; a
-   scene without self-avoidance never builds its spatial search; a bending-only scene makes the
-   geometry cache compute nothing. */
+   scene without self-avoidance never builds its spatial search; the geometry cache computes what
+   the built terms require, once per configuration however many terms read it, and nothing else. */
 #include <ermorph/private/energyimpl.h>
 #include <ermorph/private/selfavoidimpl.h>
 
@@ -34,6 +34,17 @@ static PetscErrorCode EventCount(const char name[], PetscInt *count)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+#define ERM_GEOM_BENDING (ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS)
+#define ERM_GEOM_OTHER   (~ERM_GEOM_BENDING & ((1 << ERM_GEOM_NQUANTITIES) - 1))
+
+/* Every quantity in q was computed exactly n times between the two counts. */
+static PetscBool CountsOf(const PetscInt after[], const PetscInt before[], PetscInt q, PetscInt n)
+{
+  for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
+    if (((1 << i) & q) && after[i] - before[i] != n) return PETSC_FALSE;
+  return PETSC_TRUE;
+}
+
 int main(int argc, char **argv)
 {
   ErmMesh          mesh;
@@ -61,12 +72,13 @@ int main(int argc, char **argv)
   PetscCall(ErmMeshGetCoordinates(mesh, &X));
   PetscCall(VecDuplicate(X, &G));
   {
-    PetscInt before[ERM_GEOM_NQUANTITIES], changed = 0;
+    PetscInt before[ERM_GEOM_NQUANTITIES], other = 0;
     for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++) before[i] = counts[i];
     for (int r = 0; r < 3; r++) PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
     PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
-    for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++) changed += counts[i] - before[i];
-    CHECK(changed == 0, "a bending-only scene makes the geometry cache compute nothing (%" PetscInt_FMT " quantity computations in 3 evaluations)", changed);
+    for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
+      if (!((1 << i) & ERM_GEOM_BENDING)) other += counts[i] - before[i];
+    CHECK(CountsOf(counts, before, ERM_GEOM_BENDING, 1) && other == 0, "bending alone, 3 evaluations at one configuration: face areas, their gradients, dual areas and curvature normals computed once each, other quantities %" PetscInt_FMT " times", other);
   }
   PetscCall(ErmEnergyGetTermEnergy(energy, "line", &built, &E));
   CHECK(!built && E == 0, "no free edges: the line term is not built although -gamma 1 (energy %g)", (double)E);
@@ -81,8 +93,33 @@ int main(int argc, char **argv)
   PetscCall(EventCount("ErmE_line", &nline));
   PetscCall(EventCount("ErmE_bending", &nbend));
   CHECK(nline == 0 && nbend == 3, "log events: ErmE_line ran %" PetscInt_FMT " times, ErmE_bending %" PetscInt_FMT " times", nline, nbend);
-  PetscCall(VecDestroy(&G));
   PetscCall(ErmEnergyDestroy(&energy));
+  {
+    /* bending + tension read the same face pass: each quantity once per configuration */
+    PetscInt before[ERM_GEOM_NQUANTITIES];
+    PetscCall(PetscOptionsSetValue(NULL, "-mu", "1"));
+    PetscCall(ErmEnergyCreate(mesh, &energy));
+    PetscCall(ErmEnergySetFromOptions(energy));
+    PetscCall(ErmMeshGetGeometryCounts(mesh, before));
+    for (int r = 0; r < 3; r++) {
+      PetscCall(VecShift(X, 1e-3)); /* a new configuration */
+      PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
+    }
+    PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
+    CHECK(CountsOf(counts, before, ERM_GEOM_BENDING, 3) && CountsOf(counts, before, ERM_GEOM_OTHER, 0), "bending + tension, 3 configurations: the face pass ran %" PetscInt_FMT " times (area gradients), dual areas %" PetscInt_FMT ", curvature normals %" PetscInt_FMT "; expected 3 each", counts[9] - before[9], counts[2] - before[2], counts[5] - before[5]);
+    PetscCall(ErmEnergyDestroy(&energy));
+    /* tension alone needs no vertex quantity */
+    PetscCall(PetscOptionsSetValue(NULL, "-kappa", "0"));
+    PetscCall(ErmEnergyCreate(mesh, &energy));
+    PetscCall(ErmEnergySetFromOptions(energy));
+    PetscCall(ErmMeshGetGeometryCounts(mesh, before));
+    PetscCall(VecShift(X, 1e-3));
+    PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
+    PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
+    CHECK(CountsOf(counts, before, ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_AREA_GRADIENTS, 1) && CountsOf(counts, before, ~(ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_AREA_GRADIENTS) & ((1 << ERM_GEOM_NQUANTITIES) - 1), 0), "tension alone: face areas and gradients once, no vertex quantity (dual areas %" PetscInt_FMT ", curvature normals %" PetscInt_FMT ")", counts[2] - before[2], counts[5] - before[5]);
+    PetscCall(ErmEnergyDestroy(&energy));
+  }
+  PetscCall(VecDestroy(&G));
   PetscCall(ErmMeshDestroy(&mesh));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
   PetscCall(PetscFinalize());

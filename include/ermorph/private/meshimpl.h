@@ -73,7 +73,7 @@ struct _p_ErmMesh {
   PetscInt         geom_valid;
   PetscObjectState geom_state;
   PetscInt         geom_counts[ERM_GEOM_NQUANTITIES];
-  PetscReal       *faceAreas, *faceNormals, *vertexDualAreas, *vertexNormals, *halfedgeCotans;
+  PetscReal       *faceAreas, *faceNormals, *faceAreaGradients, *vertexDualAreas, *vertexNormals, *halfedgeCotans;
   PetscReal       *vertexIntegratedMeanCurvatureNormals, *vertexAngleSums, *edgeLengths, *segmentLengths;
   ErmGeometry      geom;
 };
