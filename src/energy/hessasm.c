@@ -18,7 +18,10 @@ struct _n_ErmHessAsm {
   PetscReal *val;        /* row v: a 3 x 3 nb(v) row-major array at 9 rp[v] (MatSetValuesBlocked's layout) */
   PetscBool *touched;    /* per row: received values in the current assembly */
   PetscInt   nowned;
-  PetscInt   nfallback; /* blocks sent directly in the current assembly */
+  /* a serial AIJ matrix whose assembled pattern is exactly this one takes the rows by copy */
+  PetscInt64       direct_id;
+  PetscObjectState direct_nz;
+  PetscInt         nfallback; /* blocks sent directly in the current assembly */
 };
 
 static PetscErrorCode ErmHessAsmAddClique(PetscInt n, const PetscInt v[], PetscInt *cnt, PetscInt **rows, PetscInt pass)
@@ -64,8 +67,9 @@ PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *out)
 
   PetscFunctionBeginUser;
   PetscCall(PetscNew(&a));
-  a->nrow   = m->nv;
-  a->nowned = m->nv_owned;
+  a->nrow      = m->nv;
+  a->nowned    = m->nv_owned;
+  a->direct_id = -1;
   PetscCall(PetscCalloc1(m->nv + 1, &cnt));
   PetscCall(PetscMalloc1(m->nv + 1, &rows));
   PetscCall(ErmHessAsmCliques(m, which, cnt, rows, 0));
@@ -165,9 +169,62 @@ PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt ver
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* H is a SeqAIJ matrix whose rows are exactly the pattern's, in the same order (as after an
+   assembly from this pattern with nothing outside it). */
+static PetscErrorCode ErmHessAsmMatchesAIJ(ErmHessAsm a, Mat H, PetscBool *match)
+{
+  PetscBool       aij, done;
+  PetscInt        n;
+  const PetscInt *ia, *ja;
+
+  PetscFunctionBeginUser;
+  *match = PETSC_FALSE;
+  PetscCall(PetscObjectTypeCompare((PetscObject)H, MATSEQAIJ, &aij));
+  if (!aij || a->nowned != a->nrow) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(MatGetRowIJ(H, 0, PETSC_FALSE, PETSC_FALSE, &n, &ia, &ja, &done));
+  if (done && n == 3 * a->nrow) {
+    PetscBool ok = PETSC_TRUE;
+    for (PetscInt v = 0; v < a->nrow && ok; v++) {
+      const PetscInt r0 = a->rp[v], nb = a->rp[v + 1] - r0;
+      for (int r = 0; r < 3 && ok; r++) {
+        const PetscInt row = 3 * v + r;
+        if (ia[row + 1] - ia[row] != 3 * nb) ok = PETSC_FALSE;
+        for (PetscInt b = 0; b < nb && ok; b++)
+          for (int c = 0; c < 3; c++)
+            if (ja[ia[row] + 3 * b + c] != 3 * a->cg[r0 + b] + c) ok = PETSC_FALSE;
+      }
+    }
+    *match = ok;
+  }
+  PetscCall(MatRestoreRowIJ(H, 0, PETSC_FALSE, PETSC_FALSE, &n, &ia, &ja, &done));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmHessAsmFlush(ErmHessAsm a, Mat H)
 {
+  PetscInt64       id;
+  PetscObjectState nz;
+  PetscBool        assembled;
+
   PetscFunctionBeginUser;
+  PetscCall(PetscObjectGetId((PetscObject)H, &id));
+  PetscCall(MatGetNonzeroState(H, &nz));
+  PetscCall(MatAssembled(H, &assembled));
+  if (!a->nfallback && assembled && (id != a->direct_id || nz != a->direct_nz)) {
+    PetscBool match;
+    PetscCall(ErmHessAsmMatchesAIJ(a, H, &match));
+    a->direct_id = match ? id : -1;
+    a->direct_nz = nz;
+  }
+  if (!a->nfallback && id == a->direct_id && nz == a->direct_nz) {
+    /* the AIJ rows of block row v are the three scalar rows of its 3 x 3 nb array; added, since
+       a term may have set values of its own into H (serial AIJ writes them in place) */
+    PetscScalar *val;
+    PetscCall(MatSeqAIJGetArray(H, &val));
+    for (PetscInt i = 0; i < 9 * a->nblk; i++) val[i] += a->val[i];
+    PetscCall(MatSeqAIJRestoreArray(H, &val));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   for (PetscInt v = 0; v < a->nrow; v++) {
     const PetscInt r0 = a->rp[v], nb = a->rp[v + 1] - r0;
     if (v >= a->nowned && !a->touched[v]) continue;

@@ -19,6 +19,7 @@ static PetscErrorCode CheckTerm(ErmEnergy energy, ErmMesh mesh, const char *labe
   CHECK(r.gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)r.gerr);
   CHECK(r.herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)r.herr);
   CHECK(r.fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)r.fdnorm);
+  CHECK(r.rerr <= 1e-14, "%s: the Hessian assembled again into the same matrix differs by %g (relative)", label, (double)r.rerr);
   CHECK(PetscIsNormalReal(r.E) || r.E == 0, "%s: energy not finite", label);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -2,14 +2,17 @@
    gerr  = max_j |(E(X0 + h e_j) - E(X0 - h e_j)) / 2h - g_j| / |g|_inf,
    herr  = |H_fd - H|_F / |H|_F with H_fd from central differences of the analytic gradient,
            inserted into H's preallocated pattern (so a missing coupling is an error),
-   fdnorm: the same against MatFDColoring (ErmEnergyComputeHessianFD). Restores the mesh to X0. */
+   fdnorm: the same against MatFDColoring (ErmEnergyComputeHessianFD),
+   rerr  = |H2 - H|_F / |H|_F with H2 the Hessian assembled again into the same matrix (a serial AIJ
+           matrix then takes the preassembled rows by copy, src/energy/hessasm.c).
+   Restores the mesh to X0. */
 #ifndef ERM_TEST_FD_H
 #define ERM_TEST_FD_H
 
 #include <ermorph/private/energyimpl.h>
 
 typedef struct {
-  PetscReal E, gmax, gerr, hnorm, herr, fdnorm;
+  PetscReal E, gmax, gerr, hnorm, herr, fdnorm, rerr;
 } ErmFDErrors;
 
 static inline PetscErrorCode ErmFDCheck(ErmEnergy energy, ErmMesh mesh, PetscReal step, ErmFDErrors *r)
@@ -33,6 +36,11 @@ static inline PetscErrorCode ErmFDCheck(ErmEnergy energy, ErmMesh mesh, PetscRea
   PetscCall(VecGetSize(X0, &n));
   PetscCall(ErmEnergyCreateHessianMatrix(energy, &H));
   PetscCall(ErmEnergyComputeHessian(energy, X0, H));
+  PetscCall(MatDuplicate(H, MAT_COPY_VALUES, &Hfd));
+  PetscCall(ErmEnergyComputeHessian(energy, X0, H));
+  PetscCall(MatAXPY(Hfd, -1, H, DIFFERENT_NONZERO_PATTERN));
+  PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &r->rerr));
+  PetscCall(MatDestroy(&Hfd));
   PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
   for (PetscInt j = 0; j < n; j++) {
     Vec         Xp;
@@ -67,6 +75,7 @@ static inline PetscErrorCode ErmFDCheck(ErmEnergy energy, ErmMesh mesh, PetscRea
   PetscCall(MatNorm(Hfd, NORM_FROBENIUS, &r->herr));
   r->gerr /= PetscMax(r->gmax, 1e-300);
   r->herr /= PetscMax(r->hnorm, 1e-300);
+  r->rerr /= PetscMax(r->hnorm, 1e-300);
   PetscCall(MatDestroy(&Hfd));
   PetscCall(MatDuplicate(H, MAT_DO_NOT_COPY_VALUES, &Hfd));
   PetscCall(ErmEnergyComputeHessianFD(energy, X0, Hfd));

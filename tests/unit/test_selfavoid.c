@@ -105,6 +105,7 @@ static PetscErrorCode CheckDerivatives(ErmEnergy energy, ErmMesh mesh, const cha
   CHECK(r.gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)r.gerr);
   CHECK(r.herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)r.herr);
   CHECK(r.fdnorm < 1e-5, "%s: MatFDColoring Hessian relative error %g", label, (double)r.fdnorm);
+  CHECK(r.rerr <= 1e-14, "%s: the Hessian assembled again into the same matrix (contacts set directly, the rest by copy) differs by %g (relative)", label, (double)r.rerr);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
