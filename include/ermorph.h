@@ -134,9 +134,48 @@ typedef struct {
 } ErmPointField;
 PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
 
-/* Body volume constraints carried by a file (Surface Evolver `bodies ... volume V`). */
+/* One volume constraint on the whole surface (the side its normals point away from): -volume,
+   or a file with one body. */
 PETSC_EXTERN PetscErrorCode ErmMeshSetTargetVolume(ErmMesh, PetscBool has, PetscReal volume);
 PETSC_EXTERN PetscErrorCode ErmMeshGetTargetVolume(ErmMesh, PetscBool *has, PetscReal *volume);
+
+/* Per-vertex data of Surface Evolver files (src/mesh/bodies.c, docs/mesh.md): the bodies on the
+   two sides of the vertex's connected surface and the boundary wire it lies on. */
+typedef struct {
+  PetscInt  body[2]; /* body[0]: behind its faces (their normals point out of it); body[1]: in front; -1: none */
+  PetscInt  wire;    /* boundary wire (ErmMeshSetWires), -1: none */
+  PetscReal param;   /* the vertex's parameter on its wire: x = wire(param) */
+} ErmVertexTag;
+/* Local vertices, after ErmMeshSetVertices and before ErmMeshSetUp (copied; NULL: none). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetVertexTags(ErmMesh, const ErmVertexTag[]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetVertexTags(ErmMesh, const ErmVertexTag **); /* NULL if none */
+/* Bodies (Surface Evolver `bodies`): body b's volume is the torus volume of the faces whose
+   vertices name it, + behind, - in front; has_volume[b]: held at volume[b] (a constraint). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetBodies(ErmMesh, PetscInt n, const PetscBool has_volume[], const PetscReal volume[]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetBodies(ErmMesh, PetscInt *n, const PetscBool **has_volume, const PetscReal **volume);
+/* Collective: every body's volume (in a 3-periodic cell, the representative nearest its target). */
+PETSC_EXTERN PetscErrorCode ErmMeshGetBodyVolumes(ErmMesh, PetscReal V[]);
+/* The independent volume constraints (collective): the bodies with a volume, less those whose
+   volume the others imply (bodies that fill the cell: their volumes sum to the cell's); body -1 is
+   the whole-surface target. Error when an implied volume disagrees with its target. */
+#define ERM_MAX_VOLUME_CONSTRAINTS 8
+PETSC_EXTERN PetscErrorCode ErmMeshGetVolumeConstraints(ErmMesh, PetscInt *n, PetscInt body[], PetscReal target[]);
+
+/* Boundary wires x(p) (Surface Evolver `boundary N parameters 1`), shared by the meshes derived
+   from one another (reference counted). A wire vertex is fixed or slides along its wire. */
+typedef struct _p_ErmWires *ErmWires;
+typedef PetscErrorCode (*ErmWireFunction)(void *ctx, PetscInt wire, PetscReal p, PetscReal x[3]);
+PETSC_EXTERN PetscErrorCode ErmWiresCreate(PetscInt n, ErmWireFunction, void *ctx, PetscErrorCode (*destroy)(void *), ErmWires *);
+PETSC_EXTERN PetscErrorCode ErmWiresDestroy(ErmWires *);
+PETSC_EXTERN PetscErrorCode ErmWiresGetSize(ErmWires, PetscInt *);
+/* x(p) and, if dxdp is not NULL, dx/dp (central difference, relative error ~1e-10). */
+PETSC_EXTERN PetscErrorCode ErmWiresEvaluate(ErmWires, PetscInt wire, PetscReal p, PetscReal x[3], PetscReal dxdp[3]);
+/* The parameter of the point of the wire nearest y, by Newton from p0 (a local search). */
+PETSC_EXTERN PetscErrorCode ErmWiresProject(ErmWires, PetscInt wire, const PetscReal y[3], PetscReal p0, PetscReal *p);
+PETSC_EXTERN PetscErrorCode ErmMeshSetWires(ErmMesh, ErmWires); /* takes a reference */
+PETSC_EXTERN PetscErrorCode ErmMeshGetWires(ErmMesh, ErmWires *);  /* borrowed; NULL if none */
+/* Put every sliding wire vertex back on its wire (nearest point, parameter updated); collective. */
+PETSC_EXTERN PetscErrorCode ErmMeshProjectToWires(ErmMesh);
 
 /* ----------------------------------------------------- validation surfaces */
 /* One option scheme for all surfaces (-surface_refine, -surface_radius, ...). A real value < 0
@@ -168,7 +207,7 @@ PETSC_EXTERN PetscErrorCode ErmEnergySetUp(ErmEnergy);
 PETSC_EXTERN PetscErrorCode ErmEnergyDestroy(ErmEnergy *);
 PETSC_EXTERN ErmMesh        ErmEnergyGetMesh(ErmEnergy);
 /* Move the energy to another mesh (remeshed, refined), keeping every term's settings; the terms
-   are rebuilt for it at the next SetUp. Call it while the old mesh still exists. */
+   are rebuilt for it at the next SetUp. The energy holds a reference to its mesh. */
 PETSC_EXTERN PetscErrorCode ErmEnergySetMesh(ErmEnergy, ErmMesh);
 /* A term's coupling by its MODEL.md name (kappa, kappa_G, mu, gamma, Gamma, pressure, B, Delta,
    ...). Setting one makes the terms decide again at the next SetUp whether they are needed. */
@@ -210,8 +249,17 @@ PETSC_EXTERN PetscErrorCode ErmGaugeViewFromOptions(ErmGauge, const char[]);
 typedef struct _p_ErmRelax *ErmRelax;
 PETSC_EXTERN PetscErrorCode ErmRelaxCreate(ErmEnergy, ErmRelax *);
 PETSC_EXTERN PetscErrorCode ErmRelaxSetFromOptions(ErmRelax);
-/* May replace *mesh and *energy (destroying the old ones) when it remeshes or refines. */
-PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax, ErmMesh *mesh, ErmEnergy *energy);
+/* Ownership: the relaxation holds a reference to its energy, the energy to its mesh. Remeshing
+   and refinement make new meshes and move the energy onto them (ErmEnergySetMesh: the terms keep
+   their settings); the caller's mesh is never destroyed, only released by the energy. After
+   Solve, ErmRelaxGetMesh gives the relaxed mesh (borrowed: PetscObjectReference it to keep it
+   beyond the relaxation and the energy); the energy is the one given to ErmRelaxCreate. */
+PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetMesh(ErmRelax, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetEnergy(ErmRelax, ErmEnergy *);
+/* The fixed-volume constraint the relaxation holds (decided once, in ErmRelaxSetFromOptions, from
+   the mesh's target volume and -volume, -volume_fraction, -volume_keep, -volume_free). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax, PetscBool *held, PetscReal *V0);
 PETSC_EXTERN PetscErrorCode ErmRelaxDestroy(ErmRelax *);
 typedef struct {
   char      tao_type[32], reason[64];

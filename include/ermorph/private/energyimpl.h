@@ -98,8 +98,8 @@ PETSC_INTERN PetscErrorCode ErmTermCheckFinite(ErmTerm, const char opt[], PetscR
 typedef struct _n_ErmHessAsm *ErmHessAsm; /* preassembled Hessian rows (hessasm.h) */
 
 struct _p_ErmEnergy {
-  ErmMesh      mesh;
-  char        *prefix;
+  PETSCHEADER(ErmObjectOps);
+  ErmMesh      mesh; /* referenced */
   PetscInt     nterms;
   ErmTerm     *terms;
   const char **names; /* the terms' names, for ErmEnergyGetTermNames */
