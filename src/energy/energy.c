@@ -5,6 +5,7 @@
    their settings, when it is moved to another mesh (ErmEnergySetMesh), and is rebuilt lazily when
    a coefficient changes (ErmEnergySetCoefficient: the renormalisation of src/physics). */
 #include <ermorph/private/energyimpl.h>
+#include <ermorph/private/hessasm.h>
 
 static PetscFunctionList ErmTermList      = NULL;
 static PetscClassId      ErmEnergyClassId = 0;
@@ -185,6 +186,7 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
   }
   PetscCall(PetscFree2(e->terms, e->names));
   PetscCall(VecDestroy(&e->Gl));
+  PetscCall(ErmHessAsmDestroy(&e->hasm));
   PetscCall(ErmMeshDestroy(&e->mesh));
   PetscCall(PetscHeaderDestroy(energy));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -222,6 +224,7 @@ PetscErrorCode ErmEnergySetUp(ErmEnergy e)
     t->built = PETSC_TRUE;
   }
   PetscCall(VecDestroy(&e->Gl));
+  PetscCall(ErmHessAsmDestroy(&e->hasm)); /* the terms' couplings or the mesh may have changed */
   e->setupcalled = PETSC_TRUE;
   PetscCall(ErmViewFromOptions(e->mesh->comm, "-energy_view", (PetscErrorCode(*)(void *, PetscViewer))ErmEnergyView, e));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -1,6 +1,7 @@
 /* ErmEnergy Hessian: the matrix preallocated from the built terms' couplings, its assembly, and the
    colored finite-difference Hessian for checking. */
 #include <ermorph/private/energyimpl.h>
+#include <ermorph/private/hessasm.h>
 
 /* Mark the local vertices coupled to v by the coupling kinds in `which`. */
 static void ErmMarkCoupled(ErmMesh m, PetscInt v, PetscInt which, const PetscInt *vs_off, const PetscInt *vs, PetscInt *mark, PetscInt stamp, PetscInt *list, PetscInt *n)
@@ -259,10 +260,16 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The assembly that ErmMatAddBlocks adds into while ErmEnergyComputeHessian runs the terms
+   (the terms' hessian ops receive only the Mat). */
+static ErmHessAsm ErmHessAsmActive  = NULL;
+static Mat        ErmHessAsmActiveH = NULL;
+
 PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[])
 {
   PetscFunctionBeginUser;
-  PetscCall(MatSetValuesBlockedLocal(H, n, verts, n, verts, vals, ADD_VALUES));
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAdd(ErmHessAsmActive, H, n, verts, vals));
+  else PetscCall(MatSetValuesBlockedLocal(H, n, verts, n, verts, vals, ADD_VALUES));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -307,12 +314,17 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
   PetscCall(MatZeroEntries(H));
-  {
-    /* every diagonal block exists, even for vertices no active term touches (factorisations and
-       colourings need the diagonal) */
-    const PetscReal zero[9] = {0};
-    for (PetscInt v = 0; v < m->nv_owned; v++) PetscCall(MatSetValuesBlockedLocal(H, 1, &v, 1, &v, zero, ADD_VALUES));
+  if (!e->hasm) {
+    PetscInt which = 0;
+    for (PetscInt i = 0; i < e->nterms; i++)
+      if (e->terms[i]->built) which |= e->terms[i]->coupling;
+    PetscCall(ErmHessAsmCreate(m, which, &e->hasm));
   }
+  /* every owned row is flushed with its diagonal block, even for vertices no active term touches
+     (factorisations and colourings need the diagonal) */
+  PetscCall(ErmHessAsmZero(e->hasm));
+  ErmHessAsmActive  = e->hasm;
+  ErmHessAsmActiveH = H;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];
@@ -322,6 +334,9 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(PetscLogEventEnd(t->event_hessian, 0, 0, 0, 0));
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  ErmHessAsmActive  = NULL;
+  ErmHessAsmActiveH = NULL;
+  PetscCall(ErmHessAsmFlush(e->hasm, H));
   PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
   PetscFunctionReturn(PETSC_SUCCESS);

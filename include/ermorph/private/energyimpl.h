@@ -102,6 +102,8 @@ PETSC_INTERN PetscErrorCode ErmTermCheckFinite(ErmTerm, const char opt[], PetscR
 #undef ERM_TERM
 
 /* The energy: one of every registered term, in registration order (built or not). */
+typedef struct _n_ErmHessAsm *ErmHessAsm; /* preassembled Hessian rows (hessasm.h) */
+
 struct _p_ErmEnergy {
   PETSCHEADER(ErmObjectOps);
   ErmMesh      mesh; /* referenced */
@@ -111,7 +113,8 @@ struct _p_ErmEnergy {
   PetscInt     only;  /* -1: all; otherwise the index of the one term evaluated */
   PetscBool    setupcalled;
   PetscReal    total;
-  Vec          Gl; /* local gradient (owned + ghosts) on distributed meshes */
+  Vec          Gl;   /* local gradient (owned + ghosts) on distributed meshes */
+  ErmHessAsm   hasm; /* made at the first Hessian after each set-up */
 };
 
 /* Term i is built and not excluded by ErmEnergySetOnly. */
