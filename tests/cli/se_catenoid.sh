@@ -8,18 +8,20 @@
 # (gauge: the tangent only), same checks. SE's own cat.fe has the rings at z = +-1, the critical
 # height for this R, where the continuum catenoid is marginal: it must load and relax with its
 # rings exact; its verdict is not asserted (the discrete one is stable at these resolutions).
+# The sliding case also runs on 2 ranks: the same area (measured to 6e-13).
 set -u
 exe=${1:?usage: se_catenoid.sh ERMORPH}
 data=${ERM_TEST_DATA:?ERM_TEST_DATA must point to tests/data}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 fail=0
-run() { # name file
-  timeout 120 "$exe" -mesh_file "$2" -kappa 0 -kappa_G 0 -mu 1 -relax_refine 3 -relax_quiet -mesh_out "$1.off" -summary "$1.json" >"$1.log" 2>&1 \
+run() { # name file [mpiexec -n 2]
+  timeout 120 ${3:+mpiexec --oversubscribe -n 2} "$exe" -mesh_file "$2" -kappa 0 -kappa_G 0 -mu 1 -relax_refine 3 -relax_quiet -mesh_out "$1.off" -summary "$1.json" >"$1.log" 2>&1 \
     || { echo "FAIL $1: exit $?"; tail -5 "$1.log"; fail=1; }
 }
 run fixed "$data/cat06.fe"
 run sliding "$data/cat06_sliding.fe"
+run sliding2 "$data/cat06_sliding.fe" np2
 run critical "$data/se/cat.fe"
 python3 - <<'PY' || fail=1
 import json, math
@@ -48,6 +50,8 @@ for name in ('fixed', 'sliding'):
     err = (d['area'] - A) / A
     check(n == 96 and dist < 1e-8, f"{name}: {n} ring vertices, at most {dist:.2e} off their rings")
     check(abs(err) < 1e-2 and d['euler_characteristic'] == 0 and d['edges_boundary'] == 96, f"{name}: area {d['area']:.9f} vs the catenoid's {A:.9f} ({err:+.2e}), chi {d['euler_characteristic']}, {d['edges_boundary']} ring edges")
+d, d2 = json.load(open('sliding.json')), json.load(open('sliding2.json'))
+check(abs(d2['area'] - d['area']) < 1e-9 * d['area'] and d2['vertices'] == d['vertices'], f"sliding on 2 ranks: area {d2['area']:.12f} (serial {d['area']:.12f})")
 d = json.load(open('critical.json'))
 cs = R / math.cosh(1.1996786402577)  # c at the fold, h = 1
 n, dist = rings('critical', 1.0)
