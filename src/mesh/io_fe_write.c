@@ -7,13 +7,32 @@
 
 static char FeWrapSymbol(int w) { return w > 0 ? '+' : (w < 0 ? '-' : '*'); }
 
+/* Several bodies (docs/mesh.md, "Bodies and wires"): each with its faces signed, + where it is
+   behind the face. */
+static void FeWriteBodies(FILE *fp, ErmMesh m)
+{
+  fprintf(fp, "\nbodies\n");
+  for (PetscInt b = 0; b < m->nbodies; b++) {
+    PetscInt n = 0;
+    fprintf(fp, "%" PetscInt_FMT, b + 1);
+    for (PetscInt f = 0; f < m->nf; f++) {
+      const ErmVertexTag *t = &m->vtag[m->fv[3 * f]];
+      const int           s = (t->body[0] == b) - (t->body[1] == b);
+      if (!s) continue;
+      fprintf(fp, " %" PetscInt_FMT "%s", s * (f + 1), ++n % 16 ? "" : " \\\n ");
+    }
+    if (m->body_has_volume[b]) fprintf(fp, " volume %.17g", (double)m->body_volume[b]);
+    fprintf(fp, "\n");
+  }
+}
+
 static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
 {
   PetscMPIInt      rank;
   FILE            *fp = NULL;
   char             tmp[PETSC_MAX_PATH_LEN + 32];
   const PetscReal *x;
-  PetscBool        torus = m->periodic[0] || m->periodic[1] || m->periodic[2];
+  PetscBool        torus = m->periodic[0] || m->periodic[1] || m->periodic[2], filled = PETSC_FALSE, held = m->has_target_volume;
   PetscReal        P[3];
   int              bad = 0;
 
@@ -46,6 +65,15 @@ static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
     PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
     SETERRQ(m->comm, PETSC_ERR_SUP, "Cannot write %s: an edge of face %d spans more than one period, which Surface Evolver wrap symbols (+ - *) cannot express", path, bad);
   }
+  if (m->nbodies && m->vtag) {
+    /* SE's TORUS_FILLED drops the last body's volume constraint: right when the bodies fill the cell */
+    PetscInt  k, nheld = 0, body[ERM_MAX_VOLUME_CONSTRAINTS];
+    PetscReal target[ERM_MAX_VOLUME_CONSTRAINTS];
+    PetscCall(ErmMeshGetVolumeConstraints(m, &k, body, target));
+    for (PetscInt b = 0; b < m->nbodies; b++) nheld += m->body_has_volume[b] ? 1 : 0;
+    filled = (PetscBool)(k < nheld);
+    held   = (PetscBool)(nheld > 0);
+  }
   PetscCall(ErmAtomicFileOpen(m->comm, path, &fp, tmp, sizeof(tmp)));
   if (rank == 0) {
     fprintf(fp, "// Surface Evolver datafile written by ermorph %s\n", ERM_VERSION);
@@ -53,7 +81,7 @@ static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
     fprintf(fp, "// ermorph: cell %.17g %.17g %.17g periodic %d %d %d\n\n", (double)m->L[0], (double)m->L[1], (double)m->L[2], (int)m->periodic[0], (int)m->periodic[1], (int)m->periodic[2]);
     if (torus) {
       /* TORUS_FILLED would make SE drop one body's volume constraint, so a body needs TORUS */
-      fprintf(fp, "%s\n\nperiods\n", m->has_target_volume ? "TORUS" : "TORUS_FILLED");
+      fprintf(fp, "%s\n\nperiods\n", held && !filled ? "TORUS" : "TORUS_FILLED");
       fprintf(fp, "%.17g 0 0\n0 %.17g 0\n0 0 %.17g\n\n", (double)P[0], (double)P[1], (double)P[2]);
     }
     fprintf(fp, "vertices\n");
@@ -81,7 +109,7 @@ static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
       fprintf(fp, "\nbodies\n1");
       for (PetscInt f = 0; f < m->nf; f++) fprintf(fp, " %" PetscInt_FMT "%s", f + 1, (f + 1) % 16 ? "" : " \\\n ");
       fprintf(fp, " volume %.17g\n", (double)m->target_volume);
-    }
+    } else if (m->nbodies && m->vtag) FeWriteBodies(fp, m);
     fprintf(fp, "\nread\n");
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));

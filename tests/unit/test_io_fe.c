@@ -359,6 +359,18 @@ static PetscErrorCode TestBodies(void)
   /* the bars are 12 a^2 - 16 a^3 = 1/2 of the cell at a = 1/4; the labyrinths fill the cell */
   CHECK(PetscAbsReal(V[0] - 0.5) < 1e-14 && PetscAbsReal(V[1] - 0.5) < 1e-14, "labyrinths: body volumes %.17g %.17g, want 1/2", (double)V[0], (double)V[1]);
   CHECK(k == 1 && body[0] == 0 && target[0] == 0.5, "bodies filling the cell: %" PetscInt_FMT " independent constraints, want 1 (body 2's is implied)", k);
+  {
+    /* written and read back: the same bodies, volumes and constraints */
+    ErmMesh   r;
+    PetscReal V2[2];
+    PetscCall(ErmMeshSaveFE(m, "test_io_fe_bodies.fe"));
+    PetscCall(ErmMeshLoadFE(PETSC_COMM_WORLD, "test_io_fe_bodies.fe", &r));
+    PetscCall(ErmMeshGetBodies(r, &nb, &has, &vol));
+    PetscCall(ErmMeshGetBodyVolumes(r, V2));
+    PetscCall(ErmMeshGetVolumeConstraints(r, &k, body, target));
+    CHECK(nb == 2 && V2[0] == V[0] && V2[1] == V[1] && k == 1 && target[0] == 0.5, "labyrinths written and read: %" PetscInt_FMT " bodies, volumes %.17g %.17g, %" PetscInt_FMT " constraints", nb, (double)V2[0], (double)V2[1], k);
+    PetscCall(ErmMeshDestroy(&r));
+  }
   PetscCall(ErmMeshDestroy(&m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
