@@ -11,6 +11,9 @@
      /mesh/face_offsets     int     [nf][9]   lattice offset of each corner
      /mesh/segments         int     [ns][2]
      /mesh/segment_offsets  int     [ns][6]
+     /mesh/vertex_bodies    int     [nv][2]   bodies behind / in front of the vertex's surface, -1;
+                                              with attributes bodies (count), body_<b>_volume and
+                                              body_<b>_has_volume (b from 1); absent: no bodies
 
    Empty arrays are not written (HDF5 cannot chunk a zero-length dataset); the counts say so. */
 #include <ermorph/private/meshimpl.h>
@@ -71,6 +74,14 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
     for (PetscInt v = 0; v < m->nv_owned; v++) fixed[v] = (m->vflags[v] & ERM_VERTEX_FIXED) ? 1 : 0;
     PetscCall(ErmH5WriteInts(viewer, m->comm, "vertex_fixed", m->nv_owned, 1, fixed));
     PetscCall(PetscFree(fixed));
+    if (m->nbodies) {
+      PetscInt *vb;
+      PetscCall(PetscMalloc1(2 * m->nv_owned + 1, &vb));
+      for (PetscInt v = 0; v < m->nv_owned; v++)
+        for (int k = 0; k < 2; k++) vb[2 * v + k] = m->vtag ? m->vtag[v].body[k] : -1;
+      PetscCall(ErmH5WriteInts(viewer, m->comm, "vertex_bodies", 2 * m->nv_owned, 2, vb));
+      PetscCall(PetscFree(vb));
+    }
   }
   if (m->nf_global) {
     PetscInt *gfv;
@@ -104,6 +115,17 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
   }
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "has_target_volume", PETSC_INT, &has_tv));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "target_volume", PETSC_REAL, &tv));
+  if (m->nbodies && m->nv_global) {
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "bodies", PETSC_INT, &m->nbodies));
+    for (PetscInt b = 0; b < m->nbodies; b++) {
+      char     name[64];
+      PetscInt h = m->body_has_volume[b] ? 1 : 0;
+      PetscCall(PetscSNPrintf(name, sizeof(name), "body_%" PetscInt_FMT "_volume", b + 1));
+      PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", name, PETSC_REAL, &m->body_volume[b]));
+      PetscCall(PetscSNPrintf(name, sizeof(name), "body_%" PetscInt_FMT "_has_volume", b + 1));
+      PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", name, PETSC_INT, &h));
+    }
+  }
 
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/", "ermorph_format", PETSC_STRING, ERM_CHECKPOINT_FORMAT));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/", "ermorph_format_version", PETSC_INT, &version));
@@ -265,7 +287,10 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
 {
   PetscMPIInt rank;
   PetscBool   has, periodic[3], *fixed = NULL;
-  PetscInt    version, nv, nf, ns, nvl, nfl, nsl, has_tv;
+  PetscInt    version, nv, nf, ns, nvl, nfl, nsl, has_tv, nbodies = 0;
+  PetscBool  *bhas = NULL;
+  PetscReal  *bvol = NULL;
+  ErmVertexTag *tags = NULL;
   PetscInt   *fv = NULL, *sv = NULL, *ifixed = NULL;
   ErmOffset  *foff = NULL, *soff = NULL;
   PetscReal   L[3], tv, *xyz = NULL;
@@ -298,6 +323,21 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   }
   PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "has_target_volume", &has_tv));
   PetscCall(ErmH5ReadReal(viewer, path, "/mesh", "target_volume", &tv));
+  PetscCall(PetscViewerHDF5HasAttribute(viewer, "/mesh", "bodies", &has));
+  if (has) {
+    PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "bodies", &nbodies));
+    PetscCheck(nbodies > 0 && nbodies <= 64 && nv > 0, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: %" PetscInt_FMT " bodies", path, nbodies);
+    PetscCall(PetscMalloc2(nbodies, &bhas, nbodies, &bvol));
+    for (PetscInt b = 0; b < nbodies; b++) {
+      char     name[64];
+      PetscInt h;
+      PetscCall(PetscSNPrintf(name, sizeof(name), "body_%" PetscInt_FMT "_volume", b + 1));
+      PetscCall(ErmH5ReadReal(viewer, path, "/mesh", name, &bvol[b]));
+      PetscCall(PetscSNPrintf(name, sizeof(name), "body_%" PetscInt_FMT "_has_volume", b + 1));
+      PetscCall(ErmH5ReadInt(viewer, path, "/mesh", name, &h));
+      bhas[b] = h ? PETSC_TRUE : PETSC_FALSE;
+    }
+  }
 
   /* Rank 0 owns everything in the current layout; the partitioner redistributes later. */
   nvl = rank ? 0 : nv;
@@ -322,6 +362,18 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     PetscCall(PetscMalloc1(nvl, &fixed));
     for (PetscInt v = 0; v < nvl; v++) fixed[v] = ifixed[v] ? PETSC_TRUE : PETSC_FALSE;
     PetscCall(PetscFree(ifixed));
+    if (nbodies) {
+      PetscInt *vb;
+      PetscCall(ErmH5ReadInts(viewer, comm, "vertex_bodies", 2 * nvl, 2 * nv, 2, &vb));
+      PetscCall(PetscMalloc1(nvl + 1, &tags));
+      for (PetscInt v = 0; v < nvl; v++) {
+        tags[v].body[0] = vb[2 * v];
+        tags[v].body[1] = vb[2 * v + 1];
+        tags[v].wire    = -1;
+        tags[v].param   = 0;
+      }
+      PetscCall(PetscFree(vb));
+    }
   }
   if (nf) {
     PetscCall(ErmH5ReadInts(viewer, comm, "faces", 3 * nfl, 3 * nf, 3, &fv));
@@ -339,6 +391,12 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
   PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
   PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
+  if (nbodies) {
+    PetscCall(ErmMeshSetBodies(m, nbodies, bhas, bvol));
+    PetscCall(ErmMeshSetVertexTags(m, rank ? NULL : tags));
+  }
+  PetscCall(PetscFree2(bhas, bvol));
+  PetscCall(PetscFree(tags));
   PetscCall(PetscFree(xyz));
   PetscCall(PetscFree(fixed));
   PetscCall(PetscFree(fv));

@@ -8,6 +8,7 @@
 # - twocubes.fe, two bodies with independent volumes 1 and 2: two spheres, area within 0.5%
 #   (measured +0.11% at 1540 vertices), body 1's pressure 2/r1 within 1% (measured +0.1%);
 #   also on 2 ranks (the same area and pressure);
+# - a checkpoint keeps the bodies: the restart holds the volume (pressure > 0);
 # - bodies whose volumes cannot both hold (0.5 + 0.6 in a unit cell) are refused.
 set -u
 exe=${1:?usage: se_bodies.sh ERMORPH}
@@ -21,6 +22,8 @@ timeout 120 "$exe" -mesh_file "$data/twocubes.fe" -mu 1 -kappa 0 -kappa_G 0 -rel
   -summary c.json >c.log 2>&1 || { echo "FAIL twocubes: exit $?"; tail -5 c.log; fail=1; }
 timeout 120 mpiexec --oversubscribe -n 2 "$exe" -mesh_file "$data/twocubes.fe" -mu 1 -kappa 0 -kappa_G 0 -relax_refine 3 -relax_quiet \
   -summary c2.json >c2.log 2>&1 || { echo "FAIL twocubes on 2 ranks: exit $?"; tail -5 c2.log; fail=1; }
+timeout 60 "$exe" -mesh_file "$data/schwarzp_bodies.fe" -mu 1 -kappa 0 -kappa_G 0 -relax_refine 1 -relax_quiet -checkpoint ck.h5 >ck.log 2>&1 \
+  && timeout 60 "$exe" -restart ck.h5 -relax_refine 1 -relax_quiet -summary r.json >r.log 2>&1 || { echo "FAIL checkpoint/restart with bodies"; tail -3 ck.log r.log; fail=1; }
 sed 's/volume 0.5$/volume 0.6/' "$data/schwarzp_bodies.fe" >bad.fe
 if timeout 60 "$exe" -mesh_file bad.fe -mu 1 -kappa 0 -kappa_G 0 -relax_quiet >bad.log 2>&1; then
   echo "FAIL inconsistent volumes accepted"; fail=1
@@ -45,6 +48,8 @@ err = (c['area'] - A) / A
 check(abs(err) < 5e-3 and abs(c['volume'] - 3) < 1e-10, f"two spheres from two cubes: area {c['area']:.9f} vs {A:.9f} ({err:+.2e}), total volume {c['volume']:.12f}")
 perr = (c['relax']['pressure'] - 2 / r[0]) / (2 / r[0])
 check(abs(perr) < 1e-2, f"body 1's pressure {c['relax']['pressure']:.6f} vs 2/r1 = {2 / r[0]:.6f} ({perr:+.2e})")
+r = json.load(open('r.json'))
+check(abs(r['volume'] - 0.5) < 1e-10 and r['relax']['pressure'] > 0.05, f"restarted from a checkpoint: the bodies' constraint holds (volume {r['volume']:.15f}, pressure {r['relax']['pressure']:.4f})")
 c2 = json.load(open('c2.json'))
 check(abs(c2['area'] - c['area']) < 1e-9 * c['area'] and abs(c2['relax']['pressure'] - c['relax']['pressure']) < 1e-7, f"two cubes on 2 ranks: area {c2['area']:.12f} (serial {c['area']:.12f}), pressure {c2['relax']['pressure']:.9f}")
 raise SystemExit(0 if ok else 1)
