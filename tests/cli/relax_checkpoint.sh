@@ -30,9 +30,10 @@ sph=(-surface sphere -surface_refine 3 -surface_jitter 0.2 -volume_keep -kappa 1
 t0=$(date +%s)
 timeout --preserve-status -s TERM 3 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1; rc=$?
 t1=$(date +%s)
-if [ $rc -ne 0 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
+# the exit-code contract: 143 for a run interrupted by SIGTERM (after writing the checkpoint)
+if [ $rc -ne 143 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc (want 143)"; tail -5 log; fail=1
 else
-  echo "ok   SIGTERM: exit 0 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
+  echo "ok   SIGTERM: exit 143 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
   V0=$(field term.json "d['volume']")
   timeout 60 "$exe" -restart term.h5 -relax_cycles 1 -relax_cycle_its 5 -summary again.json >log 2>&1; rc=$?
   if [ $rc -ne 0 ]; then echo "FAIL restart from the SIGTERM checkpoint: exit $rc"; tail -5 log; fail=1
