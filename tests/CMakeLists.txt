@@ -53,3 +53,6 @@ endforeach()
 
 # The installed tree, used as a user would (pkg-config and find_package).
 add_test(NAME install.consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+
+# Fuzz campaign over the mesh readers.
+add_subdirectory(fuzz)

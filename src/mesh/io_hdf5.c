@@ -16,11 +16,13 @@
                                               body_<b>_has_volume (b from 1); absent: no bodies
 
    Empty arrays are not written (HDF5 cannot chunk a zero-length dataset); the counts say so. */
-#include <ermorph/private/meshimpl.h>
+#include "ioimpl.h"
+#include <errno.h>
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <petscviewerhdf5.h>
+#include <petsclayouthdf5.h> /* PetscViewerHDF5ReadSizes */
 
 #define ERM_CHECKPOINT_FORMAT  "ermorph checkpoint"
 #define ERM_CHECKPOINT_VERSION 1
@@ -268,7 +270,28 @@ static PetscErrorCode ErmH5ReadInt(PetscViewer viewer, const char path[], const 
   PetscFunctionBeginUser;
   PetscCall(PetscViewerHDF5HasAttribute(viewer, parent, name, &has));
   PetscCheck(has, PetscObjectComm((PetscObject)viewer), PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is incomplete: attribute %s of %s is missing", path, name, parent);
-  PetscCall(PetscViewerHDF5ReadAttribute(viewer, parent, name, PETSC_INT, NULL, value));
+  {
+    /* read 64 bits so that a larger number is refused as it is, not clipped to 32 bits */
+    long v;
+    PetscCall(PetscViewerHDF5ReadAttribute(viewer, parent, name, PETSC_LONG, NULL, &v));
+    PetscCheck(v >= -PETSC_MAX_INT && v <= PETSC_MAX_INT, PetscObjectComm((PetscObject)viewer), PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: attribute %s of %s is %ld, out of range for this build's integers (at most %d)", path, name, parent, v, PETSC_MAX_INT);
+    *value = (PetscInt)v;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A dataset of the current group must hold n entries before anything of that size is allocated. */
+static PetscErrorCode ErmH5CheckSize(PetscViewer viewer, const char path[], const char name[], PetscInt n)
+{
+  MPI_Comm  comm = PetscObjectComm((PetscObject)viewer);
+  PetscBool has;
+  PetscInt  bs, N;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5HasDataset(viewer, name, &has));
+  PetscCheck(has, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is incomplete: dataset /mesh/%s is missing", path, name);
+  PetscCall(PetscViewerHDF5ReadSizes(viewer, name, &bs, &N));
+  PetscCheck(N == n, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: dataset /mesh/%s holds %" PetscInt_FMT " entries where the counts in /mesh need %" PetscInt_FMT, path, name, N, n);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -294,8 +317,9 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscInt   *fv = NULL, *sv = NULL, *ifixed = NULL;
   ErmOffset  *foff = NULL, *soff = NULL;
   PetscReal   L[3], tv, *xyz = NULL;
-  char       *format = NULL;
-  ErmMesh     m;
+  char       *format = NULL, msg[ERM_IO_MSG_LEN] = "";
+  PetscBool   bad = PETSC_FALSE;
+  ErmMesh     m = NULL;
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
@@ -312,6 +336,8 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "faces", &nf));
   PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "segments", &ns));
   PetscCheck(nv >= 0 && nf >= 0 && ns >= 0, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: negative element counts", path);
+  /* 9 nf offsets must be addressable */
+  PetscCheck(nv <= PETSC_MAX_INT / 9 && nf <= PETSC_MAX_INT / 9 && ns <= PETSC_MAX_INT / 9, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s holds %" PetscInt_FMT " vertices, %" PetscInt_FMT " faces and %" PetscInt_FMT " segments: more than this build of ermorph can index (at most %d each)", path, nv, nf, ns, PETSC_MAX_INT / 9);
   for (int d = 0; d < 3; d++) {
     char     name[32];
     PetscInt p;
@@ -344,6 +370,12 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   nfl = rank ? 0 : nf;
   nsl = rank ? 0 : ns;
   PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
+  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "coordinates", 3 * nv));
+  if (nv) PetscCall(ErmH5CheckSize(viewer, path, "vertex_fixed", nv));
+  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "faces", 3 * nf));
+  if (nf) PetscCall(ErmH5CheckSize(viewer, path, "face_offsets", 9 * nf));
+  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segments", 2 * ns));
+  if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segment_offsets", 6 * ns));
   if (nv) {
     Vec                X;
     const PetscScalar *x;
@@ -384,16 +416,30 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     PetscCall(ErmH5ReadOffsets(viewer, comm, path, "segment_offsets", 6 * nsl, 6 * ns, 6, &soff));
   }
   PetscCall(PetscViewerHDF5PopGroup(viewer));
-
-  PetscCall(ErmMeshCreate(comm, &m));
-  PetscCall(ErmMeshSetCell(m, L, periodic));
-  PetscCall(ErmMeshSetVertices(m, nvl, xyz, fixed));
-  PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
-  PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
-  PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
-  if (nbodies) {
-    PetscCall(ErmMeshSetBodies(m, nbodies, bhas, bvol));
-    PetscCall(ErmMeshSetVertexTags(m, rank ? NULL : tags));
+  /* indices were read into PetscInt: HDF5 clips a larger stored number to the limit, so the range
+     check also catches those; rank 0 holds the whole mesh */
+  for (PetscInt i = 0; i < 3 * nfl && !bad; i++)
+    if (fv[i] < 0 || fv[i] >= nv) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: face %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 3, fv[i], nv - 1, fv[i] == PETSC_MAX_INT || fv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+      bad = PETSC_TRUE;
+    }
+  for (PetscInt i = 0; i < 2 * nsl && !bad; i++)
+    if (sv[i] < 0 || sv[i] >= nv) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Checkpoint %s is corrupt: segment %" PetscInt_FMT " refers to vertex %" PetscInt_FMT ", out of range 0..%" PetscInt_FMT "%s", path, i / 2, sv[i], nv - 1, sv[i] == PETSC_MAX_INT || sv[i] == PETSC_MIN_INT ? " (or a larger number, clipped to 32 bits)" : ""));
+      bad = PETSC_TRUE;
+    }
+  PetscCallMPI(MPI_Bcast(&bad, 1, MPIU_BOOL, 0, comm));
+  if (!bad) {
+    PetscCall(ErmMeshCreate(comm, &m));
+    PetscCall(ErmMeshSetCell(m, L, periodic));
+    PetscCall(ErmMeshSetVertices(m, nvl, xyz, fixed));
+    PetscCall(ErmMeshSetFaces(m, nfl, fv, foff));
+    PetscCall(ErmMeshSetSegments(m, nsl, sv, soff));
+    PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
+    if (nbodies) {
+      PetscCall(ErmMeshSetBodies(m, nbodies, bhas, bvol));
+      PetscCall(ErmMeshSetVertexTags(m, rank ? NULL : tags));
+    }
   }
   PetscCall(PetscFree2(bhas, bvol));
   PetscCall(PetscFree(tags));
@@ -403,6 +449,7 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscCall(PetscFree(foff));
   PetscCall(PetscFree(sv));
   PetscCall(PetscFree(soff));
+  PetscCall(ErmRaiseFromRoot(comm, bad, msg));
   {
     /* a file that passes the format checks can still hold an invalid mesh: say so, do not leak */
     PetscErrorCode ierr = ErmMeshSetUp(m);
@@ -439,7 +486,8 @@ static PetscBool ErmFileIsHDF5(const char path[])
 PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, char **params)
 {
   PetscMPIInt    rank;
-  int            st[2] = {1, 1}; /* exists, is HDF5 */
+  PetscBool      bad = PETSC_FALSE;
+  char           msg[ERM_IO_MSG_LEN] = "";
   PetscViewer    viewer;
   PetscErrorCode ierr;
 
@@ -448,15 +496,37 @@ PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, 
   if (params) *params = NULL;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   if (rank == 0) {
-    st[0] = access(path, R_OK) == 0;
-    st[1] = st[0] && ErmFileIsHDF5(path);
+    if (!ErmFileIsRegular(path, "checkpoint", msg, sizeof(msg))) bad = PETSC_TRUE;
+    else if (access(path, R_OK)) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "Cannot open checkpoint %s: %s", path, strerror(errno)));
+      bad = PETSC_TRUE;
+    } else if (!ErmFileIsHDF5(path)) {
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "%s is not an HDF5 file, so it is not an ermorph checkpoint", path));
+      bad = PETSC_TRUE;
+    }
   }
-  PetscCallMPI(MPI_Bcast(st, 2, MPI_INT, 0, comm));
-  PetscCheck(st[0], comm, PETSC_ERR_FILE_OPEN, "Cannot open checkpoint %s: no such file, or it is not readable", path);
-  PetscCheck(st[1], comm, PETSC_ERR_FILE_UNEXPECTED, "%s is not an HDF5 file, so it is not an ermorph checkpoint", path);
-  PetscCall(PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer));
-  ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
-  PetscCall(PetscViewerDestroy(&viewer));
-  PetscCall(ierr);
+  PetscCall(ErmRaiseFromRoot(comm, bad, msg));
+  {
+    /* a damaged file is a file error with one message: HDF5's own error stack stays quiet, and a
+       library failure (a bad superblock, a truncated object) is said to be the file's */
+    H5E_auto2_t hfunc;
+    void       *hdata;
+    const char *text;
+    char       *specific = NULL;
+    PetscCheck(H5Eget_auto2(H5E_DEFAULT, &hfunc, &hdata) >= 0 && H5Eset_auto2(H5E_DEFAULT, NULL, NULL) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error reporting cannot be set");
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer);
+    if (!ierr) {
+      ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
+      (void)PetscViewerDestroy(&viewer);
+    }
+    PetscCall(PetscPopErrorHandler());
+    PetscCheck(H5Eset_auto2(H5E_DEFAULT, hfunc, hdata) >= 0, PETSC_COMM_SELF, PETSC_ERR_LIB, "HDF5 error reporting cannot be restored");
+    if (!ierr) PetscFunctionReturn(PETSC_SUCCESS);
+    PetscCall(PetscErrorMessage(ierr, &text, &specific));
+    if (!specific || !specific[0]) specific = (char *)text;
+    PetscCheck(ierr == PETSC_ERR_MEM || strstr(specific, path), comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is damaged: %s (%s)", path, ierr == PETSC_ERR_LIB ? "the HDF5 library cannot read it" : "it does not hold what a checkpoint holds", specific);
+    SETERRQ(comm, ierr == PETSC_ERR_MEM ? ierr : PETSC_ERR_FILE_UNEXPECTED, "%s", specific);
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
