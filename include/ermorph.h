@@ -66,6 +66,10 @@ PETSC_EXTERN PetscErrorCode ErmMeshSetVertices(ErmMesh, PetscInt nv, const Petsc
 PETSC_EXTERN PetscErrorCode ErmMeshSetFaces(ErmMesh, PetscInt nf, const PetscInt fv[], const ErmOffset foff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetSegments(ErmMesh, PetscInt ns, const PetscInt sv[], const ErmOffset soff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetUp(ErmMesh);
+/* All of the above in one call (fixed, foff, soff may be NULL). Each rank passes its portion: the
+   generators and readers pass the whole mesh on rank 0 and empty portions elsewhere. On an
+   invalid mesh the validator's collective error is returned and nothing is left allocated. */
+PETSC_EXTERN PetscErrorCode ErmMeshCreateFromArrays(MPI_Comm, const PetscReal L[3], const PetscBool periodic[3], PetscInt nv, const PetscReal xyz[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscInt ns, const PetscInt sv[], const ErmOffset soff[], ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmMeshView(ErmMesh, PetscViewer);
 PETSC_EXTERN PetscErrorCode ErmMeshViewFromOptions(ErmMesh, const char[]);
 
@@ -220,7 +224,8 @@ PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessian(ErmEnergy, Vec X, Mat H);
 /* Colored finite-difference Hessian of the analytic gradient (MatFDColoring), for checking. */
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy, Vec X, Mat H);
 /* Per-term energies of the last evaluation, by name ("total", or a name ErmEnergyGetTermNames
-   lists: every registered term, in registration order; a term not built reports 0). */
+   lists: every registered term, in registration order; a term not built reports 0). Collective:
+   sets the energy up if it is not. */
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy, const char name[], PetscBool *built, PetscReal *E);
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const char *const **names);
 /* What an unbounded descent of the term means physically (NULL if the term does not say). */
@@ -270,6 +275,20 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+/* How a relaxation ended (docs/relax.md, "Verdicts"). Only CONVERGED is a success: a stationary
+   point with a finite energy, reached by a cycle whose solver converged on a settled shape.
+   ErmSceneGetExitCode maps each to the program's exit status (README, "Exit codes"). */
+typedef enum {
+  ERM_RELAX_NOT_RUN,
+  ERM_RELAX_CONVERGED,
+  ERM_RELAX_NOT_CONVERGED,   /* out of iterations or cycles, a line search that failed, an energy that rose */
+  ERM_RELAX_UNBOUNDED_BELOW, /* the energy falls without limit; the detail names the term and direction */
+  ERM_RELAX_DEGENERATE_MESH, /* a face collapsed, layers in contact, a non-finite energy; the detail names the element */
+  ERM_RELAX_INTERRUPTED      /* SIGINT or SIGTERM */
+} ErmRelaxVerdict;
+PETSC_EXTERN const char *const ErmRelaxVerdicts[]; /* "not_run", "converged", "not_converged", ... */
+/* The verdict and a one-line detail (the last |g|, the direction and term, or the element). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVerdict(ErmRelax, ErmRelaxVerdict *, const char **detail);
 /* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
 
@@ -438,19 +457,21 @@ typedef struct {
 } ErmSpongeModel;
 PETSC_EXTERN PetscErrorCode ErmSpongeFreeEnergyDensity(MPI_Comm, const ErmSpongeModel *, PetscReal lambda, PetscReal *f);
 PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, PetscReal lmin, PetscReal lmax, ErmPhaseMinimum *);
-/* Relaxed numeric phases (src/physics/lattice.c): phase "flat" (lattice d = -cell_perp) or a cubic
-   phase ("sponge": lambda = -cell_size), relaxed by ErmRelaxSolve at each lattice parameter, the
+/* Relaxed numeric phases (src/physics/lattice.c): any -phase; the lattice parameter scales the
+   generator's cell (flat: d = Lz; nematic: the spacing, x and y; the others all three, l = Lx), relaxed by ErmRelaxSolve at each lattice parameter, the
    lattice parameter optimised by TAO BLMVM (prefix -diagram_) over ln l in [lo, hi] with df/dl from
    the virial (central difference of the energy of the affinely scaled relaxed mesh), and the final
    shape certified by ErmStability. opt: the options database to push (the point's values). */
 typedef struct {
-  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there */
+  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there; unbounded: where it ran away */
   PetscBool converged;              /* TAO converged */
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
+  PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
+  PetscBool relax_converged;        /* the last shape relaxation ended CONVERGED_* */
   PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
   PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
-  char      tao_reason[64], relax_reason[64], verdict[64];
+  char      tao_reason[64], relax_reason[64], verdict[64], cause[256];
 } ErmLatticeResult;
 PETSC_EXTERN PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm, PetscOptions opt, const char phase[], PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *);
 /* One relaxation at lattice parameter l from the current options: f and the virial df/dl. */
@@ -467,6 +488,15 @@ PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+/* Borrowed references to the scene's current objects (NULL when the scene has none). */
+PETSC_EXTERN PetscErrorCode ErmSceneGetEnergy(ErmScene, ErmEnergy *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetRelax(ErmScene, ErmRelax *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetStability(ErmScene, ErmStability *);
+/* Before ErmSceneSetFromOptions: use this mesh (the scene takes it over) instead of -phase,
+   -surface, -mesh_file or -restart. */
+PETSC_EXTERN PetscErrorCode ErmSceneSetMesh(ErmScene, ErmMesh);
+/* No "energy ..." line and no "wrote ..." lines (sweeps that run many scenes). */
+PETSC_EXTERN PetscErrorCode ErmSceneSetQuiet(ErmScene, PetscBool);
 /* Exit codes of the ermorph program (README, "Exit codes"); mapped in src/scene/exitcode.c. */
 typedef enum {
   ERM_EXIT_SUCCESS       = 0,   /* converged, or the requested evaluation is finite */
