@@ -429,7 +429,11 @@ PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);
 PETSC_EXTERN PetscErrorCode ErmViewFromOptions(MPI_Comm, const char name[], PetscErrorCode (*)(void *, PetscViewer), void *);
 /* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
-/* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */
+/* Where an output goes: symlinks followed to the real file (collective; refuses a directory). */
+typedef enum { ERM_OUTPUT_REGULAR, ERM_OUTPUT_STREAM } ErmOutputKind; /* a regular or new file; a device, FIFO or socket */
+PETSC_EXTERN PetscErrorCode ErmOutputResolve(MPI_Comm, const char path[], char real[], size_t len, ErmOutputKind *);
+/* Write to `real.tmp.<pid>` then rename over the real file behind path, so a crash never leaves a
+   half-written file; a device or pipe is written through (tmp is then ""). */
 PETSC_EXTERN PetscErrorCode ErmAtomicFileOpen(MPI_Comm, const char path[], FILE **fp, char tmp[], size_t tmplen);
 PETSC_EXTERN PetscErrorCode ErmAtomicFileCommit(MPI_Comm, FILE *fp, const char tmp[], const char path[]);
 PETSC_EXTERN PetscErrorCode ErmAtomicFileAbort(MPI_Comm, FILE *fp, const char tmp[]);

@@ -131,11 +131,22 @@ static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const ch
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* HDF5 seeks in its file, so it cannot write through to a device or pipe: refuse those by name. */
+static PetscErrorCode ErmMeshCheckpointTarget(MPI_Comm comm, const char path[], char real[], size_t len)
+{
+  ErmOutputKind kind;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmOutputResolve(comm, path, real, len, &kind));
+  PetscCheck(kind == ERM_OUTPUT_REGULAR, comm, PETSC_ERR_FILE_OPEN, "Cannot write the checkpoint to %s: it is a device, pipe or socket, and an HDF5 checkpoint needs a regular file", path);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[])
 {
   PetscMPIInt    rank;
   int            pid = (int)getpid(), ok = 1, failed, anyfailed;
-  char           tmp[PETSC_MAX_PATH_LEN + 32];
+  char           tmp[PETSC_MAX_PATH_LEN + 32], real[PETSC_MAX_PATH_LEN];
   char          *pbuf;
   PetscInt       plen = 0;
   PetscErrorCode ierr;
@@ -143,6 +154,8 @@ PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[]
   PetscFunctionBeginUser;
   PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp before saving a checkpoint");
   PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
+  PetscCall(ErmMeshCheckpointTarget(m->comm, path, real, sizeof(real)));
+  path = real;
   /* every rank writes into the same temporary file: use rank 0's name */
   PetscCallMPI(MPI_Bcast(&pid, 1, MPI_INT, 0, m->comm));
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp.%d", path, pid));

@@ -173,7 +173,7 @@ static PetscErrorCode ErmVTUBuildPoints(ErmVTUData *D)
       for (int d = 0; d < 3; d++) key->o[d] = (int)D->srec[s * SREC_SIZE + SREC_OFF + 3 * k + d];
       key->corner = 3 * D->nf + 2 * s + k;
     }
-  qsort(keys, ncorner, sizeof(*keys), ErmPointKeyCompare);
+  if (ncorner) qsort(keys, ncorner, sizeof(*keys), ErmPointKeyCompare);
   D->npts = 0;
   for (PetscInt i = 0; i < ncorner; i++)
     if (i == 0 || keys[i].v != keys[i - 1].v || memcmp(keys[i].o, keys[i - 1].o, sizeof(keys[i].o))) D->npts++;

@@ -336,7 +336,7 @@ PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *ba
     ErmEdgeKeyMake(ErmHalfedgeTail(m, h), ErmHalfedgeHead(m, h), w, h, &keys[h]);
     m->he_twin[h] = -1;
   }
-  qsort(keys, nh, sizeof(*keys), ErmEdgeKeyCompareWithId);
+  if (nh) qsort(keys, nh, sizeof(*keys), ErmEdgeKeyCompareWithId); /* keys is NULL on a rank with no faces: qsort(NULL, 0) is undefined */
   m->ne = m->nbe = 0;
   for (PetscInt i = 0; i < nh;) {
     PetscInt j = i + 1;
@@ -440,7 +440,7 @@ static PetscErrorCode ErmMeshCheckSegments(ErmMesh m, char *msg, size_t len, Pet
     ErmEdgeKeyMake(m->sv[2 * s], m->sv[2 * s + 1], w, s, &keys[s]);
   }
   if (!*bad) {
-    qsort(keys, m->ns, sizeof(*keys), ErmEdgeKeyCompareWithId);
+    if (m->ns) qsort(keys, m->ns, sizeof(*keys), ErmEdgeKeyCompareWithId);
     for (PetscInt i = 1; i < m->ns; i++)
       if (!ErmEdgeKeyCompare(&keys[i - 1], &keys[i])) {
         PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " duplicates segment %" PetscInt_FMT " (vertices %" PetscInt_FMT " %" PetscInt_FMT ")", keys[i].id + 1, keys[i - 1].id + 1, keys[i].a + 1, keys[i].b + 1));
