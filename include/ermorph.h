@@ -124,6 +124,19 @@ PETSC_EXTERN PetscErrorCode ErmMeshSaveOFF(ErmMesh, const char[]);
    newline-separated "-name value" lines. Written to a temporary file and renamed. */
 PETSC_EXTERN PetscErrorCode ErmMeshSaveHDF5(ErmMesh, const char[], const char params[]);
 PETSC_EXTERN PetscErrorCode ErmMeshLoadHDF5(MPI_Comm, const char[], ErmMesh *, char **params);
+/* Where a relaxation was when its checkpoint was written, so a restart continues the run rather
+   than repeating it: levels refined so far and the chain's length, cycles run, the energy the
+   last refinement started from (for -relax_energy_tol), and the volume target. */
+typedef struct {
+  PetscInt  level, refine_levels, cycles;
+  PetscReal energy_level;
+  PetscBool has_target_volume;
+  PetscReal target_volume;
+} ErmRelaxState;
+/* ErmMeshSaveHDF5 with the relaxation's state in the group /run; Load gives has = false for a
+   checkpoint without one (written by eval-only runs, or an older ermorph). */
+PETSC_EXTERN PetscErrorCode ErmMeshSaveHDF5WithState(ErmMesh, const char[], const char params[], const ErmRelaxState *);
+PETSC_EXTERN PetscErrorCode ErmMeshLoadHDF5State(MPI_Comm, const char[], PetscBool *has, ErmRelaxState *);
 
 /* Extra per-vertex point fields for VTU output (e.g. eigenmodes). */
 typedef struct {
@@ -210,6 +223,9 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
 /* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
+/* The run state to checkpoint, and the state to resume from (before ErmRelaxSolve). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetState(ErmRelax, ErmRelaxState *);
+PETSC_EXTERN PetscErrorCode ErmRelaxSetResumeState(ErmRelax, const ErmRelaxState *);
 
 /* ---- remeshing */
 /* Refinement and remeshing between relaxation cycles (docs/remesh.md). Both are collective and

@@ -1,6 +1,7 @@
 /* ermorph: relax periodic membrane morphologies and certify their stability. */
 #include <ermorph.h>
 #include <slepcsys.h>
+#include <signal.h>
 #include <unistd.h>
 
 static const char help[] = "ermorph: shapes, phases and stability of fluid membranes (ER model).\n"
@@ -165,6 +166,15 @@ static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCo
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* SIGINT/SIGTERM outside a relaxation (which checkpoints and returns): leave with 128 + signal. */
+static void ErmOnSignal(int sig)
+{
+  static const char msg[] = "ermorph: interrupted\n";
+  ssize_t           n     = write(STDERR_FILENO, msg, sizeof(msg) - 1);
+  (void)n;
+  _exit(128 + sig);
+}
+
 /* Take a flag out of argv (so PETSc does not act on it too); true if it was there. */
 static PetscBool ErmTakeArgument(int *argc, char **argv, const char *flag)
 {
@@ -198,6 +208,8 @@ int main(int argc, char **argv)
     return ierr == PETSC_ERR_MEM ? ERM_EXIT_INTERNAL : ERM_EXIT_USER;
   }
   if (MPI_Comm_dup(PETSC_COMM_WORLD, &errcomm)) return ERM_EXIT_INTERNAL;
+  (void)signal(SIGINT, ErmOnSignal);
+  (void)signal(SIGTERM, ErmOnSignal);
   ierr = ErmRun(argc, argv, version, &code);
   if (ierr) code = ErmErrorExit(ierr, errcomm);
   else if (ErmWarnUnusedOptions()) code = ErmErrorExit(ErmError.code, errcomm);

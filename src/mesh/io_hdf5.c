@@ -117,8 +117,24 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* /run: the relaxation's state (ErmRelaxState), as attributes */
+static PetscErrorCode ErmH5WriteRelaxState(PetscViewer viewer, const ErmRelaxState *st)
+{
+  PetscInt has = st->has_target_volume ? 1 : 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5WriteGroup(viewer, "/run"));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "level", PETSC_INT, &st->level));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "refine_levels", PETSC_INT, &st->refine_levels));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "cycles", PETSC_INT, &st->cycles));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "energy_level", PETSC_REAL, &st->energy_level));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "has_target_volume", PETSC_INT, &has));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "target_volume", PETSC_REAL, &st->target_volume));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Open, write and close; the viewer is closed on failure too, so the caller can remove the file. */
-static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const char params[])
+static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const char params[], const ErmRelaxState *state)
 {
   PetscViewer    viewer;
   PetscErrorCode ierr;
@@ -126,6 +142,7 @@ static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const ch
   PetscFunctionBeginUser;
   PetscCall(PetscViewerHDF5Open(m->comm, tmp, FILE_MODE_WRITE, &viewer));
   ierr = ErmMeshWriteHDF5Contents(m, viewer, params);
+  if (!ierr && state) ierr = ErmH5WriteRelaxState(viewer, state);
   PetscCall(PetscViewerDestroy(&viewer));
   PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -143,6 +160,13 @@ static PetscErrorCode ErmMeshCheckpointTarget(MPI_Comm comm, const char path[], 
 }
 
 PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[])
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSaveHDF5WithState(m, path, params, NULL));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSaveHDF5WithState(ErmMesh m, const char path[], const char params[], const ErmRelaxState *state)
 {
   PetscMPIInt    rank;
   int            pid = (int)getpid(), ok = 1, failed, anyfailed;
@@ -182,7 +206,7 @@ PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[]
   if (!ok) PetscCall(PetscFree(pbuf));
   PetscCheck(ok, m->comm, PETSC_ERR_FILE_OPEN, "Cannot write checkpoint %s (temporary %s): check that its folder can be created and is writable", path, tmp);
 
-  ierr   = ErmMeshWriteHDF5File(m, tmp, pbuf);
+  ierr   = ErmMeshWriteHDF5File(m, tmp, pbuf, state);
   failed = ierr != PETSC_SUCCESS;
   PetscCall(PetscFree(pbuf));
   PetscCall(MPIU_Allreduce(&failed, &anyfailed, 1, MPI_INT, MPI_MAX, m->comm));
@@ -413,5 +437,27 @@ PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, 
   ierr = ErmMeshReadHDF5Contents(comm, viewer, path, mesh, params);
   PetscCall(PetscViewerDestroy(&viewer));
   PetscCall(ierr);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshLoadHDF5State(MPI_Comm comm, const char path[], PetscBool *has, ErmRelaxState *st)
+{
+  PetscViewer viewer;
+  PetscInt    hv = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(st, sizeof(*st)));
+  PetscCall(PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer));
+  PetscCall(PetscViewerHDF5HasGroup(viewer, "/run", has));
+  if (*has) {
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "level", &st->level));
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "refine_levels", &st->refine_levels));
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "cycles", &st->cycles));
+    PetscCall(ErmH5ReadReal(viewer, path, "/run", "energy_level", &st->energy_level));
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "has_target_volume", &hv));
+    PetscCall(ErmH5ReadReal(viewer, path, "/run", "target_volume", &st->target_volume));
+    st->has_target_volume = hv ? PETSC_TRUE : PETSC_FALSE;
+  }
+  PetscCall(PetscViewerDestroy(&viewer));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

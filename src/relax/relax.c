@@ -49,6 +49,9 @@ struct _p_ErmRelax {
   PetscReal    E0, scale; /* energy at the start and its scale, for the unbounded test */
   char         unbounded[256];
   ErmRelaxInfo info;
+  PetscReal    E_level;    /* the energy the last refinement started from */
+  PetscBool    has_resume; /* continue a checkpointed run from resume (ErmRelaxSetResumeState) */
+  ErmRelaxState resume;
   PetscLogStage stage;
 };
 
@@ -649,6 +652,16 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Where a resumed run stands in its refinement chain: levels done and the energy they started from. */
+static PetscErrorCode ErmRelaxResumePosition(ErmRelax r, PetscInt *level, PetscReal *E_level)
+{
+  PetscFunctionBeginUser;
+  *level   = r->resume.level;
+  *E_level = r->resume.energy_level;
+  if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: resuming at level %" PetscInt_FMT " of %" PetscInt_FMT " after %" PetscInt_FMT " cycles\n", *level, r->refine_levels, r->resume.cycles));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
 {
   MPI_Comm           comm;
@@ -687,7 +700,8 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
   PetscCall(ErmRelaxCellSize(r, &size));
   r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
 
-  for (r->info.cycles = 0; r->info.cycles < r->max_cycles;) {
+  if (r->has_resume) PetscCall(ErmRelaxResumePosition(r, &level, &E_level));
+  for (r->info.cycles = r->has_resume ? r->resume.cycles : 0; r->info.cycles < r->max_cycles;) {
     TaoConvergedReason reason;
     PetscReal          disp;
     PetscBool          settled;
@@ -733,6 +747,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r, ErmMesh *mesh, ErmEnergy *energy)
     if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, newmesh, mesh, energy));
   }
   r->info.level = level;
+  r->E_level    = E_level;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
@@ -762,5 +777,32 @@ PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax r, int *sig)
   PetscFunctionBeginUser;
   (void)r;
   *sig = (int)ErmRelaxInterrupted;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetState(ErmRelax r, ErmRelaxState *st)
+{
+  PetscFunctionBeginUser;
+  st->level             = r->info.level;
+  st->refine_levels     = r->refine_levels;
+  st->cycles            = r->info.cycles;
+  st->energy_level      = r->E_level;
+  st->has_target_volume = r->vconstrained;
+  st->target_volume     = r->vconstrained ? r->V0 : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After ErmRelaxSetFromOptions. -volume_keep holds the target the run started with, not the
+   volume measured again at the restart point. */
+PetscErrorCode ErmRelaxSetResumeState(ErmRelax r, const ErmRelaxState *st)
+{
+  PetscBool keep = PETSC_FALSE;
+
+  PetscFunctionBeginUser;
+  PetscCheck(st->level >= 0 && st->cycles >= 0, r->mesh->comm, PETSC_ERR_FILE_UNEXPECTED, "The checkpoint's run state is corrupt: level %" PetscInt_FMT ", cycles %" PetscInt_FMT, st->level, st->cycles);
+  r->has_resume = PETSC_TRUE;
+  r->resume     = *st;
+  PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
+  if (keep && r->vconstrained && st->has_target_volume) r->V0 = st->target_volume;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -1,5 +1,6 @@
 /* ErmScene: one run of ermorph, from options to outputs. */
 #include <ermorph/private/sceneimpl.h>
+#include <signal.h>
 
 PetscErrorCode ErmSceneCreate(MPI_Comm comm, ErmScene *scene)
 {
@@ -68,6 +69,7 @@ static PetscErrorCode ErmSceneLoadMesh(ErmScene s)
     PetscCall(ErmMeshLoadHDF5(s->comm, s->restart, &s->mesh, &params));
     PetscCall(ErmSceneInsertCheckpointParameters(params));
     PetscCall(PetscFree(params));
+    PetscCall(ErmMeshLoadHDF5State(s->comm, s->restart, &s->has_resume, &s->resume));
   } else if (has_file) {
     PetscCall(ErmMeshLoad(s->comm, s->mesh_file, &s->mesh));
   } else if (s->phase[0]) {
@@ -127,6 +129,7 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   if (!s->eval_only) {
     PetscCall(ErmRelaxCreate(s->energy, &s->relax));
     PetscCall(ErmRelaxSetFromOptions(s->relax));
+    if (s->has_resume) PetscCall(ErmRelaxSetResumeState(s->relax, &s->resume));
   }
   {
     PetscBool help;
@@ -165,11 +168,35 @@ PetscErrorCode ErmSceneGetParameterString(ErmScene s, char **params)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* SIGINT/SIGTERM are only noted while outputs are written, so a second Ctrl-C never cuts a
+   checkpoint short; released, a noted signal acts (ermorph.c exits with 128 + signal). Not
+   sigprocmask: it holds only this thread, and MPI's threads would take the signal. */
+typedef struct {
+  void (*sigint)(int), (*sigterm)(int);
+} ErmHeldSignals;
+static volatile sig_atomic_t ErmSceneSignal = 0;
+static void                  ErmSceneNoteSignal(int sig) { ErmSceneSignal = sig; }
+
+static void ErmSceneHoldSignals(ErmHeldSignals *held)
+{
+  held->sigint  = signal(SIGINT, ErmSceneNoteSignal);
+  held->sigterm = signal(SIGTERM, ErmSceneNoteSignal);
+}
+
+static void ErmSceneReleaseSignals(const ErmHeldSignals *held)
+{
+  (void)signal(SIGINT, held->sigint);
+  (void)signal(SIGTERM, held->sigterm);
+  if (ErmSceneSignal) (void)raise(ErmSceneSignal);
+}
+
 static PetscErrorCode ErmSceneWriteOutputs(ErmScene s)
 {
-  PetscMPIInt rank;
+  PetscMPIInt    rank;
+  ErmHeldSignals held;
 
   PetscFunctionBeginUser;
+  ErmSceneHoldSignals(&held);
   PetscCallMPI(MPI_Comm_rank(s->comm, &rank));
   PetscCall(PetscLogStagePush(s->stage_output));
   if (s->vtu[0]) PetscCall(ErmMeshSaveVTU(s->mesh, s->vtu, 0, NULL));
@@ -177,10 +204,15 @@ static PetscErrorCode ErmSceneWriteOutputs(ErmScene s)
   if (s->checkpoint[0]) {
     char *params;
     PetscCall(ErmSceneGetParameterString(s, &params));
-    PetscCall(ErmMeshSaveHDF5(s->mesh, s->checkpoint, params));
+    if (s->relax) {
+      ErmRelaxState state;
+      PetscCall(ErmRelaxGetState(s->relax, &state));
+      PetscCall(ErmMeshSaveHDF5WithState(s->mesh, s->checkpoint, params, &state));
+    } else PetscCall(ErmMeshSaveHDF5(s->mesh, s->checkpoint, params));
     PetscCall(PetscFree(params));
   }
   if (s->summary[0]) PetscCall(ErmSceneWriteSummary(s, s->summary));
+  ErmSceneReleaseSignals(&held);
   PetscCall(PetscLogStagePop());
   if (s->vtu[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s (open it in ParaView)\n", s->vtu));
   if (s->mesh_out[0]) PetscCall(PetscPrintf(s->comm, "ermorph: wrote %s\n", s->mesh_out));
@@ -288,6 +320,9 @@ PetscErrorCode ErmSceneRun(ErmScene s)
     PetscCall(ErmRelaxSolve(s->relax, &s->mesh, &s->energy));
     PetscCall(ErmRelaxWasInterrupted(s->relax, &interrupted));
     if (interrupted) {
+      ErmHeldSignals held;
+      /* a second signal must not cut the checkpoint short: noted only, until exit (code 130/143) */
+      ErmSceneHoldSignals(&held);
       /* never lose the run: write a checkpoint even if none was asked for */
       if (!s->checkpoint[0]) PetscCall(PetscStrncpy(s->checkpoint, "ermorph-interrupted.h5", sizeof(s->checkpoint)));
       PetscCall(PetscPrintf(s->comm, "ermorph: interrupted; writing %s (continue with -restart %s)\n", s->checkpoint, s->checkpoint));

@@ -4,7 +4,7 @@
 #     and the same run stopped after 1 cycle with -checkpoint, then continued with -restart: the
 #     final energies agree to 1e-9 relative (both are converged minima of the same discrete energy).
 #  2. SIGTERM during a long run (a jittered level-3 sphere under bending at fixed volume, many
-#     seconds) writes the checkpoint and exits 0; -restart from it runs and keeps the volume.
+#     seconds) writes the checkpoint and exits 143; -restart from it runs and keeps the volume.
 set -u
 exe=${1:?usage: relax_checkpoint.sh ERMORPH}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
@@ -30,16 +30,18 @@ sph=(-surface sphere -surface_refine 3 -surface_jitter 0.2 -volume_keep -kappa 1
 t0=$(date +%s)
 timeout --preserve-status -s TERM 3 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1; rc=$?
 t1=$(date +%s)
-if [ $rc -ne 0 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
+if [ $rc -ne 143 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
 else
-  echo "ok   SIGTERM: exit 0 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
+  echo "ok   SIGTERM: exit 143 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
   V0=$(field term.json "d['volume']")
-  timeout 60 "$exe" -restart term.h5 -relax_cycles 1 -relax_cycle_its 5 -summary again.json >log 2>&1; rc=$?
+  # -relax_cycles counts the whole run (a restart continues it): one cycle more than were run
+  k=$(field term.json "d['relax']['cycles']")
+  timeout 60 "$exe" -restart term.h5 -relax_cycles $((k + 1)) -relax_cycle_its 5 -summary again.json >log 2>&1; rc=$?
   if [ $rc -ne 0 ]; then echo "FAIL restart from the SIGTERM checkpoint: exit $rc"; tail -5 log; fail=1
   else
     python3 -c "
 import json; a=json.load(open('again.json')); V0=$V0
-ok = abs(a['volume']-V0) < 1e-9*V0 and a['relax']['cycles'] == 1
+ok = abs(a['volume']-V0) < 1e-9*V0 and a['relax']['cycles'] == $k + 1
 print('ok  ' if ok else 'FAIL', 'restart from the SIGTERM checkpoint: volume', a['volume'], 'vs', V0, 'energy', a['energy']['total'])
 raise SystemExit(0 if ok else 1)" || fail=1
   fi

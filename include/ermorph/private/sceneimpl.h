@@ -22,6 +22,8 @@ struct _p_ErmScene {
   /* where the mesh comes from */
   char mesh_file[PETSC_MAX_PATH_LEN];
   char restart[PETSC_MAX_PATH_LEN];
+  PetscBool     has_resume; /* the -restart checkpoint holds a relaxation's state */
+  ErmRelaxState resume;
   char surface[64];
   char phase[64]; /* -phase NAME (empty: none) */
 
