@@ -5,9 +5,13 @@
 #include "../physics/physicsimpl.h"
 #include <math.h>
 
+#include <slepcsys.h>
+
 #ifndef ERM_VERSION
   #define ERM_VERSION "unknown"
 #endif
+/* docs/summary.md: raised when a key is renamed or removed, or changes type or meaning */
+#define ERM_SUMMARY_SCHEMA_VERSION 1
 
 /* JSON has no NaN/Inf, and a non-finite result must never be printed as a number: write null. */
 static cJSON *ErmJSONNumber(double v) { return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
@@ -55,7 +59,23 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   PetscCall(PetscTime(&t));
 
   root = cJSON_CreateObject();
+  cJSON_AddNumberToObject(root, "schema_version", ERM_SUMMARY_SCHEMA_VERSION);
   cJSON_AddStringToObject(root, "version", ERM_VERSION);
+  {
+    PetscInt v[4];
+    char     buf[32];
+    PetscCall(PetscGetVersionNumber(&v[0], &v[1], &v[2], &v[3]));
+    PetscCall(PetscSNPrintf(buf, sizeof(buf), "%d.%d.%d", (int)v[0], (int)v[1], (int)v[2]));
+    cJSON_AddStringToObject(root, "petsc_version", buf);
+    PetscCall(SlepcGetVersionNumber(&v[0], &v[1], &v[2], &v[3]));
+    PetscCall(PetscSNPrintf(buf, sizeof(buf), "%d.%d.%d", (int)v[0], (int)v[1], (int)v[2]));
+    cJSON_AddStringToObject(root, "slepc_version", buf);
+  }
+  {
+    ErmExitCode code; /* what the program exits with (README, "Exit codes") */
+    PetscCall(ErmSceneGetExitCode(s, &code));
+    cJSON_AddNumberToObject(root, "exit_code", code);
+  }
   cJSON_AddStringToObject(root, "phase", s->phase[0] ? s->phase : "none");
   PetscCall(ErmSummaryAddOptions(root));
   cell = cJSON_AddArrayToObject(root, "cell");

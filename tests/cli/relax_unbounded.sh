@@ -1,5 +1,5 @@
 #!/bin/bash
-# Energies unbounded below are reported, not looped: relax.reason "unbounded below" with a cause
+# Energies unbounded below are reported, not looped: exit 4, relax.reason "unbounded below" with a cause
 # naming the term, within a bounded time (timeout 60 s; each case takes < 1 s).
 #  - helicoid with free edges and line tension gamma = -1 (edges grow): cause names the line tension
 #  - a bumpy flat periodic sheet with mu = -1 (wrinkling): cause names the surface tension
@@ -14,7 +14,7 @@ expect_unbounded() { # name, fragment, options...
   local name=$1 frag=$2; shift 2
   rm -f s.json
   timeout 60 "$exe" "$@" -relax_quiet -summary s.json >log 2>&1; rc=$?
-  if [ $rc -ne 0 ] || [ ! -f s.json ]; then echo "FAIL $name: exit $rc"; tail -5 log; fail=1; return; fi
+  if [ $rc -ne 4 ] || [ ! -f s.json ]; then echo "FAIL $name: exit $rc (want 4)"; tail -5 log; fail=1; return; fi
   reason=$(field s.json "d['relax']['reason']"); cause=$(field s.json "d['relax'].get('unbounded_cause','')")
   if [ "$reason" = "unbounded below" ] && [[ $cause == *"$frag"* ]]; then echo "ok   $name: $reason: $cause"
   else echo "FAIL $name: reason '$reason', cause '$cause' (want 'unbounded below', '$frag')"; fail=1; fi
