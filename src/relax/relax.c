@@ -570,6 +570,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(TaoCreate(comm, &r->tao));
   PetscCall(TaoSetType(r->tao, r->info.tao_type));
   PetscCall(TaoSetSolution(r->tao, u));
+  PetscCall(PetscObjectDereference((PetscObject)u)); /* TAO holds u now; it stays valid, borrowed */
   PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
   PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
   PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
