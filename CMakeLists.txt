@@ -26,6 +26,16 @@ if(NOT _metis_ver MATCHES "MAJOR +5")
   message(FATAL_ERROR "METIS 5.x is required (found: ${_metis_ver})")
 endif()
 
+# ASan + UBSan for the whole suite (.ci/run's second configuration); reports are fatal there
+# through ASAN_OPTIONS / UBSAN_OPTIONS halt_on_error=1
+option(ERM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+set(ERM_SANITIZE_FLAGS "")
+if(ERM_SANITIZE)
+  set(ERM_SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_compile_options(${ERM_SANITIZE_FLAGS})
+  add_link_options(${ERM_SANITIZE_FLAGS})
+endif()
+
 set(ERM_WARNINGS -Wall -Wextra)
 if(ERM_WERROR)
   list(APPEND ERM_WARNINGS -Werror)
@@ -39,6 +49,7 @@ set_target_properties(ermorph PROPERTIES OUTPUT_NAME ermorph)
 target_include_directories(ermorph PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${METIS_INCLUDE_DIR})
 target_compile_options(ermorph PRIVATE ${ERM_WARNINGS})
 target_compile_definitions(ermorph PRIVATE ERM_VERSION="${PROJECT_VERSION}")
+target_link_options(ermorph INTERFACE ${ERM_SANITIZE_FLAGS}) # programs built against a sanitized libermorph
 target_link_libraries(ermorph PUBLIC PkgConfig::SLEPC PkgConfig::PETSC MPI::MPI_C PkgConfig::CJSON PkgConfig::HDF5 ${METIS_LIBRARY} m)
 
 add_executable(ermorph_app src/app/ermorph.c)
@@ -55,6 +66,7 @@ install(FILES ${CMAKE_SOURCE_DIR}/include/ermorph.h DESTINATION ${CMAKE_INSTALL_
 file(RELATIVE_PATH ERM_PC_TO_PREFIX ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_LIBDIR}/pkgconfig ${CMAKE_INSTALL_PREFIX})
 string(REGEX REPLACE "/$" "" ERM_PC_TO_PREFIX "${ERM_PC_TO_PREFIX}")
 get_filename_component(METIS_LIBDIR ${METIS_LIBRARY} DIRECTORY)
+string(REPLACE ";" " " ERM_PC_SANITIZE "${ERM_SANITIZE_FLAGS}")
 configure_file(${CMAKE_SOURCE_DIR}/cmake/ermorph.pc.in ${CMAKE_BINARY_DIR}/ermorph.pc @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/ermorph.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 set(ERM_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/ermorph)
