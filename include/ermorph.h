@@ -66,6 +66,10 @@ PETSC_EXTERN PetscErrorCode ErmMeshSetVertices(ErmMesh, PetscInt nv, const Petsc
 PETSC_EXTERN PetscErrorCode ErmMeshSetFaces(ErmMesh, PetscInt nf, const PetscInt fv[], const ErmOffset foff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetSegments(ErmMesh, PetscInt ns, const PetscInt sv[], const ErmOffset soff[]);
 PETSC_EXTERN PetscErrorCode ErmMeshSetUp(ErmMesh);
+/* All of the above in one call (fixed, foff, soff may be NULL). Each rank passes its portion: the
+   generators and readers pass the whole mesh on rank 0 and empty portions elsewhere. On an
+   invalid mesh the validator's collective error is returned and nothing is left allocated. */
+PETSC_EXTERN PetscErrorCode ErmMeshCreateFromArrays(MPI_Comm, const PetscReal L[3], const PetscBool periodic[3], PetscInt nv, const PetscReal xyz[], const PetscBool fixed[], PetscInt nf, const PetscInt fv[], const ErmOffset foff[], PetscInt ns, const PetscInt sv[], const ErmOffset soff[], ErmMesh *);
 PETSC_EXTERN PetscErrorCode ErmMeshView(ErmMesh, PetscViewer);
 PETSC_EXTERN PetscErrorCode ErmMeshViewFromOptions(ErmMesh, const char[]);
 
@@ -146,9 +150,48 @@ typedef struct {
 } ErmPointField;
 PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
 
-/* Body volume constraints carried by a file (Surface Evolver `bodies ... volume V`). */
+/* One volume constraint on the whole surface (the side its normals point away from): -volume,
+   or a file with one body. */
 PETSC_EXTERN PetscErrorCode ErmMeshSetTargetVolume(ErmMesh, PetscBool has, PetscReal volume);
 PETSC_EXTERN PetscErrorCode ErmMeshGetTargetVolume(ErmMesh, PetscBool *has, PetscReal *volume);
+
+/* Per-vertex data of Surface Evolver files (src/mesh/bodies.c, docs/mesh.md): the bodies on the
+   two sides of the vertex's connected surface and the boundary wire it lies on. */
+typedef struct {
+  PetscInt  body[2]; /* body[0]: behind its faces (their normals point out of it); body[1]: in front; -1: none */
+  PetscInt  wire;    /* boundary wire (ErmMeshSetWires), -1: none */
+  PetscReal param;   /* the vertex's parameter on its wire: x = wire(param) */
+} ErmVertexTag;
+/* Local vertices, after ErmMeshSetVertices and before ErmMeshSetUp (copied; NULL: none). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetVertexTags(ErmMesh, const ErmVertexTag[]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetVertexTags(ErmMesh, const ErmVertexTag **); /* NULL if none */
+/* Bodies (Surface Evolver `bodies`): body b's volume is the torus volume of the faces whose
+   vertices name it, + behind, - in front; has_volume[b]: held at volume[b] (a constraint). */
+PETSC_EXTERN PetscErrorCode ErmMeshSetBodies(ErmMesh, PetscInt n, const PetscBool has_volume[], const PetscReal volume[]);
+PETSC_EXTERN PetscErrorCode ErmMeshGetBodies(ErmMesh, PetscInt *n, const PetscBool **has_volume, const PetscReal **volume);
+/* Collective: every body's volume (in a 3-periodic cell, the representative nearest its target). */
+PETSC_EXTERN PetscErrorCode ErmMeshGetBodyVolumes(ErmMesh, PetscReal V[]);
+/* The independent volume constraints (collective): the bodies with a volume, less those whose
+   volume the others imply (bodies that fill the cell: their volumes sum to the cell's); body -1 is
+   the whole-surface target. Error when an implied volume disagrees with its target. */
+#define ERM_MAX_VOLUME_CONSTRAINTS 8
+PETSC_EXTERN PetscErrorCode ErmMeshGetVolumeConstraints(ErmMesh, PetscInt *n, PetscInt body[], PetscReal target[]);
+
+/* Boundary wires x(p) (Surface Evolver `boundary N parameters 1`), shared by the meshes derived
+   from one another (reference counted). A wire vertex is fixed or slides along its wire. */
+typedef struct _p_ErmWires *ErmWires;
+typedef PetscErrorCode (*ErmWireFunction)(void *ctx, PetscInt wire, PetscReal p, PetscReal x[3]);
+PETSC_EXTERN PetscErrorCode ErmWiresCreate(PetscInt n, ErmWireFunction, void *ctx, PetscErrorCode (*destroy)(void *), ErmWires *);
+PETSC_EXTERN PetscErrorCode ErmWiresDestroy(ErmWires *);
+PETSC_EXTERN PetscErrorCode ErmWiresGetSize(ErmWires, PetscInt *);
+/* x(p) and, if dxdp is not NULL, dx/dp (central difference, relative error ~1e-10). */
+PETSC_EXTERN PetscErrorCode ErmWiresEvaluate(ErmWires, PetscInt wire, PetscReal p, PetscReal x[3], PetscReal dxdp[3]);
+/* The parameter of the point of the wire nearest y, by Newton from p0 (a local search). */
+PETSC_EXTERN PetscErrorCode ErmWiresProject(ErmWires, PetscInt wire, const PetscReal y[3], PetscReal p0, PetscReal *p);
+PETSC_EXTERN PetscErrorCode ErmMeshSetWires(ErmMesh, ErmWires); /* takes a reference */
+PETSC_EXTERN PetscErrorCode ErmMeshGetWires(ErmMesh, ErmWires *);  /* borrowed; NULL if none */
+/* Put every sliding wire vertex back on its wire (nearest point, parameter updated); collective. */
+PETSC_EXTERN PetscErrorCode ErmMeshProjectToWires(ErmMesh);
 
 /* ----------------------------------------------------- validation surfaces */
 /* One option scheme for all surfaces (-surface_refine, -surface_radius, ...). A real value < 0
@@ -180,7 +223,7 @@ PETSC_EXTERN PetscErrorCode ErmEnergySetUp(ErmEnergy);
 PETSC_EXTERN PetscErrorCode ErmEnergyDestroy(ErmEnergy *);
 PETSC_EXTERN ErmMesh        ErmEnergyGetMesh(ErmEnergy);
 /* Move the energy to another mesh (remeshed, refined), keeping every term's settings; the terms
-   are rebuilt for it at the next SetUp. Call it while the old mesh still exists. */
+   are rebuilt for it at the next SetUp. The energy holds a reference to its mesh. */
 PETSC_EXTERN PetscErrorCode ErmEnergySetMesh(ErmEnergy, ErmMesh);
 /* A term's coupling by its MODEL.md name (kappa, kappa_G, mu, gamma, Gamma, pressure, B, Delta,
    ...). Setting one makes the terms decide again at the next SetUp whether they are needed. */
@@ -194,7 +237,8 @@ PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessian(ErmEnergy, Vec X, Mat H);
 /* Colored finite-difference Hessian of the analytic gradient (MatFDColoring), for checking. */
 PETSC_EXTERN PetscErrorCode ErmEnergyComputeHessianFD(ErmEnergy, Vec X, Mat H);
 /* Per-term energies of the last evaluation, by name ("total", or a name ErmEnergyGetTermNames
-   lists: every registered term, in registration order; a term not built reports 0). */
+   lists: every registered term, in registration order; a term not built reports 0). Collective:
+   sets the energy up if it is not. */
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy, const char name[], PetscBool *built, PetscReal *E);
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const char *const **names);
 /* What an unbounded descent of the term means physically (NULL if the term does not say). */
@@ -222,8 +266,17 @@ PETSC_EXTERN PetscErrorCode ErmGaugeViewFromOptions(ErmGauge, const char[]);
 typedef struct _p_ErmRelax *ErmRelax;
 PETSC_EXTERN PetscErrorCode ErmRelaxCreate(ErmEnergy, ErmRelax *);
 PETSC_EXTERN PetscErrorCode ErmRelaxSetFromOptions(ErmRelax);
-/* May replace *mesh and *energy (destroying the old ones) when it remeshes or refines. */
-PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax, ErmMesh *mesh, ErmEnergy *energy);
+/* Ownership: the relaxation holds a reference to its energy, the energy to its mesh. Remeshing
+   and refinement make new meshes and move the energy onto them (ErmEnergySetMesh: the terms keep
+   their settings); the caller's mesh is never destroyed, only released by the energy. After
+   Solve, ErmRelaxGetMesh gives the relaxed mesh (borrowed: PetscObjectReference it to keep it
+   beyond the relaxation and the energy); the energy is the one given to ErmRelaxCreate. */
+PETSC_EXTERN PetscErrorCode ErmRelaxSolve(ErmRelax);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetMesh(ErmRelax, ErmMesh *);
+PETSC_EXTERN PetscErrorCode ErmRelaxGetEnergy(ErmRelax, ErmEnergy *);
+/* The fixed-volume constraint the relaxation holds (decided once, in ErmRelaxSetFromOptions, from
+   the mesh's target volume and -volume, -volume_fraction, -volume_keep, -volume_free). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax, PetscBool *held, PetscReal *V0);
 PETSC_EXTERN PetscErrorCode ErmRelaxDestroy(ErmRelax *);
 typedef struct {
   char      tao_type[32], reason[64];
@@ -235,6 +288,20 @@ PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
+/* How a relaxation ended (docs/relax.md, "Verdicts"). Only CONVERGED is a success: a stationary
+   point with a finite energy, reached by a cycle whose solver converged on a settled shape.
+   ErmSceneGetExitCode maps each to the program's exit status (README, "Exit codes"). */
+typedef enum {
+  ERM_RELAX_NOT_RUN,
+  ERM_RELAX_CONVERGED,
+  ERM_RELAX_NOT_CONVERGED,   /* out of iterations or cycles, a line search that failed, an energy that rose */
+  ERM_RELAX_UNBOUNDED_BELOW, /* the energy falls without limit; the detail names the term and direction */
+  ERM_RELAX_DEGENERATE_MESH, /* a face collapsed, layers in contact, a non-finite energy; the detail names the element */
+  ERM_RELAX_INTERRUPTED      /* SIGINT or SIGTERM */
+} ErmRelaxVerdict;
+PETSC_EXTERN const char *const ErmRelaxVerdicts[]; /* "not_run", "converged", "not_converged", ... */
+/* The verdict and a one-line detail (the last |g|, the direction and term, or the element). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetVerdict(ErmRelax, ErmRelaxVerdict *, const char **detail);
 /* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
 /* The run state to checkpoint, and the state to resume from (before ErmRelaxSolve). */
@@ -406,19 +473,21 @@ typedef struct {
 } ErmSpongeModel;
 PETSC_EXTERN PetscErrorCode ErmSpongeFreeEnergyDensity(MPI_Comm, const ErmSpongeModel *, PetscReal lambda, PetscReal *f);
 PETSC_EXTERN PetscErrorCode ErmSpongeMinimize(MPI_Comm, const ErmSpongeModel *, PetscReal lmin, PetscReal lmax, ErmPhaseMinimum *);
-/* Relaxed numeric phases (src/physics/lattice.c): phase "flat" (lattice d = -cell_perp) or a cubic
-   phase ("sponge": lambda = -cell_size), relaxed by ErmRelaxSolve at each lattice parameter, the
+/* Relaxed numeric phases (src/physics/lattice.c): any -phase; the lattice parameter scales the
+   generator's cell (flat: d = Lz; nematic: the spacing, x and y; the others all three, l = Lx), relaxed by ErmRelaxSolve at each lattice parameter, the
    lattice parameter optimised by TAO BLMVM (prefix -diagram_) over ln l in [lo, hi] with df/dl from
    the virial (central difference of the energy of the affinely scaled relaxed mesh), and the final
    shape certified by ErmStability. opt: the options database to push (the point's values). */
 typedef struct {
-  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there */
+  PetscReal lattice, f, dfdl;       /* optimum, f = E/V there, df/dl there; unbounded: where it ran away */
   PetscBool converged;              /* TAO converged */
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
+  PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
+  PetscBool relax_converged;        /* the last shape relaxation ended CONVERGED_* */
   PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
   PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
-  char      tao_reason[64], relax_reason[64], verdict[64];
+  char      tao_reason[64], relax_reason[64], verdict[64], cause[256];
 } ErmLatticeResult;
 PETSC_EXTERN PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm, PetscOptions opt, const char phase[], PetscReal lo, PetscReal hi, PetscReal start, ErmLatticeResult *);
 /* One relaxation at lattice parameter l from the current options: f and the virial df/dl. */
@@ -435,6 +504,15 @@ PETSC_EXTERN PetscErrorCode ErmSceneSetFromOptions(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneRun(ErmScene);
 PETSC_EXTERN PetscErrorCode ErmSceneDestroy(ErmScene *);
 PETSC_EXTERN PetscErrorCode ErmSceneGetMesh(ErmScene, ErmMesh *);
+/* Borrowed references to the scene's current objects (NULL when the scene has none). */
+PETSC_EXTERN PetscErrorCode ErmSceneGetEnergy(ErmScene, ErmEnergy *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetRelax(ErmScene, ErmRelax *);
+PETSC_EXTERN PetscErrorCode ErmSceneGetStability(ErmScene, ErmStability *);
+/* Before ErmSceneSetFromOptions: use this mesh (the scene takes it over) instead of -phase,
+   -surface, -mesh_file or -restart. */
+PETSC_EXTERN PetscErrorCode ErmSceneSetMesh(ErmScene, ErmMesh);
+/* No "energy ..." line and no "wrote ..." lines (sweeps that run many scenes). */
+PETSC_EXTERN PetscErrorCode ErmSceneSetQuiet(ErmScene, PetscBool);
 /* Exit codes of the ermorph program (README, "Exit codes"); mapped in src/scene/exitcode.c. */
 typedef enum {
   ERM_EXIT_SUCCESS       = 0,   /* converged, or the requested evaluation is finite */

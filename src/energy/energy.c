@@ -6,7 +6,8 @@
    a coefficient changes (ErmEnergySetCoefficient: the renormalisation of src/physics). */
 #include <ermorph/private/energyimpl.h>
 
-static PetscFunctionList ErmTermList = NULL;
+static PetscFunctionList ErmTermList      = NULL;
+static PetscClassId      ErmEnergyClassId = 0;
 
 PetscErrorCode ErmTermRegister(const char name[], ErmTermCreateFn create)
 {
@@ -72,12 +73,43 @@ PetscErrorCode ErmTermOptionsReal(ErmTerm t, const char title[], const char opt[
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode ErmTermPatternCliques(ErmTerm t, ErmMesh m, const PetscReal x[], PetscInt *n, const PetscInt **off, const PetscInt **verts, PetscObjectState *state)
+{
+  PetscFunctionBeginUser;
+  (void)m;
+  (void)x;
+  *n     = t->nclq;
+  *off   = t->clq_off;
+  *verts = t->clq_v;
+  *state = t->clq_state;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmTermSetCliques(ErmTerm t, ErmMesh m, PetscInt n, const PetscInt off[], const PetscInt local[])
+{
+  const PetscInt *l2g;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree2(t->clq_off, t->clq_v));
+  PetscCall(PetscMalloc2(n + 1, &t->clq_off, off[n] + 1, &t->clq_v));
+  PetscCall(ISLocalToGlobalMappingGetBlockIndices(m->ltog, &l2g));
+  for (PetscInt i = 0; i < off[n]; i++) t->clq_v[i] = l2g[local[i]];
+  PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
+  PetscCall(PetscArraycpy(t->clq_off, off, n + 1));
+  t->nclq = n;
+  t->clq_state++;
+  t->ops.pattern = ErmTermPatternCliques;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Undo setup: the term no longer acts on the energy's mesh. reset also runs for a term that is
    not built, whose needed() may have sized data to the mesh to decide. */
 static PetscErrorCode ErmTermUnbuild(ErmEnergy e, ErmTerm t)
 {
   PetscFunctionBeginUser;
   if (t->ops.reset) PetscCall(t->ops.reset(t));
+  PetscCall(PetscFree2(t->clq_off, t->clq_v));
+  t->nclq = 0;
   if (!t->built) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshReleaseGeometry(e->mesh, t->geometry));
   t->built        = PETSC_FALSE;
@@ -94,7 +126,9 @@ PetscErrorCode ErmEnergyCreate(ErmMesh mesh, ErmEnergy *energy)
 
   PetscFunctionBeginUser;
   PetscCall(ErmTermRegisterAll());
-  PetscCall(PetscNew(&e));
+  if (!ErmEnergyClassId) PetscCall(PetscClassIdRegister("ErmEnergy", &ErmEnergyClassId));
+  PetscCall(PetscHeaderCreate(e, ErmEnergyClassId, "ErmEnergy", "Sum of energy terms", "ErmEnergy", mesh->comm, ErmEnergyDestroy, ErmEnergyView));
+  PetscCall(PetscObjectReference((PetscObject)mesh));
   e->mesh = mesh;
   e->only = -1;
   PetscCall(PetscFunctionListGet(ErmTermList, &names, &n));
@@ -126,9 +160,8 @@ ErmMesh ErmEnergyGetMesh(ErmEnergy e)
 PetscErrorCode ErmEnergySetOptionsPrefix(ErmEnergy e, const char prefix[])
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(e->prefix));
-  if (prefix) PetscCall(PetscStrallocpy(prefix, &e->prefix));
-  for (PetscInt i = 0; i < e->nterms; i++) e->terms[i]->prefix = e->prefix;
+  PetscCall(PetscObjectSetOptionsPrefix((PetscObject)e, prefix));
+  for (PetscInt i = 0; i < e->nterms; i++) e->terms[i]->prefix = ((PetscObject)e)->prefix;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -138,6 +171,10 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
 
   PetscFunctionBeginUser;
   if (!energy || !*energy) PetscFunctionReturn(PETSC_SUCCESS);
+  if (--((PetscObject)(*energy))->refct > 0) {
+    *energy = NULL;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   e = *energy;
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];
@@ -147,10 +184,9 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
     PetscCall(PetscFree(t));
   }
   PetscCall(PetscFree2(e->terms, e->names));
-  PetscCall(PetscFree(e->prefix));
   PetscCall(VecDestroy(&e->Gl));
-  PetscCall(PetscFree(e));
-  *energy = NULL;
+  PetscCall(ErmMeshDestroy(&e->mesh));
+  PetscCall(PetscHeaderDestroy(energy));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -194,8 +230,9 @@ PetscErrorCode ErmEnergySetUp(ErmEnergy e)
 PetscErrorCode ErmEnergySetMesh(ErmEnergy e, ErmMesh mesh)
 {
   PetscFunctionBeginUser;
-  /* the terms release what they hold of the old mesh while it still exists */
+  PetscCall(PetscObjectReference((PetscObject)mesh));
   for (PetscInt i = 0; i < e->nterms; i++) PetscCall(ErmTermUnbuild(e, e->terms[i]));
+  PetscCall(ErmMeshDestroy(&e->mesh));
   e->mesh        = mesh;
   e->setupcalled = PETSC_FALSE;
   for (PetscInt i = 0; i < e->nterms; i++) e->terms[i]->comm = mesh->comm;
@@ -242,7 +279,7 @@ PetscErrorCode ErmEnergySetCoefficient(ErmEnergy e, const char name[], PetscReal
 PetscErrorCode ErmEnergyView(ErmEnergy e, PetscViewer viewer)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscViewerASCIIPrintf(viewer, "ErmEnergy: %" PetscInt_FMT " registered terms%s%s\n", e->nterms, e->prefix ? ", options prefix " : "", e->prefix ? e->prefix : ""));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "ErmEnergy: %" PetscInt_FMT " registered terms%s%s\n", e->nterms, ((PetscObject)e)->prefix ? ", options prefix " : "", ((PetscObject)e)->prefix ? ((PetscObject)e)->prefix : ""));
   PetscCall(PetscViewerASCIIPushTab(viewer));
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];
@@ -367,6 +404,7 @@ PetscErrorCode ErmEnergyGetTermEnergy(ErmEnergy e, const char name[], PetscBool 
     *E = e->total;
     PetscFunctionReturn(PETSC_SUCCESS);
   }
+  PetscCall(ErmEnergySetUp(e)); /* "built" is a property of the set-up energy */
   PetscCall(ErmEnergyFindTerm(e, name, &t));
   if (built) *built = t->built;
   *E = t->built ? t->energy_value : 0;

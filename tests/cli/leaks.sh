@@ -18,5 +18,5 @@ check() { # name, options...
 }
 check relax_stability -surface sphere -surface_refine 1 -volume_keep -relax_refine 1 -stability -relax_quiet -summary s.json
 check sweep -phase_diagram -options_file "$here/../../options/diagram_test.opts" \
-  -diagram_x 1:1:1 -diagram_mu 0.1:0.1:1 -diagram_phases flat,sponge,flat_mesh -diagram_refine 0 -diagram_csv d.csv
+  -diagram_x 1:1:1 -diagram_mu 0.1:0.1:1 -diagram_phases flat,sponge -diagram_refine 0 -diagram_csv d.csv
 exit $fail

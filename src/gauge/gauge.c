@@ -5,6 +5,7 @@
      tubule vertex (2 segments)  the two directions normal to the curve   (2)
      tubule end, branch point,
      or junction                 all three axes                           (3)
+     wire vertex (sliding)       the wire's unit tangent                  (1)
      fixed vertex                none                                     (0)
    Tangential sliding of a fluid membrane costs nothing, so removing it takes the exact zero
    modes out of the Hessian; B^T g and B^T H B are exact in u. With edge following
@@ -25,13 +26,6 @@ static void Normalize(PetscReal v[3])
     for (int d = 0; d < 3; d++) v[d] /= n;
 }
 
-static void Cross(const PetscReal a[3], const PetscReal b[3], PetscReal c[3])
-{
-  c[0] = a[1] * b[2] - a[2] * b[1];
-  c[1] = a[2] * b[0] - a[0] * b[2];
-  c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
 /* Two unit vectors orthogonal to the unit vector t (and to each other). */
 static void OrthogonalPair(const PetscReal t[3], PetscReal a[3], PetscReal b[3])
 {
@@ -41,9 +35,9 @@ static void OrthogonalPair(const PetscReal t[3], PetscReal a[3], PetscReal b[3])
   for (int d = 1; d < 3; d++)
     if (PetscAbsReal(t[d]) < PetscAbsReal(t[k])) k = d;
   e[k] = 1;
-  Cross(t, e, a);
+  erm_kern_cross(t, e, a);
   Normalize(a);
-  Cross(t, a, b);
+  erm_kern_cross(t, a, b);
   Normalize(b);
 }
 
@@ -219,7 +213,13 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
     PetscReal    *c = &dirs[9 * v];
     edgecol[v]      = -1;
     if (f & ERM_VERTEX_FIXED) ndir[v] = 0;
-    else if ((f & ERM_VERTEX_JUNCTION) || ((f & ERM_VERTEX_TUBULE) && nseg[v] != 2)) {
+    else if (m->vtag && m->vtag[v].wire >= 0) {
+      /* a sliding wire vertex moves along its wire only: the unit tangent */
+      PetscReal y[3];
+      PetscCall(ErmWiresEvaluate(m->wires, m->vtag[v].wire, m->vtag[v].param, y, c));
+      Normalize(c);
+      ndir[v] = 1;
+    } else if ((f & ERM_VERTEX_JUNCTION) || ((f & ERM_VERTEX_TUBULE) && nseg[v] != 2)) {
       ndir[v] = 3;
       c[0] = c[4] = c[8] = 1;
     } else if (f & ERM_VERTEX_TUBULE) {
@@ -234,7 +234,7 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
       const PetscReal *n = &geom->vertexNormals[3 * v];
       BoundaryTangent(m, x, v, t);
       for (int d = 0; d < 3; d++) c[d] = n[d];
-      Cross(n, t, &c[3]); /* conormal: in the tangent plane, across the edge */
+      erm_kern_cross(n, t, &c[3]); /* conormal: in the tangent plane, across the edge */
       Normalize(&c[3]);
       ndir[v]    = 2;
       edgecol[v] = mloc + 1; /* the conormal's column, counted from this rank's first */
