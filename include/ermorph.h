@@ -129,6 +129,19 @@ PETSC_EXTERN PetscErrorCode ErmMeshSaveOFF(ErmMesh, const char[]);
    newline-separated "-name value" lines. Written to a temporary file and renamed. */
 PETSC_EXTERN PetscErrorCode ErmMeshSaveHDF5(ErmMesh, const char[], const char params[]);
 PETSC_EXTERN PetscErrorCode ErmMeshLoadHDF5(MPI_Comm, const char[], ErmMesh *, char **params);
+/* Where a relaxation was when its checkpoint was written, so a restart continues the run rather
+   than repeating it: levels refined so far and the chain's length, cycles run, the energy the
+   last refinement started from (for -relax_energy_tol), and the volume target. */
+typedef struct {
+  PetscInt  level, refine_levels, cycles;
+  PetscReal energy_level;
+  PetscBool has_target_volume;
+  PetscReal target_volume;
+} ErmRelaxState;
+/* ErmMeshSaveHDF5 with the relaxation's state in the group /run; Load gives has = false for a
+   checkpoint without one (written by eval-only runs, or an older ermorph). */
+PETSC_EXTERN PetscErrorCode ErmMeshSaveHDF5WithState(ErmMesh, const char[], const char params[], const ErmRelaxState *);
+PETSC_EXTERN PetscErrorCode ErmMeshLoadHDF5State(MPI_Comm, const char[], PetscBool *has, ErmRelaxState *);
 
 /* Extra per-vertex point fields for VTU output (e.g. eigenmodes). */
 typedef struct {
@@ -292,6 +305,9 @@ PETSC_EXTERN const char *const ErmRelaxVerdicts[]; /* "not_run", "converged", "n
 PETSC_EXTERN PetscErrorCode ErmRelaxGetVerdict(ErmRelax, ErmRelaxVerdict *, const char **detail);
 /* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
+/* The run state to checkpoint, and the state to resume from (before ErmRelaxSolve). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetState(ErmRelax, ErmRelaxState *);
+PETSC_EXTERN PetscErrorCode ErmRelaxSetResumeState(ErmRelax, const ErmRelaxState *);
 
 /* ---- remeshing */
 /* Refinement and remeshing between relaxation cycles (docs/remesh.md). Both are collective and
@@ -525,7 +541,11 @@ PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);
 PETSC_EXTERN PetscErrorCode ErmViewFromOptions(MPI_Comm, const char name[], PetscErrorCode (*)(void *, PetscViewer), void *);
 /* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
-/* Write to `path.tmp.<pid>` then rename, so a crash never leaves a half-written file. */
+/* Where an output goes: symlinks followed to the real file (collective; refuses a directory). */
+typedef enum { ERM_OUTPUT_REGULAR, ERM_OUTPUT_STREAM } ErmOutputKind; /* a regular or new file; a device, FIFO or socket */
+PETSC_EXTERN PetscErrorCode ErmOutputResolve(MPI_Comm, const char path[], char real[], size_t len, ErmOutputKind *);
+/* Write to `real.tmp.<pid>` then rename over the real file behind path, so a crash never leaves a
+   half-written file; a device or pipe is written through (tmp is then ""). */
 PETSC_EXTERN PetscErrorCode ErmAtomicFileOpen(MPI_Comm, const char path[], FILE **fp, char tmp[], size_t tmplen);
 PETSC_EXTERN PetscErrorCode ErmAtomicFileCommit(MPI_Comm, FILE *fp, const char tmp[], const char path[]);
 PETSC_EXTERN PetscErrorCode ErmAtomicFileAbort(MPI_Comm, FILE *fp, const char tmp[]);

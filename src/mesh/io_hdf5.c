@@ -141,8 +141,24 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* /run: the relaxation's state (ErmRelaxState), as attributes */
+static PetscErrorCode ErmH5WriteRelaxState(PetscViewer viewer, const ErmRelaxState *st)
+{
+  PetscInt has = st->has_target_volume ? 1 : 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscViewerHDF5WriteGroup(viewer, "/run"));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "level", PETSC_INT, &st->level));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "refine_levels", PETSC_INT, &st->refine_levels));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "cycles", PETSC_INT, &st->cycles));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "energy_level", PETSC_REAL, &st->energy_level));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "has_target_volume", PETSC_INT, &has));
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/run", "target_volume", PETSC_REAL, &st->target_volume));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Open, write and close; the viewer is closed on failure too, so the caller can remove the file. */
-static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const char params[])
+static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const char params[], const ErmRelaxState *state)
 {
   PetscViewer    viewer;
   PetscErrorCode ierr;
@@ -150,16 +166,35 @@ static PetscErrorCode ErmMeshWriteHDF5File(ErmMesh m, const char tmp[], const ch
   PetscFunctionBeginUser;
   PetscCall(PetscViewerHDF5Open(m->comm, tmp, FILE_MODE_WRITE, &viewer));
   ierr = ErmMeshWriteHDF5Contents(m, viewer, params);
+  if (!ierr && state) ierr = ErmH5WriteRelaxState(viewer, state);
   PetscCall(PetscViewerDestroy(&viewer));
   PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* HDF5 seeks in its file, so it cannot write through to a device or pipe: refuse those by name. */
+static PetscErrorCode ErmMeshCheckpointTarget(MPI_Comm comm, const char path[], char real[], size_t len)
+{
+  ErmOutputKind kind;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmOutputResolve(comm, path, real, len, &kind));
+  PetscCheck(kind == ERM_OUTPUT_REGULAR, comm, PETSC_ERR_FILE_OPEN, "Cannot write the checkpoint to %s: it is a device, pipe or socket, and an HDF5 checkpoint needs a regular file", path);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[])
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSaveHDF5WithState(m, path, params, NULL));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSaveHDF5WithState(ErmMesh m, const char path[], const char params[], const ErmRelaxState *state)
 {
   PetscMPIInt    rank;
   int            pid = (int)getpid(), ok = 1, failed, anyfailed;
-  char           tmp[PETSC_MAX_PATH_LEN + 32];
+  char           tmp[PETSC_MAX_PATH_LEN + 32], real[PETSC_MAX_PATH_LEN];
   char          *pbuf;
   PetscInt       plen = 0;
   PetscErrorCode ierr;
@@ -167,6 +202,8 @@ PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[]
   PetscFunctionBeginUser;
   PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp before saving a checkpoint");
   PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
+  PetscCall(ErmMeshCheckpointTarget(m->comm, path, real, sizeof(real)));
+  path = real;
   /* every rank writes into the same temporary file: use rank 0's name */
   PetscCallMPI(MPI_Bcast(&pid, 1, MPI_INT, 0, m->comm));
   PetscCall(PetscSNPrintf(tmp, sizeof(tmp), "%s.tmp.%d", path, pid));
@@ -193,7 +230,7 @@ PetscErrorCode ErmMeshSaveHDF5(ErmMesh m, const char path[], const char params[]
   if (!ok) PetscCall(PetscFree(pbuf));
   PetscCheck(ok, m->comm, PETSC_ERR_FILE_OPEN, "Cannot write checkpoint %s (temporary %s): check that its folder can be created and is writable", path, tmp);
 
-  ierr   = ErmMeshWriteHDF5File(m, tmp, pbuf);
+  ierr   = ErmMeshWriteHDF5File(m, tmp, pbuf, state);
   failed = ierr != PETSC_SUCCESS;
   PetscCall(PetscFree(pbuf));
   PetscCall(MPIU_Allreduce(&failed, &anyfailed, 1, MPI_INT, MPI_MAX, m->comm));
@@ -582,5 +619,27 @@ PetscErrorCode ErmMeshLoadHDF5(MPI_Comm comm, const char path[], ErmMesh *mesh, 
     PetscCheck(ierr == PETSC_ERR_MEM || strstr(specific, path), comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is damaged: %s (%s)", path, ierr == PETSC_ERR_LIB ? "the HDF5 library cannot read it" : "it does not hold what a checkpoint holds", specific);
     SETERRQ(comm, ierr == PETSC_ERR_MEM ? ierr : PETSC_ERR_FILE_UNEXPECTED, "%s", specific);
   }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshLoadHDF5State(MPI_Comm comm, const char path[], PetscBool *has, ErmRelaxState *st)
+{
+  PetscViewer viewer;
+  PetscInt    hv = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMemzero(st, sizeof(*st)));
+  PetscCall(PetscViewerHDF5Open(comm, path, FILE_MODE_READ, &viewer));
+  PetscCall(PetscViewerHDF5HasGroup(viewer, "/run", has));
+  if (*has) {
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "level", &st->level));
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "refine_levels", &st->refine_levels));
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "cycles", &st->cycles));
+    PetscCall(ErmH5ReadReal(viewer, path, "/run", "energy_level", &st->energy_level));
+    PetscCall(ErmH5ReadInt(viewer, path, "/run", "has_target_volume", &hv));
+    PetscCall(ErmH5ReadReal(viewer, path, "/run", "target_volume", &st->target_volume));
+    st->has_target_volume = hv ? PETSC_TRUE : PETSC_FALSE;
+  }
+  PetscCall(PetscViewerDestroy(&viewer));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

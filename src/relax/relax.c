@@ -66,6 +66,9 @@ struct _p_ErmRelax {
   ErmRelaxVerdict verdict;
   char            detail[512];
   ErmRelaxInfo info;
+  PetscReal    E_level;    /* the energy the last refinement started from */
+  PetscBool    has_resume; /* continue a checkpointed run from resume (ErmRelaxSetResumeState) */
+  ErmRelaxState resume;
   PetscLogStage stage;
 };
 
@@ -714,6 +717,7 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(TaoCreate(comm, &r->tao));
   PetscCall(TaoSetType(r->tao, r->info.tao_type));
   PetscCall(TaoSetSolution(r->tao, u));
+  PetscCall(PetscObjectDereference((PetscObject)u)); /* TAO holds u now; it stays valid, borrowed */
   PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
   PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
   PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
@@ -798,6 +802,17 @@ static PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConve
   PetscCall(PetscStrncpy(r->info.reason, r->poor ? "STOPPED_POOR_MESH" : r->stale ? "STOPPED_STALE_GAUGE" : ErmTaoReasonName(*reason), sizeof(r->info.reason)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* Where a resumed run stands in its refinement chain: levels done and the energy they started from. */
+static PetscErrorCode ErmRelaxResumePosition(ErmRelax r, PetscInt *level, PetscReal *E_level)
+{
+  PetscFunctionBeginUser;
+  *level   = r->resume.level;
+  *E_level = r->resume.energy_level;
+  if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: resuming at level %" PetscInt_FMT " of %" PetscInt_FMT " after %" PetscInt_FMT " cycles\n", *level, r->refine_levels, r->resume.cycles));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 
 /* ---- verdicts (docs/relax.md, "Verdicts") */
 
@@ -1086,7 +1101,8 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
     PetscCall(ErmRelaxCheckRemesh(r, &newmesh, r->scale, PETSC_FALSE, &stop));
     if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
   }
-  for (r->info.cycles = 0; r->info.cycles < r->max_cycles;) {
+  if (r->has_resume) PetscCall(ErmRelaxResumePosition(r, &level, &E_level));
+  for (r->info.cycles = r->has_resume ? r->resume.cycles : 0; r->info.cycles < r->max_cycles;) {
     TaoConvergedReason reason;
     PetscReal          disp, Estart = 0, Escale = 0;
     PetscBool          settled, stop = PETSC_FALSE;
@@ -1156,6 +1172,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
   }
   if (r->verdict == ERM_RELAX_NOT_RUN) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "out of cycles (-relax_cycles %" PetscInt_FMT ") at level %" PetscInt_FMT ", the last one %s with |g| %.3e and a displacement of %.3g of the cell", r->max_cycles, level, r->info.reason, (double)r->info.gnorm, (double)(r->info.displacement / size)));
   r->info.level = level;
+  r->E_level    = E_level;
   PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
   PetscCall(PetscFree(mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
@@ -1196,5 +1213,32 @@ PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax r, int *sig)
   PetscFunctionBeginUser;
   (void)r;
   *sig = (int)ErmRelaxInterrupted;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetState(ErmRelax r, ErmRelaxState *st)
+{
+  PetscFunctionBeginUser;
+  st->level             = r->info.level;
+  st->refine_levels     = r->refine_levels;
+  st->cycles            = r->info.cycles;
+  st->energy_level      = r->E_level;
+  st->has_target_volume = r->vconstrained;
+  st->target_volume     = r->vconstrained ? r->V0 : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After ErmRelaxSetFromOptions. -volume_keep holds the target the run started with, not the
+   volume measured again at the restart point. */
+PetscErrorCode ErmRelaxSetResumeState(ErmRelax r, const ErmRelaxState *st)
+{
+  PetscBool keep = PETSC_FALSE;
+
+  PetscFunctionBeginUser;
+  PetscCheck(st->level >= 0 && st->cycles >= 0, r->mesh->comm, PETSC_ERR_FILE_UNEXPECTED, "The checkpoint's run state is corrupt: level %" PetscInt_FMT ", cycles %" PetscInt_FMT, st->level, st->cycles);
+  r->has_resume = PETSC_TRUE;
+  r->resume     = *st;
+  PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
+  if (keep && r->vconstrained && st->has_target_volume) r->V0 = st->target_volume;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -1,5 +1,5 @@
 #!/bin/bash
-# Energies unbounded below are reported, not looped: relax.reason "unbounded below" with a cause
+# Energies unbounded below are reported, not looped: exit 4, relax.reason "unbounded below" with a cause
 # naming the term, within a bounded time (timeout 60 s; each case takes < 1 s).
 #  - helicoid with free edges and line tension gamma = -1 (edges grow): cause names the line tension
 #  - a bumpy flat periodic sheet with mu = -1 (wrinkling): cause names the surface tension
