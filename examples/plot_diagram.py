@@ -49,7 +49,7 @@ def winners_of(path, exclude):
 def lines_of(path, exclude):
     stem = path[:-4] if path.endswith(".csv") else path
     p = stem + "_lines.csv"
-    if exclude or not os.path.exists(p):
+    if not os.path.exists(p):
         return []
     return [(float(r["x"]), float(r["mu_line"]), r["phase_lo"], r["phase_hi"]) for r in csv.DictReader(open(p))]
 
@@ -57,9 +57,9 @@ def lines_of(path, exclude):
 def draw(ax, win, lines, title):
     xs = sorted({k[0] for k in win})
     ms = sorted({k[1] for k in win})
-    names = [n for n in COLOURS if n in {w[0] for w in win.values()}]
+    names = [n for n in COLOURS if n in {w[0] for w in win.values()} | {"none"}]
     code = {n: i for i, n in enumerate(names)}
-    grid = [[code[win[(x, m)][0]] for x in xs] for m in ms]
+    grid = [[code.get(win.get((x, m), ("none", True))[0], 0) for x in xs] for m in ms]
 
     def edges(v, log):
         t = [math.log(a) for a in v] if log else list(v)
