@@ -46,12 +46,27 @@ PetscErrorCode ErmSceneGetExitCode(ErmScene s, ErmExitCode *code)
   PetscFunctionBeginUser;
   *code = ERM_EXIT_SUCCESS;
   if (s->relax) {
-    int         sig;
-    const char *cause;
+    ErmRelaxVerdict v;
+    int             sig;
+    PetscCall(ErmRelaxGetVerdict(s->relax, &v, NULL));
     PetscCall(ErmRelaxGetInterruptSignal(s->relax, &sig));
-    PetscCall(ErmRelaxGetUnboundedCause(s->relax, &cause));
-    if (sig) *code = sig == SIGTERM ? ERM_EXIT_SIGTERM : ERM_EXIT_SIGINT;
-    else if (cause[0]) *code = ERM_EXIT_UNBOUNDED;
+    switch (v) {
+    case ERM_RELAX_NOT_RUN:
+    case ERM_RELAX_CONVERGED:
+      break;
+    case ERM_RELAX_NOT_CONVERGED:
+      *code = ERM_EXIT_NOT_CONVERGED;
+      break;
+    case ERM_RELAX_UNBOUNDED_BELOW:
+      *code = ERM_EXIT_UNBOUNDED;
+      break;
+    case ERM_RELAX_DEGENERATE_MESH:
+      *code = ERM_EXIT_DEGENERATE;
+      break;
+    case ERM_RELAX_INTERRUPTED:
+      *code = sig == SIGTERM ? ERM_EXIT_SIGTERM : ERM_EXIT_SIGINT;
+      break;
+    }
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -322,8 +322,8 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
   if (s->relax) {
     PetscBool interrupted;
-    PetscCall(ErmSceneCheckInitialEnergy(s));
     ErmMesh relaxed;
+    PetscCall(ErmSceneCheckInitialEnergy(s));
     PetscCall(ErmRelaxSolve(s->relax));
     PetscCall(ErmRelaxGetMesh(s->relax, &relaxed));
     PetscCall(PetscObjectReference((PetscObject)relaxed));
@@ -353,3 +353,4 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+

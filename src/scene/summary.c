@@ -2,7 +2,7 @@
    Every key is always present; terms and stages that did not run report 0. */
 #include <ermorph/private/sceneimpl.h>
 #include <cjson/cJSON.h>
-#include "../physics/physicsimpl.h"
+#include <ermorph/private/modelimpl.h>
 #include <math.h>
 
 #ifndef ERM_VERSION
@@ -135,6 +135,13 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
       const char *cause;
       PetscCall(ErmRelaxGetUnboundedCause(s->relax, &cause));
       if (cause[0]) cJSON_AddStringToObject(relax, "unbounded_cause", cause);
+    }
+    {
+      ErmRelaxVerdict verdict = ERM_RELAX_NOT_RUN;
+      const char     *detail  = "";
+      if (s->relax) PetscCall(ErmRelaxGetVerdict(s->relax, &verdict, &detail));
+      cJSON_AddStringToObject(relax, "verdict", ErmRelaxVerdicts[verdict]);
+      cJSON_AddStringToObject(relax, "verdict_detail", detail);
     }
   }
   stab = cJSON_AddObjectToObject(root, "stability");

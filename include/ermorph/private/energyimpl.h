@@ -72,6 +72,9 @@ struct _p_ErmTerm {
   PetscInt      coupling; /* ErmCoupling bits */
   PetscReal     energy_value; /* from the last evaluation */
   PetscLogEvent event_energy, event_hessian;
+  /* static Hessian cliques (ErmTermSetCliques), global vertex numbers */
+  PetscInt        *clq_off, *clq_v, nclq;
+  PetscObjectState clq_state;
   /* A term that meets bad geometry (a degenerate face, a vertex on top of a layer) returns an
      infinite energy and says where and why here, so callers can report or back off. */
   char bad[256];
@@ -86,6 +89,10 @@ PETSC_INTERN PetscErrorCode ErmTermAddCoefficient(ErmTerm, const char name[], Pe
 PETSC_INTERN PetscErrorCode ErmTermWarn(ErmTerm, PetscBool cond, const char fmt[], PetscReal value);
 /* A term's options block with one real option (its coupling), checked finite. */
 PETSC_INTERN PetscErrorCode ErmTermOptionsReal(ErmTerm, const char title[], const char opt[], const char help[], PetscReal *value);
+/* Couplings from the topology that no ErmCoupling kind gives (e.g. a vertex and both its
+   neighbours along a curve): n cliques of local vertices, clique c = local[off[c] .. off[c+1]).
+   Call from setup; makes ops.pattern return them. Freed when the term is rebuilt. */
+PETSC_INTERN PetscErrorCode ErmTermSetCliques(ErmTerm, ErmMesh, PetscInt n, const PetscInt off[], const PetscInt local[]);
 /* Error unless v is finite (opt: the option's name). The energy frees t->data after ops.destroy. */
 PETSC_INTERN PetscErrorCode ErmTermCheckFinite(ErmTerm, const char opt[], PetscReal v);
 
