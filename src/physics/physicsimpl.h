@@ -1,12 +1,7 @@
-/* The physics layer's part of the run summary (src/physics/summary.c). Library only. */
+/* The phase-diagram sweep's internals (src/physics/): mesh runs, the paper protocol, the CSV. Library only. */
 #ifndef ERMORPH_PHYSICSIMPL_H
 #define ERMORPH_PHYSICSIMPL_H
 #include <ermorph.h>
-
-struct cJSON;
-/* Adds "renormalization" (always) and, with -analytic_phases, "analytic_phases" to root. */
-/* r: the renormalisation applied to the run's energy (NULL: no energy). */
-PETSC_INTERN PetscErrorCode ErmPhysicsSummaryAdd(MPI_Comm, const ErmRenormalization *r, struct cJSON *root);
 
 /* One -phase mesh through an ErmScene (src/physics/lattice.c): the generator's mesh from the current
    options (start NULL) or start (taken over), relaxed (relax) and certified by the Hessian
