@@ -168,17 +168,11 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
         }
     }
     for (PetscInt c = 0; c < N; c++) r[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
-    {
-      /* symmetric: the upper triangle, mirrored */
-      const PetscReal c1 = kappa / A, c2 = kappa / (A * A), c3 = kappa * Q / (A * A * A);
-      for (PetscInt row = 0; row < N; row++)
-        for (PetscInt col = row; col < N; col++) {
-          const PetscReal jj = J[row] * J[col] + J[N + row] * J[N + col] + J[2 * N + row] * J[2 * N + col];
-          const PetscReal v  = c1 * jj - c2 * (r[row] * a[col] + a[row] * r[col]) + c3 * a[row] * a[col];
-          Hloc[row * N + col] += v;
-          if (col != row) Hloc[col * N + row] += v;
-        }
-    }
+    for (PetscInt row = 0; row < N; row++)
+      for (PetscInt col = 0; col < N; col++) {
+        const PetscReal jj = J[row] * J[col] + J[N + row] * J[N + col] + J[2 * N + row] * J[2 * N + col];
+        Hloc[row * N + col] += kappa / A * jj - kappa / (A * A) * (r[row] * a[col] + a[row] * r[col]) + kappa * Q / (A * A * A) * a[row] * a[col];
+      }
     PetscCall(ErmMatAddBlocks(H, n, star, Hloc));
   }
   PetscCall(PetscFree4(Hloc, J, a, r));
