@@ -13,7 +13,7 @@ tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 start="-surface schwarzp -surface_refine 1 -mu 1 -kappa 0 -kappa_G 0 -volume_fraction 0.5"
 err() { python3 -c "import sys; print('%.4e' % (abs(float(sys.argv[1]) - 2.345102884) / 2.345102884))" "$1"; }
 median() { sort -g | awk '{a[NR]=$1} END{print a[int((NR+1)/2)]}'; }
-echo "program,level,vertices,error,cpu_s,wall_s,load" >"$out"
+echo "program,level,vertices,error,cpu_s,wall_s,peak_MiB,load" >"$out"
 echo "# load before: $(uptime)" >&2
 
 # Surface Evolver: one run through every level (r: refine, u: equiangulate, V: vertex averaging,
@@ -36,25 +36,25 @@ q
 EOF
   /usr/bin/time -f "%U %S %e" -o "$tmp/se.time" evolver -x -f "$tmp/se.cmd" "$tmp/p1.fe" >"$tmp/se.log" 2>&1 || true
   grep "^SE " "$tmp/se.log" | while read -r _ lv nv area cpu; do
-    echo "se_measured,$lv,$nv,$(err "$area"),$cpu,,$(cut -d' ' -f1 /proc/loadavg)" | tee -a "$out"
+    echo "se_measured,$lv,$nv,$(err "$area"),$cpu,,,$(cut -d' ' -f1 /proc/loadavg)" | tee -a "$out"
   done
 else
   echo "evolver not found: apt-get install evolver-nox (bench only)" >&2
 fi
 # Surface Evolver's numbers quoted in issue 15 (its own table, quiet machine: error, CPU s)
-printf "se_published,4,6140,4.3e-4,4.2,,\nse_published,5,24572,1.1e-4,20.9,,\nse_published,6,98300,2.7e-5,136,,\n" | tee -a "$out"
+printf "se_published,4,6140,4.3e-4,4.2,,,\nse_published,5,24572,1.1e-4,20.9,,,\nse_published,6,98300,2.7e-5,136,,,\n" | tee -a "$out"
 
 # ermorph: one process per level, median of REPEAT runs
 for lv in $levels; do
-  cpus=() walls=() line=""
+  cpus=() walls=() mems=() line=""
   for ((i = 0; i < repeat; i++)); do
-    /usr/bin/time -f "%U %S %e" -o "$tmp/t" "$ermorph" $start -relax_refine $((lv - 1)) ${OPTS:-} -relax_quiet -summary "$tmp/s.json" >/dev/null 2>&1 || { echo "ermorph level $lv failed" >&2; continue 2; }
-    read -r u s w <"$tmp/t"
-    cpus+=("$(python3 -c "print($u + $s)")"); walls+=("$w")
+    /usr/bin/time -f "%U %S %e %M" -o "$tmp/t" "$ermorph" $start -relax_refine $((lv - 1)) ${OPTS:-} -relax_quiet -summary "$tmp/s.json" >/dev/null 2>&1 || { echo "ermorph level $lv failed" >&2; continue 2; }
+    read -r u s w k <"$tmp/t"
+    cpus+=("$(python3 -c "print($u + $s)")"); walls+=("$w"); mems+=("$((k / 1024))")
     line=$(python3 -c "import json; d = json.load(open('$tmp/s.json')); print(d['vertices'], d['area'])")
   done
   set -- $line
-  echo "ermorph,$lv,$1,$(err "$2"),$(printf "%s\n" "${cpus[@]}" | median),$(printf "%s\n" "${walls[@]}" | median),$(cut -d' ' -f1 /proc/loadavg)" | tee -a "$out"
+  echo "ermorph,$lv,$1,$(err "$2"),$(printf "%s\n" "${cpus[@]}" | median),$(printf "%s\n" "${walls[@]}" | median),$(printf "%s\n" "${mems[@]}" | median),$(cut -d' ' -f1 /proc/loadavg)" | tee -a "$out"
 done
 echo "# load after: $(uptime)" >&2
 

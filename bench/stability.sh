@@ -2,7 +2,8 @@
 # Stability benchmark: lowest 10 eigenpairs of the flat periodic sheet (kappa 1, mu 0.5) vs mesh
 # size, for Krylov-Schur + shift-and-invert (default), LOBPCG and Jacobi-Davidson, and the
 # inertia-only certificate; residual norms and the error against the discrete symbol.
-# usage: bench/stability.sh ERMORPH [levels...]   (default levels 5 6 7 8; level N = 4^N vertices)
+# usage: [METHODS="krylovschur index"] bench/stability.sh ERMORPH [levels...]   (default levels 5 6 7 8;
+#        level N = 4^N vertices). The seconds columns are wall time; CPU s is the whole process.
 set -euo pipefail
 ermorph=${1:-build/ermorph}; shift || true
 levels=${*:-5 6 7 8}
@@ -14,11 +15,11 @@ declare -A method=(
   [jd]="-eps_type jd -eps_target -1 -st_ksp_type gmres -st_ksp_rtol 1e-3 -st_pc_type cholesky -st_pc_factor_mat_solver_type mumps"
   [index]="-stability_index"
 )
-printf "| level | vertices | method | seconds (stability) | factorisations s | eigensolver s | max residual | max rel. error vs symbol |\n|---|---|---|---|---|---|---|---|\n"
+printf "| level | vertices | method | seconds (stability) | factorisations | eigensolver s | process CPU s | max residual | max rel. error vs symbol | load |\n|---|---|---|---|---|---|---|---|---|---|\n"
 for N in $levels; do
-  for m in krylovschur lobpcg jd index; do
-    $ermorph $common -surface_refine "$N" ${method[$m]} -summary "$work/s.json" > "$work/log" 2>&1 || { echo "| $N | | $m | failed | | | | |"; continue; }
-    python3 - "$work/s.json" "$N" "$m" "$work/log" <<'PY'
+  for m in ${METHODS:-krylovschur lobpcg jd index}; do
+    /usr/bin/time -f "%U %S" -o "$work/t" $ermorph $common -surface_refine "$N" ${method[$m]} -summary "$work/s.json" > "$work/log" 2>&1 || { echo "| $N | | $m | failed | | | | | | |"; continue; }
+    python3 - "$work/s.json" "$N" "$m" "$work/log" "$work/t" <<'PY'
 import json, math, sys, re
 s = json.load(open(sys.argv[1])); N = int(sys.argv[2]); m = sys.argv[3]
 st = s["stability"]; n = 2**N; h = 1.0/n
@@ -27,8 +28,9 @@ sym = [L*L + 0.5*L for L in sym]
 ev = st["eigenvalues"]; res = st["residuals"]
 err = max([abs(e - x)/x for e, x in zip(ev, sym)] or [0])
 log = open(sys.argv[4]).read()
-f = re.search(r"factorisations ([0-9.e+-]+) s", log); e = re.search(r"\(([a-z]+)/([a-z]+) ([0-9.e+-]+) s\)", log)
-print(f"| {N} | {s['vertices']} | {m} | {st['seconds']:.3g} | {f.group(1) if f else ''} | {e.group(3) if e else ''} | {max(res or [0]):.2e} | {err:.2e} |")
+f = re.search(r"(\d+) factorisations ([0-9.e+-]+) s", log); e = re.search(r"\(([a-z]+)/([a-z]+) ([0-9.e+-]+) s\)", log)
+cpu = sum(float(v) for v in open(sys.argv[5]).read().split()[:2]); load = open('/proc/loadavg').read().split()[0]
+print(f"| {N} | {s['vertices']} | {m} | {st['seconds']:.3g} | {f.group(1) + ' in ' + f.group(2) + ' s' if f else ''} | {e.group(3) if e else ''} | {cpu:.3g} | {max(res or [0]):.2e} | {err:.2e} | {load} |")
 PY
   done
 done
