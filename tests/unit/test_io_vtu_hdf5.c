@@ -331,8 +331,8 @@ static PetscErrorCode CompareMeshes(ErmMesh a, ErmMesh b, const char *what)
     PetscMPIInt rank;
     PetscCallMPI(MPI_Comm_rank(PetscObjectComm((PetscObject)Xa), &rank));
     if (rank == 0) {
-      CHECK(!memcmp(fva, fvb, 3 * nfa * sizeof(*fva)) && !memcmp(foa, fob, 9 * nfa * sizeof(*foa)), "%s: faces or face offsets differ", what);
-      CHECK(!memcmp(sva, svb, 2 * nsa * sizeof(*sva)) && !memcmp(soa, sob, 6 * nsa * sizeof(*soa)), "%s: segments or segment offsets differ", what);
+      CHECK(!nfa || (!memcmp(fva, fvb, 3 * nfa * sizeof(*fva)) && !memcmp(foa, fob, 9 * nfa * sizeof(*foa))), "%s: faces or face offsets differ", what);
+      CHECK(!nsa || (!memcmp(sva, svb, 2 * nsa * sizeof(*sva)) && !memcmp(soa, sob, 6 * nsa * sizeof(*soa))), "%s: segments or segment offsets differ", what);
       CHECK(!n || !memcmp(flga, flgb, n * sizeof(*flga)), "%s: vertex flags differ", what);
     }
   }
