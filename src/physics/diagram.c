@@ -138,6 +138,20 @@ static PetscErrorCode ErmDiagramRelaxed(ErmDiagram *d, const char phase[], Petsc
 
 /* The paper's f (paper.c) and, with certify (always for yjunction and saddle, whose f it is), the
    pinned mesh relaxed and certified by the Hessian. */
+/* A point's caught error, printed once by the colour's first rank. */
+static PetscErrorCode ErmDiagramReportError(ErmDiagram *d, PetscErrorCode ierr, const char where[])
+{
+  const char *text;
+  char       *specific = NULL;
+  PetscMPIInt crank;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscErrorMessage(ierr, &text, &specific));
+  PetscCallMPI(MPI_Comm_rank(d->child, &crank));
+  if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: %s: %s\n", where, specific && specific[0] ? specific : (text ? text : "?")));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmDiagramPaper(ErmDiagram *d, const char phase[], PetscReal mu, PetscReal gamma, PetscBool certify, ErmDiagramRow *row)
 {
   ErmPaperValue v;
@@ -171,12 +185,9 @@ static PetscErrorCode ErmDiagramPaper(ErmDiagram *d, const char phase[], PetscRe
     ierr = ErmPhaseMeshRun(d->child, opt, NULL, PETSC_TRUE, (PetscBool)(certify && d->paper.certify), &run, NULL);
     PetscCall(PetscPopErrorHandler());
     if (ierr) {
-      const char *text;
-      char       *specific = NULL;
-      PetscMPIInt crank;
-      PetscCall(PetscErrorMessage(ierr, &text, &specific));
-      PetscCallMPI(MPI_Comm_rank(d->child, &crank));
-      if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: mu %g, gamma %g, %s: the pinned mesh failed: %s\n", (double)mu, (double)gamma, phase, specific && specific[0] ? specific : (text ? text : "?")));
+      char where[128];
+      PetscCall(PetscSNPrintf(where, sizeof(where), "mu %g, gamma %g, %s: the pinned mesh failed", (double)mu, (double)gamma, phase));
+      PetscCall(ErmDiagramReportError(d, ierr, where));
       PetscCall(PetscStrncpy(row->mesh, "error", sizeof(row->mesh)));
     } else {
       if (run.failed) {
@@ -217,12 +228,9 @@ PetscErrorCode ErmDiagramEvaluate(ErmDiagram *d, const char phase[], PetscReal x
   else ierr = ErmDiagramAnalytic(d, phase, mu, row);
   PetscCall(PetscPopErrorHandler());
   if (ierr) {
-    const char *text;
-    char       *specific = NULL;
-    PetscMPIInt crank;
-    PetscCall(PetscErrorMessage(ierr, &text, &specific));
-    PetscCallMPI(MPI_Comm_rank(d->child, &crank));
-    if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: x %g, mu %g, %s: error: %s\n", (double)x, (double)mu, phase, specific && specific[0] ? specific : (text ? text : "?")));
+    char where[128];
+    PetscCall(PetscSNPrintf(where, sizeof(where), "x %g, mu %g, %s: error", (double)x, (double)mu, phase));
+    PetscCall(ErmDiagramReportError(d, ierr, where));
     row->f = row->lattice = PETSC_MAX_REAL, row->stable = row->eligible = PETSC_FALSE;
     PetscCall(PetscStrncpy(row->status, "error", sizeof(row->status)));
   }

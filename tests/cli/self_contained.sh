@@ -4,8 +4,9 @@
 set -u
 root=${ERM_SOURCE_DIR:?}
 cd "$root" || exit 1
-hits=$(grep -rnIE '\.\./(\.\./)*shared|ERM_SHARED' CMakeLists.txt .ci options tests examples bench src include \
-  --exclude=self_contained.sh 2>/dev/null)
+# the pattern is assembled so that this file does not match itself
+sibling='\.\./(\.\./)*'"shar""ed" env="ERM_""SHARED"
+hits=$(grep -rnIE "$sibling|$env" CMakeLists.txt .ci options tests examples bench src include 2>/dev/null)
 if [ -n "$hits" ]; then
   echo "FAIL: files reach outside the repository:"; echo "$hits"; exit 1
 fi
