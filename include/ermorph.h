@@ -394,6 +394,8 @@ PETSC_EXTERN PetscErrorCode ErmStabilitySetFromOptions(ErmStability);
 PETSC_EXTERN PetscErrorCode ErmStabilitySetConstraint(ErmStability, Vec dVdX);
 PETSC_EXTERN PetscErrorCode ErmStabilitySetIndexOnly(ErmStability, PetscBool);
 PETSC_EXTERN PetscErrorCode ErmStabilitySetNev(ErmStability, PetscInt);
+/* No "stability:" line from ErmStabilitySolve (for a caller's own check, e.g. the relaxation's saddle check). */
+PETSC_EXTERN PetscErrorCode ErmStabilitySetQuiet(ErmStability, PetscBool);
 /* At the mesh's current coordinates. */
 PETSC_EXTERN PetscErrorCode ErmStabilitySolve(ErmStability);
 PETSC_EXTERN PetscErrorCode ErmStabilityGetInfo(ErmStability, ErmStabilityInfo *);

@@ -9,12 +9,35 @@ static PetscErrorCode ErmTensionSetFromOptions(ErmTerm t)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Built when mu != 0 and there are faces. */
+typedef struct {
+  PetscReal mu;          /* first: the term's data is read as its coupling */
+  char      runaway[192]; /* what a descent driven by mu < 0 is, with bending's kappa */
+} ErmTension;
+
+/* Built when mu != 0 and there are faces. With mu < 0 a height mode of wavenumber q costs
+   kappa q^4 + mu q^2 per area (MODEL.md, flat sheet): without bending every wavelength lowers E
+   (the finest, the mesh scale, fastest); with kappa > 0 only those longer than 2 pi sqrt(kappa/|mu|),
+   and large folds still make E unbounded below. */
 static PetscErrorCode ErmTensionNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
+  ErmTension *d     = (ErmTension *)t->data;
+  PetscReal   kappa = 0;
+  char        msg[256];
+
   PetscFunctionBeginUser;
-  *needed = (*(PetscReal *)t->data != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
-  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)", *(PetscReal *)t->data));
+  *needed = (d->mu != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  if (!(*needed && d->mu < 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyGetCoefficient(t->energy, "kappa", &kappa));
+  if (kappa > 0) {
+    const PetscReal lc = 2 * PETSC_PI * PetscSqrtReal(kappa / -d->mu);
+    PetscCall(PetscSNPrintf(d->runaway, sizeof(d->runaway), "negative surface tension: the area grows without bound by folds longer than 2 pi sqrt(kappa/|mu|) = %g", (double)lc));
+    PetscCall(PetscSNPrintf(msg, sizeof(msg), "-mu %g < 0 with -kappa %g: height modes of wavelength above 2 pi sqrt(kappa/|mu|) = %g lower the energy (a flat sheet is stable only in a cell narrower than that), and large folds make it unbounded below", (double)d->mu, (double)kappa, (double)lc));
+  } else {
+    PetscCall(PetscStrncpy(d->runaway, "negative surface tension: the area grows without bound, wrinkling at the mesh scale (no bending resists it)", sizeof(d->runaway)));
+    PetscCall(PetscSNPrintf(msg, sizeof(msg), "-mu %g < 0 without bending: the area can grow without bound (wrinkling at the mesh scale)", (double)d->mu));
+  }
+  t->runaway = d->runaway;
+  PetscCall(ErmTermWarn(t, PETSC_TRUE, msg, 0)); /* msg has no conversions */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -57,13 +80,12 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
 
 PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
 {
-  PetscReal *mu;
+  ErmTension *d;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&mu)); /* the term's data is its coupling mu, default 0 */
-  t->data    = mu;
-  t->runaway = "negative surface tension: the area grows without bound, wrinkling at the mesh scale";
-  PetscCall(ErmTermAddCoefficient(t, "mu", mu));
+  PetscCall(PetscNew(&d)); /* mu defaults to 0 */
+  t->data = d;
+  PetscCall(ErmTermAddCoefficient(t, "mu", &d->mu));
   t->ops.setfromoptions  = ErmTensionSetFromOptions;
   t->coupling            = ERM_COUPLING_FACE;
   t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS;

@@ -10,6 +10,7 @@
 #include <ermorph/private/energyimpl.h>
 #include <ermorph/private/relaximpl.h>
 #include "volume_constraint.h"
+#include "saddle.h"
 #include <petsctao.h>
 #include <signal.h>
 
@@ -63,6 +64,11 @@ struct _p_ErmRelax {
   PetscBool    unwatched;      /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal    stale_move;     /* that distance, in mean edge lengths (0: no limit) */
   PetscReal    hmean;          /* mean edge length at the cycle start */
+  PetscBool    saddle_escape;  /* certify a converged end by its inertia and leave a saddle along its lowest mode */
+  PetscReal    saddle_tol;     /* negative: below -max(certificate tolerance, this x Escale / (area size^2)) */
+  PetscInt     saddle_max, saddle_max_size, escapes;
+  PetscInt     saddle_index;   /* negative modes of the converged end that were not escaped */
+  char         saddle[160];    /* what the check found, for the verdict */
   ErmRelaxVerdict verdict;
   char            detail[512];
   ErmRelaxInfo info;
@@ -97,6 +103,10 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->stale_move       = 0; /* off: on the jittered sphere it only sped up the slide to a degenerate mesh (docs/relax.md) */
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
+  r->saddle_escape    = PETSC_TRUE;
+  r->saddle_tol       = 1e-3;
+  r->saddle_max       = 10;
+  r->saddle_max_size  = 100000; /* one more factorisation: above, the relaxation itself uses AMG without one */
   r->lmvm_h0          = ERM_LMVM_H0_DIAGONAL;
   r->edge_rings       = 8; /* the edge balance needs >= 1, the travel of an edge spreads over more: docs/relax.md, "Edge following" */
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
@@ -176,6 +186,10 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsEnum("-relax_lmvm_initial_hessian", "Initial Hessian H0 of -tao_type lmvm/blmvm: petsc (its own, from the identity) or diagonal (of the reduced Hessian at each cycle start; the largest where it is not positive)", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
   PetscCall(PetscOptionsInt("-relax_edge_rings", "Rows of interior vertices that a free edge's conormal move carries tangentially (0: none)", "ErmGaugeCreateEdgeFollowing", r->edge_rings, &r->edge_rings, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
+  PetscCall(PetscOptionsBool("-relax_saddle_escape", "At a converged end, check the reduced Hessian's inertia; from a saddle, step along the lowest mode and go on relaxing", "ErmRelaxSolve", r->saddle_escape, &r->saddle_escape, NULL));
+  PetscCall(PetscOptionsReal("-relax_saddle_tol", "A mode is negative below -max(the inertia certificate's tolerance, this x E_scale / (area x cell size^2))", "ErmRelaxSolve", r->saddle_tol, &r->saddle_tol, NULL));
+  PetscCall(PetscOptionsInt("-relax_saddle_max", "Saddle escapes per run; a saddle after that many is not converged", "ErmRelaxSolve", r->saddle_max, &r->saddle_max, NULL));
+  PetscCall(PetscOptionsInt("-relax_saddle_max_size", "No saddle check above this many reduced unknowns (it costs an LDL^T factorisation)", "ErmRelaxSolve", r->saddle_max_size, &r->saddle_max_size, NULL));
   {
     PetscReal V = -1, f = -1;
     PetscBool keep = PETSC_FALSE, vfree = PETSC_FALSE, setV, setf, setkeep;
@@ -220,6 +234,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(ErmRelaxRegulariseSetFromOptions(r));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);
+  PetscCheck(r->saddle_tol >= 0 && r->saddle_max >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_saddle_tol and -relax_saddle_max must be >= 0");
   PetscCheck(r->rise_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_rise_tol must be >= 0, not %g", (double)r->rise_tol);
   PetscCheck(r->refine_tol > 0 && r->unbounded_factor > 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine_tol must be > 0 and -relax_unbounded_factor > 1");
   PetscCheck(r->refine_levels >= 0 && r->energy_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine and -relax_energy_tol must be >= 0");
@@ -929,7 +944,8 @@ static PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, Pe
 static PetscErrorCode ErmRelaxSettledVerdict(ErmRelax r, TaoConvergedReason reason, PetscInt level)
 {
   PetscFunctionBeginUser;
-  if (reason > 0) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_CONVERGED, "a stationary point at level %" PetscInt_FMT ": E %.12g, |g| %.3e (%s), %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->info.cycles, r->info.iterations));
+  if (reason > 0 && r->saddle_index) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "a stationary point at level %" PetscInt_FMT " that is not a minimum: E %.12g, |g| %.3e (%s)%s", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->saddle));
+  else if (reason > 0) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_CONVERGED, "a stationary point at level %" PetscInt_FMT ": E %.12g, |g| %.3e (%s), %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations%s", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->info.cycles, r->info.iterations, r->saddle));
   else {
     PetscBool collapsed;
     PetscCall(ErmRelaxCheckCollapsed(r, "where the relaxation stalled", &collapsed));
@@ -998,6 +1014,74 @@ static PetscErrorCode ErmRelaxRegularise(ErmRelax r, ErmMesh *newmesh)
   if (angle * 180 / PETSC_PI >= r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, newmesh, &stats));
   if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: regularised the mesh (smallest angle %.3g -> %.3g degrees, %" PetscInt_FMT " flips, %" PetscInt_FMT " vertices smoothed)\n", (double)(angle * 180 / PETSC_PI), (double)stats.min_angle_after, stats.flips, stats.smoothed));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* E at X, X moved onto the volume constraints (directions of the last cycle's gauge). */
+static PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
+{
+  ErmRelax  r  = (ErmRelax)ctx;
+  PetscBool ok = PETSC_TRUE;
+  char      bad[256];
+
+  PetscFunctionBeginUser;
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, X, &ok));
+  *E = PETSC_INFINITY;
+  if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, E, r->G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  if (bad[0] || PetscIsInfOrNanReal(*E)) *E = PETSC_INFINITY;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The last level converged at X0: a minimum by the inertia of its reduced Hessian, or a saddle,
+   which is left along its lowest mode (escaped: X0 moved, the cycles go on). The eigenvalue scale
+   Escale / (area size^2) is that of a mode on the scale of the cell. */
+static PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escaped)
+{
+  ErmSaddleInfo si;
+  PetscReal     Escale, area, ref, E0 = r->info.energy, E, t;
+  PetscInt      N;
+  Vec           mode, X;
+
+  PetscFunctionBeginUser;
+  *escaped        = PETSC_FALSE;
+  r->saddle[0]    = 0;
+  r->saddle_index = 0;
+  if (!r->saddle_escape) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(MatGetSize(r->B, NULL, &N));
+  if (N > r->saddle_max_size) {
+    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; not checked for negative modes (%" PetscInt_FMT " unknowns > -relax_saddle_max_size)", N));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &E, r->G));
+  PetscCall(ErmRelaxEnergyScale(r->energy, &Escale));
+  PetscCall(ErmMeshGetArea(r->mesh, &area));
+  ref = area > 0 ? Escale / (area * size * size) : 0;
+  PetscCall(VecDuplicate(r->X0, &mode));
+  PetscCall(ErmSaddleLowestMode(r->energy, r->vconstrained, r->saddle_tol, ref, mode, &si));
+  if (!si.index) {
+    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; a minimum (no mode below -%.3g, %.3g s)", (double)si.threshold, (double)si.seconds));
+    PetscCall(VecDestroy(&mode));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(VecDuplicate(r->X0, &X));
+  PetscCall(ErmSaddleLineSearch(ErmRelaxSaddleObjective, r, r->X0, E0, mode, 0.01 * r->hmean, 0.5 * size, X, &E, &t));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  if (E < E0 && r->escapes < r->saddle_max) {
+    r->escapes++;
+    if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: cycle %" PetscInt_FMT " ended on a saddle (%" PetscInt_FMT " negative modes, the lowest %.6g < -%.3g): a step of %.3g along it lowers E from %.12g to %.12g; relaxing on (escape %" PetscInt_FMT " of -relax_saddle_max %" PetscInt_FMT ")\n", r->info.cycles, si.index, (double)si.lambda, (double)si.threshold, (double)t, (double)E0, (double)E, r->escapes, r->saddle_max));
+    PetscCall(VecCopy(X, r->X0));
+    PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+    r->info.energy = E;
+    *escaped       = PETSC_TRUE;
+  } else {
+    r->saddle_index = si.index;
+    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; a saddle with %" PetscInt_FMT " negative modes (lowest %.6g)%s", si.index, (double)si.lambda, E < E0 ? ", escapes used up" : ", no step along the lowest lowers E"));
+  }
+  PetscCall(VecDestroy(&X));
+  PetscCall(VecDestroy(&mode));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -1123,12 +1207,12 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
       PetscCall(PetscPrintf(comm, "ermorph: relaxation stalled at level %" PetscInt_FMT " (%s, |g| %.3e, the last cycle moved %.3g of the cell): this level's shape is not converged\n", level, r->info.reason, (double)r->info.gnorm, (double)(disp / size)));
     }
     if (settled) {
-      if (level >= r->refine_levels) {
-        PetscCall(ErmRelaxSettledVerdict(r, reason, level));
-        break;
-      }
-      if (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)) {
-        PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
+      const PetscBool last = (PetscBool)(level >= r->refine_levels || (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)));
+      PetscBool       escaped = PETSC_FALSE;
+      if (last && reason > 0) PetscCall(ErmRelaxCheckSaddle(r, size, &escaped));
+      if (escaped) continue;
+      if (last) {
+        if (level < r->refine_levels) PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
         PetscCall(ErmRelaxSettledVerdict(r, reason, level));
         break;
       }

@@ -25,7 +25,7 @@ struct _p_ErmStability {
 
   /* options */
   PetscInt  nev, wave_max;
-  PetscBool index_only, view;
+  PetscBool index_only, view, quiet;
   PetscReal tol_factor, tol_user;
   char      vtu[PETSC_MAX_PATH_LEN], csv[PETSC_MAX_PATH_LEN];
 
@@ -116,6 +116,13 @@ PetscErrorCode ErmStabilitySetIndexOnly(ErmStability S, PetscBool flg)
 {
   PetscFunctionBeginUser;
   S->index_only = flg;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmStabilitySetQuiet(ErmStability S, PetscBool flg)
+{
+  PetscFunctionBeginUser;
+  S->quiet = flg;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -732,9 +739,11 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   S->info.seconds_factor = S->bord->seconds;
   PetscCall(PetscTime(&t1));
   S->info.seconds = t1 - t0;
-  PetscCall(PetscPrintf(S->comm, "stability: %s; %" PetscInt_FMT " reduced coordinates, %" PetscInt_FMT " removed, tolerance %.3g, %" PetscInt_FMT " factorisations %.3g s", S->info.verdict, N, S->nc, (double)S->info.tolerance, S->bord->nfactor, (double)S->info.seconds_factor));
-  if (S->nconv) PetscCall(PetscPrintf(S->comm, "; lowest eigenvalue %.10g (%s/%s %.3g s)", (double)S->lambda[0], S->info.eps_type, S->info.st_type, (double)S->info.seconds_eps));
-  PetscCall(PetscPrintf(S->comm, "\n"));
+  if (!S->quiet) {
+    PetscCall(PetscPrintf(S->comm, "stability: %s; %" PetscInt_FMT " reduced coordinates, %" PetscInt_FMT " removed, tolerance %.3g, %" PetscInt_FMT " factorisations %.3g s", S->info.verdict, N, S->nc, (double)S->info.tolerance, S->bord->nfactor, (double)S->info.seconds_factor));
+    if (S->nconv) PetscCall(PetscPrintf(S->comm, "; lowest eigenvalue %.10g (%s/%s %.3g s)", (double)S->lambda[0], S->info.eps_type, S->info.st_type, (double)S->info.seconds_eps));
+    PetscCall(PetscPrintf(S->comm, "\n"));
+  }
   if (S->view) PetscCall(ErmStabilityView(S, PETSC_VIEWER_STDOUT_(S->comm)));
   if (S->vtu[0]) PetscCall(ErmStabilityWriteVTU(S, S->vtu));
   if (S->csv[0]) PetscCall(ErmStabilityWriteCSV(S, S->csv));
