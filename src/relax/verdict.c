@@ -1,6 +1,6 @@
 /* Verdicts of a relaxation: names, exit statuses, and the mesh-quality scan that tells a
    degenerate mesh from a solver that merely stopped (docs/relax.md, "Verdicts"). */
-#include <ermorph/private/relaximpl.h>
+#include "relaximpl.h"
 
 const char *const ErmRelaxVerdicts[] = {"not_run", "converged", "not_converged", "unbounded_below", "degenerate_mesh", "interrupted", "ErmRelaxVerdict", "ERM_RELAX_", NULL};
 
@@ -77,5 +77,205 @@ PetscErrorCode ErmRelaxWorstFace(ErmMesh m, const PetscReal *x, PetscReal *angle
   if (aspect) *aspect = gasp;
   PetscCall(MPIU_Allreduce(lsum, gsum, 2, MPIU_REAL, MPIU_SUM, m->comm));
   if (hmean) *hmean = gsum[1] > 0 ? gsum[0] / gsum[1] : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Which energy term fell the most since the start: the cause of an unbounded descent. */
+PetscErrorCode ErmRelaxBlame(ErmRelax r, const PetscReal Eterm0[], char msg[], size_t len, PetscReal *Eworst)
+{
+  PetscInt           n, worst = -1;
+  const char *const *names;
+  PetscReal          drop = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyGetTermNames(r->energy, &n, &names));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscReal E;
+    PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], NULL, &E));
+    if (E - Eterm0[i] < drop) {
+      drop  = E - Eterm0[i];
+      worst = i;
+      if (Eworst) *Eworst = E;
+    }
+  }
+  if (worst < 0) PetscCall(PetscSNPrintf(msg, len, "the energy keeps falling"));
+  else {
+    const char *what;
+    PetscCall(ErmEnergyGetTermRunaway(r->energy, names[worst], &what));
+    if (what) PetscCall(PetscSNPrintf(msg, len, "%s (%s energy fell by %g)", what, names[worst], (double)-drop));
+    else PetscCall(PetscSNPrintf(msg, len, "the %s energy fell by %g without bound", names[worst], (double)-drop));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxSetVerdict(ErmRelax r, ErmRelaxVerdict v, const char fmt[], ...)
+{
+  va_list ap;
+  size_t  n;
+
+  PetscFunctionBeginUser;
+  r->verdict = v;
+  va_start(ap, fmt);
+  PetscCall(PetscVSNPrintf(r->detail, sizeof(r->detail), fmt, &n, ap));
+  va_end(ap);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The sum of |term energies| of the last evaluation: the scale a rise is measured against. */
+static PetscErrorCode ErmRelaxEnergyScale(ErmEnergy e, PetscReal *scale)
+{
+  PetscInt           n;
+  const char *const *names;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyGetTermNames(e, &n, &names));
+  *scale = 0;
+  for (PetscInt i = 0; i < n; i++) {
+    PetscReal E;
+    PetscCall(ErmEnergyGetTermEnergy(e, names[i], NULL, &E));
+    *scale += PetscAbsReal(E);
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A face with a corner below this (radians, 0.006 degrees; edge ratio ~1e4) counts as collapsed. */
+#define ERM_RELAX_COLLAPSED_ANGLE 1e-4
+
+/* If the mesh at X0 has a collapsed face, the verdict is degenerate_mesh naming it. */
+static PetscErrorCode ErmRelaxCheckCollapsed(ErmRelax r, const char when[], PetscBool *collapsed)
+{
+  PetscReal        angle;
+  PetscInt         face;
+  const PetscReal *x;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  *collapsed = angle < ERM_RELAX_COLLAPSED_ANGLE ? PETSC_TRUE : PETSC_FALSE;
+  if (*collapsed) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "face %" PetscInt_FMT " collapsed (a corner of %.3g degrees) %s", face + 1, (double)(angle * 180 / PETSC_PI), when));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before a cycle: the energy at X0, which must be finite (a remesh or refinement may have made it
+   not: then the mesh is degenerate and the bad element is named). */
+PetscErrorCode ErmRelaxCycleStart(ErmRelax r, PetscReal *E, PetscBool *stop)
+{
+  char bad[256];
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, E, r->G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  *stop = PETSC_FALSE;
+  if (bad[0] || PetscIsInfOrNanReal(*E) || *E >= PETSC_INFINITY) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "the energy is not finite before cycle %" PetscInt_FMT " (%s)", r->info.cycles + 1, bad[0] ? bad : "non-finite energy"));
+    *stop = PETSC_TRUE;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After a cycle: interrupted, unbounded below, a non-finite end, an energy that rose, or a line
+   search that failed on a collapsed face end the run with their verdict. */
+PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, PetscReal Estart, PetscReal *Escale, PetscBool *stop)
+{
+  MPI_Comm  comm = r->mesh->comm;
+  char      bad[256];
+  PetscReal E    = r->info.energy;
+
+  PetscFunctionBeginUser;
+  *stop = PETSC_TRUE;
+  if (ErmRelaxInterrupted) {
+    PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxInterrupted == SIGTERM ? "SIGTERM" : "SIGINT", r->info.cycles, (double)r->info.gnorm));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  if (r->unbounded[0]) {
+    PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s", r->unbounded));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "the energy is not finite at the end of cycle %" PetscInt_FMT " (%s)", r->info.cycles, bad[0] ? bad : "non-finite energy"));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmRelaxEnergyScale(r->energy, Escale));
+  if (E > Estart + r->rise_tol * *Escale) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the energy rose in cycle %" PetscInt_FMT " from %.12g to %.12g (%s, |g| %.3e)", r->info.cycles, (double)Estart, (double)E, r->info.reason, (double)r->info.gnorm));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  if (E > Estart && !r->quiet) PetscCall(PetscPrintf(comm, "relax: cycle %" PetscInt_FMT " raised the energy by %.3g (%.3g of its scale; -relax_rise_tol %g)\n", r->info.cycles, (double)(E - Estart), (double)((E - Estart) / *Escale), (double)r->rise_tol));
+  if (reason == TAO_DIVERGED_LS_FAILURE) {
+    PetscBool collapsed;
+    char      when[128];
+    PetscCall(PetscSNPrintf(when, sizeof(when), "where the line search of cycle %" PetscInt_FMT " failed", r->info.cycles));
+    PetscCall(ErmRelaxCheckCollapsed(r, when, &collapsed));
+    if (collapsed) PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  *stop = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The last level has settled: converged only if TAO converged on a finite energy. */
+PetscErrorCode ErmRelaxSettledVerdict(ErmRelax r, TaoConvergedReason reason, PetscInt level)
+{
+  PetscFunctionBeginUser;
+  if (reason > 0) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_CONVERGED, "a stationary point at level %" PetscInt_FMT ": E %.12g, |g| %.3e (%s), %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->info.cycles, r->info.iterations));
+  else {
+    PetscBool collapsed;
+    PetscCall(ErmRelaxCheckCollapsed(r, "where the relaxation stalled", &collapsed));
+    if (!collapsed) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "stalled at level %" PetscInt_FMT ": cycle %" PetscInt_FMT " ended %s at |g| %.3e without moving", level, r->info.cycles, r->info.reason, (double)r->info.gnorm));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A run that stopped unconverged after its energy fell by more than ten times its initial scale,
+   driven by a term that has gone negative (edges or area growing against a negative tension, or
+   the gauss term with kappa_G > 0 on free edges), is on its way down an unbounded descent: the
+   remesh of such a stretched mesh is what stopped it (kappa_G = 1 on the level-2 helicoid: E from
+   3.3 to -201 in two cycles, then a remesh raised it to -115). */
+PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax r, const PetscReal Eterm0[])
+{
+  PetscReal Eworst = 0;
+  char      why[256], stopped[512];
+
+  PetscFunctionBeginUser;
+  if (r->verdict != ERM_RELAX_NOT_CONVERGED || !(r->E0 - r->info.energy > 10 * r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->info.energy, r->G));
+  PetscCall(ErmRelaxBlame(r, Eterm0, why, sizeof(why), &Eworst));
+  if (!(Eworst < 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscStrncpy(stopped, r->detail, sizeof(stopped)));
+  PetscCall(PetscStrncpy(r->unbounded, why, sizeof(r->unbounded)));
+  PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s; E fell from %.6g to %.6g (%.3g times its initial scale) before the run stopped: %s", why, (double)r->E0, (double)r->info.energy, (double)((r->E0 - r->info.energy) / r->scale), stopped));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One plain-language line for every run. */
+PetscErrorCode ErmRelaxPrintVerdict(ErmRelax r)
+{
+  MPI_Comm comm = r->mesh->comm;
+
+  PetscFunctionBeginUser;
+  switch (r->verdict) {
+  case ERM_RELAX_CONVERGED:
+    PetscCall(PetscPrintf(comm, "ermorph: relaxation converged: %s\n", r->detail));
+    break;
+  case ERM_RELAX_NOT_CONVERGED:
+    PetscCall(PetscPrintf(comm, "ermorph: relaxation NOT converged: %s\n", r->detail));
+    break;
+  case ERM_RELAX_UNBOUNDED_BELOW:
+    PetscCall(PetscPrintf(comm, "ermorph: the energy is unbounded below: %s\n", r->detail));
+    break;
+  case ERM_RELAX_DEGENERATE_MESH:
+    PetscCall(PetscPrintf(comm, "ermorph: the mesh degenerated: %s\n", r->detail));
+    break;
+  case ERM_RELAX_INTERRUPTED:
+    PetscCall(PetscPrintf(comm, "ermorph: relaxation interrupted %s\n", r->detail));
+    break;
+  case ERM_RELAX_NOT_RUN:
+    break;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

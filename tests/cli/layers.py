@@ -12,7 +12,7 @@ import os, re, sys
 LAYERS = ["sys", "mesh", "energy", "gauge", "relax", "stability", "phase", "model", "scene", "physics", "app"]
 # private headers under include/ermorph/private/ and the layer that owns them
 HEADERS = {"kernels/": "sys", "meshimpl.h": "mesh", "energyimpl.h": "energy", "energyterms.h": "energy",
-           "selfavoidimpl.h": "energy", "hessasm.h": "energy", "modelimpl.h": "model", "relaximpl.h": "relax", "sceneimpl.h": "scene"}
+           "selfavoidimpl.h": "energy", "hessasm.h": "energy", "modelimpl.h": "model", "sceneimpl.h": "scene"}
 
 root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 src = os.path.join(root, "src")

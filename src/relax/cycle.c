@@ -1,0 +1,263 @@
+/* One relaxation cycle: the gauge B at X0, TAO from u = 0 with a monitor that stops on a signal,
+   an unbounded descent or a sliver, then X0 <- X(u*). */
+#include "relaximpl.h"
+
+/* max over vertices of |v| for a 3n vector */
+static PetscErrorCode ErmRelaxMaxVertexNorm(Vec v, MPI_Comm comm, PetscReal *vmax)
+{
+  const PetscScalar *a;
+  PetscInt           n;
+  PetscReal          d = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecGetLocalSize(v, &n));
+  PetscCall(VecGetArrayRead(v, &a));
+  for (PetscInt i = 0; i < n; i += 3) d = PetscMax(d, PetscSqr(PetscRealPart(a[i])) + PetscSqr(PetscRealPart(a[i + 1])) + PetscSqr(PetscRealPart(a[i + 2])));
+  PetscCall(VecRestoreArrayRead(v, &a));
+  d = PetscSqrtReal(d);
+  PetscCall(MPIU_Allreduce(&d, vmax, 1, MPIU_REAL, MPIU_MAX, comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Normal moves on a fixed gauge can shear triangles into slivers, which a later remesh cannot
+   undo once they have folded (Schwarz P from the generator: a 200-iteration cycle ends with a
+   0.0007-degree corner that flips and smoothing leave as it is, and Newton then converges on that
+   mesh 6% above the minimum). So a cycle whose mesh was good at its start stops when a corner
+   falls below -relax_sliver_angle, and the loop regularises it. */
+static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
+{
+  Vec              u;
+  PetscReal        angle;
+  PetscInt         face;
+  const PetscReal *x;
+
+  PetscFunctionBeginUser;
+  if (!r->remesh) PetscFunctionReturn(PETSC_SUCCESS);
+  {
+    /* a scan costs about an energy evaluation: every iteration for Newton, every 10th otherwise */
+    TaoType  type;
+    PetscInt it;
+    PetscCall(TaoGetType(tao, &type));
+    PetscCall(TaoGetIterationNumber(tao, &it));
+    if (!ErmTaoTypeUsesHessian(type) && it % 10) PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(TaoGetSolution(tao, &u));
+  if (r->stale_move > 0) {
+    /* the normals of the gauge are those of X0: a move of several edge lengths on them drags the
+       vertices tangentially, by the change of the normal times the move */
+    PetscReal bu;
+    PetscCall(MatMult(r->B, u, r->Xw));
+    PetscCall(ErmRelaxMaxVertexNorm(r->Xw, r->mesh->comm, &bu));
+    if (bu > r->stale_move * r->hmean) {
+      r->stale = PETSC_TRUE;
+      PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
+  if (!(r->sliver_angle > 0) || r->unwatched || r->angle0 * 180 / PETSC_PI < r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(MatMultAdd(r->B, u, r->X0, r->Xw));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->Xw));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  if (angle * 180 / PETSC_PI < r->sliver_angle) {
+    r->poor = PETSC_TRUE;
+    PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After each iteration: stop on Ctrl-C / SIGTERM, and on a descent past any physical scale. */
+static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
+{
+  ErmRelaxMonitorCtx *mc = (ErmRelaxMonitorCtx *)ctx;
+  ErmRelax            r  = mc->r;
+  PetscReal           f;
+  PetscMPIInt         sig = (PetscMPIInt)ErmRelaxInterrupted, gsig;
+
+  PetscFunctionBeginUser;
+  PetscCall(MPIU_Allreduce(&sig, &gsig, 1, MPI_INT, MPI_MAX, r->mesh->comm));
+  if (gsig) {
+    PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(TaoGetSolutionStatus(tao, NULL, &f, NULL, NULL, NULL, NULL));
+  if (f < r->E0 - r->unbounded_factor * r->scale) {
+    PetscCall(ErmRelaxBlame(r, mc->Eterm0, r->unbounded, sizeof(r->unbounded), NULL));
+    PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+  }
+  PetscCall(ErmRelaxWatchQuality(tao, r));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Largest vertex displacement |X - X0| of the cycle, less the mean translation when no vertex is
+   fixed: a rigid translation is an exact zero mode that Newton's factorisation may move along
+   (a flat sheet after regularisation: 1.08 cells in z with the shape unchanged), not a change of
+   shape. */
+static PetscErrorCode ErmRelaxDisplacement(ErmRelax r, PetscReal *dmax)
+{
+  const PetscScalar *x, *x0;
+  PetscInt           n, nfixed = 0;
+  PetscReal          d = 0, mean[4] = {0, 0, 0, 0}, gmean[4];
+  const uint8_t     *flags;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecGetLocalSize(r->X, &n));
+  PetscCall(VecGetArrayRead(r->X, &x));
+  PetscCall(VecGetArrayRead(r->X0, &x0));
+  PetscCall(ErmMeshGetVertexFlags(r->mesh, &flags));
+  for (PetscInt i = 0; i < n; i += 3) {
+    if (flags[i / 3] & ERM_VERTEX_FIXED) nfixed++;
+    for (int k = 0; k < 3; k++) mean[k] += PetscRealPart(x[i + k] - x0[i + k]);
+  }
+  mean[3] = (PetscReal)(n / 3);
+  PetscCall(MPIU_Allreduce(mean, gmean, 4, MPIU_REAL, MPIU_SUM, r->mesh->comm));
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &nfixed, 1, MPIU_INT, MPI_SUM, r->mesh->comm));
+  for (int k = 0; k < 3; k++) gmean[k] = nfixed || !(gmean[3] > 0) ? 0 : gmean[k] / gmean[3];
+  for (PetscInt i = 0; i < n; i += 3) d = PetscMax(d, PetscSqr(x[i] - x0[i] - gmean[0]) + PetscSqr(x[i + 1] - x0[i + 1] - gmean[1]) + PetscSqr(x[i + 2] - x0[i + 2] - gmean[2]));
+  PetscCall(VecRestoreArrayRead(r->X, &x));
+  PetscCall(VecRestoreArrayRead(r->X0, &x0));
+  d = PetscSqrtReal(d);
+  PetscCall(MPIU_Allreduce(&d, dmax, 1, MPIU_REAL, MPIU_MAX, r->mesh->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The length that displacements are measured against: the cell diagonal, or the mesh's extent. */
+PetscErrorCode ErmRelaxCellSize(ErmRelax r, PetscReal *size)
+{
+  PetscReal lo[3], hi[3];
+
+  PetscFunctionBeginUser;
+  PetscCall(VecStrideMinAll(r->X0, NULL, lo));
+  PetscCall(VecStrideMaxAll(r->X0, NULL, hi));
+  *size = 0;
+  for (int d = 0; d < 3; d++) *size += PetscSqr(r->mesh->periodic[d] ? r->mesh->L[d] : hi[d] - lo[d]);
+  *size = PetscSqrtReal(*size);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static const char *ErmTaoReasonName(TaoConvergedReason reason)
+{
+  return TaoConvergedReasons[reason];
+}
+
+/* One cycle: gauge at X0, TAO from u = 0, X0 <- X(u*). */
+PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedReason *reason, PetscReal *disp)
+{
+  MPI_Comm  comm = r->mesh->comm;
+  Vec       u;
+  PetscInt  its, nf;
+  PetscReal gnorm, E;
+  TaoType   type;
+  PetscBool ok = PETSC_TRUE, newton, lmvm_h0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  {
+    const PetscReal *x;
+    PetscInt         face;
+    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+    PetscCall(ErmRelaxWorstFace(r->mesh, x, &r->angle0, &face, NULL, &r->hmean));
+    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+    r->poor  = PETSC_FALSE;
+    r->stale = PETSC_FALSE;
+  }
+  PetscCall(ErmGaugeDestroy(&r->gauge));
+  PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
+  PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
+  PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
+  PetscCall(VecZeroEntries(u));
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintBeginCycle(&r->vc, r->mesh, r->B, r->X0)); /* the correction directions: the volume gradients at X0 within the allowed directions */
+
+  PetscCall(TaoDestroy(&r->tao));
+  PetscCall(TaoCreate(comm, &r->tao));
+  PetscCall(TaoSetType(r->tao, r->info.tao_type));
+  PetscCall(TaoSetSolution(r->tao, u));
+  PetscCall(PetscObjectDereference((PetscObject)u)); /* TAO holds u now; it stays valid, borrowed */
+  PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
+  PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
+  PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
+  PetscCall(TaoSetFromOptions(r->tao));
+  PetscCall(ErmRelaxSetNewtonDefaults(r->tao));
+  if (r->ls_fallback) {
+    TaoLineSearch ls;
+    PetscCall(TaoGetLineSearch(r->tao, &ls));
+    if (ls) PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
+  }
+  PetscCall(TaoGetType(r->tao, &type));
+  PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
+  newton  = ErmTaoTypeUsesHessian(type);
+  lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
+  if (newton || lmvm_h0) {
+    PetscCall(MatDestroy(&r->Hr));
+    PetscCall(MatDestroy(&r->Kshell));
+    PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
+    PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
+    PetscCall(MatGetNonzeroState(r->H, &r->Hr_nzstate));
+    PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
+  }
+  if (newton) {
+    PetscInt m, M;
+    if (r->vconstrained) {
+      PetscCall(VecGetLocalSize(u, &m));
+      PetscCall(VecGetSize(u, &M));
+      PetscCall(MatCreateShell(comm, m, m, M, M, r, &r->Kshell));
+      PetscCall(MatShellSetOperation(r->Kshell, MATOP_MULT, (void (*)(void))ErmRelaxConstrainedHessianMult));
+      PetscCall(MatSetOption(r->Kshell, MAT_SYMMETRIC, PETSC_TRUE));
+      PetscCall(TaoSetHessian(r->tao, r->Kshell, r->Hr, ErmRelaxFormHessian, r));
+    } else
+      PetscCall(TaoSetHessian(r->tao, r->Hr, r->Hr, ErmRelaxFormHessian, r));
+  }
+  if (lmvm_h0) PetscCall(ErmRelaxSetLMVMH0(r, u));
+  if (r->info.cycles == 0) PetscCall(ErmGaugeViewFromOptions(r->gauge, "-gauge_view"));
+  {
+    /* More-Thuente raises "dx * (stp-stx) >= 0.0" (PETSC_ERR_ARG_OUTOFRANGE) when the energy falls
+       without bound along a search direction (mu < 0, gamma < 0): redo the cycle with Armijo, which
+       backs off and lets the unbounded-below test see the descent. */
+    PetscErrorCode ierr;
+    PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+    ierr = TaoSolve(r->tao);
+    PetscCall(PetscPopErrorHandler());
+    if (ierr) {
+      TaoLineSearch ls;
+      PetscCheck(ierr == PETSC_ERR_ARG_OUTOFRANGE && !r->ls_fallback, comm, ierr, "TAO (%s) failed in relaxation cycle %" PetscInt_FMT, type, r->info.cycles + 1);
+      PetscCall(PetscPrintf(comm, "ermorph: the More-Thuente line search failed in cycle %" PetscInt_FMT " (the energy may be unbounded below); redoing it with -tao_ls_type armijo\n", r->info.cycles + 1));
+      r->ls_fallback = PETSC_TRUE;
+      PetscCall(TaoGetLineSearch(r->tao, &ls));
+      PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
+      PetscCall(TaoGetSolution(r->tao, &u));
+      PetscCall(VecZeroEntries(u));
+      PetscCall(TaoSolve(r->tao));
+    }
+  }
+  PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
+  PetscCall(TaoGetSolution(r->tao, &u));
+  PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
+  /* sliding wire vertices moved along their tangents: back onto the wires (exact within a cycle, X0 + B u) */
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
+  PetscCall(ErmMeshProjectToWires(r->mesh));
+  PetscCall(VecCopy(r->mesh->X, r->X));
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
+  PetscCheck(ok, comm, PETSC_ERR_NOT_CONVERGED, "The volume constraint cannot be met at the end of cycle %" PetscInt_FMT, r->info.cycles + 1);
+  PetscCall(ErmRelaxDisplacement(r, disp));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
+  PetscCall(VecCopy(r->X, r->X0));
+  PetscCall(TaoGetCurrentFunctionEvaluations(r->tao, &nf));
+  r->info.cycles++;
+  r->info.iterations += its;
+  r->info.nfunc += nf;
+  r->info.ngrad += nf; /* TAO counts objective-and-gradient calls together */
+  if (ErmTaoTypeUsesHessian(type)) {
+    PetscInt nh;
+    PetscCall(TaoGetLinearSolveIterations(r->tao, &nh));
+    r->info.nhess += nh;
+  }
+  r->info.energy       = E;
+  r->info.gnorm        = gnorm;
+  r->info.displacement = *disp;
+  r->info.pressure     = r->vconstrained ? r->vc.lambda[0] : 0;
+  PetscCall(PetscStrncpy(r->info.reason, r->poor ? "STOPPED_POOR_MESH" : r->stale ? "STOPPED_STALE_GAUGE"
+                                                                                  : ErmTaoReasonName(*reason),
+                         sizeof(r->info.reason)));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

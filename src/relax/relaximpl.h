@@ -1,0 +1,103 @@
+/* The layout of ErmRelax and the functions its files share (src/relax only). */
+#ifndef ERMORPH_SRC_RELAXIMPL_H
+#define ERMORPH_SRC_RELAXIMPL_H
+
+#include <ermorph/private/energyimpl.h>
+#include "volume_constraint.h"
+#include <petsctao.h>
+#include <signal.h>
+
+/* Initial Hessian of lmvm/blmvm: PETSc's own (a diagonal Broyden update from the identity), or the
+   diagonal of the reduced Hessian at the cycle start (docs/relax.md, "TAO types") */
+typedef enum { ERM_LMVM_H0_PETSC,
+               ERM_LMVM_H0_DIAGONAL } ErmLMVMH0;
+
+struct _p_ErmRelax {
+  PETSCHEADER(ErmObjectOps);
+  ErmMesh          mesh;   /* the energy's current mesh (the energy holds the reference) */
+  ErmEnergy        energy; /* referenced */
+  ErmGauge         gauge;
+  Mat              B, H, Hr, H0; /* H0: the lmvm/blmvm initial Hessian */
+  PetscObjectState Hr_nzstate;   /* nonzero state of H when Hr's symbolic product was formed */
+  Vec              X0, X, G;
+  Tao              tao;
+
+  /* options */
+  PetscInt        cycle_its, max_cycles, refine_levels, edge_rings;
+  ErmRefineRule   refine_rule;
+  PetscReal       refine_tol, energy_tol, unbounded_factor;
+  PetscBool       quiet, remesh;
+  ErmLMVMH0       lmvm_h0; /* the initial Hessian of lmvm/blmvm */
+  ErmRemeshParams remesh_params;
+
+  /* fixed-volume constraints: X(u) = X0 + B u + W s(u) with V_i(X(u)) = target_i exactly */
+  PetscBool           ls_fallback; /* the More-Thuente line search failed once: Armijo from then on */
+  PetscBool           vconstrained;
+  PetscBool           voption; /* the constraint is -volume/-volume_fraction/-volume_keep (V0), not the mesh's */
+  PetscReal           V0;      /* target of the option */
+  ErmVolumeConstraint vc;      /* the constraints, their directions and multipliers (the pressures) */
+  Mat                 Kshell;  /* exact constrained reduced Hessian (PB)^T (H - sum lambda_i HV_i) (PB) */
+
+  /* state */
+  PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
+  char            unbounded[256];
+  PetscReal       rise_tol;      /* a remesh or cycle may raise E by at most this x the energy scale */
+  PetscReal       quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */
+  PetscReal       sliver_angle;  /* degrees: a cycle that makes a corner this small stops */
+  PetscReal       remesh_growth; /* a remesh may raise the vertex count to at most this x the level's */
+  PetscInt        nv_level;      /* vertices when the current refinement level began */
+  ErmRemeshParams regularise;    /* flips and smoothing only: the vertex count stays */
+  Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
+  PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
+  PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
+  PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
+  PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
+  PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit) */
+  PetscReal       hmean;         /* mean edge length at the cycle start */
+  ErmRelaxVerdict verdict;
+  char            detail[512];
+  ErmRelaxInfo    info;
+  PetscReal       E_level;    /* the energy the last refinement started from */
+  PetscBool       has_resume; /* continue a checkpointed run from resume (ErmRelaxSetResumeState) */
+  ErmRelaxState   resume;
+  PetscLogStage   stage;
+};
+
+typedef struct {
+  ErmRelax   r;
+  PetscReal *Eterm0; /* per term (ErmEnergyGetTermNames order), at the start */
+} ErmRelaxMonitorCtx;
+
+/* the signal that interrupted the run (0: none), set by the handler ErmRelaxSolve installs */
+PETSC_INTERN volatile sig_atomic_t ErmRelaxInterrupted;
+
+/* relax.c: what is sized to the current mesh */
+PETSC_INTERN PetscErrorCode ErmRelaxResetMesh(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxSetUpMesh(ErmRelax);
+
+/* reduced.c: f(u) = E(X0 + B u), its gradient and Hessian for TAO, and the solver defaults */
+PETSC_INTERN PetscErrorCode ErmRelaxFormFunctionGradient(Tao, Vec, PetscReal *, Vec, void *);
+PETSC_INTERN PetscErrorCode ErmRelaxConstrainedHessianMult(Mat, Vec, Vec);
+PETSC_INTERN PetscErrorCode ErmRelaxFormHessian(Tao, Vec, Mat, Mat, void *);
+PETSC_INTERN PetscBool      ErmTaoTypeUsesHessian(const char *);
+PETSC_INTERN PetscBool      ErmTaoTypeIsLMVM(const char *);
+PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonDefaults(Tao);
+PETSC_INTERN PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax, Vec);
+
+/* cycle.c: one TAO cycle */
+PETSC_INTERN PetscErrorCode ErmRelaxCycle(ErmRelax, ErmRelaxMonitorCtx *, TaoConvergedReason *, PetscReal *);
+PETSC_INTERN PetscErrorCode ErmRelaxCellSize(ErmRelax, PetscReal *);
+
+/* verdict.c: the verdicts and their messages */
+/* Smallest corner angle (radians) over all faces, the face that has it, the largest edge-length
+   ratio of a face and the mean face-edge length (aspect, hmean may be NULL). Collective. */
+PETSC_INTERN PetscErrorCode ErmRelaxWorstFace(ErmMesh, const PetscReal *x, PetscReal *angle, PetscInt *face, PetscReal *aspect, PetscReal *hmean);
+PETSC_INTERN PetscErrorCode ErmRelaxSetVerdict(ErmRelax, ErmRelaxVerdict, const char[], ...);
+PETSC_INTERN PetscErrorCode ErmRelaxBlame(ErmRelax, const PetscReal[], char[], size_t, PetscReal *);
+PETSC_INTERN PetscErrorCode ErmRelaxCycleStart(ErmRelax, PetscReal *, PetscBool *);
+PETSC_INTERN PetscErrorCode ErmRelaxCycleEnd(ErmRelax, TaoConvergedReason, PetscReal, PetscReal *, PetscBool *);
+PETSC_INTERN PetscErrorCode ErmRelaxSettledVerdict(ErmRelax, TaoConvergedReason, PetscInt);
+PETSC_INTERN PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax, const PetscReal[]);
+PETSC_INTERN PetscErrorCode ErmRelaxPrintVerdict(ErmRelax);
+
+#endif

@@ -1,0 +1,238 @@
+/* ErmRelax: TAO on gauge-reduced coordinates, in cycles.
+
+   Each cycle builds the gauge B at X0 and minimises f(u) = E(X0 + B u) with gradient B^T g and
+   Hessian B^T H B (MatPtAP), so -tao_test_gradient / -tao_test_hessian see exact derivatives.
+   A cycle ends when TAO converges or after -relax_cycle_its iterations; then X0 <- X. When the
+   largest vertex displacement of a cycle is below -relax_refine_tol times the cell size, the
+   shape has settled at this resolution. Bad geometry (a degenerate face) makes the energy
+   PETSC_INFINITY, which a backtracking line search rejects; an energy that keeps falling past
+   any physical scale is reported as unbounded below, with the term that drives it. */
+#include "relaximpl.h"
+
+volatile sig_atomic_t ErmRelaxInterrupted = 0;
+static void           ErmRelaxOnSignal(int sig)
+{
+  ErmRelaxInterrupted = sig;
+}
+
+/* Move the energy, with its terms' settings, onto the remeshed or refined mesh (which it then
+   holds; the old mesh lives on only if someone else holds it, e.g. the caller's original). */
+static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh *newmesh)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxResetMesh(r));
+  PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
+  r->mesh = *newmesh;
+  PetscCall(ErmMeshDestroy(newmesh));
+  PetscCall(ErmEnergySetUp(r->energy));
+  PetscCall(ErmRelaxSetUpMesh(r));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Where a resumed run stands in its refinement chain: levels done and the energy they started from. */
+static PetscErrorCode ErmRelaxResumePosition(ErmRelax r, PetscInt *level, PetscReal *E_level)
+{
+  PetscFunctionBeginUser;
+  *level   = r->resume.level;
+  *E_level = r->resume.energy_level;
+  if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: resuming at level %" PetscInt_FMT " of %" PetscInt_FMT " after %" PetscInt_FMT " cycles\n", *level, r->refine_levels, r->resume.cycles));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A remesh may not raise the energy past -relax_rise_tol (nor make it non-finite): then it is
+   discarded, the mesh before it is kept, and the run stops with a verdict. */
+static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *stop)
+{
+  Vec       X, G;
+  PetscReal E, Eold = r->info.energy;
+  char      bad[256];
+
+  PetscFunctionBeginUser;
+  *stop = PETSC_FALSE;
+  if (!*newmesh) PetscFunctionReturn(PETSC_SUCCESS);
+  /* the relaxation's energy, with its settings, evaluated on the candidate and moved back (the
+     energy holds the current mesh: keep a reference while it visits the candidate) */
+  PetscCall(PetscObjectReference((PetscObject)r->mesh));
+  PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
+  PetscCall(ErmEnergySetUp(r->energy));
+  PetscCall(ErmMeshGetCoordinates(*newmesh, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, &E, G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  PetscCall(VecDestroy(&G));
+  PetscCall(ErmEnergySetMesh(r->energy, r->mesh));
+  PetscCall(PetscObjectDereference((PetscObject)r->mesh));
+  PetscCall(ErmEnergySetUp(r->energy));
+  if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) made the energy non-finite (%s); the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, bad[0] ? bad : "non-finite energy"));
+    *stop = PETSC_TRUE;
+  } else if (E > Eold + r->rise_tol * Escale) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) raised the energy from %.12g to %.12g, more than -relax_rise_tol %g of its scale %g; the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, (double)Eold, (double)E, (double)r->rise_tol, (double)Escale));
+    *stop = PETSC_TRUE;
+  } else if (E > Eold && !r->quiet)
+    PetscCall(PetscPrintf(r->mesh->comm, "relax: the remesh after cycle %" PetscInt_FMT " raised the energy by %.3g (%.3g of its scale; -relax_rise_tol %g)\n", r->info.cycles, (double)(E - Eold), (double)((E - Eold) / Escale), (double)r->rise_tol));
+  if (*stop) PetscCall(ErmMeshDestroy(newmesh));
+  if (*stop && !fatal) {
+    PetscCall(PetscPrintf(r->mesh->comm, "ermorph: regularisation discarded: %s\n", r->detail));
+    r->verdict   = ERM_RELAX_NOT_RUN;
+    r->detail[0] = 0;
+    *stop        = PETSC_FALSE;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* When the mesh at X0 has a corner below -relax_quality_angle: the regularised mesh (flips and
+   smoothing), else NULL. */
+static PetscErrorCode ErmRelaxRegularise(ErmRelax r, ErmMesh *newmesh)
+{
+  PetscReal        angle;
+  PetscInt         face;
+  const PetscReal *x;
+  ErmRemeshStats   stats;
+
+  PetscFunctionBeginUser;
+  *newmesh = NULL;
+  if (!(r->quality_angle > 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  if (angle * 180 / PETSC_PI >= r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, newmesh, &stats));
+  if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: regularised the mesh (smallest angle %.3g -> %.3g degrees, %" PetscInt_FMT " flips, %" PetscInt_FMT " vertices smoothed)\n", (double)(angle * 180 / PETSC_PI), (double)stats.min_angle_after, stats.flips, stats.smoothed));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxSolve(ErmRelax r)
+{
+  MPI_Comm           comm;
+  ErmRelaxMonitorCtx mc;
+  PetscLogDouble     t0, tc, t1;
+  PetscReal          size = 0, E_level = 0;
+  PetscInt           nterms, level     = 0;
+  const char *const *names;
+  void (*old_int)(int), (*old_term)(int);
+
+  PetscFunctionBeginUser;
+  r->mesh = ErmEnergyGetMesh(r->energy);
+  comm    = r->mesh->comm;
+  PetscCall(ErmMeshCheckDistributed(r->mesh, "ErmRelaxSolve"));
+  PetscCall(PetscLogStagePush(r->stage));
+  PetscCall(PetscTime(&t0));
+  ErmRelaxInterrupted = 0;
+  old_int             = signal(SIGINT, ErmRelaxOnSignal);
+  old_term            = signal(SIGTERM, ErmRelaxOnSignal);
+  mc.r                = r;
+  PetscCall(ErmRelaxSetUpMesh(r));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->E0, r->G));
+  {
+    char bad[256];
+    PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+    PetscCheck(!bad[0], comm, PETSC_ERR_ARG_CORRUPT, "Cannot relax: the energy of the initial mesh is not finite (%s)", bad);
+  }
+  PetscCall(ErmEnergyGetTermNames(r->energy, &nterms, &names));
+  PetscCall(PetscMalloc1(nterms, &mc.Eterm0));
+  r->scale = 0;
+  for (PetscInt i = 0; i < nterms; i++) {
+    PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], NULL, &mc.Eterm0[i]));
+    r->scale += PetscAbsReal(mc.Eterm0[i]);
+  }
+  if (r->scale == 0) r->scale = 1;
+  PetscCall(ErmRelaxCellSize(r, &size));
+  r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
+
+  r->verdict   = ERM_RELAX_NOT_RUN;
+  r->detail[0] = 0;
+  r->nv_level  = r->mesh->nv_global;
+  if (r->remesh) {
+    /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
+    ErmMesh   newmesh = NULL;
+    PetscBool stop;
+    r->info.energy = r->E0;
+    PetscCall(ErmRelaxRegularise(r, &newmesh));
+    PetscCall(ErmRelaxCheckRemesh(r, &newmesh, r->scale, PETSC_FALSE, &stop));
+    if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
+  }
+  if (r->has_resume) PetscCall(ErmRelaxResumePosition(r, &level, &E_level));
+  for (r->info.cycles = r->has_resume ? r->resume.cycles : 0; r->info.cycles < r->max_cycles;) {
+    TaoConvergedReason reason;
+    PetscReal          disp, Estart = 0, Escale = 0;
+    PetscBool          settled, stop = PETSC_FALSE;
+    ErmMesh            newmesh = NULL;
+
+    PetscCall(PetscTime(&tc));
+    PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
+    if (stop) break;
+    PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
+    PetscCall(PetscTime(&t1));
+    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
+    PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
+    if (stop) break;
+    /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
+    settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
+    if (settled && reason <= 0) { /* no progress, but not converged: say so rather than pass it off as settled */
+      r->info.stalled++;
+      PetscCall(PetscPrintf(comm, "ermorph: relaxation stalled at level %" PetscInt_FMT " (%s, |g| %.3e, the last cycle moved %.3g of the cell): this level's shape is not converged\n", level, r->info.reason, (double)r->info.gnorm, (double)(disp / size)));
+    }
+    if (settled) {
+      if (level >= r->refine_levels) {
+        PetscCall(ErmRelaxSettledVerdict(r, reason, level));
+        break;
+      }
+      if (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)) {
+        PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
+        PetscCall(ErmRelaxSettledVerdict(r, reason, level));
+        break;
+      }
+      E_level = r->info.energy;
+      PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+      PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
+      r->nv_level = newmesh->nv_global;
+      level++;
+    } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
+      /* never end on an unrelaxed, remeshed mesh. A cycle that ran out of iterations with a small
+         move continues on the same mesh: a remesh moves the vertices by about what such a cycle
+         gains (lmvm on the helicoid crept by 8e-5 a cycle for ever) */
+      ErmRemeshStats stats;
+      PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+      PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
+      if (newmesh->nv_global > r->remesh_growth * r->nv_level) {
+        /* nothing asked for refinement: a remesh that keeps splitting follows a drift (a soft
+           mode of the energy), not the shape */
+        PetscCall(PetscPrintf(comm, "ermorph: the remesh after cycle %" PetscInt_FMT " would raise the vertex count to %" PetscInt_FMT ", more than -relax_remesh_growth %g times the level's %" PetscInt_FMT ": flips and smoothing only\n", r->info.cycles, newmesh->nv_global, (double)r->remesh_growth, r->nv_level));
+        PetscCall(ErmMeshDestroy(&newmesh));
+        PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, &newmesh, &stats));
+      }
+      PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &stop));
+      if (stop) break;
+    } else if (r->remesh && r->info.cycles < r->max_cycles) {
+      /* a small move on a poor mesh: flips and smoothing only (slivers stall Newton: Schwarz P
+         from the generator, docs/relax.md "Fine starts") */
+      PetscCall(ErmRelaxRegularise(r, &newmesh));
+      if (newmesh) {
+        /* a regularisation that raises E past the tolerance (a coarse mesh, where smoothing moves
+           the shape: the saddle's 31-vertex level 0, +15%) is discarded, and the cycles go on
+           without the sliver stop on this mesh */
+        PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_FALSE, &stop));
+        if (!newmesh) r->unwatched = PETSC_TRUE;
+      }
+    }
+    if (newmesh) {
+      PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
+      r->unwatched = PETSC_FALSE;
+    }
+  }
+  if (r->verdict == ERM_RELAX_NOT_RUN) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "out of cycles (-relax_cycles %" PetscInt_FMT ") at level %" PetscInt_FMT ", the last one %s with |g| %.3e and a displacement of %.3g of the cell", r->max_cycles, level, r->info.reason, (double)r->info.gnorm, (double)(r->info.displacement / size)));
+  r->info.level = level;
+  r->E_level    = E_level;
+  PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
+  PetscCall(PetscFree(mc.Eterm0));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  (void)signal(SIGINT, old_int);
+  (void)signal(SIGTERM, old_term);
+  PetscCall(PetscTime(&t1));
+  r->info.seconds = t1 - t0;
+  PetscCall(ErmRelaxPrintVerdict(r));
+  PetscCall(PetscLogStagePop());
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
