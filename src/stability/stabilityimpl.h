@@ -39,4 +39,57 @@ PETSC_INTERN PetscErrorCode ErmBorderedLogDet(ErmBordered *, PetscReal *logdet, 
 /* x = W (W^T (K - tau M) W)^-1 W^T b: solve A [x; y] = [b; 0]. */
 PETSC_INTERN PetscErrorCode ErmBorderedSolve(ErmBordered *, Vec b, Vec x);
 
+struct _p_ErmStability {
+  MPI_Comm  comm;
+  ErmMesh   mesh;
+  ErmEnergy energy;
+
+  /* options */
+  PetscInt  nev, wave_max;
+  PetscBool index_only, view;
+  PetscReal tol_factor, tol_user;
+  char      vtu[PETSC_MAX_PATH_LEN], csv[PETSC_MAX_PATH_LEN];
+
+  /* constraints: the given gradient, or the mesh's independent body volumes (the whole enclosed
+     volume when it has none) */
+  PetscBool has_constraint;
+  Vec       dVdX; /* NULL: computed from the mesh */
+  PetscInt  ncons, cbody[ERM_MAX_VOLUME_CONSTRAINTS];
+  PetscReal multiplier[ERM_MAX_VOLUME_CONSTRAINTS];
+
+  /* operators */
+  ErmGauge gauge;
+  Mat      B, H, K, M;
+  Vec      Mdiag, Mhalf; /* M's diagonal and its square root */
+  Mat      Ahat;         /* M^-1/2 K M^-1/2 (shell), for the constrained path */
+
+  /* removed directions: translations then constraints */
+  PetscInt  ntrans, ndir[3];
+  PetscReal represented[3], rayleigh[3];
+  PetscInt  nc;
+  Vec       C[ERM_STAB_MAXC], Z[ERM_STAB_MAXC]; /* border columns; M-orthonormal M^-1 C */
+  PetscBool exact;                              /* every removed vector is an exact zero mode */
+
+  ErmBordered *bord;              /* certificate, determinant and the constrained shift-and-invert */
+  PetscBool    count_tol_pending; /* nothing <= 0; the count at +tol not yet known */
+  EPS          eps;
+
+  /* results */
+  PetscInt      nconv;
+  PetscReal    *lambda, *resid;
+  Vec          *modes;
+  ErmStabilityInfo info;
+};
+
+/* stability.c */
+/* <a, b>_W = sum w a b (W a diagonal weight) */
+PETSC_INTERN PetscErrorCode ErmStabilityWDot(Vec w, Vec a, Vec b, PetscReal *d);
+/* certify.c: the inertia certificate (counts of the bordered factor) and its verdict */
+PETSC_INTERN PetscErrorCode ErmStabilityCertify(ErmStability);
+PETSC_INTERN PetscErrorCode ErmStabilityCount(ErmStability, PetscReal tau, PetscBool det, PetscInt *n);
+PETSC_INTERN PetscErrorCode ErmStabilitySetVerdict(ErmStability, PetscInt nneg, PetscInt nbelow);
+PETSC_INTERN PetscErrorCode ErmStabilityCountTol(ErmStability);
+/* spectrum.c: the lowest eigenpairs (SLEPc; shift-and-invert of the bordered matrix when needed) */
+PETSC_INTERN PetscErrorCode ErmStabilityEigen(ErmStability);
+
 #endif
