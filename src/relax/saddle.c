@@ -3,9 +3,22 @@
    q = 2 pi / L), and Newton started exactly there never moves. So the converged end state is
    certified by the inertia of its reduced Hessian (one LDL^T factorisation when it is a minimum),
    and a saddle is left along its lowest mode (docs/relax.md, "Saddles"). */
-#include "saddle.h"
+#include "relaximpl.h"
 
-PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal tol, PetscReal lambda_ref, Vec mode, ErmSaddleInfo *info)
+/* E at X, X moved onto the constraints first (in place); PETSC_INFINITY for a rejected point. */
+typedef PetscErrorCode (*ErmSaddleObjective)(void *ctx, Vec X, PetscReal *E);
+
+typedef struct {
+  PetscInt  index;     /* negative modes (the inertia certificate's count); 0 for a minimum */
+  PetscReal lambda;    /* lowest eigenvalue of K v = lambda M v (when the eigensolver ran) */
+  PetscReal threshold; /* an eigenvalue below -threshold counts as negative */
+  PetscReal seconds;
+} ErmSaddleInfo;
+
+/* At the energy's mesh coordinates: the inertia of the reduced Hessian (ErmStability, translations
+   and, if constrained, the volumes removed); if it has a mode below -threshold, threshold =
+   max(the certificate's tolerance, tol * lambda_ref), that mode (3n, largest component 1). */
+static PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal tol, PetscReal lambda_ref, Vec mode, ErmSaddleInfo *info)
 {
   ErmStability     S;
   ErmStabilityInfo si;
@@ -13,7 +26,7 @@ PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal
 
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&t0));
-  info->index = 0;
+  info->index  = 0;
   info->lambda = 0;
   PetscCall(ErmStabilityCreate(e, &S));
   PetscCall(ErmStabilitySetQuiet(S, PETSC_TRUE));
@@ -38,7 +51,8 @@ PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal
       PetscCall(ErmStabilityGetMode(S, 0, mode));
       PetscCall(VecNorm(mode, NORM_INFINITY, &vmax));
       PetscCall(VecScale(mode, 1 / vmax));
-    } else info->lambda = lambda[0];
+    } else
+      info->lambda = lambda[0];
   }
   PetscCall(ErmStabilityDestroy(&S));
   PetscCall(PetscTime(&t1));
@@ -46,7 +60,9 @@ PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmSaddleLineSearch(ErmSaddleObjective f, void *ctx, Vec X0, PetscReal E0, Vec mode, PetscReal tmin, PetscReal tmax, Vec X, PetscReal *E, PetscReal *t)
+/* The lowest f(X0 + t mode) over t = +-tmin 2^k up to tmax, each sign expanded while f does not
+   rise: X, E the best point (X projected by f); E = E0, X = X0, t = 0 when no step lowers f. */
+static PetscErrorCode ErmSaddleLineSearch(ErmSaddleObjective f, void *ctx, Vec X0, PetscReal E0, Vec mode, PetscReal tmin, PetscReal tmax, Vec X, PetscReal *E, PetscReal *t)
 {
   Vec Y;
 
@@ -71,5 +87,73 @@ PetscErrorCode ErmSaddleLineSearch(ErmSaddleObjective f, void *ctx, Vec X0, Pets
     }
   }
   PetscCall(VecDestroy(&Y));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* E at X, X moved onto the volume constraints (directions of the last cycle's gauge). */
+static PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
+{
+  ErmRelax  r  = (ErmRelax)ctx;
+  PetscBool ok = PETSC_TRUE;
+  char      bad[256];
+
+  PetscFunctionBeginUser;
+  if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, X, &ok));
+  *E = PETSC_INFINITY;
+  if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, E, r->G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
+  if (bad[0] || PetscIsInfOrNanReal(*E)) *E = PETSC_INFINITY;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The last level converged at X0: a minimum by the inertia of its reduced Hessian, or a saddle,
+   which is left along its lowest mode (escaped: X0 moved, the cycles go on). The eigenvalue scale
+   Escale / (area size^2) is that of a mode on the scale of the cell. */
+PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escaped)
+{
+  ErmSaddleInfo si = {0, 0, 0, 0};
+  PetscReal     Escale, area, ref, E0 = r->info.energy, E, t = 0;
+  PetscInt      N;
+  Vec           mode, X;
+
+  PetscFunctionBeginUser;
+  *escaped        = PETSC_FALSE;
+  r->saddle[0]    = 0;
+  r->saddle_index = 0;
+  if (!r->saddle_escape) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(MatGetSize(r->B, NULL, &N));
+  if (N > r->saddle_max_size) {
+    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; not checked for negative modes (%" PetscInt_FMT " unknowns > -relax_saddle_max_size)", N));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &E, r->G));
+  PetscCall(ErmRelaxEnergyScale(r->energy, &Escale));
+  PetscCall(ErmMeshGetArea(r->mesh, &area));
+  ref = area > 0 ? Escale / (area * size * size) : 0;
+  PetscCall(VecDuplicate(r->X0, &mode));
+  PetscCall(ErmSaddleLowestMode(r->energy, r->vconstrained, r->saddle_tol, ref, mode, &si));
+  if (!si.index) {
+    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; a minimum (no mode below -%.3g, %.3g s)", (double)si.threshold, (double)si.seconds));
+    PetscCall(VecDestroy(&mode));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(VecDuplicate(r->X0, &X));
+  PetscCall(ErmSaddleLineSearch(ErmRelaxSaddleObjective, r, r->X0, E0, mode, 0.01 * r->hmean, 0.5 * size, X, &E, &t));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  if (E < E0 && r->escapes < r->saddle_max) {
+    r->escapes++;
+    PetscCall(PetscPrintf(r->mesh->comm, "ermorph: cycle %" PetscInt_FMT " ended on a saddle (%" PetscInt_FMT " negative modes, the lowest %.6g < -%.3g): a step of %.3g along it lowers E from %.12g to %.12g; relaxing on (escape %" PetscInt_FMT " of -relax_saddle_max %" PetscInt_FMT ")\n", r->info.cycles, si.index, (double)si.lambda, (double)si.threshold, (double)t, (double)E0, (double)E, r->escapes, r->saddle_max));
+    PetscCall(VecCopy(X, r->X0));
+    PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+    r->info.energy = E;
+    *escaped       = PETSC_TRUE;
+  } else {
+    r->saddle_index = si.index;
+    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; a saddle with %" PetscInt_FMT " negative modes (lowest %.6g)%s", si.index, (double)si.lambda, E < E0 ? ", escapes used up" : ", no step along the lowest lowers E"));
+  }
+  PetscCall(VecDestroy(&X));
+  PetscCall(VecDestroy(&mode));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
