@@ -15,6 +15,11 @@
 #  - a flat sheet at mu < 0 without self-avoidance: the exactly flat sheet at kappa 1 is a stable
 #    stationary point (the lowest mode kappa q^4 + mu q^2 > 0 at q = 2 pi): converged and stable;
 #    a bumpy sheet at kappa 0.01 (unstable at the cell scale): unbounded_below naming the tension;
+#  - the flat sheet on both sides of L = 2 pi sqrt(kappa/|mu|) = 6.28 (kappa 1, mu -1): at L = 5 every
+#    mode kappa q^4 + mu q^2 > 0 and the converged sheet is certified a minimum (exit 0); at L = 8
+#    the modes q = 2 pi / 8 are negative (-0.236 in the continuum, 4 of them), the converged flat
+#    sheet is a saddle, the escape along its lowest mode is taken and the run ends unbounded_below
+#    naming the tension (exit 4), the area far above L^2;
 #  - the paper-region helicoid (options/helicoid.opts): not converged, unbounded or degenerate,
 #    never converged, and no cycle energy beyond 1e30;
 #  - kappa_G > 0 with free edges: unbounded_below naming the gauss term;
@@ -64,8 +69,12 @@ run sphere_jitter "converged|not_converged|degenerate_mesh" "r['verdict'] != 'co
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
   -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 0 -relax_quiet
 
-run flat_mu_negative converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12" \
+run flat_mu_negative converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12 and 'a minimum' in r['verdict_detail']" \
   -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -stability -relax_quiet
+run flat_mu_negative_L5 converged "abs(d['area'] - 25) < 1e-12 and 'a minimum' in r['verdict_detail']" \
+  -surface flat -surface_refine 4 -surface_length 5 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
+run flat_mu_negative_L8 unbounded_below "'ended on a saddle (4 negative modes' in log and 'surface tension' in r['verdict_detail'] and d['area'] > 10 * 64" \
+  -surface flat -surface_refine 4 -surface_length 8 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
 "$exe" -surface flat -surface_refine 3 -eval_only -mesh_out flat.fe >/dev/null 2>&1
 awk '/^vertices/{s=1;print;next} /^edges/{s=0} {if(s&&NF>=4){$4=0.02*sin(6.283185307*$2)*cos(6.283185307*$3)} print}' flat.fe >bumpy.fe
 run flat_mu_negative_soft unbounded_below "'surface tension' in r['verdict_detail']" -mesh_file bumpy.fe -mu -1 -kappa 0.01 -relax_quiet
