@@ -398,6 +398,9 @@ PETSC_EXTERN PetscErrorCode ErmStabilitySetNev(ErmStability, PetscInt);
 PETSC_EXTERN PetscErrorCode ErmStabilitySetQuiet(ErmStability, PetscBool);
 /* At the mesh's current coordinates. */
 PETSC_EXTERN PetscErrorCode ErmStabilitySolve(ErmStability);
+/* At the mesh's current coordinates, from one LDL^T factorisation: n eigenvalues below -threshold,
+   threshold = max(tol, the certificate's marginal tolerance). No eigenpairs, no determinant. */
+PETSC_EXTERN PetscErrorCode ErmStabilityCountNegative(ErmStability, PetscReal tol, PetscInt *n, PetscReal *threshold);
 PETSC_EXTERN PetscErrorCode ErmStabilityGetInfo(ErmStability, ErmStabilityInfo *);
 /* Computed eigenvalues, ascending, and residual norms |K v - lambda M v|_{M^-1} (|v|_M = 1). */
 PETSC_EXTERN PetscErrorCode ErmStabilityGetEigenvalues(ErmStability, PetscInt *n, const PetscReal **lambda, const PetscReal **residual);

@@ -15,14 +15,14 @@ typedef struct {
   PetscReal seconds;
 } ErmSaddleInfo;
 
-/* At the energy's mesh coordinates: the inertia of the reduced Hessian (ErmStability, translations
-   and, if constrained, the volumes removed); if it has a mode below -threshold, threshold =
-   max(the certificate's tolerance, tol * lambda_ref), that mode (3n, largest component 1). */
+/* At the energy's mesh coordinates: the number of eigenvalues of the reduced Hessian (ErmStability:
+   translations and, if constrained, the volumes removed) below -threshold, threshold = max(the
+   certificate's tolerance, tol * lambda_ref); if there are any, the lowest mode (3n, largest
+   component 1). */
 static PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal tol, PetscReal lambda_ref, Vec mode, ErmSaddleInfo *info)
 {
-  ErmStability     S;
-  ErmStabilityInfo si;
-  PetscLogDouble   t0, t1;
+  ErmStability   S;
+  PetscLogDouble t0, t1;
 
   PetscFunctionBeginUser;
   PetscCall(PetscTime(&t0));
@@ -31,28 +31,20 @@ static PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, Pe
   PetscCall(ErmStabilityCreate(e, &S));
   PetscCall(ErmStabilitySetQuiet(S, PETSC_TRUE));
   if (constrained) PetscCall(ErmStabilitySetConstraint(S, NULL));
-  /* the certificate alone first: a minimum costs one factorisation */
-  PetscCall(ErmStabilitySetIndexOnly(S, PETSC_TRUE));
-  PetscCall(ErmStabilitySolve(S));
-  PetscCall(ErmStabilityGetInfo(S, &si));
-  info->threshold = PetscMax(si.tolerance, tol * lambda_ref);
-  if (si.negative_modes > 0) {
+  /* the count alone first: a minimum costs one factorisation */
+  PetscCall(ErmStabilityCountNegative(S, tol * lambda_ref, &info->index, &info->threshold));
+  if (info->index > 0) {
     const PetscReal *lambda;
     PetscInt         n;
-    PetscCall(ErmStabilitySetIndexOnly(S, PETSC_FALSE));
+    PetscReal        vmax;
     PetscCall(ErmStabilitySetNev(S, 1));
     PetscCall(ErmStabilitySolve(S));
     PetscCall(ErmStabilityGetEigenvalues(S, &n, &lambda, NULL));
-    PetscCheck(n >= 1, PetscObjectComm((PetscObject)mode), PETSC_ERR_NOT_CONVERGED, "The saddle check found %" PetscInt_FMT " negative modes but the eigensolver computed none", si.negative_modes);
-    if (lambda[0] < -info->threshold) {
-      PetscReal vmax;
-      info->index  = si.negative_modes;
-      info->lambda = lambda[0];
-      PetscCall(ErmStabilityGetMode(S, 0, mode));
-      PetscCall(VecNorm(mode, NORM_INFINITY, &vmax));
-      PetscCall(VecScale(mode, 1 / vmax));
-    } else
-      info->lambda = lambda[0];
+    PetscCheck(n >= 1, PetscObjectComm((PetscObject)mode), PETSC_ERR_NOT_CONVERGED, "The saddle check counted %" PetscInt_FMT " negative modes but the eigensolver computed none", info->index);
+    info->lambda = lambda[0];
+    PetscCall(ErmStabilityGetMode(S, 0, mode));
+    PetscCall(VecNorm(mode, NORM_INFINITY, &vmax));
+    PetscCall(VecScale(mode, 1 / vmax));
   }
   PetscCall(ErmStabilityDestroy(&S));
   PetscCall(PetscTime(&t1));
@@ -67,6 +59,7 @@ static PetscErrorCode ErmSaddleLineSearch(ErmSaddleObjective f, void *ctx, Vec X
   Vec Y;
 
   PetscFunctionBeginUser;
+  PetscCheck(tmin > 0 && tmax >= tmin, PetscObjectComm((PetscObject)X0), PETSC_ERR_ARG_OUTOFRANGE, "Saddle line search: steps %g to %g", (double)tmin, (double)tmax);
   PetscCall(VecDuplicate(X0, &Y));
   PetscCall(VecCopy(X0, X));
   *E = E0;
@@ -110,6 +103,72 @@ static PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
 /* The last level converged at X0: a minimum by the inertia of its reduced Hessian, or a saddle,
    which is left along its lowest mode (escaped: X0 moved, the cycles go on). The eigenvalue scale
    Escale / (area size^2) is that of a mode on the scale of the cell. */
+/* Newton's last factorisation of the reduced Hessian (MUMPS LDL^T, one process) has no negative
+   pivot: the cycle ended at a minimum, and the full count is not needed. With the volume
+   constraints the factored matrix is B^T (H - sum lambda_i HV_i) B, of which the exact operator is
+   a restriction to a subspace, so positive definiteness carries over. */
+static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *definite)
+{
+  KSP           ksp = NULL;
+  PC            pc;
+  PetscBool     chol;
+  MatSolverType st;
+  Mat           F;
+  PetscInt      nneg, nlin = 0;
+  PetscMPIInt   size;
+
+  PetscFunctionBeginUser;
+  *definite = PETSC_FALSE;
+  PetscCallMPI(MPI_Comm_size(r->mesh->comm, &size));
+  if (size > 1 || !r->tao) PetscFunctionReturn(PETSC_SUCCESS); /* MUMPS' parallel inertia needs ICNTL(13) = 1 */
+  PetscCall(TaoGetLinearSolveIterations(r->tao, &nlin));
+  PetscCall(TaoGetKSP(r->tao, &ksp));
+  if (!ksp || nlin == 0) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
+  if (!chol) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PCFactorGetMatSolverType(pc, &st));
+  if (!st || strcmp(st, MATSOLVERMUMPS)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PCFactorGetMatrix(pc, &F));
+  PetscCall(MatMumpsGetInfog(F, 12, &nneg)); /* INFOG(12): negative pivots of LDL^T (MatGetInertia would need ICNTL(24), which changes the solves) */
+  if (r->vconstrained && nneg > 0 && nneg <= r->vc.k) {
+    /* Haynsworth: In([Hr C; C^T 0]) = In(Hr) + In(-C^T Hr^-1 C) = In(Hr on ker C^T) + (k, k, 0), with
+       C = B^T [dV_i]: the negative count on the constraints' tangent space is nneg + npos(S) - k,
+       S = C^T Hr^-1 C (k x k; its positive count from an LDL^T without pivoting, refused on a
+       tiny pivot) */
+    const PetscInt k = r->vc.k;
+    Vec            c[ERM_MAX_VOLUME_CONSTRAINTS], y[ERM_MAX_VOLUME_CONSTRAINTS];
+    PetscReal      S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS], smax = 0;
+    PetscInt       npos = 0;
+    PetscBool      ok   = PETSC_TRUE;
+    for (PetscInt i = 0; i < k; i++) {
+      PetscCall(MatCreateVecs(r->B, &c[i], NULL));
+      PetscCall(VecDuplicate(c[i], &y[i]));
+      PetscCall(MatMultTranspose(r->B, r->vc.dV[i], c[i]));
+      PetscCall(PCApply(pc, c[i], y[i]));
+    }
+    for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(y[i], k, c, &S[i * k]));
+    for (PetscInt i = 0; i < k * k; i++) smax = PetscMax(smax, PetscAbsReal(S[i]));
+    for (PetscInt j = 0; j < k && ok; j++) {
+      const PetscReal d = S[j * k + j];
+      if (!(PetscAbsReal(d) > 1e-10 * smax))
+        ok = PETSC_FALSE;
+      else {
+        if (d > 0) npos++;
+        for (PetscInt i = j + 1; i < k; i++)
+          for (PetscInt l = j + 1; l < k; l++) S[i * k + l] -= S[i * k + j] * S[j * k + l] / d;
+      }
+    }
+    for (PetscInt i = 0; i < k; i++) {
+      PetscCall(VecDestroy(&c[i]));
+      PetscCall(VecDestroy(&y[i]));
+    }
+    if (ok) nneg += npos - k;
+  }
+  *definite = (PetscBool)(nneg == 0);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escaped)
 {
   ErmSaddleInfo si = {0, 0, 0, 0};
@@ -127,6 +186,14 @@ PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escape
     PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; not checked for negative modes (%" PetscInt_FMT " unknowns > -relax_saddle_max_size)", N));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
+  {
+    PetscBool definite;
+    PetscCall(ErmRelaxNewtonFactorDefinite(r, &definite));
+    if (definite) {
+      PetscCall(PetscStrncpy(r->saddle, "; a minimum (inertia of Newton's last factorisation)", sizeof(r->saddle)));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &E, r->G));
   PetscCall(ErmRelaxEnergyScale(r->energy, &Escale));
@@ -140,7 +207,7 @@ PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escape
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   PetscCall(VecDuplicate(r->X0, &X));
-  PetscCall(ErmSaddleLineSearch(ErmRelaxSaddleObjective, r, r->X0, E0, mode, 0.01 * r->hmean, 0.5 * size, X, &E, &t));
+  PetscCall(ErmSaddleLineSearch(ErmRelaxSaddleObjective, r, r->X0, E0, mode, r->hmean > 0 ? 0.01 * r->hmean : 1e-4 * size, 0.5 * size, X, &E, &t));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
   if (E < E0 && r->escapes < r->saddle_max) {
     r->escapes++;

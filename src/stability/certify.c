@@ -4,7 +4,7 @@
 #include <math.h>
 
 /* rho >= max |lambda|: scaled Gershgorin, max_i sum_j |K_ij| / sqrt(M_i M_min). */
-static PetscErrorCode ErmStabilitySpectralBound(ErmStability S, PetscReal *rho)
+PetscErrorCode ErmStabilitySpectralBound(ErmStability S, PetscReal *rho)
 {
   PetscInt           rstart, rend;
   PetscReal          mmin, r = 0;

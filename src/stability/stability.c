@@ -368,6 +368,21 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmStabilityCountNegative(ErmStability S, PetscReal tol, PetscInt *n, PetscReal *threshold)
+{
+  PetscReal rho;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshCheckDistributed(ErmEnergyGetMesh(S->energy), "ErmStabilityCountNegative"));
+  PetscCall(ErmStabilityReset(S));
+  PetscCall(ErmStabilityBuildOperators(S));
+  PetscCall(ErmStabilitySpectralBound(S, &rho));
+  *threshold = PetscMax(tol, S->tol_factor * PETSC_MACHINE_EPSILON * rho);
+  PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
+  PetscCall(ErmStabilityCount(S, -*threshold, PETSC_FALSE, n));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmStabilityGetInfo(ErmStability S, ErmStabilityInfo *info)
 {
   PetscFunctionBeginUser;

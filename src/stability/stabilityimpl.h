@@ -86,6 +86,7 @@ struct _p_ErmStability {
 PETSC_INTERN PetscErrorCode ErmStabilityWDot(Vec w, Vec a, Vec b, PetscReal *d);
 /* certify.c: the inertia certificate (counts of the bordered factor) and its verdict */
 PETSC_INTERN PetscErrorCode ErmStabilityCertify(ErmStability);
+PETSC_INTERN PetscErrorCode ErmStabilitySpectralBound(ErmStability, PetscReal *rho);
 PETSC_INTERN PetscErrorCode ErmStabilityCount(ErmStability, PetscReal tau, PetscBool det, PetscInt *n);
 PETSC_INTERN PetscErrorCode ErmStabilitySetVerdict(ErmStability, PetscInt nneg, PetscInt nbelow);
 PETSC_INTERN PetscErrorCode ErmStabilityCountTol(ErmStability);
