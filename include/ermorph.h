@@ -303,6 +303,14 @@ typedef enum {
 PETSC_EXTERN const char *const ErmRelaxVerdicts[]; /* "not_run", "converged", "not_converged", ... */
 /* The verdict and a one-line detail (the last |g|, the direction and term, or the element). */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetVerdict(ErmRelax, ErmRelaxVerdict *, const char **detail);
+/* The saddle check of a converged end (docs/relax.md, "Saddles"): at the energy's mesh coordinates,
+   the number of modes of the reduced Hessian below -threshold, threshold = max(tol, the check's own
+   round-off bound), and when there are any the lowest eigenvalue and its mode (3n). The scene sets
+   ErmStabilityModeCheck; without a check the relaxation says it did not look. */
+typedef PetscErrorCode (*ErmRelaxModeCheck)(ErmEnergy, PetscBool constrained, PetscReal tol, PetscInt *index, PetscReal *threshold, PetscReal *lambda, Vec mode, void *ctx);
+PETSC_EXTERN PetscErrorCode ErmRelaxSetModeCheck(ErmRelax, ErmRelaxModeCheck, void *ctx);
+/* Whether a saddle at the end is left along its lowest mode (-relax_saddle_escape). */
+PETSC_EXTERN PetscErrorCode ErmRelaxSetSaddleEscape(ErmRelax, PetscBool);
 /* The signal (SIGINT, SIGTERM) that stopped the last solve, or 0. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInterruptSignal(ErmRelax, int *);
 /* The run state to checkpoint, and the state to resume from (before ErmRelaxSolve). */
@@ -401,6 +409,9 @@ PETSC_EXTERN PetscErrorCode ErmStabilitySolve(ErmStability);
 /* At the mesh's current coordinates, from one LDL^T factorisation: n eigenvalues below -threshold,
    threshold = max(tol, the certificate's marginal tolerance). No eigenpairs, no determinant. */
 PETSC_EXTERN PetscErrorCode ErmStabilityCountNegative(ErmStability, PetscReal tol, PetscInt *n, PetscReal *threshold);
+/* An ErmRelaxModeCheck (ErmRelaxSetModeCheck) from ErmStabilityCountNegative and, when the count is
+   positive, the lowest eigenpair. */
+PETSC_EXTERN PetscErrorCode ErmStabilityModeCheck(ErmEnergy, PetscBool constrained, PetscReal tol, PetscInt *index, PetscReal *threshold, PetscReal *lambda, Vec mode, void *ctx);
 PETSC_EXTERN PetscErrorCode ErmStabilityGetInfo(ErmStability, ErmStabilityInfo *);
 /* Computed eigenvalues, ascending, and residual norms |K v - lambda M v|_{M^-1} (|v|_M = 1). */
 PETSC_EXTERN PetscErrorCode ErmStabilityGetEigenvalues(ErmStability, PetscInt *n, const PetscReal **lambda, const PetscReal **residual);

@@ -233,6 +233,9 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
   PetscCall(ErmSceneGetMesh(scene, &mesh));
   PetscCall(ErmSceneGetEnergy(scene, &energy));
   PetscCall(ErmSceneGetRelax(scene, &rx));
+  /* each mesh is certified here (negative_modes, stable): a pinned protocol's saddle stays where the
+     protocol put it rather than being escaped by the relaxation */
+  if (rx) PetscCall(ErmRelaxSetSaddleEscape(rx, PETSC_FALSE));
   PetscCheck(!relax || rx, comm, PETSC_ERR_ARG_INCOMP, "a phase-diagram mesh run needs a relaxation (no -eval_only)");
   PetscCall(ErmMeshGetCoordinates(mesh, &X));
   PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &res->E0, NULL));

@@ -86,6 +86,15 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
     PetscCall(ErmRelaxBlame(r, mc->Eterm0, r->unbounded, sizeof(r->unbounded), NULL));
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
   }
+  if (r->level_g0 < 0) {
+    /* an intermediate level's first iterate: the refinement's gradient sets the level's tolerance */
+    PetscReal g, gatol, grtol, gttol;
+    PetscCall(TaoGetSolutionStatus(tao, NULL, NULL, &g, NULL, NULL, NULL));
+    r->level_g0    = g;
+    r->level_gatol = r->level_tol * g;
+    PetscCall(TaoGetTolerances(tao, &gatol, &grtol, &gttol));
+    PetscCall(TaoSetTolerances(tao, PetscMax(gatol, r->level_gatol), grtol, gttol));
+  }
   PetscCall(ErmRelaxWatchQuality(tao, r));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -165,6 +174,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
+  PetscCall(ErmRelaxPinTranslations(r));
   PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
   PetscCall(VecZeroEntries(u));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintBeginCycle(&r->vc, r->mesh, r->B, r->X0)); /* the correction directions: the volume gradients at X0 within the allowed directions */
@@ -178,6 +188,11 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
   PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
   PetscCall(TaoSetFromOptions(r->tao));
+  if (r->level_gatol > 0) {
+    PetscReal gatol, grtol, gttol;
+    PetscCall(TaoGetTolerances(r->tao, &gatol, &grtol, &gttol));
+    PetscCall(TaoSetTolerances(r->tao, PetscMax(gatol, r->level_gatol), grtol, gttol));
+  }
   PetscCall(ErmRelaxSetNewtonDefaults(r->tao));
   if (r->ls_fallback) {
     TaoLineSearch ls;
@@ -227,6 +242,17 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
       PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
       PetscCall(TaoGetSolution(r->tao, &u));
       PetscCall(VecZeroEntries(u));
+      {
+        /* the aborted solve may have left the factorisation mid-way (MUMPS then refuses to solve,
+           INFOG(1) = -3, on the nematic diagram point of cli.diagram_ranks on 2 ranks): set it up anew */
+        KSP ksp;
+        PetscCall(TaoGetKSP(r->tao, &ksp));
+        if (ksp) {
+          PC pc;
+          PetscCall(KSPGetPC(ksp, &pc));
+          PetscCall(PCReset(pc));
+        }
+      }
       PetscCall(TaoSolve(r->tao));
     }
   }

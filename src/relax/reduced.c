@@ -81,6 +81,7 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
       }
     }
   }
+  PetscCall(ErmRelaxPinHessian(r, Kpre));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

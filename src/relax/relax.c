@@ -29,6 +29,8 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
   r->saddle_escape    = PETSC_TRUE;
+  r->level_tol        = 0;
+  r->pin_translations = PETSC_TRUE;
   r->saddle_tol       = 1e-3;
   r->saddle_max       = 10;
   r->saddle_max_size  = 100000; /* one more factorisation: above, Newton without bending uses AMG and factors nothing */
@@ -111,6 +113,8 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsEnum("-relax_lmvm_initial_hessian", "Initial Hessian H0 of -tao_type lmvm/blmvm: petsc (its own, from the identity) or diagonal (of the reduced Hessian at each cycle start; the largest where it is not positive)", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
   PetscCall(PetscOptionsInt("-relax_edge_rings", "Rows of interior vertices that a free edge's conormal move carries tangentially (0: none)", "ErmGaugeCreateEdgeFollowing", r->edge_rings, &r->edge_rings, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
+  PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
+  PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));
   PetscCall(PetscOptionsBool("-relax_saddle_escape", "At a converged end, check the reduced Hessian's inertia; from a saddle, step along the lowest mode and go on relaxing", "ErmRelaxSolve", r->saddle_escape, &r->saddle_escape, NULL));
   PetscCall(PetscOptionsReal("-relax_saddle_tol", "A mode is negative below -max(the inertia certificate's tolerance, this x E_scale / (area x cell size^2))", "ErmRelaxSolve", r->saddle_tol, &r->saddle_tol, NULL));
   PetscCall(PetscOptionsInt("-relax_saddle_max", "Saddle escapes per run; a saddle after that many is not converged", "ErmRelaxSolve", r->saddle_max, &r->saddle_max, NULL));
@@ -159,6 +163,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(ErmRelaxRegulariseSetFromOptions(r));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);
+  PetscCheck(r->level_tol >= 0 && r->level_tol < 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_level_tol must be in [0, 1), not %g", (double)r->level_tol);
   PetscCheck(r->saddle_tol >= 0 && r->saddle_max >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_saddle_tol and -relax_saddle_max must be >= 0");
   PetscCheck(r->rise_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_rise_tol must be >= 0, not %g", (double)r->rise_tol);
   PetscCheck(r->refine_tol > 0 && r->unbounded_factor > 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine_tol must be > 0 and -relax_unbounded_factor > 1");
@@ -268,6 +273,21 @@ PetscErrorCode ErmRelaxWasInterrupted(ErmRelax r, PetscBool *flg)
   PetscFunctionBeginUser;
   (void)r;
   *flg = ErmRelaxInterrupted ? PETSC_TRUE : PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxSetModeCheck(ErmRelax r, ErmRelaxModeCheck check, void *ctx)
+{
+  PetscFunctionBeginUser;
+  r->modecheck     = check;
+  r->modecheck_ctx = ctx;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxSetSaddleEscape(ErmRelax r, PetscBool flg)
+{
+  PetscFunctionBeginUser;
+  r->saddle_escape = flg;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

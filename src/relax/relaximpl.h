@@ -58,7 +58,15 @@ struct _p_ErmRelax {
   PetscReal       saddle_tol;    /* negative: below -max(certificate tolerance, this x Escale / (area size^2)) */
   PetscInt        saddle_max, saddle_max_size, escapes;
   PetscInt        saddle_index; /* negative modes of the converged end that were not escaped */
+  ErmRelaxModeCheck modecheck;  /* the count and lowest mode (ErmRelaxSetModeCheck) */
+  void             *modecheck_ctx;
   char            saddle[160];  /* what the check found, for the verdict */
+  PetscBool       pin_translations; /* pin the gauge's translation-like directions (pin.c) */
+  PetscInt        npin, pin[3];     /* the pinned reduced coordinates of this cycle's gauge */
+  PetscBool       pins_active;      /* a cycle ran out of iterations: pin from the next one on */
+  PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
+  PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
+  PetscReal       level_gatol;  /* the level's gradient tolerance from it (0: TAO's own) */
   ErmRelaxVerdict verdict;
   char            detail[512];
   ErmRelaxInfo    info;
@@ -105,6 +113,11 @@ PETSC_INTERN PetscErrorCode ErmRelaxSettledVerdict(ErmRelax, TaoConvergedReason,
 PETSC_INTERN PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax, const PetscReal[]);
 PETSC_INTERN PetscErrorCode ErmRelaxPrintVerdict(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxEnergyScale(ErmEnergy, PetscReal *);
+
+/* pin.c: pin up to three normal coordinates against translations (B's columns zeroed), and the
+   matching unit diagonal of the reduced Hessian */
+PETSC_INTERN PetscErrorCode ErmRelaxPinTranslations(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 
 /* saddle.c: the converged end at X0 is a minimum by its inertia, or a saddle left along its lowest
    mode (escaped: X0 moved, the cycles go on); size: the cell size */

@@ -1,8 +1,10 @@
 /* Saddle escape: a converged cycle only knows |g| = 0. A flat sheet at mu < 0 in a cell wider than
    2 pi sqrt(kappa/|mu|) is such a stationary point with negative modes (kappa q^4 + mu q^2 < 0 for
    q = 2 pi / L), and Newton started exactly there never moves. So the converged end state is
-   certified by the inertia of its reduced Hessian (one LDL^T factorisation when it is a minimum),
-   and a saddle is left along its lowest mode (docs/relax.md, "Saddles"). */
+   certified by the inertia of its reduced Hessian (one LDL^T factorisation when it is a minimum,
+   none when Newton's last one shows it), and a saddle is left along its lowest mode (docs/relax.md,
+   "Saddles"). The count and the mode come from a check set by the layer above (the scene sets
+   ErmStabilityModeCheck), as the relaxation sits below the stability analysis. */
 #include "relaximpl.h"
 
 /* E at X, X moved onto the constraints first (in place); PETSC_INFINITY for a rejected point. */
@@ -10,47 +12,10 @@ typedef PetscErrorCode (*ErmSaddleObjective)(void *ctx, Vec X, PetscReal *E);
 
 typedef struct {
   PetscInt  index;     /* negative modes (the inertia certificate's count); 0 for a minimum */
-  PetscReal lambda;    /* lowest eigenvalue of K v = lambda M v (when the eigensolver ran) */
+  PetscReal lambda;    /* lowest eigenvalue of K v = lambda M v (when index > 0) */
   PetscReal threshold; /* an eigenvalue below -threshold counts as negative */
   PetscReal seconds;
 } ErmSaddleInfo;
-
-/* At the energy's mesh coordinates: the number of eigenvalues of the reduced Hessian (ErmStability:
-   translations and, if constrained, the volumes removed) below -threshold, threshold = max(the
-   certificate's tolerance, tol * lambda_ref); if there are any, the lowest mode (3n, largest
-   component 1). */
-static PetscErrorCode ErmSaddleLowestMode(ErmEnergy e, PetscBool constrained, PetscReal tol, PetscReal lambda_ref, Vec mode, ErmSaddleInfo *info)
-{
-  ErmStability   S;
-  PetscLogDouble t0, t1;
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscTime(&t0));
-  info->index  = 0;
-  info->lambda = 0;
-  PetscCall(ErmStabilityCreate(e, &S));
-  PetscCall(ErmStabilitySetQuiet(S, PETSC_TRUE));
-  if (constrained) PetscCall(ErmStabilitySetConstraint(S, NULL));
-  /* the count alone first: a minimum costs one factorisation */
-  PetscCall(ErmStabilityCountNegative(S, tol * lambda_ref, &info->index, &info->threshold));
-  if (info->index > 0) {
-    const PetscReal *lambda;
-    PetscInt         n;
-    PetscReal        vmax;
-    PetscCall(ErmStabilitySetNev(S, 1));
-    PetscCall(ErmStabilitySolve(S));
-    PetscCall(ErmStabilityGetEigenvalues(S, &n, &lambda, NULL));
-    PetscCheck(n >= 1, PetscObjectComm((PetscObject)mode), PETSC_ERR_NOT_CONVERGED, "The saddle check counted %" PetscInt_FMT " negative modes but the eigensolver computed none", info->index);
-    info->lambda = lambda[0];
-    PetscCall(ErmStabilityGetMode(S, 0, mode));
-    PetscCall(VecNorm(mode, NORM_INFINITY, &vmax));
-    PetscCall(VecScale(mode, 1 / vmax));
-  }
-  PetscCall(ErmStabilityDestroy(&S));
-  PetscCall(PetscTime(&t1));
-  info->seconds = t1 - t0;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
 
 /* The lowest f(X0 + t mode) over t = +-tmin 2^k up to tmax, each sign expanded while f does not
    rise: X, E the best point (X projected by f); E = E0, X = X0, t = 0 when no step lowers f. */
@@ -182,6 +147,10 @@ PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escape
   r->saddle_index = 0;
   if (!r->saddle_escape) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatGetSize(r->B, NULL, &N));
+  if (!r->modecheck) {
+    PetscCall(PetscStrncpy(r->saddle, "; not checked for negative modes (no mode check: ErmRelaxSetModeCheck)", sizeof(r->saddle)));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   if (N > r->saddle_max_size) {
     PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; not checked for negative modes (%" PetscInt_FMT " unknowns > -relax_saddle_max_size)", N));
     PetscFunctionReturn(PETSC_SUCCESS);
@@ -200,7 +169,13 @@ PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escape
   PetscCall(ErmMeshGetArea(r->mesh, &area));
   ref = area > 0 ? Escale / (area * size * size) : 0;
   PetscCall(VecDuplicate(r->X0, &mode));
-  PetscCall(ErmSaddleLowestMode(r->energy, r->vconstrained, r->saddle_tol, ref, mode, &si));
+  {
+    PetscLogDouble t0, t1;
+    PetscCall(PetscTime(&t0));
+    PetscCall(r->modecheck(r->energy, r->vconstrained, r->saddle_tol * ref, &si.index, &si.threshold, &si.lambda, mode, r->modecheck_ctx));
+    PetscCall(PetscTime(&t1));
+    si.seconds = t1 - t0;
+  }
   if (!si.index) {
     PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; a minimum (no mode below -%.3g, %.3g s)", (double)si.threshold, (double)si.seconds));
     PetscCall(VecDestroy(&mode));

@@ -168,6 +168,8 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
     if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
     PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
     if (stop) break;
+    if (reason == TAO_DIVERGED_MAXITS && r->pin_translations && !r->pins_active && !r->quiet) PetscCall(PetscPrintf(comm, "relax: cycle %" PetscInt_FMT " ran out of iterations: pinning the gauge's translations from the next cycle on\n", r->info.cycles));
+    if (reason == TAO_DIVERGED_MAXITS) r->pins_active = PETSC_TRUE; /* Newton creeping along translation-like moves (pin.c) */
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
     settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
     if (settled && reason <= 0) { /* no progress, but not converged: say so rather than pass it off as settled */
@@ -189,6 +191,11 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
       PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
       r->nv_level = newmesh->nv_global;
       level++;
+      /* an intermediate level is solved only to -relax_level_tol of the gradient its refinement made:
+         its remaining error is what the next refinement changes anyway; the last level goes to TAO's
+         tolerance (docs/relax.md, "Per-level tolerances") */
+      r->level_g0    = level < r->refine_levels && r->level_tol > 0 ? -1 : 0;
+      r->level_gatol = 0;
     } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
       /* never end on an unrelaxed, remeshed mesh. A cycle that ran out of iterations with a small
          move continues on the same mesh: a remesh moves the vertices by about what such a cycle

@@ -165,6 +165,7 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   }
   if (!s->eval_only) {
     PetscCall(ErmRelaxCreate(s->energy, &s->relax));
+    PetscCall(ErmRelaxSetModeCheck(s->relax, ErmStabilityModeCheck, NULL)); /* the saddle check (docs/relax.md, "Saddles") */
     PetscCall(ErmRelaxSetFromOptions(s->relax));
     if (s->has_resume) PetscCall(ErmRelaxSetResumeState(s->relax, &s->resume));
   }

@@ -383,6 +383,34 @@ PetscErrorCode ErmStabilityCountNegative(ErmStability S, PetscReal tol, PetscInt
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* ErmRelaxModeCheck for the relaxation's saddle escape (docs/relax.md, "Saddles"): the count below
+   -max(tol, the certificate's tolerance) from one LDL^T factorisation, and only when it is positive
+   the lowest eigenpair (its mode scaled to a largest component of 1). */
+PetscErrorCode ErmStabilityModeCheck(ErmEnergy e, PetscBool constrained, PetscReal tol, PetscInt *index, PetscReal *threshold, PetscReal *lambda0, Vec mode, void *ctx)
+{
+  ErmStability S;
+
+  PetscFunctionBeginUser;
+  (void)ctx;
+  *lambda0 = 0;
+  PetscCall(ErmStabilityCreate(e, &S));
+  S->quiet = PETSC_TRUE;
+  if (constrained) PetscCall(ErmStabilitySetConstraint(S, NULL));
+  PetscCall(ErmStabilityCountNegative(S, tol, index, threshold));
+  if (*index > 0) {
+    PetscReal vmax;
+    S->nev = 1;
+    PetscCall(ErmStabilitySolve(S));
+    PetscCheck(S->nconv >= 1, S->comm, PETSC_ERR_NOT_CONVERGED, "The saddle check counted %" PetscInt_FMT " negative modes but the eigensolver computed none", *index);
+    *lambda0 = S->lambda[0];
+    PetscCall(ErmStabilityGetMode(S, 0, mode));
+    PetscCall(VecNorm(mode, NORM_INFINITY, &vmax));
+    PetscCall(VecScale(mode, 1 / vmax));
+  }
+  PetscCall(ErmStabilityDestroy(&S));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmStabilityGetInfo(ErmStability S, ErmStabilityInfo *info)
 {
   PetscFunctionBeginUser;

@@ -6,10 +6,10 @@
 #    within 8e-3 of 2.345102884 (the coarse-to-fine path's level-3 error is 3.2e-3; before the
 #    sliver watch this start stalled 7.6% above after 50 cycles);
 #  - a jittered fine sphere (cube.fe relaxed three levels, 770 vertices, then every coordinate
-#    moved randomly by up to 0.15 of an edge): not solved yet (docs/relax.md): the normal-only
-#    cycles slide along a mesh-scale descent of the bending energy below 8 pi until a face
-#    collapses; asserted: the verdict is honest (not_converged or degenerate_mesh, or converged
-#    with bending within 1% of 8 pi, the level-3 discretisation error being 0.4%);
+#    moved randomly by up to 0.15 of an edge): converged with bending within 1% of 8 pi (the
+#    level-3 discretisation error is 0.4%) in at most 4 cycles, the last ones with the gauge's
+#    translations pinned; without the pins (docs/relax.md, "Translations") Newton crept along
+#    translation-like moves and slid from 25.025 to a collapsed face;
 #  - bending alone on a closed sphere with no constraint (dilation-invariant): converged, the
 #    vertex count unchanged, bending within 1% of 8 pi;
 #  - a flat sheet at mu < 0 without self-avoidance: the exactly flat sheet at kappa 1 is a stable
@@ -63,8 +63,8 @@ run schwarzp_fine converged "abs(d['area'] - 2.345102884) <= 8e-3 * 2.345102884"
   -mesh_out sphere3.fe >sphere3.log 2>&1 || { echo "FAIL making the level-3 sphere"; tail -3 sphere3.log; fail=1; }
 awk 'BEGIN { srand(7) } /^vertices/ { s = 1; print; next } /^edges/ { s = 0 }
   { if (s && NF >= 4) for (k = 2; k <= 4; k++) $k += 0.3 * 0.09 * (rand() - 0.5); print }' sphere3.fe >jitter.fe
-run sphere_jitter "converged|not_converged|degenerate_mesh" "r['verdict'] != 'converged' or abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8" \
-  -mesh_file jitter.fe -kappa 1 -kappa_G 0 -relax_refine 0 -relax_quiet
+run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and r['cycles'] <= 4 and 'pinning the gauge' in log" \
+  -mesh_file jitter.fe -kappa 1 -kappa_G 0 -relax_refine 0
 
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
   -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 0 -relax_quiet

@@ -22,6 +22,8 @@
 # junction residuals as above (within 1.25x), one negative mode within 25% of the measured, and
 # the scissor shape of its junction displacements; for the taller cell: converged, Int K and h within
 # 10%, stable with the lowest eigenvalue within 25% of the measured.
+# The net is a saddle (its scissor mode, lam below): -relax_saddle_escape 0 keeps the relaxation at
+# the stationary net this test measures instead of leaving it along that mode.
 set -u
 exe=${1:?usage: saddle_burgers.sh ERMORPH}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -29,11 +31,11 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 for L in 1 2; do
   timeout 120 "$exe" -phase saddle -saddle_net burgers -cell_size 2,2,1 -patch_size 0.25 -phase_refine $L -kappa 5 -kappa_G 0 -mu 1 \
-    -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_quiet -stability -stability_nev 2 -stability_vtu m$L.vtu \
+    -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_saddle_escape 0 -relax_quiet -stability -stability_nev 2 -stability_vtu m$L.vtu \
     -summary s$L.json -vtu s$L.vtu >log$L 2>&1 || { echo "FAIL run level $L"; tail -5 log$L; exit 1; }
 done
 timeout 120 "$exe" -phase saddle -saddle_net burgers -cell_size 2,2,2 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G 0 -mu 1 \
-  -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_quiet -stability -stability_nev 2 \
+  -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_saddle_escape 0 -relax_quiet -stability -stability_nev 2 \
   -summary t.json -vtu t.vtu >logt 2>&1 || { echo "FAIL run cell 2 x 2 x 2"; tail -5 logt; exit 1; }
 PYTHONPATH="$here" python3 - <<'PY'
 import json
