@@ -171,11 +171,7 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
   ErmEnergy e;
 
   PetscFunctionBeginUser;
-  if (!energy || !*energy) PetscFunctionReturn(PETSC_SUCCESS);
-  if (--((PetscObject)(*energy))->refct > 0) {
-    *energy = NULL;
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
+  if (!ErmObjectRelease(energy)) PetscFunctionReturn(PETSC_SUCCESS);
   e = *energy;
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];

@@ -112,9 +112,7 @@ PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *out)
     PetscCall(PetscFree2(gs, ls));
   }
   PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
-  PetscCall(PetscFree(work));
-  PetscCall(PetscFree(rows));
-  PetscCall(PetscFree(cnt));
+  PetscCall(ErmFreeArrays(&work, &rows, &cnt, NULL));
   PetscCall(PetscInfo(NULL, "Hessian assembly pattern: %" PetscInt_FMT " local rows, %" PetscInt_FMT " 3x3 blocks\n", a->nrow, a->nblk));
   *out = a;
   PetscFunctionReturn(PETSC_SUCCESS);

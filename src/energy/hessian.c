@@ -253,10 +253,7 @@ PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
   PetscCall(ErmHessianComposeStates(*H, e->nterms, states));
   PetscCall(PetscFree(states));
   PetscCall(PetscFree5(dnnz, onnz, unnz, mark, list));
-  PetscCall(PetscFree(xo));
-  PetscCall(PetscFree(xv));
-  PetscCall(PetscFree(vs_off));
-  PetscCall(PetscFree(vs));
+  PetscCall(ErmFreeArrays(&xo, &xv, &vs_off, &vs, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -323,12 +323,7 @@ PetscErrorCode ErmGaugeDestroy(ErmGauge *gauge)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmGaugeGetMatrix(ErmGauge G, Mat *B)
-{
-  PetscFunctionBeginUser;
-  *B = G->B;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmGaugeGetMatrix, ErmGauge, Mat, B)
 
 PetscErrorCode ErmGaugeCreateReducedVector(ErmGauge G, Vec *u)
 {

@@ -116,14 +116,7 @@ typedef struct {
 static PetscErrorCode ErmPortionFree(ErmPortion *p)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(p->gid));
-  PetscCall(PetscFree(p->orig));
-  PetscCall(PetscFree(p->xyz));
-  PetscCall(PetscFree(p->flags));
-  PetscCall(PetscFree(p->fv));
-  PetscCall(PetscFree(p->foff));
-  PetscCall(PetscFree(p->sv));
-  PetscCall(PetscFree(p->soff));
+  PetscCall(ErmFreeArrays(&p->gid, &p->orig, &p->xyz, &p->flags, &p->fv, &p->foff, &p->sv, &p->soff, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -452,9 +445,7 @@ PetscErrorCode ErmMeshDistribute(ErmMesh *mesh)
     }
     PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
     PetscCall(PetscFree6(ipart, newid, count, start, level, local));
-    PetscCall(PetscFree(part));
-    PetscCall(PetscFree(xadj));
-    PetscCall(PetscFree(adjncy));
+    PetscCall(ErmFreeArrays(&part, &xadj, &adjncy, NULL));
   } else PetscCall(ErmPortionRecv(comm, &mine));
   PetscCallMPI(MPI_Bcast(glob, 7, MPIU_INT, 0, comm));
   PetscCall(ErmMeshFromPortion(comm, &mine, m, glob, cellvol, &dist));
@@ -616,10 +607,7 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
     PetscCall(PetscFree4(allflags, allorig, xyz, fixed));
     PetscCall(PetscFree2(cnt, disp));
   }
-  PetscCall(PetscFree(allfv));
-  PetscCall(PetscFree(allsv));
-  PetscCall(PetscFree(allfo));
-  PetscCall(PetscFree(allso));
+  PetscCall(ErmFreeArrays(&allfv, &allsv, &allfo, &allso, NULL));
   PetscCall(VecScatterDestroy(&toall));
   PetscCall(VecDestroy(&Xall));
   PetscCall(PetscFree3(gfv, gsv, orig));

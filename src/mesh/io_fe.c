@@ -314,9 +314,7 @@ static PetscErrorCode FeFace(FeParser *p)
     p->fline[p->nfc] = p->line;
     p->nfc++;
   }
-  PetscCall(PetscFree(loop));
-  PetscCall(PetscFree(cv));
-  PetscCall(PetscFree(off));
+  PetscCall(ErmFreeArrays(&loop, &cv, &off, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -659,26 +657,7 @@ static PetscErrorCode FeParserDestroy(FeParser *p)
   PetscCall(PetscFree(p->text));
   PetscCall(FeLexDestroy(p));
   PetscCall(FeBodiesDestroy(p));
-  PetscCall(PetscFree(p->vid));
-  PetscCall(PetscFree(p->vsort_id));
-  PetscCall(PetscFree(p->vsort_idx));
-  PetscCall(PetscFree(p->vx));
-  PetscCall(PetscFree(p->vfix));
-  PetscCall(PetscFree(p->vline));
-  PetscCall(PetscFree(p->eid));
-  PetscCall(PetscFree(p->ev));
-  PetscCall(PetscFree(p->esort_id));
-  PetscCall(PetscFree(p->esort_idx));
-  PetscCall(PetscFree(p->ew));
-  PetscCall(PetscFree(p->eline));
-  PetscCall(PetscFree(p->efix));
-  PetscCall(PetscFree(p->euse));
-  PetscCall(PetscFree(p->efaces));
-  PetscCall(PetscFree(p->fid));
-  PetscCall(PetscFree(p->fsort_id));
-  PetscCall(PetscFree(p->fline));
-  PetscCall(PetscFree(p->tv));
-  PetscCall(PetscFree(p->toff));
+  PetscCall(ErmFreeArrays(&p->vid, &p->vsort_id, &p->vsort_idx, &p->vx, &p->vfix, &p->vline, &p->eid, &p->ev, &p->esort_id, &p->esort_idx, &p->ew, &p->eline, &p->efix, &p->euse, &p->efaces, &p->fid, &p->fsort_id, &p->fline, &p->tv, &p->toff, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

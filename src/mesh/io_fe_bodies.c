@@ -247,17 +247,8 @@ PetscErrorCode FeBodiesAndWiresToMesh(FeParser *p, MPI_Comm comm, PetscInt nv, c
 PetscErrorCode FeBodiesDestroy(FeParser *p)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(p->fsort_idx));
-  PetscCall(PetscFree(p->tface));
-  PetscCall(PetscFree(p->fbody));
-  PetscCall(PetscFree(p->bid));
-  PetscCall(PetscFree(p->bhas));
-  PetscCall(PetscFree(p->bvol));
+  PetscCall(ErmFreeArrays(&p->fsort_idx, &p->tface, &p->fbody, &p->bid, &p->bhas, &p->bvol, NULL));
   for (PetscInt i = 0; i < 3 * p->nwire; i++) PetscCall(ErmExprDestroy(&p->wx[i]));
-  PetscCall(PetscFree(p->wid));
-  PetscCall(PetscFree(p->wline));
-  PetscCall(PetscFree(p->wx));
-  PetscCall(PetscFree(p->vwire));
-  PetscCall(PetscFree(p->vpar));
+  PetscCall(ErmFreeArrays(&p->wid, &p->wline, &p->wx, &p->vwire, &p->vpar, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -691,9 +691,7 @@ PetscErrorCode ErmExprDestroy(ErmExpr *e)
 {
   PetscFunctionBeginUser;
   if (!*e) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PetscFree((*e)->code));
-  PetscCall(PetscFree((*e)->stack));
-  PetscCall(PetscFree(*e));
+  PetscCall(ErmFreeArrays(&(*e)->code, &(*e)->stack, e, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -764,9 +762,7 @@ PetscErrorCode FeParameter(FeParser *p)
 PetscErrorCode FeLexDestroy(FeParser *p)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(p->buf));
-  PetscCall(PetscFree(p->pname));
-  PetscCall(PetscFree(p->pval));
+  PetscCall(ErmFreeArrays(&p->buf, &p->pname, &p->pval, NULL));
   for (PetscInt i = 0; i < p->nmac; i++) PetscCall(PetscFree(p->mtext[i]));
   PetscCall(PetscFree(p->mname));
   PetscCall(PetscFree(p->mtext));

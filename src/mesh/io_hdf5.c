@@ -359,12 +359,7 @@ typedef struct {
 static PetscErrorCode ErmH5ArraysFree(ErmH5Arrays *A)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(A->xyz));
-  PetscCall(PetscFree(A->fixed));
-  PetscCall(PetscFree(A->fv));
-  PetscCall(PetscFree(A->foff));
-  PetscCall(PetscFree(A->sv));
-  PetscCall(PetscFree(A->soff));
+  PetscCall(ErmFreeArrays(&A->xyz, &A->fixed, &A->fv, &A->foff, &A->sv, &A->soff, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

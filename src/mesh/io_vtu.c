@@ -142,12 +142,7 @@ typedef struct {
 static PetscErrorCode ErmVTUDataFree(ErmVTUData *D)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(D->vrec));
-  PetscCall(PetscFree(D->frec));
-  PetscCall(PetscFree(D->srec));
-  PetscCall(PetscFree(D->pt_v));
-  PetscCall(PetscFree(D->pt_o));
-  PetscCall(PetscFree(D->corner_pt));
+  PetscCall(ErmFreeArrays(&D->vrec, &D->frec, &D->srec, &D->pt_v, &D->pt_o, &D->corner_pt, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -384,9 +379,7 @@ PetscErrorCode ErmMeshSaveVTU(ErmMesh m, const char path[], PetscInt nfields, co
   PetscCall(ErmGatherRecords(m->comm, m->nv_owned, nvrec, vloc, &D.nv, &D.vrec));
   PetscCall(ErmGatherRecords(m->comm, m->nf_owned, FREC_SIZE, floc, &D.nf, &D.frec));
   PetscCall(ErmGatherRecords(m->comm, m->ns_owned, SREC_SIZE, sloc, &D.ns, &D.srec));
-  PetscCall(PetscFree(vloc));
-  PetscCall(PetscFree(floc));
-  PetscCall(PetscFree(sloc));
+  PetscCall(ErmFreeArrays(&vloc, &floc, &sloc, NULL));
   if (rank == 0) {
     PetscCall(ErmVTUBuildPoints(&D));
     PetscCall(ErmVTUCheckFinite(m, &D, nfields, fields, &bad, msg, sizeof(msg)));

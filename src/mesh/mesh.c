@@ -18,20 +18,7 @@ PetscErrorCode ErmMeshCreate(MPI_Comm comm, ErmMesh *mesh)
 static PetscErrorCode ErmMeshFreeDerived(ErmMesh m)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(m->he_twin));
-  PetscCall(PetscFree(m->he_edge));
-  PetscCall(PetscFree(m->edge_he));
-  PetscCall(PetscFree(m->v_he));
-  PetscCall(PetscFree(m->faceAreas));
-  PetscCall(PetscFree(m->faceAreaGradients));
-  PetscCall(PetscFree(m->faceNormals));
-  PetscCall(PetscFree(m->vertexDualAreas));
-  PetscCall(PetscFree(m->vertexNormals));
-  PetscCall(PetscFree(m->halfedgeCotans));
-  PetscCall(PetscFree(m->vertexIntegratedMeanCurvatureNormals));
-  PetscCall(PetscFree(m->vertexAngleSums));
-  PetscCall(PetscFree(m->edgeLengths));
-  PetscCall(PetscFree(m->segmentLengths));
+  PetscCall(ErmFreeArrays(&m->he_twin, &m->he_edge, &m->edge_he, &m->v_he, &m->faceAreas, &m->faceAreaGradients, &m->faceNormals, &m->vertexDualAreas, &m->vertexNormals, &m->halfedgeCotans, &m->vertexIntegratedMeanCurvatureNormals, &m->vertexAngleSums, &m->edgeLengths, &m->segmentLengths, NULL));
   PetscCall(PetscMemzero(&m->geom, sizeof(m->geom)));
   m->geom_valid = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -42,23 +29,13 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   ErmMesh m;
 
   PetscFunctionBeginUser;
-  if (!mesh || !*mesh) PetscFunctionReturn(PETSC_SUCCESS);
-  if (--((PetscObject)(*mesh))->refct > 0) {
-    *mesh = NULL;
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
+  if (!ErmObjectRelease(mesh)) PetscFunctionReturn(PETSC_SUCCESS);
   m = *mesh;
   PetscCall(ErmMeshFreeDerived(m));
-  PetscCall(PetscFree(m->xyz_in));
-  PetscCall(PetscFree(m->vflags));
-  PetscCall(PetscFree(m->vorig));
-  PetscCall(PetscFree(m->vtag));
+  PetscCall(ErmFreeArrays(&m->xyz_in, &m->vflags, &m->vorig, &m->vtag, NULL));
   PetscCall(PetscFree2(m->body_has_volume, m->body_volume));
   PetscCall(ErmWiresDestroy(&m->wires));
-  PetscCall(PetscFree(m->fv));
-  PetscCall(PetscFree(m->foff));
-  PetscCall(PetscFree(m->sv));
-  PetscCall(PetscFree(m->soff));
+  PetscCall(ErmFreeArrays(&m->fv, &m->foff, &m->sv, &m->soff, NULL));
   PetscCall(VecDestroy(&m->X));
   PetscCall(VecDestroy(&m->Xl));
   PetscCall(VecScatterDestroy(&m->g2l));
@@ -647,12 +624,7 @@ PetscErrorCode ErmMeshGetSizes(ErmMesh m, PetscInt *nv, PetscInt *nf, PetscInt *
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGetEdgeCount(ErmMesh m, PetscInt *ne)
-{
-  PetscFunctionBeginUser;
-  *ne = m->ne_global;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetEdgeCount, ErmMesh, PetscInt, ne_global)
 
 PetscErrorCode ErmMeshGetCell(ErmMesh m, PetscReal L[3], PetscBool periodic[3])
 {
@@ -664,19 +636,9 @@ PetscErrorCode ErmMeshGetCell(ErmMesh m, PetscReal L[3], PetscBool periodic[3])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGetEulerCharacteristic(ErmMesh m, PetscInt *chi)
-{
-  PetscFunctionBeginUser;
-  *chi = m->chi_global;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetEulerCharacteristic, ErmMesh, PetscInt, chi_global)
 
-PetscErrorCode ErmMeshGetBoundaryLoopCount(ErmMesh m, PetscInt *nloops)
-{
-  PetscFunctionBeginUser;
-  *nloops = m->nloops_global;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetBoundaryLoopCount, ErmMesh, PetscInt, nloops_global)
 
 PetscErrorCode ErmMeshGetCoordinates(ErmMesh m, Vec *X)
 {

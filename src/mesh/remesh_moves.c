@@ -642,9 +642,7 @@ PetscErrorCode RMPlanCollapses(RM *r, const PlanParams *pp, Move **moves, PetscI
     for (PetscInt j = 0; j < nvs; j++) lock[vs[j]] = 1;
     cm[nm++] = mv[i];
   }
-  PetscCall(PetscFree(mv));
-  PetscCall(PetscFree(lock));
-  PetscCall(PetscFree(cand));
+  PetscCall(ErmFreeArrays(&mv, &lock, &cand, NULL));
   *moves  = cm;
   *nmoves = nm;
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -25,9 +25,7 @@ PetscErrorCode RMEnsure(RM *r, PetscInt nv, PetscInt nf, PetscInt ns)
       PetscCall(PetscArraycpy(fx, r->fixed, r->nv));
       PetscCall(PetscArraycpy(dd, r->dead, r->nv));
     }
-    PetscCall(PetscFree(r->x));
-    PetscCall(PetscFree(r->fixed));
-    PetscCall(PetscFree(r->dead));
+    PetscCall(ErmFreeArrays(&r->x, &r->fixed, &r->dead, NULL));
     r->x     = x;
     r->fixed = fx;
     r->dead  = dd;
@@ -71,14 +69,7 @@ PetscErrorCode RMEnsure(RM *r, PetscInt nv, PetscInt nf, PetscInt ns)
 static PetscErrorCode RMFreeDerived(RM *r)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(r->twin));
-  PetscCall(PetscFree(r->vhe));
-  PetscCall(PetscFree(r->hloop));
-  PetscCall(PetscFree(r->looplen));
-  PetscCall(PetscFree(r->flags));
-  PetscCall(PetscFree(r->sdeg));
-  PetscCall(PetscFree(r->troot));
-  PetscCall(PetscFree(r->tsegs));
+  PetscCall(ErmFreeArrays(&r->twin, &r->vhe, &r->hloop, &r->looplen, &r->flags, &r->sdeg, &r->troot, &r->tsegs, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -86,14 +77,7 @@ PetscErrorCode RMDestroy(RM *r)
 {
   PetscFunctionBeginUser;
   PetscCall(RMFreeDerived(r));
-  PetscCall(PetscFree(r->x));
-  PetscCall(PetscFree(r->fixed));
-  PetscCall(PetscFree(r->dead));
-  PetscCall(PetscFree(r->tag));
-  PetscCall(PetscFree(r->fv));
-  PetscCall(PetscFree(r->fo));
-  PetscCall(PetscFree(r->sv));
-  PetscCall(PetscFree(r->so));
+  PetscCall(ErmFreeArrays(&r->x, &r->fixed, &r->dead, &r->tag, &r->fv, &r->fo, &r->sv, &r->so, NULL));
   PetscCall(PetscMemzero(r, sizeof(*r)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

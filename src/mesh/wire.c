@@ -39,12 +39,7 @@ PetscErrorCode ErmWiresDestroy(ErmWires *wires)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmWiresGetSize(ErmWires w, PetscInt *n)
-{
-  PetscFunctionBeginUser;
-  *n = w->n;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmWiresGetSize, ErmWires, PetscInt, n)
 
 static PetscReal ErmWireStep(PetscReal p, PetscReal rel) { return rel * (1 + PetscAbsReal(p)); }
 
@@ -97,12 +92,7 @@ PetscErrorCode ErmMeshSetWires(ErmMesh m, ErmWires w)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGetWires(ErmMesh m, ErmWires *w)
-{
-  PetscFunctionBeginUser;
-  *w = m->wires;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetWires, ErmMesh, ErmWires, wires)
 
 /* Ghosts are projected too, from the same coordinates as their owners, so their parameters agree. */
 PetscErrorCode ErmMeshProjectToWires(ErmMesh m)

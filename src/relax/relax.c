@@ -206,11 +206,7 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
   ErmRelax r;
 
   PetscFunctionBeginUser;
-  if (!relax || !*relax) PetscFunctionReturn(PETSC_SUCCESS);
-  if (--((PetscObject)(*relax))->refct > 0) {
-    *relax = NULL;
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
+  if (!ErmObjectRelease(relax)) PetscFunctionReturn(PETSC_SUCCESS);
   r = *relax;
   PetscCall(ErmRelaxResetMesh(r));
   PetscCall(ErmEnergyDestroy(&r->energy));
@@ -218,19 +214,9 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmRelaxGetMesh(ErmRelax r, ErmMesh *mesh)
-{
-  PetscFunctionBeginUser;
-  *mesh = r->mesh;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmRelaxGetMesh, ErmRelax, ErmMesh, mesh)
 
-PetscErrorCode ErmRelaxGetEnergy(ErmRelax r, ErmEnergy *energy)
-{
-  PetscFunctionBeginUser;
-  *energy = r->energy;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmRelaxGetEnergy, ErmRelax, ErmEnergy, energy)
 
 PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax r, PetscBool *held, PetscReal *V0)
 {
@@ -240,12 +226,7 @@ PetscErrorCode ErmRelaxGetVolumeConstraint(ErmRelax r, PetscBool *held, PetscRea
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmRelaxGetInfo(ErmRelax r, ErmRelaxInfo *info)
-{
-  PetscFunctionBeginUser;
-  *info = r->info;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmRelaxGetInfo, ErmRelax, ErmRelaxInfo, info)
 
 PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax r, const char **cause)
 {

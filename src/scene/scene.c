@@ -31,33 +31,13 @@ PetscErrorCode ErmSceneDestroy(ErmScene *scene)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmSceneGetMesh(ErmScene s, ErmMesh *mesh)
-{
-  PetscFunctionBeginUser;
-  *mesh = s->mesh;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmSceneGetMesh, ErmScene, ErmMesh, mesh)
 
-PetscErrorCode ErmSceneGetEnergy(ErmScene s, ErmEnergy *energy)
-{
-  PetscFunctionBeginUser;
-  *energy = s->energy;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmSceneGetEnergy, ErmScene, ErmEnergy, energy)
 
-PetscErrorCode ErmSceneGetRelax(ErmScene s, ErmRelax *relax)
-{
-  PetscFunctionBeginUser;
-  *relax = s->relax;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmSceneGetRelax, ErmScene, ErmRelax, relax)
 
-PetscErrorCode ErmSceneGetStability(ErmScene s, ErmStability *stability)
-{
-  PetscFunctionBeginUser;
-  *stability = s->stability;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmSceneGetStability, ErmScene, ErmStability, stability)
 
 PetscErrorCode ErmSceneSetMesh(ErmScene s, ErmMesh mesh)
 {

@@ -359,12 +359,7 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmStabilityGetInfo(ErmStability S, ErmStabilityInfo *info)
-{
-  PetscFunctionBeginUser;
-  *info = S->info;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmStabilityGetInfo, ErmStability, ErmStabilityInfo, info)
 
 PetscErrorCode ErmStabilityGetEigenvalues(ErmStability S, PetscInt *n, const PetscReal **lambda, const PetscReal **residual)
 {

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The layers of src/ point one way (docs/architecture.md).
 
-A layer is a folder of src/ (src/mesh/surfaces belongs to mesh). A file of layer A depends on
+A layer is a folder of src/ (src/mesh/surfaces belongs to mesh); a private header under
+include/ermorph/private/ belongs to the layer HEADERS names. A file of layer A depends on
 layer B when it includes a private header of B (include/ermorph/private/... or a header in B's
 folder) or uses a function or variable defined (not static) in a .c file of B. Fails, naming the
 files, when a layer depends on a layer above it in LAYERS, or on a folder not listed there.
@@ -11,27 +12,36 @@ import os, re, sys
 # bottom first; a layer may use only the layers before it
 LAYERS = ["sys", "mesh", "energy", "gauge", "relax", "stability", "phase", "model", "scene", "physics", "app"]
 # private headers under include/ermorph/private/ and the layer that owns them
-HEADERS = {"kernels/": "sys", "meshimpl.h": "mesh", "energyimpl.h": "energy", "energyterms.h": "energy",
+HEADERS = {"kernels/": "sys", "sysimpl.h": "sys", "meshimpl.h": "mesh", "energyimpl.h": "energy", "energyterms.h": "energy",
            "selfavoidimpl.h": "energy", "hessasm.h": "energy", "modelimpl.h": "model", "sceneimpl.h": "scene"}
 
-root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+root = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
 src = os.path.join(root, "src")
 CODE = re.compile(r'//[^\n]*|/\*.*?\*/|"(?:\\.|[^"\\\n])*"|\'(?:\\.|[^\'\\\n])\'', re.S)
 DEF = re.compile(r'^(?!static\b)(?:const\s+)?[A-Za-z_][\w\s\*]*?\b(Erm\w+)\s*(?:\(|\[|=)', re.M)
+GETTER = re.compile(r'^ERM_DEFINE_GETTER\((Erm\w+),', re.M)  # accessors defined by the sysimpl.h macro
+
+
+private = os.path.join(root, "include", "ermorph", "private")
 
 
 def layer_of(path):
+    if os.path.commonpath([path, private]) == private:  # a private header belongs to its owner
+        name = os.path.relpath(path, private).replace(os.sep, "/")
+        return next((v for k, v in HEADERS.items() if name.startswith(k)), "unlisted header " + name)
     return os.path.relpath(path, src).split(os.sep)[0]
 
 
 files = []
-for d, _, names in os.walk(src):
-    files += [os.path.join(d, n) for n in names if n.endswith((".c", ".h"))]
+for top in (src, private):
+    for d, _, names in os.walk(top):
+        files += [os.path.join(d, n) for n in names if n.endswith((".c", ".h"))]
 text = {f: open(f, encoding="utf-8", errors="replace").read() for f in files}
 owner = {}  # symbol -> layer
 for f in files:
     if f.endswith(".c"):
-        for sym in DEF.findall(CODE.sub(lambda m: "" if m.group(0)[0] == "/" else '""', text[f])):
+        code = CODE.sub(lambda m: "" if m.group(0)[0] == "/" else '""', text[f])
+        for sym in GETTER.findall(code) + DEF.findall(code):
             owner.setdefault(sym, layer_of(f))
 
 bad = []

@@ -3,6 +3,7 @@
 #define ERMORPH_MESHIMPL_H
 
 #include <ermorph.h>
+#include <ermorph/private/sysimpl.h>
 #include <petsc/private/petscimpl.h> /* PetscObjectStateGet */
 #include <ermorph/private/kernels/triangle.h>
 

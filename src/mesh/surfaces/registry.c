@@ -229,10 +229,7 @@ static PetscErrorCode ErmSurfaceJitter(ErmMesh m, PetscReal s, PetscInt seed)
     }
   }
   PetscCall(VecRestoreArray(X, &x));
-  PetscCall(PetscFree(vn));
-  PetscCall(PetscFree(len));
-  PetscCall(PetscFree(cnt));
-  PetscCall(PetscFree(fn));
+  PetscCall(ErmFreeArrays(&vn, &len, &cnt, &fn, NULL));
   if (inverted) PetscCall(PetscSNPrintf(msg, sizeof(msg), "-surface_jitter %g turned face %" PetscInt_FMT " over; use a smaller value or another -surface_seed", (double)s, bad + 1));
   PetscCall(ErmMeshRaise(m, inverted, msg));
   PetscFunctionReturn(PETSC_SUCCESS);
