@@ -196,12 +196,8 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
   b->kappa               = 5;
   t->data                = b;
   PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
-  t->ops.setfromoptions  = ErmBendingSetFromOptions;
   t->coupling            = ERM_COUPLING_STAR;
   t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
-  t->ops.needed          = ErmBendingNeeded;
-  t->ops.energy_gradient = ErmBendingEnergyGradient;
-  t->ops.hessian         = ErmBendingHessian;
-  t->ops.view            = ErmBendingView;
+  t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -230,14 +230,7 @@ PetscErrorCode ErmTermCreate_EdgeBending(ErmTerm t)
   t->data = eb;
   PetscCall(ErmTermAddCoefficient(t, "edge_bending_kappa", &eb->kappa));
   PetscCall(ErmTermAddCoefficient(t, "edge_bending_curvature", &eb->k0));
-  t->coupling            = ERM_COUPLING_FACE;
-  t->ops.setfromoptions  = ErmEdgeBendingSetFromOptions;
-  t->ops.needed          = ErmEdgeBendingNeeded;
-  t->ops.setup           = ErmEdgeBendingSetUp;
-  t->ops.reset           = ErmEdgeBendingReset;
-  t->ops.energy_gradient = ErmEdgeBendingEnergyGradient;
-  t->ops.hessian         = ErmEdgeBendingHessian;
-  t->ops.view            = ErmEdgeBendingView;
-  t->ops.destroy         = ErmEdgeBendingReset;
+  t->coupling = ERM_COUPLING_FACE;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmEdgeBendingSetFromOptions, .needed = ErmEdgeBendingNeeded, .setup = ErmEdgeBendingSetUp, .reset = ErmEdgeBendingReset, .energy_gradient = ErmEdgeBendingEnergyGradient, .hessian = ErmEdgeBendingHessian, .view = ErmEdgeBendingView, .destroy = ErmEdgeBendingReset};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -57,6 +57,28 @@ PetscErrorCode ErmTermWarn(ErmTerm t, PetscBool cond, const char fmt[], PetscRea
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmTermCreateCoupling(ErmTerm t, const char name[], const char runaway[])
+{
+  PetscReal *c;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(&c));
+  t->data    = c;
+  t->runaway = runaway;
+  PetscCall(ErmTermAddCoefficient(t, name, c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmTermNeededCoupling(ErmTerm t, PetscInt count, const char negative[], PetscBool *needed)
+{
+  const PetscReal c = *(PetscReal *)t->data;
+
+  PetscFunctionBeginUser;
+  *needed = (c != 0 && count > 0) ? PETSC_TRUE : PETSC_FALSE;
+  if (negative) PetscCall(ErmTermWarn(t, *needed && c < 0 ? PETSC_TRUE : PETSC_FALSE, negative, c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmTermCheckFinite(ErmTerm t, const char opt[], PetscReal v)
 {
   PetscFunctionBeginUser;

@@ -92,11 +92,7 @@ PetscErrorCode ErmTermCreate_Gauss(ErmTerm t)
   t->data    = g;
   t->runaway = "kappa_G > 0 with free edges: the edges' geodesic curvature grows without bound";
   PetscCall(ErmTermAddCoefficient(t, "kappa_G", &g->kappa_G));
-  t->ops.setfromoptions  = ErmGaussSetFromOptions;
-  t->ops.setup           = ErmGaussSetUp;
-  t->coupling            = ERM_COUPLING_FACE;
-  t->ops.needed          = ErmGaussNeeded;
-  t->ops.energy_gradient = ErmGaussEnergyGradient;
-  t->ops.hessian         = ErmGaussHessian;
+  t->coupling = ERM_COUPLING_FACE;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmGaussSetFromOptions, .needed = ErmGaussNeeded, .setup = ErmGaussSetUp, .energy_gradient = ErmGaussEnergyGradient, .hessian = ErmGaussHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

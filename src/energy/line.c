@@ -15,8 +15,7 @@ static PetscErrorCode ErmLineNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
-  *needed = (*(PetscReal *)t->data != 0 && nbe > 0) ? PETSC_TRUE : PETSC_FALSE;
-  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-gamma %g < 0: free edges can grow without bound", *(PetscReal *)t->data));
+  PetscCall(ErmTermNeededCoupling(t, nbe, "-gamma %g < 0: free edges can grow without bound", needed));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -66,17 +65,9 @@ static PetscErrorCode ErmLineHessian(ErmTerm t, ErmMesh m, const PetscReal x[], 
 
 PetscErrorCode ErmTermCreate_Line(ErmTerm t)
 {
-  PetscReal *gamma;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&gamma)); /* the term's data is its coupling gamma, default 0 */
-  t->data    = gamma;
-  t->runaway = "negative line tension: the free edges grow without bound";
-  PetscCall(ErmTermAddCoefficient(t, "gamma", gamma));
-  t->ops.setfromoptions  = ErmLineSetFromOptions;
-  t->coupling            = ERM_COUPLING_FACE;
-  t->ops.needed          = ErmLineNeeded;
-  t->ops.energy_gradient = ErmLineEnergyGradient;
-  t->ops.hessian         = ErmLineHessian;
+  PetscCall(ErmTermCreateCoupling(t, "gamma", "negative line tension: the free edges grow without bound"));
+  t->coupling = ERM_COUPLING_FACE;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmLineSetFromOptions, .needed = ErmLineNeeded, .energy_gradient = ErmLineEnergyGradient, .hessian = ErmLineHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -17,7 +17,7 @@ static PetscErrorCode ErmPressureNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
   PetscInt nbe;
 
   PetscFunctionBeginUser;
-  *needed = (*(PetscReal *)t->data != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscCall(ErmTermNeededCoupling(t, m->nf_global, NULL, needed));
   if (!*needed) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshGetSizes(m, NULL, NULL, &nbe, NULL));
   PetscCheck(nbe == 0, m->comm, PETSC_ERR_SUP, "-pressure needs a closed surface (in the periodic cell): this one has %" PetscInt_FMT " free edges and encloses no volume", nbe);
@@ -41,16 +41,9 @@ static PetscErrorCode ErmPressureHessian(ErmTerm t, ErmMesh m, const PetscReal x
 
 PetscErrorCode ErmTermCreate_Pressure(ErmTerm t)
 {
-  PetscReal *p;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&p)); /* the term's data is its coupling p, default 0 */
-  t->data = p;
-  PetscCall(ErmTermAddCoefficient(t, "pressure", p));
-  t->ops.setfromoptions  = ErmPressureSetFromOptions;
-  t->coupling            = ERM_COUPLING_FACE;
-  t->ops.needed          = ErmPressureNeeded;
-  t->ops.energy_gradient = ErmPressureEnergyGradient;
-  t->ops.hessian         = ErmPressureHessian;
+  PetscCall(ErmTermCreateCoupling(t, "pressure", NULL));
+  t->coupling = ERM_COUPLING_FACE;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmPressureSetFromOptions, .needed = ErmPressureNeeded, .energy_gradient = ErmPressureEnergyGradient, .hessian = ErmPressureHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -13,8 +13,7 @@ static PetscErrorCode ErmTensionSetFromOptions(ErmTerm t)
 static PetscErrorCode ErmTensionNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscFunctionBeginUser;
-  *needed = (*(PetscReal *)t->data != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
-  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)", *(PetscReal *)t->data));
+  PetscCall(ErmTermNeededCoupling(t, m->nf_global, "-mu %g < 0: the area can grow without bound (wrinkling at the mesh scale)", needed));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -57,18 +56,10 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
 
 PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
 {
-  PetscReal *mu;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&mu)); /* the term's data is its coupling mu, default 0 */
-  t->data    = mu;
-  t->runaway = "negative surface tension: the area grows without bound, wrinkling at the mesh scale";
-  PetscCall(ErmTermAddCoefficient(t, "mu", mu));
-  t->ops.setfromoptions  = ErmTensionSetFromOptions;
-  t->coupling            = ERM_COUPLING_FACE;
-  t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS;
-  t->ops.needed          = ErmTensionNeeded;
-  t->ops.energy_gradient = ErmTensionEnergyGradient;
-  t->ops.hessian         = ErmTensionHessian;
+  PetscCall(ErmTermCreateCoupling(t, "mu", "negative surface tension: the area grows without bound, wrinkling at the mesh scale"));
+  t->coupling = ERM_COUPLING_FACE;
+  t->geometry = ERM_GEOM_FACE_AREA_GRADIENTS;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmTensionSetFromOptions, .needed = ErmTensionNeeded, .energy_gradient = ErmTensionEnergyGradient, .hessian = ErmTensionHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -17,8 +17,7 @@ static PetscErrorCode ErmTubuleSetFromOptions(ErmTerm t)
 static PetscErrorCode ErmTubuleNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
   PetscFunctionBeginUser;
-  *needed = (*(PetscReal *)t->data != 0 && m->ns_global > 0) ? PETSC_TRUE : PETSC_FALSE;
-  PetscCall(ErmTermWarn(t, *needed && *(PetscReal *)t->data < 0 ? PETSC_TRUE : PETSC_FALSE, "-tubule_gamma %g < 0: tubules can grow without bound", *(PetscReal *)t->data));
+  PetscCall(ErmTermNeededCoupling(t, m->ns_global, "-tubule_gamma %g < 0: tubules can grow without bound", needed));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -49,17 +48,9 @@ static PetscErrorCode ErmTubuleHessian(ErmTerm t, ErmMesh m, const PetscReal x[]
 
 PetscErrorCode ErmTermCreate_Tubule(ErmTerm t)
 {
-  PetscReal *Gamma;
-
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&Gamma)); /* the term's data is its coupling Gamma */
-  t->data    = Gamma;
-  t->runaway = "negative tubule tension: the tubules grow without bound";
-  PetscCall(ErmTermAddCoefficient(t, "Gamma", Gamma));
-  t->ops.setfromoptions  = ErmTubuleSetFromOptions;
-  t->coupling            = ERM_COUPLING_SEGMENT;
-  t->ops.needed          = ErmTubuleNeeded;
-  t->ops.energy_gradient = ErmTubuleEnergyGradient;
-  t->ops.hessian         = ErmTubuleHessian;
+  PetscCall(ErmTermCreateCoupling(t, "Gamma", "negative tubule tension: the tubules grow without bound"));
+  t->coupling = ERM_COUPLING_SEGMENT;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmTubuleSetFromOptions, .needed = ErmTubuleNeeded, .energy_gradient = ErmTubuleEnergyGradient, .hessian = ErmTubuleHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

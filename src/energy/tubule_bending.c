@@ -229,14 +229,7 @@ PetscErrorCode ErmTermCreate_TubuleBending(ErmTerm t)
   PetscCall(PetscNew(&tb));
   t->data = tb;
   PetscCall(ErmTermAddCoefficient(t, "tubule_bending_kappa", &tb->kappa));
-  t->coupling            = ERM_COUPLING_SEGMENT;
-  t->ops.setfromoptions  = ErmTubuleBendingSetFromOptions;
-  t->ops.needed          = ErmTubuleBendingNeeded;
-  t->ops.setup           = ErmTubuleBendingSetUp;
-  t->ops.reset           = ErmTubuleBendingReset;
-  t->ops.energy_gradient = ErmTubuleBendingEnergyGradient;
-  t->ops.hessian         = ErmTubuleBendingHessian;
-  t->ops.view            = ErmTubuleBendingView;
-  t->ops.destroy         = ErmTubuleBendingReset;
+  t->coupling = ERM_COUPLING_SEGMENT;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmTubuleBendingSetFromOptions, .needed = ErmTubuleBendingNeeded, .setup = ErmTubuleBendingSetUp, .reset = ErmTubuleBendingReset, .energy_gradient = ErmTubuleBendingEnergyGradient, .hessian = ErmTubuleBendingHessian, .view = ErmTubuleBendingView, .destroy = ErmTubuleBendingReset};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

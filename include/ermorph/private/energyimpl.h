@@ -87,6 +87,12 @@ PETSC_INTERN PetscErrorCode ErmTermAddCoefficient(ErmTerm, const char name[], Pe
 /* If cond, warn (fmt with one %g for value), once per term: a relaxation moves its energy to a
    new mesh after every remesh, and the warning is about the options, not the mesh. */
 PETSC_INTERN PetscErrorCode ErmTermWarn(ErmTerm, PetscBool cond, const char fmt[], PetscReal value);
+/* A term whose data is one coupling (mu, gamma, ...), default 0: allocate it as t->data, make it
+   visible by name, and say what its unbounded descent means (runaway may be NULL). */
+PETSC_INTERN PetscErrorCode ErmTermCreateCoupling(ErmTerm, const char name[], const char runaway[]);
+/* For such a term: needed when its coupling is nonzero and the mesh has count > 0 elements it acts
+   on; warn (negative: fmt with one %g for the coupling) once when the coupling is negative. */
+PETSC_INTERN PetscErrorCode ErmTermNeededCoupling(ErmTerm, PetscInt count, const char negative[], PetscBool *needed);
 /* A term's options block with one real option (its coupling), checked finite. */
 PETSC_INTERN PetscErrorCode ErmTermOptionsReal(ErmTerm, const char title[], const char opt[], const char help[], PetscReal *value);
 /* Couplings from the topology that no ErmCoupling kind gives (e.g. a vertex and both its
