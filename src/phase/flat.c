@@ -29,9 +29,7 @@ PetscErrorCode ErmPhaseCreate_Flat(MPI_Comm comm, PetscInt refine, ErmMesh *mesh
   if (rank == 0) {
     nv = n * n;
     nf = 2 * n * n;
-    PetscCall(PetscMalloc1(3 * nv, &x));
-    PetscCall(PetscMalloc1(3 * nf, &fv));
-    PetscCall(PetscCalloc1(9 * nf, &fo));
+    PetscCall(PetscCalloc3(3 * nv, &x, 3 * nf, &fv, 9 * nf, &fo));
     for (PetscInt j = 0; j < n; j++)
       for (PetscInt i = 0; i < n; i++) {
         x[3 * (j * n + i)]     = (i + 0.5) * lpar / n;
@@ -41,9 +39,7 @@ PetscErrorCode ErmPhaseCreate_Flat(MPI_Comm comm, PetscInt refine, ErmMesh *mesh
     ErmPeriodicGridFaces(n, fv, fo);
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(PetscFree3(x, fv, fo));
   PetscCall(ErmPhaseRefine(mesh, refine, NULL, NULL));
   want->chi = want->free_edges = want->loops = want->segments = want->junctions = 0;
   PetscFunctionReturn(PETSC_SUCCESS);

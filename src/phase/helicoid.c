@@ -168,9 +168,7 @@ PetscErrorCode ErmPhaseCreate_Helicoid(MPI_Comm comm, PetscInt refine, ErmMesh *
     PetscCall(PetscFree4(raw, id, key, ro));
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(ErmFreeArrays(&x, &fv, &fo, NULL));
   PetscCall(ErmPhaseRefine(mesh, refine, HelicoidProject, &h));
   want->chi        = -4;
   want->loops      = 4;

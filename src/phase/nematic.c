@@ -30,9 +30,7 @@ PetscErrorCode ErmPhaseCreate_Nematic(MPI_Comm comm, PetscInt refine, ErmMesh *m
   if (rank == 0) {
     const PetscReal cx[2] = {0.25 * L[0], 0.75 * L[0]}, cy[2] = {0.25 * L[1], 0.75 * L[1]};
     nv = ns = 2 * nseg;
-    PetscCall(PetscMalloc1(3 * nv, &x));
-    PetscCall(PetscMalloc1(2 * ns, &sv));
-    PetscCall(PetscCalloc1(6 * ns, &so));
+    PetscCall(PetscCalloc3(3 * nv, &x, 2 * ns, &sv, 6 * ns, &so));
     for (PetscInt t = 0; t < 2; t++)
       for (PetscInt k = 0; k < nseg; k++) {
         const PetscInt v = t * nseg + k;
@@ -45,9 +43,7 @@ PetscErrorCode ErmPhaseCreate_Nematic(MPI_Comm comm, PetscInt refine, ErmMesh *m
       }
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, 0, NULL, NULL, ns, sv, so, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(sv));
-  PetscCall(PetscFree(so));
+  PetscCall(PetscFree3(x, sv, so));
   PetscCall(ErmPhaseRefine(mesh, refine, NULL, NULL));
   want->chi = want->free_edges = want->loops = want->junctions = 0;
   want->segments                                              = 2 * nseg * ((PetscInt)1 << refine);

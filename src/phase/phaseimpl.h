@@ -2,7 +2,7 @@
 #ifndef ERMORPH_PHASEIMPL_H
 #define ERMORPH_PHASEIMPL_H
 
-#include <ermorph.h>
+#include <ermorph/private/sysimpl.h>
 
 /* PETSc 3.18 has no PetscRoundReal */
 static inline PetscReal ErmPhaseRound(PetscReal a) { return PetscFloorReal(a + 0.5); }

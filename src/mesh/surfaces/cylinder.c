@@ -2,14 +2,7 @@
    Structured and staggered: n_theta = 8 2^N vertices per ring, n_z = n_z0 2^N rings, ring j turned
    by half a step against ring j-1, so the triangles are nearly equilateral; n_z0 is the even
    number of rings closest to that shape at level 0 (at least 2). chi = 0, no free edges. */
-#include <ermorph/private/meshimpl.h>
-
-/* PETSc 3.18 has no PetscRoundReal */
-static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
-
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
-PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Cylinder(MPI_Comm, ErmSurfaceParams *);
-PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Cylinder(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+#include "surfaceimpl.h"
 
 /* Level-0 ring count: even, so that after n_z half-step turns ring n_z is ring 0 turned by a whole
    number of steps and the wrap across z = L closes. */
@@ -52,9 +45,7 @@ PetscErrorCode ErmSurfaceCreate_Cylinder(MPI_Comm comm, const ErmSurfaceParams *
     const PetscReal dt = 2 * PETSC_PI / nt, dz = p.length / nz;
     nv = nt * nz;
     nf = 2 * nt * nz;
-    PetscCall(PetscMalloc1(3 * nv, &x));
-    PetscCall(PetscMalloc1(3 * nf, &fv));
-    PetscCall(PetscCalloc1(9 * nf, &fo));
+    PetscCall(PetscCalloc3(3 * nv, &x, 3 * nf, &fv, 9 * nf, &fo));
     for (PetscInt j = 0; j < nz; j++)
       for (PetscInt i = 0; i < nt; i++) {
         const PetscReal t = (i + 0.5 * j) * dt;
@@ -90,8 +81,6 @@ PetscErrorCode ErmSurfaceCreate_Cylinder(MPI_Comm comm, const ErmSurfaceParams *
       }
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(PetscFree3(x, fv, fo));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -2,19 +2,12 @@
    meets its own image at distance L along its normal). Level N: a 2^N x 2^N grid of squares of
    side h = L/2^N, each cut by the same diagonal (a structured right-isosceles mesh), 4^N vertices,
    2 4^N faces, chi = 0, no free edges. Faces across x = L or y = L use lattice offsets. */
-#include <ermorph/private/meshimpl.h>
-
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
-PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Flat(MPI_Comm, ErmSurfaceParams *);
-PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+#include "surfaceimpl.h"
 
 PetscErrorCode ErmSurfaceResolve_Flat(MPI_Comm comm, ErmSurfaceParams *p)
 {
   PetscFunctionBeginUser;
-  if (p->length < 0) p->length = 1;
-  p->radius = p->minor_radius = p->pitch = -1;
-  p->fix_outer                           = PETSC_FALSE;
-  PetscCall(ErmSurfaceCheckFaceCount(comm, "flat", p->refine, 2));
+  PetscCall(ErmSurfaceResolveCell(comm, "flat", 2, p));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -37,9 +30,7 @@ PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm comm, const ErmSurfaceParams *give
     const PetscReal h = p.length / n;
     nv = n * n;
     nf = 2 * n * n;
-    PetscCall(PetscMalloc1(3 * nv, &x));
-    PetscCall(PetscMalloc1(3 * nf, &fv));
-    PetscCall(PetscCalloc1(9 * nf, &fo));
+    PetscCall(PetscCalloc3(3 * nv, &x, 3 * nf, &fv, 9 * nf, &fo));
     for (PetscInt j = 0; j < n; j++)
       for (PetscInt i = 0; i < n; i++) {
         x[3 * (j * n + i)]     = i * h;
@@ -49,8 +40,6 @@ PetscErrorCode ErmSurfaceCreate_Flat(MPI_Comm comm, const ErmSurfaceParams *give
     ErmPeriodicGridFaces(n, fv, fo);
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(PetscFree3(x, fv, fo));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

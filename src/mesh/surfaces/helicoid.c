@@ -5,14 +5,7 @@
    equilateral at every radius; n_v0 is chosen for that at level 0. Faces that pass u = 2 pi wrap to u = 0 with z
    offset +1. Normals have a positive z component (counter-clockwise in (v, u)). chi = 0, two free
    helical edges. Vertex u values are reduced into [0, 2 pi), so vertices lie in 0 <= z < 2 pi c. */
-#include <ermorph/private/meshimpl.h>
-
-/* PETSc 3.18 has no PetscRoundReal */
-static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
-
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
-PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Helicoid(MPI_Comm, ErmSurfaceParams *);
-PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+#include "surfaceimpl.h"
 
 #define HELICOID_NU0 16
 
@@ -57,10 +50,7 @@ PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm comm, const ErmSurfaceParams *
     const PetscReal du = 2 * PETSC_PI / nu, w0 = PetscAsinhReal(p.minor_radius / p.pitch), dw = (PetscAsinhReal(p.radius / p.pitch) - w0) / nw;
     nv = nu * (nw + 1);
     nf = 2 * nu * nw;
-    PetscCall(PetscMalloc1(3 * nv, &x));
-    PetscCall(PetscCalloc1(nv, &fixed));
-    PetscCall(PetscMalloc1(3 * nf, &fv));
-    PetscCall(PetscCalloc1(9 * nf, &fo));
+    PetscCall(PetscCalloc4(3 * nv, &x, nv, &fixed, 3 * nf, &fv, 9 * nf, &fo));
     for (PetscInt j = 0; j <= nw; j++)
       for (PetscInt i = 0; i < nu; i++) {
         /* half-steps: grid point (i, j) sits at u = (2i + j) du / 2, reduced into one turn */
@@ -94,9 +84,6 @@ PetscErrorCode ErmSurfaceCreate_Helicoid(MPI_Comm comm, const ErmSurfaceParams *
       }
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, fixed, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fixed));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(PetscFree4(x, fixed, fv, fo));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

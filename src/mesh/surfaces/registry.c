@@ -1,6 +1,6 @@
 /* Validation surfaces: a registry of generators selected by -surface NAME, one option scheme for
    all of them, and the optional tangential jitter applied after generation. */
-#include <ermorph/private/meshimpl.h>
+#include "surfaceimpl.h"
 
 PetscFunctionList ErmSurfaceList = NULL;
 
@@ -9,19 +9,6 @@ PetscFunctionList ErmSurfaceList = NULL;
 typedef PetscErrorCode (*ErmSurfaceResolver)(MPI_Comm, ErmSurfaceParams *);
 static PetscFunctionList ErmSurfaceResolverList = NULL;
 static PetscBool         ErmSurfaceRegistered   = PETSC_FALSE;
-
-#define ERM_SURFACE_DECLARE(N) \
-  PETSC_INTERN PetscErrorCode ErmSurfaceCreate_##N(MPI_Comm, const ErmSurfaceParams *, ErmMesh *); \
-  PETSC_INTERN PetscErrorCode ErmSurfaceResolve_##N(MPI_Comm, ErmSurfaceParams *)
-ERM_SURFACE_DECLARE(Sphere);
-ERM_SURFACE_DECLARE(Cylinder);
-ERM_SURFACE_DECLARE(Torus);
-ERM_SURFACE_DECLARE(Flat);
-ERM_SURFACE_DECLARE(SchwarzP);
-ERM_SURFACE_DECLARE(Helicoid);
-
-/* Internal helpers shared with the generators (prototypes repeated there). */
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 
 static PetscErrorCode ErmSurfaceFinalize(void)
 {
@@ -92,6 +79,16 @@ PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm comm, const char name[], PetscI
   PetscFunctionBeginUser;
   while (nf0 * PetscPowReal(4.0, (PetscReal)(max + 1)) <= ERM_SURFACE_MAX_FACES) max++;
   PetscCheck(nf <= ERM_SURFACE_MAX_FACES, comm, PETSC_ERR_ARG_OUTOFRANGE, "-surface_refine %" PetscInt_FMT " makes the %s mesh %.3g faces, more than the limit %.0e; use -surface_refine %" PetscInt_FMT " or less with these parameters", refine, name, (double)nf, (double)ERM_SURFACE_MAX_FACES, max);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmSurfaceResolveCell(MPI_Comm comm, const char name[], PetscReal nf0, ErmSurfaceParams *p)
+{
+  PetscFunctionBeginUser;
+  if (p->length < 0) p->length = 1;
+  p->radius = p->minor_radius = p->pitch = -1;
+  p->fix_outer                           = PETSC_FALSE;
+  PetscCall(ErmSurfaceCheckFaceCount(comm, name, p->refine, nf0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

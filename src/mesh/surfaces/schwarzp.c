@@ -11,19 +11,12 @@
    and the two sides are congruent (the complement is the same beams through the cell corner).
    Area = 3 L^2 at every level. Normals point out of the beams through the cell centre.
    Level N: N 1->4 midpoint subdivisions by ErmMeshRefine (flat, no projection). */
-#include <ermorph/private/meshimpl.h>
-
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
-PETSC_INTERN PetscErrorCode ErmSurfaceResolve_SchwarzP(MPI_Comm, ErmSurfaceParams *);
-PETSC_INTERN PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+#include "surfaceimpl.h"
 
 PetscErrorCode ErmSurfaceResolve_SchwarzP(MPI_Comm comm, ErmSurfaceParams *p)
 {
   PetscFunctionBeginUser;
-  if (p->length < 0) p->length = 1;
-  p->radius = p->minor_radius = p->pitch = -1;
-  p->fix_outer                           = PETSC_FALSE;
-  PetscCall(ErmSurfaceCheckFaceCount(comm, "schwarzp", p->refine, 48));
+  PetscCall(ErmSurfaceResolveCell(comm, "schwarzp", 48, p));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -127,9 +120,7 @@ PetscErrorCode ErmSurfaceCreate_SchwarzP(MPI_Comm comm, const ErmSurfaceParams *
     nf = 48;
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(ErmFreeArrays(&x, &fv, &fo, NULL));
   for (PetscInt l = 0; l < p.refine; l++) {
     ErmMesh fine;
     PetscCall(ErmMeshRefine(*mesh, ERM_REFINE_MIDPOINT, &fine));

@@ -1,11 +1,7 @@
 /* sphere: icosphere of radius R. Level N: 10 4^N + 2 vertices, 20 4^N faces (each level is
    ErmMeshRefine, 1 -> 4 with shared edge midpoints, then the new vertices are projected onto the
    sphere). chi = 2. */
-#include <ermorph/private/meshimpl.h>
-
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
-PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Sphere(MPI_Comm, ErmSurfaceParams *);
-PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+#include "surfaceimpl.h"
 
 PetscErrorCode ErmSurfaceResolve_Sphere(MPI_Comm comm, ErmSurfaceParams *p)
 {
@@ -93,9 +89,7 @@ PetscErrorCode ErmSurfaceCreate_Sphere(MPI_Comm comm, const ErmSurfaceParams *gi
     }
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, fo, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
-  PetscCall(PetscFree(fo));
+  PetscCall(ErmFreeArrays(&x, &fv, &fo, NULL));
   for (PetscInt l = 0; l < p.refine; l++) {
     ErmMesh      fine;
     PetscScalar *xf;

@@ -4,14 +4,7 @@
    uniform in the conformal coordinate w (dw = r dv / (R + r cos v), so ds^2 = (R + r cos v)^2
    (du^2 + dw^2); w spans W = 2 pi r / sqrt(R^2 - r^2)), so the triangles are nearly equilateral on
    the inner and outer sides alike: n_u0 = round(sqrt(3) pi 8 / W), at least 3. chi = 0, no free edges. */
-#include <ermorph/private/meshimpl.h>
-
-/* PETSc 3.18 has no PetscRoundReal */
-static inline PetscReal ErmRound(PetscReal a) { return PetscFloorReal(a + 0.5); }
-
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
-PETSC_INTERN PetscErrorCode ErmSurfaceResolve_Torus(MPI_Comm, ErmSurfaceParams *);
-PETSC_INTERN PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm, const ErmSurfaceParams *, ErmMesh *);
+#include "surfaceimpl.h"
 
 static PetscReal TorusConformalWidth(const ErmSurfaceParams *p) { return 2 * PETSC_PI * p->minor_radius / PetscSqrtReal(p->radius * p->radius - p->minor_radius * p->minor_radius); }
 static PetscReal TorusRings0(const ErmSurfaceParams *p) { return PetscMax(3, ErmRound(PetscSqrtReal(3.0) * PETSC_PI * 8 / TorusConformalWidth(p))); }
@@ -48,8 +41,7 @@ PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm comm, const ErmSurfaceParams *giv
     const PetscReal du = 2 * PETSC_PI / nu, dth = PETSC_PI / nw, k = PetscSqrtReal((p.radius + p.minor_radius) / (p.radius - p.minor_radius));
     nv = nu * nw;
     nf = 2 * nu * nw;
-    PetscCall(PetscMalloc1(3 * nv, &x));
-    PetscCall(PetscMalloc1(3 * nf, &fv));
+    PetscCall(PetscCalloc2(3 * nv, &x, 3 * nf, &fv));
     for (PetscInt j = 0; j < nw; j++)
       for (PetscInt i = 0; i < nu; i++) {
         const PetscReal u = (i + 0.5 * j) * du, w = 2 * PetscAtan2Real(k * PetscSinReal(j * dth), PetscCosReal(j * dth)), rho = p.radius + p.minor_radius * PetscCosReal(w);
@@ -73,7 +65,6 @@ PetscErrorCode ErmSurfaceCreate_Torus(MPI_Comm comm, const ErmSurfaceParams *giv
       }
   }
   PetscCall(ErmMeshCreateFromArrays(comm, L, per, nv, x, NULL, nf, fv, NULL, 0, NULL, NULL, mesh));
-  PetscCall(PetscFree(x));
-  PetscCall(PetscFree(fv));
+  PetscCall(PetscFree2(x, fv));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
