@@ -71,33 +71,32 @@ PetscErrorCode ErmMeshSetVertices(ErmMesh m, PetscInt nv, const PetscReal xyz[],
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Replace the k-vertex cells (faces k = 3, segments k = 2) and their 3k lattice offsets (NULL: 0). */
+static PetscErrorCode ErmMeshSetCells(ErmMesh m, const char what[], PetscInt k, PetscInt n, const PetscInt v[], const ErmOffset off[], PetscInt *nm, PetscInt *nm_owned, PetscInt **mv, ErmOffset **moff)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Set the %ss before ErmMeshSetUp", what);
+  PetscCheck(n >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative %s count %" PetscInt_FMT, what, n);
+  PetscCall(ErmFreeArrays(mv, moff, NULL));
+  *nm = *nm_owned = n;
+  PetscCall(PetscMalloc1(k * n, mv));
+  PetscCall(PetscCalloc1(3 * k * n, moff));
+  if (n) PetscCall(PetscArraycpy(*mv, v, k * n));
+  if (n && off) PetscCall(PetscArraycpy(*moff, off, 3 * k * n));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshSetFaces(ErmMesh m, PetscInt nf, const PetscInt fv[], const ErmOffset foff[])
 {
   PetscFunctionBeginUser;
-  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Faces are set before ErmMeshSetUp");
-  PetscCheck(nf >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative face count %" PetscInt_FMT, nf);
-  PetscCall(PetscFree(m->fv));
-  PetscCall(PetscFree(m->foff));
-  m->nf = m->nf_owned = nf;
-  PetscCall(PetscMalloc1(3 * nf, &m->fv));
-  PetscCall(PetscCalloc1(9 * nf, &m->foff));
-  if (nf) PetscCall(PetscArraycpy(m->fv, fv, 3 * nf));
-  if (nf && foff) PetscCall(PetscArraycpy(m->foff, foff, 9 * nf));
+  PetscCall(ErmMeshSetCells(m, "face", 3, nf, fv, foff, &m->nf, &m->nf_owned, &m->fv, &m->foff));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmMeshSetSegments(ErmMesh m, PetscInt ns, const PetscInt sv[], const ErmOffset soff[])
 {
   PetscFunctionBeginUser;
-  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Segments are set before ErmMeshSetUp");
-  PetscCheck(ns >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative segment count %" PetscInt_FMT, ns);
-  PetscCall(PetscFree(m->sv));
-  PetscCall(PetscFree(m->soff));
-  m->ns = m->ns_owned = ns;
-  PetscCall(PetscMalloc1(2 * ns, &m->sv));
-  PetscCall(PetscCalloc1(6 * ns, &m->soff));
-  if (ns) PetscCall(PetscArraycpy(m->sv, sv, 2 * ns));
-  if (ns && soff) PetscCall(PetscArraycpy(m->soff, soff, 6 * ns));
+  PetscCall(ErmMeshSetCells(m, "segment", 2, ns, sv, soff, &m->ns, &m->ns_owned, &m->sv, &m->soff));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -236,38 +235,38 @@ static PetscErrorCode ErmMeshCheckCellAndVertices(ErmMesh m, char *msg, size_t l
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+/* The n k-vertex cells refer to vertices 0..nv-1 and wrap only across periodic directions; else
+   *found and msg names the first bad one (what: "face", end: "corner"). */
+static PetscErrorCode ErmMeshCheckCells(ErmMesh m, const char what[], const char end[], PetscInt k, PetscInt n, const PetscInt cv[], const ErmOffset off[], char *msg, size_t len, PetscBool *found)
 {
   const char *axis = "xyz";
 
   PetscFunctionBeginUser;
+  *found = PETSC_TRUE;
+  for (PetscInt c = 0; c < n; c++)
+    for (int j = 0; j < k; j++) {
+      PetscInt v = cv[k * c + j];
+      if (v < 0 || v >= m->nv) {
+        PetscCall(PetscSNPrintf(msg, len, "%s %" PetscInt_FMT " %s %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, what, c + 1, end, j + 1, v + 1, m->nv));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+      for (int d = 0; d < 3; d++)
+        if (!m->periodic[d] && off[3 * (k * c + j) + d]) {
+          PetscCall(PetscSNPrintf(msg, len, "%s %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", what, c + 1, axis[d]));
+          PetscFunctionReturn(PETSC_SUCCESS);
+        }
+    }
+  *found = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshCheckCells(m, "face", "corner", 3, m->nf, m->fv, m->foff, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshCheckCells(m, "tubule segment", "end", 2, m->ns, m->sv, m->soff, msg, len, bad));
+  if (*bad) PetscFunctionReturn(PETSC_SUCCESS);
   *bad = PETSC_TRUE;
-  for (PetscInt f = 0; f < m->nf; f++)
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      if (v < 0 || v >= m->nv) {
-        PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " corner %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, f + 1, k + 1, v + 1, m->nv));
-        PetscFunctionReturn(PETSC_SUCCESS);
-      }
-      for (int d = 0; d < 3; d++)
-        if (!m->periodic[d] && m->foff[9 * f + 3 * k + d]) {
-          PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", f + 1, axis[d]));
-          PetscFunctionReturn(PETSC_SUCCESS);
-        }
-    }
-  for (PetscInt s = 0; s < m->ns; s++)
-    for (int k = 0; k < 2; k++) {
-      PetscInt v = m->sv[2 * s + k];
-      if (v < 0 || v >= m->nv) {
-        PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " end %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, s + 1, k + 1, v + 1, m->nv));
-        PetscFunctionReturn(PETSC_SUCCESS);
-      }
-      for (int d = 0; d < 3; d++)
-        if (!m->periodic[d] && m->soff[6 * s + 3 * k + d]) {
-          PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", s + 1, axis[d]));
-          PetscFunctionReturn(PETSC_SUCCESS);
-        }
-    }
   /* degenerate faces */
   for (PetscInt f = 0; f < m->nf; f++) {
     PetscReal p[3][3];

@@ -252,30 +252,12 @@ PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax r, const PetscReal Eterm0[])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* One plain-language line for every run. */
+/* One plain-language line for every run that ran. */
 PetscErrorCode ErmRelaxPrintVerdict(ErmRelax r)
 {
-  MPI_Comm comm = r->mesh->comm;
+  static const char *const lead[] = {[ERM_RELAX_CONVERGED] = "relaxation converged:", [ERM_RELAX_NOT_CONVERGED] = "relaxation NOT converged:", [ERM_RELAX_UNBOUNDED_BELOW] = "the energy is unbounded below:", [ERM_RELAX_DEGENERATE_MESH] = "the mesh degenerated:", [ERM_RELAX_INTERRUPTED] = "relaxation interrupted"};
 
   PetscFunctionBeginUser;
-  switch (r->verdict) {
-  case ERM_RELAX_CONVERGED:
-    PetscCall(PetscPrintf(comm, "ermorph: relaxation converged: %s\n", r->detail));
-    break;
-  case ERM_RELAX_NOT_CONVERGED:
-    PetscCall(PetscPrintf(comm, "ermorph: relaxation NOT converged: %s\n", r->detail));
-    break;
-  case ERM_RELAX_UNBOUNDED_BELOW:
-    PetscCall(PetscPrintf(comm, "ermorph: the energy is unbounded below: %s\n", r->detail));
-    break;
-  case ERM_RELAX_DEGENERATE_MESH:
-    PetscCall(PetscPrintf(comm, "ermorph: the mesh degenerated: %s\n", r->detail));
-    break;
-  case ERM_RELAX_INTERRUPTED:
-    PetscCall(PetscPrintf(comm, "ermorph: relaxation interrupted %s\n", r->detail));
-    break;
-  case ERM_RELAX_NOT_RUN:
-    break;
-  }
+  if (r->verdict != ERM_RELAX_NOT_RUN) PetscCall(PetscPrintf(r->mesh->comm, "ermorph: %s %s\n", lead[r->verdict], r->detail));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
