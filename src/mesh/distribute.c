@@ -322,27 +322,11 @@ static PetscErrorCode ErmMeshFromPortion(MPI_Comm comm, ErmPortion *p, const Erm
   PetscCheck(!bad, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Distributed portion: %s", msg);
   PetscCall(ErmMeshBuildVertexFans(m, msg, sizeof(msg), &bad));
   PetscCheck(!bad, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Distributed portion: %s", msg);
-  m->nv_global     = glob[0];
-  m->nf_global     = glob[1];
-  m->ns_global     = glob[2];
-  m->ne_global     = glob[3];
-  m->nbe_global    = glob[4];
-  m->nloops_global = glob[5];
-  m->chi_global    = glob[6];
-  m->distributed   = PETSC_TRUE;
-  PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, comm));
-  m->vstart -= m->nv_owned;
+  m->distributed = PETSC_TRUE;
+  PetscCall(ErmMeshSetGlobalCounts(m, glob));
   PetscCheck(m->nv_owned == 0 || p->gid[0] == m->vstart, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Owned vertices are not contiguous in the new numbering");
 
-  PetscCall(VecCreateMPI(comm, 3 * m->nv_owned, PETSC_DETERMINE, &m->X));
-  PetscCall(VecSetBlockSize(m->X, 3));
-  PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
-  {
-    PetscScalar *x;
-    PetscCall(VecGetArrayWrite(m->X, &x));
-    for (PetscInt i = 0; i < 3 * m->nv_owned; i++) x[i] = p->xyz[i];
-    PetscCall(VecRestoreArrayWrite(m->X, &x));
-  }
+  PetscCall(ErmMeshCreateCoordinates(m, p->xyz));
   PetscCall(VecCreateSeq(PETSC_COMM_SELF, 3 * m->nv, &m->Xl));
   PetscCall(VecSetBlockSize(m->Xl, 3));
   PetscCall(ISCreateBlock(PETSC_COMM_SELF, 3, m->nv, p->gid, PETSC_COPY_VALUES, &is));

@@ -106,13 +106,9 @@ static PetscErrorCode ErmGeometryComputeFaces(ErmMesh m, const PetscReal *x, Pet
     PetscCall(PetscArrayzero(m->vertexAngleSums, m->nv));
   }
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], e1[3], e2[3], n[3], nn;
+    PetscReal p[3][3], n[3], nn;
     ErmFaceCorners(m, x, f, p);
-    for (int d = 0; d < 3; d++) {
-      e1[d] = p[1][d] - p[0][d];
-      e2[d] = p[2][d] - p[0][d];
-    }
-    erm_kern_cross(e1, e2, n);
+    erm_kern_normal(p, n);
     nn = PetscSqrtReal(erm_kern_dot(n, n));
     if (todo & ERM_GEOM_FACE_AREAS) m->faceAreas[f] = 0.5 * nn;
     if (todo & ERM_GEOM_FACE_NORMALS)
@@ -147,13 +143,9 @@ static PetscErrorCode ErmGeometryComputeVertices(ErmMesh m, const PetscReal *x, 
     vn = m->vertexNormals;
     PetscCall(PetscArrayzero(vn, 3 * m->nv));
     for (PetscInt f = 0; f < m->nf; f++) {
-      PetscReal p[3][3], e1[3], e2[3], n[3];
+      PetscReal p[3][3], n[3];
       ErmFaceCorners(m, x, f, p);
-      for (int d = 0; d < 3; d++) {
-        e1[d] = p[1][d] - p[0][d];
-        e2[d] = p[2][d] - p[0][d];
-      }
-      erm_kern_cross(e1, e2, n);
+      erm_kern_normal(p, n);
       for (int k = 0; k < 3; k++)
         for (int d = 0; d < 3; d++) vn[3 * m->fv[3 * f + k] + d] += n[d];
     }
@@ -279,13 +271,9 @@ PetscErrorCode ErmMeshCheckEnclosesVolume(ErmMesh m, const char what[])
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt f = 0; f < m->nf_owned; f++) {
-    PetscReal p[3][3], e1[3], e2[3], n[3];
+    PetscReal p[3][3], n[3];
     ErmFaceCorners(m, x, f, p);
-    for (int d = 0; d < 3; d++) {
-      e1[d] = p[1][d] - p[0][d];
-      e2[d] = p[2][d] - p[0][d];
-    }
-    erm_kern_cross(e1, e2, n);
+    erm_kern_normal(p, n);
     for (int d = 0; d < 3; d++) l[d] += 0.5 * n[d];
     l[3] += 0.5 * PetscSqrtReal(erm_kern_dot(n, n));
   }

@@ -295,6 +295,35 @@ static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, Pet
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmMeshCreateCoordinates(ErmMesh m, const PetscReal xo[])
+{
+  PetscScalar *x;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecCreateMPI(m->comm, 3 * m->nv_owned, PETSC_DETERMINE, &m->X));
+  PetscCall(VecSetBlockSize(m->X, 3));
+  PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
+  PetscCall(VecGetArrayWrite(m->X, &x));
+  for (PetscInt i = 0; i < 3 * m->nv_owned; i++) x[i] = xo[i];
+  PetscCall(VecRestoreArrayWrite(m->X, &x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetGlobalCounts(ErmMesh m, const PetscInt g[7])
+{
+  PetscFunctionBeginUser;
+  m->nv_global     = g[0];
+  m->nf_global     = g[1];
+  m->ns_global     = g[2];
+  m->ne_global     = g[3];
+  m->nbe_global    = g[4];
+  m->nloops_global = g[5];
+  m->chi_global    = g[6];
+  PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, m->comm));
+  m->vstart -= m->nv_owned;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Pair half-edges into twins and undirected edges; reject non-manifold and misoriented edges. */
 PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *bad)
 {
@@ -515,26 +544,10 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
   {
     PetscInt l[7] = {m->nv_owned, m->nf, m->ns, m->ne, m->nbe, m->nloops, m->chi}, g[7];
     PetscCall(MPIU_Allreduce(l, g, 7, MPIU_INT, MPI_SUM, m->comm));
-    m->nv_global     = g[0];
-    m->nf_global     = g[1];
-    m->ns_global     = g[2];
-    m->ne_global     = g[3];
-    m->nbe_global    = g[4];
-    m->nloops_global = g[5];
-    m->chi_global    = g[6];
+    PetscCall(ErmMeshSetGlobalCounts(m, g));
   }
-  PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, m->comm));
-  m->vstart -= m->nv_owned;
 
-  PetscCall(VecCreateMPI(m->comm, 3 * m->nv_owned, PETSC_DETERMINE, &m->X));
-  PetscCall(VecSetBlockSize(m->X, 3));
-  PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
-  {
-    PetscScalar *x;
-    PetscCall(VecGetArrayWrite(m->X, &x));
-    for (PetscInt i = 0; i < 3 * m->nv_owned; i++) x[i] = m->xyz_in[i];
-    PetscCall(VecRestoreArrayWrite(m->X, &x));
-  }
+  PetscCall(ErmMeshCreateCoordinates(m, m->xyz_in));
   PetscCall(PetscFree(m->xyz_in));
   {
     PetscInt *idx;

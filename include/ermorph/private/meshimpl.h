@@ -190,6 +190,10 @@ PETSC_INTERN PetscErrorCode ErmMeshBuildTopology(ErmMesh, char *msg, size_t len,
 PETSC_INTERN PetscErrorCode ErmMeshBuildEdges(ErmMesh, char *msg, size_t len, PetscBool *bad);
 PETSC_INTERN PetscErrorCode ErmMeshBuildVertexFans(ErmMesh, char *msg, size_t len, PetscBool *bad);
 PETSC_INTERN PetscErrorCode ErmMeshCountLoops(ErmMesh);
+/* The global counts {nv, nf, ns, ne, nbe, nloops, chi} and this rank's first owned vertex. Collective. */
+PETSC_INTERN PetscErrorCode ErmMeshSetGlobalCounts(ErmMesh, const PetscInt g[7]);
+/* m->X, the coordinates of the owned vertices, from x (3 per owned vertex). Collective. */
+PETSC_INTERN PetscErrorCode ErmMeshCreateCoordinates(ErmMesh, const PetscReal x[]);
 
 /* Broadcast a validation failure found on one rank, so all ranks raise the same error. */
 PETSC_INTERN PetscErrorCode ErmMeshRaise(ErmMesh, PetscBool failed, const char msg[]);

@@ -147,14 +147,10 @@ static PetscErrorCode ErmSurfaceParamsView(PetscViewer viewer, const char name[]
 
 static void ErmFaceNormal(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal n[3])
 {
-  PetscReal p[3][3], e1[3], e2[3];
+  PetscReal p[3][3];
 
   ErmFaceCorners(m, x, f, p);
-  for (int d = 0; d < 3; d++) {
-    e1[d] = p[1][d] - p[0][d];
-    e2[d] = p[2][d] - p[0][d];
-  }
-  erm_kern_cross(e1, e2, n);
+  erm_kern_normal(p, n);
 }
 
 /* Move each non-fixed vertex by s * (mean incident edge length) along a random direction of its

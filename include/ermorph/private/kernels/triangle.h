@@ -51,6 +51,14 @@ static inline void erm_kern_edges(const double p[3][3], int k, double u[3], doub
   }
 }
 
+/* n = (p1 - p0) x (p2 - p0): twice the area times the unit normal */
+static inline void erm_kern_normal(const double p[3][3], double n[3])
+{
+  double u[3], v[3];
+  erm_kern_edges(p, 0, u, v);
+  erm_kern_cross(u, v, n);
+}
+
 /* g(corner k) = -(gu + gv), g(corner k+1) = gu, g(corner k+2) = gv */
 static inline void erm_kern_uv_to_grad(int k, const double gu[3], const double gv[3], double g[9])
 {
@@ -217,20 +225,27 @@ static inline void ErmTriangleAreaDerivatives(const double p[3][3], double *A, d
    d_j = ds_j.w; H is never formed.
    Cost: about 165 flops plus one sqrt and one division (edges 6, wu and wv 6, s 15, n 9, G 24,
    D 5, d 17, G.w 11, Zw 48, combination 22, corner map 3). For comparison, forming H costs ~400 flops and H*w another 150. */
-static inline void ErmTriangleAreaHessianVector(const double p[3][3], const double w[9], double Hw[9])
+/* What the derivatives along a direction w (9, per corner) share: the scalars s of p, the edge
+   parts wu, wv of w, d = (ds_j . w), Zw; returns G.w. */
+static inline double erm_kern_area_along(const double p[3][3], const double w[9], ErmKernAreaScalars *s, double wu[3], double wv[3], double d[3], double Zw[6])
 {
-  ErmKernAreaScalars s;
-  double             wu[3], wv[3], d[3], Zw[6];
-  erm_kern_area_scalars(p, &s);
+  erm_kern_area_scalars(p, s);
   for (int k = 0; k < 3; k++) {
     wu[k] = w[3 + k] - w[k];
     wv[k] = w[6 + k] - w[k];
   }
-  d[0] = 2 * erm_kern_dot(s.u, wu);
-  d[1] = 2 * erm_kern_dot(s.v, wv);
-  d[2] = erm_kern_dot(s.v, wu) + erm_kern_dot(s.u, wv);
-  erm_kern_Zw(s.u, s.v, s.al, s.be, s.ga, d, wu, wv, Zw);
-  const double Gw = erm_kern_dot(s.G, wu) + erm_kern_dot(s.G + 3, wv);
+  d[0] = 2 * erm_kern_dot(s->u, wu);
+  d[1] = 2 * erm_kern_dot(s->v, wv);
+  d[2] = erm_kern_dot(s->v, wu) + erm_kern_dot(s->u, wv);
+  erm_kern_Zw(s->u, s->v, s->al, s->be, s->ga, d, wu, wv, Zw);
+  return erm_kern_dot(s->G, wu) + erm_kern_dot(s->G + 3, wv);
+}
+
+static inline void ErmTriangleAreaHessianVector(const double p[3][3], const double w[9], double Hw[9])
+{
+  ErmKernAreaScalars s;
+  double             wu[3], wv[3], d[3], Zw[6];
+  const double Gw = erm_kern_area_along(p, w, &s, wu, wv, d, Zw);
   const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r * Gw;
   for (int k = 0; k < 6; k++) Zw[k] = c1 * Zw[k] + c2 * s.G[k];
   erm_kern_uv_to_grad(0, Zw, Zw + 3, Hw);
@@ -247,16 +262,7 @@ static inline void ErmTriangleAreaThirdContract(const double p[3][3], const doub
 {
   ErmKernAreaScalars s;
   double             wu[3], wv[3], d[3], Zw[6], X[6][6];
-  erm_kern_area_scalars(p, &s);
-  for (int k = 0; k < 3; k++) {
-    wu[k] = w[3 + k] - w[k];
-    wv[k] = w[6 + k] - w[k];
-  }
-  d[0] = 2 * erm_kern_dot(s.u, wu);
-  d[1] = 2 * erm_kern_dot(s.v, wv);
-  d[2] = erm_kern_dot(s.v, wu) + erm_kern_dot(s.u, wv);
-  erm_kern_Zw(s.u, s.v, s.al, s.be, s.ga, d, wu, wv, Zw);
-  const double Gw = erm_kern_dot(s.G, wu) + erm_kern_dot(s.G + 3, wv);
+  const double Gw = erm_kern_area_along(p, w, &s, wu, wv, d, Zw);
   const double r2 = s.r * s.r, r3 = r2 * s.r, r5 = r3 * r2;
   const double c3 = 0.1875 * r5 * Gw, c2 = -0.125 * r3, cz = c2 * Gw, c1 = 0.25 * s.r;
   /* Z'[w] = sum_ij D_ij (ds_i b_j^T + b_j ds_i^T) + sum_i (sum_j D_ij d_j) d2s_i (b_j = d2s_j w) is the
