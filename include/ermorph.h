@@ -378,7 +378,8 @@ typedef struct {
   PetscInt  constraints;       /* e.g. fixed volume */
   PetscInt  dof;               /* reduced coordinates m */
   PetscBool stable;            /* no negative and no marginal modes */
-  char      verdict[64];       /* "stable", "unstable (n negative modes)", "marginal (n modes within tol)" */
+  PetscBool certified;         /* the inertia certificate was made (false: verdict says why not) */
+  char      verdict[128];      /* "stable", "unstable (n negative modes)", "marginal (n modes within tol)", "uncertified: ..." */
   char      eps_type[32], st_type[32];
   PetscReal tolerance, sigma, rho; /* marginal tolerance, shift used, bound on |lambda| */
   PetscReal log_det;           /* ln prod lambda_i over the non-deflated modes (NaN if not all > 0) */

@@ -173,7 +173,7 @@ static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMes
   PetscCall(ErmStabilitySolve(S));
   PetscCall(ErmStabilityGetInfo(S, &info));
   PetscCall(ErmStabilityGetEigenvalues(S, &n, &ev, NULL));
-  res->certified      = PETSC_TRUE;
+  res->certified      = info.certified;
   res->stable         = info.stable;
   res->negative_modes = info.negative_modes;
   if (n > 0) res->lowest_eigenvalue = ev[0];

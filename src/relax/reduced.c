@@ -58,28 +58,31 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     /* MatPtAP's reuse needs the pattern of its symbolic product: when new self-avoidance contacts
        have added nonzeros to H, form the product anew inside the same Mat object */
     PetscObjectState nz;
+    KSP              ksp;
+    PC               pc     = NULL;
+    PCFailedReason   failed = PC_NOERROR;
+    PetscCall(TaoGetKSP(tao, &ksp));
+    if (ksp) PetscCall(KSPGetPC(ksp, &pc));
+    if (pc) PetscCall(PCGetFailedReason(pc, &failed));
     PetscCall(MatGetNonzeroState(r->H, &nz));
-    if (nz == r->Hr_nzstate)
-      PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
+    if (nz == r->Hr_nzstate) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
     else {
       Mat T;
       PetscCall(PetscInfo(Kpre, "the Hessian's nonzero pattern changed: new symbolic product\n"));
       PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &T));
       PetscCall(MatSetOption(T, MAT_SYMMETRIC, PETSC_TRUE));
       PetscCall(MatHeaderReplace(Kpre, &T));
-      r->Hr_nzstate = nz;
-      {
-        /* and the factorisation's symbolic phase (the preconditioner would reuse the old one) */
-        KSP ksp;
-        PetscCall(TaoGetKSP(tao, &ksp));
-        if (ksp) {
-          PC pc;
-          PetscCall(KSPGetPC(ksp, &pc));
-          PetscCall(PCReset(pc));
-          PetscCall(KSPSetOperators(ksp, K, Kpre));
-        }
-      }
     }
+    /* and the factorisation from its symbolic phase: for a new pattern (the preconditioner would
+       reuse the old one), and after a failed factorisation, which PETSc 3.18 takes for a failed
+       analysis: it skips the next numeric phase and MUMPS's solve then fails (INFOG(1) = -3 after
+       -10 on the singular Hessian of the pinned yjunction) */
+    if (pc && (nz != r->Hr_nzstate || failed != PC_NOERROR)) {
+      if (failed != PC_NOERROR) PetscCall(PetscInfo(Kpre, "the last factorisation failed (%s): a new one\n", PCFailedReasons[failed]));
+      PetscCall(PCReset(pc));
+      PetscCall(KSPSetOperators(ksp, K, Kpre));
+    }
+    r->Hr_nzstate = nz;
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

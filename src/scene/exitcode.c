@@ -68,5 +68,11 @@ PetscErrorCode ErmSceneGetExitCode(ErmScene s, ErmExitCode *code)
       break;
     }
   }
+  if (*code == ERM_EXIT_SUCCESS && s->stability && s->stability_run) {
+    ErmStabilityInfo info;
+    /* a certificate that could not be made: the run did not reach its goal */
+    PetscCall(ErmStabilityGetInfo(s->stability, &info));
+    if (!info.certified) *code = ERM_EXIT_NOT_CONVERGED;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -193,6 +193,7 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     cJSON_AddNumberToObject(stab, "constraints", info.constraints);
     cJSON_AddNumberToObject(stab, "dof", info.dof);
     cJSON_AddBoolToObject(stab, "stable", info.stable);
+    cJSON_AddBoolToObject(stab, "certified", info.certified);
     cJSON_AddStringToObject(stab, "verdict", info.verdict);
     cJSON_AddStringToObject(stab, "eps_type", info.eps_type);
     cJSON_AddItemToObject(stab, "tolerance", ErmJSONNumber(info.tolerance));

@@ -28,23 +28,43 @@ static PetscErrorCode ErmStabilitySpectralBound(ErmStability S, PetscReal *rho)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Number of constrained eigenvalues below tau (null pivots counted as below). */
+/* Number of constrained eigenvalues below tau (null pivots counted as below); -1 when the factor
+   has failed (S->bord->failed). */
 PetscErrorCode ErmStabilityCount(ErmStability S, PetscReal tau, PetscBool det, PetscInt *n)
 {
-  PetscInt nb, nz;
+  PetscInt nb = 0, nz = 0;
 
   PetscFunctionBeginUser;
   PetscCall(ErmBorderedFactor(S->bord, tau, det));
-  PetscCall(ErmBorderedInertia(S->bord, &nb, &nz));
-  *n = nb + nz;
+  if (!S->bord->failed[0]) PetscCall(ErmBorderedInertia(S->bord, &nb, &nz));
+  *n = S->bord->failed[0] ? -1 : nb + nz;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmStabilitySetUncertified(ErmStability S)
+{
+  ErmStabilityInfo *I_ = &S->info;
+
+  PetscFunctionBeginUser;
+  I_->certified      = PETSC_FALSE;
+  I_->stable         = PETSC_FALSE;
+  I_->negative_modes = I_->marginal_modes = -1;
+  I_->log_det = I_->fluctuation_free_energy = I_->fluctuation_free_energy_density = (PetscReal)NAN;
+  PetscCall(PetscSNPrintf(I_->verdict, sizeof(I_->verdict), "uncertified: %s", S->bord->failed));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The verdict from the counts below -tol and below tol (uncertified when the factor has failed). */
 PetscErrorCode ErmStabilitySetVerdict(ErmStability S, PetscInt nneg, PetscInt nbelow)
 {
   ErmStabilityInfo *I_ = &S->info;
 
   PetscFunctionBeginUser;
+  if (S->bord->failed[0]) {
+    PetscCall(ErmStabilitySetUncertified(S));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  I_->certified      = PETSC_TRUE;
   I_->negative_modes = nneg;
   I_->marginal_modes = nbelow - nneg;
   I_->stable         = (nneg == 0 && nbelow == 0) ? PETSC_TRUE : PETSC_FALSE;
@@ -89,6 +109,10 @@ PetscErrorCode ErmStabilityCertify(ErmStability S)
   PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
   I_->log_det = I_->fluctuation_free_energy = I_->fluctuation_free_energy_density = (PetscReal)NAN;
   PetscCall(ErmStabilityCount(S, 0, PETSC_TRUE, &n0));
+  if (S->bord->failed[0]) {
+    PetscCall(ErmStabilitySetUncertified(S));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   if (!n0) {
     PetscCall(ErmBorderedLogDet(S->bord, &ld, &sign));
     PetscCall(ErmStabilitySetVerdict(S, 0, 0));
@@ -107,6 +131,7 @@ PetscErrorCode ErmStabilityCertify(ErmStability S)
   PetscCall(ErmStabilityCount(S, -tol, PETSC_FALSE, &nneg));
   PetscCall(ErmStabilityCount(S, tol, PETSC_FALSE, &nbelow));
   PetscCall(ErmStabilitySetVerdict(S, nneg, nbelow));
+  if (!I_->certified) PetscFunctionReturn(PETSC_SUCCESS);
   /* shift: just below 0 when nothing is negative; else below the lowest eigenvalue, found by
      bisection of log|tau| between -tol (count > 0) and -rho (count 0) to a factor 2 */
   if (!nneg)

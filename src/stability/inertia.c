@@ -82,7 +82,10 @@ PetscErrorCode ErmBorderedCreate(Mat K, Vec Mdiag, PetscInt k, const Vec C[], Er
     PetscCall(VecDestroy(&w));
     for (PetscInt j = 0; j < k; j++) {
       for (PetscInt p = 0; p < j; p++) G[j][j] -= G[j][p] * G[j][p];
-      PetscCheck(G[j][j] > 0, b->comm, PETSC_ERR_ARG_WRONG, "The border columns are linearly dependent");
+      if (!(G[j][j] > 0)) {
+        PetscCall(PetscStrncpy(b->failed, "the removed directions are linearly dependent", sizeof(b->failed)));
+        break;
+      }
       G[j][j] = PetscSqrtReal(G[j][j]);
       b->logdetG += 2 * PetscLogReal(G[j][j]);
       for (PetscInt i = j + 1; i < k; i++) {
@@ -173,7 +176,7 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
   PetscLogDouble t0, t1;
 
   PetscFunctionBeginUser;
-  if (b->factored && b->tau == tau && (b->det || !det)) PetscFunctionReturn(PETSC_SUCCESS);
+  if (b->failed[0] || (b->factored && b->tau == tau && (b->det || !det))) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscTime(&t0));
   PetscCall(ErmBorderedAssemble(b, tau));
   PetscCall(MatFactorInfoInitialize(&info));
@@ -191,7 +194,11 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
   {
     MatFactorError err;
     PetscCall(MatFactorGetError(b->F, &err));
-    PetscCheck(err == MAT_FACTOR_NOERROR, b->comm, PETSC_ERR_LIB, "MUMPS LDL^T of K - tau M (tau = %g) failed (error %d)", (double)tau, (int)err);
+    if (err != MAT_FACTOR_NOERROR) {
+      PetscCall(PetscSNPrintf(b->failed, sizeof(b->failed), "the LDL^T factorisation of K - tau M failed at tau = %g (MatFactorError %d)", (double)tau, (int)err));
+      b->factored = PETSC_FALSE;
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
   }
   if (!b->nfactor) {
     MatInfo ai, fi;
@@ -213,7 +220,7 @@ PetscErrorCode ErmBorderedInertia(ErmBordered *b, PetscInt *nbelow, PetscInt *nz
 
   PetscFunctionBeginUser;
   PetscCall(MatGetInertia(b->F, &nneg, &nz, &npos));
-  PetscCheck(nneg >= b->k, b->comm, PETSC_ERR_PLIB, "Bordered inertia: %" PetscInt_FMT " negative pivots < %" PetscInt_FMT " border columns (dependent constraints?)", nneg, b->k);
+  if (nneg < b->k) PetscCall(PetscSNPrintf(b->failed, sizeof(b->failed), "%" PetscInt_FMT " negative pivots for %" PetscInt_FMT " removed directions (dependent constraints)", nneg, b->k));
   if (nbelow) *nbelow = nneg - b->k;
   if (nzero) *nzero = nz;
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -13,6 +13,10 @@ static PetscErrorCode ErmStabilityShellApply(ST st, Vec x, Vec y)
   PetscFunctionBeginUser;
   PetscCall(STShellGetContext(st, &S));
   PetscCall(ErmBorderedFactor(S->bord, S->info.sigma, PETSC_FALSE));
+  if (S->bord->failed[0]) { /* no certificate, so no spectrum: let the eigensolver finish harmlessly */
+    PetscCall(VecCopy(x, y));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(VecPointwiseMult(y, x, S->Mhalf));
   PetscCall(ErmBorderedSolve(S->bord, y, y));
   PetscCall(VecPointwiseMult(y, y, S->Mhalf));
@@ -153,6 +157,7 @@ PetscErrorCode ErmStabilityEigen(ErmStability S)
       PetscCall(EPSSetDimensions(S->eps, PetscMin(want, S->info.dof - S->nc - nf), PETSC_DEFAULT, PETSC_DEFAULT));
     }
     PetscCall(EPSSolve(S->eps));
+    if (S->bord->failed[0]) break;
     PetscCall(EPSGetConverged(S->eps, &nconv));
     take = PetscMin(nconv, nev + 32 - nf);
     for (PetscInt i = 0; i < take; i++) {
@@ -188,6 +193,13 @@ PetscErrorCode ErmStabilityEigen(ErmStability S)
         complete = lam[nf - 1] - delta;
     }
     S->info.eps_rounds = round + 1;
+  }
+  if (S->bord->failed[0]) {
+    /* a count or the shift-and-invert met a failed factorisation: no certificate, no spectrum */
+    for (PetscInt i = 0; i < nf; i++) PetscCall(VecDestroy(&found[i]));
+    nf                   = 0;
+    S->count_tol_pending = PETSC_FALSE;
+    PetscCall(ErmStabilitySetUncertified(S));
   }
   if (S->count_tol_pending) {
     /* every eigenvalue below `complete` was found: if that is above tol, they give the count at tol */

@@ -346,7 +346,8 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   S->info.constraints    = S->has_constraint ? S->ncons : 0;
   PetscCheck(N > S->nc, S->comm, PETSC_ERR_ARG_WRONG, "Stability: no reduced coordinates left after removing %" PetscInt_FMT " directions", S->nc);
   PetscCall(ErmStabilityCertify(S));
-  if (!S->index_only) PetscCall(ErmStabilityEigen(S));
+  if (S->bord->failed[0]) PetscCall(ErmStabilitySetUncertified(S)); /* in the bisection for the shift */
+  if (!S->index_only && S->info.certified) PetscCall(ErmStabilityEigen(S));
   S->info.seconds_factor = S->bord->seconds;
   PetscCall(PetscTime(&t1));
   S->info.seconds = t1 - t0;

@@ -24,13 +24,16 @@ typedef struct {
   Vec       rhs, sol;          /* bordered layout */
   PetscReal logdetG;           /* ln det(C^T M^-1 C) */
   PetscInt  nfactor;           /* numeric factorisations done */
+  char      failed[128];       /* why no certificate can be made from this matrix (empty: it can) */
   PetscLogDouble seconds;
 } ErmBordered;
 
 PETSC_INTERN PetscErrorCode ErmBorderedCreate(Mat K, Vec Mdiag, PetscInt k, const Vec C[], ErmBordered **);
 PETSC_INTERN PetscErrorCode ErmBorderedDestroy(ErmBordered **);
 /* Factor A(tau): one symbolic analysis for every tau (A(tau) - A(0) is diagonal); a no-op when
-   the current factor is at tau (and has the determinant, if asked). */
+   the current factor is at tau (and has the determinant, if asked). A failed factorisation (and
+   dependent border columns, in Create and Inertia) sets b->failed instead of raising: a
+   certificate that cannot be made is a verdict (ErmStabilityInfo.certified). */
 PETSC_INTERN PetscErrorCode ErmBorderedFactor(ErmBordered *, PetscReal tau, PetscBool det);
 /* Of the constrained pencil at the current tau: eigenvalues below tau, numerically zero pivots. */
 PETSC_INTERN PetscErrorCode ErmBorderedInertia(ErmBordered *, PetscInt *nbelow, PetscInt *nzero);
@@ -89,6 +92,8 @@ PETSC_INTERN PetscErrorCode ErmStabilityCertify(ErmStability);
 PETSC_INTERN PetscErrorCode ErmStabilityCount(ErmStability, PetscReal tau, PetscBool det, PetscInt *n);
 PETSC_INTERN PetscErrorCode ErmStabilitySetVerdict(ErmStability, PetscInt nneg, PetscInt nbelow);
 PETSC_INTERN PetscErrorCode ErmStabilityCountTol(ErmStability);
+/* The verdict when the bordered factor has failed (S->bord->failed): an outcome, not an error. */
+PETSC_INTERN PetscErrorCode ErmStabilitySetUncertified(ErmStability);
 /* spectrum.c: the lowest eigenpairs (SLEPc; shift-and-invert of the bordered matrix when needed) */
 PETSC_INTERN PetscErrorCode ErmStabilityEigen(ErmStability);
 
