@@ -123,6 +123,20 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   PetscBool          ok;
 
   PetscFunctionBeginUser;
+  {
+    /* the star sizes first, on every rank: a vertex with too many neighbours on one rank must not
+       leave the others waiting in the assembly */
+    char      msg[160] = "";
+    PetscBool big      = PETSC_FALSE;
+    for (PetscInt i = 0; i < m->nv_owned && !big; i++) {
+      PetscInt d;
+      if (!ErmBendingInterior(m, i)) continue;
+      d   = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
+      big = (PetscBool)(d >= ERM_BENDING_MAX_STAR);
+      if (big) PetscCall(PetscSNPrintf(msg, sizeof(msg), "vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", (m->vorig ? m->vorig[i] : m->vstart + i) + 1, d, ERM_BENDING_MAX_STAR));
+    }
+    PetscCall(ErmMeshRaise(m, big, msg));
+  }
   PetscCall(ErmBendingGeometry(t, m, &geo, &ok));
   if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &r));
@@ -132,7 +146,6 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     PetscReal        A = geo->vertexDualAreas[i], Q;
     if (!ErmBendingInterior(m, i)) continue;
     d = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
-    PetscCheck(d < ERM_BENDING_MAX_STAR, PETSC_COMM_SELF, PETSC_ERR_SUP, "Vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", i + 1, d, ERM_BENDING_MAX_STAR);
     n = d + 1;
     N = 3 * n;
     star[0] = i;

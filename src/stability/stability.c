@@ -233,7 +233,11 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     }
     PetscCall(VecRestoreArray(Ml, &ml));
     PetscCall(PetscFree(seg));
-    PetscCheck(bad < 0, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONG, "Stability: vertex %" PetscInt_FMT " has no mass (no faces, no segments)", bad + 1);
+    {
+      char msg[128] = "";
+      if (bad >= 0) PetscCall(PetscSNPrintf(msg, sizeof(msg), "stability: vertex %" PetscInt_FMT " has no mass (no faces, no segments)", (m->vorig ? m->vorig[bad] : m->vstart + bad) + 1));
+      PetscCall(ErmMeshRaise(m, (PetscBool)(bad >= 0), msg));
+    }
   }
   PetscCall(ErmMeshReleaseGeometry(m, ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_SEGMENT_LENGTHS));
   {
