@@ -19,6 +19,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->max_cycles       = 50;
   r->refine_tol       = 0.05;
   r->refine_rule      = ERM_REFINE_HERMITE;
+  r->refine_smooth    = PETSC_DETERMINE;
   r->energy_tol       = 0;
   r->unbounded_factor = 1e3;
   r->rise_tol         = 0.1; /* a coarse sponge's remesh legitimately raises E by 2.6% of its scale; the helicoid's that blew up, by 76% */
@@ -50,7 +51,9 @@ static PetscErrorCode ErmRelaxRegulariseSetFromOptions(ErmRelax r)
   r->regularise.smooth          = 10; /* Schwarz P from the generator: 2 iterations leave 0.005-degree slivers (docs/relax.md, "Fine starts") */
   PetscOptionsBegin(r->mesh->comm, NULL, "Relaxation: mesh regularisation", "ErmRelax");
   PetscCall(PetscOptionsInt("-relax_regularise_smooth", "Tangential smoothing iterations of the regularising remesh (flips and smoothing only; -relax_quality_angle)", "ErmRelaxSolve", r->regularise.smooth, &r->regularise.smooth, NULL));
+  PetscCall(PetscOptionsInt("-relax_refine_smooth", "Flips and tangential smoothing iterations applied to each refined mesh before it is relaxed, kept unless they raise its energy past -relax_rise_tol (0: off; default 2 without a bending term, else 0)", "ErmRelaxSolve", r->refine_smooth, &r->refine_smooth, NULL));
   PetscOptionsEnd();
+  PetscCheck(r->refine_smooth >= 0 || r->refine_smooth == PETSC_DETERMINE, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_refine_smooth must be >= 0, not %" PetscInt_FMT, r->refine_smooth);
   PetscCheck(r->regularise.smooth >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_regularise_smooth must be >= 0, not %" PetscInt_FMT, r->regularise.smooth);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -47,6 +47,7 @@ struct _p_ErmRelax {
   PetscReal       remesh_growth; /* a remesh may raise the vertex count to at most this x the level's */
   PetscInt        nv_level;      /* vertices when the current refinement level began */
   ErmRemeshParams regularise;    /* flips and smoothing only: the vertex count stays */
+  PetscInt        refine_smooth; /* smoothing iterations of each refined mesh */
   Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */

@@ -41,28 +41,36 @@ static PetscErrorCode ErmRelaxResumePosition(ErmRelax r, PetscInt *level, PetscR
 
 /* A remesh may not raise the energy past -relax_rise_tol (nor make it non-finite): then it is
    discarded, the mesh before it is kept, and the run stops with a verdict. */
+/* The relaxation's energy, with its settings, on a candidate mesh (the energy holds the current
+   mesh: keep a reference while it visits the candidate, then move it back). */
+static PetscErrorCode ErmRelaxEnergyOn(ErmRelax r, ErmMesh cand, PetscReal *E, char bad[], size_t len)
+{
+  Vec X, G;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscObjectReference((PetscObject)r->mesh));
+  PetscCall(ErmEnergySetMesh(r->energy, cand));
+  PetscCall(ErmEnergySetUp(r->energy));
+  PetscCall(ErmMeshGetCoordinates(cand, &X));
+  PetscCall(VecDuplicate(X, &G));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, E, G));
+  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, len));
+  PetscCall(VecDestroy(&G));
+  PetscCall(ErmEnergySetMesh(r->energy, r->mesh));
+  PetscCall(PetscObjectDereference((PetscObject)r->mesh));
+  PetscCall(ErmEnergySetUp(r->energy));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *stop)
 {
-  Vec       X, G;
   PetscReal E, Eold = r->info.energy;
   char      bad[256];
 
   PetscFunctionBeginUser;
   *stop = PETSC_FALSE;
   if (!*newmesh) PetscFunctionReturn(PETSC_SUCCESS);
-  /* the relaxation's energy, with its settings, evaluated on the candidate and moved back (the
-     energy holds the current mesh: keep a reference while it visits the candidate) */
-  PetscCall(PetscObjectReference((PetscObject)r->mesh));
-  PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
-  PetscCall(ErmEnergySetUp(r->energy));
-  PetscCall(ErmMeshGetCoordinates(*newmesh, &X));
-  PetscCall(VecDuplicate(X, &G));
-  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, &E, G));
-  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
-  PetscCall(VecDestroy(&G));
-  PetscCall(ErmEnergySetMesh(r->energy, r->mesh));
-  PetscCall(PetscObjectDereference((PetscObject)r->mesh));
-  PetscCall(ErmEnergySetUp(r->energy));
+  PetscCall(ErmRelaxEnergyOn(r, *newmesh, &E, bad, sizeof(bad)));
   if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) made the energy non-finite (%s); the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, bad[0] ? bad : "non-finite energy"));
     *stop = PETSC_TRUE;
@@ -78,6 +86,44 @@ static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscRea
     r->detail[0] = 0;
     *stop        = PETSC_FALSE;
   }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* -relax_refine_smooth: Delaunay flips and tangential smoothing of each refined mesh before it is
+   relaxed. The normal-only gauge never moves vertices along the surface, so the refined vertex
+   distribution is the one the level keeps; an area-equalising one halves the discretisation error
+   of tension-dominated shapes (Schwarz P level 5: 2.04e-4 -> 1.07e-4, docs/benchmarks.md). Kept
+   only when it does not raise the refined mesh's energy by more than -relax_rise_tol of its scale:
+   on a coarse mesh smoothing moves the shape itself. The default is off with a bending term:
+   SE's cube sphere (bending alone) smoothed at 50 vertices stalls Newton for 200 iterations on a
+   saddle, and ends 5x less accurate at 194 vertices. */
+static PetscErrorCode ErmRelaxSmoothRefined(ErmRelax r, PetscReal Escale, ErmMesh *refined)
+{
+  ErmRemeshParams p = r->regularise;
+  ErmRemeshStats  stats;
+  ErmMesh         smooth;
+  PetscReal       E0, E1;
+  PetscBool       bending;
+  char            bad[256];
+
+  PetscFunctionBeginUser;
+  p.smooth = r->refine_smooth;
+  if (p.smooth == PETSC_DETERMINE) {
+    PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &E0));
+    p.smooth = bending ? 0 : 2; /* Schwarz P level 5: 1.07e-4 against 2.04e-4; 10 iterations gain 3% more at 1.5x the time */
+  }
+  if (p.smooth <= 0) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshRemesh(*refined, &p, &smooth, &stats));
+  PetscCall(ErmRelaxEnergyOn(r, *refined, &E0, bad, sizeof(bad)));
+  PetscCall(ErmRelaxEnergyOn(r, smooth, &E1, bad, sizeof(bad)));
+  PetscCall(PetscInfo(NULL, "refined mesh smoothing: E %g -> %g (scale %g)\n", (double)E0, (double)E1, (double)Escale));
+  if (bad[0] || !(E1 <= E0 + r->rise_tol * Escale)) {
+    if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: smoothing the refined mesh discarded: %s (-relax_refine_smooth)\n", bad[0] ? bad : "it raised the energy past -relax_rise_tol"));
+    PetscCall(ErmMeshDestroy(&smooth));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmMeshDestroy(refined));
+  *refined = smooth;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -187,6 +233,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
       E_level = r->info.energy;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
+      PetscCall(ErmRelaxSmoothRefined(r, Escale, &newmesh));
       r->nv_level = newmesh->nv_global;
       level++;
     } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {

@@ -7,7 +7,10 @@
 # A = pi c (2 h + c sinh(2 h / c)). cat06_sliding.fe: the ring vertices slide along their rings
 # (gauge: the tangent only), same checks. SE's own cat.fe has the rings at z = +-1, the critical
 # height for this R, where the continuum catenoid is marginal: it must load and relax with its
-# rings exact; its verdict is not asserted (the discrete one is stable at these resolutions).
+# rings exact. Its verdict is not asserted: the discrete catenoid there is on either side of
+# marginal depending on the vertex distribution (with the refined meshes smoothed it is unstable at
+# level 1 and its neck collapses towards the two discs, area 2 pi R^2 = 14.30, which a mesh cannot
+# reach without a change of topology: exit 5, degenerate_mesh); either way the rings stay exact.
 # The sliding case also runs on 2 ranks: the same area (measured to 6e-13).
 set -u
 exe=${1:?usage: se_catenoid.sh ERMORPH}
@@ -22,7 +25,8 @@ run() { # name file [mpiexec -n 2]
 run fixed "$data/cat06.fe"
 run sliding "$data/cat06_sliding.fe"
 run sliding2 "$data/cat06_sliding.fe" np2
-run critical "$data/se/cat.fe"
+timeout 120 "$exe" -mesh_file "$data/se/cat.fe" -kappa 0 -kappa_G 0 -mu 1 -relax_refine 3 -relax_quiet -mesh_out critical.off -summary critical.json >critical.log 2>&1
+echo $? >critical.rc
 python3 - <<'PY' || fail=1
 import json, math
 R, ok = 1.5088795, True
@@ -54,8 +58,10 @@ d, d2 = json.load(open('sliding.json')), json.load(open('sliding2.json'))
 check(abs(d2['area'] - d['area']) < 1e-9 * d['area'] and d2['vertices'] == d['vertices'], f"sliding on 2 ranks: area {d2['area']:.12f} (serial {d['area']:.12f})")
 d = json.load(open('critical.json'))
 cs = R / math.cosh(1.1996786402577)  # c at the fold, h = 1
+Ac, rc = math.pi * cs * (2 + cs * math.sinh(2 / cs)), int(open('critical.rc').read())
 n, dist = rings('critical', 1.0)
-check(n == 96 and dist < 1e-8, f"cat.fe (critical height): {n} ring vertices, at most {dist:.2e} off; area {d['area']:.6f} (the critical catenoid's {math.pi * cs * (2 + cs * math.sinh(2 / cs)):.6f})")
+collapsed = rc == 5 and d['relax']['verdict'] == 'degenerate_mesh' and 2 * math.pi * R * R < d['area'] < Ac
+check((rc == 0 and n == 96 or collapsed) and dist < 1e-8, f"cat.fe (critical height): exit {rc} ({d['relax']['verdict']}), {n} ring vertices, at most {dist:.2e} off; area {d['area']:.6f} (the critical catenoid's {Ac:.6f}, the discs' {2 * math.pi * R * R:.6f})")
 raise SystemExit(0 if ok else 1)
 PY
 exit $fail
