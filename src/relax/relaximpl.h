@@ -62,6 +62,7 @@ struct _p_ErmRelax {
   PetscBool       has_resume; /* continue a checkpointed run from resume (ErmRelaxSetResumeState) */
   ErmRelaxState   resume;
   PetscLogStage   stage;
+  PetscReal      *Eterm0; /* per term, at the start of ErmRelaxSolve (freed when it returns) */
 };
 
 typedef struct {

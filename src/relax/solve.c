@@ -149,7 +149,7 @@ static PetscErrorCode ErmRelaxRegularise(ErmRelax r, ErmMesh *newmesh)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmRelaxSolve(ErmRelax r)
+static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
 {
   MPI_Comm           comm;
   ErmRelaxMonitorCtx mc;
@@ -157,18 +157,13 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
   PetscReal          size = 0, E_level = 0;
   PetscInt           nterms, level     = 0;
   const char *const *names;
-  void (*old_int)(int), (*old_term)(int);
 
   PetscFunctionBeginUser;
   r->mesh = ErmEnergyGetMesh(r->energy);
   comm    = r->mesh->comm;
   PetscCall(ErmMeshCheckDistributed(r->mesh, "ErmRelaxSolve"));
-  PetscCall(PetscLogStagePush(r->stage));
   PetscCall(PetscTime(&t0));
-  ErmRelaxInterrupted = 0;
-  old_int             = signal(SIGINT, ErmRelaxOnSignal);
-  old_term            = signal(SIGTERM, ErmRelaxOnSignal);
-  mc.r                = r;
+  mc.r = r;
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->E0, r->G));
   {
@@ -177,7 +172,9 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
     PetscCheck(!bad[0], comm, PETSC_ERR_ARG_CORRUPT, "Cannot relax: the energy of the initial mesh is not finite (%s)", bad);
   }
   PetscCall(ErmEnergyGetTermNames(r->energy, &nterms, &names));
-  PetscCall(PetscMalloc1(nterms, &mc.Eterm0));
+  PetscCall(PetscFree(r->Eterm0));
+  PetscCall(PetscMalloc1(nterms, &r->Eterm0));
+  mc.Eterm0 = r->Eterm0;
   r->scale = 0;
   for (PetscInt i = 0; i < nterms; i++) {
     PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], NULL, &mc.Eterm0[i]));
@@ -273,13 +270,30 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
   r->info.level = level;
   r->E_level    = E_level;
   PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
-  PetscCall(PetscFree(mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
-  (void)signal(SIGINT, old_int);
-  (void)signal(SIGTERM, old_term);
   PetscCall(PetscTime(&t1));
   r->info.seconds = t1 - t0;
   PetscCall(ErmRelaxPrintVerdict(r));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The log stage, the signal handlers and the start energies are undone on every path, also when
+   a cycle ends in an error. */
+PetscErrorCode ErmRelaxSolve(ErmRelax r)
+{
+  PetscErrorCode ierr;
+  void (*old_int)(int), (*old_term)(int);
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscLogStagePush(r->stage));
+  ErmRelaxInterrupted = 0;
+  old_int             = signal(SIGINT, ErmRelaxOnSignal);
+  old_term            = signal(SIGTERM, ErmRelaxOnSignal);
+  ierr                = ErmRelaxSolveCycles(r);
+  (void)signal(SIGINT, old_int);
+  (void)signal(SIGTERM, old_term);
+  PetscCall(PetscFree(r->Eterm0));
   PetscCall(PetscLogStagePop());
+  PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
