@@ -238,7 +238,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmMeshProjectToWires(r->mesh));
   PetscCall(VecCopy(r->mesh->X, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
-  PetscCheck(ok, comm, PETSC_ERR_NOT_CONVERGED, "The volume constraint cannot be met at the end of cycle %" PetscInt_FMT, r->info.cycles + 1);
+  r->vlost = (PetscBool)!ok; /* a verdict (ErmRelaxCycleEnd) */
   PetscCall(ErmRelaxDisplacement(r, disp));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
   PetscCall(VecCopy(r->X, r->X0));

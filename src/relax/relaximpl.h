@@ -51,6 +51,7 @@ struct _p_ErmRelax {
   Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
+  PetscBool       vlost;         /* the volume constraint could not be met at the end of the cycle */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit) */

@@ -190,6 +190,10 @@ PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, PetscReal
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxInterrupted == SIGTERM ? "SIGTERM" : "SIGINT", r->info.cycles, (double)r->info.gnorm));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
+  if (r->vlost) {
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the volume constraint cannot be met at the end of cycle %" PetscInt_FMT " (%s, |g| %.3e)", r->info.cycles, r->info.reason, (double)r->info.gnorm));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   if (r->unbounded[0]) {
     PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s", r->unbounded));
