@@ -10,7 +10,7 @@ static PetscErrorCode ErmTensionSetFromOptions(ErmTerm t)
 }
 
 typedef struct {
-  PetscReal mu;          /* first: the term's data is read as its coupling */
+  PetscReal mu;           /* first: ErmTermNeededCoupling and the options read the data as the coupling */
   char      runaway[192]; /* what a descent driven by mu < 0 is, with bending's kappa */
 } ErmTension;
 
@@ -25,7 +25,7 @@ static PetscErrorCode ErmTensionNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
   char        msg[256];
 
   PetscFunctionBeginUser;
-  *needed = (d->mu != 0 && m->nf_global > 0) ? PETSC_TRUE : PETSC_FALSE;
+  PetscCall(ErmTermNeededCoupling(t, m->nf_global, NULL, needed));
   if (!(*needed && d->mu < 0)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmEnergyGetCoefficient(t->energy, "kappa", &kappa));
   if (kappa > 0) {
@@ -83,14 +83,11 @@ PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
   ErmTension *d;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&d)); /* mu defaults to 0 */
+  PetscCall(PetscNew(&d)); /* mu defaults to 0; the runaway message is set when the term is needed */
   t->data = d;
   PetscCall(ErmTermAddCoefficient(t, "mu", &d->mu));
-  t->ops.setfromoptions  = ErmTensionSetFromOptions;
-  t->coupling            = ERM_COUPLING_FACE;
-  t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS;
-  t->ops.needed          = ErmTensionNeeded;
-  t->ops.energy_gradient = ErmTensionEnergyGradient;
-  t->ops.hessian         = ErmTensionHessian;
+  t->coupling = ERM_COUPLING_FACE;
+  t->geometry = ERM_GEOM_FACE_AREA_GRADIENTS;
+  t->ops      = (ErmTermOps){.setfromoptions = ErmTensionSetFromOptions, .needed = ErmTensionNeeded, .energy_gradient = ErmTensionEnergyGradient, .hessian = ErmTensionHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -240,7 +240,11 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     }
     PetscCall(VecRestoreArray(Ml, &ml));
     PetscCall(PetscFree(seg));
-    PetscCheck(bad < 0, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONG, "Stability: vertex %" PetscInt_FMT " has no mass (no faces, no segments)", bad + 1);
+    {
+      char msg[128] = "";
+      if (bad >= 0) PetscCall(PetscSNPrintf(msg, sizeof(msg), "stability: vertex %" PetscInt_FMT " has no mass (no faces, no segments)", (m->vorig ? m->vorig[bad] : m->vstart + bad) + 1));
+      PetscCall(ErmMeshRaise(m, (PetscBool)(bad >= 0), msg));
+    }
   }
   PetscCall(ErmMeshReleaseGeometry(m, ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_SEGMENT_LENGTHS));
   {
@@ -353,7 +357,8 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   S->info.constraints    = S->has_constraint ? S->ncons : 0;
   PetscCheck(N > S->nc, S->comm, PETSC_ERR_ARG_WRONG, "Stability: no reduced coordinates left after removing %" PetscInt_FMT " directions", S->nc);
   PetscCall(ErmStabilityCertify(S));
-  if (!S->index_only) PetscCall(ErmStabilityEigen(S));
+  if (S->bord->failed[0]) PetscCall(ErmStabilitySetUncertified(S)); /* in the bisection for the shift */
+  if (!S->index_only && S->info.certified) PetscCall(ErmStabilityEigen(S));
   S->info.seconds_factor = S->bord->seconds;
   PetscCall(PetscTime(&t1));
   S->info.seconds = t1 - t0;
@@ -411,12 +416,7 @@ PetscErrorCode ErmStabilityModeCheck(ErmEnergy e, PetscBool constrained, PetscRe
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmStabilityGetInfo(ErmStability S, ErmStabilityInfo *info)
-{
-  PetscFunctionBeginUser;
-  *info = S->info;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmStabilityGetInfo, ErmStability, ErmStabilityInfo, info)
 
 PetscErrorCode ErmStabilityGetEigenvalues(ErmStability S, PetscInt *n, const PetscReal **lambda, const PetscReal **residual)
 {
