@@ -151,6 +151,11 @@ PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escape
     PetscCall(PetscStrncpy(r->saddle, "; not checked for negative modes (no mode check: ErmRelaxSetModeCheck)", sizeof(r->saddle)));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
+  if (r->mesh->wires) {
+    /* the stability analysis moves wire vertices off their wires (cat06_sliding: 46 spurious modes) */
+    PetscCall(PetscStrncpy(r->saddle, "; not checked for negative modes (the mesh has wires)", sizeof(r->saddle)));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   if (N > r->saddle_max_size) {
     PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; not checked for negative modes (%" PetscInt_FMT " unknowns > -relax_saddle_max_size)", N));
     PetscFunctionReturn(PETSC_SUCCESS);

@@ -201,18 +201,24 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     TaoConvergedReason reason;
     PetscReal          disp, Estart = 0, Escale = 0;
     PetscBool          settled, stop = PETSC_FALSE;
+    PetscInt           its0;
     ErmMesh            newmesh = NULL;
 
     PetscCall(PetscTime(&tc));
     PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
     if (stop) break;
+    its0 = r->info.iterations;
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
     PetscCall(PetscTime(&t1));
     if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
     PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
     if (stop) break;
-    if (reason == TAO_DIVERGED_MAXITS && r->pin_translations && !r->pins_active && !r->quiet) PetscCall(PetscPrintf(comm, "relax: cycle %" PetscInt_FMT " ran out of iterations: pinning the gauge's translations from the next cycle on\n", r->info.cycles));
-    if (reason == TAO_DIVERGED_MAXITS) r->pins_active = PETSC_TRUE; /* Newton creeping along translation-like moves (pin.c) */
+    if (reason == TAO_DIVERGED_MAXITS && ErmTaoTypeUsesHessian(r->info.tao_type) && r->info.iterations - its0 >= 50 && r->pin_translations && !r->pins_active) {
+      /* Newton, which converges in a few iterations near a minimum, creeping along translation-like
+         moves (pin.c); first-order types and short -relax_cycle_its run out of iterations routinely */
+      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: Newton cycle %" PetscInt_FMT " ran out of iterations: pinning the gauge's translations from the next cycle on\n", r->info.cycles));
+      r->pins_active = PETSC_TRUE;
+    }
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
     settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
     if (settled && reason <= 0) { /* no progress, but not converged: say so rather than pass it off as settled */

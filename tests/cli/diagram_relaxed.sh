@@ -37,7 +37,8 @@ for r in rows:
         continue
     if not r["lattice_parameter"]:
         print("FAIL %s x %s mu %s: status %s without a lattice parameter" % (ph, r["x"], r["mu"], st)); bad += 1; continue
-    args = [exe, "-phase", ph, "-phase_refine", "1", "-relax_remesh", "0", "-relax_quiet", "-kappa", "5", "-kappa_G", "5", "-B", "1", "-Delta", "0.1",
+    # -relax_saddle_escape 0: the diagram certifies its meshes itself and keeps the escape off
+    args = [exe, "-phase", ph, "-phase_refine", "1", "-relax_remesh", "0", "-relax_saddle_escape", "0", "-relax_quiet", "-kappa", "5", "-kappa_G", "5", "-B", "1", "-Delta", "0.1",
             "-mu", r["mu"], "-gamma", r["gamma"], "-stability", "-summary", tmp + "/s.json"] + mesh(ph, r["lattice_parameter"])
     p = subprocess.run(args, capture_output=True, text=True)
     s = json.load(open(tmp + "/s.json"))
