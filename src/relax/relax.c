@@ -30,7 +30,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
   r->saddle_escape    = PETSC_TRUE;
-  r->level_tol        = 0;
+  r->level_tol        = 0; /* off: 0.01 saves 11-18% on Schwarz P (docs/relax.md) but moves tight test references (relax_tao_types, relax_newton_amg) */
   r->pin_translations = PETSC_TRUE;
   r->saddle_tol       = 1e-3;
   r->saddle_max       = 10;
