@@ -121,8 +121,11 @@ PetscErrorCode ErmStabilityView(ErmStability S, PetscViewer viewer)
 {
   const ErmStabilityInfo *I_   = &S->info;
   static const char       ax[] = "xyz";
+  PetscBool               ascii;
 
   PetscFunctionBeginUser;
+  PetscCall(PetscObjectTypeCompare((PetscObject)viewer, PETSCVIEWERASCII, &ascii));
+  if (!ascii) PetscFunctionReturn(PETSC_SUCCESS); /* a text report only */
   PetscCall(PetscViewerASCIIPrintf(viewer, "ErmStability: %s\n", I_->verdict));
   PetscCall(PetscViewerASCIIPushTab(viewer));
   PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " translations removed, %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->constraints, S->exact ? " (exact zero modes)" : " (constrained)"));

@@ -18,12 +18,15 @@
 #define ERM_STAB_REPRESENTABLE 1e-8  /* smallest representable fraction of a translation that is removed */
 #define ERM_STAB_EXACT         1e-10 /* unrepresented fraction below which a translation is an exact zero mode */
 
+static PetscClassId ErmStabilityClassId = 0;
+
 PetscErrorCode ErmStabilityCreate(ErmEnergy energy, ErmStability *stab)
 {
   ErmStability S;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&S));
+  if (!ErmStabilityClassId) PetscCall(PetscClassIdRegister("ErmStability", &ErmStabilityClassId));
+  PetscCall(PetscHeaderCreate(S, ErmStabilityClassId, "ErmStability", "Hessian spectrum and inertia certificate", "ErmStability", ErmEnergyGetMesh(energy)->comm, ErmStabilityDestroy, ErmStabilityView));
   S->energy     = energy; /* referenced, with its mesh at creation */
   S->mesh       = ErmEnergyGetMesh(energy);
   PetscCall(PetscObjectReference((PetscObject)S->energy));
@@ -50,7 +53,8 @@ PetscErrorCode ErmStabilitySetFromOptions(ErmStability S)
   PetscCall(PetscOptionsInt("-stability_wave_max", "Flat periodic sheets: largest |n|, |m| searched for a mode's dominant wavevector", "ErmStabilityWriteCSV", S->wave_max, &S->wave_max, NULL));
   PetscCall(PetscOptionsString("-stability_vtu", "Write every computed mode as a point field (B v per vertex) to this VTU file", "ErmStabilityWriteVTU", S->vtu, S->vtu, sizeof(S->vtu), NULL));
   PetscCall(PetscOptionsString("-stability_csv", "Write the spectrum (index, eigenvalue, residual, wavevector) to this CSV file", "ErmStabilityWriteCSV", S->csv, S->csv, sizeof(S->csv), NULL));
-  PetscCall(PetscOptionsBool("-stability_view", "EPSView, convergence and residual norms", "ErmStabilityView", S->view, &S->view, NULL));
+  PetscCall(PetscViewerDestroy(&S->viewer));
+  PetscCall(PetscOptionsViewer("-stability_view", "View after the solve: removed directions, tolerance, counts, EPSView, convergence and residual norms", "ErmStabilityView", &S->viewer, &S->vformat, NULL));
   PetscCall(PetscOptionsBool("-stability_fixed_volume", "Spectrum on the tangent space of the enclosed-volume constraint", "ErmStabilitySetConstraint", S->has_constraint, &S->has_constraint, NULL));
   PetscOptionsEnd();
   PetscCheck(S->nev >= 1, S->comm, PETSC_ERR_ARG_OUTOFRANGE, "-stability_nev %" PetscInt_FMT " must be >= 1", S->nev);
@@ -113,12 +117,13 @@ static PetscErrorCode ErmStabilityReset(ErmStability S)
 PetscErrorCode ErmStabilityDestroy(ErmStability *stab)
 {
   PetscFunctionBeginUser;
-  if (!stab || !*stab) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!ErmObjectRelease(stab)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmStabilityReset(*stab));
   PetscCall(VecDestroy(&(*stab)->dVdX));
+  PetscCall(PetscViewerDestroy(&(*stab)->viewer));
   PetscCall(ErmEnergyDestroy(&(*stab)->energy));
   PetscCall(ErmMeshDestroy(&(*stab)->mesh));
-  PetscCall(PetscFree(*stab));
+  PetscCall(PetscHeaderDestroy(stab));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -358,7 +363,11 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   PetscCall(PetscPrintf(S->comm, "stability: %s; %" PetscInt_FMT " reduced coordinates, %" PetscInt_FMT " removed, tolerance %.3g, %" PetscInt_FMT " factorisations %.3g s", S->info.verdict, N, S->nc, (double)S->info.tolerance, S->bord->nfactor, (double)S->info.seconds_factor));
   if (S->nconv) PetscCall(PetscPrintf(S->comm, "; lowest eigenvalue %.10g (%s/%s %.3g s)", (double)S->lambda[0], S->info.eps_type, S->info.st_type, (double)S->info.seconds_eps));
   PetscCall(PetscPrintf(S->comm, "\n"));
-  if (S->view) PetscCall(ErmStabilityView(S, PETSC_VIEWER_STDOUT_(S->comm)));
+  if (S->viewer) {
+    PetscCall(PetscViewerPushFormat(S->viewer, S->vformat));
+    PetscCall(ErmStabilityView(S, S->viewer));
+    PetscCall(PetscViewerPopFormat(S->viewer));
+  }
   if (S->vtu[0]) PetscCall(ErmStabilityWriteVTU(S, S->vtu));
   if (S->csv[0]) PetscCall(ErmStabilityWriteCSV(S, S->csv));
   PetscFunctionReturn(PETSC_SUCCESS);

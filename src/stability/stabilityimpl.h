@@ -43,13 +43,16 @@ PETSC_INTERN PetscErrorCode ErmBorderedLogDet(ErmBordered *, PetscReal *logdet, 
 PETSC_INTERN PetscErrorCode ErmBorderedSolve(ErmBordered *, Vec b, Vec x);
 
 struct _p_ErmStability {
+  PETSCHEADER(ErmObjectOps);
   MPI_Comm  comm;
   ErmMesh   mesh;
   ErmEnergy energy;
 
   /* options */
   PetscInt  nev, wave_max;
-  PetscBool index_only, view;
+  PetscBool index_only;
+  PetscViewer       viewer; /* -stability_view */
+  PetscViewerFormat vformat;
   PetscReal tol_factor, tol_user;
   char      vtu[PETSC_MAX_PATH_LEN], csv[PETSC_MAX_PATH_LEN];
 
