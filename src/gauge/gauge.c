@@ -14,7 +14,8 @@
 #include <ermorph/private/meshimpl.h>
 
 struct _p_ErmGauge {
-  ErmMesh  mesh;
+  PETSCHEADER(ErmObjectOps);
+  ErmMesh  mesh; /* borrowed: the gauge is rebuilt whenever its mesh changes */
   Mat      B;
   PetscInt counts[4]; /* vertices with 0, 1, 2, 3 directions (global) */
 };
@@ -189,6 +190,8 @@ static PetscErrorCode ErmGaugeFollowerMoves(ErmMesh m, PetscInt rings, const Pet
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscClassId ErmGaugeClassId = 0;
+
 static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
 {
   ErmGauge           G;
@@ -200,7 +203,8 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
   Mat                Q[3] = {NULL, NULL, NULL};
 
   PetscFunctionBeginUser;
-  PetscCall(PetscNew(&G));
+  if (!ErmGaugeClassId) PetscCall(PetscClassIdRegister("ErmGauge", &ErmGaugeClassId));
+  PetscCall(PetscHeaderCreate(G, ErmGaugeClassId, "ErmGauge", "Allowed directions of each vertex", "ErmGauge", m->comm, ErmGaugeDestroy, ErmGaugeView));
   G->mesh = m;
   PetscCall(ErmMeshRequireGeometry(m, ERM_GEOM_VERTEX_NORMALS));
   PetscCall(ErmMeshGetGeometry(m, &geom));
@@ -317,9 +321,9 @@ PetscErrorCode ErmGaugeCreateEdgeFollowing(ErmMesh m, PetscInt rings, ErmGauge *
 PetscErrorCode ErmGaugeDestroy(ErmGauge *gauge)
 {
   PetscFunctionBeginUser;
-  if (!gauge || !*gauge) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!ErmObjectRelease(gauge)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatDestroy(&(*gauge)->B));
-  PetscCall(PetscFree(*gauge));
+  PetscCall(PetscHeaderDestroy(gauge));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
