@@ -120,25 +120,17 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   PetscInt           ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
   PetscReal         *Hloc, *J, *a, *r;
   const ErmGeometry *geo;
-  PetscBool          ok;
+  PetscBool          ok, big = PETSC_FALSE;
+  char               msg[160] = "";
 
   PetscFunctionBeginUser;
-  {
-    /* the star sizes first, on every rank: a vertex with too many neighbours on one rank must not
-       leave the others waiting in the assembly */
-    char      msg[160] = "";
-    PetscBool big      = PETSC_FALSE;
-    for (PetscInt i = 0; i < m->nv_owned && !big; i++) {
-      PetscInt d;
-      if (!ErmBendingInterior(m, i)) continue;
-      d   = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
-      big = (PetscBool)(d >= ERM_BENDING_MAX_STAR);
-      if (big) PetscCall(PetscSNPrintf(msg, sizeof(msg), "vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", (m->vorig ? m->vorig[i] : m->vstart + i) + 1, d, ERM_BENDING_MAX_STAR));
-    }
-    PetscCall(ErmMeshRaise(m, big, msg));
-  }
+  /* every rank reaches one ErmMeshRaise: a vertex with too many neighbours on one rank must not
+     leave the others waiting in the assembly */
   PetscCall(ErmBendingGeometry(t, m, &geo, &ok));
-  if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!ok) {
+    PetscCall(ErmMeshRaise(m, PETSC_FALSE, ""));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &r));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscInt         d, n, N, h;
@@ -146,6 +138,11 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     PetscReal        A = geo->vertexDualAreas[i], Q;
     if (!ErmBendingInterior(m, i)) continue;
     d = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
+    if (d >= ERM_BENDING_MAX_STAR) {
+      big = PETSC_TRUE;
+      PetscCall(PetscSNPrintf(msg, sizeof(msg), "vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", (m->vorig ? m->vorig[i] : m->vstart + i) + 1, d, ERM_BENDING_MAX_STAR));
+      break;
+    }
     n = d + 1;
     N = 3 * n;
     star[0] = i;
@@ -189,6 +186,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     PetscCall(ErmMatAddBlocks(H, n, star, Hloc));
   }
   PetscCall(PetscFree4(Hloc, J, a, r));
+  PetscCall(ErmMeshRaise(m, big, msg));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
