@@ -150,6 +150,14 @@ typedef struct {
   const PetscReal *values; /* ncomp * nv, global vertex order */
 } ErmPointField;
 PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
+/* A ParaView time series (src/mesh/io_vtu_series.c): the folder (made if missing; an error if it
+   cannot be) holds one VTU per step and NAME.pvd, rewritten atomically after every step. */
+typedef struct _p_ErmVTUSeries *ErmVTUSeries;
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesCreate(MPI_Comm, const char dir[], const char name[], ErmVTUSeries *);
+/* Collective: the mesh as dir/file (a plain file name), listed at this time in the collection. */
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesAppend(ErmVTUSeries, ErmMesh, PetscReal time, const char file[]);
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesGetCollection(ErmVTUSeries, const char **pvd);
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesDestroy(ErmVTUSeries *);
 
 /* One volume constraint on the whole surface (the side its normals point away from): -volume,
    or a file with one body. */
@@ -286,6 +294,14 @@ typedef struct {
   PetscReal energy, gnorm, displacement, pressure, seconds; /* pressure: the volume constraint's multiplier */
 } ErmRelaxInfo;
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
+/* One relaxation cycle as it ended (before the remesh or refinement that follows it). goal: the
+   |g| at which TAO would have stopped, max(gatol, grtol |E|, gttol |g0|). */
+typedef struct {
+  PetscInt  cycle, level, vertices, faces, iterations;
+  PetscReal energy, gnorm, goal, displacement, seconds;
+} ErmRelaxCycleRecord;
+/* The cycles of the last ErmRelaxSolve, in order (a restarted run: its own cycles only). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetHistory(ErmRelax, PetscInt *n, const ErmRelaxCycleRecord **);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
@@ -539,6 +555,19 @@ PETSC_EXTERN PetscErrorCode ErmLogStageGet(const char name[], PetscLogStage *);
 PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);
 /* -xxx_view for any ermorph object, given its view function. */
 PETSC_EXTERN PetscErrorCode ErmViewFromOptions(MPI_Comm, const char name[], PetscErrorCode (*)(void *, PetscViewer), void *);
+/* Progress lines of long work (src/sys/progress.c): rate-limited on the wall clock, with the same
+   remaining-time wording everywhere ("ETA 4 min 05 s", or "ETA unknown" when nothing measured
+   supports an estimate). */
+typedef struct {
+  PetscLogDouble interval, start, last; /* seconds between lines (0: every call; < 0: only forced) */
+} ErmProgress;
+PETSC_EXTERN PetscErrorCode ErmProgressStart(ErmProgress *, PetscLogDouble interval);
+/* Whether a line is due now (always when forced); marks it printed. Local: no communication. */
+PETSC_EXTERN PetscErrorCode ErmProgressDue(ErmProgress *, PetscBool force, PetscBool *due);
+/* elapsed / done * (total - done); -1 (unknown) when done is 0. */
+PETSC_EXTERN PetscLogDouble ErmProgressLinearETA(PetscLogDouble elapsed, PetscInt done, PetscInt total);
+PETSC_EXTERN void           ErmProgressFormatDuration(PetscLogDouble seconds, char buf[], size_t len);
+PETSC_EXTERN void           ErmProgressFormatETA(PetscLogDouble remaining, char buf[], size_t len);
 /* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Where an output goes: symlinks followed to the real file (collective; refuses a directory). */

@@ -370,7 +370,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   PetscSubcomm   sub;
   PetscMPIInt    size, crank;
   char         **keys = NULL;
-  PetscLogDouble t0, tlast;
+  ErmProgress    progress;
   PetscLogStage  stage;
   const char    *renorm;
 
@@ -396,8 +396,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
   npoints = nx * nmu;
   for (PetscInt k = 0; k < npoints; k++)
     if ((k / nmu) % nsub == d.color) mine++;
-  PetscCall(PetscTime(&t0));
-  tlast = t0;
+  PetscCall(ErmProgressStart(&progress, 2)); /* a line every 2 s and at the end */
   for (PetscInt k = 0; k < npoints; k++) {
     PetscInt  ix = k / nmu, im = k % nmu;
     PetscReal x = ErmRangeValue(x0, x1, nx, ix, xlog), mu = ErmRangeValue(m0, m1, nmu, im, PETSC_FALSE);
@@ -427,10 +426,14 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
     idone++;
     if (crank == 0) {
       PetscLogDouble t;
+      PetscBool      due;
+      char           took[64], eta[80];
+      PetscCall(ErmProgressDue(&progress, (PetscBool)(idone == mine), &due));
+      if (!due) continue;
       PetscCall(PetscTime(&t));
-      if (idone < mine && t - tlast < 2) continue; /* progress every 2 s and at the end */
-      tlast = t;
-      PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram [%" PetscInt_FMT "/%" PetscInt_FMT "]: %" PetscInt_FMT "/%" PetscInt_FMT " points, %.3g s, ETA %.3g s\n", d.color, nsub, idone, mine, t - t0, (t - t0) / idone * (mine - idone)));
+      ErmProgressFormatDuration(t - progress.start, took, sizeof(took));
+      ErmProgressFormatETA(ErmProgressLinearETA(t - progress.start, idone, mine), eta, sizeof(eta));
+      PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram [%" PetscInt_FMT "/%" PetscInt_FMT "]: %" PetscInt_FMT "/%" PetscInt_FMT " points, %s, %s\n", d.color, nsub, idone, mine, took, eta));
     }
   }
   PetscCallMPI(MPI_Barrier(comm));

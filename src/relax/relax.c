@@ -70,6 +70,7 @@ struct _p_ErmRelax {
   PetscBool    has_resume; /* continue a checkpointed run from resume (ErmRelaxSetResumeState) */
   ErmRelaxState resume;
   PetscLogStage stage;
+  ErmRelaxWatch watch; /* progress lines, cycle history, -vtu_series (watch.c) */
 };
 
 static PetscClassId ErmRelaxClassId = 0;
@@ -218,6 +219,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscOptionsEnd();
   PetscCall(ErmRemeshSetFromOptions(r->mesh->comm, &r->remesh_params));
   PetscCall(ErmRelaxRegulariseSetFromOptions(r));
+  PetscCall(ErmRelaxWatchSetFromOptions(r->mesh->comm, r->quiet, &r->watch));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);
   PetscCheck(r->rise_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_rise_tol must be >= 0, not %g", (double)r->rise_tol);
@@ -282,6 +284,7 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
   }
   r = *relax;
   PetscCall(ErmRelaxResetMesh(r));
+  PetscCall(ErmRelaxWatchDestroy(&r->watch));
   PetscCall(ErmEnergyDestroy(&r->energy));
   PetscCall(PetscHeaderDestroy(relax));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -523,6 +526,7 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
   }
   PetscCall(ErmRelaxWatchQuality(tao, r));
+  PetscCall(ErmRelaxWatchTao(&r->watch, tao, r->info.cycles + 1));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -680,6 +684,7 @@ static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh *newmesh)
   PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
   r->mesh = *newmesh;
   PetscCall(ErmMeshDestroy(newmesh));
+  PetscCall(ErmRelaxWatchMeshChanged(&r->watch));
   PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -1055,7 +1060,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
 {
   MPI_Comm           comm;
   ErmRelaxMonitorCtx mc;
-  PetscLogDouble     t0, tc, t1;
+  PetscLogDouble     t0, t1;
   PetscReal          size = 0, E_level = 0;
   PetscInt           nterms, level = 0;
   const char *const *names;
@@ -1102,18 +1107,26 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
     if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
   }
   if (r->has_resume) PetscCall(ErmRelaxResumePosition(r, &level, &E_level));
+  PetscCall(ErmRelaxWatchBegin(&r->watch, r->mesh, level, r->refine_levels));
   for (r->info.cycles = r->has_resume ? r->resume.cycles : 0; r->info.cycles < r->max_cycles;) {
-    TaoConvergedReason reason;
-    PetscReal          disp, Estart = 0, Escale = 0;
-    PetscBool          settled, stop = PETSC_FALSE;
-    ErmMesh            newmesh = NULL;
+    TaoConvergedReason  reason;
+    PetscReal           disp, Estart = 0, Escale = 0;
+    PetscBool           settled, stop = PETSC_FALSE;
+    ErmMesh             newmesh = NULL;
+    ErmRelaxCycleRecord rec;
+    PetscInt            its0 = r->info.iterations;
 
-    PetscCall(PetscTime(&tc));
     PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
     if (stop) break;
+    PetscCall(ErmRelaxWatchCycleBegin(&r->watch));
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
-    PetscCall(PetscTime(&t1));
-    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
+    rec.cycle        = r->info.cycles;
+    rec.iterations   = r->info.iterations - its0;
+    rec.energy       = r->info.energy;
+    rec.gnorm        = r->info.gnorm;
+    rec.displacement = disp;
+    if (r->watch.series) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+    PetscCall(ErmRelaxWatchCycleEnd(&r->watch, r->mesh, &rec, r->info.reason));
     PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
     if (stop) break;
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
@@ -1135,6 +1148,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
       E_level = r->info.energy;
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
+      PetscCall(ErmRelaxWatchLevel(&r->watch, r->mesh, newmesh));
       r->nv_level = newmesh->nv_global;
       level++;
     } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
@@ -1176,6 +1190,7 @@ PetscErrorCode ErmRelaxSolve(ErmRelax r)
   PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
   PetscCall(PetscFree(mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmRelaxWatchEnd(&r->watch, r->mesh, r->info.cycles));
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
   PetscCall(PetscTime(&t1));
@@ -1240,5 +1255,13 @@ PetscErrorCode ErmRelaxSetResumeState(ErmRelax r, const ErmRelaxState *st)
   r->resume     = *st;
   PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
   if (keep && r->vconstrained && st->has_target_volume) r->V0 = st->target_volume;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetHistory(ErmRelax r, PetscInt *n, const ErmRelaxCycleRecord **history)
+{
+  PetscFunctionBeginUser;
+  *n       = r->watch.n;
+  *history = r->watch.history;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

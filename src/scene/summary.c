@@ -163,6 +163,27 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
       cJSON_AddStringToObject(relax, "verdict", ErmRelaxVerdicts[verdict]);
       cJSON_AddStringToObject(relax, "verdict_detail", detail);
     }
+    {
+      /* one object per cycle, as it ended: what a time series (-vtu_series) shows at each step */
+      PetscInt                   n = 0;
+      const ErmRelaxCycleRecord *h = NULL;
+      cJSON                     *hist = cJSON_AddArrayToObject(relax, "history");
+      if (s->relax) PetscCall(ErmRelaxGetHistory(s->relax, &n, &h));
+      for (PetscInt i = 0; i < n; i++) {
+        cJSON *c = cJSON_CreateObject();
+        cJSON_AddNumberToObject(c, "cycle", h[i].cycle);
+        cJSON_AddNumberToObject(c, "level", h[i].level);
+        cJSON_AddNumberToObject(c, "vertices", h[i].vertices);
+        cJSON_AddNumberToObject(c, "faces", h[i].faces);
+        cJSON_AddNumberToObject(c, "iterations", h[i].iterations);
+        cJSON_AddItemToObject(c, "energy", ErmJSONNumber(h[i].energy));
+        cJSON_AddItemToObject(c, "gnorm", ErmJSONNumber(h[i].gnorm));
+        cJSON_AddItemToObject(c, "gnorm_goal", ErmJSONNumber(h[i].goal));
+        cJSON_AddItemToObject(c, "displacement", ErmJSONNumber(h[i].displacement));
+        cJSON_AddItemToObject(c, "seconds", ErmJSONNumber(h[i].seconds));
+        cJSON_AddItemToArray(hist, c);
+      }
+    }
   }
   stab = cJSON_AddObjectToObject(root, "stability");
   {

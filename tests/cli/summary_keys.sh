@@ -55,6 +55,7 @@ def walk(o, path, run):
             for x in v:
                 if kind(x) != 'null' and not fits(documented.get(p + '[]', ('number', 0))[0], kind(x)):
                     print(f'FAIL {run}: an element of {p} is {kind(x)}'); fail = 1
+                if isinstance(x, dict): walk(x, p + '[]', run)
 for r in runs:
     try: d = json.load(open(r))
     except Exception as e:
