@@ -2,7 +2,7 @@
 # Install what is missing (Debian 12, as root), configure and build ermorph in ./build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-packages=(build-essential cmake pkg-config petsc-dev slepc-dev libmetis-dev libcjson-dev openmpi-bin python3 python3-matplotlib libopenblas0-serial)
+packages=(build-essential cmake pkg-config petsc-dev slepc-dev libmetis-dev libcjson-dev openmpi-bin python3 python3-matplotlib python3-vtk9 libopenblas0-serial)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -3,11 +3,13 @@
    Periodic faces are drawn unwrapped: a point is written for every distinct (vertex, lattice
    offset) pair that a face corner or segment end uses, at x[v] + L .* offset, and the point field
    "vertex_id" says which mesh vertex it copies. Rank 0 writes; the data it needs is gathered with
-   collective calls, so every rank calls this function whatever portion it holds. */
+   collective calls, so every rank calls this function whatever portion it holds. Vertices are
+   numbered as before distribution (as ErmMeshGather and the other writers number them), so a
+   parallel run writes the points and vertex_id of a serial one. */
 #include <ermorph/private/meshimpl.h>
 
 /* Per-record layouts of the gathered arrays (all PetscReal: integers < 2^53 are exact). */
-enum { VREC_X = 0, VREC_H = 3, VREC_N = 4, VREC_FLAGS = 7, VREC_FIELDS = 8 };
+enum { VREC_X = 0, VREC_H = 3, VREC_N = 4, VREC_FLAGS = 7, VREC_ID = 8, VREC_FIELDS = 9 };
 enum { FREC_V = 0, FREC_OFF = 3, FREC_N = 12, FREC_AREA = 15, FREC_SIZE = 16 };
 enum { SREC_V = 0, SREC_OFF = 2, SREC_LEN = 8, SREC_SIZE = 9 };
 
@@ -76,6 +78,34 @@ static PetscBool ErmVTUNameIsValid(const char *name)
 
 #define ERM_VTU_GEOMETRY (ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_NORMALS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_NORMALS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS | ERM_GEOM_SEGMENT_LENGTHS)
 
+/* The numbers before distribution of n local vertices. */
+static PetscErrorCode ErmVTUVertexNumbers(ErmMesh m, PetscInt n, const PetscInt local[], PetscInt out[])
+{
+  PetscFunctionBeginUser;
+  if (m->vorig)
+    for (PetscInt i = 0; i < n; i++) out[i] = m->vorig[local[i]];
+  else PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, n, local, out));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The gathered vertex records (rank order) put in the order of their numbers. */
+static PetscErrorCode ErmVTUSortVertices(PetscInt nv, PetscInt nvrec, PetscReal **vrec)
+{
+  PetscReal *sorted;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc1(PetscMax(nv * nvrec, 1), &sorted));
+  for (PetscInt v = 0; v < nv; v++) {
+    const PetscReal *r  = &(*vrec)[v * nvrec];
+    const PetscInt   id = (PetscInt)r[VREC_ID];
+    PetscCheck(id >= 0 && id < nv, PETSC_COMM_SELF, PETSC_ERR_PLIB, "VTU: vertex number %" PetscInt_FMT " out of range", id);
+    PetscCall(PetscArraycpy(&sorted[id * nvrec], r, nvrec));
+  }
+  PetscCall(PetscFree(*vrec));
+  *vrec = sorted;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Pack what each owned vertex, face and segment contributes. */
 static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPointField fields[], PetscInt nvrec, PetscReal **vloc, PetscReal **floc, PetscReal **sloc)
 {
@@ -101,6 +131,7 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
     r[VREC_H] = A > 0 ? (kn < 0 ? -1 : 1) * PetscSqrtReal(K[0] * K[0] + K[1] * K[1] + K[2] * K[2]) / (2 * A) : 0;
     for (int d = 0; d < 3; d++) r[VREC_N + d] = n[d];
     r[VREC_FLAGS] = m->vflags[v];
+    r[VREC_ID]    = m->vorig ? m->vorig[v] : m->vstart + v;
     for (PetscInt i = 0; i < nfields; i++) {
       for (PetscInt c = 0; c < fields[i].ncomp; c++) r[col + c] = fields[i].values[fields[i].ncomp * v + c];
       col += fields[i].ncomp;
@@ -108,9 +139,9 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
 
-  /* elements refer to vertices by global number */
+  /* elements refer to vertices by their number before distribution */
   PetscCall(PetscMalloc1(PetscMax(3 * m->nf, 2 * m->ns) + 1, &gv));
-  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 3 * m->nf_owned, m->fv, gv));
+  PetscCall(ErmVTUVertexNumbers(m, 3 * m->nf_owned, m->fv, gv));
   for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal *r = &(*floc)[f * FREC_SIZE];
     for (int k = 0; k < 3; k++) r[FREC_V + k] = gv[3 * f + k];
@@ -118,7 +149,7 @@ static PetscErrorCode ErmVTUPackLocal(ErmMesh m, PetscInt nfields, const ErmPoin
     for (int d = 0; d < 3; d++) r[FREC_N + d] = g->faceNormals[3 * f + d];
     r[FREC_AREA] = g->faceAreas[f];
   }
-  PetscCall(ISLocalToGlobalMappingApplyBlock(m->ltog, 2 * m->ns_owned, m->sv, gv));
+  PetscCall(ErmVTUVertexNumbers(m, 2 * m->ns_owned, m->sv, gv));
   for (PetscInt s = 0; s < m->ns_owned; s++) {
     PetscReal *r = &(*sloc)[s * SREC_SIZE];
     for (int k = 0; k < 2; k++) r[SREC_V + k] = gv[2 * s + k];
@@ -388,6 +419,7 @@ PetscErrorCode ErmMeshSaveVTU(ErmMesh m, const char path[], PetscInt nfields, co
   PetscCall(PetscFree(floc));
   PetscCall(PetscFree(sloc));
   if (rank == 0) {
+    PetscCall(ErmVTUSortVertices(D.nv, nvrec, &D.vrec));
     PetscCall(ErmVTUBuildPoints(&D));
     PetscCall(ErmVTUCheckFinite(m, &D, nfields, fields, &bad, msg, sizeof(msg)));
     if (!bad && (double)D.npts + 3.0 * D.nf + 2.0 * D.ns >= (double)INT32_MAX) {

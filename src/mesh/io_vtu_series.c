@@ -45,7 +45,7 @@ PetscErrorCode ErmVTUSeriesCreate(MPI_Comm comm, const char dir[], const char na
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   if (rank == 0) err = ErmMakeDir(dir);
   PetscCallMPI(MPI_Bcast(&err, 1, MPI_INT, 0, comm));
-  PetscCheck(!err, comm, PETSC_ERR_FILE_OPEN, "Cannot write the VTU series into %s: %s", dir, err == ENOTDIR ? "it is a file, not a folder" : strerror(err));
+  PetscCheck(!err, comm, PETSC_ERR_FILE_OPEN, "Cannot write the VTU series into %s: %s", dir, err == ENOTDIR ? "it (or a folder on its path) is a file" : strerror(err));
   PetscCall(PetscNew(&s));
   s->comm = comm;
   PetscCall(PetscStrncpy(s->dir, dir, sizeof(s->dir)));
