@@ -48,12 +48,37 @@ static PetscBool ErmErrorOnAllRanks(MPI_Comm errcomm)
   return done ? PETSC_TRUE : PETSC_FALSE;
 }
 
+/* A message of several lines (a file's unsupported constructs, one a line) prints as at most
+   three: "ermorph: error: " and its first line, the second indented, and the rest joined by "; "
+   into the third, so nothing is lost and the error stays short. */
+static void ErmErrorFormat(char *c, size_t len)
+{
+  char   out[sizeof(ErmError.message)];
+  char  *line = c;
+  size_t n    = 0;
+  int    k    = 0;
+
+  out[0] = 0;
+  while (line && *line) {
+    char *end = strchr(line, '\n'), *a = line, *b;
+    if (end) *end = 0;
+    b = a + strlen(a);
+    while (*a == ' ') a++;
+    while (b > a && b[-1] == ' ') b--;
+    if (b > a && n < sizeof(out)) {
+      int w = snprintf(out + n, sizeof(out) - n, "%s%.*s", k == 0 ? "" : k < 3 ? "\n  " : "; ", (int)(b - a), a);
+      n     = w > 0 ? PetscMin(n + (size_t)w, sizeof(out)) : n;
+      k++;
+    }
+    line = end ? end + 1 : NULL;
+  }
+  (void)PetscStrncpy(c, out, len);
+}
+
 static void ErmErrorPrint(int rank, int size, PetscBool all)
 {
   char *c = ErmError.message;
-  for (char *q = c; *q; q++)
-    if (*q == '\n') *q = ' ';
-  for (size_t n = strlen(c); n > 0 && c[n - 1] == ' '; n--) c[n - 1] = 0;
+  ErmErrorFormat(c, sizeof(ErmError.message));
   if (size > 1 && !all) fprintf(stderr, "ermorph: error: [rank %d] %s\n", rank, c);
   else if (rank == 0) fprintf(stderr, "ermorph: error: %s\n", c);
   fflush(stderr);

@@ -1,7 +1,7 @@
 #!/bin/bash
 # What a user meets when something is wrong (README, "Exit codes"):
-#  - a user's mistake (non-manifold file, unknown phase, bad value, missing options file, -Gamma)
-#    prints at most 3 lines, one of them "ermorph: error: ...", with no PETSc trace and no MPI
+#  - a user's mistake (non-manifold file, unknown phase, bad value, missing options file, -Gamma,
+#    a Surface Evolver file with seven unsupported constructs) prints at most 3 lines, one of them "ermorph: error: ...", with no PETSc trace and no MPI
 #    abort message, and exits 1; the same on 2 ranks (under mpiexec -q), printed once;
 #  - a non-finite energy (couplings near 1e308) exits 5 and never prints "energy inf";
 #  - an option given and never used is warned about, and -options_left no silences it;
@@ -24,6 +24,7 @@ cases=(
   "kappa_negative|1|-kappa -3|-kappa -3 -surface sphere -eval_only"
   "options_file_missing|1|nope.opts|-options_file nope.opts"
   "Gamma|1|-tubule_gamma|-Gamma 1"
+  "se_unsupported|1|unsupported.fe:27: 'density' not supported|-mesh_file $data/bad/unsupported.fe"
   "mu_1e308_eval|5|not finite|-surface sphere -eval_only -mu 1e308"
   "mu_1e308_relax|5|not finite|-surface sphere -relax_quiet -mu 1e308"
   "pressure_1e308|5|not finite|-surface sphere -relax_quiet -pressure 1e308"
@@ -49,6 +50,12 @@ for c in "${cases[@]}"; do
     rm -f s.json
   done
 done
+
+# a message of several lines (seven unsupported constructs): three lines, every construct in them
+timeout 60 "$exe" -mesh_file "$data/bad/unsupported.fe" >log 2>&1
+n=$(grep -o "unsupported.fe:[0-9]*: '[A-Za-z_]*' not supported" log | wc -l)
+if [ "$(grep -c . log)" -eq 3 ] && [ "$n" -eq 7 ] && head -1 log | grep -q "^ermorph: error: .*unsupported.fe:2:" && sed -n 2p log | grep -q "^  .*unsupported.fe:3:"; then echo "ok   a 7-line message prints as 3 lines listing all 7 constructs"
+else bad "multi-line message: $(grep -c . log) lines, $n constructs listed (want 3 lines, 7)"; fi
 
 # -debug_errors brings PETSc's trace back
 timeout 60 "$exe" -phase bogus -debug_errors >log 2>&1
