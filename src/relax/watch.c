@@ -7,7 +7,7 @@
    has run; before a level has finished nothing supports an estimate and the line says "ETA
    unknown". Inside a TAO solve a line at most every -relax_progress_interval seconds. All lines go
    through PetscPrintf on the mesh's communicator (rank 0). */
-#include <ermorph/private/relaximpl.h>
+#include "relaximpl.h"
 
 PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm comm, PetscBool quiet, ErmRelaxWatch *w)
 {
