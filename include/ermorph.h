@@ -193,6 +193,13 @@ typedef PetscErrorCode (*ErmWireFunction)(void *ctx, PetscInt wire, PetscReal p,
 PETSC_EXTERN PetscErrorCode ErmWiresCreate(PetscInt n, ErmWireFunction, void *ctx, PetscErrorCode (*destroy)(void *), ErmWires *);
 PETSC_EXTERN PetscErrorCode ErmWiresDestroy(ErmWires *);
 PETSC_EXTERN PetscErrorCode ErmWiresGetSize(ErmWires, PetscInt *);
+/* The wires as text: 3 n formulas (x1, x2, x3 of each wire, in the parameter p1, as a Surface
+   Evolver boundary writes them), which checkpoints and .fe export store; NULL when a wire was made
+   from a function alone (it cannot then be saved). */
+PETSC_EXTERN PetscErrorCode ErmWiresSetFormulas(ErmWires, const char *const text[]);
+PETSC_EXTERN PetscErrorCode ErmWiresGetFormula(ErmWires, PetscInt wire, PetscInt d, const char **text);
+/* Wires compiled from such formulas (collective: the same text on every rank). */
+PETSC_EXTERN PetscErrorCode ErmWiresCreateFromFormulas(MPI_Comm, PetscInt n, const char *const text[], ErmWires *);
 /* x(p) and, if dxdp is not NULL, dx/dp (central difference, relative error ~1e-10). */
 PETSC_EXTERN PetscErrorCode ErmWiresEvaluate(ErmWires, PetscInt wire, PetscReal p, PetscReal x[3], PetscReal dxdp[3]);
 /* The parameter of the point of the wire nearest y, by Newton from p0 (a local search). */

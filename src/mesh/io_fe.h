@@ -22,6 +22,32 @@ typedef enum {
    formula such as a boundary's "x1: R*cos(p1)" can be evaluated again after loading. */
 typedef struct _n_ErmExpr *ErmExpr;
 
+/* The postfix program (io_fe_lex.c compiles and evaluates it, io_fe_expr.c prints it). */
+typedef enum {
+  FE_OP_CONST,
+  FE_OP_VAR,
+  FE_OP_NEG,
+  FE_OP_ADD,
+  FE_OP_SUB,
+  FE_OP_MUL,
+  FE_OP_DIV,
+  FE_OP_POW,
+  FE_OP_FUNC1,
+  FE_OP_FUNC2
+} FeOpCode;
+
+typedef struct {
+  FeOpCode  op;
+  PetscInt  arg; /* variable or function */
+  PetscReal c;
+} FeOp;
+
+struct _n_ErmExpr {
+  PetscInt   n, cap, depth, maxdepth;
+  FeOp      *code;
+  PetscReal *stack;
+};
+
 /* Constructs gathered while reading, reported together: one line per keyword with every line
    it occurs on (the unsupported ones refuse the file; the ignored ones are one note). */
 typedef struct {
@@ -157,6 +183,11 @@ PETSC_INTERN PetscErrorCode FeExprCompile(FeParser *, PetscBool list, PetscInt n
 PETSC_INTERN PetscReal      ErmExprEvaluate(ErmExpr, const PetscReal var[]);
 PETSC_INTERN PetscErrorCode ErmExprDestroy(ErmExpr *);
 PETSC_INTERN PetscErrorCode ErmExprBcast(MPI_Comm, ErmExpr *);
+PETSC_INTERN const char    *FeFunctionName(PetscInt nargs, PetscInt i);
+/* io_fe_expr.c: an expression as text that compiles back to the same program (constants %.17g,
+   every operation parenthesised), and a formula in the variables var compiled from such text. */
+PETSC_INTERN PetscErrorCode ErmExprToString(ErmExpr, const char *const var[], char **text);
+PETSC_INTERN PetscErrorCode ErmExprParse(const char text[], PetscInt nvar, const char *const var[], ErmExpr *, PetscBool *ok, char msg[], size_t len);
 PETSC_INTERN PetscErrorCode FeReadNumbers(FeParser *, PetscInt n, const char what[], PetscReal v[]);
 PETSC_INTERN PetscErrorCode FeParameter(FeParser *);
 

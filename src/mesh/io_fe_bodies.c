@@ -122,6 +122,44 @@ static PetscErrorCode FeWireCtxDestroy(void *ctx)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static const char *const FeWireVariable[] = {"p1"};
+
+/* The compiled formulas as text, kept with the wires for checkpoints and .fe export. */
+static PetscErrorCode FeWiresSetText(ErmWires wires, FeWireCtx *c)
+{
+  char **text;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscCalloc1(3 * c->n, &text));
+  for (PetscInt i = 0; i < 3 * c->n; i++) PetscCall(ErmExprToString(c->x[i], FeWireVariable, &text[i]));
+  PetscCall(ErmWiresSetFormulas(wires, (const char *const *)text));
+  for (PetscInt i = 0; i < 3 * c->n; i++) PetscCall(PetscFree(text[i]));
+  PetscCall(PetscFree(text));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmWiresCreateFromFormulas(MPI_Comm comm, PetscInt n, const char *const text[], ErmWires *wires)
+{
+  FeWireCtx *c;
+  PetscBool  ok = PETSC_TRUE;
+  char       msg[ERM_IO_MSG_LEN] = "";
+  PetscInt   bad = -1;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(&c));
+  c->n = n;
+  PetscCall(PetscCalloc1(3 * n, &c->x));
+  for (PetscInt i = 0; i < 3 * n && ok; i++) {
+    PetscCall(ErmExprParse(text[i], 1, FeWireVariable, &c->x[i], &ok, msg, sizeof(msg)));
+    if (!ok) bad = i;
+  }
+  if (!ok) PetscCall(FeWireCtxDestroy(c));
+  PetscCheck(ok, comm, PETSC_ERR_FILE_UNEXPECTED, "Boundary wire %" PetscInt_FMT ", x%d: '%s' is not a formula in p1 (%s)", bad / 3 + 1, (int)(bad % 3) + 1, text[bad], msg);
+  PetscCall(ErmWiresCreate(n, FeWireEvaluate, c, FeWireCtxDestroy, wires));
+  PetscCall(FeWiresSetText(*wires, c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* ------------------------------------------------------------------ bodies */
 
 /* Body `body` (index) lists faces (file ids, signed): + the body is behind the face. */
@@ -236,6 +274,7 @@ PetscErrorCode FeBodiesAndWiresToMesh(FeParser *p, MPI_Comm comm, PetscInt nv, c
       PetscCall(ErmExprBcast(comm, &c->x[i]));
     }
     PetscCall(ErmWiresCreate(n[1], FeWireEvaluate, c, FeWireCtxDestroy, &wires));
+    PetscCall(FeWiresSetText(wires, c));
     PetscCall(ErmMeshSetWires(mesh, wires));
     PetscCall(ErmWiresDestroy(&wires));
   }

@@ -306,31 +306,6 @@ PetscErrorCode FeReadInt(FeParser *p, const char what[], PetscInt *v)
 
 /* ------------------------------------------------------------------ expressions */
 
-typedef enum {
-  FE_OP_CONST,
-  FE_OP_VAR,
-  FE_OP_NEG,
-  FE_OP_ADD,
-  FE_OP_SUB,
-  FE_OP_MUL,
-  FE_OP_DIV,
-  FE_OP_POW,
-  FE_OP_FUNC1,
-  FE_OP_FUNC2
-} FeOpCode;
-
-typedef struct {
-  FeOpCode  op;
-  PetscInt  arg; /* variable or function */
-  PetscReal c;
-} FeOp;
-
-struct _n_ErmExpr {
-  PetscInt   n, cap, depth, maxdepth;
-  FeOp      *code;
-  PetscReal *stack;
-};
-
 typedef PetscReal (*FeFunc1)(PetscReal);
 typedef PetscReal (*FeFunc2)(PetscReal, PetscReal);
 static PetscReal FeAbs(PetscReal x)
@@ -379,6 +354,11 @@ static const struct {
     {"maximum", FeMax},
     {"minimum", FeMin},
 };
+
+const char *FeFunctionName(PetscInt nargs, PetscInt i)
+{
+  return nargs == 1 ? FeFunctions1[i].name : FeFunctions2[i].name;
+}
 
 static PetscInt FeFindFunction(const char name[], int *nargs)
 {

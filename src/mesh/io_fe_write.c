@@ -26,6 +26,25 @@ static void FeWriteBodies(FILE *fp, ErmMesh m)
   }
 }
 
+/* The boundary wires as Surface Evolver writes them: one parameter p1, a formula per coordinate. */
+static PetscErrorCode FeWriteWires(FILE *fp, ErmWires w)
+{
+  PetscInt n;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmWiresGetSize(w, &n));
+  for (PetscInt b = 0; b < n; b++) {
+    fprintf(fp, "boundary %" PetscInt_FMT " parameters 1\n", b + 1);
+    for (PetscInt d = 0; d < 3; d++) {
+      const char *f;
+      PetscCall(ErmWiresGetFormula(w, b, d, &f));
+      fprintf(fp, "x%d: %s\n", (int)d + 1, f);
+    }
+    fprintf(fp, "\n");
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
 {
   PetscMPIInt      rank;
@@ -74,6 +93,12 @@ static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
     filled = (PetscBool)(k < nheld);
     held   = (PetscBool)(nheld > 0);
   }
+  if (m->wires) {
+    const char *f;
+    PetscCall(ErmWiresGetFormula(m->wires, 0, 0, &f));
+    if (!f) PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+    PetscCheck(f, m->comm, PETSC_ERR_SUP, "Cannot write %s: the mesh's boundary wires were given as functions, not formulas, which a .fe file cannot hold", path);
+  }
   PetscCall(ErmAtomicFileOpen(m->comm, path, &fp, tmp, sizeof(tmp)));
   if (rank == 0) {
     fprintf(fp, "// Surface Evolver datafile written by ermorph %s\n", ERM_VERSION);
@@ -84,8 +109,14 @@ static PetscErrorCode ErmMeshSaveFESerial(ErmMesh m, const char path[])
       fprintf(fp, "%s\n\nperiods\n", held && !filled ? "TORUS" : "TORUS_FILLED");
       fprintf(fp, "%.17g 0 0\n0 %.17g 0\n0 0 %.17g\n\n", (double)P[0], (double)P[1], (double)P[2]);
     }
+    if (m->wires) PetscCall(FeWriteWires(fp, m->wires));
     fprintf(fp, "vertices\n");
-    for (PetscInt v = 0; v < m->nv; v++) fprintf(fp, "%" PetscInt_FMT " %.17g %.17g %.17g%s\n", v + 1, (double)x[3 * v], (double)x[3 * v + 1], (double)x[3 * v + 2], m->vflags[v] & ERM_VERTEX_FIXED ? " fixed" : "");
+    for (PetscInt v = 0; v < m->nv; v++) {
+      const char *fixed = m->vflags[v] & ERM_VERTEX_FIXED ? " fixed" : "";
+      /* a wire vertex is given by its parameter, so the reader puts it exactly on its wire */
+      if (m->wires && m->vtag && m->vtag[v].wire >= 0) fprintf(fp, "%" PetscInt_FMT " %.17g boundary %" PetscInt_FMT "%s\n", v + 1, (double)m->vtag[v].param, m->vtag[v].wire + 1, fixed);
+      else fprintf(fp, "%" PetscInt_FMT " %.17g %.17g %.17g%s\n", v + 1, (double)x[3 * v], (double)x[3 * v + 1], (double)x[3 * v + 2], fixed);
+    }
     fprintf(fp, "\nedges\n");
     for (PetscInt e = 0; e < m->ne; e++) {
       PetscInt h = m->edge_he[e], n = ErmHalfedgeNext(h);

@@ -14,6 +14,10 @@
      /mesh/vertex_bodies    int     [nv][2]   bodies behind / in front of the vertex's surface, -1;
                                               with attributes bodies (count), body_<b>_volume and
                                               body_<b>_has_volume (b from 1); absent: no bodies
+     /mesh/vertex_wires     int     [nv]      the boundary wire of each vertex (from 0), -1: none
+     /mesh/vertex_wire_params float64 [nv]   its parameter on that wire; with attributes wires
+                                              (count) and wire_<w>_x<d> (w, d from 1), the wire's
+                                              formulas in p1 (ErmWiresGetFormula); absent: no wires
 
    Empty arrays are not written (HDF5 cannot chunk a zero-length dataset); the counts say so. */
 #include "ioimpl.h"
@@ -59,6 +63,41 @@ static PetscErrorCode ErmH5WriteOffsets(PetscViewer viewer, MPI_Comm comm, const
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Each vertex's wire and parameter, and the wires' formulas (a wire given as a function alone
+   cannot be stored: refused). */
+static PetscErrorCode ErmH5WriteVertexWires(PetscViewer viewer, ErmMesh m)
+{
+  PetscInt    *vw, n;
+  Vec          P;
+  PetscScalar *p;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmWiresGetSize(m->wires, &n));
+  for (PetscInt i = 0; i < 3 * n; i++) {
+    const char *f;
+    char        name[64];
+    PetscCall(ErmWiresGetFormula(m->wires, i / 3, i % 3, &f));
+    PetscCheck(f, m->comm, PETSC_ERR_SUP, "Cannot checkpoint this mesh: its boundary wires were given as functions, not formulas");
+    PetscCall(PetscSNPrintf(name, sizeof(name), "wire_%" PetscInt_FMT "_x%d", i / 3 + 1, (int)(i % 3) + 1));
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", name, PETSC_STRING, f));
+  }
+  PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "wires", PETSC_INT, &n));
+  PetscCall(PetscMalloc1(m->nv_owned + 1, &vw));
+  PetscCall(VecCreateMPI(m->comm, m->nv_owned, PETSC_DETERMINE, &P));
+  PetscCall(VecGetArray(P, &p));
+  for (PetscInt v = 0; v < m->nv_owned; v++) {
+    vw[v] = m->vtag ? m->vtag[v].wire : -1;
+    p[v]  = m->vtag ? m->vtag[v].param : 0;
+  }
+  PetscCall(VecRestoreArray(P, &p));
+  PetscCall(ErmH5WriteInts(viewer, m->comm, "vertex_wires", m->nv_owned, 1, vw));
+  PetscCall(PetscObjectSetName((PetscObject)P, "vertex_wire_params"));
+  PetscCall(VecView(P, viewer));
+  PetscCall(VecDestroy(&P));
+  PetscCall(PetscFree(vw));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, const char params[])
 {
   PetscInt  version = ERM_CHECKPOINT_VERSION, has_tv = m->has_target_volume ? 1 : 0;
@@ -84,6 +123,7 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
       PetscCall(ErmH5WriteInts(viewer, m->comm, "vertex_bodies", 2 * m->nv_owned, 2, vb));
       PetscCall(PetscFree(vb));
     }
+    if (m->wires) PetscCall(ErmH5WriteVertexWires(viewer, m));
   }
   if (m->nf_global) {
     PetscInt *gfv;
@@ -368,10 +408,60 @@ static PetscErrorCode ErmH5ArraysFree(ErmH5Arrays *A)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A real dataset (a Vec) into nlocal entries on this rank. */
+static PetscErrorCode ErmH5ReadReals(PetscViewer viewer, MPI_Comm comm, const char name[], PetscInt nlocal, PetscInt nglobal, PetscInt bs, PetscReal **vals)
+{
+  Vec                X;
+  const PetscScalar *x;
+  PetscErrorCode     ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecCreate(comm, &X));
+  PetscCall(VecSetSizes(X, nlocal, nglobal));
+  PetscCall(VecSetBlockSize(X, bs));
+  PetscCall(VecSetType(X, VECSTANDARD));
+  PetscCall(PetscObjectSetName((PetscObject)X, name));
+  ierr = VecLoad(X, viewer);
+  if (ierr) PetscCall(VecDestroy(&X));
+  PetscCall(ierr);
+  PetscCall(PetscMalloc1(nlocal + 1, vals));
+  PetscCall(VecGetArrayRead(X, &x));
+  for (PetscInt i = 0; i < nlocal; i++) (*vals)[i] = PetscRealPart(x[i]);
+  PetscCall(VecRestoreArrayRead(X, &x));
+  PetscCall(VecDestroy(&X));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The wires' formulas (attributes of /mesh), NULL when the checkpoint has none. */
+static PetscErrorCode ErmH5ReadWires(PetscViewer viewer, MPI_Comm comm, const char path[], ErmWires *wires)
+{
+  PetscBool has;
+  PetscInt  n;
+  char    **text;
+
+  PetscFunctionBeginUser;
+  *wires = NULL;
+  PetscCall(PetscViewerHDF5HasAttribute(viewer, "/mesh", "wires", &has));
+  if (!has) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "wires", &n));
+  PetscCheck(n > 0 && n <= 1000000, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: %" PetscInt_FMT " wires", path, n);
+  PetscCall(PetscCalloc1(3 * n, &text));
+  for (PetscInt i = 0; i < 3 * n; i++) {
+    char name[64];
+    PetscCall(PetscSNPrintf(name, sizeof(name), "wire_%" PetscInt_FMT "_x%d", i / 3 + 1, (int)(i % 3) + 1));
+    PetscCall(PetscViewerHDF5HasAttribute(viewer, "/mesh", name, &has));
+    PetscCheck(has, comm, PETSC_ERR_FILE_UNEXPECTED, "Checkpoint %s is corrupt: it has %" PetscInt_FMT " wires but no attribute %s", path, n, name);
+    PetscCall(PetscViewerHDF5ReadAttribute(viewer, "/mesh", name, PETSC_STRING, NULL, &text[i]));
+  }
+  PetscCall(ErmWiresCreateFromFormulas(comm, n, (const char *const *)text, wires));
+  for (PetscInt i = 0; i < 3 * n; i++) PetscCall(PetscFree(text[i]));
+  PetscCall(PetscFree(text));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmH5ReadArrays(PetscViewer viewer, MPI_Comm comm, const char path[], PetscInt nv, PetscInt nf, PetscInt ns, PetscInt nvl, PetscInt nfl, PetscInt nsl, ErmH5Arrays *A)
 {
-  PetscInt      *ifixed = NULL;
-  PetscErrorCode ierr;
+  PetscInt *ifixed = NULL;
 
   PetscFunctionBeginUser;
   PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
@@ -382,21 +472,7 @@ static PetscErrorCode ErmH5ReadArrays(PetscViewer viewer, MPI_Comm comm, const c
   if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segments", 2 * ns));
   if (ns) PetscCall(ErmH5CheckSize(viewer, path, "segment_offsets", 6 * ns));
   if (nv) {
-    Vec                X;
-    const PetscScalar *x;
-    PetscCall(VecCreate(comm, &X));
-    PetscCall(VecSetSizes(X, 3 * nvl, 3 * nv));
-    PetscCall(VecSetBlockSize(X, 3));
-    PetscCall(VecSetType(X, VECSTANDARD));
-    PetscCall(PetscObjectSetName((PetscObject)X, "coordinates"));
-    ierr = VecLoad(X, viewer);
-    if (ierr) PetscCall(VecDestroy(&X));
-    PetscCall(ierr);
-    PetscCall(PetscMalloc1(3 * nvl, &A->xyz));
-    PetscCall(VecGetArrayRead(X, &x));
-    for (PetscInt i = 0; i < 3 * nvl; i++) A->xyz[i] = PetscRealPart(x[i]);
-    PetscCall(VecRestoreArrayRead(X, &x));
-    PetscCall(VecDestroy(&X));
+    PetscCall(ErmH5ReadReals(viewer, comm, "coordinates", 3 * nvl, 3 * nv, 3, &A->xyz));
     PetscCall(ErmH5ReadInts(viewer, comm, "vertex_fixed", nvl, nv, 1, &ifixed));
     PetscCall(PetscMalloc1(nvl, &A->fixed));
     for (PetscInt v = 0; v < nvl; v++) A->fixed[v] = ifixed[v] ? PETSC_TRUE : PETSC_FALSE;
@@ -422,6 +498,7 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   PetscBool   bhas[64];
   PetscReal   bvol[64];
   ErmVertexTag *tags = NULL;
+  ErmWires      wires = NULL;
   ErmH5Arrays A = {0};
   PetscReal   L[3], tv;
   char       *format = NULL, msg[ERM_IO_MSG_LEN] = "";
@@ -480,20 +557,26 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     if (ierr) PetscCall(ErmH5ArraysFree(&A));
     PetscCall(ierr);
   }
-  if (nbodies) {
-    /* the body sides of each vertex (range-checked by the mesh's setup) */
-    PetscInt *vb;
+  PetscCall(ErmH5ReadWires(viewer, comm, path, &wires));
+  if (nbodies || wires) {
+    /* the body sides, wire and parameter of each vertex (range-checked by the mesh's setup) */
+    PetscInt  *vb = NULL, *vw = NULL;
+    PetscReal *vp = NULL;
     PetscCall(PetscViewerHDF5PushGroup(viewer, "/mesh"));
-    PetscCall(ErmH5ReadInts(viewer, comm, "vertex_bodies", 2 * nvl, 2 * nv, 2, &vb));
+    if (nbodies) PetscCall(ErmH5ReadInts(viewer, comm, "vertex_bodies", 2 * nvl, 2 * nv, 2, &vb));
+    if (wires) PetscCall(ErmH5ReadInts(viewer, comm, "vertex_wires", nvl, nv, 1, &vw));
+    if (wires) PetscCall(ErmH5ReadReals(viewer, comm, "vertex_wire_params", nvl, nv, 1, &vp));
     PetscCall(PetscViewerHDF5PopGroup(viewer));
     PetscCall(PetscMalloc1(nvl + 1, &tags));
     for (PetscInt v = 0; v < nvl; v++) {
-      tags[v].body[0] = vb[2 * v];
-      tags[v].body[1] = vb[2 * v + 1];
-      tags[v].wire    = -1;
-      tags[v].param   = 0;
+      tags[v].body[0] = vb ? vb[2 * v] : -1;
+      tags[v].body[1] = vb ? vb[2 * v + 1] : -1;
+      tags[v].wire    = vw ? vw[v] : -1;
+      tags[v].param   = vp ? vp[v] : 0;
     }
     PetscCall(PetscFree(vb));
+    PetscCall(PetscFree(vw));
+    PetscCall(PetscFree(vp));
   }
   /* indices were read into PetscInt: HDF5 clips a larger stored number to the limit, so the range
      check also catches those; rank 0 holds the whole mesh */
@@ -515,12 +598,12 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     PetscCall(ErmMeshSetFaces(m, nfl, A.fv, A.foff));
     PetscCall(ErmMeshSetSegments(m, nsl, A.sv, A.soff));
     PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
-    if (nbodies) {
-      PetscCall(ErmMeshSetBodies(m, nbodies, bhas, bvol));
-      PetscCall(ErmMeshSetVertexTags(m, rank ? NULL : tags));
-    }
+    if (nbodies) PetscCall(ErmMeshSetBodies(m, nbodies, bhas, bvol));
+    if (wires) PetscCall(ErmMeshSetWires(m, wires));
+    if (tags || nbodies || wires) PetscCall(ErmMeshSetVertexTags(m, rank ? NULL : tags));
   }
   PetscCall(PetscFree(tags));
+  PetscCall(ErmWiresDestroy(&wires));
   PetscCall(ErmH5ArraysFree(&A));
   PetscCall(ErmRaiseFromRoot(comm, bad, msg));
   {

@@ -10,6 +10,7 @@ struct _p_ErmWires {
   ErmWireFunction f;
   void           *ctx;
   PetscErrorCode (*destroy)(void *);
+  char          **text; /* 3 n formulas x1, x2, x3 in p1 (checkpoints, .fe export), or NULL */
 };
 
 PetscErrorCode ErmWiresCreate(PetscInt n, ErmWireFunction f, void *ctx, PetscErrorCode (*destroy)(void *), ErmWires *wires)
@@ -33,6 +34,8 @@ PetscErrorCode ErmWiresDestroy(ErmWires *wires)
   if (!wires || !*wires) PetscFunctionReturn(PETSC_SUCCESS);
   if (--(*wires)->refct == 0) {
     if ((*wires)->destroy) PetscCall((*wires)->destroy((*wires)->ctx));
+    for (PetscInt i = 0; (*wires)->text && i < 3 * (*wires)->n; i++) PetscCall(PetscFree((*wires)->text[i]));
+    PetscCall(PetscFree((*wires)->text));
     PetscCall(PetscFree(*wires));
   }
   *wires = NULL;
@@ -43,6 +46,25 @@ PetscErrorCode ErmWiresGetSize(ErmWires w, PetscInt *n)
 {
   PetscFunctionBeginUser;
   *n = w->n;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmWiresSetFormulas(ErmWires w, const char *const text[])
+{
+  PetscFunctionBeginUser;
+  if (!w->text) PetscCall(PetscCalloc1(3 * w->n, &w->text));
+  for (PetscInt i = 0; i < 3 * w->n; i++) {
+    PetscCall(PetscFree(w->text[i]));
+    PetscCall(PetscStrallocpy(text[i], &w->text[i]));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmWiresGetFormula(ErmWires w, PetscInt wire, PetscInt d, const char **text)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(wire >= 0 && wire < w->n && d >= 0 && d < 3, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Wire %" PetscInt_FMT " of %" PetscInt_FMT ", coordinate %" PetscInt_FMT, wire + 1, w->n, d + 1);
+  *text = w->text ? w->text[3 * wire + d] : NULL;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

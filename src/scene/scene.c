@@ -75,6 +75,17 @@ PetscErrorCode ErmSceneSetQuiet(ErmScene s, PetscBool quiet)
 }
 
 /* Insert the parameters stored in a checkpoint, except those given on the command line. */
+/* Where the checkpointed run's mesh came from and where its results went: read before the
+   checkpoint is, so not taken from it (a restart that wrote into the first run's -vtu_series
+   would overwrite its collection). */
+static PetscBool ErmSceneIsSourceOrOutput(const char name[])
+{
+  const char *const skip[] = {"-restart", "-mesh_file", "-surface", "-phase", "-checkpoint", "-summary", "-vtu", "-mesh_out", "-vtu_series"};
+  for (size_t i = 0; i < sizeof(skip) / sizeof(skip[0]); i++)
+    if (!strcmp(name, skip[i])) return PETSC_TRUE;
+  return PETSC_FALSE;
+}
+
 static PetscErrorCode ErmSceneInsertCheckpointParameters(const char *params)
 {
   char *copy, *line, *save = NULL;
@@ -86,7 +97,9 @@ static PetscErrorCode ErmSceneInsertCheckpointParameters(const char *params)
     char     *value = strchr(line, ' ');
     PetscBool set;
     if (value) *value++ = 0;
-    if (line[0] != '-' || !strcmp(line, "-restart")) continue;
+    /* PetscOptionsGetAll ends with a space, which PETSc would take as part of an integer's value */
+    for (size_t n = value ? strlen(value) : 0; n > 0 && value[n - 1] == ' '; n--) value[n - 1] = 0;
+    if (line[0] != '-' || ErmSceneIsSourceOrOutput(line)) continue;
     PetscCall(PetscOptionsHasName(NULL, NULL, line, &set));
     if (!set) PetscCall(PetscOptionsSetValue(NULL, line, value));
   }
@@ -198,6 +211,7 @@ PetscErrorCode ErmSceneGetParameterString(ErmScene s, char **params)
     if (starts && p != out) p[-1] = '\n';
     *p++ = all[i];
   }
+  while (p > out && p[-1] == ' ') p--;
   *p++ = '\n';
   *p   = 0;
   PetscCall(PetscFree(all));

@@ -36,7 +36,7 @@ interrupt() { # signal, second signal delay or "", checkpoint, log
   local sig=$1 second=$2 ck=$3 lg=$4
   "$exe" "${cyl[@]}" -checkpoint "$ck" >"$lg" 2>&1 &
   local pid=$!
-  for _ in $(seq 600); do grep -q "level 1:" "$lg" && break; sleep 0.1; done
+  for _ in $(seq 600); do grep -q "relax cycle .* level 1/" "$lg" && break; sleep 0.1; done
   kill -"$sig" $pid
   if [ -n "$second" ]; then
     for _ in $(seq 600); do grep -q "interrupted; writing" "$lg" && break; sleep 0.01; done

@@ -8,7 +8,8 @@
 # (gauge: the tangent only), same checks. SE's own cat.fe has the rings at z = +-1, the critical
 # height for this R, where the continuum catenoid is marginal: it must load and relax with its
 # rings exact; its verdict is not asserted (the discrete one is stable at these resolutions).
-# The sliding case also runs on 2 ranks: the same area (measured to 6e-13).
+# The sliding case also runs on 2 ranks: the same area (measured to 6e-13). The wires survive an
+# HDF5 checkpoint (restarted on 1 and 2 ranks) and a .fe export: same checks.
 set -u
 exe=${1:?usage: se_catenoid.sh ERMORPH}
 data=${ERM_TEST_DATA:?ERM_TEST_DATA must point to tests/data}
@@ -23,6 +24,14 @@ run fixed "$data/cat06.fe"
 run sliding "$data/cat06_sliding.fe"
 run sliding2 "$data/cat06_sliding.fe" np2
 run critical "$data/se/cat.fe"
+# the wires survive a checkpoint and a .fe export: stopped after 2 cycles (level 2), then
+# restarted (1 and 2 ranks), and the export relaxed one level further: the same checks
+cat=(-kappa 0 -kappa_G 0 -mu 1 -relax_quiet)
+timeout 120 "$exe" -mesh_file "$data/cat06_sliding.fe" "${cat[@]}" -relax_refine 3 -relax_cycles 2 -checkpoint ck.h5 -mesh_out part.fe >part.log 2>&1
+[ $? -eq 3 ] && grep -q "^boundary 2 parameters 1" part.fe || { echo "FAIL the 2-cycle run: no checkpoint or no wires in its .fe export"; tail -3 part.log; fail=1; }
+timeout 120 "$exe" -restart ck.h5 -relax_cycles 50 -mesh_out restart.off -summary restart.json >restart.log 2>&1 || { echo "FAIL restart: exit $?"; tail -3 restart.log; fail=1; }
+timeout 120 mpiexec --oversubscribe -n 2 "$exe" -restart ck.h5 -relax_cycles 50 -mesh_out restart2.off -summary restart2.json >restart2.log 2>&1 || { echo "FAIL restart on 2 ranks: exit $?"; tail -3 restart2.log; fail=1; }
+timeout 120 "$exe" -mesh_file part.fe "${cat[@]}" -relax_refine 1 -mesh_out export.off -summary export.json >export.log 2>&1 || { echo "FAIL the .fe export: exit $?"; tail -3 export.log; fail=1; }
 python3 - <<'PY' || fail=1
 import json, math
 R, ok = 1.5088795, True
@@ -44,7 +53,7 @@ def rings(name, h):
     ring = [p for p in xs if abs(abs(p[2]) - h) < 1e-3]
     return len(ring), max(max(abs(math.hypot(p[0], p[1]) - R), abs(abs(p[2]) - h)) for p in ring)
 A = catenoid_area(0.6)
-for name in ('fixed', 'sliding'):
+for name in ('fixed', 'sliding', 'restart', 'restart2', 'export'):
     d = json.load(open(name + '.json'))
     n, dist = rings(name, 0.6)
     err = (d['area'] - A) / A

@@ -3,7 +3,7 @@
    wire vertex no direction and a sliding one exactly its wire's unit tangent; refinement puts the
    new vertices of the ring edges on the wire at the parameter midpoint (also across the jump of
    the parameter from 5 pi/3 to 0), fixed iff the edge is fixed, and the midpoints of edges that
-   leave the wires free; projection onto a wire recovers the parameter. */
+   leave the wires free; projection onto a wire recovers the parameter; formulas survive as text. */
 #include <ermorph.h>
 #include "test_check.h"
 
@@ -162,6 +162,56 @@ static PetscErrorCode TestProject(const char data[])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A wire's formulas as text and back (what checkpoints and .fe export store): the text compiles to
+   the same program, so both evaluate bit for bit alike; every operator, function and a negative
+   constant; the catenoid file's wires carry the formulas of its PARAMETERs, folded to numbers. */
+static PetscErrorCode TestFormulas(const char data[])
+{
+  const char *const src[6] = {"-2.5*cos(p1)^2 + sqrt(abs(p1)) - 3/(1 + p1*p1)", "atan2(sin(p1), -cos(p1)) ** 2", "maximum(p1, 0.5) - minimum(-p1, exp(-p1)) + pi", "RMAX * cos(p1)", "1e-3 * sinh(p1) / cosh(p1) - -p1", "0.6"};
+  const char       *text[6];
+  ErmWires          a, b, c;
+  char              path[PETSC_MAX_PATH_LEN];
+  ErmMesh           m;
+  PetscBool         bad = PETSC_FALSE;
+  PetscErrorCode    ierr;
+
+  PetscFunctionBeginUser;
+  /* RMAX is no formula in p1 */
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+  ierr = ErmWiresCreateFromFormulas(PETSC_COMM_WORLD, 2, src, &a);
+  PetscCall(PetscPopErrorHandler());
+  CHECK(ierr == PETSC_ERR_FILE_UNEXPECTED, "a formula naming an unknown PARAMETER is refused (error %d)", (int)ierr);
+  {
+    const char *ok[6] = {src[0], src[1], src[2], "1.5088795 * cos(p1)", src[4], src[5]};
+    PetscCall(ErmWiresCreateFromFormulas(PETSC_COMM_WORLD, 2, ok, &a));
+  }
+  for (PetscInt i = 0; i < 6; i++) PetscCall(ErmWiresGetFormula(a, i / 3, i % 3, &text[i]));
+  PetscCall(ErmWiresCreateFromFormulas(PETSC_COMM_WORLD, 2, text, &b));
+  for (PetscInt w = 0; w < 2; w++)
+    for (PetscReal p = -3; p <= 3; p += 0.37) {
+      PetscReal xa[3], xb[3];
+      PetscCall(ErmWiresEvaluate(a, w, p, xa, NULL));
+      PetscCall(ErmWiresEvaluate(b, w, p, xb, NULL));
+      for (int d = 0; d < 3; d++)
+        if (xa[d] != xb[d] && !(PetscIsNanReal(xa[d]) && PetscIsNanReal(xb[d]))) bad = PETSC_TRUE;
+    }
+  CHECK(!bad, "wires from their own text evaluate as the originals (text of x1: %s)", text[0]);
+  {
+    PetscReal x[3];
+    PetscCall(ErmWiresEvaluate(b, 0, 1.0, x, NULL));
+    CHECK(PetscAbsReal(x[0] - (-2.5 * PetscSqr(PetscCosReal(1.0)) + 1 - 1.5)) < 1e-15, "x1(1) = %.17g, want %.17g", (double)x[0], (double)(-2.5 * PetscSqr(PetscCosReal(1.0)) + 1 - 1.5));
+  }
+  PetscCall(ErmWiresDestroy(&a));
+  PetscCall(ErmWiresDestroy(&b));
+  PetscCall(PetscSNPrintf(path, sizeof(path), "%s/cat06.fe", data));
+  PetscCall(ErmMeshLoad(PETSC_COMM_WORLD, path, &m));
+  PetscCall(ErmMeshGetWires(m, &c));
+  PetscCall(ErmWiresGetFormula(c, 1, 2, &text[0]));
+  CHECK(text[0] && !strcmp(text[0], "(-0.59999999999999998)"), "cat06.fe's lower ring: x3 is '%s', want -ZMAX as a number", text[0] ? text[0] : "(none)");
+  PetscCall(ErmMeshDestroy(&m));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   const char *e;
@@ -174,6 +224,7 @@ int main(int argc, char **argv)
   PetscCall(TestFile(data, "cat06.fe", PETSC_FALSE));
   PetscCall(TestFile(data, "cat06_sliding.fe", PETSC_TRUE));
   PetscCall(TestProject(data));
+  PetscCall(TestFormulas(data));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "test_wires: %d failed\n", nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
