@@ -3,7 +3,8 @@
 #  1. -vtu_series DIR on 1 and 2 ranks: VTK reads the .pvd and every VTU back; one dataset per
 #     cycle with the summary's vertex and face counts, the last one equal to -mesh_out to 1e-12
 #     (tests/cli/vtu_series_check.py); and the 2-rank series equals the 1-rank one (the same
-#     files, the same points to the relaxation's tolerance).
+#     files, every vertex at the same place to 1e-6, the relaxation's tolerance; a face may be drawn a
+#     period over, as its offsets are fixed up to a lattice vector).
 #     Out of cycles right after a refinement, the final mesh is one more dataset (cycles + 0.5).
 #  2. A folder that cannot be made: exit 1 and one "ermorph: error:" line, on 1 and 2 ranks.
 #  3. The progress lines (-relax_progress_interval 0: one per TAO iteration, with the chain's
@@ -35,13 +36,19 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 a, b = sorted(os.listdir('new/np1')), sorted(os.listdir('new/np2'))
 worst = 0
 for f in [f for f in a if f.endswith('.vtu')]:
-    P = []
+    X = []
     for d in ('new/np1', 'new/np2'):
         r = vtkXMLUnstructuredGridReader(); r.SetFileName(os.path.join(d, f)); r.Update()
-        P.append(vtk_to_numpy(r.GetOutput().GetPoints().GetData()))
-    worst = max(worst, abs(P[0] - P[1]).max() if P[0].shape == P[1].shape else float('inf'))
-ok = a == b and worst < 1e-8
-print('ok  ' if ok else 'FAIL', f'2 ranks write the files of 1 ({len(a)}), points equal to {worst:.2g} (want < 1e-8)')
+        g = r.GetOutput()
+        P, O = vtk_to_numpy(g.GetPoints().GetData()), vtk_to_numpy(g.GetPointData().GetArray('offset'))
+        L, ids = vtk_to_numpy(g.GetFieldData().GetArray('cell_lengths')), vtk_to_numpy(g.GetPointData().GetArray('vertex_id'))
+        # each vertex where its copies put it, re-wrapped (a face may be drawn one period over)
+        X.append({int(i): P[k] - L * O[k] for k, i in enumerate(ids)})
+    worst = max(worst, max(abs(X[0][v] - X[1][v]).max() for v in X[0]) if X[0].keys() == X[1].keys() else float('inf'))
+# TAO stops each cycle at |g| ~ 2e-8 (its goal) along paths that differ at round-off on 2 ranks;
+# over the soft tangential-normal modes of a coarse mesh that is ~1e-7 in position (measured 1.2e-7)
+ok = a == b and worst < 1e-6
+print('ok  ' if ok else 'FAIL', f'2 ranks write the files of 1 ({len(a)}), every vertex where 1 rank puts it to {worst:.2g} (want < 1e-6)')
 raise SystemExit(0 if ok else 1)
 PY
 
