@@ -150,12 +150,15 @@ typedef struct {
   const PetscReal *values; /* ncomp * nv, global vertex order */
 } ErmPointField;
 PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
+/* The same with ntags integers as VTU field data (one tuple each, next to cell_lengths). */
+PETSC_EXTERN PetscErrorCode ErmMeshSaveVTUTagged(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[]);
 /* A ParaView time series (src/mesh/io_vtu_series.c): the folder (made if missing; an error if it
    cannot be) holds one VTU per step and NAME.pvd, rewritten atomically after every step. */
 typedef struct _p_ErmVTUSeries *ErmVTUSeries;
 PETSC_EXTERN PetscErrorCode ErmVTUSeriesCreate(MPI_Comm, const char dir[], const char name[], ErmVTUSeries *);
-/* Collective: the mesh as dir/file (a plain file name), listed at this time in the collection. */
-PETSC_EXTERN PetscErrorCode ErmVTUSeriesAppend(ErmVTUSeries, ErmMesh, PetscReal time, const char file[]);
+/* Collective: the mesh as dir/file (a plain file name), listed at this time in the collection,
+   with ntags integers as its field data (ErmMeshSaveVTUTagged). */
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesAppend(ErmVTUSeries, ErmMesh, PetscReal time, const char file[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[]);
 PETSC_EXTERN PetscErrorCode ErmVTUSeriesGetCollection(ErmVTUSeries, const char **pvd);
 PETSC_EXTERN PetscErrorCode ErmVTUSeriesDestroy(ErmVTUSeries *);
 

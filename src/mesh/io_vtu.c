@@ -299,7 +299,7 @@ static void ErmVTUPointReal(FILE *fp, const ErmVTUData *D, const char *name, Pet
   ErmVTUEnd(fp);
 }
 
-static void ErmVTUWrite(FILE *fp, const PetscReal L[3], const PetscBool periodic[3], const ErmVTUData *D, PetscInt nfields, const ErmPointField fields[])
+static void ErmVTUWrite(FILE *fp, const PetscReal L[3], const PetscBool periodic[3], const ErmVTUData *D, PetscInt nfields, const ErmPointField fields[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[])
 {
   PetscInt ncells = D->nf + D->ns;
 
@@ -314,6 +314,7 @@ static void ErmVTUWrite(FILE *fp, const PetscReal L[3], const PetscBool periodic
   fprintf(fp, "      <DataArray type=\"Int32\" Name=\"cell_periodic\" NumberOfTuples=\"3\" format=\"ascii\">\n");
   fprintf(fp, "        %d %d %d\n", periodic[0] ? 1 : 0, periodic[1] ? 1 : 0, periodic[2] ? 1 : 0);
   fprintf(fp, "      </DataArray>\n");
+  for (PetscInt i = 0; i < ntags; i++) fprintf(fp, "      <DataArray type=\"Int64\" Name=\"%s\" NumberOfTuples=\"1\" format=\"ascii\">\n        %" PetscInt_FMT "\n      </DataArray>\n", tagnames[i], tags[i]);
   fprintf(fp, "    </FieldData>\n");
   fprintf(fp, "    <Piece NumberOfPoints=\"%" PetscInt_FMT "\" NumberOfCells=\"%" PetscInt_FMT "\">\n", D->npts, ncells);
 
@@ -391,6 +392,14 @@ static void ErmVTUWrite(FILE *fp, const PetscReal L[3], const PetscBool periodic
 
 PetscErrorCode ErmMeshSaveVTU(ErmMesh m, const char path[], PetscInt nfields, const ErmPointField fields[])
 {
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSaveVTUTagged(m, path, nfields, fields, 0, NULL, NULL));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* With integer field data (a time series' cycle and level) next to cell_lengths. */
+PetscErrorCode ErmMeshSaveVTUTagged(ErmMesh m, const char path[], PetscInt nfields, const ErmPointField fields[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[])
+{
   PetscMPIInt rank;
   PetscInt    nvrec = VREC_FIELDS;
   PetscReal  *vloc, *floc, *sloc;
@@ -402,6 +411,7 @@ PetscErrorCode ErmMeshSaveVTU(ErmMesh m, const char path[], PetscInt nfields, co
   PetscFunctionBeginUser;
   PetscCheck(m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmMeshSetUp before writing a VTU file");
   PetscCheck(nfields >= 0 && (!nfields || fields), m->comm, PETSC_ERR_ARG_OUTOFRANGE, "ErmMeshSaveVTU: %" PetscInt_FMT " point fields but no field array", nfields);
+  for (PetscInt i = 0; i < ntags; i++) PetscCheck(ErmVTUNameIsValid(tagnames[i]), m->comm, PETSC_ERR_ARG_WRONG, "VTU field data %" PetscInt_FMT " needs a non-empty name without quotes, <, > or &", i + 1);
   for (PetscInt i = 0; i < nfields; i++) {
     PetscCheck(ErmVTUNameIsValid(fields[i].name), m->comm, PETSC_ERR_ARG_WRONG, "VTU point field %" PetscInt_FMT " needs a non-empty name without quotes, <, > or &", i + 1);
     PetscCheck(fields[i].ncomp == 1 || fields[i].ncomp == 3, m->comm, PETSC_ERR_ARG_OUTOFRANGE, "VTU point field \"%s\" has %" PetscInt_FMT " components; it must have 1 or 3", fields[i].name, fields[i].ncomp);
@@ -438,7 +448,7 @@ PetscErrorCode ErmMeshSaveVTU(ErmMesh m, const char path[], PetscInt nfields, co
     if (ierr) PetscCall(ErmVTUDataFree(&D));
     PetscCall(ierr);
   }
-  if (rank == 0) ErmVTUWrite(fp, m->L, m->periodic, &D, nfields, fields);
+  if (rank == 0) ErmVTUWrite(fp, m->L, m->periodic, &D, nfields, fields, ntags, tagnames, tags);
   PetscCall(ErmAtomicFileCommit(m->comm, fp, tmp, path));
   PetscCall(ErmVTUDataFree(&D));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -80,14 +80,14 @@ static PetscErrorCode ErmVTUSeriesWriteCollection(ErmVTUSeries s)
 }
 
 /* Collective. file: a plain name (letters, digits, "_-.") for the VTU inside the folder. */
-PetscErrorCode ErmVTUSeriesAppend(ErmVTUSeries s, ErmMesh m, PetscReal time, const char file[])
+PetscErrorCode ErmVTUSeriesAppend(ErmVTUSeries s, ErmMesh m, PetscReal time, const char file[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[])
 {
   char path[PETSC_MAX_PATH_LEN + 80];
 
   PetscFunctionBeginUser;
   PetscCheck(strlen(file) < sizeof(s->entries[0].file) && !strpbrk(file, "/\"<>&"), s->comm, PETSC_ERR_ARG_WRONG, "VTU series step name %s: a plain file name of at most 63 characters", file);
   PetscCall(PetscSNPrintf(path, sizeof(path), "%s/%s", s->dir, file));
-  PetscCall(ErmMeshSaveVTU(m, path, 0, NULL));
+  PetscCall(ErmMeshSaveVTUTagged(m, path, 0, NULL, ntags, tagnames, tags));
   if (s->n == s->alloc) {
     s->alloc = PetscMax(16, 2 * s->alloc);
     PetscCall(PetscRealloc(s->alloc * sizeof(*s->entries), &s->entries));

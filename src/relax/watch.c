@@ -110,14 +110,17 @@ PetscErrorCode ErmRelaxWatchTao(ErmRelaxWatch *w, Tao tao, PetscInt cycle)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmRelaxWatchAppend(ErmRelaxWatch *w, ErmMesh m, PetscReal time, const char file[])
+/* A dataset of the series with its cycle (for the final mesh: the last one run) and level as field data. */
+static PetscErrorCode ErmRelaxWatchAppend(ErmRelaxWatch *w, ErmMesh m, PetscReal time, PetscInt cycle, const char file[])
 {
-  PetscErrorCode ierr;
+  static const char *const names[] = {"cycle", "level"};
+  const PetscInt           tags[]  = {cycle, w->level};
+  PetscErrorCode           ierr;
 
   PetscFunctionBeginUser;
   /* a degenerate mesh (NaN normals) is no reason to end the run with an error: the verdict says it */
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
-  ierr = ErmVTUSeriesAppend(w->series, m, time, file);
+  ierr = ErmVTUSeriesAppend(w->series, m, time, file, 2, names, tags);
   PetscCall(PetscPopErrorHandler());
   if (ierr == PETSC_ERR_FP) PetscCall(PetscPrintf(m->comm, "relax: %s not written to the VTU series: the mesh has non-finite values\n", file));
   else PetscCall(ierr);
@@ -150,7 +153,7 @@ PetscErrorCode ErmRelaxWatchCycleEnd(ErmRelaxWatch *w, ErmMesh m, ErmRelaxCycleR
   if (w->series) {
     char file[64];
     PetscCall(PetscSNPrintf(file, sizeof(file), "cycle_%04d_level_%d.vtu", (int)c->cycle, (int)c->level));
-    PetscCall(ErmRelaxWatchAppend(w, m, (PetscReal)c->cycle, file));
+    PetscCall(ErmRelaxWatchAppend(w, m, (PetscReal)c->cycle, c->cycle, file));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -183,7 +186,7 @@ PetscErrorCode ErmRelaxWatchEnd(ErmRelaxWatch *w, ErmMesh m, PetscInt cycles)
   if (!w->series || !w->series_stale) PetscFunctionReturn(PETSC_SUCCESS);
   /* refined (or regularised) after the last cycle: between that cycle and the next that never ran */
   PetscCall(PetscSNPrintf(file, sizeof(file), "final_level_%d.vtu", (int)w->level));
-  PetscCall(ErmRelaxWatchAppend(w, m, (PetscReal)cycles + 0.5, file));
+  PetscCall(ErmRelaxWatchAppend(w, m, (PetscReal)cycles + 0.5, cycles, file));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

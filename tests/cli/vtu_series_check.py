@@ -2,7 +2,7 @@
 """Reads a -vtu_series folder back with VTK (python3-vtk9) and checks it against the run's summary
 and its -mesh_out .fe file (tests/cli/vtu_series.sh):
   - the collection (.pvd, read with VTK's XML parser) lists one dataset per cycle, at timestep =
-    the cycle's number, with the cycle's level in the file name;
+    the cycle's number, with the cycle's level in the file name and cycle and level as field data;
   - each VTU (vtkXMLUnstructuredGridReader) has the cycle's vertex count (distinct vertex_id: a
     periodic face corner is its own point, x + L o) and face count (cells);
   - the last dataset's vertices (points re-wrapped by their offsets) are the .fe file's to 1e-12.
@@ -41,9 +41,10 @@ for ds, h in zip(sets, hist):
     g = r.GetOutput()
     ids = vtk_to_numpy(g.GetPointData().GetArray('vertex_id'))
     nv, nc = len(set(ids.tolist())), g.GetNumberOfCells()
-    ok = (m and int(m.group(1)) == h['cycle'] and int(m.group(2)) == h['level'] and t == h['cycle']
+    fd = [int(vtk_to_numpy(g.GetFieldData().GetArray(k))[0]) for k in ('cycle', 'level')]
+    ok = (m and int(m.group(1)) == h['cycle'] and int(m.group(2)) == h['level'] and t == h['cycle'] and fd == [h['cycle'], h['level']]
           and nv == h['vertices'] and nc == h['faces'] and g.GetNumberOfPoints() >= nv)
-    check(ok, f'{f} at timestep {t:g}: {nv} vertices ({g.GetNumberOfPoints()} points), {nc} cells; '
+    check(ok, f'{f} at timestep {t:g}, field data cycle {fd[0]} level {fd[1]}: {nv} vertices ({g.GetNumberOfPoints()} points), {nc} cells; '
               f'cycle {h["cycle"]} level {h["level"]}: {h["vertices"]} vertices, {h["faces"]} faces')
     last = g
 
