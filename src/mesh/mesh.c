@@ -18,20 +18,7 @@ PetscErrorCode ErmMeshCreate(MPI_Comm comm, ErmMesh *mesh)
 static PetscErrorCode ErmMeshFreeDerived(ErmMesh m)
 {
   PetscFunctionBeginUser;
-  PetscCall(PetscFree(m->he_twin));
-  PetscCall(PetscFree(m->he_edge));
-  PetscCall(PetscFree(m->edge_he));
-  PetscCall(PetscFree(m->v_he));
-  PetscCall(PetscFree(m->faceAreas));
-  PetscCall(PetscFree(m->faceAreaGradients));
-  PetscCall(PetscFree(m->faceNormals));
-  PetscCall(PetscFree(m->vertexDualAreas));
-  PetscCall(PetscFree(m->vertexNormals));
-  PetscCall(PetscFree(m->halfedgeCotans));
-  PetscCall(PetscFree(m->vertexIntegratedMeanCurvatureNormals));
-  PetscCall(PetscFree(m->vertexAngleSums));
-  PetscCall(PetscFree(m->edgeLengths));
-  PetscCall(PetscFree(m->segmentLengths));
+  PetscCall(ErmFreeArrays(&m->he_twin, &m->he_edge, &m->edge_he, &m->v_he, &m->faceAreas, &m->faceAreaGradients, &m->faceNormals, &m->vertexDualAreas, &m->vertexNormals, &m->halfedgeCotans, &m->vertexIntegratedMeanCurvatureNormals, &m->vertexAngleSums, &m->edgeLengths, &m->segmentLengths, NULL));
   PetscCall(PetscMemzero(&m->geom, sizeof(m->geom)));
   m->geom_valid = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -42,23 +29,13 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   ErmMesh m;
 
   PetscFunctionBeginUser;
-  if (!mesh || !*mesh) PetscFunctionReturn(PETSC_SUCCESS);
-  if (--((PetscObject)(*mesh))->refct > 0) {
-    *mesh = NULL;
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
+  if (!ErmObjectRelease(mesh)) PetscFunctionReturn(PETSC_SUCCESS);
   m = *mesh;
   PetscCall(ErmMeshFreeDerived(m));
-  PetscCall(PetscFree(m->xyz_in));
-  PetscCall(PetscFree(m->vflags));
-  PetscCall(PetscFree(m->vorig));
-  PetscCall(PetscFree(m->vtag));
+  PetscCall(ErmFreeArrays(&m->xyz_in, &m->vflags, &m->vorig, &m->vtag, NULL));
   PetscCall(PetscFree2(m->body_has_volume, m->body_volume));
   PetscCall(ErmWiresDestroy(&m->wires));
-  PetscCall(PetscFree(m->fv));
-  PetscCall(PetscFree(m->foff));
-  PetscCall(PetscFree(m->sv));
-  PetscCall(PetscFree(m->soff));
+  PetscCall(ErmFreeArrays(&m->fv, &m->foff, &m->sv, &m->soff, NULL));
   PetscCall(VecDestroy(&m->X));
   PetscCall(VecDestroy(&m->Xl));
   PetscCall(VecScatterDestroy(&m->g2l));
@@ -94,33 +71,32 @@ PetscErrorCode ErmMeshSetVertices(ErmMesh m, PetscInt nv, const PetscReal xyz[],
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Replace the k-vertex cells (faces k = 3, segments k = 2) and their 3k lattice offsets (NULL: 0). */
+static PetscErrorCode ErmMeshSetCells(ErmMesh m, const char what[], PetscInt k, PetscInt n, const PetscInt v[], const ErmOffset off[], PetscInt *nm, PetscInt *nm_owned, PetscInt **mv, ErmOffset **moff)
+{
+  PetscFunctionBeginUser;
+  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Set the %ss before ErmMeshSetUp", what);
+  PetscCheck(n >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative %s count %" PetscInt_FMT, what, n);
+  PetscCall(ErmFreeArrays(mv, moff, NULL));
+  *nm = *nm_owned = n;
+  PetscCall(PetscMalloc1(k * n, mv));
+  PetscCall(PetscCalloc1(3 * k * n, moff));
+  if (n) PetscCall(PetscArraycpy(*mv, v, k * n));
+  if (n && off) PetscCall(PetscArraycpy(*moff, off, 3 * k * n));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshSetFaces(ErmMesh m, PetscInt nf, const PetscInt fv[], const ErmOffset foff[])
 {
   PetscFunctionBeginUser;
-  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Faces are set before ErmMeshSetUp");
-  PetscCheck(nf >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative face count %" PetscInt_FMT, nf);
-  PetscCall(PetscFree(m->fv));
-  PetscCall(PetscFree(m->foff));
-  m->nf = m->nf_owned = nf;
-  PetscCall(PetscMalloc1(3 * nf, &m->fv));
-  PetscCall(PetscCalloc1(9 * nf, &m->foff));
-  if (nf) PetscCall(PetscArraycpy(m->fv, fv, 3 * nf));
-  if (nf && foff) PetscCall(PetscArraycpy(m->foff, foff, 9 * nf));
+  PetscCall(ErmMeshSetCells(m, "face", 3, nf, fv, foff, &m->nf, &m->nf_owned, &m->fv, &m->foff));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmMeshSetSegments(ErmMesh m, PetscInt ns, const PetscInt sv[], const ErmOffset soff[])
 {
   PetscFunctionBeginUser;
-  PetscCheck(!m->setup, m->comm, PETSC_ERR_ARG_WRONGSTATE, "Segments are set before ErmMeshSetUp");
-  PetscCheck(ns >= 0, PETSC_COMM_SELF, PETSC_ERR_ARG_OUTOFRANGE, "Negative segment count %" PetscInt_FMT, ns);
-  PetscCall(PetscFree(m->sv));
-  PetscCall(PetscFree(m->soff));
-  m->ns = m->ns_owned = ns;
-  PetscCall(PetscMalloc1(2 * ns, &m->sv));
-  PetscCall(PetscCalloc1(6 * ns, &m->soff));
-  if (ns) PetscCall(PetscArraycpy(m->sv, sv, 2 * ns));
-  if (ns && soff) PetscCall(PetscArraycpy(m->soff, soff, 6 * ns));
+  PetscCall(ErmMeshSetCells(m, "segment", 2, ns, sv, soff, &m->ns, &m->ns_owned, &m->sv, &m->soff));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -259,38 +235,38 @@ static PetscErrorCode ErmMeshCheckCellAndVertices(ErmMesh m, char *msg, size_t l
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+/* The n k-vertex cells refer to vertices 0..nv-1 and wrap only across periodic directions; else
+   *found and msg names the first bad one (what: "face", end: "corner"). */
+static PetscErrorCode ErmMeshCheckCells(ErmMesh m, const char what[], const char end[], PetscInt k, PetscInt n, const PetscInt cv[], const ErmOffset off[], char *msg, size_t len, PetscBool *found)
 {
   const char *axis = "xyz";
 
   PetscFunctionBeginUser;
+  *found = PETSC_TRUE;
+  for (PetscInt c = 0; c < n; c++)
+    for (int j = 0; j < k; j++) {
+      PetscInt v = cv[k * c + j];
+      if (v < 0 || v >= m->nv) {
+        PetscCall(PetscSNPrintf(msg, len, "%s %" PetscInt_FMT " %s %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, what, c + 1, end, j + 1, v + 1, m->nv));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+      for (int d = 0; d < 3; d++)
+        if (!m->periodic[d] && off[3 * (k * c + j) + d]) {
+          PetscCall(PetscSNPrintf(msg, len, "%s %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", what, c + 1, axis[d]));
+          PetscFunctionReturn(PETSC_SUCCESS);
+        }
+    }
+  *found = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, PetscBool *bad)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshCheckCells(m, "face", "corner", 3, m->nf, m->fv, m->foff, msg, len, bad));
+  if (!*bad) PetscCall(ErmMeshCheckCells(m, "tubule segment", "end", 2, m->ns, m->sv, m->soff, msg, len, bad));
+  if (*bad) PetscFunctionReturn(PETSC_SUCCESS);
   *bad = PETSC_TRUE;
-  for (PetscInt f = 0; f < m->nf; f++)
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      if (v < 0 || v >= m->nv) {
-        PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " corner %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, f + 1, k + 1, v + 1, m->nv));
-        PetscFunctionReturn(PETSC_SUCCESS);
-      }
-      for (int d = 0; d < 3; d++)
-        if (!m->periodic[d] && m->foff[9 * f + 3 * k + d]) {
-          PetscCall(PetscSNPrintf(msg, len, "face %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", f + 1, axis[d]));
-          PetscFunctionReturn(PETSC_SUCCESS);
-        }
-    }
-  for (PetscInt s = 0; s < m->ns; s++)
-    for (int k = 0; k < 2; k++) {
-      PetscInt v = m->sv[2 * s + k];
-      if (v < 0 || v >= m->nv) {
-        PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " end %d refers to vertex %" PetscInt_FMT ", out of range 1..%" PetscInt_FMT, s + 1, k + 1, v + 1, m->nv));
-        PetscFunctionReturn(PETSC_SUCCESS);
-      }
-      for (int d = 0; d < 3; d++)
-        if (!m->periodic[d] && m->soff[6 * s + 3 * k + d]) {
-          PetscCall(PetscSNPrintf(msg, len, "tubule segment %" PetscInt_FMT " has a lattice offset in %c, which is not periodic", s + 1, axis[d]));
-          PetscFunctionReturn(PETSC_SUCCESS);
-        }
-    }
   /* degenerate faces */
   for (PetscInt f = 0; f < m->nf; f++) {
     PetscReal p[3][3];
@@ -316,6 +292,35 @@ static PetscErrorCode ErmMeshCheckElements(ErmMesh m, char *msg, size_t len, Pet
     PetscCall(PetscFree(keys));
   }
   *bad = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshCreateCoordinates(ErmMesh m, const PetscReal xo[])
+{
+  PetscScalar *x;
+
+  PetscFunctionBeginUser;
+  PetscCall(VecCreateMPI(m->comm, 3 * m->nv_owned, PETSC_DETERMINE, &m->X));
+  PetscCall(VecSetBlockSize(m->X, 3));
+  PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
+  PetscCall(VecGetArrayWrite(m->X, &x));
+  for (PetscInt i = 0; i < 3 * m->nv_owned; i++) x[i] = xo[i];
+  PetscCall(VecRestoreArrayWrite(m->X, &x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshSetGlobalCounts(ErmMesh m, const PetscInt g[7])
+{
+  PetscFunctionBeginUser;
+  m->nv_global     = g[0];
+  m->nf_global     = g[1];
+  m->ns_global     = g[2];
+  m->ne_global     = g[3];
+  m->nbe_global    = g[4];
+  m->nloops_global = g[5];
+  m->chi_global    = g[6];
+  PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, m->comm));
+  m->vstart -= m->nv_owned;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -539,26 +544,10 @@ PetscErrorCode ErmMeshSetUp(ErmMesh m)
   {
     PetscInt l[7] = {m->nv_owned, m->nf, m->ns, m->ne, m->nbe, m->nloops, m->chi}, g[7];
     PetscCall(MPIU_Allreduce(l, g, 7, MPIU_INT, MPI_SUM, m->comm));
-    m->nv_global     = g[0];
-    m->nf_global     = g[1];
-    m->ns_global     = g[2];
-    m->ne_global     = g[3];
-    m->nbe_global    = g[4];
-    m->nloops_global = g[5];
-    m->chi_global    = g[6];
+    PetscCall(ErmMeshSetGlobalCounts(m, g));
   }
-  PetscCallMPI(MPI_Scan(&m->nv_owned, &m->vstart, 1, MPIU_INT, MPI_SUM, m->comm));
-  m->vstart -= m->nv_owned;
 
-  PetscCall(VecCreateMPI(m->comm, 3 * m->nv_owned, PETSC_DETERMINE, &m->X));
-  PetscCall(VecSetBlockSize(m->X, 3));
-  PetscCall(PetscObjectSetName((PetscObject)m->X, "coordinates"));
-  {
-    PetscScalar *x;
-    PetscCall(VecGetArrayWrite(m->X, &x));
-    for (PetscInt i = 0; i < 3 * m->nv_owned; i++) x[i] = m->xyz_in[i];
-    PetscCall(VecRestoreArrayWrite(m->X, &x));
-  }
+  PetscCall(ErmMeshCreateCoordinates(m, m->xyz_in));
   PetscCall(PetscFree(m->xyz_in));
   {
     PetscInt *idx;
@@ -647,12 +636,7 @@ PetscErrorCode ErmMeshGetSizes(ErmMesh m, PetscInt *nv, PetscInt *nf, PetscInt *
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGetEdgeCount(ErmMesh m, PetscInt *ne)
-{
-  PetscFunctionBeginUser;
-  *ne = m->ne_global;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetEdgeCount, ErmMesh, PetscInt, ne_global)
 
 PetscErrorCode ErmMeshGetCell(ErmMesh m, PetscReal L[3], PetscBool periodic[3])
 {
@@ -664,19 +648,9 @@ PetscErrorCode ErmMeshGetCell(ErmMesh m, PetscReal L[3], PetscBool periodic[3])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGetEulerCharacteristic(ErmMesh m, PetscInt *chi)
-{
-  PetscFunctionBeginUser;
-  *chi = m->chi_global;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetEulerCharacteristic, ErmMesh, PetscInt, chi_global)
 
-PetscErrorCode ErmMeshGetBoundaryLoopCount(ErmMesh m, PetscInt *nloops)
-{
-  PetscFunctionBeginUser;
-  *nloops = m->nloops_global;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
+ERM_DEFINE_GETTER(ErmMeshGetBoundaryLoopCount, ErmMesh, PetscInt, nloops_global)
 
 PetscErrorCode ErmMeshGetCoordinates(ErmMesh m, Vec *X)
 {

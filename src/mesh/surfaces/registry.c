@@ -1,6 +1,6 @@
 /* Validation surfaces: a registry of generators selected by -surface NAME, one option scheme for
    all of them, and the optional tangential jitter applied after generation. */
-#include <ermorph/private/meshimpl.h>
+#include "surfaceimpl.h"
 
 PetscFunctionList ErmSurfaceList = NULL;
 
@@ -9,19 +9,6 @@ PetscFunctionList ErmSurfaceList = NULL;
 typedef PetscErrorCode (*ErmSurfaceResolver)(MPI_Comm, ErmSurfaceParams *);
 static PetscFunctionList ErmSurfaceResolverList = NULL;
 static PetscBool         ErmSurfaceRegistered   = PETSC_FALSE;
-
-#define ERM_SURFACE_DECLARE(N) \
-  PETSC_INTERN PetscErrorCode ErmSurfaceCreate_##N(MPI_Comm, const ErmSurfaceParams *, ErmMesh *); \
-  PETSC_INTERN PetscErrorCode ErmSurfaceResolve_##N(MPI_Comm, ErmSurfaceParams *)
-ERM_SURFACE_DECLARE(Sphere);
-ERM_SURFACE_DECLARE(Cylinder);
-ERM_SURFACE_DECLARE(Torus);
-ERM_SURFACE_DECLARE(Flat);
-ERM_SURFACE_DECLARE(SchwarzP);
-ERM_SURFACE_DECLARE(Helicoid);
-
-/* Internal helpers shared with the generators (prototypes repeated there). */
-PETSC_INTERN PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm, const char[], PetscInt, PetscReal);
 
 static PetscErrorCode ErmSurfaceFinalize(void)
 {
@@ -95,6 +82,16 @@ PetscErrorCode ErmSurfaceCheckFaceCount(MPI_Comm comm, const char name[], PetscI
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmSurfaceResolveCell(MPI_Comm comm, const char name[], PetscReal nf0, ErmSurfaceParams *p)
+{
+  PetscFunctionBeginUser;
+  if (p->length < 0) p->length = 1;
+  p->radius = p->minor_radius = p->pitch = -1;
+  p->fix_outer                           = PETSC_FALSE;
+  PetscCall(ErmSurfaceCheckFaceCount(comm, name, p->refine, nf0));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* ------------------------------------------------------------------ parameters */
 
 static PetscErrorCode ErmSurfaceCheckReal(MPI_Comm comm, const char opt[], PetscReal v)
@@ -150,14 +147,10 @@ static PetscErrorCode ErmSurfaceParamsView(PetscViewer viewer, const char name[]
 
 static void ErmFaceNormal(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal n[3])
 {
-  PetscReal p[3][3], e1[3], e2[3];
+  PetscReal p[3][3];
 
   ErmFaceCorners(m, x, f, p);
-  for (int d = 0; d < 3; d++) {
-    e1[d] = p[1][d] - p[0][d];
-    e2[d] = p[2][d] - p[0][d];
-  }
-  erm_kern_cross(e1, e2, n);
+  erm_kern_normal(p, n);
 }
 
 /* Move each non-fixed vertex by s * (mean incident edge length) along a random direction of its
@@ -229,10 +222,7 @@ static PetscErrorCode ErmSurfaceJitter(ErmMesh m, PetscReal s, PetscInt seed)
     }
   }
   PetscCall(VecRestoreArray(X, &x));
-  PetscCall(PetscFree(vn));
-  PetscCall(PetscFree(len));
-  PetscCall(PetscFree(cnt));
-  PetscCall(PetscFree(fn));
+  PetscCall(ErmFreeArrays(&vn, &len, &cnt, &fn, NULL));
   if (inverted) PetscCall(PetscSNPrintf(msg, sizeof(msg), "-surface_jitter %g turned face %" PetscInt_FMT " over; use a smaller value or another -surface_seed", (double)s, bad + 1));
   PetscCall(ErmMeshRaise(m, inverted, msg));
   PetscFunctionReturn(PETSC_SUCCESS);
