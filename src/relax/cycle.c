@@ -87,6 +87,7 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
   }
   PetscCall(ErmRelaxWatchQuality(tao, r));
+  PetscCall(ErmRelaxWatchTao(&r->watch, tao, r->info.cycles + 1));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

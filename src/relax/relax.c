@@ -152,6 +152,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscOptionsEnd();
   PetscCall(ErmRemeshSetFromOptions(r->mesh->comm, &r->remesh_params));
   PetscCall(ErmRelaxRegulariseSetFromOptions(r));
+  PetscCall(ErmRelaxWatchSetFromOptions(r->mesh->comm, r->quiet, &r->watch));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);
   PetscCheck(r->rise_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_rise_tol must be >= 0, not %g", (double)r->rise_tol);
@@ -212,6 +213,7 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
   if (!ErmObjectRelease(relax)) PetscFunctionReturn(PETSC_SUCCESS);
   r = *relax;
   PetscCall(ErmRelaxResetMesh(r));
+  PetscCall(ErmRelaxWatchDestroy(&r->watch));
   PetscCall(ErmEnergyDestroy(&r->energy));
   PetscCall(PetscHeaderDestroy(relax));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -286,5 +288,13 @@ PetscErrorCode ErmRelaxSetResumeState(ErmRelax r, const ErmRelaxState *st)
   r->resume     = *st;
   PetscCall(PetscOptionsGetBool(NULL, NULL, "-volume_keep", &keep, NULL));
   if (keep && r->vconstrained && st->has_target_volume) r->V0 = st->target_volume;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGetHistory(ErmRelax r, PetscInt *n, const ErmRelaxCycleRecord **history)
+{
+  PetscFunctionBeginUser;
+  *n       = r->watch.n;
+  *history = r->watch.history;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -24,6 +24,7 @@ static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh *newmesh)
   PetscCall(ErmEnergySetMesh(r->energy, *newmesh));
   r->mesh = *newmesh;
   PetscCall(ErmMeshDestroy(newmesh));
+  PetscCall(ErmRelaxWatchMeshChanged(&r->watch));
   PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -153,7 +154,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
 {
   MPI_Comm           comm;
   ErmRelaxMonitorCtx mc;
-  PetscLogDouble     t0, tc, t1;
+  PetscLogDouble     t0, t1;
   PetscReal          size = 0, E_level = 0;
   PetscInt           nterms, level     = 0;
   const char *const *names;
@@ -197,18 +198,26 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
   }
   if (r->has_resume) PetscCall(ErmRelaxResumePosition(r, &level, &E_level));
+  PetscCall(ErmRelaxWatchBegin(&r->watch, r->mesh, level, r->refine_levels));
   for (r->info.cycles = r->has_resume ? r->resume.cycles : 0; r->info.cycles < r->max_cycles;) {
-    TaoConvergedReason reason;
-    PetscReal          disp, Estart = 0, Escale = 0;
-    PetscBool          settled, stop = PETSC_FALSE;
-    ErmMesh            newmesh = NULL;
+    TaoConvergedReason  reason;
+    PetscReal           disp, Estart = 0, Escale = 0;
+    PetscBool           settled, stop = PETSC_FALSE;
+    ErmMesh             newmesh = NULL;
+    ErmRelaxCycleRecord rec;
+    PetscInt            its0 = r->info.iterations;
 
-    PetscCall(PetscTime(&tc));
     PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
     if (stop) break;
+    PetscCall(ErmRelaxWatchCycleBegin(&r->watch));
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
-    PetscCall(PetscTime(&t1));
-    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax cycle %2" PetscInt_FMT " level %" PetscInt_FMT ": %" PetscInt_FMT " vertices, E %.12g, |g| %.3e, displacement %.3e, %s%s, %.3g s\n", r->info.cycles, level, r->mesh->nv_global, (double)r->info.energy, (double)r->info.gnorm, (double)disp, r->info.reason, r->vconstrained ? "" : "", (double)(t1 - tc)));
+    rec.cycle        = r->info.cycles;
+    rec.iterations   = r->info.iterations - its0;
+    rec.energy       = r->info.energy;
+    rec.gnorm        = r->info.gnorm;
+    rec.displacement = disp;
+    if (r->watch.series) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+    PetscCall(ErmRelaxWatchCycleEnd(&r->watch, r->mesh, &rec, r->info.reason));
     PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
     if (stop) break;
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
@@ -231,6 +240,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
       PetscCall(ErmMeshRefine(r->mesh, r->refine_rule, &newmesh));
       PetscCall(ErmRelaxSmoothRefined(r, Escale, &newmesh));
+      PetscCall(ErmRelaxWatchLevel(&r->watch, r->mesh, newmesh));
       r->nv_level = newmesh->nv_global;
       level++;
     } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
@@ -271,6 +281,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   r->E_level    = E_level;
   PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmRelaxWatchEnd(&r->watch, r->mesh, r->info.cycles));
   PetscCall(PetscTime(&t1));
   r->info.seconds = t1 - t0;
   PetscCall(ErmRelaxPrintVerdict(r));
