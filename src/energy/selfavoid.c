@@ -35,9 +35,8 @@
    Cost per rank: 24 N bytes received per coordinate change and a cell list over all N faces:
    fine for a few ranks, not for many (docs/benchmarks.md).
 
-   "Nothing to act on": the term is built only if, at the initial coordinates, some vertex finds
-   a crossing within 2 cutoff (one search at twice the range, so layers just outside the cutoff
-   are still built); a lone sphere of radius R, 2R > 2 cutoff, in a big cell is not built. */
+   Built whenever B > 0 and there are faces (ErmSelfavoidNeeded): the energy is a function of the
+   current mesh only; the cell list and the hits are rebuilt at every new configuration. */
 #include <ermorph/private/selfavoidimpl.h>
 #include <ermorph/private/kernels/selfavoid.h>
 
@@ -782,24 +781,17 @@ static PetscErrorCode ErmSelfavoidCheck(ErmTerm t)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Built whenever B > 0 and the mesh has faces, never from the coordinates: a term decided at the
+   start shape (no layer within reach) stayed out while the relaxation brought layers together,
+   so the relaxed energy differed from the same mesh evaluated afresh. Far layers cost one search
+   per configuration and contribute 0. */
 static PetscErrorCode ErmSelfavoidNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
 {
-  ErmSelfavoid    *sa = (ErmSelfavoid *)t->data;
-  const PetscReal *x;
-  PetscInt         l, g;
+  ErmSelfavoid *sa = (ErmSelfavoid *)t->data;
 
   PetscFunctionBeginUser;
-  *needed = PETSC_FALSE;
   PetscCall(ErmSelfavoidCheck(t));
-  if (!(sa->o.B > 0) || m->nf_global == 0) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(ErmSelfavoidAllocate(t, m));
-  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-  PetscCall(ErmSelfavoidSearch(t, m, x, 2 * sa->cutoff));
-  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
-  l = sa->nhits;
-  PetscCall(MPIU_Allreduce(&l, &g, 1, MPIU_INT, MPI_SUM, m->comm));
-  *needed   = g > 0 ? PETSC_TRUE : PETSC_FALSE;
-  sa->valid = PETSC_FALSE; /* evaluations search at the cutoff */
+  *needed = sa->o.B > 0 && m->nf_global > 0 ? PETSC_TRUE : PETSC_FALSE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -858,6 +850,7 @@ PetscErrorCode ErmTermCreate_Selfavoid(ErmTerm t)
   t->coupling            = ERM_COUPLING_STAR; /* the star of i; the hit faces come from ops.pattern */
   t->geometry            = 0;
   t->ops.needed          = ErmSelfavoidNeeded;
+  t->ops.setup           = ErmSelfavoidAllocate;
   t->ops.energy_gradient = ErmSelfavoidEnergyGradient;
   t->ops.hessian         = ErmSelfavoidHessian;
   t->ops.gradient_remote = ErmSelfavoidGradientRemote;

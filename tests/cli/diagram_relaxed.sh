@@ -4,10 +4,9 @@
 # starts from the generator's mesh at its lattice parameter); then every row's mesh is relaxed
 # again by a plain `ermorph -phase ... -stability` at the row's lattice parameter (for an
 # unbounded row: where its relaxation ran away) and must give the row's verdict: unbounded below;
-# not converged; or converged with the row's negative-mode count. A row may be an error only for
-# the known inconsistency the lattice virial catches (the self-avoidance term is built or not at
-# setup, so the relaxed shape's energy changes when rebuilt; docs/phase-diagram.md): the log must
-# say so for that point.
+# not converged; or converged with the row's negative-mode count. No row may be an error (the
+# lattice virial's rebuilt-energy check used to fail on the helicoid and the saddle, when the
+# self-avoidance term was decided at the start shape).
 set -euo pipefail
 exe=${1:?usage: diagram_relaxed.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -30,11 +29,7 @@ for r in rows:
     ph, st = r["phase"], r["status"]
     seen[ph] = seen.get(ph, 0) + 1
     if st == "error":
-        # PETSc prints 2 as "2.": match the numbers as prefixes
-        known = [l for l in log if ("x %g" % float(r["x"])) in l and ("mu %g" % float(r["mu"])) in l and (", %s: error: lattice virial: the rebuilt mesh has energy" % ph) in l]
-        print("%-9s x %-6.3g mu %-3s error: %s" % (ph, float(r["x"]), r["mu"], "the known rebuilt-energy inconsistency" if known else "FAIL, unexplained"))
-        bad += 0 if known else 1
-        continue
+        print("FAIL %s x %s mu %s: an error row: %s" % (ph, r["x"], r["mu"], [l for l in log if ("x %g" % float(r["x"])) in l and (", %s: error" % ph) in l])); bad += 1; continue
     if not r["lattice_parameter"]:
         print("FAIL %s x %s mu %s: status %s without a lattice parameter" % (ph, r["x"], r["mu"], st)); bad += 1; continue
     args = [exe, "-phase", ph, "-phase_refine", "1", "-relax_remesh", "0", "-relax_quiet", "-kappa", "5", "-kappa_G", "5", "-B", "1", "-Delta", "0.1",

@@ -3,23 +3,8 @@
    and Int K against their closed forms), each with its measured order of convergence. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
+#include "test_eval.h"
 
-
-static PetscErrorCode Evaluate(ErmMesh mesh, const char *term, PetscReal *E)
-{
-  ErmEnergy energy;
-  Vec       X;
-  PetscReal total;
-
-  PetscFunctionBeginUser;
-  PetscCall(ErmEnergyCreate(mesh, &energy));
-  PetscCall(ErmEnergySetFromOptions(energy));
-  PetscCall(ErmMeshGetCoordinates(mesh, &X));
-  PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &total, NULL));
-  PetscCall(ErmEnergyGetTermEnergy(energy, term, NULL, E));
-  PetscCall(ErmEnergyDestroy(&energy));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
 
 static PetscErrorCode Surface(const char *name, PetscInt level, PetscReal R, PetscReal r, PetscReal L, PetscReal c, ErmMesh *mesh)
 {
@@ -47,7 +32,7 @@ static PetscErrorCode Sphere(void)
     ErmMesh   mesh;
     PetscReal E;
     PetscCall(Surface("sphere", N, 1.7, -1, -1, -1, &mesh));
-    PetscCall(Evaluate(mesh, "bending", &E));
+    PetscCall(ErmTestTermEnergy(mesh, "bending", NULL, NULL, &E));
     lv[N - 2]  = N;
     err[N - 2] = PetscAbsReal(E - exact) / exact;
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "sphere level %" PetscInt_FMT ": bending %.10g, 8 pi kappa %.10g, relative error %.3e%s\n", N, (double)E, (double)exact, (double)err[N - 2], N > 2 ? "" : ""));
@@ -69,7 +54,7 @@ static PetscErrorCode Cylinder(void)
     ErmMesh   mesh;
     PetscReal E;
     PetscCall(Surface("cylinder", N, R, -1, L, -1, &mesh));
-    PetscCall(Evaluate(mesh, "bending", &E));
+    PetscCall(ErmTestTermEnergy(mesh, "bending", NULL, NULL, &E));
     err[N - 1] = PetscAbsReal(E - exact) / exact;
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "cylinder level %" PetscInt_FMT ": bending %.10g, pi kappa L/R %.10g, relative error %.3e", N, (double)E, (double)exact, (double)err[N - 1]));
     if (N > 1) PetscCall(PetscPrintf(PETSC_COMM_WORLD, ", order %.2f", (double)PetscLog2Real(err[N - 2] / err[N - 1])));
@@ -114,7 +99,7 @@ static PetscErrorCode FlatWithEdges(void)
   PetscCall(ErmMeshSetVertices(mesh, (n + 1) * (n + 1), xyz, NULL));
   PetscCall(ErmMeshSetFaces(mesh, nf, fv, NULL));
   PetscCall(ErmMeshSetUp(mesh));
-  PetscCall(Evaluate(mesh, "bending", &E));
+  PetscCall(ErmTestTermEnergy(mesh, "bending", NULL, NULL, &E));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "flat jittered sheet with free edges: bending %.3e (exactly 0 up to round-off)\n", (double)E));
   CHECK(E < 1e-24, "flat sheet with free edges: bending %g is not 0", (double)E);
   PetscCall(ErmMeshDestroy(&mesh));
@@ -138,8 +123,8 @@ static PetscErrorCode Helicoid(void)
     ErmMesh   mesh;
     PetscReal Eb, A, EG;
     PetscCall(Surface("helicoid", N, R, r, -1, c, &mesh));
-    PetscCall(Evaluate(mesh, "bending", &Eb));
-    PetscCall(Evaluate(mesh, "gauss", &EG));
+    PetscCall(ErmTestTermEnergy(mesh, "bending", NULL, NULL, &Eb));
+    PetscCall(ErmTestTermEnergy(mesh, "gauss", NULL, NULL, &EG));
     PetscCall(ErmMeshGetArea(mesh, &A));
     eb[N - 1] = Eb / (8 * PETSC_PI * 5);
     ea[N - 1] = PetscAbsReal(A - area_exact) / area_exact;

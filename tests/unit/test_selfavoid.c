@@ -3,7 +3,7 @@
    cell and which sees its own image), analytic energies of a flat sheet against its image and of
    two parallel sheets, invariance under translations across cell-list bins and lattice shifts,
    a Hessian matrix reused after the contacts change, "only what the scene needs" (no search
-   structure without B, none for a lone sphere) and contact reported as bad geometry. */
+   structure without B; with B, a lone sphere is searched once per configuration and gives 0) and contact reported as bad geometry. */
 #include <ermorph/private/selfavoidimpl.h>
 #include "test_check.h"
 #include "test_fd.h"
@@ -311,8 +311,9 @@ static PetscErrorCode TestNeeded(void)
     PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, NULL));
     PetscCall(ErmEnergyGetTermEnergy(energy, "selfavoid", &built, &E));
     PetscCall(ErmSelfavoidGetBuildCount(&builds0));
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "unit sphere alone in a cell of side 10, B = 1, cutoff 0.3: selfavoid %s (energy %g), search built %" PetscInt_FMT " time(s) (the needed-check)\n", built ? "built" : "not built", (double)E, builds0 - builds1));
-    CHECK(!built && E == 0 && builds0 - builds1 == 1, "lone sphere: selfavoid built or searched more than once");
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "unit sphere alone in a cell of side 10, B = 1, cutoff 0.3: selfavoid %s (energy %g), search built %" PetscInt_FMT " time(s) (one evaluation)\n", built ? "built" : "not built", (double)E, builds0 - builds1));
+    /* built with B > 0 whatever the coordinates (the energy must not depend on the start shape) */
+    CHECK(built && E == 0 && builds0 - builds1 == 1, "lone sphere: selfavoid not built, not zero, or searched more than once per configuration");
     PetscCall(ErmEnergyDestroy(&energy));
     PetscCall(ErmMeshDestroy(&mesh));
   }
