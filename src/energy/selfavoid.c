@@ -44,6 +44,7 @@
 #define ERM_SA_CONTACT   1e-3 /* delta < 1e-3 Delta is contact: bad geometry */
 #define ERM_SA_MAX_NEAR  1024 /* vertex copies within exclude-1 rings */
 #define ERM_SA_TIE       1e-10 /* relative difference of two crossings' |t| taken as a tie */
+#define ERM_SA_MAX_PERIODS 64 /* a walk through more cells than this without a crossing is refused */
 
 static inline PetscBool ErmLexLess(const PetscReal a[3], const PetscReal b[3])
 {
@@ -325,7 +326,7 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
   PetscBool        changed = PETSC_FALSE;
   PetscReal        p[ERM_SA_MAX_STAR][3][3];
   int              slot[ERM_SA_MAX_STAR][3];
-  PetscInt         slot_v[ERM_SA_MAX_STAR + 1], nslot, *near_v;
+  PetscInt         slot_v[ERM_SA_MAX_STAR + 1], nslot, *near_v, maxsteps, far = -1;
   int (*near_o)[3];
 
   PetscFunctionBeginUser;
@@ -353,6 +354,7 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
   }
   PetscCall(PetscMalloc2(ERM_SA_MAX_NEAR, &near_v, ERM_SA_MAX_NEAR, &near_o));
   sa->nhits = 0;
+  maxsteps  = ERM_SA_MAX_PERIODS * (sa->nb[0] + sa->nb[1] + sa->nb[2]);
   ErmSelfavoidLastDmin = PETSC_MAX_REAL;
   ErmSelfavoidLastDmax = 0;
   for (PetscInt i = 0; i < m->nv_owned; i++) {
@@ -369,88 +371,104 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
       if (!sa->bad[0]) PetscCall(PetscSNPrintf(sa->bad, sizeof(sa->bad), "vertex %" PetscInt_FMT " has no normal (its faces' cross products sum to zero)", si + 1));
       continue;
     }
-    /* DDA over the bins of the segment x - c n .. x + c n, parameter in [0, 1] */
-    for (int d = 0; d < 3; d++) {
-      PetscReal u;
-      s0[d]  = x[3 * i + d] - c * n[d];
-      dir[d] = 2 * c * n[d];
-      u      = (s0[d] - sa->origin[d]) / sa->w[d];
-      k[d]   = (PetscInt)PetscFloorReal(u);
-      if (dir[d] > 0) {
-        step[d] = 1;
-        tdel[d] = sa->w[d] / dir[d];
-        tmax[d] = ((k[d] + 1) * sa->w[d] + sa->origin[d] - s0[d]) / dir[d];
-      } else if (dir[d] < 0) {
-        step[d] = -1;
-        tdel[d] = -sa->w[d] / dir[d];
-        tmax[d] = (k[d] * sa->w[d] + sa->origin[d] - s0[d]) / dir[d];
-      } else {
-        step[d] = 0;
-        tdel[d] = tmax[d] = PETSC_MAX_REAL;
-      }
-    }
-    while (1) {
-      PetscInt  kw[3], b;
-      int       sh[3];
-      PetscBool inside = PETSC_TRUE;
+    /* Two DDA walks out of x, along +n and -n, parameter u in [0, 1] of the distance c. Each stops
+       once it enters a bin farther than the best crossing (a crossing at distance t lies in the
+       bin the walk is in at t, where its face is registered), or leaves the grid for good along a
+       non-periodic axis; so the work is bounded by the distance to the nearest other layer, not by
+       c over the bin width (c = 3 Delta >> the cell would cross ~1e9 periodic images). */
+    for (int sgn = 1; sgn >= -1; sgn -= 2) {
+      PetscReal u0 = 0;
+      PetscInt  steps = 0;
       for (int d = 0; d < 3; d++) {
-        if (m->periodic[d]) {
-          kw[d] = ((k[d] % sa->nb[d]) + sa->nb[d]) % sa->nb[d];
-          sh[d] = (int)((k[d] - kw[d]) / sa->nb[d]);
+        PetscReal u;
+        s0[d]  = x[3 * i + d];
+        dir[d] = sgn * c * n[d];
+        u      = (s0[d] - sa->origin[d]) / sa->w[d];
+        k[d]   = (PetscInt)PetscFloorReal(u);
+        if (dir[d] > 0) {
+          step[d] = 1;
+          tdel[d] = sa->w[d] / dir[d];
+          tmax[d] = ((k[d] + 1) * sa->w[d] + sa->origin[d] - s0[d]) / dir[d];
+        } else if (dir[d] < 0) {
+          step[d] = -1;
+          tdel[d] = -sa->w[d] / dir[d];
+          tmax[d] = (k[d] * sa->w[d] + sa->origin[d] - s0[d]) / dir[d];
         } else {
-          kw[d] = k[d];
-          sh[d] = 0;
-          if (k[d] < 0 || k[d] >= sa->nb[d]) inside = PETSC_FALSE;
+          step[d] = 0;
+          tdel[d] = tmax[d] = PETSC_MAX_REAL;
         }
       }
-      if (inside) {
-        b = (kw[2] * sa->nb[1] + kw[1]) * sa->nb[0] + kw[0];
-        for (PetscInt e = sa->bin_off[b]; e < sa->bin_off[b + 1]; e++) {
-          const PetscInt f = sa->ent_f[e];
-          int            s[3];
-          PetscReal      q[3][3], N[3], Q, tt;
-          PetscBool      excluded = PETSC_FALSE;
-          for (int d = 0; d < 3; d++) s[d] = sa->ent_s[3 * e + d] + sh[d];
-          ErmSelfavoidFaceCopy(sa, m, f, s, q);
-          tt = ErmRayPlaneDistance(&x[3 * i], n, (const double(*)[3])q, &Q, NULL, NULL);
-          ErmFaceCrossDerivatives((const double(*)[3])q, N, NULL);
-          if (!(PetscAbsReal(Q) > 1e-12 * PetscSqrtReal(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]))) continue;
-          if (!(PetscAbsReal(tt) <= c) || !(PetscAbsReal(tt) < best + ERM_SA_TIE * best)) continue;
-          if (!ErmRayTriangleInside(&x[3 * i], n, (const double(*)[3])q, N, tt, 1e-12)) continue;
-          if (nnear == -2) {
-            nnear = ErmSelfavoidNear(sa, si, K - 1, near_v, near_o);
-            PetscCheck(nnear >= 0, PETSC_COMM_SELF, PETSC_ERR_SUP, "-selfavoid_exclude %" PetscInt_FMT ": more than %d vertex copies near vertex %" PetscInt_FMT, K, ERM_SA_MAX_NEAR, si + 1);
+      while (u0 * c <= best + ERM_SA_TIE * best) {
+        PetscInt  kw[3], b;
+        int       sh[3];
+        PetscBool inside = PETSC_TRUE, gone = PETSC_FALSE;
+        for (int d = 0; d < 3; d++) {
+          if (m->periodic[d]) {
+            kw[d] = ((k[d] % sa->nb[d]) + sa->nb[d]) % sa->nb[d];
+            sh[d] = (int)((k[d] - kw[d]) / sa->nb[d]);
+          } else {
+            kw[d] = k[d];
+            sh[d] = 0;
+            if (k[d] < 0 || k[d] >= sa->nb[d]) inside = PETSC_FALSE;
+            if ((k[d] < 0 && step[d] <= 0) || (k[d] >= sa->nb[d] && step[d] >= 0)) gone = PETSC_TRUE;
           }
-          for (int kc = 0; kc < 3 && !excluded; kc++) {
-            const PetscInt u = sa->sfv[3 * f + kc];
-            int            o[3];
-            for (int d = 0; d < 3; d++) o[d] = sa->sfoff[9 * f + 3 * kc + d] + s[d];
-            for (PetscInt z = 0; z < nnear && !excluded; z++)
-              if (near_v[z] == u && near_o[z][0] == o[0] && near_o[z][1] == o[1] && near_o[z][2] == o[2]) excluded = PETSC_TRUE;
-          }
-          if (excluded) continue;
-          {
-            /* a tie (the ray through an edge or vertex of the other layer, as in a flat stack): keep
-               the face copy with the smallest centroid, so the choice, and with it the Hessian of
-               this kinked function, does not depend on the numbering or the partition */
-            PetscReal cen[3];
-            for (int d = 0; d < 3; d++) cen[d] = (q[0][d] + q[1][d] + q[2][d]) / 3;
-            if (PetscAbsReal(tt) > best - ERM_SA_TIE * best && !ErmLexLess(cen, bcen)) continue;
-            for (int d = 0; d < 3; d++) bcen[d] = cen[d];
-          }
-          best = PetscAbsReal(tt);
-          bf   = f;
-          for (int d = 0; d < 3; d++) bs[d] = s[d];
-          sa->hit_t[i] = tt;
         }
-      }
-      {
-        int a = tmax[0] < tmax[1] ? (tmax[0] < tmax[2] ? 0 : 2) : (tmax[1] < tmax[2] ? 1 : 2);
-        if (tmax[a] > 1) break;
-        k[a] += step[a];
-        tmax[a] += tdel[a];
+        if (gone) break;
+        if (inside) {
+          b = (kw[2] * sa->nb[1] + kw[1]) * sa->nb[0] + kw[0];
+          for (PetscInt e = sa->bin_off[b]; e < sa->bin_off[b + 1]; e++) {
+            const PetscInt f = sa->ent_f[e];
+            int            s[3];
+            PetscReal      q[3][3], N[3], Q, tt;
+            PetscBool      excluded = PETSC_FALSE;
+            for (int d = 0; d < 3; d++) s[d] = sa->ent_s[3 * e + d] + sh[d];
+            ErmSelfavoidFaceCopy(sa, m, f, s, q);
+            tt = ErmRayPlaneDistance(&x[3 * i], n, (const double(*)[3])q, &Q, NULL, NULL);
+            ErmFaceCrossDerivatives((const double(*)[3])q, N, NULL);
+            if (!(PetscAbsReal(Q) > 1e-12 * PetscSqrtReal(N[0] * N[0] + N[1] * N[1] + N[2] * N[2]))) continue;
+            if (!(PetscAbsReal(tt) <= c) || !(PetscAbsReal(tt) < best + ERM_SA_TIE * best)) continue;
+            if (!ErmRayTriangleInside(&x[3 * i], n, (const double(*)[3])q, N, tt, 1e-12)) continue;
+            if (nnear == -2) {
+              nnear = ErmSelfavoidNear(sa, si, K - 1, near_v, near_o);
+              PetscCheck(nnear >= 0, PETSC_COMM_SELF, PETSC_ERR_SUP, "-selfavoid_exclude %" PetscInt_FMT ": more than %d vertex copies near vertex %" PetscInt_FMT, K, ERM_SA_MAX_NEAR, si + 1);
+            }
+            for (int kc = 0; kc < 3 && !excluded; kc++) {
+              const PetscInt u = sa->sfv[3 * f + kc];
+              int            o[3];
+              for (int d = 0; d < 3; d++) o[d] = sa->sfoff[9 * f + 3 * kc + d] + s[d];
+              for (PetscInt z = 0; z < nnear && !excluded; z++)
+                if (near_v[z] == u && near_o[z][0] == o[0] && near_o[z][1] == o[1] && near_o[z][2] == o[2]) excluded = PETSC_TRUE;
+            }
+            if (excluded) continue;
+            {
+              /* a tie (the ray through an edge or vertex of the other layer, as in a flat stack): keep
+                 the face copy with the smallest centroid, so the choice, and with it the Hessian of
+                 this kinked function, does not depend on the numbering or the partition */
+              PetscReal cen[3];
+              for (int d = 0; d < 3; d++) cen[d] = (q[0][d] + q[1][d] + q[2][d]) / 3;
+              if (PetscAbsReal(tt) > best - ERM_SA_TIE * best && !ErmLexLess(cen, bcen)) continue;
+              for (int d = 0; d < 3; d++) bcen[d] = cen[d];
+            }
+            best = PetscAbsReal(tt);
+            bf   = f;
+            for (int d = 0; d < 3; d++) bs[d] = s[d];
+            sa->hit_t[i] = tt;
+          }
+        }
+        {
+          int a = tmax[0] < tmax[1] ? (tmax[0] < tmax[2] ? 0 : 2) : (tmax[1] < tmax[2] ? 1 : 2);
+          if (tmax[a] > 1) break;
+          u0 = tmax[a];
+          k[a] += step[a];
+          tmax[a] += tdel[a];
+        }
+        if (++steps > maxsteps) {
+          far = si;
+          break;
+        }
       }
     }
+    if (far >= 0) break;
     if (bf >= 0) {
       sa->hit_f[i] = bf;
       for (int d = 0; d < 3; d++) sa->hit_s[3 * i + d] = bs[d];
@@ -462,6 +480,12 @@ static PetscErrorCode ErmSelfavoidSearch(ErmTerm t, ErmMesh m, const PetscReal x
     if (sa->hit_f[i] != sa->hit_f_prev[i]) changed = PETSC_TRUE;
   }
   PetscCall(PetscFree2(near_v, near_o));
+  if (sa->toall) PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &far, 1, MPIU_INT, MPI_MAX, m->comm));
+  if (far >= 0) {
+    sa->valid = PETSC_FALSE;
+    PetscCall(PetscLogEventEnd(ErmSelfavoidSearchEvent, 0, 0, 0, 0));
+    SETERRQ(m->comm, PETSC_ERR_ARG_OUTOFRANGE, "selfavoid: the normal of vertex %" PetscInt_FMT " meets no other layer within %d periods of the %g x %g x %g cell, and -selfavoid_cutoff %g (default 3 -Delta; -Delta %g) reaches %.3g periods: give a -Delta well below the cell", far + 1, ERM_SA_MAX_PERIODS, (double)m->L[0], (double)m->L[1], (double)m->L[2], (double)c, (double)Delta, (double)(c / PetscMin(m->L[0], PetscMin(m->L[1], m->L[2]))));
+  }
   if (changed || !sa->valid) sa->pattern_state++;
   sa->valid  = PETSC_TRUE;
   sa->xstate = st;

@@ -208,26 +208,32 @@ static PetscErrorCode TestTwoSheets(void)
 /* (2) a flat sheet and its periodic image at Lz; (3) two parallel sheets at s */
 static PetscErrorCode TestFlat(void)
 {
-  const PetscReal B = 1.7, Delta = 0.5;
+  const PetscReal B = 1.7, Delta0 = 0.5;
 
   PetscFunctionBeginUser;
-  for (PetscInt level = 1; level <= 3; level++) {
-    const PetscReal Lz = 2, z[1] = {0};
+  /* levels 1-3, then cutoffs 3 Delta of 150 and 1.5e8 periods: the walk stops at the image; at
+     Delta = 1e8 the image is 2e-8 Delta away, i.e. in contact (bad geometry, reported at once) */
+  for (PetscInt c = 0; c < 5; c++) {
+    const PetscInt  level = c < 3 ? c + 1 : 2;
+    const PetscReal Lz = 2, z[1] = {0}, Delta = c < 3 ? Delta0 : (c == 3 ? 100 : 1e8), cut = c < 3 ? 1.25 * Lz : 3 * Delta;
+    char            bad[256];
     ErmMesh         mesh;
     ErmEnergy       energy;
     Vec             X;
     PetscReal       E, Eex, dmin, dmax;
     PetscInt        nhits, nv;
     PetscCall(BuildSheets(level, Lz, 1, z, 0, 0, &mesh));
-    PetscCall(MakeEnergy(mesh, B, Delta, 1.25 * Lz, &energy));
+    PetscCall(MakeEnergy(mesh, B, Delta, cut, &energy));
     PetscCall(ErmMeshGetCoordinates(mesh, &X));
     PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, NULL));
     PetscCall(ErmSelfavoidGetLastSearch(NULL, NULL, &nhits, &dmin, &dmax));
     PetscCall(ErmMeshGetSizes(mesh, &nv, NULL, NULL, NULL));
     Eex = 4 * B * Lz * Lz * LJ(Delta, Lz);
-    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "flat sheet level %" PetscInt_FMT " in a cube of side %g: %" PetscInt_FMT "/%" PetscInt_FMT " hits, delta in [%.17g, %.17g]; E = %.16g, 4 B A phi(Lz) = %.16g (rel %.1e)\n", level, (double)Lz, nhits, nv, (double)dmin, (double)dmax, (double)E, (double)Eex, (double)(PetscAbsReal(E - Eex) / PetscAbsReal(Eex))));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "flat sheet level %" PetscInt_FMT ", Delta %g, in a cube of side %g: %" PetscInt_FMT "/%" PetscInt_FMT " hits, delta in [%.17g, %.17g]; E = %.16g, 4 B A phi(Lz) = %.16g (rel %.1e)\n", level, (double)Delta, (double)Lz, nhits, nv, (double)dmin, (double)dmax, (double)E, (double)Eex, (double)(PetscAbsReal(E - Eex) / PetscAbsReal(Eex))));
+    PetscCall(ErmEnergyGetBadGeometry(energy, bad, sizeof(bad)));
     CHECK(nhits == nv && dmin == Lz && dmax == Lz, "flat level %" PetscInt_FMT ": not every delta is Lz", level);
-    CHECK(PetscAbsReal(E - Eex) <= 1e-12 * PetscAbsReal(Eex), "flat level %" PetscInt_FMT ": energy %.16g != %.16g", level, (double)E, (double)Eex);
+    if (c < 4) CHECK(PetscAbsReal(E - Eex) <= 1e-12 * PetscAbsReal(Eex), "flat level %" PetscInt_FMT ": energy %.16g != %.16g", level, (double)E, (double)Eex);
+    else CHECK(E >= PETSC_INFINITY && strstr(bad, "in contact"), "Delta 1e8: the image at 2e-8 Delta not reported as contact (E %g, \"%s\")", (double)E, bad);
     PetscCall(ErmEnergyDestroy(&energy));
     PetscCall(ErmMeshDestroy(&mesh));
   }
@@ -344,6 +350,44 @@ static PetscErrorCode TestContact(void)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* (7) a cutoff of many periods (Delta >> cell): the walk is bounded; a normal that meets nothing
+   within 64 periods is refused with a message naming -Delta, never a walk of ~1e9 bins. A regular
+   octahedron of radius 0.01, turned so its vertex normals are not lattice directions, in a periodic
+   cube of side 1: a normal passes within 0.01 of an image only every ~3000 periods. */
+static PetscErrorCode TestFarCutoff(void)
+{
+  const PetscReal  r = 0.01, L[3] = {1, 1, 1}, a = 0.3, b = 0.7;
+  const PetscInt   fv[] = {0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4, 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5};
+  const PetscBool  per[3] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
+  const PetscReal  e[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+  PetscReal        xyz[18], E;
+  ErmMesh          mesh;
+  ErmEnergy        energy;
+  Vec              X;
+  PetscErrorCode   ierr;
+  PetscMPIInt      rank;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+  for (int v = 0; v < 6; v++) { /* rotation by a about z, then b about x; centred in the cell */
+    const PetscReal p0 = PetscCosReal(a) * e[v][0] - PetscSinReal(a) * e[v][1], p1 = PetscSinReal(a) * e[v][0] + PetscCosReal(a) * e[v][1], p2 = e[v][2];
+    xyz[3 * v]     = 0.5 + r * p0;
+    xyz[3 * v + 1] = 0.5 + r * (PetscCosReal(b) * p1 - PetscSinReal(b) * p2);
+    xyz[3 * v + 2] = 0.5 + r * (PetscSinReal(b) * p1 + PetscCosReal(b) * p2);
+  }
+  PetscCall(ErmMeshCreateFromArrays(PETSC_COMM_WORLD, L, per, rank ? 0 : 6, xyz, NULL, rank ? 0 : 8, fv, NULL, 0, NULL, NULL, &mesh));
+  PetscCall(MakeEnergy(mesh, 1, 100, 300, &energy));
+  PetscCall(ErmMeshGetCoordinates(mesh, &X));
+  PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
+  ierr = ErmEnergyComputeObjectiveGradient(energy, X, &E, NULL);
+  PetscCall(PetscPopErrorHandler());
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "octahedron of radius %g in a unit cube, -Delta 100, cutoff 300: error %d (expected %d, the refusal)\n", (double)r, (int)ierr, (int)PETSC_ERR_ARG_OUTOFRANGE));
+  CHECK(ierr == PETSC_ERR_ARG_OUTOFRANGE, "a cutoff of 300 periods with no crossing was not refused (error %d)", (int)ierr);
+  PetscCall(ErmEnergyDestroy(&energy));
+  PetscCall(ErmMeshDestroy(&mesh));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int main(int argc, char **argv)
 {
   PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
@@ -352,6 +396,7 @@ int main(int argc, char **argv)
   PetscCall(TestFlat());
   PetscCall(TestTwoSheets());
   PetscCall(TestContact());
+  PetscCall(TestFarCutoff());
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));
   PetscCall(PetscFinalize());
   return nfail ? 1 : 0;
