@@ -485,7 +485,9 @@ typedef struct {
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
   PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
-  PetscBool relax_converged;        /* the last shape relaxation ended CONVERGED_* */
+  PetscBool relax_converged;        /* the last shape relaxation's verdict is ERM_RELAX_CONVERGED */
+  ErmRelaxVerdict relax_verdict;    /* the last shape relaxation's verdict (ErmRelaxGetVerdict) */
+  int       exit_code;              /* what ermorph would return for that relaxation (ErmExitCode) */
   PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
   PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
   char      tao_reason[64], relax_reason[64], verdict[64], cause[256];

@@ -123,16 +123,19 @@ static PetscErrorCode ErmDiagramRelaxed(ErmDiagram *d, const char phase[], Petsc
   PetscCall(PetscStrncpy(row->lattice_name, ln, sizeof(row->lattice_name)));
   row->iterations = lr.outer_iterations;
   PetscCall(PetscStrncpy(row->mesh, lr.unbounded ? "unbounded_below" : lr.relax_reason, sizeof(row->mesh)));
-  if (lr.unbounded) { /* the lattice column: where the relaxation ran away */
+  PetscCall(PetscStrncpy(row->relax_verdict, ErmRelaxVerdicts[lr.relax_verdict], sizeof(row->relax_verdict)));
+  row->exit_code = lr.exit_code;
+  if (lr.relax_verdict == ERM_RELAX_UNBOUNDED_BELOW || lr.relax_verdict == ERM_RELAX_DEGENERATE_MESH) { /* the lattice column: where it stopped */
     row->lattice = lr.lattice;
-    PetscCall(PetscStrncpy(row->status, "unbounded_below", sizeof(row->status)));
+    PetscCall(PetscStrncpy(row->status, lr.relax_verdict == ERM_RELAX_UNBOUNDED_BELOW ? "unbounded_below" : "degenerate_mesh", sizeof(row->status)));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   row->f = lr.f, row->lattice = lr.lattice, row->negative_modes = lr.negative_modes, row->lowest = lr.lowest_eigenvalue;
   row->stable   = (PetscBool)(lr.stable && lr.converged && lr.relax_converged && !lr.at_lower && !lr.at_upper);
   row->eligible = row->stable;
-  /* the shape's relaxation first: a lattice "optimum" of unrelaxed shapes is none */
-  PetscCall(PetscStrncpy(row->status, !lr.relax_converged ? "relax_not_converged" : lr.at_lower ? "at_lower_bound" : lr.at_upper ? "at_upper_bound" : !lr.converged ? "lattice_not_converged" : lr.stable ? "interior_minimum" : "unstable", sizeof(row->status)));
+  /* the shape's relaxation verdict first (a lattice "optimum" of unrelaxed shapes is none), then
+     the lattice optimum, then the Hessian's index */
+  PetscCall(PetscStrncpy(row->status, lr.relax_verdict != ERM_RELAX_CONVERGED ? "relax_not_converged" : lr.at_lower ? "at_lower_bound" : lr.at_upper ? "at_upper_bound" : !lr.converged ? "lattice_not_converged" : lr.stable ? "interior_minimum" : "unstable", sizeof(row->status)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -196,6 +199,8 @@ static PetscErrorCode ErmDiagramPaper(ErmDiagram *d, const char phase[], PetscRe
         if (crank == 0) PetscCall(PetscPrintf(PETSC_COMM_SELF, "ermorph: phase diagram: mu %g, gamma %g, %s: the relaxation of the pinned mesh failed: %s\n", (double)mu, (double)gamma, phase, run.cause));
       }
       PetscCall(PetscStrncpy(row->mesh, run.failed ? "relax_error" : run.unbounded ? "unbounded_below" : !run.finite ? "non_finite" : run.converged ? "converged" : "not_converged", sizeof(row->mesh)));
+      PetscCall(PetscStrncpy(row->relax_verdict, run.failed ? "error" : ErmRelaxVerdicts[run.relax_verdict], sizeof(row->relax_verdict)));
+      row->exit_code = run.exit_code;
       if (certify && d->paper.certify && !run.certified) PetscCall(PetscStrlcat(row->mesh, "_uncertified", sizeof(row->mesh)));
       row->negative_modes = run.negative_modes, row->lowest = run.lowest_eigenvalue, row->stable = (PetscBool)(run.stable && run.converged);
       row->iterations = run.iterations;
@@ -220,7 +225,8 @@ PetscErrorCode ErmDiagramEvaluate(ErmDiagram *d, const char phase[], PetscReal x
   PetscFunctionBeginUser;
   PetscCall(PetscMemzero(row, sizeof(*row)));
   row->f = row->lattice = row->lowest = PETSC_MAX_REAL;
-  row->negative_modes = row->iterations = -1;
+  row->negative_modes = row->iterations = row->exit_code = -1;
+  PetscCall(PetscStrncpy(row->relax_verdict, "none", sizeof(row->relax_verdict)));
   /* a failing point (kappa~ <= 0, a diverging relaxation, ...) becomes a row with status error */
   PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
   if (d->protocol == ERM_PROTOCOL_PAPER) ierr = ErmDiagramPaper(d, phase, mu, gamma, certify, row);
@@ -233,6 +239,8 @@ PetscErrorCode ErmDiagramEvaluate(ErmDiagram *d, const char phase[], PetscReal x
     PetscCall(ErmDiagramReportError(d, ierr, where));
     row->f = row->lattice = PETSC_MAX_REAL, row->stable = row->eligible = PETSC_FALSE;
     PetscCall(PetscStrncpy(row->status, "error", sizeof(row->status)));
+    PetscCall(PetscStrncpy(row->relax_verdict, "error", sizeof(row->relax_verdict)));
+    row->exit_code = (PetscInt)ErmExitCodeFromError(ierr);
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -313,10 +321,13 @@ static PetscErrorCode ErmDiagramSetFromOptions(MPI_Comm comm, ErmDiagram *d, Pet
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static const char ErmDiagramHeader[] = "x,mu,phase,gamma,f,stable,lattice_name,lattice_parameter,status,renormalize,negative_modes,lowest_eigenvalue,lattice_iterations,protocol,eligible,mesh_relaxation,relax_verdict,exit_code,seconds\n";
+
 /* rank 0 starts a fresh CSV, or on resume cuts a torn last row (a crash mid-write) */
 static PetscErrorCode ErmDiagramPrepareCSV(MPI_Comm comm, const char csv[], PetscBool resume)
 {
   PetscMPIInt rank;
+  int         other = 0; /* the resumed CSV's header is another version's */
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
@@ -347,9 +358,18 @@ static PetscErrorCode ErmDiagramPrepareCSV(MPI_Comm comm, const char csv[], Pets
     FILE *fp    = fopen(csv, "r");
     int   empty = !fp || fgetc(fp) == EOF;
     if (fp) fclose(fp);
-    if (empty) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, csv, "x,mu,phase,gamma,f,stable,lattice_name,lattice_parameter,status,renormalize,negative_modes,lowest_eigenvalue,lattice_iterations,protocol,eligible,mesh_relaxation,seconds\n"));
+    if (empty) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, csv, ErmDiagramHeader));
+    else {
+      /* a resumed CSV must have this version's columns: rows of two layouts would not parse */
+      char line[512] = "";
+      fp = fopen(csv, "r");
+      if (fp && !fgets(line, sizeof(line), fp)) line[0] = 0;
+      if (fp) fclose(fp);
+      other = strcmp(line, ErmDiagramHeader) ? 1 : 0;
+    }
   }
-  PetscCallMPI(MPI_Barrier(comm));
+  PetscCallMPI(MPI_Bcast(&other, 1, MPI_INT, 0, comm));
+  PetscCheck(!other, comm, PETSC_ERR_FILE_UNEXPECTED, "-diagram_resume: %s has other columns than this version writes (%s); start a new -diagram_csv", csv, ErmDiagramHeader);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -405,7 +425,7 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
     if (im == 0)
       for (PetscInt p = 0; p < d.nphase; p++) prev[p] = 0;
     for (PetscInt p = 0; p < d.nphase; p++) {
-      char           key[128], row[1024], sf[32], sl[32], se[32];
+      char           key[128], row[1024], sf[32], sl[32], se[32], ec[16];
       const char    *done;
       ErmDiagramRow  r;
       PetscReal      skip;
@@ -420,8 +440,10 @@ PetscErrorCode ErmPhaseDiagramRun(MPI_Comm comm)
       PetscCall(ErmDiagramEvaluate(&d, d.phases[p], x, mu, PETSC_TRUE, warm ? prev[p] : 0, &r));
       PetscCall(PetscTime(&te));
       prev[p] = d.protocol == ERM_PROTOCOL_RELAXED && r.f != PETSC_MAX_REAL ? r.lattice : 0;
-      PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%s,%d,%s,%s,%s,%s,%" PetscInt_FMT ",%s,%" PetscInt_FMT ",%s,%d,%s,%.3g\n", key, (double)(0.0 - PetscLogReal(x) + 0.0), ErmCSVReal(sf, sizeof(sf), r.f), (int)r.stable, r.lattice_name, ErmCSVReal(sl, sizeof(sl), r.lattice), r.status, renorm, r.negative_modes, ErmCSVReal(se, sizeof(se), r.lowest), r.iterations,
-                              ErmDiagramProtocols[d.protocol], (int)r.eligible, r.mesh, te - ts));
+      if (r.exit_code >= 0) PetscCall(PetscSNPrintf(ec, sizeof(ec), "%" PetscInt_FMT, r.exit_code));
+      else ec[0] = 0;
+      PetscCall(PetscSNPrintf(row, sizeof(row), "%s%.17g,%s,%d,%s,%s,%s,%s,%" PetscInt_FMT ",%s,%" PetscInt_FMT ",%s,%d,%s,%s,%s,%.3g\n", key, (double)(0.0 - PetscLogReal(x) + 0.0), ErmCSVReal(sf, sizeof(sf), r.f), (int)r.stable, r.lattice_name, ErmCSVReal(sl, sizeof(sl), r.lattice), r.status, renorm, r.negative_modes, ErmCSVReal(se, sizeof(se), r.lowest), r.iterations,
+                              ErmDiagramProtocols[d.protocol], (int)r.eligible, r.mesh, r.relax_verdict, ec, te - ts));
       if (crank == 0) PetscCall(ErmCSVAppend(PETSC_COMM_SELF, d.csv, row));
     }
     idone++;

@@ -70,7 +70,10 @@ typedef struct {
   PetscReal         l, E, f, dfdl;
   PetscInt          evaluations, relax_iterations;
   PetscBool         unbounded, relax_converged; /* of the last relaxation */
-  PetscReal         l_unbounded;                /* where the relaxation ran away */
+  PetscBool         stopped;                    /* a relaxation ended unbounded below or degenerate: no f(l) */
+  ErmRelaxVerdict   relax_verdict;              /* of the last relaxation */
+  int               exit_code;
+  PetscReal         l_unbounded;                /* where the relaxation ran away or degenerated */
   char              relax_reason[64], cause[256];
 } ErmLatticeCtx;
 
@@ -242,7 +245,8 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
   if (certify) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, copy));
   if (relax) {
     ErmRelaxInfo   info;
-    const char    *cause;
+    const char    *detail;
+    ErmExitCode    code;
     PetscErrorCode ierr;
     /* a relaxation that fails (TAO, a degenerate face) is an outcome here: the start stays valid */
     PetscCall(PetscPushErrorHandler(PetscReturnErrorHandler, NULL));
@@ -252,19 +256,23 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
       const char *text;
       char       *specific = NULL;
       PetscCall(PetscErrorMessage(ierr, &text, &specific));
-      res->failed = PETSC_TRUE;
+      res->failed    = PETSC_TRUE;
+      res->exit_code = (int)ErmExitCodeFromError(ierr);
       PetscCall(PetscSNPrintf(res->reason, sizeof(res->reason), "error"));
       PetscCall(PetscStrncpy(res->cause, specific && specific[0] ? specific : (text ? text : "?"), sizeof(res->cause)));
       if (certify) PetscCall(ErmMeshRunCertifyStart(copy, held, res));
       PetscFunctionReturn(PETSC_SUCCESS);
     }
     PetscCall(ErmRelaxGetInfo(rx, &info));
-    PetscCall(ErmRelaxGetUnboundedCause(rx, &cause));
-    res->unbounded  = (PetscBool)(cause && cause[0]);
-    res->converged  = (PetscBool)(!res->unbounded && !strncmp(info.reason, "CONVERGED", 9));
+    /* the relaxation's own verdict, and the program's exit code for it: no second reading of TAO */
+    PetscCall(ErmRelaxGetVerdict(rx, &res->relax_verdict, &detail));
+    PetscCall(ErmSceneGetExitCode(scene, &code));
+    res->exit_code  = (int)code;
+    res->unbounded  = (PetscBool)(res->relax_verdict == ERM_RELAX_UNBOUNDED_BELOW);
+    res->converged  = (PetscBool)(res->relax_verdict == ERM_RELAX_CONVERGED);
     res->iterations = info.iterations;
     PetscCall(PetscStrncpy(res->reason, info.reason, sizeof(res->reason)));
-    if (res->unbounded) PetscCall(PetscStrncpy(res->cause, cause, sizeof(res->cause)));
+    if (res->relax_verdict != ERM_RELAX_CONVERGED && detail) PetscCall(PetscStrncpy(res->cause, detail, sizeof(res->cause)));
     PetscCall(ErmSceneGetMesh(scene, &mesh));
     PetscCall(ErmSceneGetEnergy(scene, &energy));
     PetscCall(ErmMeshGetCoordinates(mesh, &X));
@@ -328,10 +336,13 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
   PetscCall(ErmPhaseMeshRun(c->comm, NULL, start, PETSC_TRUE, PETSC_FALSE, &run, &relaxed));
   c->relax_iterations += run.iterations;
   c->relax_converged = run.converged;
+  c->relax_verdict   = run.relax_verdict;
+  c->exit_code       = run.exit_code;
   PetscCall(PetscStrncpy(c->relax_reason, run.reason, sizeof(c->relax_reason)));
-  if (run.unbounded) {
+  if (run.unbounded || run.relax_verdict == ERM_RELAX_DEGENERATE_MESH) {
     /* the relaxation's verdict ends the lattice optimisation: no f(l) to optimise */
-    c->unbounded   = PETSC_TRUE;
+    c->unbounded   = run.unbounded;
+    c->stopped     = PETSC_TRUE;
     c->l_unbounded = l;
     PetscCall(PetscSNPrintf(c->cause, sizeof(c->cause), "at lattice parameter %g: %s", (double)l, run.cause));
     PetscCall(ErmMeshDestroy(&relaxed));
@@ -510,13 +521,15 @@ PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm comm, PetscOptions opt, const ch
   res->relax_iterations = c.relax_iterations;
   res->unbounded        = c.unbounded;
   res->relax_converged  = c.relax_converged;
-  if (c.unbounded) res->lattice = c.l_unbounded;
+  res->relax_verdict    = c.relax_verdict;
+  res->exit_code        = c.exit_code;
+  if (c.stopped) res->lattice = c.l_unbounded;
   PetscCall(PetscStrncpy(res->relax_reason, c.relax_reason, sizeof(res->relax_reason)));
   PetscCall(PetscStrncpy(res->cause, c.cause, sizeof(res->cause)));
   PetscCall(TaoDestroy(&tao));
   PetscCall(ErmMeshDestroy(&c.mesh));
   PetscCall(PetscOptionsPop());
-  if (c.unbounded) PetscFunctionReturn(PETSC_SUCCESS); /* an outcome, not an error: res says so */
+  if (c.stopped) PetscFunctionReturn(PETSC_SUCCESS); /* an outcome, not an error: res says so */
   PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

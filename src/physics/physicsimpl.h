@@ -9,7 +9,9 @@
 typedef struct {
   PetscReal E0, E, V, L[3];             /* energy of the start and of the end; the cell */
   PetscBool finite;                     /* the end energy is finite */
-  PetscBool converged, unbounded;       /* TAO's last reason CONVERGED_*; the relaxation's unbounded-below verdict */
+  PetscBool converged, unbounded;       /* the relaxation's verdict (ErmRelaxGetVerdict) is converged; unbounded below */
+  ErmRelaxVerdict relax_verdict;        /* ERM_RELAX_NOT_RUN without a relaxation or when it raised an error */
+  int             exit_code;            /* what the program would return for this run (ErmSceneGetExitCode; ErmExitCodeFromError) */
   PetscBool failed;                     /* the relaxation raised an error (cause says which); E0 stays valid */
   PetscBool certified, certified_start; /* a certificate was computed; of the start shape */
   PetscBool stable;
@@ -52,6 +54,8 @@ typedef struct {
   PetscInt  negative_modes, iterations;
   PetscBool stable, eligible; /* eligible: may win the point (paper: any finite f; else a certified minimum) */
   char      lattice_name[16], status[48], mesh[32];
+  char      relax_verdict[24]; /* ErmRelaxVerdicts[] of the row's mesh relaxation, "none" without one */
+  PetscInt  exit_code;         /* ermorph's exit code for that relaxation (README), -1 without one */
 } ErmDiagramRow;
 typedef struct {
   MPI_Comm           comm, child; /* all ranks; this rank's PetscSubcomm colour */

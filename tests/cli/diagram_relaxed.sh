@@ -3,10 +3,11 @@
 # 2 x 2 seven-phase sweep of options/diagram_relaxed_test.opts (no warm starts, so every relaxation
 # starts from the generator's mesh at its lattice parameter); then every row's mesh is relaxed
 # again by a plain `ermorph -phase ... -stability` at the row's lattice parameter (for an
-# unbounded row: where its relaxation ran away) and must give the row's verdict: unbounded below;
-# not converged; or converged with the row's negative-mode count. No row may be an error (the
-# lattice virial's rebuilt-energy check used to fail on the helicoid and the saddle, when the
-# self-avoidance term was decided at the start shape).
+# unbounded or degenerate row: where its relaxation stopped) and must give the row's relax_verdict
+# (the summary's relax.verdict), its exit_code (the program's exit status) and the status that
+# verdict implies: unbounded below; degenerate mesh; not converged; or converged with the row's
+# negative-mode count. No row may be an error (the lattice virial's rebuilt-energy check used to
+# fail on the helicoid and the saddle, when the self-avoidance term was decided at the start shape).
 set -euo pipefail
 exe=${1:?usage: diagram_relaxed.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -36,13 +37,13 @@ for r in rows:
             "-mu", r["mu"], "-gamma", r["gamma"], "-stability", "-summary", tmp + "/s.json"] + mesh(ph, r["lattice_parameter"])
     p = subprocess.run(args, capture_output=True, text=True)
     s = json.load(open(tmp + "/s.json"))
-    reason = s["relax"]["reason"]
-    unb = "unbounded" in reason
-    conv = reason.startswith("CONVERGED")
+    verdict = s["relax"]["verdict"]
     neg = s["stability"]["negative_modes"] if s.get("stability") else None
-    want = {"unbounded_below": unb, "relax_not_converged": not conv and not unb}.get(st, conv and neg == int(r["negative_modes"]))
-    print("%-9s x %-6.3g mu %-3s %-20s plain run: %-22s negative modes %s (row %s) %s" % (ph, float(r["x"]), r["mu"], st, reason, neg, r["negative_modes"], "ok" if want else "FAIL"))
-    if not want: bad += 1
+    # the row's status follows the relaxation's verdict (ErmRelaxGetVerdict), its exit_code the program's
+    want = {"unbounded_below": "unbounded_below", "degenerate_mesh": "degenerate_mesh", "relax_not_converged": "not_converged"}.get(st, "converged")
+    ok = verdict == want == r["relax_verdict"] and p.returncode == int(r["exit_code"]) and (want != "converged" or neg == int(r["negative_modes"]))
+    print("%-9s x %-6.3g mu %-3s %-20s plain run: verdict %-15s exit %d, negative modes %s (row: %s, exit %s, %s) %s" % (ph, float(r["x"]), r["mu"], st, verdict, p.returncode, neg, r["relax_verdict"], r["exit_code"], r["negative_modes"], "ok" if ok else "FAIL"))
+    if not ok: bad += 1
 if len(seen) != 7 or any(v != 4 for v in seen.values()): print("FAIL: rows per phase", seen); bad += 1
 sys.exit(1 if bad else 0)
 PY

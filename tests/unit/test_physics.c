@@ -235,13 +235,13 @@ static PetscErrorCode TestDiagram(void)
       PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram torn-row resume: %" PetscInt_FMT " lines, want 25\n", n));
     }
     {
-      /* every row whole: 17 fields */
+      /* every row whole: 19 fields */
       FILE *fp = fopen(path, "r");
       char  line[1024];
       while (fp && fgets(line, sizeof(line), fp)) {
         int commas = 0;
         for (char *c = line; *c; c++) commas += *c == ',';
-        if (commas != 16 || !strchr(line, '\n') || strstr(line, "nan")) {
+        if (commas != 18 || !strchr(line, '\n') || strstr(line, "nan")) {
           nfail++;
           PetscCall(PetscPrintf(PETSC_COMM_SELF, "FAIL diagram: malformed row %s\n", line));
         }
