@@ -182,11 +182,17 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
     PetscCall(MatSetOptionsPrefix(b->F, "stability_inertia_"));
     PetscCall(MatMumpsSetIcntl(b->F, 13, 1)); /* no ScaLAPACK root: the global inertia is exact */
     PetscCall(MatMumpsSetIcntl(b->F, 24, 1)); /* null pivot detection (MatGetInertia's nzero) */
+    /* no scaling: D A D has A's inertia, but MUMPS's null-pivot test runs on the scaled matrix,
+       where the border's Schur pivots (the zero-diagonal border rows) came out "null" beside rows
+       of tubule vertices without stiffness (Gamma = 0): the level-0 Y-junction's inertia then had
+       "0 negative pivots < 3 border columns" (numpy: 7 negative, i.e. 4 negative modes) */
+    PetscCall(MatMumpsSetIcntl(b->F, 8, 0));
     PetscCall(MatSetFromOptions(b->F));
     PetscCall(MatCholeskyFactorSymbolic(b->F, b->A, NULL, &info));
     b->symbolic = PETSC_TRUE;
   }
   PetscCall(MatMumpsSetIcntl(b->F, 33, det ? 1 : 0));
+
   PetscCall(MatCholeskyFactorNumeric(b->F, b->A, &info));
   {
     MatFactorError err;
@@ -213,7 +219,8 @@ PetscErrorCode ErmBorderedInertia(ErmBordered *b, PetscInt *nbelow, PetscInt *nz
 
   PetscFunctionBeginUser;
   PetscCall(MatGetInertia(b->F, &nneg, &nz, &npos));
-  PetscCheck(nneg >= b->k, b->comm, PETSC_ERR_PLIB, "Bordered inertia: %" PetscInt_FMT " negative pivots < %" PetscInt_FMT " border columns (dependent constraints?)", nneg, b->k);
+  PetscCall(PetscInfo(b->A, "tau %g: inertia (%" PetscInt_FMT ", %" PetscInt_FMT ", %" PetscInt_FMT ")\n", (double)b->tau, nneg, nz, npos));
+  PetscCheck(nneg >= b->k, b->comm, PETSC_ERR_PLIB, "Bordered inertia: %" PetscInt_FMT " negative pivots < %" PetscInt_FMT " border columns, %" PetscInt_FMT " null pivots (dependent constraints?)", nneg, b->k, nz);
   if (nbelow) *nbelow = nneg - b->k;
   if (nzero) *nzero = nz;
   PetscFunctionReturn(PETSC_SUCCESS);
