@@ -222,9 +222,8 @@ PetscErrorCode ErmPaperMeshOptions(const ErmPaperModel *m, const char phase[], P
   } else if (!strcmp(phase, "sponge")) {
     PetscCall(ErmOptSetReal(opt, "-cell_size", m->a));
     PetscCall(PetscOptionsSetValue(opt, "-volume_fraction", "0.5"));
-    /* at lambda = a << Delta~ the self-avoidance ray (3 Delta~ long) would cross ~3 Delta~/a periodic
-       images (1e9 at the default a): the certificate is of the sponge without it, as f_SP is */
-    if (c->mu != 0 && 3 * c->Delta > 100 * m->a) PetscCall(PetscOptionsSetValue(opt, "-B", "0"));
+    /* the same energy as every other phase's mesh, self-avoidance included: at lambda = a << Delta~
+       the walls are in contact (delta < 1e-3 Delta~), which the row's verdict then says */
   } else if (!strcmp(phase, "droplet")) {
     *has = (PetscBool)(v->defined && !strcmp(v->status, "pinned"));
     PetscCall(ErmOptSetReal(opt, "-cell_size", m->droplet_spacing));
