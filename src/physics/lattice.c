@@ -162,15 +162,13 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
 
 /* The Hessian certificate of the energy's mesh, on the volume constraint's tangent space when the
    relaxation held the volume (ErmRelaxGetVolumeConstraint decides). */
-static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMeshRun *res)
+static PetscErrorCode ErmMeshRunCertifySolve(ErmStability S, PetscBool held, ErmMeshRun *res)
 {
-  ErmStability     S;
   ErmStabilityInfo info;
   PetscInt         n;
   const PetscReal *ev;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmStabilityCreate(energy, &S));
   PetscCall(ErmStabilitySetFromOptions(S));
   if (held) PetscCall(ErmStabilitySetConstraint(S, NULL));
   PetscCall(ErmStabilitySolve(S));
@@ -181,7 +179,21 @@ static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMes
   res->negative_modes = info.negative_modes;
   if (n > 0) res->lowest_eigenvalue = ev[0];
   PetscCall(PetscStrncpy(res->verdict, info.verdict, sizeof(res->verdict)));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* the solver is destroyed on every path: a failing certificate (caught by the caller) must not
+   leak it, nor the energy and mesh it holds */
+static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMeshRun *res)
+{
+  ErmStability   S;
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmStabilityCreate(energy, &S));
+  ierr = ErmMeshRunCertifySolve(S, held, res);
   PetscCall(ErmStabilityDestroy(&S));
+  PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

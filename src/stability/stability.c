@@ -173,6 +173,7 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     PetscCall(VecDuplicate(X, &G));
     PetscCall(ErmEnergyComputeObjectiveGradient(S->energy, X, &E, G));
     PetscCall(ErmEnergyGetBadGeometry(S->energy, bad, sizeof(bad)));
+    if (bad[0]) PetscCall(VecDestroy(&G)); /* a caller that catches the error must not leak it */
     PetscCheck(!bad[0], S->comm, PETSC_ERR_ARG_CORRUPT, "Stability: the energy is not finite on this mesh (%s)", bad);
     PetscCall(ErmMeshGetCoordinates(m, &X));
     PetscCall(ErmGaugeCreate(m, &S->gauge));
