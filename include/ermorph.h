@@ -485,6 +485,7 @@ typedef struct {
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
   PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
+  PetscBool stopped;                /* a relaxation ended unbounded, degenerate or in an error (relax_verdict, cause): no optimum */
   PetscBool relax_converged;        /* the last shape relaxation's verdict is ERM_RELAX_CONVERGED */
   ErmRelaxVerdict relax_verdict;    /* the last shape relaxation's verdict (ErmRelaxGetVerdict) */
   int       exit_code;              /* what ermorph would return for that relaxation (ErmExitCode) */

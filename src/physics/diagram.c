@@ -125,9 +125,9 @@ static PetscErrorCode ErmDiagramRelaxed(ErmDiagram *d, const char phase[], Petsc
   PetscCall(PetscStrncpy(row->mesh, lr.unbounded ? "unbounded_below" : lr.relax_reason, sizeof(row->mesh)));
   PetscCall(PetscStrncpy(row->relax_verdict, ErmRelaxVerdicts[lr.relax_verdict], sizeof(row->relax_verdict)));
   row->exit_code = lr.exit_code;
-  if (lr.relax_verdict == ERM_RELAX_UNBOUNDED_BELOW || lr.relax_verdict == ERM_RELAX_DEGENERATE_MESH) { /* the lattice column: where it stopped */
+  if (lr.stopped) { /* no optimum; the lattice column: where the relaxation stopped */
     row->lattice = lr.lattice;
-    PetscCall(PetscStrncpy(row->status, lr.relax_verdict == ERM_RELAX_UNBOUNDED_BELOW ? "unbounded_below" : "degenerate_mesh", sizeof(row->status)));
+    PetscCall(PetscStrncpy(row->status, lr.relax_verdict == ERM_RELAX_UNBOUNDED_BELOW ? "unbounded_below" : lr.relax_verdict == ERM_RELAX_DEGENERATE_MESH ? "degenerate_mesh" : "relax_not_converged", sizeof(row->status)));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   row->f = lr.f, row->lattice = lr.lattice, row->negative_modes = lr.negative_modes, row->lowest = lr.lowest_eigenvalue;

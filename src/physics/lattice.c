@@ -360,6 +360,17 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
     PetscCall(ErmMeshDestroy(&relaxed));
     SETERRQ(c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation %s", c->cause);
   }
+  if (run.failed && (run.exit_code == ERM_EXIT_NOT_CONVERGED || run.exit_code == ERM_EXIT_UNBOUNDED || run.exit_code == ERM_EXIT_DEGENERATE)) {
+    /* a relaxation that raised one of the verdicts' errors (e.g. "the volume constraint cannot be
+       met") has no relaxed shape to go on with: the outcome, as the program's exit code says */
+    c->relax_verdict = run.exit_code == ERM_EXIT_NOT_CONVERGED ? ERM_RELAX_NOT_CONVERGED : run.exit_code == ERM_EXIT_UNBOUNDED ? ERM_RELAX_UNBOUNDED_BELOW : ERM_RELAX_DEGENERATE_MESH;
+    c->unbounded     = (PetscBool)(c->relax_verdict == ERM_RELAX_UNBOUNDED_BELOW);
+    c->stopped       = PETSC_TRUE;
+    c->l_unbounded   = l;
+    PetscCall(PetscSNPrintf(c->cause, sizeof(c->cause), "at lattice parameter %g: %s", (double)l, run.cause));
+    PetscCall(ErmMeshDestroy(&relaxed));
+    SETERRQ(c->comm, PETSC_ERR_NOT_CONVERGED, "relaxation %s", c->cause);
+  }
   PetscCheck(!run.failed, c->comm, PETSC_ERR_NOT_CONVERGED, "the relaxation at lattice parameter %g failed: %s", (double)l, run.cause);
   PetscCheck(run.finite, c->comm, PETSC_ERR_FP, "the relaxed energy at lattice parameter %g is not finite", (double)l);
   c->mesh = relaxed;
@@ -534,6 +545,7 @@ PetscErrorCode ErmLatticePhaseMinimize(MPI_Comm comm, PetscOptions opt, const ch
   res->unbounded        = c.unbounded;
   res->relax_converged  = c.relax_converged;
   res->relax_verdict    = c.relax_verdict;
+  res->stopped          = c.stopped;
   res->exit_code        = c.exit_code;
   if (c.stopped) res->lattice = c.l_unbounded;
   PetscCall(PetscStrncpy(res->relax_reason, c.relax_reason, sizeof(res->relax_reason)));

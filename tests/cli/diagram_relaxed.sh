@@ -47,3 +47,20 @@ for r in rows:
 if len(seen) != 7 or any(v != 4 for v in seen.values()): print("FAIL: rows per phase", seen); bad += 1
 sys.exit(1 if bad else 0)
 PY
+# The issue's own 2 x 2 relaxed check (bare defaults: no self-avoidance): every phase a row at every
+# point, each status one of the verdict-derived ones, consistent with its relax_verdict and exit_code.
+"$exe" -phase_diagram -diagram_protocol relaxed -diagram_phases flat,helicoid,sponge,droplet,nematic,yjunction,saddle -diagram_x 0.05:20:2 -diagram_mu -2:2:2 -kappa 5 -kappa_G 5 -diagram_csv "$tmp/i.csv" >"$tmp/i.log" 2>&1 || { cat "$tmp/i.log"; exit 1; }
+python3 - "$tmp/i.csv" <<'PY'
+import csv, collections, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+verdict = {"unbounded_below": ("unbounded_below", "4"), "degenerate_mesh": ("degenerate_mesh", "5"), "relax_not_converged": ("not_converged", "3")}
+bad = 0
+for r in rows:
+    want = verdict.get(r["status"], ("converged", "0") if r["status"] in ("at_lower_bound", "at_upper_bound", "lattice_not_converged", "interior_minimum", "unstable") else None)
+    if want != (r["relax_verdict"], r["exit_code"]):
+        print("FAIL %s x %s mu %s: status %s, relax_verdict %s, exit_code %s" % (r["phase"], r["x"], r["mu"], r["status"], r["relax_verdict"], r["exit_code"])); bad += 1
+n = collections.Counter(r["phase"] for r in rows)
+print("issue's 2 x 2 relaxed check: %d rows, statuses %s" % (len(rows), dict(collections.Counter(r["status"] for r in rows))))
+if len(n) != 7 or any(v != 4 for v in n.values()): print("FAIL: rows per phase", dict(n)); bad += 1
+sys.exit(1 if bad else 0)
+PY
