@@ -27,7 +27,7 @@ run() { # name protocol n extra...
   printf "%s (%s, %d x %d, %d ranks): wall %.1f s, %.2f s per point, %d transition points\n" "$name" "$proto" "$n" "$n" "$np" "$wall" \
     "$(echo "$wall / ($n * $n)" | bc -l)" "$(($(wc -l <"$out/${name}_lines.csv") - 1))"
   for ph in flat helicoid sponge droplet nematic yjunction saddle; do
-    printf "  %-10s median %.3g s per point\n" $ph "$(awk -F, -v p=$ph '$3 == p {print $17}' "$out/$name.csv" | median)"
+    printf "  %-10s median %.3g s per point\n" $ph "$(awk -F, -v p=$ph 'NR == 1 {for (i = 1; i <= NF; i++) if ($i == "seconds") c = i} NR > 1 && $3 == p {print $c}' "$out/$name.csv" | median)"
   done
 }
 run paper15 paper 15
