@@ -57,6 +57,28 @@ PetscErrorCode ErmTermWarn(ErmTerm t, PetscBool cond, const char fmt[], PetscRea
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmTermCreateCoupling(ErmTerm t, const char name[], const char runaway[])
+{
+  PetscReal *c;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscNew(&c));
+  t->data    = c;
+  t->runaway = runaway;
+  PetscCall(ErmTermAddCoefficient(t, name, c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmTermNeededCoupling(ErmTerm t, PetscInt count, const char negative[], PetscBool *needed)
+{
+  const PetscReal c = *(PetscReal *)t->data;
+
+  PetscFunctionBeginUser;
+  *needed = (c != 0 && count > 0) ? PETSC_TRUE : PETSC_FALSE;
+  if (negative) PetscCall(ErmTermWarn(t, *needed && c < 0 ? PETSC_TRUE : PETSC_FALSE, negative, c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmTermCheckFinite(ErmTerm t, const char opt[], PetscReal v)
 {
   PetscFunctionBeginUser;
@@ -171,11 +193,7 @@ PetscErrorCode ErmEnergyDestroy(ErmEnergy *energy)
   ErmEnergy e;
 
   PetscFunctionBeginUser;
-  if (!energy || !*energy) PetscFunctionReturn(PETSC_SUCCESS);
-  if (--((PetscObject)(*energy))->refct > 0) {
-    *energy = NULL;
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
+  if (!ErmObjectRelease(energy)) PetscFunctionReturn(PETSC_SUCCESS);
   e = *energy;
   for (PetscInt i = 0; i < e->nterms; i++) {
     ErmTerm t = e->terms[i];

@@ -162,7 +162,7 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
 
 /* The Hessian certificate of the energy's mesh, on the volume constraint's tangent space when the
    relaxation held the volume (ErmRelaxGetVolumeConstraint decides). */
-static PetscErrorCode ErmMeshRunCertifySolve(ErmStability S, PetscBool held, ErmMeshRun *res)
+static PetscErrorCode ErmMeshRunCertifyWith(ErmStability S, PetscBool held, ErmMeshRun *res)
 {
   ErmStabilityInfo info;
   PetscInt         n;
@@ -174,7 +174,7 @@ static PetscErrorCode ErmMeshRunCertifySolve(ErmStability S, PetscBool held, Erm
   PetscCall(ErmStabilitySolve(S));
   PetscCall(ErmStabilityGetInfo(S, &info));
   PetscCall(ErmStabilityGetEigenvalues(S, &n, &ev, NULL));
-  res->certified      = PETSC_TRUE;
+  res->certified      = info.certified;
   res->stable         = info.stable;
   res->negative_modes = info.negative_modes;
   if (n > 0) res->lowest_eigenvalue = ev[0];
@@ -182,8 +182,7 @@ static PetscErrorCode ErmMeshRunCertifySolve(ErmStability S, PetscBool held, Erm
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* the solver is destroyed on every path: a failing certificate (caught by the caller) must not
-   leak it, nor the energy and mesh it holds */
+/* (the stability object is destroyed on every path: it holds a reference to the energy) */
 static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMeshRun *res)
 {
   ErmStability   S;
@@ -191,7 +190,7 @@ static PetscErrorCode ErmMeshRunCertify(ErmEnergy energy, PetscBool held, ErmMes
 
   PetscFunctionBeginUser;
   PetscCall(ErmStabilityCreate(energy, &S));
-  ierr = ErmMeshRunCertifySolve(S, held, res);
+  ierr = ErmMeshRunCertifyWith(S, held, res);
   PetscCall(ErmStabilityDestroy(&S));
   PetscCall(ierr);
   PetscFunctionReturn(PETSC_SUCCESS);
