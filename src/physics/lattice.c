@@ -292,7 +292,8 @@ static PetscErrorCode ErmPhaseMeshRunScene(MPI_Comm comm, ErmScene scene, ErmMes
   PetscCall(ErmEnergyGetBadGeometry(energy, bad, sizeof(bad)));
   res->finite = (PetscBool)(!bad[0] && !PetscIsInfOrNanReal(res->E));
   PetscCall(ErmMeshGetSizes(mesh, &res->nv, NULL, NULL, NULL));
-  if (relaxed) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, relaxed));
+  /* a collapsed face is the degenerate verdict, and no mesh to copy (set-up refuses it) */
+  if (relaxed && res->relax_verdict != ERM_RELAX_DEGENERATE_MESH) PetscCall(ErmMeshScaledCopy(mesh, (PetscReal[3]){1, 1, 1}, relaxed));
   /* the certificate of the relaxed shape; of the start when the relaxation ran away (its index
      says how unstable the pinned shape is) */
   if (certify && res->unbounded) PetscCall(ErmMeshRunCertifyStart(copy, held, res));
