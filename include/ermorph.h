@@ -150,6 +150,17 @@ typedef struct {
   const PetscReal *values; /* ncomp * nv, global vertex order */
 } ErmPointField;
 PETSC_EXTERN PetscErrorCode ErmMeshSaveVTU(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[]);
+/* The same with ntags integers as VTU field data (one tuple each, next to cell_lengths). */
+PETSC_EXTERN PetscErrorCode ErmMeshSaveVTUTagged(ErmMesh, const char[], PetscInt nfields, const ErmPointField fields[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[]);
+/* A ParaView time series (src/mesh/io_vtu_series.c): the folder (made if missing; an error if it
+   cannot be) holds one VTU per step and NAME.pvd, rewritten atomically after every step. */
+typedef struct _p_ErmVTUSeries *ErmVTUSeries;
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesCreate(MPI_Comm, const char dir[], const char name[], ErmVTUSeries *);
+/* Collective: the mesh as dir/file (a plain file name), listed at this time in the collection,
+   with ntags integers as its field data (ErmMeshSaveVTUTagged). */
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesAppend(ErmVTUSeries, ErmMesh, PetscReal time, const char file[], PetscInt ntags, const char *const tagnames[], const PetscInt tags[]);
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesGetCollection(ErmVTUSeries, const char **pvd);
+PETSC_EXTERN PetscErrorCode ErmVTUSeriesDestroy(ErmVTUSeries *);
 
 /* One volume constraint on the whole surface (the side its normals point away from): -volume,
    or a file with one body. */
@@ -185,6 +196,13 @@ typedef PetscErrorCode (*ErmWireFunction)(void *ctx, PetscInt wire, PetscReal p,
 PETSC_EXTERN PetscErrorCode ErmWiresCreate(PetscInt n, ErmWireFunction, void *ctx, PetscErrorCode (*destroy)(void *), ErmWires *);
 PETSC_EXTERN PetscErrorCode ErmWiresDestroy(ErmWires *);
 PETSC_EXTERN PetscErrorCode ErmWiresGetSize(ErmWires, PetscInt *);
+/* The wires as text: 3 n formulas (x1, x2, x3 of each wire, in the parameter p1, as a Surface
+   Evolver boundary writes them), which checkpoints and .fe export store; NULL when a wire was made
+   from a function alone (it cannot then be saved). */
+PETSC_EXTERN PetscErrorCode ErmWiresSetFormulas(ErmWires, const char *const text[]);
+PETSC_EXTERN PetscErrorCode ErmWiresGetFormula(ErmWires, PetscInt wire, PetscInt d, const char **text);
+/* Wires compiled from such formulas (collective: the same text on every rank). */
+PETSC_EXTERN PetscErrorCode ErmWiresCreateFromFormulas(MPI_Comm, PetscInt n, const char *const text[], ErmWires *);
 /* x(p) and, if dxdp is not NULL, dx/dp (central difference, relative error ~1e-10). */
 PETSC_EXTERN PetscErrorCode ErmWiresEvaluate(ErmWires, PetscInt wire, PetscReal p, PetscReal x[3], PetscReal dxdp[3]);
 /* The parameter of the point of the wire nearest y, by Newton from p0 (a local search). */
@@ -286,6 +304,14 @@ typedef struct {
   PetscReal energy, gnorm, displacement, pressure, seconds; /* pressure: the volume constraint's multiplier */
 } ErmRelaxInfo;
 PETSC_EXTERN PetscErrorCode ErmRelaxGetInfo(ErmRelax, ErmRelaxInfo *);
+/* One relaxation cycle as it ended (before the remesh or refinement that follows it). goal: the
+   |g| at which TAO would have stopped, max(gatol, grtol |E|, gttol |g0|). */
+typedef struct {
+  PetscInt  cycle, level, vertices, faces, iterations;
+  PetscReal energy, gnorm, goal, displacement, seconds;
+} ErmRelaxCycleRecord;
+/* The cycles of the last ErmRelaxSolve, in order (a restarted run: its own cycles only). */
+PETSC_EXTERN PetscErrorCode ErmRelaxGetHistory(ErmRelax, PetscInt *n, const ErmRelaxCycleRecord **);
 /* Non-empty when the run stopped because the energy is unbounded below; says which term. */
 PETSC_EXTERN PetscErrorCode ErmRelaxGetUnboundedCause(ErmRelax, const char **);
 PETSC_EXTERN PetscErrorCode ErmRelaxWasInterrupted(ErmRelax, PetscBool *);
@@ -502,7 +528,10 @@ typedef struct {
   PetscBool at_lower, at_upper;     /* the optimum is a bound and f decreases towards it */
   PetscBool stable;                 /* ErmStability: no negative, no marginal modes */
   PetscBool unbounded;              /* a relaxation ended unbounded below (cause says where): no optimum */
-  PetscBool relax_converged;        /* the last shape relaxation ended CONVERGED_* */
+  PetscBool stopped;                /* a relaxation ended unbounded, degenerate or in an error (relax_verdict, cause): no optimum */
+  PetscBool relax_converged;        /* the last shape relaxation's verdict is ERM_RELAX_CONVERGED */
+  ErmRelaxVerdict relax_verdict;    /* the last shape relaxation's verdict (ErmRelaxGetVerdict) */
+  int       exit_code;              /* what ermorph would return for that relaxation (ErmExitCode) */
   PetscInt  negative_modes, outer_iterations, evaluations, relax_iterations, nv;
   PetscReal lowest_eigenvalue;      /* PETSC_MAX_REAL when none computed */
   char      tao_reason[64], relax_reason[64], verdict[64], cause[256];
@@ -556,6 +585,19 @@ PETSC_EXTERN PetscErrorCode ErmLogStageGet(const char name[], PetscLogStage *);
 PETSC_EXTERN PetscErrorCode ErmLogEventGet(const char name[], PetscLogEvent *);
 /* -xxx_view for any ermorph object, given its view function. */
 PETSC_EXTERN PetscErrorCode ErmViewFromOptions(MPI_Comm, const char name[], PetscErrorCode (*)(void *, PetscViewer), void *);
+/* Progress lines of long work (src/sys/progress.c): rate-limited on the wall clock, with the same
+   remaining-time wording everywhere ("ETA 4 min 05 s", or "ETA unknown" when nothing measured
+   supports an estimate). */
+typedef struct {
+  PetscLogDouble interval, start, last; /* seconds between lines (0: every call; < 0: only forced) */
+} ErmProgress;
+PETSC_EXTERN PetscErrorCode ErmProgressStart(ErmProgress *, PetscLogDouble interval);
+/* Whether a line is due now (always when forced); marks it printed. Local: no communication. */
+PETSC_EXTERN PetscErrorCode ErmProgressDue(ErmProgress *, PetscBool force, PetscBool *due);
+/* elapsed / done * (total - done); -1 (unknown) when done is 0. */
+PETSC_EXTERN PetscLogDouble ErmProgressLinearETA(PetscLogDouble elapsed, PetscInt done, PetscInt total);
+PETSC_EXTERN void           ErmProgressFormatDuration(PetscLogDouble seconds, char buf[], size_t len);
+PETSC_EXTERN void           ErmProgressFormatETA(PetscLogDouble remaining, char buf[], size_t len);
 /* mkdir -p of the folder holding path (0 on success). */
 PETSC_EXTERN int ErmMakeParentDirs(const char path[]);
 /* Where an output goes: symlinks followed to the real file (collective; refuses a directory). */

@@ -96,6 +96,7 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
     PetscCall(TaoSetTolerances(tao, PetscMax(gatol, r->level_gatol), grtol, gttol));
   }
   PetscCall(ErmRelaxWatchQuality(tao, r));
+  PetscCall(ErmRelaxWatchTao(&r->watch, tao, r->info.cycles + 1));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
