@@ -65,9 +65,6 @@ static PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The last level converged at X0: a minimum by the inertia of its reduced Hessian, or a saddle,
-   which is left along its lowest mode (escaped: X0 moved, the cycles go on). The eigenvalue scale
-   Escale / (area size^2) is that of a mode on the scale of the cell. */
 /* Newton's last factorisation of the reduced Hessian (MUMPS LDL^T, one process) has no negative
    pivot: the cycle ended at a minimum, and the full count is not needed. With the volume
    constraints the factored matrix is B^T (H - sum lambda_i HV_i) B, of which the exact operator is
@@ -134,6 +131,9 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The last level converged at X0: a minimum by the inertia of its reduced Hessian, or a saddle,
+   which is left along its lowest mode (escaped: X0 moved, the cycles go on). The eigenvalue scale
+   Escale / (area size^2) is that of a mode on the scale of the cell. */
 PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escaped)
 {
   ErmSaddleInfo si = {0, 0, 0, 0};

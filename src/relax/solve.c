@@ -40,8 +40,6 @@ static PetscErrorCode ErmRelaxResumePosition(ErmRelax r, PetscInt *level, PetscR
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* A remesh may not raise the energy past -relax_rise_tol (nor make it non-finite): then it is
-   discarded, the mesh before it is kept, and the run stops with a verdict. */
 /* The relaxation's energy, with its settings, on a candidate mesh (the energy holds the current
    mesh: keep a reference while it visits the candidate, then move it back). */
 static PetscErrorCode ErmRelaxEnergyOn(ErmRelax r, ErmMesh cand, PetscReal *E, char bad[], size_t len)
@@ -63,6 +61,8 @@ static PetscErrorCode ErmRelaxEnergyOn(ErmRelax r, ErmMesh cand, PetscReal *E, c
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A remesh may not raise the energy past -relax_rise_tol (nor make it non-finite): then it is
+   discarded, the mesh before it is kept, and the run stops with a verdict. */
 static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *stop)
 {
   PetscReal E, Eold = r->info.energy;
