@@ -367,6 +367,17 @@ PetscErrorCode ErmSceneRun(ErmScene s)
     }
   }
   PetscCall(ErmSceneEvaluate(s));
+  if (s->stability_run && s->relax) {
+    ErmRelaxVerdict verdict;
+    const char     *detail;
+    /* a runaway, collapsed or interrupted shape has no spectrum worth the factorisations */
+    PetscCall(ErmRelaxGetVerdict(s->relax, &verdict, &detail));
+    if (verdict == ERM_RELAX_UNBOUNDED_BELOW || verdict == ERM_RELAX_DEGENERATE_MESH || verdict == ERM_RELAX_INTERRUPTED) {
+      PetscCall(PetscPrintf(s->comm, "stability: not run: the relaxation ended %s\n", ErmRelaxVerdicts[verdict]));
+      PetscCall(ErmStabilityDestroy(&s->stability));
+      s->stability_run = PETSC_FALSE;
+    }
+  }
   if (s->stability_run) {
     /* on the relaxed mesh (the energy is the scene's, now on that mesh) */
     PetscCall(ErmStabilityDestroy(&s->stability));
