@@ -362,7 +362,8 @@ static PetscErrorCode FeBody(FeParser *p)
     p->has_volume = has;
     p->volume     = vol;
     p->volconst   = volconst;
-  } else if (p->nbody == 2) p->body_line2 = p->line;
+    p->body_line  = p->line;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -668,7 +669,7 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
   PetscInt       nv = 0, nbody = 0, *vmap = NULL;
   PetscReal     *x  = NULL, L[3] = {0, 0, 0}, vol[2] = {0, 0};
   PetscBool     *fixed = NULL, periodic[3] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE}, ok, failed;
-  int            body_line2 = 0;
+  PetscInt       body_line  = 0;
   char           msg[ERM_IO_MSG_LEN];
   PetscErrorCode ierr;
 
@@ -707,7 +708,7 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
     /* SE's volconst is added to the computed volume: the surface itself encloses volume - volconst */
     vol[0]     = p.has_volume ? 1 : 0;
     vol[1]     = p.volume - p.volconst;
-    body_line2 = p.body_line2;
+    body_line  = p.body_line;
   }
   failed = (PetscBool)(p.failed || p.unsupported.n);
   if (failed) PetscCall(FeMessage(&p, msg, sizeof(msg)));
@@ -725,8 +726,18 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
   PetscCall(ierr);
   PetscCallMPI(MPI_Bcast(&nbody, 1, MPIU_INT, 0, comm));
   PetscCallMPI(MPI_Bcast(vol, 2, MPIU_REAL, 0, comm));
-  (void)body_line2;
-  if (nbody == 1 && vol[0] != 0) PetscCall(ErmMeshSetTargetVolume(*mesh, PETSC_TRUE, vol[1]));
+  if (nbody == 1 && vol[0] != 0) {
+    PetscInt nbe;
+    /* SE's volume of an open film is Int z dx dy + volconst; ours is the divergence form, which
+       for an open surface depends on the origin: the two targets are not the same number */
+    PetscCall(ErmMeshGetSizes(*mesh, NULL, NULL, &nbe, NULL));
+    if (nbe) {
+      PetscCallMPI(MPI_Bcast(&body_line, 1, MPIU_INT, 0, comm));
+      PetscCall(ErmMeshDestroy(mesh));
+      SETERRQ(comm, PETSC_ERR_SUP, "%s:%" PetscInt_FMT ": the body is bounded by an open surface (%" PetscInt_FMT " boundary edges, closed in Surface Evolver by volconst in its z dx dy convention); ermorph holds the volume only of a closed or periodic surface", path, body_line, nbe);
+    }
+    PetscCall(ErmMeshSetTargetVolume(*mesh, PETSC_TRUE, vol[1]));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

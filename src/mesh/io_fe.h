@@ -123,7 +123,7 @@ typedef struct {
   ErmOffset *toff;
 
   PetscInt  nbody;
-  int       body_line2;
+  int       body_line; /* the first body's line */
   PetscBool has_volume;
   PetscReal volume, volconst;
 

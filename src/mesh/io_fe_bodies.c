@@ -200,7 +200,7 @@ static PetscErrorCode FeBuildTags(FeParser *p, PetscInt nv, const PetscInt map[]
       (*tags)[map[v]].wire  = p->vwire[v];
       (*tags)[map[v]].param = p->vpar[v];
     }
-  for (PetscInt t = 0; t < p->nt && p->fbody; t++) {
+  for (PetscInt t = 0; t < p->nt && p->fbody && p->nbody > 1; t++) { /* one body: the global volume */
     const PetscInt f = p->tface[t], *b = &p->fbody[2 * f];
     for (int k = 0; k < 3; k++) {
       PetscInt      v  = p->tv[3 * t + k]; /* already mapped by FeFinish */
