@@ -1,20 +1,11 @@
-/* Relaxed numeric phases with their lattice parameter optimised (docs/phase-diagram.md, section
-   "Relaxed phases"): an outer TAO bounded solve (BLMVM, prefix -diagram_) over t = ln(l) of
-   f(l) = E*(l) / V(l), with E*(l) the energy of the -phase mesh relaxed (ErmRelaxSolve) at lattice
-   parameter l, around the inner shape relaxation. df/dl by the envelope theorem: at a relaxed shape,
-   d E*(l) / dl is the derivative of the energy under the affine scaling of the relaxed mesh with the
-   cell (a virial), taken by a central finite difference of the energy of the scaled mesh (no
-   re-relaxation inside the difference). The last relaxed shape is certified by the -stability
-   module (inertia and lowest eigenvalue). */
-#include <ermorph.h>
-
 /* Relaxed numeric phases (docs/phase-diagram.md, "Relaxed phases"). ErmPhaseMeshRun: one -phase
    mesh through an ErmScene (mesh, energy, relaxation), then the Hessian certificate of the result.
    ErmLatticePhaseMinimize: an outer TAO bounded solve (BLMVM, prefix -diagram_) over t = ln(l) of
    f(l) = E*(l) / V(l), E*(l) the energy of the mesh relaxed at lattice parameter l; df/dl by the
    envelope theorem: at a relaxed shape d E*(l) / dl is the derivative of the energy under the affine
    scaling of the relaxed mesh with its cell (a virial), a central finite difference of the energy
-   of the scaled mesh (no re-relaxation inside the difference). */
+   of the scaled mesh (no re-relaxation inside the difference). The last relaxed shape is certified by
+   the -stability module (inertia and lowest eigenvalue). */
 #include <ermorph.h>
 #include "physicsimpl.h"
 
@@ -68,6 +59,7 @@ typedef struct {
   PetscBool         warm; /* start each relaxation from the last relaxed mesh, scaled */
   ErmMesh           mesh; /* the last relaxed mesh, at lattice parameter l */
   PetscReal         l, E, f, dfdl;
+  PetscReal         fscale, ftt; /* at l: sum of |term energies| / V (what cancels in f); |d2f/dt2| estimate */
   PetscInt          evaluations, relax_iterations;
   PetscBool         unbounded, relax_converged; /* of the last relaxation */
   PetscBool         stopped;                    /* a relaxation ended unbounded below or degenerate: no f(l) */
@@ -137,8 +129,9 @@ static PetscErrorCode ErmLatticeCreateEnergy(ErmMesh m, ErmEnergy *e)
 }
 
 /* Energy of the last relaxed mesh scaled by s (a fresh energy from the options: with -scale cell the
-   couplings follow the scaled cell, so the virial includes their dependence on l). */
-static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, PetscReal *E)
+   couplings follow the scaled cell, so the virial includes their dependence on l); if S, the sum of
+   the terms' |energies|. */
+static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, PetscReal *E, PetscReal *S)
 {
   ErmMesh   m;
   ErmEnergy e;
@@ -155,6 +148,17 @@ static PetscErrorCode ErmLatticeScaledEnergy(ErmLatticeCtx *c, PetscReal s, Pets
   PetscCall(ErmEnergyComputeObjectiveGradient(e, X, E, NULL));
   PetscCall(ErmEnergyGetBadGeometry(e, bad, sizeof(bad)));
   PetscCheck(!bad[0] && !PetscIsInfOrNanReal(*E), c->comm, PETSC_ERR_FP, "lattice virial: the energy of the mesh scaled by %g is not finite: %s", (double)s, bad);
+  if (S) {
+    PetscInt           n;
+    const char *const *names;
+    PetscCall(ErmEnergyGetTermNames(e, &n, &names));
+    *S = 0;
+    for (PetscInt i = 0; i < n; i++) {
+      PetscReal Ei;
+      PetscCall(ErmEnergyGetTermEnergy(e, names[i], NULL, &Ei));
+      *S += PetscAbsReal(Ei);
+    }
+  }
   PetscCall(ErmEnergyDestroy(&e));
   PetscCall(ErmMeshDestroy(&m));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -332,7 +336,7 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
 {
   ErmMesh    start, relaxed;
   ErmMeshRun run;
-  PetscReal  v[3], L[3], Ep, Em, Ec, l0;
+  PetscReal  v[3], L[3], Ep, Em, Ec, S, l0;
 
   PetscFunctionBeginUser;
   if (c->warm && c->mesh) {
@@ -380,11 +384,13 @@ static PetscErrorCode ErmLatticeEvaluate(ErmLatticeCtx *c, PetscReal l)
   c->l    = l;
   c->E    = run.E;
   /* the copy must reproduce the energy it is a copy of (s = 1), else the virial is meaningless */
-  PetscCall(ErmLatticeScaledEnergy(c, 1.0, &Ec));
+  PetscCall(ErmLatticeScaledEnergy(c, 1.0, &Ec, &S));
   PetscCheck(PetscAbsReal(Ec - c->E) <= 1e-10 * PetscMax(1.0, PetscAbsReal(c->E)), c->comm, PETSC_ERR_PLIB, "lattice virial: the rebuilt mesh has energy %.17g, the relaxed one %.17g", (double)Ec, (double)c->E);
-  PetscCall(ErmLatticeScaledEnergy(c, 1.0 + c->h, &Ep));
-  PetscCall(ErmLatticeScaledEnergy(c, 1.0 - c->h, &Em));
-  c->f = c->E / run.V;
+  PetscCall(ErmLatticeScaledEnergy(c, 1.0 + c->h, &Ep, NULL));
+  PetscCall(ErmLatticeScaledEnergy(c, 1.0 - c->h, &Em, NULL));
+  c->f      = c->E / run.V;
+  c->fscale = S / run.V;
+  c->ftt    = PetscAbsReal(Ep - 2 * Ec + Em) / (c->h * c->h) / run.V; /* the second difference */
   /* d(E/V)/dl = E'/V - (dV/dl) E / V^2, dV/dl = k V / l with k the number of scaled axes */
   c->dfdl = (Ep - Em) / (2 * c->h * l) / run.V - (c->scaling == ERM_SCALE_ISO ? 3.0 : c->scaling == ERM_SCALE_XY ? 2.0 : 1.0) * c->f / l;
   c->evaluations++;
@@ -404,6 +410,26 @@ static PetscErrorCode ErmLatticeFormFunctionGradient(Tao tao, Vec T, PetscReal *
   PetscCall(ErmLatticeEvaluate(c, l));
   *f = c->f;
   PetscCall(VecSet(G, l * c->dfdl));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* TAO's tests, and one more: stop when the step the gradient asks for cannot lower f by more than
+   its round-off, gnorm^2 / (2 |f_tt|) <= 16 eps fscale. Where the terms cancel (the flat at mu = B:
+   f* = 0 exactly) grtol |f| is 0 and the virial's truncation error (h^2 E'''/6: 2.2e-7 in t there)
+   sits above gatol 1e-10, so BLMVM ran all 60 iterations on line searches that could not see a
+   decrease (18 s of a 5 x 5 map's 106 row-seconds per such row, docs/benchmarks.md). */
+static PetscErrorCode ErmLatticeConverged(Tao tao, void *ctx)
+{
+  const ErmLatticeCtx *c = (const ErmLatticeCtx *)ctx;
+  TaoConvergedReason   reason;
+  PetscReal            gnorm;
+
+  PetscFunctionBeginUser;
+  PetscCall(TaoDefaultConvergenceTest(tao, NULL));
+  PetscCall(TaoGetConvergedReason(tao, &reason));
+  if (reason != TAO_CONTINUE_ITERATING) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(TaoGetSolutionStatus(tao, NULL, NULL, &gnorm, NULL, NULL, NULL));
+  if (c->ftt > 0 && gnorm * gnorm <= 2 * c->ftt * 16 * PETSC_MACHINE_EPSILON * c->fscale) PetscCall(TaoSetConvergedReason(tao, TAO_CONVERGED_USER));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -478,6 +504,7 @@ static PetscErrorCode ErmLatticePhaseMinimizeTao(ErmLatticeCtx *c, Tao tao, Pets
   PetscCall(TaoGetSolution(tao, &T));
   PetscCall(TaoSetObjectiveAndGradient(tao, NULL, ErmLatticeFormFunctionGradient, c));
   PetscCall(TaoSetTolerances(tao, 1e-10, 1e-9, 0));
+  PetscCall(TaoSetConvergenceTest(tao, ErmLatticeConverged, c));
   PetscCall(TaoSetMaximumIterations(tao, 60));
   PetscCall(TaoSetFromOptions(tao));
   PetscCall(TaoSolve(tao));
