@@ -60,6 +60,7 @@ PetscErrorCode ErmBorderedCreate(Mat K, Vec Mdiag, PetscInt k, const Vec C[], Er
     onnz[b->nloc + j] = b->n - b->nloc;
   }
   PetscCall(MatCreateAIJ(b->comm, nrows, nrows, PETSC_DETERMINE, PETSC_DETERMINE, 0, dnnz, 0, onnz, &b->A));
+  PetscCall(MatSetOptionsPrefix(b->A, "stability_inertia_")); /* -stability_inertia_mat_view */
   PetscCall(PetscFree2(dnnz, onnz));
   PetscCall(MatSetOption(b->A, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   PetscCall(MatSetOption(b->A, MAT_SYMMETRIC, PETSC_TRUE));
@@ -190,6 +191,10 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
        of tubule vertices without stiffness (Gamma = 0): the level-0 Y-junction's inertia then had
        "0 negative pivots < 3 border columns" (numpy: 7 negative, i.e. 4 negative modes) */
     PetscCall(MatMumpsSetIcntl(b->F, 8, 0));
+    /* QAMD: this MUMPS has no METIS/SCOTCH (5 and 3 fall back to PORD), and PORD and AMD slow down on
+       the dense border rows (flat sheet, 65,536 vertices: PORD analysis 2.2 s CPU, QAMD 0.05 s, for
+       1.5x the flops; docs/benchmarks.md) */
+    PetscCall(MatMumpsSetIcntl(b->F, 7, 6));
     PetscCall(MatSetFromOptions(b->F));
     PetscCall(MatCholeskyFactorSymbolic(b->F, b->A, NULL, &info));
     b->symbolic = PETSC_TRUE;
