@@ -416,6 +416,7 @@ typedef struct {
   char      verdict[128];      /* "stable", "unstable (n negative modes)", "marginal (n modes within tol)", "uncertified: ..." */
   char      eps_type[32], st_type[32];
   PetscReal tolerance, sigma, rho; /* marginal tolerance, shift used, bound on |lambda| */
+  PetscReal rounding;          /* rho of the assembly's rounding errors (0: not sampled; docs/stability.md) */
   PetscReal log_det;           /* ln prod lambda_i over the non-deflated modes (NaN if not all > 0) */
   PetscReal fluctuation_free_energy, fluctuation_free_energy_density; /* kT = 1; NaN if unstable */
   PetscReal seconds, seconds_factor, seconds_eps;

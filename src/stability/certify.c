@@ -3,8 +3,8 @@
 #include "stabilityimpl.h"
 #include <math.h>
 
-/* rho >= max |lambda|: scaled Gershgorin, max_i sum_j |K_ij| / sqrt(M_i M_min). */
-PetscErrorCode ErmStabilitySpectralBound(ErmStability S, PetscReal *rho)
+/* rho >= max |lambda|: scaled Gershgorin, max_i sum_j |A_ij| / sqrt(M_i M_min). */
+PetscErrorCode ErmStabilitySpectralBound(ErmStability S, Mat A, PetscReal *rho)
 {
   PetscInt           rstart, rend;
   PetscReal          mmin, r = 0;
@@ -12,15 +12,15 @@ PetscErrorCode ErmStabilitySpectralBound(ErmStability S, PetscReal *rho)
 
   PetscFunctionBeginUser;
   PetscCall(VecMin(S->Mdiag, NULL, &mmin));
-  PetscCall(MatGetOwnershipRange(S->K, &rstart, &rend));
+  PetscCall(MatGetOwnershipRange(A, &rstart, &rend));
   PetscCall(VecGetArrayRead(S->Mdiag, &md));
   for (PetscInt i = rstart; i < rend; i++) {
     PetscInt           ncols;
     const PetscScalar *vals;
     PetscReal          s = 0;
-    PetscCall(MatGetRow(S->K, i, &ncols, NULL, &vals));
+    PetscCall(MatGetRow(A, i, &ncols, NULL, &vals));
     for (PetscInt c = 0; c < ncols; c++) s += PetscAbsScalar(vals[c]);
-    PetscCall(MatRestoreRow(S->K, i, &ncols, NULL, &vals));
+    PetscCall(MatRestoreRow(A, i, &ncols, NULL, &vals));
     r = PetscMax(r, s / PetscSqrtReal(PetscRealPart(md[i - rstart]) * mmin));
   }
   PetscCall(VecRestoreArrayRead(S->Mdiag, &md));
@@ -38,6 +38,17 @@ PetscErrorCode ErmStabilityCount(ErmStability S, PetscReal tau, PetscBool det, P
   PetscCall(ErmBorderedFactor(S->bord, tau, det));
   if (!S->bord->failed[0]) PetscCall(ErmBorderedInertia(S->bord, &nb, &nz));
   *n = S->bord->failed[0] ? -1 : nb + nz;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmStabilityCountBelow(ErmStability S, PetscReal tau, PetscInt *n)
+{
+  PetscInt nb = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmBorderedFactor(S->bord, tau, PETSC_FALSE));
+  if (!S->bord->failed[0]) PetscCall(ErmBorderedInertia(S->bord, &nb, NULL));
+  *n = S->bord->failed[0] ? -1 : nb;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -104,7 +115,7 @@ PetscErrorCode ErmStabilityCertify(ErmStability S)
   PetscReal         tol, ld;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmStabilitySpectralBound(S, &I_->rho));
+  PetscCall(ErmStabilitySpectralBound(S, S->K, &I_->rho));
   tol = I_->tolerance = S->tol_user > 0 ? S->tol_user : S->tol_factor * PETSC_MACHINE_EPSILON * I_->rho;
   PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
   I_->log_det = I_->fluctuation_free_energy = I_->fluctuation_free_energy_density = (PetscReal)NAN;
@@ -128,14 +139,22 @@ PetscErrorCode ErmStabilityCertify(ErmStability S)
     if (S->index_only) PetscCall(ErmStabilityCountTol(S));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(ErmStabilityCount(S, -tol, PETSC_FALSE, &nneg));
+  /* something is <= 0: before calling it negative, widen tol to the assembly's rounding errors
+     (they can exceed eps rho many times over where the Hessian's terms cancel) */
+  if (S->tol_user <= 0) {
+    PetscReal rr;
+    PetscCall(ErmStabilityRoundingBound(S, &rr));
+    I_->rounding = rr;
+    tol = I_->tolerance = PetscMax(tol, S->rounding_factor * rr);
+  }
+  PetscCall(ErmStabilityCountBelow(S, -tol, &nneg));
   PetscCall(ErmStabilityCount(S, tol, PETSC_FALSE, &nbelow));
   PetscCall(ErmStabilitySetVerdict(S, nneg, nbelow));
   if (!I_->certified) PetscFunctionReturn(PETSC_SUCCESS);
   /* shift: just below 0 when nothing is negative; else below the lowest eigenvalue, found by
      bisection of log|tau| between -tol (count > 0) and -rho (count 0) to a factor 2 */
   if (!nneg)
-    I_->sigma = -100 * tol;
+    I_->sigma = tol > 0 ? -100 * tol : -1; /* tol = 0: K = 0 exactly (rho = 0), any shift below 0 */
   else if (!S->index_only) {
     PetscReal lo = 1.01 * I_->rho, hi = tol; /* magnitudes */
     while (lo > 2 * hi) {

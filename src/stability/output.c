@@ -136,6 +136,7 @@ PetscErrorCode ErmStabilityView(ErmStability S, PetscViewer viewer)
     else
       PetscCall(PetscViewerASCIIPrintf(viewer, "volume constraint on body %" PetscInt_FMT ": Lagrange multiplier %.10g\n", S->cbody[i] + 1, (double)S->multiplier[i]));
   }
+  if (I_->rounding > 0) PetscCall(PetscViewerASCIIPrintf(viewer, "rounding errors of the assembly (upward-rounded sample): rho %.6g\n", (double)I_->rounding));
   PetscCall(PetscViewerASCIIPrintf(viewer, "|lambda| <= rho = %.6g; tolerance %.6g; negative %" PetscInt_FMT ", marginal %" PetscInt_FMT "; shift %.6g\n", (double)I_->rho, (double)I_->tolerance, I_->negative_modes, I_->marginal_modes, (double)I_->sigma));
   PetscCall(PetscViewerASCIIPrintf(viewer, "ln prod lambda %.12g, fluctuation free energy %.12g kT (per volume %.12g)\n", (double)I_->log_det, (double)I_->fluctuation_free_energy, (double)I_->fluctuation_free_energy_density));
   if (S->bord) PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " LDL^T factorisations of the bordered matrix (MUMPS, one symbolic analysis), %.3g s, shared by the certificate and the shift-and-invert\n", S->bord->nfactor, (double)S->bord->seconds));

@@ -14,6 +14,7 @@
 #include <ermorph/private/kernels/volume.h>
 #include <ermorph/private/kernels/dense.h>
 #include <math.h>
+#include <fenv.h>
 
 #define ERM_STAB_REPRESENTABLE 1e-8  /* smallest representable fraction of a translation that is removed */
 #define ERM_STAB_EXACT         1e-10 /* unrepresented fraction below which a translation is an exact zero mode */
@@ -35,6 +36,7 @@ PetscErrorCode ErmStabilityCreate(ErmEnergy energy, ErmStability *stab)
   S->nev        = 10;
   S->wave_max   = 4;
   S->tol_factor = 1e3;
+  S->rounding_factor = 10;
   PetscCall(PetscStrncpy(S->info.verdict, "not run", sizeof(S->info.verdict)));
   PetscCall(PetscStrncpy(S->info.eps_type, "none", sizeof(S->info.eps_type)));
   PetscCall(PetscStrncpy(S->info.st_type, "none", sizeof(S->info.st_type)));
@@ -50,6 +52,7 @@ PetscErrorCode ErmStabilitySetFromOptions(ErmStability S)
   PetscCall(PetscOptionsBool("-stability_index", "Only the inertia certificate (negative-mode count) and determinant; no eigenvectors", "ErmStabilitySolve", S->index_only, &S->index_only, NULL));
   PetscCall(PetscOptionsReal("-stability_tol", "Marginal tolerance on eigenvalues (default: -stability_tol_factor * eps * rho)", "ErmStabilitySolve", S->tol_user, &S->tol_user, NULL));
   PetscCall(PetscOptionsReal("-stability_tol_factor", "Marginal tolerance in units of machine epsilon times the bound rho on |lambda|", "ErmStabilitySolve", S->tol_factor, &S->tol_factor, NULL));
+  PetscCall(PetscOptionsReal("-stability_rounding_factor", "When an eigenvalue is <= 0: the tolerance is at least this times the size of the Hessian's rounding errors (sampled by an upward-rounded assembly)", "ErmStabilitySolve", S->rounding_factor, &S->rounding_factor, NULL));
   PetscCall(PetscOptionsInt("-stability_wave_max", "Flat periodic sheets: largest |n|, |m| searched for a mode's dominant wavevector", "ErmStabilityWriteCSV", S->wave_max, &S->wave_max, NULL));
   PetscCall(PetscOptionsString("-stability_vtu", "Write every computed mode as a point field (B v per vertex) to this VTU file", "ErmStabilityWriteVTU", S->vtu, S->vtu, sizeof(S->vtu), NULL));
   PetscCall(PetscOptionsString("-stability_csv", "Write the spectrum (index, eigenvalue, residual, wavevector) to this CSV file", "ErmStabilityWriteCSV", S->csv, S->csv, sizeof(S->csv), NULL));
@@ -58,7 +61,7 @@ PetscErrorCode ErmStabilitySetFromOptions(ErmStability S)
   PetscCall(PetscOptionsBool("-stability_fixed_volume", "Spectrum on the tangent space of the enclosed-volume constraint", "ErmStabilitySetConstraint", S->has_constraint, &S->has_constraint, NULL));
   PetscOptionsEnd();
   PetscCheck(S->nev >= 1, S->comm, PETSC_ERR_ARG_OUTOFRANGE, "-stability_nev %" PetscInt_FMT " must be >= 1", S->nev);
-  PetscCheck(S->tol_user >= 0 && S->tol_factor > 0, S->comm, PETSC_ERR_ARG_OUTOFRANGE, "-stability_tol must be >= 0 and -stability_tol_factor > 0");
+  PetscCheck(S->tol_user >= 0 && S->tol_factor > 0 && S->rounding_factor >= 0, S->comm, PETSC_ERR_ARG_OUTOFRANGE, "-stability_tol and -stability_rounding_factor must be >= 0 and -stability_tol_factor > 0");
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -168,6 +171,47 @@ static PetscErrorCode ErmStabilityAddVolumeHessian(ErmStability S, PetscInt b, P
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* H = the energy's Hessian at X (minus the constraints' multipliers times their volume Hessians)
+   and K = B^T H B. */
+static PetscErrorCode ErmStabilityAssembleK(ErmStability S, Vec X, Mat *H, Mat *K)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyCreateHessianMatrix(S->energy, H));
+  PetscCall(ErmEnergyComputeHessian(S->energy, X, *H));
+  if (S->has_constraint) {
+    PetscCall(MatSetOption(*H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
+    for (PetscInt i = 0; i < S->ncons; i++) PetscCall(ErmStabilityAddVolumeHessian(S, S->cbody[i], S->multiplier[i], *H));
+  }
+  PetscCall(MatPtAP(*H, S->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, K));
+  PetscCall(MatSetOption(*K, MAT_SYMMETRIC, PETSC_TRUE));
+  PetscCall(MatSetOption(*K, MAT_SYMMETRY_ETERNAL, PETSC_TRUE));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* rho of K_up - K, K_up assembled (energy Hessian and PtAP) with every operation rounded upward:
+   the difference is the size of the assembly's rounding errors, which is eps times the size of the
+   summands, not of K: it stays large where they cancel (a zero Hessian assembled from nonzero
+   terms). A sample, not a bound (docs/stability.md, "Tolerance"). */
+PetscErrorCode ErmStabilityRoundingBound(ErmStability S, PetscReal *rho)
+{
+  Mat            Hu = NULL, Ku = NULL;
+  Vec            X;
+  const int      mode = fegetround();
+  PetscErrorCode ierr;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetCoordinates(S->mesh, &X));
+  PetscCheck(!fesetround(FE_UPWARD), S->comm, PETSC_ERR_SUP, "Cannot set the rounding mode upward");
+  ierr = ErmStabilityAssembleK(S, X, &Hu, &Ku);
+  fesetround(mode);
+  PetscCall(ierr);
+  PetscCall(MatAXPY(Ku, -1, S->K, DIFFERENT_NONZERO_PATTERN));
+  PetscCall(ErmStabilitySpectralBound(S, Ku, rho));
+  PetscCall(MatDestroy(&Ku));
+  PetscCall(MatDestroy(&Hu));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* K, M (and Mdiag) at the mesh's coordinates. */
 static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
 {
@@ -190,8 +234,6 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     PetscCall(ErmMeshGetCoordinates(m, &X));
     PetscCall(ErmGaugeCreate(m, &S->gauge));
     PetscCall(ErmGaugeGetMatrix(S->gauge, &S->B));
-    PetscCall(ErmEnergyCreateHessianMatrix(S->energy, &S->H));
-    PetscCall(ErmEnergyComputeHessian(S->energy, X, S->H));
     if (S->has_constraint) {
       /* multipliers from B^T g = sum_i lambda_i B^T dV_i in the least-squares sense (M_l^-1 before
          reduction is not needed: both sides are reduced the same way) */
@@ -217,16 +259,12 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
       }
       for (PetscInt i = 0; i < S->ncons; i++) PetscCall(VecMDot(cr[i], S->ncons, cr, &G2[i * S->ncons]));
       PetscCheck(!ErmDenseSolve((int)S->ncons, G2, S->multiplier, 1e-12), S->comm, PETSC_ERR_ARG_WRONG, "The constraint gradients vanish or are dependent in the allowed directions");
-      PetscCall(MatSetOption(S->H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
-      for (PetscInt i = 0; i < S->ncons; i++) PetscCall(ErmStabilityAddVolumeHessian(S, S->cbody[i], S->multiplier[i], S->H));
       PetscCall(VecDestroy(&gr));
       PetscCall(VecDestroy(&dV));
     }
     PetscCall(VecDestroy(&G));
   }
-  PetscCall(MatPtAP(S->H, S->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &S->K));
-  PetscCall(MatSetOption(S->K, MAT_SYMMETRIC, PETSC_TRUE));
-  PetscCall(MatSetOption(S->K, MAT_SYMMETRY_ETERNAL, PETSC_TRUE));
+  PetscCall(ErmStabilityAssembleK(S, X, &S->H, &S->K));
 
   /* lumped mass */
   PetscCall(VecDuplicate(X, &Ml));
@@ -391,10 +429,10 @@ PetscErrorCode ErmStabilityCountNegative(ErmStability S, PetscReal tol, PetscInt
   PetscCall(ErmMeshCheckDistributed(ErmEnergyGetMesh(S->energy), "ErmStabilityCountNegative"));
   PetscCall(ErmStabilityReset(S));
   PetscCall(ErmStabilityBuildOperators(S));
-  PetscCall(ErmStabilitySpectralBound(S, &rho));
+  PetscCall(ErmStabilitySpectralBound(S, S->K, &rho));
   *threshold = PetscMax(tol, S->tol_factor * PETSC_MACHINE_EPSILON * rho);
   PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
-  PetscCall(ErmStabilityCount(S, -*threshold, PETSC_FALSE, n));
+  PetscCall(ErmStabilityCountBelow(S, -*threshold, n));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

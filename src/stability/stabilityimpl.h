@@ -53,7 +53,7 @@ struct _p_ErmStability {
   PetscBool index_only, quiet;
   PetscViewer       viewer; /* -stability_view */
   PetscViewerFormat vformat;
-  PetscReal tol_factor, tol_user;
+  PetscReal tol_factor, tol_user, rounding_factor;
   char      vtu[PETSC_MAX_PATH_LEN], csv[PETSC_MAX_PATH_LEN];
 
   /* constraints: the given gradient, or the mesh's independent body volumes (the whole enclosed
@@ -92,8 +92,13 @@ struct _p_ErmStability {
 PETSC_INTERN PetscErrorCode ErmStabilityWDot(Vec w, Vec a, Vec b, PetscReal *d);
 /* certify.c: the inertia certificate (counts of the bordered factor) and its verdict */
 PETSC_INTERN PetscErrorCode ErmStabilityCertify(ErmStability);
-PETSC_INTERN PetscErrorCode ErmStabilitySpectralBound(ErmStability, PetscReal *rho);
+/* rho >= max |lambda| of the pencil (A, M) */
+PETSC_INTERN PetscErrorCode ErmStabilitySpectralBound(ErmStability, Mat A, PetscReal *rho);
+PETSC_INTERN PetscErrorCode ErmStabilityRoundingBound(ErmStability, PetscReal *rho);
+/* eigenvalues <= tau (null pivots included) */
 PETSC_INTERN PetscErrorCode ErmStabilityCount(ErmStability, PetscReal tau, PetscBool det, PetscInt *n);
+/* eigenvalues < tau (null pivots excluded: an eigenvalue at -tol is within the tolerance) */
+PETSC_INTERN PetscErrorCode ErmStabilityCountBelow(ErmStability, PetscReal tau, PetscInt *n);
 PETSC_INTERN PetscErrorCode ErmStabilitySetVerdict(ErmStability, PetscInt nneg, PetscInt nbelow);
 PETSC_INTERN PetscErrorCode ErmStabilityCountTol(ErmStability);
 /* The verdict when the bordered factor has failed (S->bord->failed): an outcome, not an error. */
