@@ -435,7 +435,8 @@ PETSC_EXTERN PetscErrorCode ErmStabilitySetQuiet(ErmStability, PetscBool);
 /* At the mesh's current coordinates. */
 PETSC_EXTERN PetscErrorCode ErmStabilitySolve(ErmStability);
 /* At the mesh's current coordinates, from one LDL^T factorisation: n eigenvalues below -threshold,
-   threshold = max(tol, the certificate's marginal tolerance). No eigenpairs, no determinant. */
+   threshold = max(tol, the certificate's marginal tolerance; when n > 0, also its rounding sample
+   and a second count). No eigenpairs, no determinant. */
 PETSC_EXTERN PetscErrorCode ErmStabilityCountNegative(ErmStability, PetscReal tol, PetscInt *n, PetscReal *threshold);
 /* An ErmRelaxModeCheck (ErmRelaxSetModeCheck) from ErmStabilityCountNegative and, when the count is
    positive, the lowest eigenpair. */

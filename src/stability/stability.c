@@ -433,6 +433,14 @@ PetscErrorCode ErmStabilityCountNegative(ErmStability S, PetscReal tol, PetscInt
   *threshold = PetscMax(tol, S->tol_factor * PETSC_MACHINE_EPSILON * rho);
   PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
   PetscCall(ErmStabilityCountBelow(S, -*threshold, n));
+  if (*n > 0 && S->rounding_factor > 0) { /* as the certificate: not below the assembly's rounding errors */
+    PetscReal rr;
+    PetscCall(ErmStabilityRoundingBound(S, &rr));
+    if (S->rounding_factor * rr > *threshold) {
+      *threshold = S->rounding_factor * rr;
+      PetscCall(ErmStabilityCountBelow(S, -*threshold, n));
+    }
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
