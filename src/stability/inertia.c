@@ -193,8 +193,13 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
     PetscCall(MatMumpsSetIcntl(b->F, 8, 0));
     /* QAMD: this MUMPS has no METIS/SCOTCH (5 and 3 fall back to PORD), and PORD and AMD slow down on
        the dense border rows (flat sheet, 65,536 vertices: PORD analysis 2.2 s CPU, QAMD 0.05 s, for
-       1.5x the flops; docs/benchmarks.md) */
-    PetscCall(MatMumpsSetIcntl(b->F, 7, 6));
+       1.5x the flops; docs/benchmarks.md). A default in the options database, because PETSc 3.18
+       applies MatMumpsSetIcntl(F, 7, .) before the analysis only from there. */
+    {
+      PetscBool set;
+      PetscCall(PetscOptionsHasName(NULL, "stability_inertia_", "-mat_mumps_icntl_7", &set));
+      if (!set) PetscCall(PetscOptionsSetValue(NULL, "-stability_inertia_mat_mumps_icntl_7", "6"));
+    }
     PetscCall(MatSetFromOptions(b->F));
     PetscCall(MatCholeskyFactorSymbolic(b->F, b->A, NULL, &info));
     b->symbolic = PETSC_TRUE;
