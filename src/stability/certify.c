@@ -116,6 +116,7 @@ PetscErrorCode ErmStabilityCertify(ErmStability S)
 
   PetscFunctionBeginUser;
   PetscCall(ErmStabilitySpectralBound(S, S->K, &I_->rho));
+  I_->rounding = 0;
   tol = I_->tolerance = S->tol_user > 0 ? S->tol_user : S->tol_factor * PETSC_MACHINE_EPSILON * I_->rho;
   PetscCall(ErmBorderedCreate(S->K, S->Mdiag, S->nc, S->C, &S->bord));
   I_->log_det = I_->fluctuation_free_energy = I_->fluctuation_free_energy_density = (PetscReal)NAN;
