@@ -164,7 +164,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaThirdContractHessian(p, delta, c, T);
-    PetscCall(ErmMatAddBlocks(H, 3, &m->fv[3 * f], T));
+    PetscCall(ErmMatAddFaceBlock(H, m, f, T));
   }
   PetscCall(PetscMalloc3(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
@@ -206,7 +206,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
       for (PetscInt c = 0; c < N; c++) J[e * N + c] -= K[e] / A * a[c]; /* B */
     for (PetscInt r = 0; r < N; r++)
       for (PetscInt c = r; c < N; c++) Hloc[r * N + c] = Hloc[c * N + r] = s * (J[r] * J[c] + J[N + r] * J[N + c] + J[2 * N + r] * J[2 * N + c]);
-    PetscCall(ErmMatAddBlocks(H, n, star, Hloc));
+    PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
   }
   PetscCall(PetscFree3(Hloc, J, a));
   PetscCall(ErmMeshRaise(m, big, msg));

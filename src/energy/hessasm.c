@@ -4,10 +4,13 @@
    PETSc one block at a time (MatSetValuesBlockedLocal), each 3 x 3 block is mapped local-to-global
    and searched for in its row of the matrix, and an AIJ matrix searches once per scalar row.
    Here the local block-CSR pattern (the cliques the topology gives: every local face, the star of
-   every owned interior sheet vertex, every segment) is built once; terms add into it with a short
-   search in the local row, and ErmHessAsmFlush sends each row to the matrix in one sorted
-   MatSetValuesBlocked call. A block outside the pattern (a dynamic coupling) goes to the matrix
-   directly, so the result never depends on the pattern being complete. */
+   every owned interior sheet vertex, every segment) is built once, with the position of every
+   block of every face and star in it. A serial AIJ matrix takes this pattern as its own CSR
+   (MatSeqAIJSetPreallocationCSR: the block rows' values are then the AIJ value array), and the
+   terms add straight into the matrix. Otherwise they add into a buffer of the same layout that
+   ErmHessAsmEnd sends to the matrix, one sorted MatSetValuesBlocked call per row. A block outside
+   the pattern (a dynamic coupling) goes to the matrix directly, so the result never depends on
+   the pattern being complete. */
 #include <ermorph/private/hessasm.h>
 
 struct _n_ErmHessAsm {
@@ -15,12 +18,16 @@ struct _n_ErmHessAsm {
   PetscInt  *rp;         /* nrow + 1 */
   PetscInt  *cl, *cg;    /* per block: local and global column vertex, rows sorted by global column */
   PetscInt  *rg;         /* per row: global vertex */
-  PetscReal *val;        /* row v: a 3 x 3 nb(v) row-major array at 9 rp[v] (MatSetValuesBlocked's layout) */
+  PetscReal *buf;        /* row v: a 3 x 3 nb(v) row-major array at 9 rp[v] (MatSetValuesBlocked's layout); made when needed */
+  PetscReal *val;        /* where the terms add: buf, or the AIJ array of the matrix */
   PetscBool *touched;    /* per row: received values in the current assembly */
   PetscInt   nowned;
-  /* a serial AIJ matrix whose assembled pattern is exactly this one takes the rows by copy */
+  PetscInt  *fpos;       /* per local face, 9 block positions (9 rp[v] + 3 b) of (corner k, corner l) */
+  PetscInt  *spos, *soff; /* per owned vertex, the n^2 block positions of its star (soff: nv_owned + 1) */
+  /* a serial AIJ matrix whose assembled pattern is exactly this one takes the values in place */
   PetscInt64       direct_id;
   PetscObjectState direct_nz;
+  PetscBool        direct; /* in the current assembly */
   PetscInt         nfallback; /* blocks sent directly in the current assembly */
 };
 
@@ -55,6 +62,44 @@ static PetscErrorCode ErmHessAsmCliques(ErmMesh m, PetscInt which, PetscInt *cnt
     star[0] = v;
     for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
     PetscCall(ErmHessAsmAddClique(d + 1, star, cnt, rows, pass));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The position of block (v, u) in the pattern, -1 if absent. */
+static PetscInt ErmHessAsmFind(ErmHessAsm a, PetscInt v, PetscInt u)
+{
+  for (PetscInt b = a->rp[v]; b < a->rp[v + 1]; b++)
+    if (a->cl[b] == u) return 9 * a->rp[v] + 3 * (b - a->rp[v]);
+  return -1;
+}
+
+/* The block positions of every face and every owned star, once per topology. */
+static PetscErrorCode ErmHessAsmPositions(ErmHessAsm a, ErmMesh m, PetscInt which)
+{
+  PetscInt ring[ERM_HESSASM_MAX_STAR], star[ERM_HESSASM_MAX_STAR + 1];
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc1(9 * m->nf + 1, &a->fpos));
+  PetscCall(PetscCalloc1(m->nv_owned + 1, &a->soff));
+  for (PetscInt f = 0; f < m->nf; f++)
+    for (int k = 0; k < 3; k++)
+      for (int l = 0; l < 3; l++) a->fpos[9 * f + 3 * k + l] = (which & (ERM_COUPLING_FACE | ERM_COUPLING_STAR)) ? ErmHessAsmFind(a, m->fv[3 * f + k], m->fv[3 * f + l]) : -1;
+  for (int pass = 0; pass < 2; pass++) {
+    if (pass) PetscCall(PetscMalloc1(a->soff[m->nv_owned] + 1, &a->spos));
+    for (PetscInt v = 0; v < m->nv_owned; v++) {
+      PetscInt d = -1;
+      if ((which & ERM_COUPLING_STAR) && (m->vflags[v] & ERM_VERTEX_SHEET) && !(m->vflags[v] & ERM_VERTEX_EDGE)) d = ErmMeshVertexRing(m, v, ring, ERM_HESSASM_MAX_STAR);
+      if (d < 0 || d >= ERM_HESSASM_MAX_STAR) d = -1;
+      if (!pass) {
+        a->soff[v + 1] = a->soff[v] + (d + 1) * (d + 1);
+        continue;
+      }
+      star[0] = v;
+      for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
+      for (PetscInt i = 0; i <= d; i++)
+        for (PetscInt j = 0; j <= d; j++) a->spos[a->soff[v] + i * (d + 1) + j] = ErmHessAsmFind(a, star[i], star[j]);
+    }
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -94,7 +139,7 @@ PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *out)
     a->rg[v]     = l2g[v];
   }
   a->nblk = a->rp[m->nv];
-  PetscCall(PetscMalloc4(a->nblk, &a->cl, a->nblk, &a->cg, 9 * a->nblk, &a->val, m->nv, &a->touched));
+  PetscCall(PetscMalloc3(a->nblk, &a->cl, a->nblk, &a->cg, m->nv, &a->touched));
   {
     /* global -> local for the local vertices: ghosts are few, so a sorted table of (global, local) */
     PetscInt *gs, *ls;
@@ -113,6 +158,7 @@ PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *out)
   }
   PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(m->ltog, &l2g));
   PetscCall(ErmFreeArrays(&work, &rows, &cnt, NULL));
+  PetscCall(ErmHessAsmPositions(a, m, which));
   PetscCall(PetscInfo(NULL, "Hessian assembly pattern: %" PetscInt_FMT " local rows, %" PetscInt_FMT " 3x3 blocks\n", a->nrow, a->nblk));
   *out = a;
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -123,17 +169,9 @@ PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *a)
   PetscFunctionBeginUser;
   if (!a || !*a) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PetscFree2((*a)->rp, (*a)->rg));
-  PetscCall(PetscFree4((*a)->cl, (*a)->cg, (*a)->val, (*a)->touched));
+  PetscCall(PetscFree3((*a)->cl, (*a)->cg, (*a)->touched));
+  PetscCall(ErmFreeArrays(&(*a)->buf, &(*a)->fpos, &(*a)->spos, &(*a)->soff, NULL));
   PetscCall(PetscFree(*a));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
-PetscErrorCode ErmHessAsmZero(ErmHessAsm a)
-{
-  PetscFunctionBeginUser;
-  PetscCall(PetscArrayzero(a->val, 9 * a->nblk));
-  PetscCall(PetscArrayzero(a->touched, a->nrow));
-  a->nfallback = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -164,6 +202,50 @@ PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt ver
         for (int c = 0; c < 3; c++) row[r * ld + 3 * b + c] += blk[r * N + c];
     }
   }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Add the 3n x 3n block vals at the n x n block positions pos (-1: outside the pattern). */
+static inline PetscErrorCode ErmHessAsmAddAt(ErmHessAsm a, Mat H, PetscInt n, const PetscInt verts[], const PetscInt pos[], const PetscReal vals[])
+{
+  const PetscInt N = 3 * n;
+
+  PetscFunctionBeginUser;
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt v = verts[i], ld = 3 * (a->rp[v + 1] - a->rp[v]);
+    a->touched[v]    = PETSC_TRUE;
+    for (PetscInt j = 0; j < n; j++) {
+      const PetscReal *blk = &vals[3 * i * N + 3 * j];
+      PetscReal       *dst = &a->val[pos[i * n + j]];
+      if (pos[i * n + j] < 0) { /* not reached for the pattern's own cliques */
+        PetscReal tmp[9];
+        for (int r = 0; r < 3; r++)
+          for (int c = 0; c < 3; c++) tmp[3 * r + c] = blk[r * N + c];
+        PetscCall(MatSetValuesBlockedLocal(H, 1, &v, 1, &verts[j], tmp, ADD_VALUES));
+        a->nfallback++;
+        continue;
+      }
+      for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) dst[r * ld + c] += blk[r * N + c];
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, const PetscReal vals[])
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmHessAsmAddAt(a, H, 3, &m->fv[3 * f], &a->fpos[9 * f], vals));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[])
+{
+  const PetscInt v = star[0];
+
+  PetscFunctionBeginUser;
+  if (v >= a->nowned || a->soff[v + 1] - a->soff[v] != n * n) PetscCall(ErmHessAsmAdd(a, H, n, star, vals));
+  else PetscCall(ErmHessAsmAddAt(a, H, n, star, &a->spos[a->soff[v]], vals));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -198,35 +280,81 @@ static PetscErrorCode ErmHessAsmMatchesAIJ(ErmHessAsm a, Mat H, PetscBool *match
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmFlush(ErmHessAsm a, Mat H)
+/* Give a serial AIJ matrix that holds no values yet this pattern as its CSR (the same nonzeros
+   ErmEnergyCreateHessianMatrix preallocated, without the MatSetValues of a first assembly). */
+static PetscErrorCode ErmHessAsmSetPattern(ErmHessAsm a, Mat H)
+{
+  PetscInt *ia, *ja;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc2(3 * a->nrow + 1, &ia, 9 * a->nblk + 1, &ja));
+  ia[0] = 0;
+  for (PetscInt v = 0; v < a->nrow; v++) {
+    const PetscInt r0 = a->rp[v], nb = a->rp[v + 1] - r0;
+    for (int r = 0; r < 3; r++) {
+      PetscInt *row = &ja[9 * r0 + 3 * nb * r];
+      for (PetscInt b = 0; b < nb; b++)
+        for (int c = 0; c < 3; c++) row[3 * b + c] = 3 * a->cg[r0 + b] + c;
+      ia[3 * v + r + 1] = 9 * r0 + 3 * nb * (r + 1);
+    }
+  }
+  PetscCall(MatSeqAIJSetPreallocationCSR(H, ia, ja, NULL));
+  PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
+  PetscCall(PetscFree2(ia, ja));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological)
 {
   PetscInt64       id;
   PetscObjectState nz;
-  PetscBool        assembled;
+  PetscBool        assembled, aij;
 
   PetscFunctionBeginUser;
   PetscCall(PetscObjectGetId((PetscObject)H, &id));
-  PetscCall(MatGetNonzeroState(H, &nz));
   PetscCall(MatAssembled(H, &assembled));
-  if (!a->nfallback && assembled && (id != a->direct_id || nz != a->direct_nz)) {
+  PetscCall(PetscObjectTypeCompare((PetscObject)H, MATSEQAIJ, &aij));
+  if (topological && aij && !assembled && a->nowned == a->nrow) {
+    PetscBool identity = PETSC_TRUE; /* local vertex v is matrix block row v */
+    for (PetscInt v = 0; v < a->nrow && identity; v++) identity = a->rg[v] == v ? PETSC_TRUE : PETSC_FALSE;
+    if (identity) PetscCall(ErmHessAsmSetPattern(a, H));
+    assembled = identity;
+  }
+  PetscCall(MatGetNonzeroState(H, &nz));
+  if (assembled && (id != a->direct_id || nz != a->direct_nz)) {
     PetscBool match;
     PetscCall(ErmHessAsmMatchesAIJ(a, H, &match));
     a->direct_id = match ? id : -1;
     a->direct_nz = nz;
   }
-  if (!a->nfallback && id == a->direct_id && nz == a->direct_nz) {
-    /* the AIJ rows of block row v are the three scalar rows of its 3 x 3 nb array; added, since
-       a term may have set values of its own into H (serial AIJ writes them in place) */
-    PetscScalar *val;
-    PetscCall(MatSeqAIJGetArray(H, &val));
-    for (PetscInt i = 0; i < 9 * a->nblk; i++) val[i] += a->val[i];
-    PetscCall(MatSeqAIJRestoreArray(H, &val));
+  a->direct    = (topological && id == a->direct_id && nz == a->direct_nz) ? PETSC_TRUE : PETSC_FALSE;
+  a->nfallback = 0;
+  PetscCall(PetscArrayzero(a->touched, a->nrow));
+  if (a->direct) {
+    /* the AIJ rows of block row v are the three scalar rows of its 3 x 3 nb array */
+    PetscCall(PetscFree(a->buf));
+    PetscCall(MatSeqAIJGetArray(H, &a->val));
+  } else {
+    if (!a->buf) PetscCall(PetscMalloc1(9 * a->nblk + 1, &a->buf));
+    PetscCall(PetscArrayzero(a->buf, 9 * a->nblk));
+    a->val = a->buf;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmHessAsmEnd(ErmHessAsm a, Mat H)
+{
+  PetscFunctionBeginUser;
+  if (a->direct) {
+    PetscCall(MatSeqAIJRestoreArray(H, &a->val));
+    a->val = NULL;
+    PetscCheck(!a->nfallback, PETSC_COMM_SELF, PETSC_ERR_PLIB, "%" PetscInt_FMT " Hessian blocks outside the topological pattern in a direct assembly", a->nfallback);
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   for (PetscInt v = 0; v < a->nrow; v++) {
     const PetscInt r0 = a->rp[v], nb = a->rp[v + 1] - r0;
     if (v >= a->nowned && !a->touched[v]) continue;
-    PetscCall(MatSetValuesBlocked(H, 1, &a->rg[v], nb, &a->cg[r0], &a->val[9 * r0], ADD_VALUES));
+    PetscCall(MatSetValuesBlocked(H, 1, &a->rg[v], nb, &a->cg[r0], &a->buf[9 * r0], ADD_VALUES));
   }
   if (a->nfallback) PetscCall(PetscInfo(H, "%" PetscInt_FMT " Hessian blocks outside the topological pattern were added directly\n", a->nfallback));
   PetscFunctionReturn(PETSC_SUCCESS);

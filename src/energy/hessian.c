@@ -270,10 +270,27 @@ PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh m, PetscInt f, const PetscReal vals[])
+{
+  PetscFunctionBeginUser;
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddFace(ErmHessAsmActive, H, m, f, vals));
+  else PetscCall(MatSetValuesBlockedLocal(H, 3, &m->fv[3 * f], 3, &m->fv[3 * f], vals, ADD_VALUES));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[])
+{
+  PetscFunctionBeginUser;
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddStar(ErmHessAsmActive, H, n, star, vals));
+  else PetscCall(MatSetValuesBlockedLocal(H, n, star, n, star, vals, ADD_VALUES));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
 {
   ErmMesh          m;
   const PetscReal *x;
+  PetscBool        topological = PETSC_TRUE; /* no term with couplings of its own (ops.pattern) */
 
   PetscFunctionBeginUser;
   PetscCall(ErmEnergySetUp(e));
@@ -311,6 +328,8 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
   PetscCall(MatZeroEntries(H));
+  for (PetscInt i = 0; i < e->nterms; i++)
+    if (ErmEnergyActive(e, i) && e->terms[i]->ops.pattern) topological = PETSC_FALSE;
   if (!e->hasm) {
     PetscInt which = 0;
     for (PetscInt i = 0; i < e->nterms; i++)
@@ -319,7 +338,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
   }
   /* every owned row is flushed with its diagonal block, even for vertices no active term touches
      (factorisations and colourings need the diagonal) */
-  PetscCall(ErmHessAsmZero(e->hasm));
+  PetscCall(ErmHessAsmBegin(e->hasm, H, topological));
   ErmHessAsmActive  = e->hasm;
   ErmHessAsmActiveH = H;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
@@ -333,7 +352,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
   PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
   ErmHessAsmActive  = NULL;
   ErmHessAsmActiveH = NULL;
-  PetscCall(ErmHessAsmFlush(e->hasm, H));
+  PetscCall(ErmHessAsmEnd(e->hasm, H));
   PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -75,7 +75,7 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaHessian(p, Hf);
     for (int i = 0; i < 81; i++) Hf[i] *= mu;
-    PetscCall(ErmMatAddBlocks(H, 3, &m->fv[3 * f], Hf));
+    PetscCall(ErmMatAddFaceBlock(H, m, f, Hf));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

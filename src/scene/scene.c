@@ -314,6 +314,7 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
   if (s->eval_hessian) PetscCall(ErmEnergyCreateHessianMatrix(s->energy, &H));
   for (PetscInt r = 0; r < s->eval_repeat; r++) {
     PetscLogDouble t0, t1, t2;
+    PetscCall(PetscObjectStateIncrease((PetscObject)X)); /* each repeat is a new configuration: the geometry cache is recomputed, as in a relaxation */
     PetscCall(PetscTime(&t0));
     PetscCall(ErmEnergyComputeObjectiveGradient(s->energy, X, &E, G));
     PetscCall(PetscTime(&t1));

@@ -132,6 +132,40 @@ int main(int argc, char **argv)
   PetscCall(RunMesh(mesh, "closed periodic sheet"));
   PetscCall(ErmMeshDestroy(&mesh));
 
+  /* the helicoid phase (free edges, the core boundary) jittered and remeshed: irregular valences
+     and uneven faces, where the bending Hessian's round-off matters most (docs/benchmarks.md) */
+  {
+    ErmMesh         helicoid;
+    ErmRemeshParams rp;
+    ErmRemeshStats  st;
+    Vec             X;
+    PetscRandom     rnd;
+    PetscCall(ErmInitialize());
+    PetscCall(ErmPhaseCreate(PETSC_COMM_WORLD, "helicoid", 1, NULL, &helicoid));
+    PetscCall(ErmMeshGetCoordinates(helicoid, &X));
+    PetscCall(PetscRandomCreate(PETSC_COMM_WORLD, &rnd));
+    PetscCall(PetscRandomSetInterval(rnd, -0.02, 0.02));
+    PetscCall(PetscRandomSetSeed(rnd, 11));
+    PetscCall(PetscRandomSeed(rnd));
+    {
+      Vec dX;
+      PetscCall(VecDuplicate(X, &dX));
+      PetscCall(VecSetRandom(dX, rnd));
+      PetscCall(VecAXPY(X, 1, dX));
+      PetscCall(VecDestroy(&dX));
+    }
+    PetscCall(PetscRandomDestroy(&rnd));
+    PetscCall(ErmRemeshParamsDefault(&rp));
+    rp.split_length    = 1.3;
+    rp.collapse_length = 0.6;
+    PetscCall(ErmMeshRemesh(helicoid, &rp, &mesh, &st));
+    PetscCall(ErmMeshDestroy(&helicoid));
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "helicoid remeshed: %" PetscInt_FMT " -> %" PetscInt_FMT " vertices, %" PetscInt_FMT " flips, %" PetscInt_FMT " splits, %" PetscInt_FMT " collapses, min angle %.1f deg\n", st.nv_before, st.nv_after, st.flips, st.splits, st.collapses, (double)st.min_angle_after));
+    CHECK(st.flips > 0 && st.splits + st.collapses > 0, "helicoid: the remesh changed nothing (%" PetscInt_FMT " flips, %" PetscInt_FMT " splits, %" PetscInt_FMT " collapses)", st.flips, st.splits, st.collapses);
+    PetscCall(RunMesh(mesh, "helicoid (remeshed)"));
+    PetscCall(ErmMeshDestroy(&mesh));
+  }
+
   /* pressure in a periodic cell: Schwarz P divides the cell (jittered, so no symmetry helps) */
   PetscCall(PetscOptionsSetValue(NULL, "-pressure", "0.9"));
   {

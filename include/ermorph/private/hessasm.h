@@ -9,11 +9,19 @@
 /* The local block pattern of the couplings in `which` (ErmCoupling bits) on m's topology. */
 PETSC_INTERN PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *);
 PETSC_INTERN PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *);
-PETSC_INTERN PetscErrorCode ErmHessAsmZero(ErmHessAsm);
+/* Start an assembly into H (after MatZeroEntries): terms add straight into a serial AIJ matrix
+   whose pattern is this one (given it here when H holds none yet and topological is true: no
+   term has dynamic couplings), else into a buffer. */
+PETSC_INTERN PetscErrorCode ErmHessAsmBegin(ErmHessAsm, Mat H, PetscBool topological);
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major); blocks outside the pattern
    go to H directly (MatSetValuesBlockedLocal, ADD_VALUES). */
 PETSC_INTERN PetscErrorCode ErmHessAsmAdd(ErmHessAsm, Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);
-/* One MatSetValuesBlocked(ADD_VALUES) per owned row, and per ghost row that received values. */
-PETSC_INTERN PetscErrorCode ErmHessAsmFlush(ErmHessAsm, Mat H);
+/* The same for the 9 x 9 block of local face f, and for the star of an owned vertex in
+   ErmMeshVertexRing's order (star[0] the vertex), at positions found once per topology. */
+PETSC_INTERN PetscErrorCode ErmHessAsmAddFace(ErmHessAsm, Mat H, ErmMesh, PetscInt f, const PetscReal vals[]);
+PETSC_INTERN PetscErrorCode ErmHessAsmAddStar(ErmHessAsm, Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[]);
+/* Finish: with the buffer, one MatSetValuesBlocked(ADD_VALUES) per owned row, and per ghost row
+   that received values. */
+PETSC_INTERN PetscErrorCode ErmHessAsmEnd(ErmHessAsm, Mat H);
 
 #endif
