@@ -134,17 +134,18 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* d2e_v = kappa/A B^T B + sum_f (kappa/A d3A_f[K] - kappa Q/(6 A^2) d2A_f), B = J - K a^T/A
-   (J = dK, a = dA: the rank-3 part J^T J - (J^T K a^T + a K^T J)/A + Q/A^2 a a^T, positive
-   semidefinite by construction). The face parts of all vertices sum per face to
+/* d2e_v = kappa/A (J^T J - (r a^T + a r^T)/A + Q/A^2 a a^T) + sum_f (kappa/A d3A_f[K] - kappa Q/(6 A^2) d2A_f)
+   with J = dK, a = dA, r = J^T K. The face parts of all vertices sum per face to
    d3A_f[delta] + c d2A_f (one 9 x 9 block per face, with tension's mu d2A_f when fused); the star
-   part needs only the block row of its vertex of each fan face's d2A_f. */
+   part needs only the block row of its vertex of each fan face's d2A_f. The star part equals
+   kappa/A B^T B, B = J - K a^T/A, but that form (positive semidefinite to round-off) sent the
+   helicoid Newton run of docs/benchmarks.md into slivers, and this one does not. */
 static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   ErmBending        *b     = (ErmBending *)t->data;
   const PetscReal    kappa = b->kappa;
   PetscInt           ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
-  PetscReal         *Hloc, *J, *a, mu;
+  PetscReal         *Hloc, *J, *a, *rk, mu;
   const ErmGeometry *geo;
   PetscBool          ok, big = PETSC_FALSE;
   char               msg[160] = "";
@@ -166,11 +167,11 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     ErmTriangleAreaThirdContractHessian(p, delta, c, T);
     PetscCall(ErmMatAddFaceBlock(H, m, f, T));
   }
-  PetscCall(PetscMalloc3(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a));
+  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &rk));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscInt         d, n, N, h;
     const PetscReal *K = &geo->vertexIntegratedMeanCurvatureNormals[3 * i];
-    PetscReal        A = geo->vertexDualAreas[i], s = kappa / A;
+    PetscReal        A = geo->vertexDualAreas[i], s = kappa / A, Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
     if (!ErmBendingInterior(m, i)) continue;
     d = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
     if (d >= ERM_BENDING_MAX_STAR) {
@@ -202,13 +203,12 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
           for (int e1 = 0; e1 < 3; e1++) J[e1 * N + col] += R[9 * e1 + 3 * l + e2];
         }
     }
-    for (int e = 0; e < 3; e++)
-      for (PetscInt c = 0; c < N; c++) J[e * N + c] -= K[e] / A * a[c]; /* B */
+    for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
     for (PetscInt r = 0; r < N; r++)
-      for (PetscInt c = r; c < N; c++) Hloc[r * N + c] = Hloc[c * N + r] = s * (J[r] * J[c] + J[N + r] * J[N + c] + J[2 * N + r] * J[2 * N + c]);
+      for (PetscInt c = r; c < N; c++) Hloc[r * N + c] = Hloc[c * N + r] = s * (J[r] * J[c] + J[N + r] * J[N + c] + J[2 * N + r] * J[2 * N + c]) - s / A * (rk[r] * a[c] + a[r] * rk[c]) + s * Q / (A * A) * a[r] * a[c];
     PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
   }
-  PetscCall(PetscFree3(Hloc, J, a));
+  PetscCall(PetscFree4(Hloc, J, a, rk));
   PetscCall(ErmMeshRaise(m, big, msg));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
