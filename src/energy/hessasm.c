@@ -5,9 +5,9 @@
    and searched for in its row of the matrix, and an AIJ matrix searches once per scalar row.
    Here the local block-CSR pattern (the cliques the topology gives: every local face, the star of
    every owned interior sheet vertex, every segment) is built once, with the position of every
-   block of every face and star in it. A serial AIJ matrix takes this pattern as its own CSR
-   (MatSeqAIJSetPreallocationCSR: the block rows' values are then the AIJ value array), and the
-   terms add straight into the matrix. Otherwise they add into a buffer of the same layout that
+   block of every face and star in it. A serial AIJ matrix whose pattern is exactly this one (set
+   with zeros at its first assembly) has the block rows' layout in its value array, and the terms
+   add straight into the matrix. Otherwise they add into a buffer of the same layout that
    ErmHessAsmEnd sends to the matrix, one sorted MatSetValuesBlocked call per row. A block outside
    the pattern (a dynamic coupling) goes to the matrix directly, so the result never depends on
    the pattern being complete. */
@@ -280,27 +280,21 @@ static PetscErrorCode ErmHessAsmMatchesAIJ(ErmHessAsm a, Mat H, PetscBool *match
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Give a serial AIJ matrix that holds no values yet this pattern as its CSR (the same nonzeros
-   ErmEnergyCreateHessianMatrix preallocated, without the MatSetValues of a first assembly). */
+/* Give a serial AIJ matrix that holds no values yet this pattern: zero rows, one
+   MatSetValuesBlocked per row into the preallocation (a CSR copy, MatSeqAIJSetPreallocationCSR,
+   costs the same and a temporary of the matrix's column indices on top of the peak memory). */
 static PetscErrorCode ErmHessAsmSetPattern(ErmHessAsm a, Mat H)
 {
-  PetscInt *ia, *ja;
+  PetscReal *zero;
+  PetscInt   nbmax = 0;
 
   PetscFunctionBeginUser;
-  PetscCall(PetscMalloc2(3 * a->nrow + 1, &ia, 9 * a->nblk + 1, &ja));
-  ia[0] = 0;
-  for (PetscInt v = 0; v < a->nrow; v++) {
-    const PetscInt r0 = a->rp[v], nb = a->rp[v + 1] - r0;
-    for (int r = 0; r < 3; r++) {
-      PetscInt *row = &ja[9 * r0 + 3 * nb * r];
-      for (PetscInt b = 0; b < nb; b++)
-        for (int c = 0; c < 3; c++) row[3 * b + c] = 3 * a->cg[r0 + b] + c;
-      ia[3 * v + r + 1] = 9 * r0 + 3 * nb * (r + 1);
-    }
-  }
-  PetscCall(MatSeqAIJSetPreallocationCSR(H, ia, ja, NULL));
-  PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_TRUE));
-  PetscCall(PetscFree2(ia, ja));
+  for (PetscInt v = 0; v < a->nrow; v++) nbmax = PetscMax(nbmax, a->rp[v + 1] - a->rp[v]);
+  PetscCall(PetscCalloc1(9 * nbmax + 1, &zero));
+  for (PetscInt v = 0; v < a->nrow; v++) PetscCall(MatSetValuesBlocked(H, 1, &a->rg[v], a->rp[v + 1] - a->rp[v], &a->cg[a->rp[v]], zero, INSERT_VALUES));
+  PetscCall(PetscFree(zero));
+  PetscCall(MatAssemblyBegin(H, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(H, MAT_FINAL_ASSEMBLY));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

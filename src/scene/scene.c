@@ -1,4 +1,5 @@
 /* ErmScene: one run of ermorph, from options to outputs. */
+#include <time.h>
 #include <ermorph/private/sceneimpl.h>
 #include <signal.h>
 
@@ -298,33 +299,46 @@ static PetscErrorCode ErmSceneCheckInitialEnergy(ErmScene s)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* CPU seconds of the process (PetscGetCPUTime counts in clock ticks, too coarse for one call). */
+static PetscLogDouble ErmProcessCPUTime(void)
+{
+  struct timespec ts;
+  if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts)) return 0;
+  return (PetscLogDouble)ts.tv_sec + 1e-9 * (PetscLogDouble)ts.tv_nsec;
+}
+
 /* Energy, gradient (and Hessian) on the current mesh, timed: medians over -eval_repeat runs. */
 static PetscErrorCode ErmSceneEvaluate(ErmScene s)
 {
   Vec        X, G;
   Mat        H = NULL;
-  PetscReal  E, *teg, *th;
+  PetscReal  E, *teg, *th, *ceg, *ch;
   char       bad[256];
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(s->stage_eval));
   PetscCall(ErmMeshGetCoordinates(s->mesh, &X));
   PetscCall(VecDuplicate(X, &G));
-  PetscCall(PetscMalloc2(s->eval_repeat, &teg, s->eval_repeat, &th));
+  PetscCall(PetscMalloc4(s->eval_repeat, &teg, s->eval_repeat, &th, s->eval_repeat, &ceg, s->eval_repeat, &ch));
   if (s->eval_hessian) PetscCall(ErmEnergyCreateHessianMatrix(s->energy, &H));
   for (PetscInt r = 0; r < s->eval_repeat; r++) {
-    PetscLogDouble t0, t1, t2;
+    PetscLogDouble t0, t1, t2, c0, c1, c2;
     PetscCall(PetscObjectStateIncrease((PetscObject)X)); /* each repeat is a new configuration: the geometry cache is recomputed, as in a relaxation */
+    c0 = ErmProcessCPUTime();
     PetscCall(PetscTime(&t0));
     PetscCall(ErmEnergyComputeObjectiveGradient(s->energy, X, &E, G));
     PetscCall(PetscTime(&t1));
+    c1 = ErmProcessCPUTime();
     if (H) {
       if (s->hessian_fd) PetscCall(ErmEnergyComputeHessianFD(s->energy, X, H));
       else PetscCall(ErmEnergyComputeHessian(s->energy, X, H));
     }
     PetscCall(PetscTime(&t2));
+    c2 = ErmProcessCPUTime();
     teg[r] = t1 - t0;
     th[r]  = t2 - t1;
+    ceg[r] = c1 - c0;
+    ch[r]  = c2 - c1;
   }
   PetscCall(ErmEnergyGetBadGeometry(s->energy, bad, sizeof(bad)));
   PetscCheck(!bad[0], s->comm, PETSC_ERR_FP, "The energy is not finite on this mesh: %s", bad);
@@ -334,10 +348,14 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
   qsort(th, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
   s->t_energy_gradient = teg[s->eval_repeat / 2];
   s->t_hessian         = H ? th[s->eval_repeat / 2] : 0;
+  qsort(ceg, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
+  qsort(ch, s->eval_repeat, sizeof(PetscReal), ErmCompareReal);
+  s->c_energy_gradient = ceg[s->eval_repeat / 2];
+  s->c_hessian         = H ? ch[s->eval_repeat / 2] : 0;
   if (!s->quiet) PetscCall(PetscPrintf(s->comm, "ermorph: energy %.12g, |gradient| %.6g; energy+gradient %.3g s%s", (double)E, (double)s->gnorm, (double)s->t_energy_gradient, H ? ", Hessian " : "\n"));
   if (H && !s->quiet) PetscCall(PetscPrintf(s->comm, "%.3g s (median of %" PetscInt_FMT ")\n", (double)s->t_hessian, s->eval_repeat));
   if (H) PetscCall(MatViewFromOptions(H, NULL, "-hessian_view"));
-  PetscCall(PetscFree2(teg, th));
+  PetscCall(PetscFree4(teg, th, ceg, ch));
   PetscCall(MatDestroy(&H));
   PetscCall(VecDestroy(&G));
   PetscCall(PetscLogStagePop());

@@ -227,6 +227,8 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
   timing = cJSON_AddObjectToObject(root, "timing");
   cJSON_AddNumberToObject(timing, "energy_gradient_s", s->t_energy_gradient);
   cJSON_AddNumberToObject(timing, "hessian_s", s->t_hessian);
+  cJSON_AddNumberToObject(timing, "energy_gradient_cpu_s", s->c_energy_gradient);
+  cJSON_AddNumberToObject(timing, "hessian_cpu_s", s->c_hessian);
   cJSON_AddItemToObject(root, "gradient_norm", ErmJSONNumber(s->gnorm));
   cJSON_AddNumberToObject(root, "seconds", t - s->t_start);
 

@@ -19,6 +19,7 @@ struct _p_ErmScene {
   PetscBool eval_only, eval_hessian, hessian_fd;
   PetscInt  eval_repeat;
   PetscReal t_energy_gradient, t_hessian; /* medians over the repeats */
+  PetscReal c_energy_gradient, c_hessian; /* the same in process CPU seconds (a loaded machine) */
   PetscReal gnorm;
 
   /* where the mesh comes from */

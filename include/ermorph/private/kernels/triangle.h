@@ -251,20 +251,40 @@ static inline void ErmTriangleAreaHessianVector(const double p[3][3], const doub
   erm_kern_uv_to_grad(0, Zw, Zw + 3, Hw);
 }
 
-/* g = dA/dp and Hw = H w from the same scalars (the gradient is (r/4) G mapped to the corners):
-   the per-face kernel of the bending + tension gradient. */
+/* g = dA/dp and Hw = H w in one straight-line pass (the per-face kernel of the bending + tension
+   gradient): with N = u x v, m = N/(2|N|) and e_k = p[k+2] - p[k+1] (the edge opposite corner k),
+   g_k = m x e_k, and along w: dN = du x v + u x dv, dm = (dN - N (N.dN)/|N|^2)/(2|N|),
+   (Hw)_k = dm x e_k + m x de_k. About 130 flops, one sqrt and one division. */
 static inline void ErmTriangleAreaGradientHessianVector(const double p[3][3], const double w[9], double g[9], double Hw[9])
 {
-  ErmKernAreaScalars s;
-  double             wu[3], wv[3], d[3], Zw[6], Gs[6];
-  const double Gw = erm_kern_area_along(p, w, &s, wu, wv, d, Zw);
-  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r * Gw;
-  for (int k = 0; k < 6; k++) {
-    Zw[k] = c1 * Zw[k] + c2 * s.G[k];
-    Gs[k] = c1 * s.G[k];
+  double u[3], v[3], du[3], dv[3], N[3], t[3], dN[3], m[3], dm[3];
+  for (int d = 0; d < 3; d++) {
+    u[d]  = p[1][d] - p[0][d];
+    v[d]  = p[2][d] - p[0][d];
+    du[d] = w[3 + d] - w[d];
+    dv[d] = w[6 + d] - w[d];
   }
-  erm_kern_uv_to_grad(0, Zw, Zw + 3, Hw);
-  erm_kern_uv_to_grad(0, Gs, Gs + 3, g);
+  erm_kern_cross(u, v, N);
+  erm_kern_cross(du, v, dN);
+  erm_kern_cross(u, dv, t);
+  for (int d = 0; d < 3; d++) dN[d] += t[d];
+  const double D = erm_kern_dot(N, N), h = 0.5 / sqrt(D), s = erm_kern_dot(N, dN) / D;
+  for (int d = 0; d < 3; d++) {
+    m[d]  = h * N[d];
+    dm[d] = h * (dN[d] - s * N[d]);
+  }
+  for (int k = 0; k < 3; k++) {
+    const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+    double    e[3], de[3], a[3], b[3];
+    for (int d = 0; d < 3; d++) {
+      e[d]  = p[k2][d] - p[k1][d];
+      de[d] = w[3 * k2 + d] - w[3 * k1 + d];
+    }
+    erm_kern_cross(m, e, &g[3 * k]);
+    erm_kern_cross(dm, e, a);
+    erm_kern_cross(m, de, b);
+    for (int d = 0; d < 3; d++) Hw[3 * k + d] = a[d] + b[d];
+  }
 }
 
 /* g = dA/dp and the block row of corner k of H = d2A/dp2: R[9 e1 + 3 l + e2] = H[(3k + e1) 9 + 3l + e2],
