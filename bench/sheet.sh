@@ -10,7 +10,7 @@
 set -euo pipefail
 ermorph=${1:-build/ermorph} repeat=${2:-5} mattype=${3:-aij}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-opts="-surface flat -surface_jitter 0.2 -kappa 1 -mu 1 -kappa_G 0 -eval_only -eval_hessian -hessian_mat_type $mattype"
+opts="-surface flat -surface_jitter 0.2 -kappa 1 -mu 1 -kappa_G 0 -eval_only -eval_hessian -eval_new_configuration -hessian_mat_type $mattype"
 echo "| level | vertices | e+g wall s | e+g CPU s | Hessian wall s | Hessian CPU s | Hessian / e+g (CPU) | process CPU s | peak MiB | load |"
 echo "|---|---|---|---|---|---|---|---|---|---|"
 for n in ${LEVELS:-8 10}; do

@@ -125,6 +125,7 @@ PetscErrorCode ErmSceneSetFromOptions(ErmScene s)
   PetscCall(PetscOptionsBool("-eval_only", "Evaluate energy and gradient on the mesh as loaded; no relaxation", "ErmSceneRun", s->eval_only, &s->eval_only, NULL));
   PetscCall(PetscOptionsBool("-eval_hessian", "With -eval_only: assemble the Hessian as well", "ErmSceneRun", s->eval_hessian, &s->eval_hessian, NULL));
   PetscCall(PetscOptionsInt("-eval_repeat", "With -eval_only: repeat the evaluation N times; timings are medians", "ErmSceneRun", s->eval_repeat, &s->eval_repeat, NULL));
+  PetscCall(PetscOptionsBool("-eval_new_configuration", "With -eval_only: each repeat is a new configuration (cached geometry and contact search are recomputed, as in a relaxation)", "ErmSceneRun", s->eval_fresh, &s->eval_fresh, NULL));
   PetscCall(PetscOptionsBool("-stability", "After relaxation (or with -eval_only on the mesh as loaded): spectrum, inertia certificate, fluctuation free energy", "ErmStabilitySolve", s->stability_run, &s->stability_run, NULL));
   PetscCall(PetscOptionsBool("-stability_only", "Same as -eval_only -stability", "ErmStabilitySolve", s->stability_only, &s->stability_only, NULL));
   PetscCall(PetscOptionsBool("-hessian_fd", "Assemble the Hessian by colored finite differences of the gradient (MatFDColoring), for checking", "ErmEnergyComputeHessianFD", s->hessian_fd, &s->hessian_fd, NULL));
@@ -323,7 +324,7 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
   if (s->eval_hessian) PetscCall(ErmEnergyCreateHessianMatrix(s->energy, &H));
   for (PetscInt r = 0; r < s->eval_repeat; r++) {
     PetscLogDouble t0, t1, t2, c0, c1, c2;
-    PetscCall(PetscObjectStateIncrease((PetscObject)X)); /* each repeat is a new configuration: the geometry cache is recomputed, as in a relaxation */
+    if (s->eval_fresh) PetscCall(PetscObjectStateIncrease((PetscObject)X));
     c0 = ErmProcessCPUTime();
     PetscCall(PetscTime(&t0));
     PetscCall(ErmEnergyComputeObjectiveGradient(s->energy, X, &E, G));

@@ -16,7 +16,7 @@ struct _p_ErmScene {
   PetscBool    fluct_hessian;                 /* -fluctuations hessian: f adds the Hessian's harmonic free energy */
 
   /* evaluation mode: energy and gradient (and Hessian) on the mesh as loaded */
-  PetscBool eval_only, eval_hessian, hessian_fd;
+  PetscBool eval_only, eval_hessian, hessian_fd, eval_fresh;
   PetscInt  eval_repeat;
   PetscReal t_energy_gradient, t_hessian; /* medians over the repeats */
   PetscReal c_energy_gradient, c_hessian; /* the same in process CPU seconds (a loaded machine) */
