@@ -183,7 +183,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
         const PetscReal jj = J[row] * J[col] + J[N + row] * J[N + col] + J[2 * N + row] * J[2 * N + col];
         Hloc[row * N + col] += kappa / A * jj - kappa / (A * A) * (r[row] * a[col] + a[row] * r[col]) + kappa * Q / (A * A * A) * a[row] * a[col];
       }
-    PetscCall(ErmMatAddBlocks(H, n, star, Hloc));
+    PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
   }
   PetscCall(PetscFree4(Hloc, J, a, r));
   PetscCall(ErmMeshRaise(m, big, msg));
