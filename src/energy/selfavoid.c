@@ -272,6 +272,21 @@ static PetscErrorCode ErmSelfavoidPattern(ErmTerm t, ErmMesh m, const PetscReal 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmSelfavoidGetHits(ErmEnergy e, const PetscInt **face, const int **shift, const PetscReal **tt)
+{
+  PetscFunctionBeginUser;
+  for (PetscInt k = 0; k < e->nterms; k++) {
+    const ErmSelfavoid *sa = (const ErmSelfavoid *)e->terms[k]->data;
+    if (strcmp(e->terms[k]->name, "selfavoid")) continue;
+    PetscCheck(sa->valid, PETSC_COMM_SELF, PETSC_ERR_ARG_WRONGSTATE, "selfavoid has not searched");
+    *face  = sa->hit_f;
+    *shift = sa->hit_s;
+    *tt    = sa->hit_t;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  SETERRQ(PETSC_COMM_SELF, PETSC_ERR_ARG_WRONGSTATE, "no selfavoid term");
+}
+
 /* ---------------------------------------------------------------- setup */
 
 static PetscErrorCode ErmSelfavoidAllocate(ErmTerm t, ErmMesh m)

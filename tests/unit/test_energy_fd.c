@@ -1,7 +1,9 @@
 /* Every energy term alone and their sum: gradient against central differences of the energy,
    Hessian against central differences of the gradient and against MatFDColoring; invariance
    under translation and lattice shifts. Meshes: a jittered bumpy periodic sheet with a hole
-   (free edges), a tubule loop wrapping in z with a junction on the hole, and a closed octahedron. */
+   (free edges), a tubule loop wrapping in z with a junction on the hole, a closed octahedron, and
+   the helicoid phase with self-avoidance (jittered: the generator's symmetric mesh sits on kinks of
+   the selfavoid term, docs/model.md "Self-avoidance"). */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
 #include "test_fd.h"
@@ -9,12 +11,12 @@
 
 
 /* Gradient and Hessian of the active terms against central differences. */
-static PetscErrorCode CheckTerm(ErmEnergy energy, ErmMesh mesh, const char *label)
+static PetscErrorCode CheckTerm(ErmEnergy energy, ErmMesh mesh, const char *label, PetscReal step)
 {
   ErmFDErrors r;
 
   PetscFunctionBeginUser;
-  PetscCall(ErmFDCheck(energy, mesh, 1e-5, &r));
+  PetscCall(ErmFDCheck(energy, mesh, step, &r));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%-28s E = %-14.8g |g|inf = %-10.4g grad rel err %.2e  Hessian rel err %.2e (|H|_F %.4g), MatFDColoring %.2e\n", label, (double)r.E, (double)r.gmax, (double)r.gerr, (double)r.herr, (double)r.hnorm, (double)r.fdnorm));
   CHECK(r.gerr < 1e-6, "%s: gradient relative error %g >= 1e-6", label, (double)r.gerr);
   CHECK(r.herr < 1e-5, "%s: Hessian relative error %g >= 1e-5", label, (double)r.herr);
@@ -79,7 +81,7 @@ static PetscErrorCode CheckInvariance(ErmEnergy energy, ErmMesh mesh, const char
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-static PetscErrorCode RunMesh(ErmMesh mesh, const char *name)
+static PetscErrorCode RunMesh(ErmMesh mesh, const char *name, PetscReal step)
 {
   ErmEnergy          energy;
   PetscInt           nterms;
@@ -97,13 +99,13 @@ static PetscErrorCode RunMesh(ErmMesh mesh, const char *name)
     if (!built) continue;
     PetscCall(ErmEnergySetOnly(energy, names[i]));
     PetscCall(PetscSNPrintf(label, sizeof(label), "%s/%s", name, names[i]));
-    PetscCall(CheckTerm(energy, mesh, label));
+    PetscCall(CheckTerm(energy, mesh, label, step));
   }
   PetscCall(ErmEnergySetOnly(energy, NULL));
   {
     char label[64];
     PetscCall(PetscSNPrintf(label, sizeof(label), "%s/total", name));
-    PetscCall(CheckTerm(energy, mesh, label));
+    PetscCall(CheckTerm(energy, mesh, label, step));
     PetscCall(CheckInvariance(energy, mesh, label));
   }
   PetscCall(ErmEnergyDestroy(&energy));
@@ -125,11 +127,11 @@ int main(int argc, char **argv)
   PetscCall(PetscOptionsSetValue(NULL, "-edge_bending_curvature", "0.3"));
 
   PetscCall(BuildSheet(PETSC_COMM_WORLD, &mesh, PETSC_TRUE, PETSC_TRUE));
-  PetscCall(RunMesh(mesh, "sheet+hole+tubules"));
+  PetscCall(RunMesh(mesh, "sheet+hole+tubules", 1e-5));
   PetscCall(ErmMeshDestroy(&mesh));
 
   PetscCall(BuildSheet(PETSC_COMM_WORLD, &mesh, PETSC_FALSE, PETSC_FALSE));
-  PetscCall(RunMesh(mesh, "closed periodic sheet"));
+  PetscCall(RunMesh(mesh, "closed periodic sheet", 1e-5));
   PetscCall(ErmMeshDestroy(&mesh));
 
   /* pressure in a periodic cell: Schwarz P divides the cell (jittered, so no symmetry helps) */
@@ -141,12 +143,39 @@ int main(int argc, char **argv)
     sp.refine = 1;
     sp.jitter = 0.2;
     PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "schwarzp", &sp, &mesh));
-    PetscCall(RunMesh(mesh, "schwarzp (periodic volume)"));
+    PetscCall(RunMesh(mesh, "schwarzp (periodic volume)", 1e-5));
     PetscCall(ErmMeshDestroy(&mesh));
   }
 
   PetscCall(BuildOctahedron(PETSC_COMM_WORLD, &mesh));
-  PetscCall(RunMesh(mesh, "octahedron"));
+  PetscCall(RunMesh(mesh, "octahedron", 1e-5));
+  PetscCall(ErmMeshDestroy(&mesh));
+
+  /* The helicoid phase (options/helicoid.opts' lattice) with self-avoidance on. As generated, 12 of
+     its 284 vertices sit exactly on a kink of delta_i = min |t| (8 midway between the terraces
+     above and below, 4 whose normal meets the other layer at a vertex), and central differences
+     straddle them at any step. A jitter of 2e-3 (edge length ~0.1) breaks the ties; one vertex (5)
+     is then still within 1e-5 of one, so the step is 1e-6 (test_selfavoid_helicoid.c checks that the
+     unjittered mesh's disagreements are all such kinks). */
+  PetscCall(PetscOptionsClearValue(NULL, "-pressure"));
+  PetscCall(PetscOptionsInsertString(NULL, "-helicoid_spacing 1 -helicoid_pitch 0.5 -helicoid_core 0.248 -B 1 -Delta 0.4"));
+  PetscCall(ErmPhaseCreate(PETSC_COMM_WORLD, "helicoid", 1, NULL, &mesh));
+  {
+    Vec         X, Xj;
+    PetscRandom rnd;
+    PetscCall(ErmMeshGetCoordinates(mesh, &X));
+    PetscCall(VecDuplicate(X, &Xj));
+    PetscCall(PetscRandomCreate(PETSC_COMM_WORLD, &rnd));
+    PetscCall(PetscRandomSetInterval(rnd, -2e-3, 2e-3));
+    PetscCall(PetscRandomSetSeed(rnd, 5));
+    PetscCall(PetscRandomSeed(rnd));
+    PetscCall(VecSetRandom(Xj, rnd));
+    PetscCall(VecAXPY(Xj, 1, X));
+    PetscCall(ErmMeshSetCoordinates(mesh, Xj));
+    PetscCall(PetscRandomDestroy(&rnd));
+    PetscCall(VecDestroy(&Xj));
+  }
+  PetscCall(RunMesh(mesh, "helicoid+selfavoid", 1e-6));
   PetscCall(ErmMeshDestroy(&mesh));
 
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %d failures\n", nfail ? "FAILED" : "PASSED", nfail));

@@ -13,4 +13,8 @@ PETSC_INTERN PetscErrorCode ErmSelfavoidGetBuildCount(PetscInt *);
    them (any argument may be NULL). */
 PETSC_INTERN PetscErrorCode ErmSelfavoidGetLastSearch(PetscReal w[3], PetscInt nb[3], PetscInt *nhits, PetscReal *dmin, PetscReal *dmax);
 
+/* The hits of energy's selfavoid term at its last search, per local vertex: face (-1: none, in
+   search numbers), lattice shift (3 per vertex) and signed t. */
+PETSC_INTERN PetscErrorCode ErmSelfavoidGetHits(ErmEnergy, const PetscInt **face, const int **shift, const PetscReal **t);
+
 #endif
