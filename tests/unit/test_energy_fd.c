@@ -164,7 +164,7 @@ int main(int argc, char **argv)
     PetscCall(ErmMeshDestroy(&helicoid));
     PetscCall(PetscPrintf(PETSC_COMM_WORLD, "helicoid remeshed: %" PetscInt_FMT " -> %" PetscInt_FMT " vertices, %" PetscInt_FMT " flips, %" PetscInt_FMT " splits, %" PetscInt_FMT " collapses, min angle %.1f deg\n", st.nv_before, st.nv_after, st.flips, st.splits, st.collapses, (double)st.min_angle_after));
     CHECK(st.flips > 0 && st.splits + st.collapses > 0, "helicoid: the remesh changed nothing (%" PetscInt_FMT " flips, %" PetscInt_FMT " splits, %" PetscInt_FMT " collapses)", st.flips, st.splits, st.collapses);
-    PetscCall(RunMesh(mesh, "helicoid (remeshed)"));
+    PetscCall(RunMesh(mesh, "helicoid (remeshed)", 1e-5));
     PetscCall(ErmMeshDestroy(&mesh));
   }
 
