@@ -202,6 +202,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   }
   PetscCall(TaoGetType(r->tao, &type));
   PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
+  PetscCall(ErmRelaxSetNewtonPC(r));
   newton  = ErmTaoTypeUsesHessian(type);
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) {
@@ -250,7 +251,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
         PetscCall(TaoGetKSP(r->tao, &ksp));
         if (ksp) {
           PC pc;
-          PetscCall(KSPGetPC(ksp, &pc));
+          PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
           PetscCall(PCReset(pc));
         }
       }

@@ -62,7 +62,7 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     PC               pc     = NULL;
     PCFailedReason   failed = PC_NOERROR;
     PetscCall(TaoGetKSP(tao, &ksp));
-    if (ksp) PetscCall(KSPGetPC(ksp, &pc));
+    if (ksp) PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
     if (pc) PetscCall(PCGetFailedReason(pc, &failed));
     PetscCall(MatGetNonzeroState(r->H, &nz));
     if (nz == r->Hr_nzstate) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));

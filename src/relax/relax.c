@@ -32,6 +32,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->saddle_escape    = PETSC_TRUE;
   r->level_tol        = 0; /* off: 0.01 saves 11-18% on Schwarz P (docs/relax.md) but moves tight test references (relax_tao_types, relax_newton_amg) */
   r->pin_translations = PETSC_TRUE;
+  r->tangent_pc       = PETSC_TRUE;
   r->saddle_tol       = 1e-3;
   r->saddle_max       = 10;
   r->saddle_max_size  = 100000; /* one more factorisation: above, Newton without bending uses AMG and factors nothing */
@@ -116,6 +117,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsEnum("-relax_lmvm_initial_hessian", "Initial Hessian H0 of -tao_type lmvm/blmvm: petsc (its own, from the identity) or diagonal (of the reduced Hessian at each cycle start; the largest where it is not positive)", "ErmRelaxSolve", ErmLMVMH0Types, (PetscEnum)r->lmvm_h0, (PetscEnum *)&r->lmvm_h0, NULL));
   PetscCall(PetscOptionsInt("-relax_edge_rings", "Rows of interior vertices that a free edge's conormal move carries tangentially (0: none)", "ErmGaugeCreateEdgeFollowing", r->edge_rings, &r->edge_rings, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
+  PetscCall(PetscOptionsBool("-relax_newton_tangent_pc", "At fixed volume, restrict Newton's factorisation preconditioner to the constraints' tangent space (exact Newton steps; 0: the plain, indefinite factorisation)", "ErmRelaxSolve", r->tangent_pc, &r->tangent_pc, NULL));
   PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
   PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));
   PetscCall(PetscOptionsBool("-relax_saddle_escape", "At a converged end, check the reduced Hessian's inertia; from a saddle, step along the lowest mode and go on relaxing", "ErmRelaxSolve", r->saddle_escape, &r->saddle_escape, NULL));
@@ -180,6 +182,7 @@ PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
 {
   PetscFunctionBeginUser;
   PetscCall(TaoDestroy(&r->tao));
+  PetscCall(ErmRelaxResetNewtonPC(r));
   PetscCall(ErmGaugeDestroy(&r->gauge));
   r->B = NULL;
   PetscCall(MatDestroy(&r->H));

@@ -30,6 +30,15 @@ typedef struct {
   PetscInt             n, alloc;
   ErmRelaxCycleRecord *history;
 } ErmRelaxWatch;
+/* Newton's preconditioner at fixed volume (newton_pc.c): the inner factorisation restricted to the
+   constraints' tangent space */
+typedef struct {
+  PC        shell, inner;
+  Vec       C[ERM_MAX_VOLUME_CONSTRAINTS], Y[ERM_MAX_VOLUME_CONSTRAINTS]; /* B^T dV_i and Kpre^-1 of it */
+  PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
+  PetscBool ok;                                                          /* S invertible */
+} ErmNewtonPC;
+
 struct _p_ErmRelax {
   PETSCHEADER(ErmObjectOps);
   ErmMesh          mesh;   /* the energy's current mesh (the energy holds the reference) */
@@ -55,6 +64,8 @@ struct _p_ErmRelax {
   PetscReal           V0;      /* target of the option */
   ErmVolumeConstraint vc;      /* the constraints, their directions and multipliers (the pressures) */
   Mat                 Kshell;  /* exact constrained reduced Hessian (PB)^T (H - sum lambda_i HV_i) (PB) */
+  ErmNewtonPC         npc;
+  PetscBool           tangent_pc; /* -relax_newton_tangent_pc */
 
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
@@ -118,6 +129,11 @@ PETSC_INTERN PetscBool      ErmTaoTypeUsesHessian(const char *);
 PETSC_INTERN PetscBool      ErmTaoTypeIsLMVM(const char *);
 PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonDefaults(Tao);
 PETSC_INTERN PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax, Vec);
+
+/* newton_pc.c: the factorisation restricted to the volume constraints' tangent space */
+PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonPC(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxGetNewtonFactorPC(ErmRelax, KSP, PC *);
 
 /* cycle.c: one TAO cycle */
 PETSC_INTERN PetscErrorCode ErmRelaxCycle(ErmRelax, ErmRelaxMonitorCtx *, TaoConvergedReason *, PetscReal *);

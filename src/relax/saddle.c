@@ -86,7 +86,7 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
   PetscCall(TaoGetLinearSolveIterations(r->tao, &nlin));
   PetscCall(TaoGetKSP(r->tao, &ksp));
   if (!ksp || nlin == 0) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
   PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
   if (!chol) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PCFactorGetMatSolverType(pc, &st));
