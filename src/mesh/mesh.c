@@ -175,6 +175,36 @@ int ErmEdgeKeyCompareWithId(const void *pa, const void *pb)
   return x->id < y->id ? -1 : (x->id > y->id);
 }
 
+/* Counting sort by the first endpoint, then insertion sort of each bucket (a vertex's few edges):
+   glibc's qsort was 7% of a Schwarz P relaxation's instructions (docs/benchmarks.md). */
+PetscErrorCode ErmEdgeKeySort(ErmEdgeKey *keys, PetscInt n, PetscInt nv)
+{
+  ErmEdgeKey *tmp;
+  PetscInt   *start;
+
+  PetscFunctionBeginUser;
+  if (n < 2) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscMalloc1(n, &tmp));
+  PetscCall(PetscCalloc1(nv + 2, &start));
+  for (PetscInt i = 0; i < n; i++) {
+    PetscCheck(keys[i].a >= 0 && keys[i].a < nv, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Edge key endpoint %" PetscInt_FMT " outside 0..%" PetscInt_FMT, keys[i].a, nv - 1);
+    start[keys[i].a + 2]++;
+  }
+  for (PetscInt v = 2; v <= nv + 1; v++) start[v] += start[v - 1];
+  for (PetscInt i = 0; i < n; i++) tmp[start[keys[i].a + 1]++] = keys[i]; /* start[a + 1]: bucket a's cursor */
+  for (PetscInt v = 0; v < nv; v++)
+    for (PetscInt i = start[v] + 1; i < start[v + 1]; i++) {
+      const ErmEdgeKey k = tmp[i];
+      PetscInt         j = i;
+      for (; j > start[v] && ErmEdgeKeyCompareWithId(&tmp[j - 1], &k) > 0; j--) tmp[j] = tmp[j - 1];
+      tmp[j] = k;
+    }
+  PetscCall(PetscArraycpy(keys, tmp, n));
+  PetscCall(PetscFree(tmp));
+  PetscCall(PetscFree(start));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 int ErmFaceKeyCompare(const void *pa, const void *pb)
 {
   const ErmFaceKey *x = (const ErmFaceKey *)pa, *y = (const ErmFaceKey *)pb;
@@ -342,7 +372,7 @@ PetscErrorCode ErmMeshBuildEdges(ErmMesh m, char *msg, size_t len, PetscBool *ba
     ErmEdgeKeyMake(ErmHalfedgeTail(m, h), ErmHalfedgeHead(m, h), w, h, &keys[h]);
     m->he_twin[h] = -1;
   }
-  if (nh) qsort(keys, nh, sizeof(*keys), ErmEdgeKeyCompareWithId); /* keys is NULL on a rank with no faces: qsort(NULL, 0) is undefined */
+  PetscCall(ErmEdgeKeySort(keys, nh, m->nv));
   m->ne = m->nbe = 0;
   for (PetscInt i = 0; i < nh;) {
     PetscInt j = i + 1;

@@ -143,7 +143,7 @@ static PetscErrorCode RMRefine(const RM *r, ErmRefineRule rule, RM *s)
     ErmHalfedgeWrap(fo, h, w);
     ErmEdgeKeyMake(fv[h], fv[ErmHalfedgeNext(h)], w, h, &keys[h]);
   }
-  qsort(keys, nh, sizeof(*keys), ErmEdgeKeyCompareWithId);
+  PetscCall(ErmEdgeKeySort(keys, nh, nv));
   for (PetscInt i = 0; i < nh; i++) {
     if (i > 0 && ErmEdgeKeyCompare(&keys[i - 1], &keys[i])) ne++;
     mid[keys[i].id] = nv + ne;

@@ -219,6 +219,8 @@ typedef struct {
 PETSC_INTERN void ErmEdgeKeyMake(PetscInt a, PetscInt b, const int w[3], PetscInt id, ErmEdgeKey *);
 PETSC_INTERN int  ErmEdgeKeyCompare(const void *, const void *);       /* by edge */
 PETSC_INTERN int  ErmEdgeKeyCompareWithId(const void *, const void *); /* by edge, then id */
+/* Sort n keys with endpoints in [0, nv) as qsort with ErmEdgeKeyCompareWithId does, in linear time. */
+PETSC_INTERN PetscErrorCode ErmEdgeKeySort(ErmEdgeKey *, PetscInt n, PetscInt nv);
 PETSC_INTERN void ErmFaceKeyMake(const PetscInt *fv, const ErmOffset *fo, PetscInt f, ErmFaceKey *); /* the corners of one face */
 PETSC_INTERN int  ErmFaceKeyCompare(const void *, const void *);
 
