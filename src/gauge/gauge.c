@@ -197,7 +197,7 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
   ErmGauge           G;
   const ErmGeometry *geom;
   const PetscReal   *x;
-  PetscInt          *ndir, mloc = 0, cstart, cend, l[4] = {0, 0, 0, 0};
+  PetscInt          *ndir, mloc = 0, cstart, cend, l[4] = {0, 0, 0, 0}, nedge = 0;
   PetscReal         *dirs; /* 9 per vertex: up to three unit columns */
   PetscInt          *nseg, *edgecol, *dnnz, *onnz;
   Mat                Q[3] = {NULL, NULL, NULL};
@@ -242,6 +242,7 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
       Normalize(&c[3]);
       ndir[v]    = 2;
       edgecol[v] = mloc + 1; /* the conormal's column, counted from this rank's first */
+      nedge++;
     } else {
       for (int d = 0; d < 3; d++) c[d] = geom->vertexNormals[3 * v + d];
       ndir[v] = 1;
@@ -252,7 +253,9 @@ static PetscErrorCode ErmGaugeBuild(ErmMesh m, PetscInt rings, ErmGauge *gauge)
   PetscCall(MPIU_Allreduce(l, G->counts, 4, MPIU_INT, MPI_SUM, m->comm));
   PetscCallMPI(MPI_Scan(&mloc, &cend, 1, MPIU_INT, MPI_SUM, m->comm));
   cstart = cend - mloc;
-  if (rings > 0) PetscCall(ErmGaugeFollowerMoves(m, rings, edgecol, dirs, mloc, cstart, Q));
+  /* no free edge, nothing to follow (the ring products cost 7% of a Schwarz P relaxation) */
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &nedge, 1, MPIU_INT, MPI_SUM, m->comm));
+  if (rings > 0 && nedge > 0) PetscCall(ErmGaugeFollowerMoves(m, rings, edgecol, dirs, mloc, cstart, Q));
   for (PetscInt v = 0; v < m->nv_owned; v++) {
     PetscInt        nc = 0, dn = 0, ncr;
     const PetscInt *cols;

@@ -16,6 +16,14 @@ static PetscReal ErmFaceBodySign(ErmMesh m, PetscInt f, PetscInt b)
   return (PetscReal)((t->body[0] == b) - (t->body[1] == b));
 }
 
+static inline PetscBool ErmFaceWraps(const PetscReal a[3][3])
+{
+  for (int k = 0; k < 3; k++)
+    for (int d = 0; d < 3; d++)
+      if (a[k][d] != 0) return PETSC_TRUE;
+  return PETSC_FALSE;
+}
+
 /* Face f's 3 x 3 blocks straight into a SeqAIJ matrix's values (rows ia, columns ja, values a; l2g
    the block local-to-global map): MatSetValuesBlockedLocal cost 4,800 instructions a face (Schwarz P
    at fixed volume, 17% of a relaxation, docs/benchmarks.md). False when a block is not in the
@@ -70,7 +78,8 @@ PetscErrorCode ErmMeshAddBodyVolume(ErmMesh m, const PetscReal x[], PetscInt b, 
     PetscReal c[3][3], av[3][3], Vf, g[9], Hf[81], s = ErmFaceBodySign(m, f, b), cs = coef * s;
     if (s == 0) continue;
     ErmFaceWrappedCorners(m, x, f, c, av);
-    ErmTriangleTorusVolumeDerivatives(c, av, &Vf, grad ? g : NULL, H ? Hf : NULL);
+    if (ErmFaceWraps(av)) ErmTriangleTorusVolumeDerivatives(c, av, &Vf, grad ? g : NULL, H ? Hf : NULL);
+    else ErmTriangleVolumeDerivatives(c, &Vf, grad ? g : NULL, H ? Hf : NULL); /* the same without wraps, at a third of the cost */
     v += s * Vf;
     if (grad)
       for (int k = 0; k < 3; k++)
@@ -90,6 +99,40 @@ PetscErrorCode ErmMeshAddBodyVolume(ErmMesh m, const PetscReal x[], PetscInt b, 
   if (l2g) PetscCall(ISLocalToGlobalMappingRestoreBlockIndices(map, &l2g));
   if (ia) PetscCall(MatRestoreRowIJ(H, 0, PETSC_FALSE, PETSC_FALSE, &nrow, &ia, &ja, &done));
   if (V) *V += coef * v;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static inline PetscReal ErmTriple(const PetscReal a[3], const PetscReal b[3], const PetscReal c[3])
+{
+  return a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) + a[2] * (b[0] * c[1] - b[1] * c[0]);
+}
+
+PetscErrorCode ErmMeshAddBodyVolumeCubic(ErmMesh m, const PetscReal x[], const PetscReal w[], PetscInt b, PetscReal c[4])
+{
+  PetscFunctionBeginUser;
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
+    PetscReal p[3][3], q[3][3], a[3][3], t[4], s = ErmFaceBodySign(m, f, b);
+    PetscBool wraps;
+    if (s == 0) continue;
+    ErmFaceWrappedCorners(m, x, f, p, a);
+    wraps = ErmFaceWraps(a);
+    for (int k = 0; k < 3; k++)
+      for (int d = 0; d < 3; d++) q[k][d] = w[3 * m->fv[3 * f + k] + d];
+    /* 6 V = [x0,x1,x2] + sum_i (1/2)[c_i, x_i, x_i+1] + [x_i, a_i+2, a_i], c_i = a_i+1 - a_i+2 (kernels/volume.h), at x + s w */
+    t[0] = ErmTriple(p[0], p[1], p[2]);
+    t[1] = ErmTriple(q[0], p[1], p[2]) + ErmTriple(p[0], q[1], p[2]) + ErmTriple(p[0], p[1], q[2]);
+    t[2] = ErmTriple(p[0], q[1], q[2]) + ErmTriple(q[0], p[1], q[2]) + ErmTriple(q[0], q[1], p[2]);
+    t[3] = ErmTriple(q[0], q[1], q[2]);
+    for (int i = 0; i < 3 && wraps; i++) {
+      const int i1 = (i + 1) % 3, i2 = (i + 2) % 3;
+      PetscReal cc[3];
+      for (int d = 0; d < 3; d++) cc[d] = a[i1][d] - a[i2][d];
+      t[0] += 0.5 * ErmTriple(cc, p[i], p[i1]) + ErmTriple(p[i], a[i2], a[i]);
+      t[1] += 0.5 * (ErmTriple(cc, q[i], p[i1]) + ErmTriple(cc, p[i], q[i1])) + ErmTriple(q[i], a[i2], a[i]);
+      t[2] += 0.5 * ErmTriple(cc, q[i], q[i1]);
+    }
+    for (int k = 0; k < 4; k++) c[k] += s * t[k] / 6;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

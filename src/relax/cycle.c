@@ -172,6 +172,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     r->poor  = PETSC_FALSE;
     r->stale = PETSC_FALSE;
   }
+  r->eval_valid = PETSC_FALSE; /* a new X0 and gauge */
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
@@ -244,6 +245,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
       PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
       PetscCall(TaoGetSolution(r->tao, &u));
       PetscCall(VecZeroEntries(u));
+      r->eval_valid = PETSC_FALSE;
       {
         /* the aborted solve may have left the factorisation mid-way (MUMPS then refuses to solve,
            INFOG(1) = -3, on the nematic diagram point of cli.diagram_ranks on 2 ranks): set it up anew */

@@ -12,6 +12,7 @@ PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu
 
   PetscFunctionBeginUser;
   (void)tao;
+  r->eval_valid = PETSC_FALSE;
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
   if (!ok) {
@@ -26,6 +27,17 @@ PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu
   }
   if (r->vconstrained) PetscCall(ErmVolumeConstraintReduceGradient(&r->vc, r->G));
   if (gu) PetscCall(MatMultTranspose(r->B, r->G, gu));
+  {
+    PetscInt n = -1, nu;
+    PetscCall(VecGetSize(u, &nu));
+    if (r->u_eval) PetscCall(VecGetSize(r->u_eval, &n));
+    if (n != nu) {
+      PetscCall(VecDestroy(&r->u_eval));
+      PetscCall(VecDuplicate(u, &r->u_eval));
+    }
+    PetscCall(VecCopy(u, r->u_eval));
+    r->eval_valid = PETSC_TRUE;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -48,10 +60,14 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
 {
   ErmRelax  r = (ErmRelax)ctx;
   PetscReal f;
+  PetscBool same = PETSC_FALSE;
 
   PetscFunctionBeginUser;
-  /* lambda, gradV and the mesh coordinates at X(u) */
-  PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
+  /* lambda, gradV and the mesh coordinates at X(u): those of the last evaluation, which TAO makes
+     at the point it then asks the Hessian of (one projection and energy in four saved) */
+  if (r->eval_valid) PetscCall(VecEqual(u, r->u_eval, &same));
+  if (same) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
+  else PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintAddHessian(&r->vc, r->mesh, r->H));
   {

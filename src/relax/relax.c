@@ -183,6 +183,8 @@ PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
   PetscFunctionBeginUser;
   PetscCall(TaoDestroy(&r->tao));
   PetscCall(ErmRelaxResetNewtonPC(r));
+  PetscCall(VecDestroy(&r->u_eval));
+  r->eval_valid = PETSC_FALSE;
   PetscCall(ErmGaugeDestroy(&r->gauge));
   r->B = NULL;
   PetscCall(MatDestroy(&r->H));

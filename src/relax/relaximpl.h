@@ -65,6 +65,8 @@ struct _p_ErmRelax {
   ErmVolumeConstraint vc;      /* the constraints, their directions and multipliers (the pressures) */
   Mat                 Kshell;  /* exact constrained reduced Hessian (PB)^T (H - sum lambda_i HV_i) (PB) */
   ErmNewtonPC         npc;
+  Vec                 u_eval;     /* the u of the last evaluation of f, whose X, dV and lambda FormHessian reuses */
+  PetscBool           eval_valid; /* X, G and the constraints' state are those of u_eval */
   PetscBool           tangent_pc; /* -relax_newton_tangent_pc */
 
   /* state */

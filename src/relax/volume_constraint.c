@@ -26,6 +26,7 @@ PetscErrorCode ErmVolumeConstraintReset(ErmVolumeConstraint *c)
   }
   PetscCall(VecDestroy(&c->t3a));
   PetscCall(VecDestroy(&c->t3b));
+  PetscCall(VecDestroy(&c->wl));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -57,6 +58,44 @@ PetscErrorCode ErmVolumeConstraintBeginCycle(ErmVolumeConstraint *c, ErmMesh m, 
     if (m->periodic[0] && m->periodic[1] && m->periodic[2] && Vcell > 0) c->raw[i] -= Vcell * PetscFloorReal((c->target[i] - V[i]) / Vcell + 0.5);
   }
   PetscCall(VecDestroy(&r));
+  if (c->k == 1) {
+    if (!c->wl) PetscCall(VecDuplicate(m->g2l ? m->Xl : m->X, &c->wl));
+    if (m->g2l) {
+      PetscCall(VecScatterBegin(m->g2l, c->w[0], c->wl, INSERT_VALUES, SCATTER_FORWARD));
+      PetscCall(VecScatterEnd(m->g2l, c->w[0], c->wl, INSERT_VALUES, SCATTER_FORWARD));
+    } else PetscCall(VecCopy(c->w[0], c->wl));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* One constraint: V(X + s w) is a cubic in s, whose coefficients one pass over the faces gives.
+   Newton on it from s = 0 takes the steps the loop below would take on the mesh (V' = dV . w), so
+   it reaches the same root, and the loop's first evaluation then finds the volume met: one
+   volume-and-gradient pass per projection instead of two or three (Schwarz P: 12% of a relaxation's
+   instructions). X is left unchanged when the cubic gives no root to the tolerance. */
+static PetscErrorCode ErmVolumeConstraintProjectCubic(ErmVolumeConstraint *c, ErmMesh m, Vec X, PetscReal tol)
+{
+  const PetscReal   *x;
+  const PetscScalar *w;
+  PetscReal          q[4] = {0, 0, 0, 0}, s = 0, F = 0, Fprev = PETSC_INFINITY;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(m, X));
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  PetscCall(VecGetArrayRead(c->wl, &w));
+  PetscCall(ErmMeshAddBodyVolumeCubic(m, x, w, c->body[0], q));
+  PetscCall(VecRestoreArrayRead(c->wl, &w));
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, q, 4, MPIU_REAL, MPIU_SUM, m->comm));
+  for (PetscInt it = 0; it < 50; it++) {
+    const PetscReal dF = q[1] + s * (2 * q[2] + 3 * s * q[3]);
+    F                  = q[0] + s * (q[1] + s * (q[2] + s * q[3])) - c->raw[0];
+    if (PetscIsInfOrNanReal(F) || PetscAbsReal(F) <= 0.01 * tol || PetscAbsReal(F) >= PetscAbsReal(Fprev)) break; /* met, or at round-off */
+    if (!(PetscAbsReal(dF) > 0)) break;
+    Fprev = F;
+    s -= F / dF;
+  }
+  if (!PetscIsInfOrNanReal(s) && s != 0 && PetscAbsReal(F) <= tol) PetscCall(VecAXPY(X, s, c->w[0]));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -66,6 +105,7 @@ PetscErrorCode ErmVolumeConstraintProject(ErmVolumeConstraint *c, ErmMesh m, Vec
 {
   PetscFunctionBeginUser;
   *ok = PETSC_FALSE;
+  if (c->k == 1 && c->wl) PetscCall(ErmVolumeConstraintProjectCubic(c, m, X, 1e-13 * PetscMax(PetscAbsReal(c->target[0]), PETSC_SMALL)));
   for (PetscInt it = 0; it < 30; it++) {
     PetscReal V[ERM_MAX_VOLUME_CONSTRAINTS], s[ERM_MAX_VOLUME_CONSTRAINTS], J[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
     PetscBool done = PETSC_TRUE, finite = PETSC_TRUE;

@@ -17,6 +17,7 @@ typedef struct {
   PetscReal A[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS]; /* A_ij = dV_i . w_j at the last point */
   Vec       w[ERM_MAX_VOLUME_CONSTRAINTS], dV[ERM_MAX_VOLUME_CONSTRAINTS];
   Vec       t3a, t3b; /* 3n work vectors */
+  Vec       wl;       /* w_1 on the local vertices (owned + ghosts), for the one-constraint projection */
 } ErmVolumeConstraint;
 
 PETSC_INTERN PetscErrorCode ErmVolumeConstraintSetUp(ErmVolumeConstraint *, Vec X);

@@ -176,6 +176,8 @@ PETSC_INTERN PetscInt ErmMeshVertexRing(ErmMesh, PetscInt v, PetscInt ring[], Pe
 PETSC_INTERN PetscErrorCode ErmMeshAddVolume(ErmMesh, const PetscReal x[], PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
 /* The same for body b's volume (b = -1: the whole surface, ErmMeshAddVolume). */
 PETSC_INTERN PetscErrorCode ErmMeshAddBodyVolume(ErmMesh, const PetscReal x[], PetscInt b, PetscReal coef, PetscReal *V, PetscReal grad[], Mat H);
+/* Body b's volume along x + s w (local arrays, owned faces) as a cubic: c[k] += the coefficient of s^k. */
+PETSC_INTERN PetscErrorCode ErmMeshAddBodyVolumeCubic(ErmMesh, const PetscReal x[], const PetscReal w[], PetscInt b, PetscReal c[4]);
 /* Body b's raw volume at the mesh's coordinates (summed over ranks) and its gradient (global Vec, may be NULL). */
 PETSC_INTERN PetscErrorCode ErmMeshComputeBodyVolume(ErmMesh, PetscInt b, PetscReal *V, Vec grad);
 /* Bodies and wires of src carried over to dst (tags are set separately); before dst's SetUp. */
