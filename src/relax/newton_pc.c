@@ -14,14 +14,53 @@
 #include "relaximpl.h"
 #include <ermorph/private/kernels/dense.h>
 
+PetscErrorCode ErmRelaxFactorNegativePivots(PC pc, PetscInt *nneg, PetscBool *known)
+{
+  PetscBool     chol;
+  MatSolverType st;
+  Mat           F;
+  PetscMPIInt   size;
+
+  PetscFunctionBeginUser;
+  *known = PETSC_FALSE;
+  *nneg  = -1;
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)pc), &size));
+  if (size > 1) PetscFunctionReturn(PETSC_SUCCESS); /* MUMPS' parallel inertia needs ICNTL(13) = 1 */
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
+  if (!chol) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PCFactorGetMatSolverType(pc, &st));
+  if (!st || strcmp(st, MATSOLVERMUMPS)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PCFactorGetMatrix(pc, &F));
+  PetscCall(MatMumpsGetInfog(F, 12, nneg)); /* INFOG(12): negative pivots of LDL^T (MatGetInertia would need ICNTL(24), which changes the solves) */
+  *known = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos)
+{
+  PetscReal smax = 0;
+
+  *npos = 0;
+  for (PetscInt i = 0; i < k * k; i++) smax = PetscMax(smax, PetscAbsReal(S[i]));
+  for (PetscInt j = 0; j < k; j++) {
+    const PetscReal d = S[j * k + j];
+    if (!(PetscAbsReal(d) > 1e-10 * smax)) return PETSC_FALSE;
+    if (d > 0) (*npos)++;
+    for (PetscInt i = j + 1; i < k; i++)
+      for (PetscInt l = j + 1; l < k; l++) S[i * k + l] -= S[i * k + j] * S[j * k + l] / d;
+  }
+  return PETSC_TRUE;
+}
+
 static PetscErrorCode ErmNewtonPCSetUp(PC pc)
 {
   ErmRelax       r;
   ErmNewtonPC   *n;
   Mat            A, P;
   PCFailedReason failed;
-  PetscInt       k;
-  PetscReal      smax = 0;
+  PetscInt       k, nneg, npos;
+  PetscBool      known;
+  PetscReal      M[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
 
   PetscFunctionBeginUser;
   PetscCall(PCShellGetContext(pc, &r));
@@ -36,21 +75,39 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
     PetscCall(PCSetFailedReason(pc, failed));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
+  {
+    /* NLS shifts K and Kpre by a perturbation after an indefinite solve; then K's kernel Cw is no
+       longer one (K Cw = shift Cw), the restriction, which maps Cd to 0, would stall the Krylov
+       method (the jittered sphere: 767 iterations a step), and the plain factorisation is used */
+    PetscReal pnorm, cn, yn;
+    PetscCall(MatNorm(P, NORM_INFINITY, &pnorm));
+    for (PetscInt i = 0; i < k; i++) {
+      if (!n->C[i]) PetscCall(MatCreateVecs(P, &n->C[i], &n->Y[i]));
+      PetscCall(MatMult(A, r->vc.cw[i], n->Y[i]));
+      PetscCall(VecNorm(n->Y[i], NORM_2, &yn));
+      PetscCall(VecNorm(r->vc.cw[i], NORM_2, &cn));
+      if (yn > 1e-10 * pnorm * cn) {
+        PetscCall(PetscInfo(pc, "Newton preconditioner: K is shifted (|K cw| %g, |cw| %g, |Kpre| %g): plain factorisation\n", (double)yn, (double)cn, (double)pnorm));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+    }
+  }
   for (PetscInt i = 0; i < k; i++) {
-    if (!n->C[i]) PetscCall(MatCreateVecs(P, &n->C[i], &n->Y[i]));
     PetscCall(MatMultTranspose(r->B, r->vc.dV[i], n->C[i])); /* 0 at pinned coordinates: B's columns are */
     PetscCall(PCApply(n->inner, n->C[i], n->Y[i]));
   }
   for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(n->Y[i], k, n->C, &n->S[i * k]));
-  for (PetscInt i = 0; i < k * k; i++) smax = PetscMax(smax, PetscAbsReal(n->S[i]));
-  {
-    /* S must be invertible (it is at a point where the constraints are independent); else plain Kpre^-1 */
-    PetscReal M[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS], b[ERM_MAX_VOLUME_CONSTRAINTS];
-    for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
-    for (PetscInt i = 0; i < k; i++) b[i] = 1;
-    n->ok = (PetscBool)(smax > 0 && !PetscIsInfOrNanReal(smax) && !ErmDenseSolve((int)k, M, b, 1e-12));
-  }
-  if (!n->ok) PetscCall(PetscInfo(pc, "Newton preconditioner: C^T Kpre^-1 C is singular; the tangent-space restriction is skipped\n"));
+  /* the restriction only where it is positive definite (Haynsworth: the negative count on the
+     tangent space is nneg(Kpre) + npos(S) - k); elsewhere (a start far from the minimum, e.g. the
+     jittered sphere of tests/cli/relax_hard_cases.sh) the plain factorisation, whose steps the line
+     search and the remeshes between cycles were made for. Where the inertia is not known (several
+     processes), the restriction is dropped for the cycle once a solve found it indefinite. */
+  for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
+  n->ok = ErmSchurPositiveCount(k, M, &npos);
+  PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
+  if (n->ok && known) n->ok = (PetscBool)(nneg + npos - k == 0);
+  else if (n->ok) n->ok = (PetscBool)!n->indefinite;
+  PetscCall(PetscInfo(pc, "Newton preconditioner: %s (negative pivots %" PetscInt_FMT ", positive Schur pivots %" PetscInt_FMT ")\n", n->ok ? "restricted to the tangent space" : "plain factorisation", known ? nneg : -1, npos));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -121,6 +178,19 @@ PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax r)
     PetscCall(VecDestroy(&r->npc.C[i]));
     PetscCall(VecDestroy(&r->npc.Y[i]));
   }
-  r->npc.ok = PETSC_FALSE;
+  r->npc.ok         = PETSC_FALSE;
+  r->npc.indefinite = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before a new factorisation: did the restricted preconditioner meet negative curvature? */
+PetscErrorCode ErmRelaxNewtonPCCheck(ErmRelax r, KSP ksp)
+{
+  KSPConvergedReason reason;
+
+  PetscFunctionBeginUser;
+  if (!r->npc.shell || !r->npc.ok) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(KSPGetConvergedReason(ksp, &reason));
+  if (reason == KSP_DIVERGED_INDEFINITE_PC || reason == KSP_CONVERGED_CG_NEG_CURVE) r->npc.indefinite = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

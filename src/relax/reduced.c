@@ -78,6 +78,7 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     PC               pc     = NULL;
     PCFailedReason   failed = PC_NOERROR;
     PetscCall(TaoGetKSP(tao, &ksp));
+    if (ksp) PetscCall(ErmRelaxNewtonPCCheck(r, ksp));
     if (ksp) PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
     if (pc) PetscCall(PCGetFailedReason(pc, &failed));
     PetscCall(MatGetNonzeroState(r->H, &nz));

@@ -36,7 +36,8 @@ typedef struct {
   PC        shell, inner;
   Vec       C[ERM_MAX_VOLUME_CONSTRAINTS], Y[ERM_MAX_VOLUME_CONSTRAINTS]; /* B^T dV_i and Kpre^-1 of it */
   PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
-  PetscBool ok;                                                          /* S invertible */
+  PetscBool ok;                                                          /* the restriction is applied */
+  PetscBool indefinite;                                                  /* a solve met negative curvature with it */
 } ErmNewtonPC;
 
 struct _p_ErmRelax {
@@ -136,6 +137,12 @@ PETSC_INTERN PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax, Vec);
 PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonPC(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxGetNewtonFactorPC(ErmRelax, KSP, PC *);
+PETSC_INTERN PetscErrorCode ErmRelaxNewtonPCCheck(ErmRelax, KSP);
+/* Negative pivots of a one-process MUMPS Cholesky PC's last factorisation (known: it is one). */
+PETSC_INTERN PetscErrorCode ErmRelaxFactorNegativePivots(PC, PetscInt *nneg, PetscBool *known);
+/* Positive pivots of the k x k symmetric S by LDL^T without pivoting (S overwritten); false on a
+   tiny pivot. */
+PETSC_INTERN PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos);
 
 /* cycle.c: one TAO cycle */
 PETSC_INTERN PetscErrorCode ErmRelaxCycle(ErmRelax, ErmRelaxMonitorCtx *, TaoConvergedReason *, PetscReal *);

@@ -71,28 +71,20 @@ static PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
    a restriction to a subspace, so positive definiteness carries over. */
 static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *definite)
 {
-  KSP           ksp = NULL;
-  PC            pc;
-  PetscBool     chol;
-  MatSolverType st;
-  Mat           F;
-  PetscInt      nneg, nlin = 0;
-  PetscMPIInt   size;
+  KSP       ksp = NULL;
+  PC        pc;
+  PetscBool known;
+  PetscInt  nneg, nlin = 0;
 
   PetscFunctionBeginUser;
   *definite = PETSC_FALSE;
-  PetscCallMPI(MPI_Comm_size(r->mesh->comm, &size));
-  if (size > 1 || !r->tao) PetscFunctionReturn(PETSC_SUCCESS); /* MUMPS' parallel inertia needs ICNTL(13) = 1 */
+  if (!r->tao) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(TaoGetLinearSolveIterations(r->tao, &nlin));
   PetscCall(TaoGetKSP(r->tao, &ksp));
   if (!ksp || nlin == 0) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
-  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
-  if (!chol) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PCFactorGetMatSolverType(pc, &st));
-  if (!st || strcmp(st, MATSOLVERMUMPS)) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(PCFactorGetMatrix(pc, &F));
-  PetscCall(MatMumpsGetInfog(F, 12, &nneg)); /* INFOG(12): negative pivots of LDL^T (MatGetInertia would need ICNTL(24), which changes the solves) */
+  PetscCall(ErmRelaxFactorNegativePivots(pc, &nneg, &known));
+  if (!known) PetscFunctionReturn(PETSC_SUCCESS);
   if (r->vconstrained && nneg > 0 && nneg <= r->vc.k) {
     /* Haynsworth: In([Hr C; C^T 0]) = In(Hr) + In(-C^T Hr^-1 C) = In(Hr on ker C^T) + (k, k, 0), with
        C = B^T [dV_i]: the negative count on the constraints' tangent space is nneg + npos(S) - k,
@@ -100,9 +92,9 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
        tiny pivot) */
     const PetscInt k = r->vc.k;
     Vec            c[ERM_MAX_VOLUME_CONSTRAINTS], y[ERM_MAX_VOLUME_CONSTRAINTS];
-    PetscReal      S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS], smax = 0;
+    PetscReal      S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
     PetscInt       npos = 0;
-    PetscBool      ok   = PETSC_TRUE;
+    PetscBool      ok;
     for (PetscInt i = 0; i < k; i++) {
       PetscCall(MatCreateVecs(r->B, &c[i], NULL));
       PetscCall(VecDuplicate(c[i], &y[i]));
@@ -110,17 +102,7 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
       PetscCall(PCApply(pc, c[i], y[i]));
     }
     for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(y[i], k, c, &S[i * k]));
-    for (PetscInt i = 0; i < k * k; i++) smax = PetscMax(smax, PetscAbsReal(S[i]));
-    for (PetscInt j = 0; j < k && ok; j++) {
-      const PetscReal d = S[j * k + j];
-      if (!(PetscAbsReal(d) > 1e-10 * smax))
-        ok = PETSC_FALSE;
-      else {
-        if (d > 0) npos++;
-        for (PetscInt i = j + 1; i < k; i++)
-          for (PetscInt l = j + 1; l < k; l++) S[i * k + l] -= S[i * k + j] * S[j * k + l] / d;
-      }
-    }
+    ok = ErmSchurPositiveCount(k, S, &npos);
     for (PetscInt i = 0; i < k; i++) {
       PetscCall(VecDestroy(&c[i]));
       PetscCall(VecDestroy(&y[i]));

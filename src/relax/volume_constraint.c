@@ -23,6 +23,7 @@ PetscErrorCode ErmVolumeConstraintReset(ErmVolumeConstraint *c)
   for (PetscInt i = 0; i < ERM_MAX_VOLUME_CONSTRAINTS; i++) {
     PetscCall(VecDestroy(&c->w[i]));
     PetscCall(VecDestroy(&c->dV[i]));
+    PetscCall(VecDestroy(&c->cw[i]));
   }
   PetscCall(VecDestroy(&c->t3a));
   PetscCall(VecDestroy(&c->t3b));
@@ -44,20 +45,19 @@ PetscErrorCode ErmVolumeConstraintBeginCycle(ErmVolumeConstraint *c, ErmMesh m, 
 {
   PetscReal       V[ERM_MAX_VOLUME_CONSTRAINTS];
   const PetscReal Vcell = m->L[0] * m->L[1] * m->L[2];
-  Vec             r;
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(m, X0));
-  PetscCall(MatCreateVecs(B, &r, NULL));
   for (PetscInt i = 0; i < c->k; i++) {
+    PetscCall(VecDestroy(&c->cw[i])); /* the gauge's size may change between cycles */
+    PetscCall(MatCreateVecs(B, &c->cw[i], NULL));
     PetscCall(ErmMeshComputeBodyVolume(m, c->body[i], &V[i], c->dV[i]));
-    PetscCall(MatMultTranspose(B, c->dV[i], r));
-    PetscCall(MatMult(B, r, c->w[i]));
+    PetscCall(MatMultTranspose(B, c->dV[i], c->cw[i]));
+    PetscCall(MatMult(B, c->cw[i], c->w[i]));
     /* the torus volume is defined up to a multiple of the cell volume: aim at the nearest copy */
     c->raw[i] = c->target[i];
     if (m->periodic[0] && m->periodic[1] && m->periodic[2] && Vcell > 0) c->raw[i] -= Vcell * PetscFloorReal((c->target[i] - V[i]) / Vcell + 0.5);
   }
-  PetscCall(VecDestroy(&r));
   if (c->k == 1) {
     if (!c->wl) PetscCall(VecDuplicate(m->g2l ? m->Xl : m->X, &c->wl));
     if (m->g2l) {

@@ -16,6 +16,7 @@ typedef struct {
   PetscReal lambda[ERM_MAX_VOLUME_CONSTRAINTS];
   PetscReal A[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS]; /* A_ij = dV_i . w_j at the last point */
   Vec       w[ERM_MAX_VOLUME_CONSTRAINTS], dV[ERM_MAX_VOLUME_CONSTRAINTS];
+  Vec       cw[ERM_MAX_VOLUME_CONSTRAINTS]; /* B^T dV_i(X0), w_i = B cw_i: the kernel of the exact constrained reduced Hessian */
   Vec       t3a, t3b; /* 3n work vectors */
   Vec       wl;       /* w_1 on the local vertices (owned + ghosts), for the one-constraint projection */
 } ErmVolumeConstraint;
