@@ -24,33 +24,38 @@ static inline PetscBool ErmFaceWraps(const PetscReal a[3][3])
   return PETSC_FALSE;
 }
 
-/* Face f's 3 x 3 blocks straight into a SeqAIJ matrix's values (rows ia, columns ja, values a; l2g
-   the block local-to-global map): MatSetValuesBlockedLocal cost 4,800 instructions a face (Schwarz P
-   at fixed volume, 17% of a relaxation, docs/benchmarks.md). False when a block is not in the
-   pattern; then nothing was added. */
+/* Face f's off-diagonal 3 x 3 blocks (the diagonal ones of a volume Hessian vanish) straight into a
+   SeqAIJ matrix's values (rows ia, columns ja, values a; l2g the block local-to-global map):
+   MatSetValuesBlockedLocal cost 4,800 instructions a face (Schwarz P at fixed volume, 17% of a
+   relaxation, docs/benchmarks.md). A block row's three scalar rows share their columns. False
+   when a block is not in the pattern; then nothing was added. */
 static PetscBool ErmFaceAddBlocksAIJ(const PetscInt v[3], const PetscInt l2g[], const PetscInt ia[], const PetscInt ja[], PetscScalar a[], const PetscReal Hf[81])
 {
   PetscInt off[27];
 
-  for (int i = 0; i < 3; i++)
-    for (int r = 0; r < 3; r++) {
-      const PetscInt row = 3 * l2g[v[i]] + r;
-      for (int j = 0; j < 3; j++) {
-        const PetscInt col = 3 * l2g[v[j]];
-        PetscInt       lo = ia[row], hi = ia[row + 1] - 1;
-        while (lo < hi) { /* the first column >= col */
-          const PetscInt mid = (lo + hi) / 2;
-          if (ja[mid] < col) lo = mid + 1;
-          else hi = mid;
-        }
-        if (lo + 2 >= ia[row + 1] || ja[lo] != col || ja[lo + 2] != col + 2) return PETSC_FALSE;
-        off[9 * i + 3 * r + j] = lo;
+  for (int i = 0; i < 3; i++) {
+    const PetscInt row = 3 * l2g[v[i]];
+    for (int j = 0; j < 3; j++) {
+      const PetscInt col = 3 * l2g[v[j]];
+      PetscInt       lo = ia[row], hi = ia[row + 1] - 1;
+      if (i == j) continue;
+      while (lo < hi) { /* the first column >= col */
+        const PetscInt mid = (lo + hi) / 2;
+        if (ja[mid] < col) lo = mid + 1;
+        else hi = mid;
+      }
+      for (int r = 0; r < 3; r++) {
+        const PetscInt p = ia[row + r] + lo - ia[row];
+        if (p + 2 >= ia[row + r + 1] || ja[p] != col || ja[p + 2] != col + 2) return PETSC_FALSE;
+        off[9 * i + 3 * r + j] = p;
       }
     }
+  }
   for (int i = 0; i < 3; i++)
     for (int r = 0; r < 3; r++)
       for (int j = 0; j < 3; j++)
-        for (int c = 0; c < 3; c++) a[off[9 * i + 3 * r + j] + c] += Hf[9 * (3 * i + r) + 3 * j + c];
+        if (i != j)
+          for (int c = 0; c < 3; c++) a[off[9 * i + 3 * r + j] + c] += Hf[9 * (3 * i + r) + 3 * j + c];
   return PETSC_TRUE;
 }
 
