@@ -30,7 +30,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
   r->saddle_escape    = PETSC_TRUE;
-  r->level_tol        = 0; /* off: 0.01 saves 11-18% on Schwarz P (docs/relax.md) but moves tight test references (relax_tao_types, relax_newton_amg) */
+  r->level_tol        = 0.01; /* Schwarz P -relax_refine 4: 14 -> 11 Newton iterations, area 9e-12 relative apart (docs/relax.md, "Per-level tolerances") */
   r->pin_translations = PETSC_TRUE;
   r->tangent_pc       = PETSC_TRUE;
   r->saddle_tol       = 1e-3;

@@ -6,12 +6,14 @@
 # relative allowed), the volume is held, and the run says which solver it used (-info).
 # -relax_remesh 0: a remesh between cycles makes the discrete problem depend on how many cycles a
 # solver took (a level that one solver ends in one cycle and the other in two is remeshed in
-# between); without it both solve the same problem at each level.
+# between); without it both solve the same problem at each level. -relax_level_tol 0 for the same
+# reason: an intermediate level that stops at 0.01 of its first |g| ends where the solver's path
+# took it, and the next level refines that state (1.3e-9 relative apart at the end).
 set -u
 exe=${1:?usage: relax_newton_amg.sh ERMORPH}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-p="-surface schwarzp -surface_refine 1 -mu 1 -kappa 0 -kappa_G 0 -volume_fraction 0.5 -relax_refine 3 -relax_remesh 0 -relax_quiet"
+p="-surface schwarzp -surface_refine 1 -mu 1 -kappa 0 -kappa_G 0 -volume_fraction 0.5 -relax_refine 3 -relax_remesh 0 -relax_level_tol 0 -relax_quiet"
 "$exe" $p -summary direct.json >log.direct 2>&1 || { echo "FAIL MUMPS run"; tail -5 log.direct; exit 1; }
 "$exe" $p -relax_newton_amg_min 0 -info :tao -summary amg.json >log.amg 2>&1 || { echo "FAIL AMG run"; tail -5 log.amg; exit 1; }
 mpiexec -n 2 "$exe" $p -relax_newton_amg_min 0 -summary amg2.json >log.amg2 2>&1 || { echo "FAIL AMG run on 2 ranks"; tail -5 log.amg2; exit 1; }

@@ -6,6 +6,10 @@
 # Each run must end with a finite energy within 1e-7 relative of the nls answer (all types reach
 # the same discrete minimum to 1e-10; first-order types may stop at -relax_cycles with MAXITS,
 # which is verdict not_converged and exit 3; every other run converged and exits 0).
+# -relax_level_tol 0: each level to TAO's tolerance, so every type refines the same meshes and
+# solves the same discrete problem (with the default 0.01 a type's intermediate end state moves the
+# next level's refined vertices: the sphere's final energies then differ by up to 4e-6 relative,
+# well inside the level's discretisation error 1.6e-2, but not the same minimum).
 set -u
 exe=${1:?usage: relax_tao_types.sh ERMORPH}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -34,6 +38,6 @@ print('%.12g %s %s %d %d %.3g' % (E if E is not None else float('nan'), r['tao_t
     else echo "FAIL $name $t: E $E type $tt (nls $ref)"; fail=1; fi
   done
 }
-run_case sphere_volume -mesh_file "$cube" -kappa 1 -kappa_G 0 -relax_refine 2 -relax_remesh 0
+run_case sphere_volume -mesh_file "$cube" -kappa 1 -kappa_G 0 -relax_refine 2 -relax_remesh 0 -relax_level_tol 0
 run_case cylinder -surface cylinder -surface_refine 2 -surface_radius 0.5 -kappa 1 -mu 1 -kappa_G 0
 exit $fail
