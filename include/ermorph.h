@@ -416,6 +416,7 @@ typedef struct {
   char      verdict[128];      /* "stable", "unstable (n negative modes)", "marginal (n modes within tol)", "uncertified: ..." */
   char      eps_type[32], st_type[32];
   PetscReal tolerance, sigma, rho; /* marginal tolerance, shift used, bound on |lambda| */
+  PetscReal rounding;          /* rho of the assembly's rounding errors (0: not sampled; docs/stability.md) */
   PetscReal log_det;           /* ln prod lambda_i over the non-deflated modes (NaN if not all > 0) */
   PetscReal fluctuation_free_energy, fluctuation_free_energy_density; /* kT = 1; NaN if unstable */
   PetscReal seconds, seconds_factor, seconds_eps;
@@ -434,7 +435,8 @@ PETSC_EXTERN PetscErrorCode ErmStabilitySetQuiet(ErmStability, PetscBool);
 /* At the mesh's current coordinates. */
 PETSC_EXTERN PetscErrorCode ErmStabilitySolve(ErmStability);
 /* At the mesh's current coordinates, from one LDL^T factorisation: n eigenvalues below -threshold,
-   threshold = max(tol, the certificate's marginal tolerance). No eigenpairs, no determinant. */
+   threshold = max(tol, the certificate's marginal tolerance; when n > 0, also its rounding sample
+   and a second count). No eigenpairs, no determinant. */
 PETSC_EXTERN PetscErrorCode ErmStabilityCountNegative(ErmStability, PetscReal tol, PetscInt *n, PetscReal *threshold);
 /* An ErmRelaxModeCheck (ErmRelaxSetModeCheck) from ErmStabilityCountNegative and, when the count is
    positive, the lowest eigenpair. */
