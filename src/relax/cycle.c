@@ -172,6 +172,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     r->poor  = PETSC_FALSE;
     r->stale = PETSC_FALSE;
   }
+  r->eval_valid = PETSC_FALSE; /* a new X0 and gauge */
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
@@ -202,6 +203,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   }
   PetscCall(TaoGetType(r->tao, &type));
   PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
+  PetscCall(ErmRelaxSetNewtonPC(r));
   newton  = ErmTaoTypeUsesHessian(type);
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) {
@@ -243,6 +245,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
       PetscCall(TaoLineSearchSetType(ls, TAOLINESEARCHARMIJO));
       PetscCall(TaoGetSolution(r->tao, &u));
       PetscCall(VecZeroEntries(u));
+      r->eval_valid = PETSC_FALSE;
       {
         /* the aborted solve may have left the factorisation mid-way (MUMPS then refuses to solve,
            INFOG(1) = -3, on the nematic diagram point of cli.diagram_ranks on 2 ranks): set it up anew */
@@ -250,7 +253,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
         PetscCall(TaoGetKSP(r->tao, &ksp));
         if (ksp) {
           PC pc;
-          PetscCall(KSPGetPC(ksp, &pc));
+          PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
           PetscCall(PCReset(pc));
         }
       }

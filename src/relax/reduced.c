@@ -12,6 +12,7 @@ PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu
 
   PetscFunctionBeginUser;
   (void)tao;
+  r->eval_valid = PETSC_FALSE;
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
   if (!ok) {
@@ -26,6 +27,17 @@ PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu
   }
   if (r->vconstrained) PetscCall(ErmVolumeConstraintReduceGradient(&r->vc, r->G));
   if (gu) PetscCall(MatMultTranspose(r->B, r->G, gu));
+  {
+    PetscInt n = -1, nu;
+    PetscCall(VecGetSize(u, &nu));
+    if (r->u_eval) PetscCall(VecGetSize(r->u_eval, &n));
+    if (n != nu) {
+      PetscCall(VecDestroy(&r->u_eval));
+      PetscCall(VecDuplicate(u, &r->u_eval));
+    }
+    PetscCall(VecCopy(u, r->u_eval));
+    r->eval_valid = PETSC_TRUE;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -48,10 +60,14 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
 {
   ErmRelax  r = (ErmRelax)ctx;
   PetscReal f;
+  PetscBool same = PETSC_FALSE;
 
   PetscFunctionBeginUser;
-  /* lambda, gradV and the mesh coordinates at X(u) */
-  PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
+  /* lambda, gradV and the mesh coordinates at X(u): those of the last evaluation, which TAO makes
+     at the point it then asks the Hessian of (one projection and energy in four saved) */
+  if (r->eval_valid) PetscCall(VecEqual(u, r->u_eval, &same));
+  if (same) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
+  else PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintAddHessian(&r->vc, r->mesh, r->H));
   {
@@ -62,7 +78,8 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     PC               pc     = NULL;
     PCFailedReason   failed = PC_NOERROR;
     PetscCall(TaoGetKSP(tao, &ksp));
-    if (ksp) PetscCall(KSPGetPC(ksp, &pc));
+    if (ksp) PetscCall(ErmRelaxNewtonPCCheck(r, ksp));
+    if (ksp) PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
     if (pc) PetscCall(PCGetFailedReason(pc, &failed));
     PetscCall(MatGetNonzeroState(r->H, &nz));
     if (nz == r->Hr_nzstate) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
@@ -146,6 +163,14 @@ PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
   } else {
     PetscCall(PCSetType(pc, PCCHOLESKY));
     PetscCall(PCFactorSetMatSolverType(pc, MATSOLVERMUMPS));
+    /* MUMPS's automatic choice is PORD on the larger levels, whose analysis calls clock() (a system
+       call here) 87,000 times per Schwarz P chain and cost 8% of its instructions; AMF analyses in a
+       tenth of the time with about the same fill, and each level factors its pattern only 2-3 times
+       (Schwarz P -relax_refine 4: 1.06 -> 0.89 s CPU, docs/benchmarks.md). A given
+       -<prefix>mat_mumps_icntl_7 wins. */
+    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%smat_mumps_icntl_7", prefix ? prefix : ""));
+    PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
+    if (!set) PetscCall(PetscOptionsSetValue(NULL, opt, "2"));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

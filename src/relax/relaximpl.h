@@ -30,6 +30,16 @@ typedef struct {
   PetscInt             n, alloc;
   ErmRelaxCycleRecord *history;
 } ErmRelaxWatch;
+/* Newton's preconditioner at fixed volume (newton_pc.c): the inner factorisation restricted to the
+   constraints' tangent space */
+typedef struct {
+  PC        shell, inner;
+  Vec       C[ERM_MAX_VOLUME_CONSTRAINTS], Y[ERM_MAX_VOLUME_CONSTRAINTS]; /* B^T dV_i and Kpre^-1 of it */
+  PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
+  PetscBool ok;                                                          /* the restriction is applied */
+  PetscBool indefinite;                                                  /* a solve met negative curvature with it */
+} ErmNewtonPC;
+
 struct _p_ErmRelax {
   PETSCHEADER(ErmObjectOps);
   ErmMesh          mesh;   /* the energy's current mesh (the energy holds the reference) */
@@ -55,6 +65,10 @@ struct _p_ErmRelax {
   PetscReal           V0;      /* target of the option */
   ErmVolumeConstraint vc;      /* the constraints, their directions and multipliers (the pressures) */
   Mat                 Kshell;  /* exact constrained reduced Hessian (PB)^T (H - sum lambda_i HV_i) (PB) */
+  ErmNewtonPC         npc;
+  Vec                 u_eval;     /* the u of the last evaluation of f, whose X, dV and lambda FormHessian reuses */
+  PetscBool           eval_valid; /* X, G and the constraints' state are those of u_eval */
+  PetscBool           tangent_pc; /* -relax_newton_tangent_pc */
 
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
@@ -118,6 +132,17 @@ PETSC_INTERN PetscBool      ErmTaoTypeUsesHessian(const char *);
 PETSC_INTERN PetscBool      ErmTaoTypeIsLMVM(const char *);
 PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonDefaults(Tao);
 PETSC_INTERN PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax, Vec);
+
+/* newton_pc.c: the factorisation restricted to the volume constraints' tangent space */
+PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonPC(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxGetNewtonFactorPC(ErmRelax, KSP, PC *);
+PETSC_INTERN PetscErrorCode ErmRelaxNewtonPCCheck(ErmRelax, KSP);
+/* Negative pivots of a one-process MUMPS Cholesky PC's last factorisation (known: it is one). */
+PETSC_INTERN PetscErrorCode ErmRelaxFactorNegativePivots(PC, PetscInt *nneg, PetscBool *known);
+/* Positive pivots of the k x k symmetric S by LDL^T without pivoting (S overwritten); false on a
+   tiny pivot. */
+PETSC_INTERN PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos);
 
 /* cycle.c: one TAO cycle */
 PETSC_INTERN PetscErrorCode ErmRelaxCycle(ErmRelax, ErmRelaxMonitorCtx *, TaoConvergedReason *, PetscReal *);

@@ -1,0 +1,196 @@
+/* Newton's preconditioner at fixed volume: the factorisation of Kpre = B^T (H - sum lambda_i HV_i) B
+   restricted to the constraints' tangent space.
+
+   The exact constrained reduced Hessian is K = Pi^T Kpre Pi, Pi = I - Cw (Cd^T Cw)^-1 Cd^T, with
+   Cw = B^T [dV_i(X0)] (the correction directions W = B Cw) and Cd = B^T [dV_i(X)]. Kpre itself is
+   indefinite: it keeps the volume directions, along which a minimal surface's area falls (Schwarz P:
+   one negative pivot), so STCG preconditioned by Kpre^-1 stopped on DIVERGED_INDEFINITE_PC in
+   almost every Newton step and NLS fell back to perturbed and gradient steps (docs/benchmarks.md,
+   "Where the time goes"). For r in the range of K,
+     z = Kpre^-1 r - Y S^-1 Cd^T Kpre^-1 r,  Y = Kpre^-1 Cd,  S = Cd^T Y,
+   solves Kpre z + Cd mu = r, Cd^T z = 0, hence K z = r: the exact Newton step in one preconditioned
+   iteration, symmetric, and positive definite on the tangent space at a constrained minimum (so a
+   negative curvature the Krylov method finds is genuine). Cost: k solves per factorisation. */
+#include "relaximpl.h"
+#include <ermorph/private/kernels/dense.h>
+
+PetscErrorCode ErmRelaxFactorNegativePivots(PC pc, PetscInt *nneg, PetscBool *known)
+{
+  PetscBool     chol;
+  MatSolverType st;
+  Mat           F;
+  PetscMPIInt   size;
+
+  PetscFunctionBeginUser;
+  *known = PETSC_FALSE;
+  *nneg  = -1;
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)pc), &size));
+  if (size > 1) PetscFunctionReturn(PETSC_SUCCESS); /* MUMPS' parallel inertia needs ICNTL(13) = 1 */
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
+  if (!chol) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PCFactorGetMatSolverType(pc, &st));
+  if (!st || strcmp(st, MATSOLVERMUMPS)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PCFactorGetMatrix(pc, &F));
+  PetscCall(MatMumpsGetInfog(F, 12, nneg)); /* INFOG(12): negative pivots of LDL^T (MatGetInertia would need ICNTL(24), which changes the solves) */
+  *known = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos)
+{
+  PetscReal smax = 0;
+
+  *npos = 0;
+  for (PetscInt i = 0; i < k * k; i++) smax = PetscMax(smax, PetscAbsReal(S[i]));
+  for (PetscInt j = 0; j < k; j++) {
+    const PetscReal d = S[j * k + j];
+    if (!(PetscAbsReal(d) > 1e-10 * smax)) return PETSC_FALSE;
+    if (d > 0) (*npos)++;
+    for (PetscInt i = j + 1; i < k; i++)
+      for (PetscInt l = j + 1; l < k; l++) S[i * k + l] -= S[i * k + j] * S[j * k + l] / d;
+  }
+  return PETSC_TRUE;
+}
+
+static PetscErrorCode ErmNewtonPCSetUp(PC pc)
+{
+  ErmRelax       r;
+  ErmNewtonPC   *n;
+  Mat            A, P;
+  PCFailedReason failed;
+  PetscInt       k, nneg, npos;
+  PetscBool      known;
+  PetscReal      M[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
+
+  PetscFunctionBeginUser;
+  PetscCall(PCShellGetContext(pc, &r));
+  n = &r->npc;
+  k = r->vc.k;
+  PetscCall(PCGetOperators(pc, &A, &P));
+  PetscCall(PCSetOperators(n->inner, P, P));
+  PetscCall(PCSetUp(n->inner));
+  PetscCall(PCGetFailedReason(n->inner, &failed));
+  n->ok = PETSC_FALSE;
+  if (failed != PC_NOERROR) {
+    PetscCall(PCSetFailedReason(pc, failed));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  {
+    /* NLS shifts K and Kpre by a perturbation after an indefinite solve; then K's kernel Cw is no
+       longer one (K Cw = shift Cw), the restriction, which maps Cd to 0, would stall the Krylov
+       method (the jittered sphere: 767 iterations a step), and the plain factorisation is used */
+    PetscReal pnorm, cn, yn;
+    PetscCall(MatNorm(P, NORM_INFINITY, &pnorm));
+    for (PetscInt i = 0; i < k; i++) {
+      if (!n->C[i]) PetscCall(MatCreateVecs(P, &n->C[i], &n->Y[i]));
+      PetscCall(MatMult(A, r->vc.cw[i], n->Y[i]));
+      PetscCall(VecNorm(n->Y[i], NORM_2, &yn));
+      PetscCall(VecNorm(r->vc.cw[i], NORM_2, &cn));
+      if (yn > 1e-10 * pnorm * cn) {
+        PetscCall(PetscInfo(pc, "Newton preconditioner: K is shifted (|K cw| %g, |cw| %g, |Kpre| %g): plain factorisation\n", (double)yn, (double)cn, (double)pnorm));
+        PetscFunctionReturn(PETSC_SUCCESS);
+      }
+    }
+  }
+  for (PetscInt i = 0; i < k; i++) {
+    PetscCall(MatMultTranspose(r->B, r->vc.dV[i], n->C[i])); /* 0 at pinned coordinates: B's columns are */
+    PetscCall(PCApply(n->inner, n->C[i], n->Y[i]));
+  }
+  for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(n->Y[i], k, n->C, &n->S[i * k]));
+  /* the restriction only where it is positive definite (Haynsworth: the negative count on the
+     tangent space is nneg(Kpre) + npos(S) - k); elsewhere (a start far from the minimum, e.g. the
+     jittered sphere of tests/cli/relax_hard_cases.sh) the plain factorisation, whose steps the line
+     search and the remeshes between cycles were made for. Where the inertia is not known (several
+     processes), the restriction is dropped for the cycle once a solve found it indefinite. */
+  for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
+  n->ok = ErmSchurPositiveCount(k, M, &npos);
+  PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
+  if (n->ok && known) n->ok = (PetscBool)(nneg + npos - k == 0);
+  else if (n->ok) n->ok = (PetscBool)!n->indefinite;
+  PetscCall(PetscInfo(pc, "Newton preconditioner: %s (negative pivots %" PetscInt_FMT ", positive Schur pivots %" PetscInt_FMT ")\n", n->ok ? "restricted to the tangent space" : "plain factorisation", known ? nneg : -1, npos));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
+{
+  ErmRelax     r;
+  ErmNewtonPC *n;
+  PetscInt     k;
+  PetscReal    a[ERM_MAX_VOLUME_CONSTRAINTS], M[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
+
+  PetscFunctionBeginUser;
+  PetscCall(PCShellGetContext(pc, &r));
+  n = &r->npc;
+  k = r->vc.k;
+  PetscCall(PCApply(n->inner, x, y));
+  if (!n->ok) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(VecMDot(y, k, n->C, a));
+  for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
+  PetscCheck(!ErmDenseSolve((int)k, M, a, 1e-12), PETSC_COMM_SELF, PETSC_ERR_PLIB, "Newton preconditioner: C^T Kpre^-1 C became singular");
+  for (PetscInt i = 0; i < k; i++) a[i] = -a[i];
+  PetscCall(VecMAXPY(y, k, a, n->Y));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The factorisation PC Newton's KSP applies: the inner one when it is wrapped. */
+PetscErrorCode ErmRelaxGetNewtonFactorPC(ErmRelax r, KSP ksp, PC *pc)
+{
+  PetscFunctionBeginUser;
+  PetscCall(KSPGetPC(ksp, pc));
+  if (r->npc.inner && r->npc.shell == *pc) *pc = r->npc.inner;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After ErmRelaxSetNewtonDefaults: at fixed volume, wrap a Cholesky factorisation (MUMPS by default)
+   in the tangent-space restriction. -relax_newton_tangent_pc 0 keeps the plain factorisation. */
+PetscErrorCode ErmRelaxSetNewtonPC(ErmRelax r)
+{
+  KSP       ksp;
+  PC        pc;
+  PetscBool chol;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxResetNewtonPC(r));
+  if (!r->vconstrained || !ErmTaoTypeUsesHessian(r->info.tao_type)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(TaoGetKSP(r->tao, &ksp));
+  if (!ksp) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(KSPGetPC(ksp, &pc));
+  PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
+  if (!r->tangent_pc || !chol) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscObjectReference((PetscObject)pc));
+  r->npc.inner = pc;
+  PetscCall(PCCreate(PetscObjectComm((PetscObject)pc), &r->npc.shell));
+  PetscCall(PCSetType(r->npc.shell, PCSHELL));
+  PetscCall(PCShellSetName(r->npc.shell, "factorisation restricted to the volume constraints' tangent space"));
+  PetscCall(PCShellSetContext(r->npc.shell, r));
+  PetscCall(PCShellSetSetUp(r->npc.shell, ErmNewtonPCSetUp));
+  PetscCall(PCShellSetApply(r->npc.shell, ErmNewtonPCApply));
+  PetscCall(KSPSetPC(ksp, r->npc.shell)); /* the KSP holds the shell, the shell's context the inner PC */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax r)
+{
+  PetscFunctionBeginUser;
+  PetscCall(PCDestroy(&r->npc.inner));
+  PetscCall(PCDestroy(&r->npc.shell));
+  for (PetscInt i = 0; i < ERM_MAX_VOLUME_CONSTRAINTS; i++) {
+    PetscCall(VecDestroy(&r->npc.C[i]));
+    PetscCall(VecDestroy(&r->npc.Y[i]));
+  }
+  r->npc.ok         = PETSC_FALSE;
+  r->npc.indefinite = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Before a new factorisation: did the restricted preconditioner meet negative curvature? */
+PetscErrorCode ErmRelaxNewtonPCCheck(ErmRelax r, KSP ksp)
+{
+  KSPConvergedReason reason;
+
+  PetscFunctionBeginUser;
+  if (!r->npc.shell || !r->npc.ok) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(KSPGetConvergedReason(ksp, &reason));
+  if (reason == KSP_DIVERGED_INDEFINITE_PC || reason == KSP_CONVERGED_CG_NEG_CURVE) r->npc.indefinite = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
