@@ -27,8 +27,9 @@ ok = rel < 1e-9 and p['relax']['cycles'] == 1 and abs(ep - ef) > 1e-8 * abs(ef)
 print('ok  ' if ok else 'FAIL', f"checkpoint/restart: uninterrupted {ef:.12g} ({f['relax']['cycles']} cycles), after 1 cycle {ep:.12g}, restarted {er:.12g} ({r['relax']['cycles']} cycles): rel diff {rel:.2g} (want < 1e-9)")
 raise SystemExit(0 if ok else 1)
 PY
-# SIGTERM: the jittered sphere takes many seconds; stop it after 3 s
-sph=(-surface sphere -surface_refine 3 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0)
+# SIGTERM: the jittered level-5 sphere takes about 30 s on the loaded machine (level 3 now converges
+# within 3 s); stop it after 3 s
+sph=(-surface sphere -surface_refine 5 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0)
 t0=$(date +%s)
 timeout --preserve-status -s TERM 3 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1; rc=$?
 t1=$(date +%s)
