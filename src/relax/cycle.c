@@ -171,6 +171,10 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
     r->poor  = PETSC_FALSE;
     r->stale = PETSC_FALSE;
+    /* on a good mesh the watch stops a cycle at -relax_sliver_angle; trial points below half of it
+       are rejected, so the stop comes before a triangle folds (a folded one flips and smoothing
+       cannot undo: Schwarz P from the level-4 generator went from 1.1 to 0.16 degrees in one step) */
+    r->sliver_barrier = r->remesh && r->sliver_angle > 0 && !r->unwatched && r->angle0 * 180 / PETSC_PI >= r->quality_angle ? 0.5 * r->sliver_angle * PETSC_PI / 180 : 0;
   }
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
@@ -257,6 +261,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
       PetscCall(TaoSolve(r->tao));
     }
   }
+  r->sliver_barrier = 0;
   PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
   PetscCall(TaoGetSolution(r->tao, &u));
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));

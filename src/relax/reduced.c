@@ -20,6 +20,18 @@ PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, f, r->G));
+  if (*f < PETSC_INFINITY && r->sliver_barrier) {
+    /* a trial point that folds a triangle of a good mesh is rejected like bad geometry, so the line
+       search shortens the step (ErmRelaxWatchQuality) */
+    PetscReal        angle;
+    PetscInt         face;
+    const PetscReal *x;
+    PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
+    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+    PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+    if (angle < r->sliver_barrier) *f = PETSC_INFINITY;
+  }
   if (*f >= PETSC_INFINITY) { /* a rejected trial point */
     if (gu) PetscCall(VecZeroEntries(gu));
     PetscFunctionReturn(PETSC_SUCCESS);

@@ -30,6 +30,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
   r->saddle_escape    = PETSC_TRUE;
+  r->unbounded_probe  = PETSC_TRUE;
   r->level_tol        = 0; /* off: 0.01 saves 11-18% on Schwarz P (docs/relax.md) but moves tight test references (relax_tao_types, relax_newton_amg) */
   r->pin_translations = PETSC_TRUE;
   r->saddle_tol       = 1e-3;
@@ -119,6 +120,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
   PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));
   PetscCall(PetscOptionsBool("-relax_saddle_escape", "At a converged end, check the reduced Hessian's inertia; from a saddle, step along the lowest mode and go on relaxing", "ErmRelaxSolve", r->saddle_escape, &r->saddle_escape, NULL));
+  PetscCall(PetscOptionsBool("-relax_unbounded_probe", "After a converged end with mu < 0 and no self-avoidance, measure E along a growing fold; if it falls without limit the verdict is unbounded_below (0: keep the local minimum)", "ErmRelaxSolve", r->unbounded_probe, &r->unbounded_probe, NULL));
   PetscCall(PetscOptionsReal("-relax_saddle_tol", "A mode is negative below -max(the inertia certificate's tolerance, this x E_scale / (area x cell size^2))", "ErmRelaxSolve", r->saddle_tol, &r->saddle_tol, NULL));
   PetscCall(PetscOptionsInt("-relax_saddle_max", "Saddle escapes per run; a saddle after that many is not converged", "ErmRelaxSolve", r->saddle_max, &r->saddle_max, NULL));
   PetscCall(PetscOptionsInt("-relax_saddle_max_size", "No saddle check above this many reduced unknowns (it costs an LDL^T factorisation)", "ErmRelaxSolve", r->saddle_max_size, &r->saddle_max_size, NULL));

@@ -68,12 +68,14 @@ struct _p_ErmRelax {
   PetscInt        refine_smooth; /* smoothing iterations of each refined mesh */
   Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
+  PetscReal       sliver_barrier; /* radians: trial points with a smaller corner are rejected (0: none) */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
   PetscBool       vlost;         /* the volume constraint could not be met at the end of the cycle */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit) */
   PetscReal       hmean;         /* mean edge length at the cycle start */
+  PetscBool       unbounded_probe; /* after a converged end with mu < 0 and no self-avoidance: measure E along a fold (probe.c) */
   PetscBool       saddle_escape; /* certify a converged end by its inertia and leave a saddle along its lowest mode */
   PetscReal       saddle_tol;    /* negative: below -max(certificate tolerance, this x Escale / (area size^2)) */
   PetscInt        saddle_max, saddle_max_size, escapes;
@@ -144,6 +146,10 @@ PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 /* saddle.c: the converged end at X0 is a minimum by its inertia, or a saddle left along its lowest
    mode (escaped: X0 moved, the cycles go on); size: the cell size */
 PETSC_INTERN PetscErrorCode ErmRelaxCheckSaddle(ErmRelax, PetscReal size, PetscBool *escaped);
+
+/* probe.c: a converged verdict becomes unbounded_below when E, measured along a growing fold,
+   falls below the converged energy without limit (mu < 0, no self-avoidance) */
+PETSC_INTERN PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax);
 
 /* watch.c */
 PETSC_INTERN PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm, PetscBool quiet, ErmRelaxWatch *);

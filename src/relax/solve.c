@@ -240,6 +240,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       if (last) {
         if (level < r->refine_levels) PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
         PetscCall(ErmRelaxSettledVerdict(r, reason, level));
+        PetscCall(ErmRelaxProbeUnbounded(r));
         break;
       }
       E_level = r->info.energy;
