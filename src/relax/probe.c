@@ -7,6 +7,7 @@
    (docs/relax.md, "Unbounded probe"); only a measured, accelerating fall below the converged
    energy makes the verdict unbounded_below. */
 #include "relaximpl.h"
+#include <stdio.h>
 
 #define ERM_PROBE_STEPS 10 /* amplitudes P/4 x 2^k, k < 10: slopes 1 to 512 */
 
@@ -100,13 +101,14 @@ PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax r)
     if (falls) {
       PetscInt k0 = n - 1;
       for (PetscInt k = n - 1; k >= 0 && Es[k] < E0; k--) k0 = k; /* the first amplitude below E0 */
-      PetscCall(PetscSNPrintf(r->unbounded, sizeof(r->unbounded), "a fold along %c of amplitude %g lowers E from %.6g to %.6g, and %g to %.6g (tension, mu = %g < 0, no self-avoidance); the converged shape is only a local (metastable) minimum (-relax_unbounded_probe 0 keeps it)", dir[axis], (double)t[k0], (double)E0, (double)Es[k0], (double)t[n - 1], (double)Es[n - 1], (double)mu));
+      /* snprintf: PETSc's %g prints 4 as "4." */
+      (void)snprintf(r->unbounded, sizeof(r->unbounded), "a fold along %c of amplitude %g lowers E from %.6g to %.6g, and %g to %.6g (tension, mu = %g < 0, no self-avoidance); the converged shape is only a local (metastable) minimum (-relax_unbounded_probe 0 keeps it)", dir[axis], (double)t[k0], (double)E0, (double)Es[k0], (double)t[n - 1], (double)Es[n - 1], (double)mu);
       PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
       PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s", r->unbounded));
     } else {
       size_t len;
       PetscCall(PetscStrlen(r->detail, &len));
-      PetscCall(PetscSNPrintf(r->detail + len, sizeof(r->detail) - len, "; mu = %g < 0 without self-avoidance, but folds along %c of amplitude up to %g do not lower E without limit (-relax_unbounded_probe)", (double)mu, dir[axis], n ? (double)t[n - 1] : 0.0));
+      (void)snprintf(r->detail + len, sizeof(r->detail) - len, "; mu = %g < 0 without self-avoidance, but folds along %c of amplitude up to %g do not lower E without limit (-relax_unbounded_probe)", (double)mu, dir[axis], n ? (double)t[n - 1] : 0.0);
     }
   }
   PetscFunctionReturn(PETSC_SUCCESS);

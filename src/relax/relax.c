@@ -229,6 +229,7 @@ PetscErrorCode ErmRelaxDestroy(ErmRelax *relax)
   if (!ErmObjectRelease(relax)) PetscFunctionReturn(PETSC_SUCCESS);
   r = *relax;
   PetscCall(ErmRelaxResetMesh(r));
+  PetscCall(ErmMeshDestroy(&r->pending));
   PetscCall(ErmRelaxWatchDestroy(&r->watch));
   PetscCall(ErmEnergyDestroy(&r->energy));
   PetscCall(PetscHeaderDestroy(relax));

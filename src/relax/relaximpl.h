@@ -58,7 +58,7 @@ struct _p_ErmRelax {
 
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
-  char            unbounded[256];
+  char            unbounded[512];
   PetscReal       rise_tol;      /* a remesh or cycle may raise E by at most this x the energy scale */
   PetscReal       quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */
   PetscReal       sliver_angle;  /* degrees: a cycle that makes a corner this small stops */
@@ -72,6 +72,9 @@ struct _p_ErmRelax {
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
   PetscBool       vlost;         /* the volume constraint could not be met at the end of the cycle */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
+  ErmMesh         pending;       /* the mesh before a remesh that raised E past the tolerance, until the next cycle judges it */
+  PetscInt        pending_cycle; /* the cycle that remesh followed */
+  PetscReal       pending_E[3];  /* E before and after that remesh, and the limit the next cycle must meet */
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit) */
   PetscReal       hmean;         /* mean edge length at the cycle start */
@@ -131,6 +134,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxCellSize(ErmRelax, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxWorstFace(ErmMesh, const PetscReal *x, PetscReal *angle, PetscInt *face, PetscReal *aspect, PetscReal *hmean);
 PETSC_INTERN PetscErrorCode ErmRelaxSetVerdict(ErmRelax, ErmRelaxVerdict, const char[], ...);
 PETSC_INTERN PetscErrorCode ErmRelaxBlame(ErmRelax, const PetscReal[], char[], size_t, PetscReal *);
+PETSC_INTERN PetscErrorCode ErmRelaxCheckZeroArea(ErmRelax, const char when[], PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxCycleStart(ErmRelax, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxCycleEnd(ErmRelax, TaoConvergedReason, PetscReal, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxSettledVerdict(ErmRelax, TaoConvergedReason, PetscInt);

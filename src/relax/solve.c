@@ -15,6 +15,22 @@ static void           ErmRelaxOnSignal(int sig)
   ErmRelaxInterrupted = sig;
 }
 
+/* A signal that arrived outside TAO (a remesh, a refinement, the saddle check, the probe): the
+   verdict is interrupted at once (collective: every rank stops where the first one saw it). */
+static PetscErrorCode ErmRelaxCheckSignal(ErmRelax r, const char where[], PetscBool *stop)
+{
+  PetscMPIInt sig = (PetscMPIInt)ErmRelaxInterrupted, gsig;
+
+  PetscFunctionBeginUser;
+  PetscCall(MPIU_Allreduce(&sig, &gsig, 1, MPI_INT, MPI_MAX, r->mesh->comm));
+  *stop = gsig ? PETSC_TRUE : PETSC_FALSE;
+  if (!gsig) PetscFunctionReturn(PETSC_SUCCESS);
+  ErmRelaxInterrupted = (sig_atomic_t)gsig;
+  PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s %s after cycle %" PetscInt_FMT " (|g| %.3e)", gsig == SIGTERM ? "SIGTERM" : "SIGINT", where, r->info.cycles, (double)r->info.gnorm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Move the energy, with its terms' settings, onto the remeshed or refined mesh (which it then
    holds; the old mesh lives on only if someone else holds it, e.g. the caller's original). */
 static PetscErrorCode ErmRelaxReplaceMesh(ErmRelax r, ErmMesh *newmesh)
@@ -61,9 +77,13 @@ static PetscErrorCode ErmRelaxEnergyOn(ErmRelax r, ErmMesh cand, PetscReal *E, c
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* A remesh may not raise the energy past -relax_rise_tol (nor make it non-finite): then it is
-   discarded, the mesh before it is kept, and the run stops with a verdict. */
-static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *stop)
+/* A remesh may not make the energy non-finite, nor raise it past -relax_rise_tol: then it is
+   discarded, the mesh before it is kept, and the run stops with a verdict (fatal) or goes on
+   (a regularisation). A remesh between cycles (tentative != NULL) that raises E past the tolerance
+   is judged after the cycle that follows it (ErmRelaxJudgeRemesh): on a coarse mesh under bending
+   it moves the shape itself (SE's cube sphere at 50 vertices: 23.63 -> 28.16, and the next cycle
+   relaxes it to 23.34). */
+static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscReal Escale, PetscBool fatal, PetscBool *tentative, PetscBool *stop)
 {
   PetscReal E, Eold = r->info.energy;
   char      bad[256];
@@ -75,6 +95,12 @@ static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscRea
   if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) made the energy non-finite (%s); the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, bad[0] ? bad : "non-finite energy"));
     *stop = PETSC_TRUE;
+  } else if (E > Eold + r->rise_tol * Escale && tentative) {
+    *tentative = PETSC_TRUE;
+    if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: the remesh after cycle %" PetscInt_FMT " raised the energy from %.12g to %.12g (%.3g of its scale, past -relax_rise_tol %g): the next cycle decides\n", r->info.cycles, (double)Eold, (double)E, (double)((E - Eold) / Escale), (double)r->rise_tol));
+    r->pending_E[0] = Eold;
+    r->pending_E[1] = E;
+    r->pending_E[2] = Eold + r->rise_tol * Escale;
   } else if (E > Eold + r->rise_tol * Escale) {
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) raised the energy from %.12g to %.12g, more than -relax_rise_tol %g of its scale %g; the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, (double)Eold, (double)E, (double)r->rise_tol, (double)Escale));
     *stop = PETSC_TRUE;
@@ -82,11 +108,38 @@ static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscRea
     PetscCall(PetscPrintf(r->mesh->comm, "relax: the remesh after cycle %" PetscInt_FMT " raised the energy by %.3g (%.3g of its scale; -relax_rise_tol %g)\n", r->info.cycles, (double)(E - Eold), (double)((E - Eold) / Escale), (double)r->rise_tol));
   if (*stop) PetscCall(ErmMeshDestroy(newmesh));
   if (*stop && !fatal) {
-    PetscCall(PetscPrintf(r->mesh->comm, "ermorph: regularisation discarded: %s\n", r->detail));
+    if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "ermorph: regularisation discarded: %s\n", r->detail));
     r->verdict   = ERM_RELAX_NOT_RUN;
     r->detail[0] = 0;
     *stop        = PETSC_FALSE;
   }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* After the cycle that followed a tentative remesh: it is kept if the cycle brought E back below
+   the pre-remesh energy plus the tolerance; else (also when the cycle ended degenerate or past the
+   rise tolerance) the mesh before the remesh is restored and the run stops, not converged. */
+static PetscErrorCode ErmRelaxJudgeRemesh(ErmRelax r, PetscBool stopped, PetscBool *back)
+{
+  const PetscBool bad = (PetscBool)(r->verdict == ERM_RELAX_DEGENERATE_MESH || r->verdict == ERM_RELAX_NOT_CONVERGED);
+  char            why[sizeof(r->detail)];
+
+  PetscFunctionBeginUser;
+  *back = PETSC_FALSE;
+  if (stopped && !bad) { /* interrupted or unbounded below: that verdict stands */
+    PetscCall(ErmMeshDestroy(&r->pending));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  if (!stopped && r->info.energy <= r->pending_E[2]) {
+    if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: cycle %" PetscInt_FMT " relaxed the remeshed mesh to E %.12g (before the remesh %.12g): the remesh is kept\n", r->info.cycles, (double)r->info.energy, (double)r->pending_E[0]));
+    PetscCall(ErmMeshDestroy(&r->pending));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscStrncpy(why, r->detail, sizeof(why)));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " raised the energy from %.12g to %.12g and cycle %" PetscInt_FMT " after it ended at %.12g (%s%s%s), above %.12g (-relax_rise_tol %g); the mesh before the remesh is kept", r->pending_cycle, (double)r->pending_E[0], (double)r->pending_E[1], r->info.cycles, (double)r->info.energy, r->info.reason, stopped ? ": " : "", stopped ? why : "", (double)r->pending_E[2], (double)r->rise_tol));
+  PetscCall(ErmRelaxReplaceMesh(r, &r->pending));
+  r->info.energy = r->pending_E[0];
+  *back          = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -158,6 +211,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   PetscReal          size = 0, E_level = 0;
   PetscInt           nterms, level     = 0;
   const char *const *names;
+  PetscBool          startbad;
 
   PetscFunctionBeginUser;
   r->mesh = ErmEnergyGetMesh(r->energy);
@@ -168,9 +222,11 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->E0, r->G));
   {
+    /* a start with layers in contact or a face with no normal: degenerate_mesh (the first cycle's
+       start names the element) */
     char bad[256];
     PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
-    PetscCheck(!bad[0], comm, PETSC_ERR_ARG_CORRUPT, "Cannot relax: the energy of the initial mesh is not finite (%s)", bad);
+    startbad = (PetscBool)(bad[0] || PetscIsInfOrNanReal(r->E0));
   }
   PetscCall(ErmEnergyGetTermNames(r->energy, &nterms, &names));
   PetscCall(PetscFree(r->Eterm0));
@@ -188,13 +244,13 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   r->verdict   = ERM_RELAX_NOT_RUN;
   r->detail[0] = 0;
   r->nv_level  = r->mesh->nv_global;
-  if (r->remesh) {
+  if (r->remesh && !startbad) {
     /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
     ErmMesh   newmesh = NULL;
     PetscBool stop;
     r->info.energy = r->E0;
     PetscCall(ErmRelaxRegularise(r, &newmesh));
-    PetscCall(ErmRelaxCheckRemesh(r, &newmesh, r->scale, PETSC_FALSE, &stop));
+    PetscCall(ErmRelaxCheckRemesh(r, &newmesh, r->scale, PETSC_FALSE, NULL, &stop));
     if (newmesh) PetscCall(ErmRelaxReplaceMesh(r, &newmesh));
   }
   if (r->has_resume) PetscCall(ErmRelaxResumePosition(r, &level, &E_level));
@@ -202,12 +258,18 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   for (r->info.cycles = r->has_resume ? r->resume.cycles : 0; r->info.cycles < r->max_cycles;) {
     TaoConvergedReason  reason;
     PetscReal           disp, Estart = 0, Escale = 0;
-    PetscBool           settled, stop = PETSC_FALSE;
+    PetscBool           settled, stop = PETSC_FALSE, tentative = PETSC_FALSE;
     ErmMesh             newmesh = NULL;
     ErmRelaxCycleRecord rec;
     PetscInt            its0 = r->info.iterations;
 
+    PetscCall(ErmRelaxCheckSignal(r, "between cycles", &stop));
+    if (stop) break;
     PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
+    if (stop && r->pending) {
+      PetscBool back;
+      PetscCall(ErmRelaxJudgeRemesh(r, stop, &back));
+    }
     if (stop) break;
     PetscCall(ErmRelaxWatchCycleBegin(&r->watch));
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
@@ -219,7 +281,19 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     if (r->watch.series) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
     PetscCall(ErmRelaxWatchCycleEnd(&r->watch, r->mesh, &rec, r->info.reason));
     PetscCall(ErmRelaxCycleEnd(r, reason, Estart, &Escale, &stop));
+    if (r->pending) {
+      PetscBool back;
+      PetscCall(ErmRelaxJudgeRemesh(r, stop, &back));
+      if (back) break;
+    }
     if (stop) break;
+    {
+      /* the remesher and refinement refuse a mesh with a zero-area face: that is the verdict */
+      char when[64];
+      PetscCall(PetscSNPrintf(when, sizeof(when), "at the end of cycle %" PetscInt_FMT, r->info.cycles));
+      PetscCall(ErmRelaxCheckZeroArea(r, when, &stop));
+      if (stop) break;
+    }
     if (reason == TAO_DIVERGED_MAXITS && ErmTaoTypeUsesHessian(r->info.tao_type) && r->info.iterations - its0 >= 50 && r->pin_translations && !r->pins_active) {
       /* Newton, which converges in a few iterations near a minimum, creeping along translation-like
          moves (pin.c); first-order types and short -relax_cycle_its run out of iterations routinely */
@@ -241,6 +315,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
         if (level < r->refine_levels) PetscCall(PetscStrncpy(r->info.reason, "energy converged under refinement", sizeof(r->info.reason)));
         PetscCall(ErmRelaxSettledVerdict(r, reason, level));
         PetscCall(ErmRelaxProbeUnbounded(r));
+        PetscCall(ErmRelaxCheckSignal(r, "in the saddle check or the unbounded probe", &stop));
         break;
       }
       E_level = r->info.energy;
@@ -269,8 +344,14 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
         PetscCall(ErmMeshDestroy(&newmesh));
         PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, &newmesh, &stats));
       }
-      PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &stop));
+      PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &tentative, &stop));
       if (stop) break;
+      if (tentative) {
+        /* keep the mesh before it until the next cycle has judged it */
+        PetscCall(PetscObjectReference((PetscObject)r->mesh));
+        r->pending      = r->mesh;
+        r->pending_cycle = r->info.cycles;
+      }
     } else if (r->remesh && r->info.cycles < r->max_cycles) {
       /* a small move on a poor mesh: flips and smoothing only (slivers stall Newton: Schwarz P
          from the generator, docs/relax.md "Fine starts") */
@@ -279,7 +360,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
         /* a regularisation that raises E past the tolerance (a coarse mesh, where smoothing moves
            the shape: the saddle's 31-vertex level 0, +15%) is discarded, and the cycles go on
            without the sliver stop on this mesh */
-        PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_FALSE, &stop));
+        PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_FALSE, NULL, &stop));
         if (!newmesh) r->unwatched = PETSC_TRUE;
       }
     }
@@ -289,6 +370,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     }
   }
   if (r->verdict == ERM_RELAX_NOT_RUN) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "out of cycles (-relax_cycles %" PetscInt_FMT ") at level %" PetscInt_FMT ", the last one %s with |g| %.3e and a displacement of %.3g of the cell", r->max_cycles, level, r->info.reason, (double)r->info.gnorm, (double)(r->info.displacement / size)));
+  PetscCall(ErmMeshDestroy(&r->pending));
   r->info.level = level;
   r->E_level    = E_level;
   PetscCall(ErmRelaxDiagnoseUnbounded(r, mc.Eterm0));

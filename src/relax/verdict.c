@@ -158,6 +158,35 @@ static PetscErrorCode ErmRelaxCheckCollapsed(ErmRelax r, const char when[], Pets
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A face of zero area at X0 (which the remesher refuses as an invalid mesh): degenerate_mesh naming
+   it (the global face number on the rank that holds it, as ErmRelaxWorstFace numbers faces). */
+PetscErrorCode ErmRelaxCheckZeroArea(ErmRelax r, const char when[], PetscBool *zero)
+{
+  ErmMesh          m = r->mesh;
+  const PetscReal *x;
+  PetscInt         base = 0, face = PETSC_MAX_INT, gface;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Exscan(&m->nf_owned, &base, 1, MPIU_INT, MPI_SUM, m->comm));
+  {
+    PetscMPIInt rank;
+    PetscCallMPI(MPI_Comm_rank(m->comm, &rank));
+    if (!rank) base = 0;
+  }
+  PetscCall(ErmMeshSetCoordinates(m, r->X0));
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (PetscInt f = 0; f < m->nf_owned && face == PETSC_MAX_INT; f++) {
+    PetscReal p[3][3];
+    ErmFaceCorners(m, x, f, p);
+    if (ErmTriangleDegenerate(p[0], p[1], p[2])) face = base + f;
+  }
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(MPIU_Allreduce(&face, &gface, 1, MPIU_INT, MPI_MIN, m->comm));
+  *zero = (PetscBool)(gface != PETSC_MAX_INT);
+  if (*zero) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "face %" PetscInt_FMT " has zero area %s", gface + 1, when));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Before a cycle: the energy at X0, which must be finite (a remesh or refinement may have made it
    not: then the mesh is degenerate and the bad element is named). */
 PetscErrorCode ErmRelaxCycleStart(ErmRelax r, PetscReal *E, PetscBool *stop)

@@ -366,6 +366,16 @@ PetscErrorCode ErmSceneRun(ErmScene s)
       PetscCall(PetscPrintf(s->comm, "ermorph: interrupted; writing %s (continue with -restart %s)\n", s->checkpoint, s->checkpoint));
     }
   }
+  {
+    /* a relaxation that ended on a degenerate mesh (layers in contact, a collapsed face) has said
+       so with its verdict: write the outputs, no evaluation or stability analysis of that mesh */
+    ErmRelaxVerdict v = ERM_RELAX_NOT_RUN;
+    if (s->relax) PetscCall(ErmRelaxGetVerdict(s->relax, &v, NULL));
+    if (v == ERM_RELAX_DEGENERATE_MESH) {
+      PetscCall(ErmSceneWriteOutputs(s));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
   PetscCall(ErmSceneEvaluate(s));
   if (s->stability_run) {
     /* on the relaxed mesh (the energy is the scene's, now on that mesh) */

@@ -49,7 +49,7 @@ v = r['verdict']
 log = open(name + '.log').read()
 Es = [float(x) for x in re.findall(r'relax cycle .*?, E (\S+),', log)]
 ok = v in want.split('|') and rc == codes.get(v, -1) and all(math.isfinite(E) and abs(E) < 1e30 for E in Es)
-ok = ok and bool(eval(check, {'d': d, 'r': r, 'math': math, 'log': log}))
+ok = ok and bool(eval(check, {'d': d, 'r': r, 'math': math, 're': re, 'log': log}))
 print('ok  ' if ok else 'FAIL', f"{name}: {v} (exit {rc}; want {want}), {r['cycles']} cycles, {r['iterations']} its, "
       f"{d['vertices']} vertices, E {d['energy']['total']}, area {d['area']}: {r['verdict_detail']}")
 sys.exit(0 if ok else 1)
@@ -69,10 +69,13 @@ run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 a
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
   -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 0 -relax_quiet
 
-run flat_mu_negative converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12 and 'a minimum' in r['verdict_detail']" \
-  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -stability -relax_quiet
+run flat_mu_negative_local converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12 and 'a minimum' in r['verdict_detail']" \
+  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -stability -relax_quiet -relax_unbounded_probe 0
+# the same sheet with the probe (the default): E measured along a growing fold falls without limit
+run flat_mu_negative unbounded_below "abs(d['area'] - 1) < 1e-12 and 'a fold along' in r['verdict_detail'] and 'tension, mu = -1 < 0' in r['verdict_detail'] and float(re.search(r'and \\S+ to (\\S+) \\(', r['verdict_detail']).group(1)) < -100" \
+  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
 run flat_mu_negative_L5 converged "abs(d['area'] - 25) < 1e-12 and 'a minimum' in r['verdict_detail']" \
-  -surface flat -surface_refine 4 -surface_length 5 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
+  -surface flat -surface_refine 4 -surface_length 5 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet -relax_unbounded_probe 0
 run flat_mu_negative_L8 unbounded_below "'ended on a saddle (4 negative modes' in log and 'surface tension' in r['verdict_detail'] and d['area'] > 10 * 64" \
   -surface flat -surface_refine 4 -surface_length 8 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
 "$exe" -surface flat -surface_refine 3 -eval_only -mesh_out flat.fe >/dev/null 2>&1
