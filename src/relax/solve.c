@@ -95,7 +95,10 @@ static PetscErrorCode ErmRelaxCheckRemesh(ErmRelax r, ErmMesh *newmesh, PetscRea
   if (bad[0] || PetscIsInfOrNanReal(E) || E >= PETSC_INFINITY) {
     PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "the remesh after cycle %" PetscInt_FMT " (which ended %s at |g| %.3e) made the energy non-finite (%s); the mesh before it is kept", r->info.cycles, r->info.reason, (double)r->info.gnorm, bad[0] ? bad : "non-finite energy"));
     *stop = PETSC_TRUE;
-  } else if (E > Eold + r->rise_tol * Escale && tentative) {
+  } else if (E > Eold + r->rise_tol * Escale && E <= Eold + Escale && tentative && !(r->E0 - Eold > 10 * r->scale)) {
+    /* a rise of up to the scale itself, not on a descent past ten times the initial scale
+       (ErmRelaxDiagnoseUnbounded): the remesh of a runaway (kappa_G > 0 on free edges) is judged at
+       once, or it would follow the runaway */
     *tentative = PETSC_TRUE;
     if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: the remesh after cycle %" PetscInt_FMT " raised the energy from %.12g to %.12g (%.3g of its scale, past -relax_rise_tol %g): the next cycle decides\n", r->info.cycles, (double)Eold, (double)E, (double)((E - Eold) / Escale), (double)r->rise_tol));
     r->pending_E[0] = Eold;

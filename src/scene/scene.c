@@ -368,15 +368,11 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   }
   {
     /* a relaxation that ended on a degenerate mesh (layers in contact, a collapsed face) has said
-       so with its verdict: write the outputs, no evaluation or stability analysis of that mesh */
+       so with its verdict: no evaluation of that mesh (it would be an error, and no summary) */
     ErmRelaxVerdict v = ERM_RELAX_NOT_RUN;
     if (s->relax) PetscCall(ErmRelaxGetVerdict(s->relax, &v, NULL));
-    if (v == ERM_RELAX_DEGENERATE_MESH) {
-      PetscCall(ErmSceneWriteOutputs(s));
-      PetscFunctionReturn(PETSC_SUCCESS);
-    }
+    if (v != ERM_RELAX_DEGENERATE_MESH) PetscCall(ErmSceneEvaluate(s));
   }
-  PetscCall(ErmSceneEvaluate(s));
   if (s->stability_run && s->relax) {
     ErmRelaxVerdict verdict;
     const char     *detail;

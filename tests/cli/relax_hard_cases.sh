@@ -13,7 +13,8 @@
 #  - bending alone on a closed sphere with no constraint (dilation-invariant): converged, the
 #    vertex count unchanged, bending within 1% of 8 pi;
 #  - a flat sheet at mu < 0 without self-avoidance: the exactly flat sheet at kappa 1 is a stable
-#    stationary point (the lowest mode kappa q^4 + mu q^2 > 0 at q = 2 pi): converged and stable;
+#    stationary point (the lowest mode kappa q^4 + mu q^2 > 0 at q = 2 pi): with the probe off,
+#    converged and stable;
 #    a bumpy sheet at kappa 0.01 (unstable at the cell scale): unbounded_below naming the tension;
 #  - the flat sheet on both sides of L = 2 pi sqrt(kappa/|mu|) = 6.28 (kappa 1, mu -1): at L = 5 every
 #    mode kappa q^4 + mu q^2 > 0 and the converged sheet is certified a minimum (exit 0); at L = 8
@@ -23,7 +24,14 @@
 #  - the paper-region helicoid (options/helicoid.opts): not converged, unbounded or degenerate,
 #    never converged, and no cycle energy beyond 1e30;
 #  - kappa_G > 0 with free edges: unbounded_below naming the gauss term;
-#  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1).
+#  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1);
+#  - Schwarz P from the level-4 generator and from the same mesh imported as a .fe file: converged
+#    within 1e-3 of the area (the coarse-to-fine path's level-4 error is 4.3e-4);
+#  - SE's cube.fe under bending with remeshing on: converged, the remesh that raised E by 19% judged
+#    after the cycle that follows it;
+#  - the flat sheet at mu < 0 (a strict local minimum): unbounded_below by the fold probe, and
+#    converged with -relax_unbounded_probe 0;
+#  - two layers in contact at the start: degenerate_mesh (exit 5) naming the vertex.
 set -u
 exe=${1:?usage: relax_hard_cases.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -58,6 +66,18 @@ PY
 pi8=25.132741228718345
 run schwarzp_fine converged "abs(d['area'] - 2.345102884) <= 8e-3 * 2.345102884" \
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_refine 0 -relax_quiet
+# one level finer, from the generator and as an imported file: the same minimum (the coarse-to-fine
+# path's level-4 error is 4.3e-4; before the sliver barrier this start ended on a collapsed face)
+run schwarzp_fine4 converged "abs(d['area'] - 2.345102884) <= 1e-3 * 2.345102884" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 4 -relax_refine 0 -relax_quiet
+"$exe" -surface schwarzp -surface_refine 4 -eval_only -mesh_out sp4.fe >/dev/null 2>&1 || { echo "FAIL exporting the level-4 Schwarz P"; fail=1; }
+run schwarzp_imported4 converged "abs(d['area'] - 2.345102884) <= 1e-3 * 2.345102884" \
+  -mesh_file sp4.fe -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet
+
+# SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
+# cycle relaxes it below the energy before it (judged after that cycle, not at once)
+run cube_remesh converged "abs(d['energy']['bending'] - 25.132741228718345) <= 1e-2 * 25.132741228718345 and 'the remesh is kept' in log" \
+  -mesh_file "$src/tests/data/se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine 3
 
 "$exe" -mesh_file "$src/tests/data/se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine 3 -relax_remesh 0 -relax_quiet \
   -mesh_out sphere3.fe >sphere3.log 2>&1 || { echo "FAIL making the level-3 sphere"; tail -3 sphere3.log; fail=1; }
@@ -92,4 +112,24 @@ run gauss_free_edges unbounded_below "'kappa_G > 0' in r['verdict_detail']" \
 awk '/^vertices/{s=1;print;next} /^edges/{s=0} {if(s&&NF>=4){if($2==0.375&&$3==0.375){$2=0.375+0.999*0.125} $4=0.02*sin(6.283185307*$2)*cos(6.283185307*$3)} print}' flat.fe >sliver.fe
 grep -q "0.499875 0.375" sliver.fe || { echo "FAIL the sliver was not made"; fail=1; }
 run sliver converged "abs(d['area'] - 1) < 1e-9 and 'regularised the mesh' in log" -mesh_file sliver.fe -mu 1 -kappa 1
+# two layers 1e-7 apart under self-avoidance: degenerate_mesh (exit 5) naming the vertex, with a summary
+python3 - "$src" <<'PY' || fail=1
+import sys
+lines = open('flat.fe').read().split('\n')
+sec, v, e, f, head = None, [], [], [], []
+for l in lines:
+    t = l.strip()
+    if t in ('vertices', 'edges', 'faces', 'read'): sec = t; continue
+    if sec is None: head.append(l)
+    elif t and sec == 'vertices': v.append(t.split())
+    elif t and sec == 'edges': e.append(t.split())
+    elif t and sec == 'faces': f.append(t.split())
+nv, ne, nf = len(v), len(e), len(f)
+o = head + ['vertices'] + [' '.join(x) for x in v] + ['%d %s %s 1e-7' % (int(x[0]) + nv, x[1], x[2]) for x in v]
+o += ['', 'edges'] + [' '.join(x) for x in e] + [' '.join([str(int(x[0]) + ne), str(int(x[1]) + nv), str(int(x[2]) + nv)] + x[3:]) for x in e]
+o += ['', 'faces'] + [' '.join(x) for x in f]
+o += [' '.join([str(int(x[0]) + nf)] + [('-' if y[0] == '-' else '') + str(abs(int(y)) + ne) for y in x[1:]]) for x in f]
+open('contact.fe', 'w').write('\n'.join(o + ['', 'read', '']))
+PY
+run contact degenerate_mesh "'layers in contact' in r['verdict_detail']" -mesh_file contact.fe -B 1 -Delta 0.1 -kappa 1 -relax_quiet
 exit $fail
