@@ -86,6 +86,7 @@ PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax r)
     t[n] = 0.25 * P * PetscPowReal(2, (PetscReal)k);
     PetscCall(VecWAXPY(X, t[n], D, r->X0));
     PetscCall(ErmRelaxProbeEnergy(r, X, &Es[n]));
+    PetscCall(PetscInfo(NULL, "unbounded probe: fold amplitude %g, E %g (converged %g)\n", (double)t[n], (double)Es[n], (double)E0));
     if (Es[n] >= PETSC_INFINITY) break;
     n++;
   }

@@ -202,6 +202,20 @@ static PetscErrorCode ErmRelaxRegularise(ErmRelax r, ErmMesh *newmesh)
   PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
   if (angle * 180 / PETSC_PI >= r->quality_angle) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, newmesh, &stats));
+  if (stats.min_angle_after < r->quality_angle && r->regularise.flip && r->regularise.smooth > 0) {
+    /* flips before the smoothing can leave it worse (Schwarz P from the level-5 generator after
+       one cycle: 0.91 -> 0.0133 degrees with flips, 29.2 without): keep the better of the two */
+    ErmRemeshParams p = r->regularise;
+    ErmRemeshStats  st2;
+    ErmMesh         alt;
+    p.flip = PETSC_FALSE;
+    PetscCall(ErmMeshRemesh(r->mesh, &p, &alt, &st2));
+    if (st2.min_angle_after > stats.min_angle_after) {
+      PetscCall(ErmMeshDestroy(newmesh));
+      *newmesh = alt;
+      stats    = st2;
+    } else PetscCall(ErmMeshDestroy(&alt));
+  }
   if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: regularised the mesh (smallest angle %.3g -> %.3g degrees, %" PetscInt_FMT " flips, %" PetscInt_FMT " vertices smoothed)\n", (double)(angle * 180 / PETSC_PI), (double)stats.min_angle_after, stats.flips, stats.smoothed));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
