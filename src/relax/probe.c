@@ -11,22 +11,6 @@
 
 #define ERM_PROBE_STEPS 10 /* amplitudes P/4 x 2^k, k < 10: slopes 1 to 512 */
 
-/* E at X, projected onto the volume constraints (PETSC_INFINITY for a rejected point). */
-static PetscErrorCode ErmRelaxProbeEnergy(ErmRelax r, Vec X, PetscReal *E)
-{
-  PetscBool ok = PETSC_TRUE;
-  char      bad[256];
-
-  PetscFunctionBeginUser;
-  if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, X, &ok));
-  *E = PETSC_INFINITY;
-  if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, X, E, r->G));
-  PetscCall(ErmEnergyGetBadGeometry(r->energy, bad, sizeof(bad)));
-  if (bad[0] || PetscIsInfOrNanReal(*E)) *E = PETSC_INFINITY;
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 /* The fold direction at X0: D = tri((x.e - lo) / P) n per vertex, e the axis the normals have least
    of (area-weighted), P the cell's period along it or the mesh's extent (one fold per period). */
 static PetscErrorCode ErmRelaxFoldDirection(ErmRelax r, Vec D, PetscInt *axis, PetscReal *P)
@@ -85,7 +69,7 @@ PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax r)
   for (PetscInt k = 0; k < ERM_PROBE_STEPS && P > 0; k++) {
     t[n] = 0.25 * P * PetscPowReal(2, (PetscReal)k);
     PetscCall(VecWAXPY(X, t[n], D, r->X0));
-    PetscCall(ErmRelaxProbeEnergy(r, X, &Es[n]));
+    PetscCall(ErmRelaxSaddleObjective(r, X, &Es[n]));
     PetscCall(PetscInfo(NULL, "unbounded probe: fold amplitude %g, E %g (converged %g)\n", (double)t[n], (double)Es[n], (double)E0));
     if (Es[n] >= PETSC_INFINITY) break;
     n++;

@@ -150,6 +150,9 @@ PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 /* saddle.c: the converged end at X0 is a minimum by its inertia, or a saddle left along its lowest
    mode (escaped: X0 moved, the cycles go on); size: the cell size */
 PETSC_INTERN PetscErrorCode ErmRelaxCheckSaddle(ErmRelax, PetscReal size, PetscBool *escaped);
+/* E at X (an ErmRelax as ctx), X moved onto the volume constraints first; PETSC_INFINITY for a
+   rejected point */
+PETSC_INTERN PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E);
 
 /* probe.c: a converged verdict becomes unbounded_below when E, measured along a growing fold,
    falls below the converged energy without limit (mu < 0, no self-avoidance) */

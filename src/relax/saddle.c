@@ -49,7 +49,7 @@ static PetscErrorCode ErmSaddleLineSearch(ErmSaddleObjective f, void *ctx, Vec X
 }
 
 /* E at X, X moved onto the volume constraints (directions of the last cycle's gauge). */
-static PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
+PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
 {
   ErmRelax  r  = (ErmRelax)ctx;
   PetscBool ok = PETSC_TRUE;

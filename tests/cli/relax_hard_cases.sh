@@ -94,6 +94,14 @@ run flat_mu_negative_local converged "d['stability']['verdict'] == 'stable' and 
 # the same sheet with the probe (the default): E measured along a growing fold falls without limit
 run flat_mu_negative unbounded_below "abs(d['area'] - 1) < 1e-12 and 'a fold along' in r['verdict_detail'] and 'tension, mu = -1 < 0' in r['verdict_detail'] and float(re.search(r'and \\S+ to (\\S+) \\(', r['verdict_detail']).group(1)) < -100" \
   -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
+# the probe on 2 ranks: the same verdict and numbers
+mpiexec -n 2 "$exe" -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet -summary flat_np2.json >flat_np2.log 2>&1
+python3 -c "
+import json, sys
+a, b = (json.load(open(f))['relax'] for f in ('flat_mu_negative.json', 'flat_np2.json'))
+ok = a['verdict'] == b['verdict'] == 'unbounded_below' and a['verdict_detail'] == b['verdict_detail']
+print('ok  ' if ok else 'FAIL', 'flat_mu_negative np2:', b['verdict'], b['verdict_detail'][:60])
+sys.exit(0 if ok else 1)" || fail=1
 run flat_mu_negative_L5 converged "abs(d['area'] - 25) < 1e-12 and 'a minimum' in r['verdict_detail']" \
   -surface flat -surface_refine 4 -surface_length 5 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet -relax_unbounded_probe 0
 run flat_mu_negative_L8 unbounded_below "'ended on a saddle (4 negative modes' in log and 'surface tension' in r['verdict_detail'] and d['area'] > 10 * 64" \
