@@ -258,9 +258,10 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   PetscCall(ErmRelaxCellSize(r, &size));
   r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
 
-  r->verdict   = ERM_RELAX_NOT_RUN;
-  r->detail[0] = 0;
-  r->nv_level  = r->mesh->nv_global;
+  r->verdict      = ERM_RELAX_NOT_RUN;
+  r->detail[0]    = 0;
+  r->nv_level     = r->mesh->nv_global;
+  r->sliver_armed = PETSC_FALSE;
   if (r->remesh && !startbad) {
     /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
     ErmMesh   newmesh = NULL;
