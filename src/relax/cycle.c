@@ -172,12 +172,10 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
     r->poor  = PETSC_FALSE;
     r->stale = PETSC_FALSE;
-    /* on a good mesh the watch stops a cycle at -relax_sliver_angle; once it has (Newton makes
-       slivers on this problem), trial points below half of it are rejected, so the stop comes
-       before a triangle folds (a folded one flips and smoothing cannot undo: Schwarz P from the
-       level-4 generator went from 1.1 to 0.16 degrees in one step). Not before: a rejected trial
-       changes the line search's path (the saddle phase's level 0 then ends on a line-search
-       failure and a remesh) */
+    /* on a good mesh the watch stops a cycle at -relax_sliver_angle; when armed (ErmRelaxSolveCycles),
+       trial points below half of it are rejected, so the stop comes before a triangle folds (a
+       folded one flips and smoothing cannot undo: Schwarz P from the level-4 generator went from
+       1.1 to 0.16 degrees in one step) */
     r->sliver_barrier = r->sliver_armed && r->remesh && r->sliver_angle > 0 && !r->unwatched && r->angle0 * 180 / PETSC_PI >= r->quality_angle ? 0.5 * r->sliver_angle * PETSC_PI / 180 : 0;
   }
   PetscCall(ErmGaugeDestroy(&r->gauge));
