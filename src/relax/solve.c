@@ -15,8 +15,10 @@ static void           ErmRelaxOnSignal(int sig)
   ErmRelaxInterrupted = sig;
 }
 
-/* A signal that arrived outside TAO (a remesh, a refinement, the saddle check, the probe): the
-   verdict is interrupted at once (collective: every rank stops where the first one saw it). */
+/* A signal that arrived in the saddle check or the probe: the verdict is interrupted (collective:
+   every rank stops where the first one saw it). One during a remesh or refinement is acted on in
+   the next cycle's first TAO iteration, which holds the volume again: stopping on the remeshed
+   mesh left a checkpoint off the volume target (tests/cli/relax_checkpoint.sh). */
 static PetscErrorCode ErmRelaxCheckSignal(ErmRelax r, const char where[], PetscBool *stop)
 {
   PetscMPIInt sig = (PetscMPIInt)ErmRelaxInterrupted, gsig;
@@ -285,8 +287,6 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     ErmRelaxCycleRecord rec;
     PetscInt            its0 = r->info.iterations;
 
-    PetscCall(ErmRelaxCheckSignal(r, "between cycles", &stop));
-    if (stop) break;
     PetscCall(ErmRelaxCycleStart(r, &Estart, &stop));
     if (stop && r->pending) {
       PetscBool back;
