@@ -176,7 +176,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
        trial points below half of it are rejected, so the stop comes before a triangle folds (a
        folded one flips and smoothing cannot undo: Schwarz P from the level-4 generator went from
        1.1 to 0.16 degrees in one step) */
-    r->sliver_barrier = r->sliver_armed && r->remesh && r->sliver_angle > 0 && !r->unwatched && r->angle0 * 180 / PETSC_PI >= r->quality_angle ? 0.5 * r->sliver_angle * PETSC_PI / 180 : 0;
+    r->sliver_barrier = r->remesh && r->sliver_angle > 0 && !r->unwatched && r->angle0 * 180 / PETSC_PI >= r->quality_angle ? 0.5 * r->sliver_angle * PETSC_PI / 180 : 0;
   }
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
@@ -209,6 +209,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(TaoGetType(r->tao, &type));
   PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
   newton  = ErmTaoTypeUsesHessian(type);
+  if (!r->sliver_armed && !(newton && r->sliver_closed)) r->sliver_barrier = 0;
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) {
     PetscCall(MatDestroy(&r->Hr));

@@ -69,7 +69,8 @@ struct _p_ErmRelax {
   Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
   PetscReal       sliver_barrier; /* radians: trial points with a smaller corner are rejected (0: none) */
-  PetscBool       sliver_armed;   /* the barrier is on: a surface without edges or tubules, or the sliver watch has stopped a cycle */
+  PetscBool       sliver_armed;   /* the sliver watch has stopped a cycle of this run: the barrier is on */
+  PetscBool       sliver_closed;  /* no free edges or tubules: the barrier is on from the start for Newton */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
   PetscBool       vlost;         /* the volume constraint could not be met at the end of the cycle */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
