@@ -70,7 +70,7 @@ struct _p_ErmRelax {
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
   PetscReal       sliver_barrier; /* radians: trial points with a smaller corner are rejected (0: none) */
   PetscBool       sliver_armed;   /* the sliver watch has stopped a cycle of this run: the barrier is on */
-  PetscBool       sliver_closed;  /* no free edges or tubules: the barrier is on from the start for Newton */
+  PetscBool       sliver_closed;  /* no bending, free edges or tubules: the barrier is on from the start for Newton */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
   PetscBool       vlost;         /* the volume constraint could not be met at the end of the cycle */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */

@@ -263,13 +263,19 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   r->verdict      = ERM_RELAX_NOT_RUN;
   r->detail[0]    = 0;
   r->nv_level     = r->mesh->nv_global;
-  /* the sliver barrier (cycle.c) is armed from the start for Newton on a surface without free edges
-     or tubules (Schwarz P from the level-4 generator: the first cycle's folds are what the later
-     cycles never recover from); elsewhere only once the sliver stop has fired: rejected trials
-     changed the line searches of the saddle phase (a line-search failure and a remesh instead of
-     converging), of lmvm on the helicoid and of bncg and cg on the cylinder */
-  r->sliver_armed  = PETSC_FALSE;
-  r->sliver_closed = (PetscBool)(r->mesh->nbe_global == 0 && r->mesh->ns_global == 0);
+  /* the sliver barrier (cycle.c) is armed from the start for Newton without bending on a surface
+     without free edges or tubules (an area-dominated energy has soft mesh-scale modes: Schwarz P
+     from the level-4 generator folds in its first cycle and never recovers); elsewhere only once
+     the sliver stop has fired: rejected trials changed the line searches of the saddle phase (a
+     line-search failure and a remesh instead of converging), of lmvm on the helicoid, of bncg and
+     cg on the cylinder, and of Newton on a jittered sphere under bending (not converged) */
+  {
+    PetscBool bending;
+    PetscReal Eb;
+    PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &Eb));
+    r->sliver_armed  = PETSC_FALSE;
+    r->sliver_closed = (PetscBool)(!bending && r->mesh->nbe_global == 0 && r->mesh->ns_global == 0);
+  }
   if (r->remesh && !startbad) {
     /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
     ErmMesh   newmesh = NULL;
