@@ -61,7 +61,8 @@ static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
   PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
   PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
   if (angle * 180 / PETSC_PI < r->sliver_angle) {
-    r->poor = PETSC_TRUE;
+    r->poor         = PETSC_TRUE;
+    r->sliver_armed = PETSC_TRUE;
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -171,6 +172,11 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
     r->poor  = PETSC_FALSE;
     r->stale = PETSC_FALSE;
+    /* on a good mesh the watch stops a cycle at -relax_sliver_angle; when armed (ErmRelaxSolveCycles),
+       trial points below half of it are rejected, so the stop comes before a triangle folds (a
+       folded one flips and smoothing cannot undo: Schwarz P from the level-4 generator went from
+       1.1 to 0.16 degrees in one step) */
+    r->sliver_barrier = r->remesh && r->sliver_angle > 0 && !r->unwatched && r->angle0 * 180 / PETSC_PI >= r->quality_angle ? 0.5 * r->sliver_angle * PETSC_PI / 180 : 0;
   }
   r->eval_valid = PETSC_FALSE; /* a new X0 and gauge */
   PetscCall(ErmGaugeDestroy(&r->gauge));
@@ -205,6 +211,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(PetscStrncpy(r->info.tao_type, type, sizeof(r->info.tao_type)));
   PetscCall(ErmRelaxSetNewtonPC(r));
   newton  = ErmTaoTypeUsesHessian(type);
+  if (!r->sliver_armed && !(newton && r->sliver_closed)) r->sliver_barrier = 0;
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) {
     PetscCall(MatDestroy(&r->Hr));
@@ -260,6 +267,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
       PetscCall(TaoSolve(r->tao));
     }
   }
+  r->sliver_barrier = 0;
   PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
   PetscCall(TaoGetSolution(r->tao, &u));
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));

@@ -72,7 +72,7 @@ struct _p_ErmRelax {
 
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
-  char            unbounded[256];
+  char            unbounded[512];
   PetscReal       rise_tol;      /* a remesh or cycle may raise E by at most this x the energy scale */
   PetscReal       quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */
   PetscReal       sliver_angle;  /* degrees: a cycle that makes a corner this small stops */
@@ -82,12 +82,19 @@ struct _p_ErmRelax {
   PetscInt        refine_smooth; /* smoothing iterations of each refined mesh */
   Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
+  PetscReal       sliver_barrier; /* radians: trial points with a smaller corner are rejected (0: none) */
+  PetscBool       sliver_armed;   /* the sliver watch has stopped a cycle of this run: the barrier is on */
+  PetscBool       sliver_closed;  /* no bending, free edges or tubules: the barrier is on from the start for Newton */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
   PetscBool       vlost;         /* the volume constraint could not be met at the end of the cycle */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
+  ErmMesh         pending;       /* the mesh before a remesh that raised E past the tolerance, until the next cycle judges it */
+  PetscInt        pending_cycle; /* the cycle that remesh followed */
+  PetscReal       pending_E[3];  /* E before and after that remesh, and the limit the next cycle must meet */
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit) */
   PetscReal       hmean;         /* mean edge length at the cycle start */
+  PetscBool       unbounded_probe; /* after a converged end with mu < 0 and no self-avoidance: measure E along a fold (probe.c) */
   PetscBool       saddle_escape; /* certify a converged end by its inertia and leave a saddle along its lowest mode */
   PetscReal       saddle_tol;    /* negative: below -max(certificate tolerance, this x Escale / (area size^2)) */
   PetscInt        saddle_max, saddle_max_size, escapes;
@@ -154,6 +161,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxCellSize(ErmRelax, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxWorstFace(ErmMesh, const PetscReal *x, PetscReal *angle, PetscInt *face, PetscReal *aspect, PetscReal *hmean);
 PETSC_INTERN PetscErrorCode ErmRelaxSetVerdict(ErmRelax, ErmRelaxVerdict, const char[], ...);
 PETSC_INTERN PetscErrorCode ErmRelaxBlame(ErmRelax, const PetscReal[], char[], size_t, PetscReal *);
+PETSC_INTERN PetscErrorCode ErmRelaxCheckZeroArea(ErmRelax, const char when[], PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxCycleStart(ErmRelax, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxCycleEnd(ErmRelax, TaoConvergedReason, PetscReal, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxSettledVerdict(ErmRelax, TaoConvergedReason, PetscInt);
@@ -169,6 +177,13 @@ PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 /* saddle.c: the converged end at X0 is a minimum by its inertia, or a saddle left along its lowest
    mode (escaped: X0 moved, the cycles go on); size: the cell size */
 PETSC_INTERN PetscErrorCode ErmRelaxCheckSaddle(ErmRelax, PetscReal size, PetscBool *escaped);
+/* E at X (an ErmRelax as ctx), X moved onto the volume constraints first; PETSC_INFINITY for a
+   rejected point */
+PETSC_INTERN PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E);
+
+/* probe.c: a converged verdict becomes unbounded_below when E, measured along a growing fold,
+   falls below the converged energy without limit (mu < 0, no self-avoidance) */
+PETSC_INTERN PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax);
 
 /* watch.c */
 PETSC_INTERN PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm, PetscBool quiet, ErmRelaxWatch *);

@@ -386,7 +386,13 @@ PetscErrorCode ErmSceneRun(ErmScene s)
       PetscCall(PetscPrintf(s->comm, "ermorph: interrupted; writing %s (continue with -restart %s)\n", s->checkpoint, s->checkpoint));
     }
   }
-  PetscCall(ErmSceneEvaluate(s));
+  {
+    /* a relaxation that ended on a degenerate mesh (layers in contact, a collapsed face) has said
+       so with its verdict: no evaluation of that mesh (it would be an error, and no summary) */
+    ErmRelaxVerdict v = ERM_RELAX_NOT_RUN;
+    if (s->relax) PetscCall(ErmRelaxGetVerdict(s->relax, &v, NULL));
+    if (v != ERM_RELAX_DEGENERATE_MESH) PetscCall(ErmSceneEvaluate(s));
+  }
   if (s->stability_run && s->relax) {
     ErmRelaxVerdict verdict;
     const char     *detail;

@@ -13,7 +13,8 @@
 #  - bending alone on a closed sphere with no constraint (dilation-invariant): converged, the
 #    vertex count unchanged, bending within 1% of 8 pi;
 #  - a flat sheet at mu < 0 without self-avoidance: the exactly flat sheet at kappa 1 is a stable
-#    stationary point (the lowest mode kappa q^4 + mu q^2 > 0 at q = 2 pi): converged and stable;
+#    stationary point (the lowest mode kappa q^4 + mu q^2 > 0 at q = 2 pi): with the probe off,
+#    converged and stable;
 #    a bumpy sheet at kappa 0.01 (unstable at the cell scale): unbounded_below naming the tension;
 #  - the flat sheet on both sides of L = 2 pi sqrt(kappa/|mu|) = 6.28 (kappa 1, mu -1): at L = 5 every
 #    mode kappa q^4 + mu q^2 > 0 and the converged sheet is certified a minimum (exit 0); at L = 8
@@ -23,7 +24,14 @@
 #  - the paper-region helicoid (options/helicoid.opts): not converged, unbounded or degenerate,
 #    never converged, and no cycle energy beyond 1e30;
 #  - kappa_G > 0 with free edges: unbounded_below naming the gauss term;
-#  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1).
+#  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1);
+#  - Schwarz P from the level-4 generator and from the same mesh imported as a .fe file: converged
+#    within 1e-3 of the area (the coarse-to-fine path's level-4 error is 4.3e-4);
+#  - SE's cube.fe under bending with remeshing on: converged, the remesh that raised E by 19% judged
+#    after the cycle that follows it;
+#  - the flat sheet at mu < 0 (a strict local minimum): unbounded_below by the fold probe, and
+#    converged with -relax_unbounded_probe 0;
+#  - two layers in contact at the start: degenerate_mesh (exit 5) naming the vertex.
 set -u
 exe=${1:?usage: relax_hard_cases.sh ERMORPH}
 src=${ERM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
@@ -49,7 +57,7 @@ v = r['verdict']
 log = open(name + '.log').read()
 Es = [float(x) for x in re.findall(r'relax cycle .*?, E (\S+),', log)]
 ok = v in want.split('|') and rc == codes.get(v, -1) and all(math.isfinite(E) and abs(E) < 1e30 for E in Es)
-ok = ok and bool(eval(check, {'d': d, 'r': r, 'math': math, 'log': log}))
+ok = ok and bool(eval(check, {'d': d, 'r': r, 'math': math, 're': re, 'log': log}))
 print('ok  ' if ok else 'FAIL', f"{name}: {v} (exit {rc}; want {want}), {r['cycles']} cycles, {r['iterations']} its, "
       f"{d['vertices']} vertices, E {d['energy']['total']}, area {d['area']}: {r['verdict_detail']}")
 sys.exit(0 if ok else 1)
@@ -58,6 +66,18 @@ PY
 pi8=25.132741228718345
 run schwarzp_fine converged "abs(d['area'] - 2.345102884) <= 8e-3 * 2.345102884" \
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_refine 0 -relax_quiet
+# one level finer, from the generator and as an imported file: the same minimum (the coarse-to-fine
+# path's level-4 error is 4.3e-4; before the sliver barrier this start ended on a collapsed face)
+run schwarzp_fine4 converged "abs(d['area'] - 2.345102884) <= 1e-3 * 2.345102884" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 4 -relax_refine 0 -relax_quiet
+"$exe" -surface schwarzp -surface_refine 4 -eval_only -mesh_out sp4.fe >/dev/null 2>&1 || { echo "FAIL exporting the level-4 Schwarz P"; fail=1; }
+run schwarzp_imported4 converged "abs(d['area'] - 2.345102884) <= 1e-3 * 2.345102884" \
+  -mesh_file sp4.fe -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet
+
+# SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
+# cycle relaxes it below the energy before it (judged after that cycle, not at once)
+run cube_remesh converged "abs(d['energy']['bending'] - 25.132741228718345) <= 1e-2 * 25.132741228718345 and 'the remesh is kept' in log" \
+  -mesh_file "$src/tests/data/se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine 3
 
 "$exe" -mesh_file "$src/tests/data/se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine 3 -relax_remesh 0 -relax_quiet \
   -mesh_out sphere3.fe >sphere3.log 2>&1 || { echo "FAIL making the level-3 sphere"; tail -3 sphere3.log; fail=1; }
@@ -69,10 +89,21 @@ run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 a
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
   -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 0 -relax_quiet
 
-run flat_mu_negative converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12 and 'a minimum' in r['verdict_detail']" \
-  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -stability -relax_quiet
+run flat_mu_negative_local converged "d['stability']['verdict'] == 'stable' and abs(d['energy']['total'] + 1) < 1e-12 and 'a minimum' in r['verdict_detail']" \
+  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -stability -relax_quiet -relax_unbounded_probe 0
+# the same sheet with the probe (the default): E measured along a growing fold falls without limit
+run flat_mu_negative unbounded_below "abs(d['area'] - 1) < 1e-12 and 'a fold along' in r['verdict_detail'] and 'tension, mu = -1 < 0' in r['verdict_detail'] and float(re.search(r'and \\S+ to (\\S+) \\(', r['verdict_detail']).group(1)) < -100" \
+  -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
+# the probe on 2 ranks: the same verdict and numbers
+mpiexec -n 2 "$exe" -surface flat -surface_refine 4 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet -summary flat_np2.json >flat_np2.log 2>&1
+python3 -c "
+import json, sys
+a, b = (json.load(open(f))['relax'] for f in ('flat_mu_negative.json', 'flat_np2.json'))
+ok = a['verdict'] == b['verdict'] == 'unbounded_below' and a['verdict_detail'] == b['verdict_detail']
+print('ok  ' if ok else 'FAIL', 'flat_mu_negative np2:', b['verdict'], b['verdict_detail'][:60])
+sys.exit(0 if ok else 1)" || fail=1
 run flat_mu_negative_L5 converged "abs(d['area'] - 25) < 1e-12 and 'a minimum' in r['verdict_detail']" \
-  -surface flat -surface_refine 4 -surface_length 5 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
+  -surface flat -surface_refine 4 -surface_length 5 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet -relax_unbounded_probe 0
 run flat_mu_negative_L8 unbounded_below "'ended on a saddle (4 negative modes' in log and 'surface tension' in r['verdict_detail'] and d['area'] > 10 * 64" \
   -surface flat -surface_refine 4 -surface_length 8 -kappa 1 -kappa_G 0 -mu -1 -surface_jitter 0.01 -relax_quiet
 "$exe" -surface flat -surface_refine 3 -eval_only -mesh_out flat.fe >/dev/null 2>&1
@@ -89,4 +120,24 @@ run gauss_free_edges unbounded_below "'kappa_G > 0' in r['verdict_detail']" \
 awk '/^vertices/{s=1;print;next} /^edges/{s=0} {if(s&&NF>=4){if($2==0.375&&$3==0.375){$2=0.375+0.999*0.125} $4=0.02*sin(6.283185307*$2)*cos(6.283185307*$3)} print}' flat.fe >sliver.fe
 grep -q "0.499875 0.375" sliver.fe || { echo "FAIL the sliver was not made"; fail=1; }
 run sliver converged "abs(d['area'] - 1) < 1e-9 and 'regularised the mesh' in log" -mesh_file sliver.fe -mu 1 -kappa 1
+# two layers 1e-7 apart under self-avoidance: degenerate_mesh (exit 5) naming the vertex, with a summary
+python3 - "$src" <<'PY' || fail=1
+import sys
+lines = open('flat.fe').read().split('\n')
+sec, v, e, f, head = None, [], [], [], []
+for l in lines:
+    t = l.strip()
+    if t in ('vertices', 'edges', 'faces', 'read'): sec = t; continue
+    if sec is None: head.append(l)
+    elif t and sec == 'vertices': v.append(t.split())
+    elif t and sec == 'edges': e.append(t.split())
+    elif t and sec == 'faces': f.append(t.split())
+nv, ne, nf = len(v), len(e), len(f)
+o = head + ['vertices'] + [' '.join(x) for x in v] + ['%d %s %s 1e-7' % (int(x[0]) + nv, x[1], x[2]) for x in v]
+o += ['', 'edges'] + [' '.join(x) for x in e] + [' '.join([str(int(x[0]) + ne), str(int(x[1]) + nv), str(int(x[2]) + nv)] + x[3:]) for x in e]
+o += ['', 'faces'] + [' '.join(x) for x in f]
+o += [' '.join([str(int(x[0]) + nf)] + [('-' if y[0] == '-' else '') + str(abs(int(y)) + ne) for y in x[1:]]) for x in f]
+open('contact.fe', 'w').write('\n'.join(o + ['', 'read', '']))
+PY
+run contact degenerate_mesh "'layers in contact' in r['verdict_detail']" -mesh_file contact.fe -B 1 -Delta 0.1 -kappa 1 -relax_quiet
 exit $fail
