@@ -74,5 +74,6 @@ PetscErrorCode ErmSceneGetExitCode(ErmScene s, ErmExitCode *code)
     PetscCall(ErmStabilityGetInfo(s->stability, &info));
     if (!info.certified) *code = ERM_EXIT_NOT_CONVERGED;
   }
+  if (s->late_signal) *code = s->late_signal == SIGTERM ? ERM_EXIT_SIGTERM : ERM_EXIT_SIGINT;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

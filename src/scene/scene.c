@@ -210,6 +210,16 @@ typedef struct {
 } ErmHeldSignals;
 static volatile sig_atomic_t ErmSceneSignal = 0;
 static void                  ErmSceneNoteSignal(int sig) { ErmSceneSignal = sig; }
+/* during the stability analysis after a relaxation: the first signal is noted (the relaxed mesh
+   goes to a checkpoint after the analysis), a second one stops at once */
+static void ErmSceneNoteFirstSignal(int sig)
+{
+  if (ErmSceneSignal) {
+    (void)signal(sig, SIG_DFL);
+    (void)raise(sig);
+  }
+  ErmSceneSignal = sig;
+}
 
 static void ErmSceneHoldSignals(ErmHeldSignals *held)
 {
@@ -365,6 +375,9 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
 
 PetscErrorCode ErmSceneRun(ErmScene s)
 {
+  ErmHeldSignals after_relax;
+  PetscBool      guarded = PETSC_FALSE; /* after_relax holds the handlers to restore */
+
   PetscFunctionBeginUser;
   PetscCheck(s->mesh, s->comm, PETSC_ERR_ARG_WRONGSTATE, "Call ErmSceneSetFromOptions first");
   if (s->relax) {
@@ -384,6 +397,11 @@ PetscErrorCode ErmSceneRun(ErmScene s)
       /* never lose the run: write a checkpoint even if none was asked for */
       if (!s->checkpoint[0]) PetscCall(PetscStrncpy(s->checkpoint, "ermorph-interrupted.h5", sizeof(s->checkpoint)));
       PetscCall(PetscPrintf(s->comm, "ermorph: interrupted; writing %s (continue with -restart %s)\n", s->checkpoint, s->checkpoint));
+    } else {
+      /* the evaluation and -stability must not lose the relaxed mesh to a Ctrl-C */
+      after_relax.sigint  = signal(SIGINT, ErmSceneNoteFirstSignal);
+      after_relax.sigterm = signal(SIGTERM, ErmSceneNoteFirstSignal);
+      guarded             = PETSC_TRUE;
     }
   }
   {
@@ -416,6 +434,16 @@ PetscErrorCode ErmSceneRun(ErmScene s)
       if (held) PetscCall(ErmStabilitySetConstraint(s->stability, NULL));
     }
     PetscCall(ErmStabilitySolve(s->stability));
+  }
+  if (guarded) {
+    (void)signal(SIGINT, after_relax.sigint);
+    (void)signal(SIGTERM, after_relax.sigterm);
+    s->late_signal = (int)ErmSceneSignal;
+    if (s->late_signal) {
+      /* the outputs hold the noted signal and raise it when written: exit 130/143 */
+      if (!s->checkpoint[0]) PetscCall(PetscStrncpy(s->checkpoint, "ermorph-interrupted.h5", sizeof(s->checkpoint)));
+      PetscCall(PetscPrintf(s->comm, "ermorph: interrupted after the relaxation; writing the relaxed mesh to %s (continue with -restart %s)\n", s->checkpoint, s->checkpoint));
+    }
   }
   PetscCall(ErmSceneWriteOutputs(s));
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -3,8 +3,11 @@
 #  1. A cylinder (tension + bending) relaxed in short cycles (-relax_cycle_its 1) uninterrupted,
 #     and the same run stopped after 1 cycle with -checkpoint, then continued with -restart: the
 #     final energies agree to 1e-9 relative (both are converged minima of the same discrete energy).
-#  2. SIGTERM during a long run (a jittered level-3 sphere under bending at fixed volume, many
+#  2. SIGTERM during a long run (a jittered level-5 sphere under bending at fixed volume, many
 #     seconds) writes the checkpoint and exits 143; -restart from it runs and keeps the volume.
+#  3. SIGINT after a converged relaxation, during -stability (a 65,536-vertex sheet: seconds of
+#     factorisations) still writes the relaxed mesh to ermorph-interrupted.h5 and exits 130, with
+#     exit_code 130 in the summary; the checkpoint restarts to the same energy.
 set -u
 exe=${1:?usage: relax_checkpoint.sh ERMORPH}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
@@ -48,5 +51,20 @@ ok = abs(a['volume']-V0) < 1e-9*V0 and a['relax']['cycles'] == $k + 1
 print('ok  ' if ok else 'FAIL', 'restart from the SIGTERM checkpoint: volume', a['volume'], 'vs', V0, 'energy', a['energy']['total'])
 raise SystemExit(0 if ok else 1)" || fail=1
   fi
+fi
+# SIGINT during -stability, sent as soon as the relaxation has reported
+sheet=(-surface flat -surface_refine 8 -kappa 1 -mu 1 -kappa_G 0 -surface_jitter 0.01 -stability)
+rm -f ermorph-interrupted.h5
+"$exe" "${sheet[@]}" -summary late.json >log 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do grep -q "relaxation converged" log && break; sleep 0.1; done
+kill -INT $pid; wait $pid; rc=$?
+if [ $rc -ne 130 ] || [ ! -f ermorph-interrupted.h5 ] || ! grep -q "interrupted after the relaxation; writing the relaxed mesh to ermorph-interrupted.h5" log \
+  || [ "$(field late.json "d['exit_code']")" != 130 ]; then echo "FAIL SIGINT during -stability: exit $rc"; tail -5 log; fail=1
+else
+  "$exe" -restart ermorph-interrupted.h5 -relax_quiet -options_left no -summary back.json >log 2>&1; rc=$?
+  e0=$(field late.json "d['energy']['total']"); e1=$(field back.json "d['energy']['total']")
+  if [ $rc -ne 0 ] || ! python3 -c "import sys; sys.exit(abs($e1 - $e0) > 1e-12 * abs($e0))"; then echo "FAIL restart after SIGINT during -stability: exit $rc, E $e1 vs $e0"; fail=1
+  else echo "ok   SIGINT during -stability: exit 130, ermorph-interrupted.h5 restarts to E $e1 (was $e0)"; fi
 fi
 exit $fail

@@ -12,6 +12,7 @@ struct _p_ErmScene {
   ErmRenormalization renorm; /* what ErmEnergyRenormalize did to the energy's couplings */
   ErmStability stability;                  /* -stability (src/stability); NULL when not asked for */
   PetscBool    stability_run, stability_only; /* -stability, -stability_only (= -eval_only -stability) */
+  int          late_signal;                   /* SIGINT/SIGTERM noted after the relaxation (evaluation, -stability) */
   PetscBool    quiet;                         /* ErmSceneSetQuiet: no energy / wrote lines */
   PetscBool    fluct_hessian;                 /* -fluctuations hessian: f adds the Hessian's harmonic free energy */
 
