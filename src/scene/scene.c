@@ -82,7 +82,11 @@ static PetscErrorCode ErmSceneInsertCheckpointParameters(const char *params)
     for (size_t n = value ? strlen(value) : 0; n > 0 && value[n - 1] == ' '; n--) value[n - 1] = 0;
     if (line[0] != '-' || ErmSceneIsSourceOrOutput(line)) continue;
     PetscCall(PetscOptionsHasName(NULL, NULL, line, &set));
-    if (!set) PetscCall(PetscOptionsSetValue(NULL, line, value));
+    if (set) continue;
+    PetscCall(PetscOptionsSetValue(NULL, line, value));
+    /* looked up once, so marked used: a replayed option (the generator's -surface_refine, say)
+       is not the user's, and never "given but never used" */
+    PetscCall(PetscOptionsHasName(NULL, NULL, line, &set));
   }
   PetscCall(PetscFree(copy));
   PetscFunctionReturn(PETSC_SUCCESS);
