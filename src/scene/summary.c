@@ -14,7 +14,8 @@
 #define ERM_SUMMARY_SCHEMA_VERSION 1
 
 /* JSON has no NaN/Inf, and a non-finite result must never be printed as a number: write null. */
-static cJSON *ErmJSONNumber(double v) { return isfinite(v) ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
+/* PETSC_INFINITY (4.5e307) is how a term says "bad geometry": not a number to report */
+static cJSON *ErmJSONNumber(double v) { return isfinite(v) && PetscAbsReal(v) < PETSC_INFINITY ? cJSON_CreateNumber(v) : cJSON_CreateNull(); }
 
 static PetscErrorCode ErmSummaryAddOptions(cJSON *root)
 {
