@@ -369,7 +369,7 @@ static PetscErrorCode ErmSceneEvaluate(ErmScene s)
   s->c_hessian         = H ? ch[s->eval_repeat / 2] : 0;
   if (!s->quiet) PetscCall(PetscPrintf(s->comm, "ermorph: energy %.12g, |gradient| %.6g; energy+gradient %.3g s%s", (double)E, (double)s->gnorm, (double)s->t_energy_gradient, H ? ", Hessian " : "\n"));
   if (H && !s->quiet) PetscCall(PetscPrintf(s->comm, "%.3g s (median of %" PetscInt_FMT ")\n", (double)s->t_hessian, s->eval_repeat));
-  if (H) PetscCall(MatViewFromOptions(H, NULL, "-hessian_view"));
+  if (H) PetscCall(MatViewFromOptions(H, NULL, "-view")); /* the matrix's prefix makes it -hessian_view */
   PetscCall(PetscFree4(teg, th, ceg, ch));
   PetscCall(MatDestroy(&H));
   PetscCall(VecDestroy(&G));
