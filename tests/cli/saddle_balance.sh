@@ -17,10 +17,14 @@
 # 6.4e-5 (second order). Without it (-relax_edge_rings 0) level 2's first cycle ended
 # DIVERGED_MAXITS (|g| 6.5), remeshing to 82 vertices went flat, and the offsets were 0.0196 / 4.94
 # deg and 0.0097 / 2.49 deg at levels 2, 3.
+# The area force and angle offset depend on where the edge vertices settle (a gauge-restricted
+# minimum, chosen by the path: the fused kernels' round-off takes level 2 flat to z spread 8e-8 at
+# a 5e-5 lower E, with |F_area| 0.0180, 0.0089 and offsets 4.55, 2.29 deg at levels 2, 3); what
+# the discretisation fixes is their first order: at most level 1's (the same on both paths) / 2^(L-1).
 # Checked: converged, 4 junctions, chi 1, residual < 1e-4 (levels 1, 2) / 1e-6 Gamma, |F_tubule| = Gamma,
 # patch flat (z spread < 1e-4 (levels 1, 2) / 1e-8, |Int K| < 1e-6, bending < 1e-10), area force and angle offset within 1.25x of
-# the measured ones and decreasing with the level, energy within 1.25x of its measured distance to
-# the continuum.
+# level 1's measured / 2^(L-1) and decreasing with the level, energy within 1.25x of its measured
+# distance to the continuum.
 set -u
 exe=${1:?usage: saddle_balance.sh ERMORPH}
 here=$(cd "$(dirname "$0")" && pwd)
@@ -55,7 +59,7 @@ for L in (1, 2, 3):
     dE = e['total'] - E_c
     good = (len(J) == 4 and s['euler_characteristic'] == 1 and s['relax']['reason'].startswith('CONVERGED') and res < (1e-4 if L < 3 else 1e-6*G)
             and all(abs(nrm(a) - G) < 1e-12 for a, *_ in J) and zsp < flat[L] and abs(IK) < 1e-6 and e['bending'] < 1e-10
-            and fa < 1.25*meas[L][0] and 0 < dth < 1.25*meas[L][1] and 0 < dE < 1.25*meas[L][2]
+            and fa < 1.25*meas[1][0]/2**(L-1) and 0 < dth < 1.25*meas[1][1]/2**(L-1) and 0 < dE < 1.25*meas[L][2]
             and (prev is None or (fa < prev[0] and dth < prev[1])))
     ok &= good; prev = (fa, dth)
     print('ok  ' if good else 'FAIL', f"level {L} ({s['vertices']} vertices, {s['relax']['reason']}): E {e['total']:.6f} (continuum {E_c:.6f}), "
