@@ -180,9 +180,7 @@ PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
        tenth of the time with about the same fill, and each level factors its pattern only 2-3 times
        (Schwarz P -relax_refine 4: 1.06 -> 0.89 s CPU, docs/benchmarks.md). A given
        -<prefix>mat_mumps_icntl_7 wins. */
-    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%smat_mumps_icntl_7", prefix ? prefix : ""));
-    PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
-    if (!set) PetscCall(PetscOptionsSetValue(NULL, opt, "2"));
+    PetscCall(ErmOptionsSetDefault(prefix, "-mat_mumps_icntl_7", "2"));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

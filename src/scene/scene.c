@@ -76,17 +76,11 @@ static PetscErrorCode ErmSceneInsertCheckpointParameters(const char *params)
   PetscCall(PetscStrallocpy(params, &copy));
   for (line = strtok_r(copy, "\n", &save); line; line = strtok_r(NULL, "\n", &save)) {
     char     *value = strchr(line, ' ');
-    PetscBool set;
     if (value) *value++ = 0;
     /* PetscOptionsGetAll ends with a space, which PETSc would take as part of an integer's value */
     for (size_t n = value ? strlen(value) : 0; n > 0 && value[n - 1] == ' '; n--) value[n - 1] = 0;
-    if (line[0] != '-' || ErmSceneIsSourceOrOutput(line)) continue;
-    PetscCall(PetscOptionsHasName(NULL, NULL, line, &set));
-    if (set) continue;
-    PetscCall(PetscOptionsSetValue(NULL, line, value));
-    /* looked up once, so marked used: a replayed option (the generator's -surface_refine, say)
-       is not the user's, and never "given but never used" */
-    PetscCall(PetscOptionsHasName(NULL, NULL, line, &set));
+    /* a replayed option (the generator's -surface_refine, say) is not the user's: never "unused" */
+    if (line[0] == '-' && !ErmSceneIsSourceOrOutput(line)) PetscCall(ErmOptionsSetDefault(NULL, line, value));
   }
   PetscCall(PetscFree(copy));
   PetscFunctionReturn(PETSC_SUCCESS);

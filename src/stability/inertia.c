@@ -195,11 +195,7 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
        the dense border rows (flat sheet, 65,536 vertices: PORD analysis 2.2 s CPU, QAMD 0.05 s, for
        1.5x the flops; docs/benchmarks.md). A default in the options database, because PETSc 3.18
        applies MatMumpsSetIcntl(F, 7, .) before the analysis only from there. */
-    {
-      PetscBool set;
-      PetscCall(PetscOptionsHasName(NULL, "stability_inertia_", "-mat_mumps_icntl_7", &set));
-      if (!set) PetscCall(PetscOptionsSetValue(NULL, "-stability_inertia_mat_mumps_icntl_7", "6"));
-    }
+    PetscCall(ErmOptionsSetDefault("stability_inertia_", "-mat_mumps_icntl_7", "6"));
     PetscCall(MatSetFromOptions(b->F));
     PetscCall(MatCholeskyFactorSymbolic(b->F, b->A, NULL, &info));
     b->symbolic = PETSC_TRUE;

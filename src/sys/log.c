@@ -1,5 +1,6 @@
-/* Utilities every layer may use: log stages and events by name, -xxx_view for any object. */
-#include <ermorph.h>
+/* Utilities every layer may use: log stages and events by name, -xxx_view for any object, option
+   defaults. */
+#include <ermorph/private/sysimpl.h>
 
 /* A log stage by name, registered once per process (scenes and relaxations may be created many
    times, e.g. by a phase-diagram sweep). */
@@ -35,5 +36,19 @@ PetscErrorCode ErmViewFromOptions(MPI_Comm comm, const char name[], PetscErrorCo
   PetscCall(view(obj, viewer));
   PetscCall(PetscViewerPopFormat(viewer));
   PetscCall(PetscViewerDestroy(&viewer));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmOptionsSetDefault(const char prefix[], const char name[], const char value[])
+{
+  char      opt[256];
+  PetscBool set;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%s%s", prefix ? prefix : "", name + 1));
+  PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
+  if (set) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(PetscOptionsSetValue(NULL, opt, value));
+  PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set)); /* looked up once: marked used */
   PetscFunctionReturn(PETSC_SUCCESS);
 }

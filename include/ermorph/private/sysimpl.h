@@ -14,6 +14,11 @@ PETSC_INTERN PetscErrorCode ErmFreeArrays(void *first, ...) __attribute__((senti
    to NULL (also false for a NULL handle). */
 PETSC_INTERN PetscBool ErmObjectRelease(void *handle);
 
+/* Put -<prefix><name> value in the options database unless it was given, and mark it used (a
+   default the program chose is not the user's unused option): MUMPS orderings read at a
+   factorisation's analysis, options replayed from a checkpoint. name has its leading dash. */
+PETSC_INTERN PetscErrorCode ErmOptionsSetDefault(const char prefix[], const char name[], const char value[]);
+
 /* Define PetscErrorCode Name(Type obj, FieldType *out) returning obj->field: the accessors of an
    object's fields, which differ only in names. */
 #define ERM_DEFINE_GETTER(Name, Type, FieldType, field) \
