@@ -10,7 +10,7 @@ ermorph=${1:-build/ermorph} out=${2:-bench/fine_starts.csv}
 levels=${LEVELS:-"3 4"}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 base=(-kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet)
-echo "level,start,verdict,cycles,iterations,area_error,cpu_s" >"$out"
+echo "level,start,verdict,cycles,iterations,vertices,area_error,cpu_s" >"$out"
 for L in $levels; do
   "$ermorph" -surface schwarzp -surface_refine "$L" -eval_only -mesh_out "$tmp/g.fe" >/dev/null 2>&1
   for start in generator imported coarse; do
@@ -25,10 +25,10 @@ import json, sys
 try:
     d = json.load(open(sys.argv[1]))
 except (OSError, ValueError):
-    print(f"{sys.argv[3]},{sys.argv[4]},no summary,,,,"); sys.exit(0)
+    print(f"{sys.argv[3]},{sys.argv[4]},no summary,,,,,"); sys.exit(0)
 u, s = open(sys.argv[2]).read().split()[-2:]
 r = d['relax']
-print(f"{sys.argv[3]},{sys.argv[4]},{r['verdict']},{r['cycles']},{r['iterations']},"
+print(f"{sys.argv[3]},{sys.argv[4]},{r['verdict']},{r['cycles']},{r['iterations']},{d['vertices']},"
       f"{abs(d['area'] - 2.345102884) / 2.345102884:.3e},{float(u) + float(s):.2f}")
 PY
   done

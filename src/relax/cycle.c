@@ -19,6 +19,44 @@ static PetscErrorCode ErmRelaxMaxVertexNorm(Vec v, MPI_Comm comm, PetscReal *vma
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Normal (unnormalised) of owned face f at the local coordinates x */
+static void ErmRelaxFaceNormal(ErmMesh m, const PetscReal *x, PetscInt f, PetscReal n[3])
+{
+  PetscReal p[3][3], u[3], v[3];
+
+  ErmFaceCorners(m, x, f, p);
+  for (int d = 0; d < 3; d++) {
+    u[d] = p[1][d] - p[0][d];
+    v[d] = p[2][d] - p[0][d];
+  }
+  n[0] = u[1] * v[2] - u[2] * v[1];
+  n[1] = u[2] * v[0] - u[0] * v[2];
+  n[2] = u[0] * v[1] - u[1] * v[0];
+}
+
+/* A triangle can fold over between two trial points without any corner of either falling below the
+   barrier's angle (Schwarz P from the level-5 generator: a fold that flips and smoothing then made
+   worse, 0.52 -> 0.1 degrees), so the barrier also rejects a face turned by more than 90 degrees
+   from its normal at X0. */
+PetscErrorCode ErmRelaxBarrierRejects(ErmRelax r, const PetscReal *x, PetscBool *reject)
+{
+  PetscReal   angle;
+  PetscInt    face;
+  PetscMPIInt fold = 0, gfold;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+  if (r->fn0)
+    for (PetscInt f = 0; f < r->mesh->nf_owned && !fold; f++) {
+      PetscReal n[3];
+      ErmRelaxFaceNormal(r->mesh, x, f, n);
+      if (!(n[0] * r->fn0[3 * f] + n[1] * r->fn0[3 * f + 1] + n[2] * r->fn0[3 * f + 2] > 0)) fold = 1;
+    }
+  PetscCall(MPIU_Allreduce(&fold, &gfold, 1, MPI_INT, MPI_MAX, r->mesh->comm));
+  *reject = (PetscBool)(angle < r->sliver_barrier || gfold);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Normal moves on a fixed gauge can shear triangles into slivers, which a later remesh cannot
    undo once they have folded (Schwarz P from the generator: a 200-iteration cycle ends with a
    0.0007-degree corner that flips and smoothing leave as it is, and Newton then converges on that
@@ -42,13 +80,13 @@ static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
     if (!ErmTaoTypeUsesHessian(type) && it % 10) PetscFunctionReturn(PETSC_SUCCESS);
   }
   PetscCall(TaoGetSolution(tao, &u));
-  if (r->stale_move > 0) {
+  if (r->stale_limit > 0) {
     /* the normals of the gauge are those of X0: a move of several edge lengths on them drags the
        vertices tangentially, by the change of the normal times the move */
     PetscReal bu;
     PetscCall(MatMult(r->B, u, r->Xw));
     PetscCall(ErmRelaxMaxVertexNorm(r->Xw, r->mesh->comm, &bu));
-    if (bu > r->stale_move * r->hmean) {
+    if (bu > r->stale_limit * r->hmean) {
       r->stale = PETSC_TRUE;
       PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
       PetscFunctionReturn(PETSC_SUCCESS);
@@ -212,6 +250,14 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmRelaxSetNewtonPC(r));
   newton  = ErmTaoTypeUsesHessian(type);
   if (!r->sliver_armed && !(newton && r->sliver_closed)) r->sliver_barrier = 0;
+  if (r->sliver_barrier > 0) {
+    const PetscReal *x;
+    PetscCall(PetscMalloc1(3 * r->mesh->nf_owned + 1, &r->fn0));
+    PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+    for (PetscInt f = 0; f < r->mesh->nf_owned; f++) ErmRelaxFaceNormal(r->mesh, x, f, &r->fn0[3 * f]);
+    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  }
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) {
     PetscCall(MatDestroy(&r->Hr));
@@ -268,6 +314,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     }
   }
   r->sliver_barrier = 0;
+  PetscCall(PetscFree(r->fn0));
   PetscCall(TaoGetSolutionStatus(r->tao, &its, &E, &gnorm, NULL, NULL, reason));
   PetscCall(TaoGetSolution(r->tao, &u));
   PetscCall(MatMultAdd(r->B, u, r->X0, r->X));

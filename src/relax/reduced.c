@@ -24,14 +24,13 @@ PetscErrorCode ErmRelaxFormFunctionGradient(Tao tao, Vec u, PetscReal *f, Vec gu
   if (*f < PETSC_INFINITY && r->sliver_barrier) {
     /* a trial point that folds a triangle of a good mesh is rejected like bad geometry, so the line
        search shortens the step (ErmRelaxWatchQuality) */
-    PetscReal        angle;
-    PetscInt         face;
+    PetscBool        reject;
     const PetscReal *x;
     PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
     PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
-    PetscCall(ErmRelaxWorstFace(r->mesh, x, &angle, &face, NULL, NULL));
+    PetscCall(ErmRelaxBarrierRejects(r, x, &reject));
     PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
-    if (angle < r->sliver_barrier) *f = PETSC_INFINITY;
+    if (reject) *f = PETSC_INFINITY;
   }
   if (*f >= PETSC_INFINITY) { /* a rejected trial point */
     if (gu) PetscCall(VecZeroEntries(gu));

@@ -26,7 +26,8 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->quality_angle    = 10;
   r->sliver_angle     = 1;
   r->remesh_growth    = 2;
-  r->stale_move       = 0; /* off: on the jittered sphere it only sped up the slide to a degenerate mesh (docs/relax.md) */
+  r->remesh_shrink    = PETSC_FALSE;
+  r->stale_move       = PETSC_DETERMINE; /* 1 where the sliver barrier is armed from the start (solve.c), else off */
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
   r->saddle_escape    = PETSC_TRUE;
@@ -110,7 +111,8 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsReal("-relax_quality_angle", "Regularise the mesh (flips and tangential smoothing, -relax_regularise_smooth iterations) before the first cycle and after any unsettled one when its smallest corner angle is below this (degrees; 0: never)", "ErmRelaxSolve", r->quality_angle, &r->quality_angle, NULL));
   PetscCall(PetscOptionsReal("-relax_sliver_angle", "Stop a cycle (and regularise) when it makes a corner angle below this (degrees; 0: never), if its mesh started above -relax_quality_angle", "ErmRelaxSolve", r->sliver_angle, &r->sliver_angle, NULL));
   PetscCall(PetscOptionsReal("-relax_remesh_growth", "A remesh may raise the vertex count to at most this times the count at the start of the refinement level; beyond, it only flips and smooths", "ErmRelaxSolve", r->remesh_growth, &r->remesh_growth, NULL));
-  PetscCall(PetscOptionsReal("-relax_stale_move", "Stop a cycle (and regularise) when a vertex has moved more than this many mean edge lengths on its gauge (0: no limit)", "ErmRelaxSolve", r->stale_move, &r->stale_move, NULL));
+  PetscCall(PetscOptionsBool("-relax_remesh_shrink", "Let a remesh between cycles lower the vertex count below the count at the start of the refinement level (0: flips and smoothing only instead)", "ErmRelaxSolve", r->remesh_shrink, &r->remesh_shrink, NULL));
+  PetscCall(PetscOptionsReal("-relax_stale_move", "Stop a cycle (and regularise) when a vertex has moved more than this many mean edge lengths on its gauge (0: no limit; default 1 without bending on a surface without free edges or tubules, else 0)", "ErmRelaxSolve", r->stale_move, &r->stale_move, NULL));
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));
   PetscCall(PetscOptionsEnum("-relax_refine_rule", "Where refinement puts the new vertices: midpoint (of the chords) or hermite (on the smooth curve through the ends)", "ErmMeshRefine", ErmRefineRules, (PetscEnum)r->refine_rule, (PetscEnum *)&r->refine_rule, NULL));

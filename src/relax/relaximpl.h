@@ -77,12 +77,14 @@ struct _p_ErmRelax {
   PetscReal       quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */
   PetscReal       sliver_angle;  /* degrees: a cycle that makes a corner this small stops */
   PetscReal       remesh_growth; /* a remesh may raise the vertex count to at most this x the level's */
+  PetscBool       remesh_shrink; /* a remesh may lower the vertex count below nv_level */
   PetscInt        nv_level;      /* vertices when the current refinement level began */
   ErmRemeshParams regularise;    /* flips and smoothing only: the vertex count stays */
   PetscInt        refine_smooth; /* smoothing iterations of each refined mesh */
   Vec             Xw;            /* work: the current iterate X0 + B u, for the quality watch */
   PetscReal       angle0;        /* radians: the smallest corner angle at the cycle start */
   PetscReal       sliver_barrier; /* radians: trial points with a smaller corner are rejected (0: none) */
+  PetscReal      *fn0;            /* the owned faces' normals at X0 while the barrier is on: a trial point that turns one by more than 90 degrees (a fold) is rejected too */
   PetscBool       sliver_armed;   /* the sliver watch has stopped a cycle of this run: the barrier is on */
   PetscBool       sliver_closed;  /* no bending, free edges or tubules: the barrier is on from the start for Newton */
   PetscBool       poor;          /* the cycle was stopped because the mesh quality fell */
@@ -92,7 +94,8 @@ struct _p_ErmRelax {
   PetscInt        pending_cycle; /* the cycle that remesh followed */
   PetscReal       pending_E[3];  /* E before and after that remesh, and the limit the next cycle must meet */
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
-  PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit) */
+  PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit; PETSC_DETERMINE: stale_limit decides) */
+  PetscReal       stale_limit;   /* the distance this solve uses */
   PetscReal       hmean;         /* mean edge length at the cycle start */
   PetscBool       unbounded_probe; /* after a converged end with mu < 0 and no self-avoidance: measure E along a fold (probe.c) */
   PetscBool       saddle_escape; /* certify a converged end by its inertia and leave a saddle along its lowest mode */
@@ -154,6 +157,9 @@ PETSC_INTERN PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt
 /* cycle.c: one TAO cycle */
 PETSC_INTERN PetscErrorCode ErmRelaxCycle(ErmRelax, ErmRelaxMonitorCtx *, TaoConvergedReason *, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxCellSize(ErmRelax, PetscReal *);
+/* The barrier's test of a trial point's local coordinates: a corner below r->sliver_barrier or a
+   face folded over against its normal at X0. Collective. */
+PETSC_INTERN PetscErrorCode ErmRelaxBarrierRejects(ErmRelax, const PetscReal *x, PetscBool *reject);
 
 /* verdict.c: the verdicts and their messages */
 /* Smallest corner angle (radians) over all faces, the face that has it, the largest edge-length

@@ -275,6 +275,11 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &Eb));
     r->sliver_armed  = PETSC_FALSE;
     r->sliver_closed = (PetscBool)(!bending && r->mesh->nbe_global == 0 && r->mesh->ns_global == 0);
+    /* and there a cycle stops after a move of one mean edge length on its gauge: the stale normals
+       shear the mesh (Schwarz P from the level-4 generator: 140 -> 13 Newton iterations, docs/relax.md
+       "Fine and imported starts"); with free edges the edge-following gauge carries large moves
+       (the garage from r = 0.10 travels more than a row per cycle) */
+    r->stale_limit = r->stale_move >= 0 ? r->stale_move : (r->sliver_closed ? 1 : 0);
   }
   if (r->remesh && !startbad) {
     /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
@@ -365,15 +370,31 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
          move continues on the same mesh: a remesh moves the vertices by about what such a cycle
          gains (lmvm on the helicoid crept by 8e-5 a cycle for ever) */
       ErmRemeshStats stats;
+      ErmMesh        reg = NULL;
+      /* on a poor mesh, flips and smoothing first: the collapses then see the mesh's short edges, not
+         the shear of the cycle, and the next cycle starts watched (Schwarz P from the level-5
+         generator: 24,572 -> 24,044 vertices, then an unwatched cycle down to 6e-6 degrees) */
+      PetscCall(ErmRelaxRegularise(r, &reg));
+      if (reg) PetscCall(ErmRelaxCheckRemesh(r, &reg, Escale, PETSC_FALSE, NULL, &stop));
       PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
-      PetscCall(ErmMeshRemesh(r->mesh, &r->remesh_params, &newmesh, &stats));
+      PetscCall(ErmMeshRemesh(reg ? reg : r->mesh, &r->remesh_params, &newmesh, &stats));
       if (newmesh->nv_global > r->remesh_growth * r->nv_level) {
         /* nothing asked for refinement: a remesh that keeps splitting follows a drift (a soft
            mode of the energy), not the shape */
         PetscCall(PetscPrintf(comm, "ermorph: the remesh after cycle %" PetscInt_FMT " would raise the vertex count to %" PetscInt_FMT ", more than -relax_remesh_growth %g times the level's %" PetscInt_FMT ": flips and smoothing only\n", r->info.cycles, newmesh->nv_global, (double)r->remesh_growth, r->nv_level));
         PetscCall(ErmMeshDestroy(&newmesh));
         PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, &newmesh, &stats));
+      } else if (!r->remesh_shrink && newmesh->nv_global < r->nv_level) {
+        /* the level's resolution is the one asked for (an input mesh, or a refinement): collapses
+           between cycles may not coarsen it (Schwarz P from the level-4 generator: 6,140 -> 6,092) */
+        if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: the remesh after cycle %" PetscInt_FMT " would lower the vertex count to %" PetscInt_FMT ", below the level's %" PetscInt_FMT ": flips and smoothing only (-relax_remesh_shrink)\n", r->info.cycles, newmesh->nv_global, r->nv_level));
+        PetscCall(ErmMeshDestroy(&newmesh));
+        if (reg) {
+          newmesh = reg;
+          reg     = NULL;
+        } else PetscCall(ErmMeshRemesh(r->mesh, &r->regularise, &newmesh, &stats));
       }
+      PetscCall(ErmMeshDestroy(&reg));
       PetscCall(ErmRelaxCheckRemesh(r, &newmesh, Escale, PETSC_TRUE, &tentative, &stop));
       if (stop) break;
       if (tentative) {

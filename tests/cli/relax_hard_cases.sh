@@ -26,7 +26,11 @@
 #  - kappa_G > 0 with free edges: unbounded_below naming the gauss term;
 #  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1);
 #  - Schwarz P from the level-4 generator and from the same mesh imported as a .fe file: converged
-#    within 1e-3 of the area (the coarse-to-fine path's level-4 error is 4.3e-4);
+#    with the input's 6,140 vertices (no net collapses) and the area within the coarse-to-fine
+#    path's level-4 discretisation error without smoothing, 8.13e-4 (with it 4.3e-4; the fine start
+#    reaches 4.7e-4); and from the level-5 generator (24,572 vertices; main fc154fe did not converge
+#    in 7 minutes): converged with its vertex count, the area within the coarse path's unsmoothed
+#    level-5 error 2.04e-4;
 #  - SE's cube.fe under bending with remeshing on: converged, the remesh that raised E by 19% judged
 #    after the cycle that follows it;
 #  - the flat sheet at mu < 0 (a strict local minimum): unbounded_below by the fold probe, and
@@ -66,13 +70,15 @@ PY
 pi8=25.132741228718345
 run schwarzp_fine converged "abs(d['area'] - 2.345102884) <= 8e-3 * 2.345102884" \
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_refine 0 -relax_quiet
-# one level finer, from the generator and as an imported file: the same minimum (the coarse-to-fine
-# path's level-4 error is 4.3e-4; before the sliver barrier this start ended on a collapsed face)
-run schwarzp_fine4 converged "abs(d['area'] - 2.345102884) <= 1e-3 * 2.345102884" \
+# one level finer, from the generator and as an imported file: the same minimum and the input's
+# vertex count (main fc154fe collapsed 48 vertices in the remesh after a failed line search)
+run schwarzp_fine4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.345102884) <= 8.13e-4 * 2.345102884" \
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 4 -relax_refine 0 -relax_quiet
 "$exe" -surface schwarzp -surface_refine 4 -eval_only -mesh_out sp4.fe >/dev/null 2>&1 || { echo "FAIL exporting the level-4 Schwarz P"; fail=1; }
-run schwarzp_imported4 converged "abs(d['area'] - 2.345102884) <= 1e-3 * 2.345102884" \
+run schwarzp_imported4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.345102884) <= 8.13e-4 * 2.345102884" \
   -mesh_file sp4.fe -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet
+run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.345102884) <= 2.04e-4 * 2.345102884" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 5 -relax_refine 0 -relax_quiet
 
 # SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
 # cycle relaxes it below the energy before it (judged after that cycle, not at once)
