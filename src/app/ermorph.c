@@ -214,6 +214,24 @@ static PetscBool ErmTakeArgument(int *argc, char **argv, const char *flag)
   return found;
 }
 
+/* Started without mpiexec, ermorph is an Open MPI singleton, which forks a supporting daemon
+   (orted) and probes every transport (UCX, libfabric) in MPI_Init: 0.17 s of CPU (perf stat,
+   daemon included), more than a 24,572-vertex relaxation's Newton steps. A singleton is one rank
+   that never spawns, which is what ess_singleton_isolated declares ("Do not start a supporting
+   daemon as this process will never attempt to spawn", ompi_info), and whose only peer is itself,
+   for which ob1 suffices: 0.04 s (docs/benchmarks.md). Values in the environment win; a launched
+   process (mpiexec, srun) is left alone. */
+static void ErmSingletonDefaults(void)
+{
+#if defined(OPEN_MPI) && OPEN_MPI
+  const char *launched[] = {"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "PMI_FD"};
+  for (size_t i = 0; i < sizeof(launched) / sizeof(launched[0]); i++)
+    if (getenv(launched[i])) return;
+  (void)setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
+  (void)setenv("OMPI_MCA_pml", "ob1", 0);
+#endif
+}
+
 int main(int argc, char **argv)
 {
   ErmExitCode    code = ERM_EXIT_SUCCESS;
@@ -224,6 +242,7 @@ int main(int argc, char **argv)
   version = ErmTakeArgument(&argc, argv, "-version"); /* PETSc would print its banner and go on */
   for (int i = 1; i < argc; i++)
     if (!strcmp(argv[i], "-debug_errors")) ErmError.debug = PETSC_TRUE;
+  ErmSingletonDefaults();
   (void)PetscPushErrorHandler(ErmErrorHandler, NULL);
   ErmError.initializing = PETSC_TRUE;
   ierr                  = SlepcInitialize(&argc, &argv, NULL, help);

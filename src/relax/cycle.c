@@ -195,7 +195,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
   PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
   PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
-  PetscCall(TaoSetFromOptions(r->tao));
+  PetscCall(ErmRelaxSetFromOptionsNewton(r, r->tao));
   if (r->level_gatol > 0) {
     PetscReal gatol, grtol, gttol;
     PetscCall(TaoGetTolerances(r->tao, &gatol, &grtol, &gttol));
@@ -213,14 +213,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   newton  = ErmTaoTypeUsesHessian(type);
   if (!r->sliver_armed && !(newton && r->sliver_closed)) r->sliver_barrier = 0;
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
-  if (newton || lmvm_h0) {
-    PetscCall(MatDestroy(&r->Hr));
-    PetscCall(MatDestroy(&r->Kshell));
-    PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
-    PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
-    PetscCall(MatGetNonzeroState(r->H, &r->Hr_nzstate));
-    PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
-  }
+  if (newton || lmvm_h0) PetscCall(ErmRelaxCreateReducedHessian(r, u));
   if (newton) {
     PetscInt m, M;
     if (r->vconstrained) {

@@ -97,7 +97,7 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     if (nz == r->Hr_nzstate) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
     else {
       Mat T;
-      PetscCall(PetscInfo(Kpre, "the Hessian's nonzero pattern changed: new symbolic product\n"));
+      if (r->Hr_nzstate >= 0) PetscCall(PetscInfo(Kpre, "the Hessian's nonzero pattern changed: new symbolic product\n"));
       PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &T));
       PetscCall(MatSetOption(T, MAT_SYMMETRIC, PETSC_TRUE));
       PetscCall(MatHeaderReplace(Kpre, &T));
@@ -114,6 +114,53 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     r->Hr_nzstate = nz;
   }
   PetscCall(ErmRelaxPinHessian(r, Kpre));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The reduced Hessian's Mat for TAO, empty: the cycle's first Hessian evaluation forms B^T H B in
+   it (the new-pattern path above). Forming it at X0 when the cycle began cost an energy Hessian and
+   a product per cycle that the first evaluation, at X(0), then made again (Schwarz P -relax_refine
+   4: 6 of 18 Hessians). */
+PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax r, Vec u)
+{
+  PetscInt m, M;
+
+  PetscFunctionBeginUser;
+  PetscCall(MatDestroy(&r->Hr));
+  PetscCall(MatDestroy(&r->Kshell));
+  PetscCall(VecGetLocalSize(u, &m));
+  PetscCall(VecGetSize(u, &M));
+  PetscCall(MatCreateAIJ(r->mesh->comm, m, m, M, M, 0, NULL, 0, NULL, &r->Hr));
+  PetscCall(MatAssemblyBegin(r->Hr, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(r->Hr, MAT_FINAL_ASSEMBLY));
+  r->Hr_nzstate = -1; /* no product yet */
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* TaoSetFromOptions, with nls's first trust radius the length of its first Newton step on a
+   freshly refined mesh (-tao_nls_init_type direction). nls's default, interpolation, probes five
+   points along -g for a radius in every solve: 30 of the 48 evaluations of the Schwarz P chain
+   (-relax_refine 4), 10% of its instructions. A refined level starts near its minimum (Hermite
+   points), where the first Newton step is the step; a start far from the minimum keeps the probe,
+   since an unbounded first step that meets negative curvature would go to nls's largest radius. A
+   given -tao_nls_init_type wins. */
+PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax r, Tao tao)
+{
+  char      opt[256] = "";
+  PetscBool nls, set = PETSC_TRUE;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscObjectTypeCompare((PetscObject)tao, TAONLS, &nls));
+  if (nls && r->refined_start) {
+    const char *prefix;
+    PetscCall(TaoGetOptionsPrefix(tao, &prefix));
+    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%stao_nls_init_type", prefix ? prefix : ""));
+    PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
+    if (!set) PetscCall(PetscOptionsSetValue(NULL, opt, "direction"));
+  }
+  r->refined_start = PETSC_FALSE;
+  PetscCall(TaoSetFromOptions(tao));
+  if (!set) PetscCall(PetscOptionsClearValue(NULL, opt)); /* this cycle only */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

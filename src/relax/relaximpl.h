@@ -108,6 +108,7 @@ struct _p_ErmRelax {
   PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
   PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
   PetscReal       level_gatol;  /* the level's gradient tolerance from it (0: TAO's own) */
+  PetscBool       refined_start; /* the next cycle starts on a freshly refined mesh (near its minimum) */
   ErmRelaxVerdict verdict;
   char            detail[512];
   ErmRelaxInfo    info;
@@ -135,9 +136,11 @@ PETSC_INTERN PetscErrorCode ErmRelaxSetUpMesh(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxFormFunctionGradient(Tao, Vec, PetscReal *, Vec, void *);
 PETSC_INTERN PetscErrorCode ErmRelaxConstrainedHessianMult(Mat, Vec, Vec);
 PETSC_INTERN PetscErrorCode ErmRelaxFormHessian(Tao, Vec, Mat, Mat, void *);
+PETSC_INTERN PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax, Vec);
 PETSC_INTERN PetscBool      ErmTaoTypeUsesHessian(const char *);
 PETSC_INTERN PetscBool      ErmTaoTypeIsLMVM(const char *);
 PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonDefaults(Tao);
+PETSC_INTERN PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax, Tao);
 PETSC_INTERN PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax, Vec);
 
 /* newton_pc.c: the factorisation restricted to the volume constraints' tangent space */

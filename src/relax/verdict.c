@@ -13,7 +13,7 @@ PetscErrorCode ErmRelaxWorstFace(ErmMesh m, const PetscReal *x, PetscReal *angle
     PetscReal a;
     PetscInt  f;
   } loc = {PETSC_MAX_REAL, -1};
-  PetscReal asp = 0, gasp, lsum[2] = {0, 0}, gsum[2];
+  PetscReal asp = 0, gasp, lsum[2] = {0, 0}, gsum[2], tbest = PETSC_MAX_REAL;
   PetscInt  base = 0;
 
   PetscFunctionBeginUser;
@@ -35,8 +35,12 @@ PetscErrorCode ErmRelaxWorstFace(ErmMesh m, const PetscReal *x, PetscReal *angle
       lsum[0] += l[k];
     }
     lsum[1] += 3;
-    for (int k = 0; k < 3; k++) {
-      /* angle at corner k, between the edges to k+1 and k+2 */
+    {
+      /* the smallest corner is opposite the shortest edge (edge k joins corners k, k+1); below
+         90 degrees its angle grows with cr / dot, so atan2 is taken only for a new worst face (this
+         scan runs at every trial point of the sliver barrier: 3 atan2 a face were 10% of a Schwarz P
+         chain's instructions) */
+      const int k  = l[0] <= l[1] ? (l[0] <= l[2] ? 2 : 1) : (l[1] <= l[2] ? 0 : 1);
       PetscReal u[3], v[3], c[3], dot = 0, cr;
       for (int d = 0; d < 3; d++) {
         u[d] = p[(k + 1) % 3][d] - p[k][d];
@@ -47,11 +51,12 @@ PetscErrorCode ErmRelaxWorstFace(ErmMesh m, const PetscReal *x, PetscReal *angle
       c[1] = u[2] * v[0] - u[0] * v[2];
       c[2] = u[0] * v[1] - u[1] * v[0];
       cr   = PetscSqrtReal(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-      {
+      if (!(dot > 0 && cr >= tbest * dot)) {
         PetscReal a = PetscAtan2Real(cr, dot);
         if (!(a >= loc.a)) { /* NaN corners count as the worst */
           loc.a = PetscIsInfOrNanReal(a) ? 0 : a;
           loc.f = base + f;
+          tbest = loc.a < PETSC_PI / 2 ? PetscTanReal(loc.a) : PETSC_MAX_REAL;
         }
       }
     }
