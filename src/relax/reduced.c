@@ -71,15 +71,27 @@ PetscErrorCode ErmRelaxConstrainedHessianMult(Mat K, Vec v, Vec y)
 PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
 {
   ErmRelax  r = (ErmRelax)ctx;
-  PetscReal f;
-  PetscBool same = PETSC_FALSE;
+  PetscReal f, g;
+  PetscBool same = PETSC_FALSE, lag;
 
   PetscFunctionBeginUser;
+  /* Newton's quadratic phase: when the last step cut |g| below -relax_newton_lag of its value at the
+     last Hessian, the Hessian moved by about that fraction too: keep it, with its factorisation (a
+     chord step, which cuts |g| by about as much again). The last level of the Schwarz P chain
+     (-relax_refine 4) goes from |g| 3.3e-3 to 4.4e-7 in its first step, then to 6e-11 on the same
+     factorisation instead of a second one. */
+  PetscCall(TaoGetSolutionStatus(tao, NULL, NULL, &g, NULL, NULL, NULL));
+  lag       = (PetscBool)(r->Hr_nzstate >= 0 && r->g_hess > 0 && g < r->newton_lag * r->g_hess);
+  r->g_hess = g;
   /* lambda, gradV and the mesh coordinates at X(u): those of the last evaluation, which TAO makes
      at the point it then asks the Hessian of (one projection and energy in four saved) */
   if (r->eval_valid) PetscCall(VecEqual(u, r->u_eval, &same));
   if (same) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
   else PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
+  if (lag) {
+    PetscCall(PetscInfo(Kpre, "|g| %g: the Hessian and its factorisation are kept (-relax_newton_lag)\n", (double)g));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintAddHessian(&r->vc, r->mesh, r->H));
   {
@@ -134,6 +146,7 @@ PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax r, Vec u)
   PetscCall(MatAssemblyBegin(r->Hr, MAT_FINAL_ASSEMBLY));
   PetscCall(MatAssemblyEnd(r->Hr, MAT_FINAL_ASSEMBLY));
   r->Hr_nzstate = -1; /* no product yet */
+  r->g_hess     = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -150,6 +163,9 @@ PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax r, Tao tao)
   PetscBool nls, set = PETSC_TRUE;
 
   PetscFunctionBeginUser;
+  PetscOptionsBegin(r->mesh->comm, NULL, "Newton steps of the relaxation", "ErmRelax");
+  PetscCall(PetscOptionsReal("-relax_newton_lag", "Keep Newton's Hessian and factorisation for the next step when a step cut |g| below this fraction of its value at the last Hessian (0: a new Hessian every step)", "ErmRelaxSolve", r->newton_lag, &r->newton_lag, NULL));
+  PetscOptionsEnd();
   PetscCall(PetscObjectTypeCompare((PetscObject)tao, TAONLS, &nls));
   if (nls && r->refined_start) {
     const char *prefix;

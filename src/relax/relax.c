@@ -34,6 +34,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->unbounded_probe  = PETSC_TRUE;
   r->pin_translations = PETSC_TRUE;
   r->tangent_pc       = PETSC_TRUE;
+  r->newton_lag       = 0.01; /* reduced.c, ErmRelaxFormHessian */
   r->saddle_tol       = 1e-3;
   r->saddle_max       = 10;
   r->saddle_max_size  = 100000; /* one more factorisation: above, Newton without bending uses AMG and factors nothing */

@@ -109,6 +109,8 @@ struct _p_ErmRelax {
   PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
   PetscReal       level_gatol;  /* the level's gradient tolerance from it (0: TAO's own) */
   PetscBool       refined_start; /* the next cycle starts on a freshly refined mesh (near its minimum) */
+  PetscReal       newton_lag;    /* -relax_newton_lag: keep the Hessian when |g| fell below this x its value at the last Hessian */
+  PetscReal       g_hess;        /* |g| at the last Hessian request of the cycle (0: none yet) */
   ErmRelaxVerdict verdict;
   char            detail[512];
   ErmRelaxInfo    info;
