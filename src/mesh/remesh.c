@@ -25,7 +25,14 @@ static PetscReal RMMinAngle(const RM *r)
     PetscReal p[3][3];
     if (r->fv[3 * f] < 0) continue;
     for (int c = 0; c < 3; c++) RMCorner(r, 3 * f + c, NULL, p[c]);
-    for (int c = 0; c < 3; c++) amin = PetscMin(amin, Angle(p[c], p[(c + 1) % 3], p[(c + 2) % 3]));
+    {
+      /* the smallest corner is the one opposite the shortest edge: one atan2 a face, not three */
+      PetscReal l[3];
+      int       c;
+      for (c = 0; c < 3; c++) l[c] = Dist(p[(c + 1) % 3], p[(c + 2) % 3]);
+      c    = l[0] <= l[1] ? (l[0] <= l[2] ? 0 : 2) : (l[1] <= l[2] ? 1 : 2);
+      amin = PetscMin(amin, Angle(p[c], p[(c + 1) % 3], p[(c + 2) % 3]));
+    }
   }
   return amin == PETSC_MAX_REAL ? 0 : amin * 180 / PETSC_PI;
 }

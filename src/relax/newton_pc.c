@@ -70,7 +70,8 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   PetscCall(PCSetOperators(n->inner, P, P));
   PetscCall(PCSetUp(n->inner));
   PetscCall(PCGetFailedReason(n->inner, &failed));
-  n->ok = PETSC_FALSE;
+  n->ok      = PETSC_FALSE;
+  n->S_valid = PETSC_FALSE;
   if (failed != PC_NOERROR) {
     PetscCall(PCSetFailedReason(pc, failed));
     PetscFunctionReturn(PETSC_SUCCESS);
@@ -97,6 +98,7 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
     PetscCall(PCApply(n->inner, n->C[i], n->Y[i]));
   }
   for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(n->Y[i], k, n->C, &n->S[i * k]));
+  n->S_valid = PETSC_TRUE;
   /* the restriction only where it is positive definite (Haynsworth: the negative count on the
      tangent space is nneg(Kpre) + npos(S) - k); elsewhere (a start far from the minimum, e.g. the
      jittered sphere of tests/cli/relax_hard_cases.sh) the plain factorisation, whose steps the line
@@ -180,6 +182,7 @@ PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax r)
   }
   r->npc.ok         = PETSC_FALSE;
   r->npc.indefinite = PETSC_FALSE;
+  r->npc.S_valid    = PETSC_FALSE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -150,17 +150,19 @@ PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax r, Vec u)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* TaoSetFromOptions, with nls's first trust radius the length of its first Newton step on a
-   freshly refined mesh (-tao_nls_init_type direction). nls's default, interpolation, probes five
-   points along -g for a radius in every solve: 30 of the 48 evaluations of the Schwarz P chain
-   (-relax_refine 4), 10% of its instructions. A refined level starts near its minimum (Hermite
-   points), where the first Newton step is the step; a start far from the minimum keeps the probe,
-   since an unbounded first step that meets negative curvature would go to nls's largest radius. A
-   given -tao_nls_init_type wins. */
+/* TaoSetFromOptions, with plain CG (checked on the unpreconditioned residual) as nls's linear
+   solver on a freshly refined mesh, instead of the trust-region STCG. A refined level starts near
+   its minimum (Hermite points), where the Newton step is the step, and STCG costs there: nls probes
+   five points along -g for its first radius in every solve (-tao_nls_init_type interpolation: 30 of
+   the 48 evaluations of the Schwarz P chain -relax_refine 4, 10% of its instructions), and STCG
+   applies the preconditioner once more after its last iteration (a factorisation solve, 80M
+   instructions at 24,572 vertices). A start far from the minimum keeps STCG, whose radius bounds a
+   first step that meets negative curvature. A given -tao_nls_ksp_type or norm type wins. */
 PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax r, Tao tao)
 {
-  char      opt[256] = "";
-  PetscBool nls, set = PETSC_TRUE;
+  const char *names[2] = {"ksp_type", "ksp_norm_type"}, *values[2] = {KSPCG, "unpreconditioned"};
+  char        opt[2][256];
+  PetscBool   nls, put[2] = {PETSC_FALSE, PETSC_FALSE};
 
   PetscFunctionBeginUser;
   PetscOptionsBegin(r->mesh->comm, NULL, "Newton steps of the relaxation", "ErmRelax");
@@ -170,13 +172,19 @@ PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax r, Tao tao)
   if (nls && r->refined_start) {
     const char *prefix;
     PetscCall(TaoGetOptionsPrefix(tao, &prefix));
-    PetscCall(PetscSNPrintf(opt, sizeof(opt), "-%stao_nls_init_type", prefix ? prefix : ""));
-    PetscCall(PetscOptionsHasName(NULL, NULL, opt, &set));
-    if (!set) PetscCall(PetscOptionsSetValue(NULL, opt, "direction"));
+    for (int i = 0; i < 2; i++) {
+      PetscBool set;
+      PetscCall(PetscSNPrintf(opt[i], sizeof(opt[i]), "-%stao_nls_%s", prefix ? prefix : "", names[i]));
+      PetscCall(PetscOptionsHasName(NULL, NULL, opt[i], &set));
+      if (set && i == 0) break; /* the user's own solver: no norm type either */
+      if (!set) PetscCall(PetscOptionsSetValue(NULL, opt[i], values[i]));
+      put[i] = (PetscBool)!set;
+    }
   }
   r->refined_start = PETSC_FALSE;
   PetscCall(TaoSetFromOptions(tao));
-  if (!set) PetscCall(PetscOptionsClearValue(NULL, opt)); /* this cycle only */
+  for (int i = 0; i < 2; i++)
+    if (put[i]) PetscCall(PetscOptionsClearValue(NULL, opt[i])); /* this cycle only */
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

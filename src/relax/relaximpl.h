@@ -38,6 +38,7 @@ typedef struct {
   PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
   PetscBool ok;                                                          /* the restriction is applied */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
+  PetscBool S_valid;                                                     /* S is that of the current factorisation */
 } ErmNewtonPC;
 
 struct _p_ErmRelax {

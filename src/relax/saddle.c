@@ -95,18 +95,22 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
     PetscReal      S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
     PetscInt       npos = 0;
     PetscBool      ok;
-    for (PetscInt i = 0; i < k; i++) {
-      PetscCall(MatCreateVecs(r->B, &c[i], NULL));
-      PetscCall(VecDuplicate(c[i], &y[i]));
-      PetscCall(MatMultTranspose(r->B, r->vc.dV[i], c[i]));
-      PetscCall(PCApply(pc, c[i], y[i]));
+    if (r->npc.S_valid) /* the factorisation's own S, with C at its point (newton_pc.c): no solves */
+      for (PetscInt i = 0; i < k * k; i++) S[i] = r->npc.S[i];
+    else {
+      for (PetscInt i = 0; i < k; i++) {
+        PetscCall(MatCreateVecs(r->B, &c[i], NULL));
+        PetscCall(VecDuplicate(c[i], &y[i]));
+        PetscCall(MatMultTranspose(r->B, r->vc.dV[i], c[i]));
+        PetscCall(PCApply(pc, c[i], y[i]));
+      }
+      for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(y[i], k, c, &S[i * k]));
+      for (PetscInt i = 0; i < k; i++) {
+        PetscCall(VecDestroy(&c[i]));
+        PetscCall(VecDestroy(&y[i]));
+      }
     }
-    for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(y[i], k, c, &S[i * k]));
     ok = ErmSchurPositiveCount(k, S, &npos);
-    for (PetscInt i = 0; i < k; i++) {
-      PetscCall(VecDestroy(&c[i]));
-      PetscCall(VecDestroy(&y[i]));
-    }
     if (ok) nneg += npos - k;
   }
   *definite = (PetscBool)(nneg == 0);
