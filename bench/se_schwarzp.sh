@@ -3,7 +3,7 @@
 # at volume fraction 1/2 (mu 1, kappa 0), area/L^2 against 2.345102884, from the same coarse start
 # (ermorph's -surface schwarzp -surface_refine 1, 92 vertices, exported to .fe with a body of
 # volume 1/2) refined level by level. Time = CPU seconds (user + sys) of the whole process, which
-# a shared machine inflates less than wall time; SE's own `clock` (CPU) is printed as well.
+# a shared machine inflates less than wall time; SE's own `clock` (CPU), median of REPEAT runs.
 # Surface Evolver is bench-only: `apt-get install evolver-nox` (not a CI dependency).
 # usage: [LEVELS="2 3 4 5"] [SE_LEVELS=5] [REPEAT=3] [OPTS="..."] bench/se_schwarzp.sh [ERMORPH] [OUT.csv]
 set -euo pipefail
@@ -34,8 +34,14 @@ doit; $(for ((l = 3; l <= se_levels; l++)); do printf "doit; "; done)
 q
 q
 EOF
-  /usr/bin/time -f "%U %S %e" -o "$tmp/se.time" evolver -x -f "$tmp/se.cmd" "$tmp/p1.fe" >"$tmp/se.log" 2>&1 || true
-  grep "^SE " "$tmp/se.log" | while read -r _ lv nv area cpu; do
+  # REPEAT runs; per level the median of SE's CPU clock (the area is the same in every run)
+  for ((i = 0; i < repeat; i++)); do
+    evolver -x -f "$tmp/se.cmd" "$tmp/p1.fe" >"$tmp/se.log" 2>&1 || true
+    grep "^SE " "$tmp/se.log" >>"$tmp/se.all" || true
+  done
+  for lv in $(awk '{print $2}' "$tmp/se.all" | sort -n | uniq); do
+    read -r nv area <<<"$(awk -v l="$lv" '$2 == l {print $3, $4; exit}' "$tmp/se.all")"
+    cpu=$(awk -v l="$lv" '$2 == l {print $5}' "$tmp/se.all" | median)
     echo "se_measured,$lv,$nv,$(err "$area"),$cpu,,,$(cut -d' ' -f1 /proc/loadavg)" | tee -a "$out"
   done
 else
@@ -50,7 +56,7 @@ for lv in $levels; do
   for ((i = 0; i < repeat; i++)); do
     /usr/bin/time -f "%U %S %e %M" -o "$tmp/t" "$ermorph" $start -relax_refine $((lv - 1)) ${OPTS:-} -relax_quiet -summary "$tmp/s.json" >/dev/null 2>&1 || { echo "ermorph level $lv failed" >&2; continue 2; }
     read -r u s w k <"$tmp/t"
-    cpus+=("$(python3 -c "print($u + $s)")"); walls+=("$w"); mems+=("$((k / 1024))")
+    cpus+=("$(python3 -c "print(round($u + $s, 3))")"); walls+=("$w"); mems+=("$((k / 1024))")
     line=$(python3 -c "import json; d = json.load(open('$tmp/s.json')); print(d['vertices'], d['area'])")
   done
   set -- $line

@@ -195,7 +195,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(TaoSetObjectiveAndGradient(r->tao, NULL, ErmRelaxFormFunctionGradient, r));
   PetscCall(TaoSetMaximumIterations(r->tao, r->cycle_its));
   PetscCall(TaoSetMonitor(r->tao, ErmRelaxMonitor, mc, NULL));
-  PetscCall(ErmRelaxSetFromOptionsNewton(r, r->tao));
+  PetscCall(TaoSetFromOptions(r->tao));
   if (r->level_gatol > 0) {
     PetscReal gatol, grtol, gttol;
     PetscCall(TaoGetTolerances(r->tao, &gatol, &grtol, &gttol));

@@ -150,44 +150,6 @@ PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax r, Vec u)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* TaoSetFromOptions, with plain CG (checked on the unpreconditioned residual) as nls's linear
-   solver on a freshly refined mesh, instead of the trust-region STCG. A refined level starts near
-   its minimum (Hermite points), where the Newton step is the step, and STCG costs there: nls probes
-   five points along -g for its first radius in every solve (-tao_nls_init_type interpolation: 30 of
-   the 48 evaluations of the Schwarz P chain -relax_refine 4, 10% of its instructions), and STCG
-   applies the preconditioner once more after its last iteration (a factorisation solve, 80M
-   instructions at 24,572 vertices). A start far from the minimum keeps STCG, whose radius bounds a
-   first step that meets negative curvature. A given -tao_nls_ksp_type or norm type wins. */
-PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax r, Tao tao)
-{
-  const char *names[2] = {"ksp_type", "ksp_norm_type"}, *values[2] = {KSPCG, "unpreconditioned"};
-  char        opt[2][256];
-  PetscBool   nls, put[2] = {PETSC_FALSE, PETSC_FALSE};
-
-  PetscFunctionBeginUser;
-  PetscOptionsBegin(r->mesh->comm, NULL, "Newton steps of the relaxation", "ErmRelax");
-  PetscCall(PetscOptionsReal("-relax_newton_lag", "Keep Newton's Hessian and factorisation for the next step when a step cut |g| below this fraction of its value at the last Hessian (0: a new Hessian every step)", "ErmRelaxSolve", r->newton_lag, &r->newton_lag, NULL));
-  PetscOptionsEnd();
-  PetscCall(PetscObjectTypeCompare((PetscObject)tao, TAONLS, &nls));
-  if (nls && r->refined_start) {
-    const char *prefix;
-    PetscCall(TaoGetOptionsPrefix(tao, &prefix));
-    for (int i = 0; i < 2; i++) {
-      PetscBool set;
-      PetscCall(PetscSNPrintf(opt[i], sizeof(opt[i]), "-%stao_nls_%s", prefix ? prefix : "", names[i]));
-      PetscCall(PetscOptionsHasName(NULL, NULL, opt[i], &set));
-      if (set && i == 0) break; /* the user's own solver: no norm type either */
-      if (!set) PetscCall(PetscOptionsSetValue(NULL, opt[i], values[i]));
-      put[i] = (PetscBool)!set;
-    }
-  }
-  r->refined_start = PETSC_FALSE;
-  PetscCall(TaoSetFromOptions(tao));
-  for (int i = 0; i < 2; i++)
-    if (put[i]) PetscCall(PetscOptionsClearValue(NULL, opt[i])); /* this cycle only */
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 PetscBool ErmTaoTypeUsesHessian(const char *type)
 {
   const char *newton[] = {TAONLS, TAONTR, TAONTL, TAOBNLS, TAOBNTR, TAOBNTL, TAOTRON, TAOGPCG, TAOBQPIP};

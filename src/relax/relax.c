@@ -121,6 +121,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   PetscCall(PetscOptionsBool("-relax_newton_tangent_pc", "At fixed volume, restrict Newton's factorisation preconditioner to the constraints' tangent space (exact Newton steps; 0: the plain, indefinite factorisation)", "ErmRelaxSolve", r->tangent_pc, &r->tangent_pc, NULL));
   PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
+  PetscCall(PetscOptionsReal("-relax_newton_lag", "Keep Newton's Hessian and factorisation for the next step when a step cut |g| below this fraction of its value at the last Hessian (0: a new Hessian every step)", "ErmRelaxSolve", r->newton_lag, &r->newton_lag, NULL));
   PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));
   PetscCall(PetscOptionsBool("-relax_saddle_escape", "At a converged end, check the reduced Hessian's inertia; from a saddle, step along the lowest mode and go on relaxing", "ErmRelaxSolve", r->saddle_escape, &r->saddle_escape, NULL));
   PetscCall(PetscOptionsBool("-relax_unbounded_probe", "After a converged end with mu < 0 and no self-avoidance, measure E along a growing fold; if it falls without limit the verdict is unbounded_below (0: keep the local minimum)", "ErmRelaxSolve", r->unbounded_probe, &r->unbounded_probe, NULL));
@@ -172,6 +173,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(ErmRelaxWatchSetFromOptions(r->mesh->comm, r->quiet, &r->watch));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);
+  PetscCheck(r->newton_lag >= 0 && r->newton_lag < 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_newton_lag must be in [0, 1), not %g", (double)r->newton_lag);
   PetscCheck(r->level_tol >= 0 && r->level_tol < 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_level_tol must be in [0, 1), not %g", (double)r->level_tol);
   PetscCheck(r->saddle_tol >= 0 && r->saddle_max >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_saddle_tol and -relax_saddle_max must be >= 0");
   PetscCheck(r->rise_tol >= 0, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_rise_tol must be >= 0, not %g", (double)r->rise_tol);

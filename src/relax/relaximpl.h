@@ -109,7 +109,6 @@ struct _p_ErmRelax {
   PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
   PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
   PetscReal       level_gatol;  /* the level's gradient tolerance from it (0: TAO's own) */
-  PetscBool       refined_start; /* the next cycle starts on a freshly refined mesh (near its minimum) */
   PetscReal       newton_lag;    /* -relax_newton_lag: keep the Hessian when |g| fell below this x its value at the last Hessian */
   PetscReal       g_hess;        /* |g| at the last Hessian request of the cycle (0: none yet) */
   ErmRelaxVerdict verdict;
@@ -143,7 +142,6 @@ PETSC_INTERN PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax, Vec);
 PETSC_INTERN PetscBool      ErmTaoTypeUsesHessian(const char *);
 PETSC_INTERN PetscBool      ErmTaoTypeIsLMVM(const char *);
 PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonDefaults(Tao);
-PETSC_INTERN PetscErrorCode ErmRelaxSetFromOptionsNewton(ErmRelax, Tao);
 PETSC_INTERN PetscErrorCode ErmRelaxSetLMVMH0(ErmRelax, Vec);
 
 /* newton_pc.c: the factorisation restricted to the volume constraints' tangent space */

@@ -360,7 +360,6 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
          tolerance (docs/relax.md, "Per-level tolerances") */
       r->level_g0    = level < r->refine_levels && r->level_tol > 0 ? -1 : 0;
       r->level_gatol = 0;
-      r->refined_start = PETSC_TRUE;
     } else if (r->remesh && r->info.cycles < r->max_cycles && !r->poor && !r->stale && !(reason == TAO_DIVERGED_MAXITS && disp < r->refine_tol * size)) {
       /* never end on an unrelaxed, remeshed mesh. A cycle that ran out of iterations with a small
          move continues on the same mesh: a remesh moves the vertices by about what such a cycle
