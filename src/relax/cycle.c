@@ -259,14 +259,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
   }
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
-  if (newton || lmvm_h0) {
-    PetscCall(MatDestroy(&r->Hr));
-    PetscCall(MatDestroy(&r->Kshell));
-    PetscCall(ErmEnergyComputeHessian(r->energy, r->X0, r->H));
-    PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &r->Hr));
-    PetscCall(MatGetNonzeroState(r->H, &r->Hr_nzstate));
-    PetscCall(MatSetOption(r->Hr, MAT_SYMMETRIC, PETSC_TRUE));
-  }
+  if (newton || lmvm_h0) PetscCall(ErmRelaxCreateReducedHessian(r, u));
   if (newton) {
     PetscInt m, M;
     if (r->vconstrained) {

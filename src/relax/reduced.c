@@ -70,15 +70,27 @@ PetscErrorCode ErmRelaxConstrainedHessianMult(Mat K, Vec v, Vec y)
 PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
 {
   ErmRelax  r = (ErmRelax)ctx;
-  PetscReal f;
-  PetscBool same = PETSC_FALSE;
+  PetscReal f, g;
+  PetscBool same = PETSC_FALSE, lag;
 
   PetscFunctionBeginUser;
+  /* Newton's quadratic phase: when the last step cut |g| below -relax_newton_lag of its value at the
+     last Hessian, the Hessian moved by about that fraction too: keep it, with its factorisation (a
+     chord step, which cuts |g| by about as much again). The last level of the Schwarz P chain
+     (-relax_refine 4) goes from |g| 3.3e-3 to 4.4e-7 in its first step, then to 6e-11 on the same
+     factorisation instead of a second one. */
+  PetscCall(TaoGetSolutionStatus(tao, NULL, NULL, &g, NULL, NULL, NULL));
+  lag       = (PetscBool)(r->Hr_nzstate >= 0 && r->g_hess > 0 && g < r->newton_lag * r->g_hess);
+  r->g_hess = g;
   /* lambda, gradV and the mesh coordinates at X(u): those of the last evaluation, which TAO makes
      at the point it then asks the Hessian of (one projection and energy in four saved) */
   if (r->eval_valid) PetscCall(VecEqual(u, r->u_eval, &same));
   if (same) PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
   else PetscCall(ErmRelaxFormFunctionGradient(tao, u, &f, NULL, r));
+  if (lag) {
+    PetscCall(PetscInfo(Kpre, "|g| %g: the Hessian and its factorisation are kept (-relax_newton_lag)\n", (double)g));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(ErmEnergyComputeHessian(r->energy, r->X, r->H));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintAddHessian(&r->vc, r->mesh, r->H));
   {
@@ -96,7 +108,7 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     if (nz == r->Hr_nzstate) PetscCall(MatPtAP(r->H, r->B, MAT_REUSE_MATRIX, PETSC_DEFAULT, &Kpre));
     else {
       Mat T;
-      PetscCall(PetscInfo(Kpre, "the Hessian's nonzero pattern changed: new symbolic product\n"));
+      if (r->Hr_nzstate >= 0) PetscCall(PetscInfo(Kpre, "the Hessian's nonzero pattern changed: new symbolic product\n"));
       PetscCall(MatPtAP(r->H, r->B, MAT_INITIAL_MATRIX, PETSC_DEFAULT, &T));
       PetscCall(MatSetOption(T, MAT_SYMMETRIC, PETSC_TRUE));
       PetscCall(MatHeaderReplace(Kpre, &T));
@@ -113,6 +125,27 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     r->Hr_nzstate = nz;
   }
   PetscCall(ErmRelaxPinHessian(r, Kpre));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The reduced Hessian's Mat for TAO, empty: the cycle's first Hessian evaluation forms B^T H B in
+   it (the new-pattern path above). Forming it at X0 when the cycle began cost an energy Hessian and
+   a product per cycle that the first evaluation, at X(0), then made again (Schwarz P -relax_refine
+   4: 6 of 18 Hessians). */
+PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax r, Vec u)
+{
+  PetscInt m, M;
+
+  PetscFunctionBeginUser;
+  PetscCall(MatDestroy(&r->Hr));
+  PetscCall(MatDestroy(&r->Kshell));
+  PetscCall(VecGetLocalSize(u, &m));
+  PetscCall(VecGetSize(u, &M));
+  PetscCall(MatCreateAIJ(r->mesh->comm, m, m, M, M, 0, NULL, 0, NULL, &r->Hr));
+  PetscCall(MatAssemblyBegin(r->Hr, MAT_FINAL_ASSEMBLY));
+  PetscCall(MatAssemblyEnd(r->Hr, MAT_FINAL_ASSEMBLY));
+  r->Hr_nzstate = -1; /* no product yet */
+  r->g_hess     = 0;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

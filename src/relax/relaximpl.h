@@ -38,6 +38,7 @@ typedef struct {
   PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
   PetscBool ok;                                                          /* the restriction is applied */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
+  PetscBool S_valid;                                                     /* S is that of the current factorisation */
 } ErmNewtonPC;
 
 struct _p_ErmRelax {
@@ -111,6 +112,8 @@ struct _p_ErmRelax {
   PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
   PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
   PetscReal       level_gatol;  /* the level's gradient tolerance from it (0: TAO's own) */
+  PetscReal       newton_lag;    /* -relax_newton_lag: keep the Hessian when |g| fell below this x its value at the last Hessian */
+  PetscReal       g_hess;        /* |g| at the last Hessian request of the cycle (0: none yet) */
   ErmRelaxVerdict verdict;
   char            detail[512];
   ErmRelaxInfo    info;
@@ -138,6 +141,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxSetUpMesh(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxFormFunctionGradient(Tao, Vec, PetscReal *, Vec, void *);
 PETSC_INTERN PetscErrorCode ErmRelaxConstrainedHessianMult(Mat, Vec, Vec);
 PETSC_INTERN PetscErrorCode ErmRelaxFormHessian(Tao, Vec, Mat, Mat, void *);
+PETSC_INTERN PetscErrorCode ErmRelaxCreateReducedHessian(ErmRelax, Vec);
 PETSC_INTERN PetscBool      ErmTaoTypeUsesHessian(const char *);
 PETSC_INTERN PetscBool      ErmTaoTypeIsLMVM(const char *);
 PETSC_INTERN PetscErrorCode ErmRelaxSetNewtonDefaults(Tao);
