@@ -159,6 +159,48 @@ static PetscErrorCode ErmSceneGiven(PetscBool *given)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* An input path (-mesh_file, -restart) set in an options file is relative to that file, so an
+   options file works from any directory. Each -options_file of the command line is read again on
+   its own to find the one that set the path last; a path given on the command line after it is
+   the user's, relative to the working directory, and stays as it is. */
+static PetscErrorCode ErmResolveOptionsFilePaths(int argc, char **argv)
+{
+  const char *names[] = {"-mesh_file", "-restart"};
+
+  PetscFunctionBeginUser;
+  for (size_t k = 0; k < sizeof(names) / sizeof(names[0]); k++) {
+    char      cur[PETSC_MAX_PATH_LEN], val[PETSC_MAX_PATH_LEN] = "", path[PETSC_MAX_PATH_LEN];
+    const char *from = NULL;
+    PetscBool set;
+
+    PetscCall(PetscOptionsGetString(NULL, NULL, names[k], cur, sizeof(cur), &set));
+    if (!set) continue;
+    for (int i = 1; i < argc; i++) {
+      if (!strcmp(argv[i], names[k])) from = NULL;
+      else if (!strcmp(argv[i], "-options_file") && i + 1 < argc) {
+        PetscOptions o;
+        char         v[PETSC_MAX_PATH_LEN];
+        PetscCall(PetscOptionsCreate(&o));
+        PetscCall(PetscOptionsInsertFile(PETSC_COMM_WORLD, o, argv[i + 1], PETSC_TRUE));
+        PetscCall(PetscOptionsGetString(o, NULL, names[k], v, sizeof(v), &set));
+        PetscCall(PetscOptionsDestroy(&o));
+        if (set) {
+          from = argv[i + 1];
+          PetscCall(PetscStrncpy(val, v, sizeof(val)));
+        }
+      }
+    }
+    if (!from || val[0] == '/' || strcmp(val, cur)) continue;
+    {
+      const char *slash = strrchr(from, '/');
+      if (!slash) continue; /* the options file is in the working directory */
+      PetscCall(PetscSNPrintf(path, sizeof(path), "%.*s/%s", (int)(slash - from), from, val));
+      PetscCall(PetscOptionsSetValue(NULL, names[k], path));
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCode *code)
 {
   ErmScene  scene;
@@ -172,6 +214,7 @@ static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCo
   PetscCall(PetscOptionsBool("-phase_diagram", "Sweep the phase diagram instead of one scene (-phase_diagram -help lists the -diagram_* options)", "ErmPhaseDiagramRun", diagram, &diagram, NULL));
   PetscCall(PetscOptionsBool("-debug_errors", "On an error, print PETSc's full trace (by default a user's mistake is one line)", "main", debug, &debug, NULL));
   PetscOptionsEnd();
+  PetscCall(ErmResolveOptionsFilePaths(argc, argv));
   if (version) {
     PetscCall(ErmPrintVersion());
     PetscFunctionReturn(PETSC_SUCCESS);

@@ -98,3 +98,57 @@ PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax r)
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
+
+/* Shrink probe: a surface that is an island in its cell (no lattice wraps), with no fixed vertices,
+   wires or volume constraint, can be scaled about its centroid. Bending and gauss are
+   scale-invariant, so where the rest (mu > 0, gamma > 0) falls with the size there is no minimum
+   at finite size, and a converged cycle has only met a stationary point of the normal gauge (the
+   droplet at mu 0.5 without -volume_keep: 162 vertices shrank from R 0.3 to 0.046 and TAO converged
+   there, bending's tangential forces balancing the tension along the gauge's normals). If E at the
+   shape scaled by 1/2 is below the converged E, the verdict is degenerate_mesh: it shrinks to a
+   point. */
+PetscErrorCode ErmRelaxProbeShrink(ErmRelax r, PetscBool *shrinks)
+{
+  ErmMesh         m = r->mesh;
+  const uint8_t  *flags;
+  PetscInt        island = 1, n;
+  PetscReal       c[3], Es[2], s[2] = {0.5, 1.0 / 1024}, E0 = r->info.energy, Et;
+  Vec             X;
+  PetscScalar    *x;
+
+  PetscFunctionBeginUser;
+  *shrinks = PETSC_FALSE;
+  if (r->vconstrained || m->wires) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshGetVertexFlags(m, &flags));
+  for (PetscInt i = 0; i < m->nv_owned && island; i++)
+    if (flags[i] & ERM_VERTEX_FIXED) island = 0;
+  for (PetscInt i = 0; i < 9 * m->nf && island; i++)
+    if (m->foff[i]) island = 0;
+  for (PetscInt i = 0; i < 6 * m->ns && island; i++)
+    if (m->soff[i]) island = 0;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &island, 1, MPIU_INT, MPI_MIN, m->comm));
+  if (!island || !m->nf_global) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(VecGetSize(r->X0, &n));
+  for (int k = 0; k < 3; k++) {
+    PetscCall(VecStrideSum(r->X0, k, &c[k]));
+    c[k] /= (PetscReal)(n / 3);
+  }
+  PetscCall(VecDuplicate(r->X0, &X));
+  for (int j = 0; j < 2; j++) {
+    PetscCall(VecCopy(r->X0, X));
+    PetscCall(VecGetLocalSize(X, &n));
+    PetscCall(VecGetArray(X, &x));
+    for (PetscInt i = 0; i < n; i++) x[i] = c[i % 3] + s[j] * (x[i] - c[i % 3]);
+    PetscCall(VecRestoreArray(X, &x));
+    PetscCall(ErmRelaxSaddleObjective(r, X, &Es[j]));
+    PetscCall(PetscInfo(NULL, "shrink probe: scaled by %g about the centroid, E %.12g (converged %.12g)\n", (double)s[j], (double)Es[j], (double)E0));
+  }
+  PetscCall(VecDestroy(&X));
+  PetscCall(ErmMeshSetCoordinates(m, r->X0));
+  PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &Et, r->G)); /* the terms' energies at the end again */
+  if (!(Es[0] < E0 - 1e-9 * r->scale && Es[1] < Es[0])) PetscFunctionReturn(PETSC_SUCCESS);
+  *shrinks = PETSC_TRUE;
+  PetscCall(PetscStrncpy(r->info.reason, "shrinks to a point", sizeof(r->info.reason)));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "the surface shrinks to a point: cycle %" PetscInt_FMT " ended at E %.12g, and the same shape scaled by 1/2 about its centroid has E %.12g, by 1/1024 %.12g; nothing holds its size (bending and gauss are scale-invariant, tension and line tension > 0 fall with it), so no finite size is a minimum; hold a volume (-volume_keep, -volume V)", r->info.cycles, (double)E0, (double)Es[0], (double)Es[1]));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

@@ -72,6 +72,7 @@ struct _p_ErmRelax {
 
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
+  PetscReal       area0;     /* area at the start: a surface that shrinks to a point is degenerate */
   char            unbounded[512];
   PetscReal       rise_tol;      /* a remesh or cycle may raise E by at most this x the energy scale */
   PetscReal       quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */
@@ -162,6 +163,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxWorstFace(ErmMesh, const PetscReal *x, Petsc
 PETSC_INTERN PetscErrorCode ErmRelaxSetVerdict(ErmRelax, ErmRelaxVerdict, const char[], ...);
 PETSC_INTERN PetscErrorCode ErmRelaxBlame(ErmRelax, const PetscReal[], char[], size_t, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxCheckZeroArea(ErmRelax, const char when[], PetscBool *);
+PETSC_INTERN PetscErrorCode ErmRelaxCheckShrunk(ErmRelax, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxCycleStart(ErmRelax, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxCycleEnd(ErmRelax, TaoConvergedReason, PetscReal, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxSettledVerdict(ErmRelax, TaoConvergedReason, PetscInt);
@@ -184,6 +186,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal 
 /* probe.c: a converged verdict becomes unbounded_below when E, measured along a growing fold,
    falls below the converged energy without limit (mu < 0, no self-avoidance) */
 PETSC_INTERN PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxProbeShrink(ErmRelax, PetscBool *);
 
 /* watch.c */
 PETSC_INTERN PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm, PetscBool quiet, ErmRelaxWatch *);

@@ -258,6 +258,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   }
   if (r->scale == 0) r->scale = 1;
   PetscCall(ErmRelaxCellSize(r, &size));
+  PetscCall(ErmMeshGetArea(r->mesh, &r->area0));
   r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
 
   r->verdict      = ERM_RELAX_NOT_RUN;
@@ -322,6 +323,11 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       char when[64];
       PetscCall(PetscSNPrintf(when, sizeof(when), "at the end of cycle %" PetscInt_FMT, r->info.cycles));
       PetscCall(ErmRelaxCheckZeroArea(r, when, &stop));
+      if (!stop) PetscCall(ErmRelaxCheckShrunk(r, &stop));
+      if (stop) break;
+    }
+    if (reason > 0) {
+      PetscCall(ErmRelaxProbeShrink(r, &stop));
       if (stop) break;
     }
     if (reason == TAO_DIVERGED_MAXITS && ErmTaoTypeUsesHessian(r->info.tao_type) && r->info.iterations - its0 >= 50 && r->pin_translations && !r->pins_active) {

@@ -187,6 +187,26 @@ PetscErrorCode ErmRelaxCheckZeroArea(ErmRelax r, const char when[], PetscBool *z
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The whole surface shrank towards a point (area below 1e-6 of the start's): a closed surface whose
+   size nothing holds (bending and gauss are scale-invariant, so mu > 0 without a volume constraint
+   contracts it; the energy falls towards its bending and gauss parts and no finite size is a
+   minimum). degenerate_mesh, saying so, before the tiny mesh stalls the solver. */
+PetscErrorCode ErmRelaxCheckShrunk(ErmRelax r, PetscBool *shrunk)
+{
+  PetscReal A, Et = 0;
+  PetscBool tension;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
+  PetscCall(ErmMeshGetArea(r->mesh, &A));
+  *shrunk = (PetscBool)(r->area0 > 0 && A < 1e-6 * r->area0);
+  if (!*shrunk) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergyGetTermEnergy(r->energy, "tension", &tension, &Et));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_DEGENERATE_MESH, "the surface shrank to a point in cycle %" PetscInt_FMT " (area %.3g, %.2g of its start %.6g)%s", r->info.cycles, (double)A, (double)(A / r->area0), (double)r->area0,
+                               tension && Et > 0 && !r->vconstrained ? ": the tension mu > 0 contracts it and nothing holds its size (bending is scale-invariant), so no finite size is a minimum; hold a volume (-volume_keep, -volume V)" : ": nothing holds its size"));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Before a cycle: the energy at X0, which must be finite (a remesh or refinement may have made it
    not: then the mesh is degenerate and the bad element is named). */
 PetscErrorCode ErmRelaxCycleStart(ErmRelax r, PetscReal *E, PetscBool *stop)
