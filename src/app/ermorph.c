@@ -8,7 +8,8 @@ static const char help[] = "ermorph: shapes, phases and stability of fluid membr
                            "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n"
                            "Exit codes: 0 success, 1 user error (bad option, unknown name, bad input file, unwritable\n"
                            "output), 2 internal error, 3 not converged, 4 unbounded below, 5 degenerate mesh or\n"
-                           "non-finite energy, 130 interrupted by SIGINT, 143 interrupted by SIGTERM.\n"
+                           "non-finite energy, 130 interrupted by SIGINT (or SIGUSR1, which mpiexec forwards to every rank),\n"
+                           "143 interrupted by SIGTERM.\n"
                            "Give -version for the versions, -debug_errors for PETSc's full trace of an error.\n";
 
 /* Errors: a user's mistake is one line, "ermorph: error: <what>", and an exit code (README, "Exit
@@ -234,13 +235,14 @@ static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCo
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* SIGINT/SIGTERM outside a relaxation (which checkpoints and returns): leave with 128 + signal. */
+/* SIGINT/SIGTERM/SIGUSR1 outside a relaxation (which checkpoints and returns): leave with 128 +
+   signal, 130 for SIGUSR1 (the interrupt mpiexec forwards to every rank, README "Exit codes"). */
 static void ErmOnSignal(int sig)
 {
   static const char msg[] = "ermorph: interrupted\n";
   ssize_t           n     = write(STDERR_FILENO, msg, sizeof(msg) - 1);
   (void)n;
-  _exit(128 + sig);
+  _exit(sig == SIGUSR1 ? 128 + SIGINT : 128 + sig);
 }
 
 /* Take a flag out of argv (so PETSc does not act on it too); true if it was there. */
@@ -278,6 +280,7 @@ int main(int argc, char **argv)
   if (MPI_Comm_dup(PETSC_COMM_WORLD, &errcomm)) return ERM_EXIT_INTERNAL;
   (void)signal(SIGINT, ErmOnSignal);
   (void)signal(SIGTERM, ErmOnSignal);
+  (void)signal(SIGUSR1, ErmOnSignal);
   ierr = ErmRun(argc, argv, version, &code);
   if (ierr) code = ErmErrorExit(ierr, errcomm);
   else if (ErmWarnUnusedOptions()) code = ErmErrorExit(ErmError.code, errcomm);

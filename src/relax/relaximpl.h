@@ -127,6 +127,10 @@ typedef struct {
 
 /* the signal that interrupted the run (0: none), set by the handler ErmRelaxSolve installs */
 PETSC_INTERN volatile sig_atomic_t ErmRelaxInterrupted;
+static inline const char *ErmRelaxSignalName(int sig)
+{
+  return sig == SIGTERM ? "SIGTERM" : sig == SIGUSR1 ? "SIGUSR1" : "SIGINT";
+}
 
 /* relax.c: what is sized to the current mesh */
 PETSC_INTERN PetscErrorCode ErmRelaxResetMesh(ErmRelax);

@@ -29,7 +29,7 @@ static PetscErrorCode ErmRelaxCheckSignal(ErmRelax r, const char where[], PetscB
   if (!gsig) PetscFunctionReturn(PETSC_SUCCESS);
   ErmRelaxInterrupted = (sig_atomic_t)gsig;
   PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
-  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s %s after cycle %" PetscInt_FMT " (|g| %.3e)", gsig == SIGTERM ? "SIGTERM" : "SIGINT", where, r->info.cycles, (double)r->info.gnorm));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s %s after cycle %" PetscInt_FMT " (|g| %.3e)", ErmRelaxSignalName(gsig), where, r->info.cycles, (double)r->info.gnorm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -423,16 +423,18 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
 PetscErrorCode ErmRelaxSolve(ErmRelax r)
 {
   PetscErrorCode ierr;
-  void (*old_int)(int), (*old_term)(int);
+  void (*old_int)(int), (*old_term)(int), (*old_usr1)(int);
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(r->stage));
   ErmRelaxInterrupted = 0;
   old_int             = signal(SIGINT, ErmRelaxOnSignal);
   old_term            = signal(SIGTERM, ErmRelaxOnSignal);
+  old_usr1            = signal(SIGUSR1, ErmRelaxOnSignal); /* what mpiexec forwards to every rank */
   ierr                = ErmRelaxSolveCycles(r);
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
+  (void)signal(SIGUSR1, old_usr1);
   PetscCall(PetscFree(r->Eterm0));
   PetscCall(PetscLogStagePop());
   PetscCall(ierr);

@@ -236,7 +236,7 @@ PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, PetscReal
   *stop = PETSC_TRUE;
   if (ErmRelaxInterrupted) {
     PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
-    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxInterrupted == SIGTERM ? "SIGTERM" : "SIGINT", r->info.cycles, (double)r->info.gnorm));
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxSignalName((int)ErmRelaxInterrupted), r->info.cycles, (double)r->info.gnorm));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   if (r->vlost) {

@@ -200,11 +200,11 @@ PetscErrorCode ErmSceneGetParameterString(ErmScene s, char **params)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* SIGINT/SIGTERM are only noted while outputs are written, so a second Ctrl-C never cuts a
+/* SIGINT/SIGTERM/SIGUSR1 are only noted while outputs are written, so a second Ctrl-C never cuts a
    checkpoint short; released, a noted signal acts (ermorph.c exits with 128 + signal). Not
    sigprocmask: it holds only this thread, and MPI's threads would take the signal. */
 typedef struct {
-  void (*sigint)(int), (*sigterm)(int);
+  void (*sigint)(int), (*sigterm)(int), (*sigusr1)(int);
 } ErmHeldSignals;
 static volatile sig_atomic_t ErmSceneSignal = 0;
 static void                  ErmSceneNoteSignal(int sig) { ErmSceneSignal = sig; }
@@ -223,12 +223,14 @@ static void ErmSceneHoldSignals(ErmHeldSignals *held)
 {
   held->sigint  = signal(SIGINT, ErmSceneNoteSignal);
   held->sigterm = signal(SIGTERM, ErmSceneNoteSignal);
+  held->sigusr1 = signal(SIGUSR1, ErmSceneNoteSignal);
 }
 
 static void ErmSceneReleaseSignals(const ErmHeldSignals *held)
 {
   (void)signal(SIGINT, held->sigint);
   (void)signal(SIGTERM, held->sigterm);
+  (void)signal(SIGUSR1, held->sigusr1);
   if (ErmSceneSignal) (void)raise(ErmSceneSignal);
 }
 
@@ -399,6 +401,7 @@ PetscErrorCode ErmSceneRun(ErmScene s)
       /* the evaluation and -stability must not lose the relaxed mesh to a Ctrl-C */
       after_relax.sigint  = signal(SIGINT, ErmSceneNoteFirstSignal);
       after_relax.sigterm = signal(SIGTERM, ErmSceneNoteFirstSignal);
+      after_relax.sigusr1 = signal(SIGUSR1, ErmSceneNoteFirstSignal);
       guarded             = PETSC_TRUE;
     }
   }
@@ -436,6 +439,7 @@ PetscErrorCode ErmSceneRun(ErmScene s)
   if (guarded) {
     (void)signal(SIGINT, after_relax.sigint);
     (void)signal(SIGTERM, after_relax.sigterm);
+    (void)signal(SIGUSR1, after_relax.sigusr1);
     s->late_signal = (int)ErmSceneSignal;
     if (s->late_signal) {
       /* the outputs hold the noted signal and raise it when written: exit 130/143 */
