@@ -71,6 +71,7 @@ PetscErrorCode ErmMeshCopyBodiesAndWires(ErmMesh src, ErmMesh dst)
   PetscFunctionBeginUser;
   if (src->nbodies) PetscCall(ErmMeshSetBodies(dst, src->nbodies, src->body_has_volume, src->body_volume));
   if (src->wires) PetscCall(ErmMeshSetWires(dst, src->wires));
+  dst->content_volume = src->content_volume;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

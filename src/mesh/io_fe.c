@@ -728,13 +728,24 @@ PetscErrorCode ErmMeshLoadFE(MPI_Comm comm, const char path[], ErmMesh *mesh)
   PetscCallMPI(MPI_Bcast(vol, 2, MPIU_REAL, 0, comm));
   if (nbody == 1 && vol[0] != 0) {
     PetscInt nbe;
-    /* SE's volume of an open film is Int z dx dy + volconst; ours is the divergence form, which
-       for an open surface depends on the origin: the two targets are not the same number */
     PetscCall(ErmMeshGetSizes(*mesh, NULL, NULL, &nbe, NULL));
+    PetscCallMPI(MPI_Bcast(&body_line, 1, MPIU_INT, 0, comm));
     if (nbe) {
-      PetscCallMPI(MPI_Bcast(&body_line, 1, MPIU_INT, 0, comm));
-      PetscCall(ErmMeshDestroy(mesh));
-      SETERRQ(comm, PETSC_ERR_SUP, "%s:%" PetscInt_FMT ": the body is bounded by an open surface (%" PetscInt_FMT " boundary edges, closed in Surface Evolver by volconst in its z dx dy convention); ermorph holds the volume only of a closed or periodic surface", path, body_line, nbe);
+      /* an open body: SE's volume is Int z dx dy + volconst (src/mesh/volume.c, "Content volume"),
+         held exactly when the boundary does not move; a torus has SE's other volume formula */
+      const uint8_t *flags;
+      PetscInt       loose = PETSC_MAX_INT, nl; /* the whole mesh is on rank 0: its numbers are ermorph's */
+      PetscBool      torus = (PetscBool)((*mesh)->periodic[0] || (*mesh)->periodic[1] || (*mesh)->periodic[2]);
+      PetscCall(ErmMeshGetVertexFlags(*mesh, &flags));
+      for (PetscInt v = 0; v < (*mesh)->nv_owned && loose == PETSC_MAX_INT; v++)
+        if ((flags[v] & ERM_VERTEX_EDGE) && !(flags[v] & ERM_VERTEX_FIXED)) loose = v;
+      PetscCall(MPIU_Allreduce(&loose, &nl, 1, MPIU_INT, MPI_MIN, comm));
+      if (torus || nl != PETSC_MAX_INT) {
+        PetscCall(ErmMeshDestroy(mesh));
+        PetscCheck(!torus, comm, PETSC_ERR_SUP, "%s:%" PetscInt_FMT ": the body is bounded by an open surface (%" PetscInt_FMT " boundary edges) in a periodic cell; ermorph holds Surface Evolver's z dx dy volume of an open body only outside a TORUS", path, body_line, nbe);
+        SETERRQ(comm, PETSC_ERR_SUP, "%s:%" PetscInt_FMT ": the body is bounded by an open surface whose boundary moves (vertex %" PetscInt_FMT " is on a boundary edge and not fixed); ermorph holds Surface Evolver's z dx dy volume of an open body only with a fixed boundary", path, body_line, nl + 1);
+      }
+      PetscCall(ErmMeshSetContentVolume(*mesh, PETSC_TRUE));
     }
     PetscCall(ErmMeshSetTargetVolume(*mesh, PETSC_TRUE, vol[1]));
   }

@@ -4,7 +4,8 @@
      /                attributes ermorph_format = "ermorph checkpoint", ermorph_format_version,
                       ermorph_version, params
      /mesh            attributes vertices, faces, segments (global counts), cell_length_{x,y,z},
-                      periodic_{x,y,z}, has_target_volume, target_volume
+                      periodic_{x,y,z}, has_target_volume, target_volume, content_volume
+                      (1: Surface Evolver's z dx dy volume of an open body; absent: 0)
      /mesh/coordinates      float64 [nv][3]
      /mesh/vertex_fixed     int     [nv]      1 if the vertex is fixed
      /mesh/faces            int     [nf][3]   global vertex numbers from 0, counter-clockwise
@@ -157,6 +158,10 @@ static PetscErrorCode ErmMeshWriteHDF5Contents(ErmMesh m, PetscViewer viewer, co
   }
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "has_target_volume", PETSC_INT, &has_tv));
   PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "target_volume", PETSC_REAL, &tv));
+  if (m->content_volume) {
+    PetscInt one = 1; /* absent: the divergence volume (older checkpoints) */
+    PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "content_volume", PETSC_INT, &one));
+  }
   if (m->nbodies && m->nv_global) {
     PetscCall(PetscViewerHDF5WriteAttribute(viewer, "/mesh", "bodies", PETSC_INT, &m->nbodies));
     for (PetscInt b = 0; b < m->nbodies; b++) {
@@ -489,7 +494,7 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
 {
   PetscMPIInt rank;
   PetscBool   has, periodic[3];
-  PetscInt    version, nv, nf, ns, nvl, nfl, nsl, has_tv, nbodies = 0;
+  PetscInt    version, nv, nf, ns, nvl, nfl, nsl, has_tv, nbodies = 0, content = 0;
   PetscBool   bhas[64];
   PetscReal   bvol[64];
   ErmVertexTag *tags = NULL;
@@ -528,6 +533,8 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
   }
   PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "has_target_volume", &has_tv));
   PetscCall(ErmH5ReadReal(viewer, path, "/mesh", "target_volume", &tv));
+  PetscCall(PetscViewerHDF5HasAttribute(viewer, "/mesh", "content_volume", &has));
+  if (has) PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "content_volume", &content));
   PetscCall(PetscViewerHDF5HasAttribute(viewer, "/mesh", "bodies", &has));
   if (has) {
     PetscCall(ErmH5ReadInt(viewer, path, "/mesh", "bodies", &nbodies));
@@ -593,6 +600,7 @@ static PetscErrorCode ErmMeshReadHDF5Contents(MPI_Comm comm, PetscViewer viewer,
     PetscCall(ErmMeshSetFaces(m, nfl, A.fv, A.foff));
     PetscCall(ErmMeshSetSegments(m, nsl, A.sv, A.soff));
     PetscCall(ErmMeshSetTargetVolume(m, has_tv ? PETSC_TRUE : PETSC_FALSE, tv));
+    PetscCall(ErmMeshSetContentVolume(m, content ? PETSC_TRUE : PETSC_FALSE));
     if (nbodies) PetscCall(ErmMeshSetBodies(m, nbodies, bhas, bvol));
     if (wires) PetscCall(ErmMeshSetWires(m, wires));
     if (tags || nbodies || wires) PetscCall(ErmMeshSetVertexTags(m, rank ? NULL : tags));

@@ -721,6 +721,13 @@ PetscErrorCode ErmMeshGetSegments(ErmMesh m, const PetscInt **sv, const ErmOffse
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmMeshSetContentVolume(ErmMesh m, PetscBool content)
+{
+  PetscFunctionBeginUser;
+  m->content_volume = content;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshSetTargetVolume(ErmMesh m, PetscBool has, PetscReal volume)
 {
   PetscFunctionBeginUser;

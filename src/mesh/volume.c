@@ -1,7 +1,16 @@
 /* The enclosed volume with its exact derivatives, shared by the pressure term, the volume
    constraints and ErmMeshGetVolume: Surface Evolver's torus volume (kernels/volume.h), which for a
    surface that does not wrap is sum p0 . (p1 x p2) / 6. A body's volume counts its boundary faces
-   with sign: + where the body is behind the face (the normal points out of it), - in front. */
+   with sign: + where the body is behind the face (the normal points out of it), - in front.
+
+   Content volume (m->content_volume, an open Surface Evolver body such as catbody.fe): SE's volume
+   of an open surface is Int z dx dy = sum over faces of mean(z) x (signed area projected on xy),
+   plus volconst. Per face it is the divergence form plus the flux of the divergence-free field
+   (x/3, y/3, -2z/3) through the three vertical walls below the face's edges; the walls of an edge
+   shared by two faces cancel, so the two volumes differ by a function of the boundary vertices
+   alone. With every boundary vertex fixed (the loader's condition) that difference is constant
+   in a relaxation: the value is SE's, the derivatives the divergence form's, exact on every free
+   vertex. Nothing changes for other meshes. */
 #include <ermorph/private/meshimpl.h>
 #include <ermorph/private/kernels/volume.h>
 
@@ -14,6 +23,13 @@ static PetscReal ErmFaceBodySign(ErmMesh m, PetscInt f, PetscInt b)
   if (!m->vtag) return 0;
   t = &m->vtag[m->fv[3 * f]];
   return (PetscReal)((t->body[0] == b) - (t->body[1] == b));
+}
+
+/* Int z dx dy over the triangle (not periodic): mean z times the signed area projected on xy. */
+static inline PetscReal ErmTriangleContentVolume(const PetscReal p[3][3])
+{
+  const PetscReal axy = 0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+  return (p[0][2] + p[1][2] + p[2][2]) / 3 * axy;
 }
 
 static inline PetscBool ErmFaceWraps(const PetscReal a[3][3])
@@ -85,6 +101,7 @@ PetscErrorCode ErmMeshAddBodyVolume(ErmMesh m, const PetscReal x[], PetscInt b, 
     ErmFaceWrappedCorners(m, x, f, c, av);
     if (ErmFaceWraps(av)) ErmTriangleTorusVolumeDerivatives(c, av, &Vf, grad ? g : NULL, H ? Hf : NULL);
     else ErmTriangleVolumeDerivatives(c, &Vf, grad ? g : NULL, H ? Hf : NULL); /* the same without wraps, at a third of the cost */
+    if (b < 0 && m->content_volume) Vf = ErmTriangleContentVolume(c);
     v += s * Vf;
     if (grad)
       for (int k = 0; k < 3; k++)
@@ -136,6 +153,7 @@ PetscErrorCode ErmMeshAddBodyVolumeCubic(ErmMesh m, const PetscReal x[], const P
       t[1] += 0.5 * (ErmTriple(cc, q[i], p[i1]) + ErmTriple(cc, p[i], q[i1])) + ErmTriple(q[i], a[i2], a[i]);
       t[2] += 0.5 * ErmTriple(cc, q[i], q[i1]);
     }
+    if (b < 0 && m->content_volume) t[0] = 6 * ErmTriangleContentVolume(p); /* w = 0 on the fixed boundary: only the value differs */
     for (int k = 0; k < 4; k++) c[k] += s * t[k] / 6;
   }
   PetscFunctionReturn(PETSC_SUCCESS);

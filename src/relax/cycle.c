@@ -82,7 +82,11 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(TaoGetSolutionStatus(tao, NULL, &f, NULL, NULL, NULL, NULL));
+  {
+    PetscInt its;
+    PetscCall(TaoGetSolutionStatus(tao, &its, &f, NULL, NULL, NULL, NULL));
+    if (its == 0) r->f_first = f; /* the cycle's start projected onto the volume constraints */
+  }
   if (f < r->E0 - r->unbounded_factor * r->scale) {
     PetscCall(ErmRelaxBlame(r, mc->Eterm0, r->unbounded, sizeof(r->unbounded), NULL));
     PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));

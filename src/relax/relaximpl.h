@@ -73,6 +73,7 @@ struct _p_ErmRelax {
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
   PetscReal       area0;     /* area at the start: a surface that shrinks to a point is degenerate */
+  PetscReal       f_first;   /* f(u = 0) of the current cycle (NaN before its first iterate) */
   char            unbounded[512];
   PetscReal       rise_tol;      /* a remesh or cycle may raise E by at most this x the energy scale */
   PetscReal       quality_angle; /* degrees: a smaller corner angle makes the mesh be regularised */

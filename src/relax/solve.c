@@ -303,7 +303,11 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     }
     if (stop) break;
     PetscCall(ErmRelaxWatchCycleBegin(&r->watch));
+    r->f_first = (PetscReal)NAN;
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
+    /* a start off its volume target (catbody.fe's film, projected from area 6.6 to 15.0): the cycle
+       is judged from its projected start */
+    if (r->vconstrained && !PetscIsNanReal(r->f_first)) Estart = PetscMax(Estart, r->f_first);
     rec.cycle        = r->info.cycles;
     rec.iterations   = r->info.iterations - its0;
     rec.energy       = r->info.energy;

@@ -43,7 +43,7 @@ cases=(
   "work:fifo.fe|fifo.fe: it is a pipe"
   "se:octa.fe|octa.fe:28: edge 13 is shared by 4 faces (1, 4, 5, ...), and so are 5 more edges"
   "se:twointor.fe|twointor.fe:27: edge 1 is shared by 3 faces (1, 5, 11), and so are 23 more edges"
-  "se:catbody.fe|catbody.fe:63: the body is bounded by an open surface (12 boundary edges"
+  "bad/catbody_sliding.fe|catbody_sliding.fe:65: the body is bounded by an open surface whose boundary moves (vertex 1 is on a boundary edge and not fixed)"
 )
 
 work=$(mktemp -d)

@@ -76,6 +76,7 @@ struct _p_ErmMesh {
   /* whole-surface volume constraint (-volume, a file with one body) */
   PetscBool has_target_volume;
   PetscReal target_volume;
+  PetscBool content_volume; /* the volume is Surface Evolver's Int z dx dy of an open surface with a fixed boundary (volume.c) */
 
   /* Surface Evolver bodies and wires (src/mesh/bodies.c, wire.c) */
   ErmVertexTag *vtag;            /* nv local; NULL when the mesh has neither */
@@ -180,6 +181,7 @@ PETSC_INTERN PetscErrorCode ErmMeshAddBodyVolume(ErmMesh, const PetscReal x[], P
 PETSC_INTERN PetscErrorCode ErmMeshAddBodyVolumeCubic(ErmMesh, const PetscReal x[], const PetscReal w[], PetscInt b, PetscReal c[4]);
 /* Body b's raw volume at the mesh's coordinates (summed over ranks) and its gradient (global Vec, may be NULL). */
 PETSC_INTERN PetscErrorCode ErmMeshComputeBodyVolume(ErmMesh, PetscInt b, PetscReal *V, Vec grad);
+PETSC_INTERN PetscErrorCode ErmMeshSetContentVolume(ErmMesh, PetscBool);
 /* Bodies and wires of src carried over to dst (tags are set separately); before dst's SetUp. */
 PETSC_INTERN PetscErrorCode ErmMeshCopyBodiesAndWires(ErmMesh src, ErmMesh dst);
 /* SetUp check: the three corners of a face name the same bodies; wire vertices sit on their wires. */

@@ -1,0 +1,58 @@
+#!/bin/bash
+# Surface Evolver's catbody.fe: a catenoid film between rings of radius 1 at z = +-0.55 (fixed
+# vertices on two wires) closed into a body by volconst 2 pi R^2 z_max, volume 1.1: SE's volume of
+# an open body is Int z dx dy + volconst (src/mesh/volume.c, "Content volume"). Relaxed under
+# tension alone (-mu 1 -kappa 0 -kappa_G 0 -relax_refine L, remeshing on), checked against SE
+# 2.70a on the same file (its gogo script, then u; V; g 100 twice and hessian to convergence:
+# L 3, 816 vertices: area 6.99164716668665, pressure -0.153763, eigencounts 0 negative; after one
+# more r and the same: L 4, area 6.99745560006075, pressure -0.165591):
+#  - L 3: converged (exit 0), the content volume held at 1.1 - volconst to 1e-12, the area within
+#    1e-3 of SE's (measured 4.2e-4; the meshes differ: ermorph's remeshed 792 vertices against SE's
+#    equiangulated and averaged 816; SE's own area changes by 8.3e-4 from L 3 to L 4);
+#  - L 4: the area within 2e-4 of SE's (measured 8.7e-5: the difference falls ~5x per level), the
+#    pressure within 3% (measured 1.1%);
+#  - the relaxed L 3 mesh written as .fe (volume written, no volconst) and as a checkpoint, read
+#    back: the same volume and area (1e-12), so the open body survives both; the .fe relaxed again
+#    without remeshing moves within TAO's tolerance (measured 6.4e-9 of the area; 1e-7), the same
+#    on 1 and 2 ranks (1e-10). (The whole chain on 2 ranks is not compared:
+#    its remeshes depend on MUMPS's parallel round-off, measured areas 6.99394-6.99404 over three
+#    runs, and one of five ended degenerate_mesh.)
+set -u
+exe=${1:?usage: se_catbody.sh ERMORPH}
+data=${ERM_TEST_DATA:?ERM_TEST_DATA must point to tests/data}
+work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+fail=0
+common=(-kappa 0 -kappa_G 0 -mu 1 -relax_quiet)
+timeout 300 "$exe" -mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 3 -summary l3.json -mesh_out l3.fe -checkpoint l3.h5 >l3.log 2>&1 || { echo "FAIL L 3: exit $?"; tail -5 l3.log; fail=1; }
+timeout 300 "$exe" -mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 4 -summary l4.json >l4.log 2>&1 || { echo "FAIL L 4: exit $?"; tail -5 l4.log; fail=1; }
+timeout 60 "$exe" -mesh_file l3.fe "${common[@]}" -eval_only -summary fe.json >fe.log 2>&1 || { echo "FAIL .fe reload"; tail -3 fe.log; fail=1; }
+timeout 60 "$exe" -restart l3.h5 -eval_only -summary h5.json >h5.log 2>&1 || { echo "FAIL checkpoint reload"; tail -3 h5.log; fail=1; }
+timeout 120 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary s3.json >s3.log 2>&1 || { echo "FAIL L 3 mesh relaxed again: exit $?"; tail -5 s3.log; fail=1; }
+timeout 120 mpiexec -n 2 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary p3.json >p3.log 2>&1 || { echo "FAIL L 3 mesh on 2 ranks: exit $?"; tail -5 p3.log; fail=1; }
+[ $fail = 0 ] || exit 1
+python3 - <<'PY'
+import json, math
+bad = 0
+def check(ok, msg):
+    global bad
+    print(("ok   " if ok else "FAIL ") + msg)
+    bad += not ok
+V = 1.1 - 2 * math.pi * 1.0**2 * 0.55
+se3, se4, sep4 = 6.99164716668665, 6.99745560006075, -0.165591
+for name, ref, tol in (("l3", se3, 1e-3), ("l4", se4, 2e-4)):
+    d = json.load(open(f"{name}.json"))
+    r = d["relax"]
+    check(r["verdict"] == "converged" and abs(d["volume"] - V) <= 1e-12 * abs(V) and abs(d["area"] / ref - 1) <= tol,
+          f"{name}: {r['verdict']}, {d['vertices']} vertices, volume {d['volume']!r} ({V!r}), area {d['area']:.10g} ({d['area'] / ref - 1:+.2e} of SE's {ref}, tol {tol})")
+d = json.load(open("l4.json"))
+p = d["relax"]["pressure"]
+check(abs(p / sep4 - 1) <= 0.03, f"l4: pressure {p:.6g} (SE {sep4}, {p / sep4 - 1:+.2e})")
+a = json.load(open("l3.json"))
+for name, tol in (("fe", 1e-12), ("h5", 1e-12), ("s3", 1e-7), ("p3", 1e-7)):
+    b = json.load(open(f"{name}.json"))
+    check(abs(b["volume"] - a["volume"]) <= 1e-12 * abs(V) and abs(b["area"] - a["area"]) <= tol * a["area"], f"{name}: volume {b['volume']!r}, area {b['area']!r} (L 3 {a['area']!r}, tol {tol})")
+s, p = json.load(open("s3.json")), json.load(open("p3.json"))
+check(abs(s["area"] - p["area"]) <= 1e-10 * s["area"], f"the L 3 mesh relaxed again on 1 and 2 ranks: area {s['area']!r}, {p['area']!r}")
+raise SystemExit(bad)
+PY
