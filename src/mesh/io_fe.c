@@ -108,15 +108,17 @@ static PetscErrorCode FeAttributes(FeParser *p, PetscBool *fixed, PetscBool *has
         *volume     = v;
         *has_volume = PETSC_TRUE;
       }
-    } else if (FeIs(name, "original") || FeIs(name, "color") || FeIs(name, "frontcolor") || FeIs(name, "backcolor")) {
-      /* display and bookkeeping only: skip the value */
+    } else if (FeIs(name, "original") || FeIs(name, "color") || FeIs(name, "frontcolor") || FeIs(name, "backcolor") || (has_volume && FeIs(name, "lagrange_multiplier"))) {
+      /* display and bookkeeping only (a body's lagrange_multiplier, its pressure, is a result SE's
+         dump writes): skip the value */
       const char *c = p->s;
       while (*c && isspace((unsigned char)*c)) c++;
       if (!*c) FE_FAIL(p, "'%s' needs a value", name);
       while (*c && !isspace((unsigned char)*c)) c++;
       p->s = c;
       PetscCall(FeIgnored(p, name));
-    } else {
+    } else if (has_volume && FeIs(name, "centerofmass")) PetscCall(FeIgnored(p, name)); /* SE's dump: a display flag */
+    else {
       PetscCall(FeUnsupported(p, name));
       *unsupported = PETSC_TRUE;
       p->s += strlen(p->s);
@@ -389,7 +391,9 @@ static PetscErrorCode FeEnterSection(FeParser *p, FeSection s, const char name[]
 }
 
 /* Display and run controls: no geometry and no ermorph counterpart; skipped with one note. */
-static const char *const FeControlsWithValue[] = {"scale_factor", "gravity_constant", "temperature", "autochop", "zoom_radius", "zoom_vertex", "constraint_tolerance", "integral_order", "integral_order_1d", "integral_order_2d", "total_time", "clip_coeff", NULL};
+static const char *const FeControlsWithValue[] = {"scale_factor", "gravity_constant", "temperature", "autochop", "zoom_radius", "zoom_vertex", "constraint_tolerance", "integral_order", "integral_order_1d", "integral_order_2d", "total_time", "clip_coeff",
+                                                  /* what SE's 'dump' writes of its state: allocation hints and the gradient step's scale */
+                                                  "vertices_predicted", "edges_predicted", "facets_predicted", "facetedges_predicted", "bodies_predicted", "quantities_predicted", "method_instances_predicted", "scale", NULL};
 static const char *const FeControls[]          = {"autopop", "runge_kutta", "keep_macros", "keep_originals", "effective_area", NULL};
 
 static PetscBool FeInList(const char kw[], const char *const list[])
@@ -536,6 +540,25 @@ static PetscErrorCode FeKeyword(FeParser *p, const char kw[])
     PetscCall(FeIgnored(p, kw));
   } else if (FeInList(kw, FeControls)) {
     if (!FeAtEnd(p)) FE_FAIL(p, "unexpected '%.20s' after '%s'", p->s, kw);
+    p->line = line;
+    PetscCall(FeIgnored(p, kw));
+  } else if (FeIs(kw, "slice_coeff")) {
+    /* SE's dump: the display slice plane, slice_coeff = { a, b, c, d } */
+    PetscReal v[4];
+    FeSkip(p);
+    if (*p->s == '=') p->s++;
+    FeSkip(p);
+    if (*p->s != '{') FE_FAIL(p, "'slice_coeff': expected '{' at '%.20s'", p->s);
+    p->s++;
+    for (int k = 0; k < 4; k++) {
+      FeSkip(p);
+      if (!FeExprStarts(p)) FE_FAIL(p, "'slice_coeff': expected 4 numbers in braces at '%.20s'", p->s);
+      PetscCall(FeExpr(p, PETSC_TRUE, &v[k]));
+      FE_CHECK(p);
+    }
+    FeSkip(p);
+    if (*p->s != '}') FE_FAIL(p, "'slice_coeff': expected '}' at '%.20s'", p->s);
+    p->s++;
     p->line = line;
     PetscCall(FeIgnored(p, kw));
   } else if (FeIs(kw, "view_matrix")) {
