@@ -269,6 +269,7 @@ PetscErrorCode ErmMeshCheckEnclosesVolume(ErmMesh m, const char what[])
   PetscReal        l[4] = {0, 0, 0, 0}, g[4];
 
   PetscFunctionBeginUser;
+  if (m->content_volume) PetscFunctionReturn(PETSC_SUCCESS); /* an open body with a fixed boundary has Surface Evolver's volume (volume.c) */
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));
   for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal p[3][3], n[3];

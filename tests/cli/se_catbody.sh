@@ -14,7 +14,12 @@
 #  - the relaxed L 3 mesh written as .fe (volume written, no volconst) and as a checkpoint, read
 #    back: the same volume and area (1e-12), so the open body survives both; the .fe relaxed again
 #    without remeshing moves within TAO's tolerance (measured 6.4e-9 of the area; 1e-7), the same
-#    on 1 and 2 ranks (1e-10). (The whole chain on 2 ranks is not compared:
+#    on 1 and 2 ranks (1e-10).
+# And tests/data/cap_plane.fe, a drop of volume 1 on the plane z = 0 (one fixed ring of radius 1:
+# an open body whose vector area is not zero): L 3 relaxes to the spherical cap (h from
+# pi h (3 + h^2) / 6 = 1; area pi (1 + h^2), pressure 4 h / (1 + h^2)): area within 5e-4 (measured
+# -6.9e-4, -2.2e-4, -5.8e-5 at L 2, 3, 4: second order, the ring's polygon), pressure within 1.5%
+# (2.7%, 0.66%, 0.17%). (The whole chain on 2 ranks is not compared:
 #    its remeshes depend on MUMPS's parallel round-off, measured areas 6.99394-6.99404 over three
 #    runs, and one of five ended degenerate_mesh.)
 set -u
@@ -26,6 +31,7 @@ fail=0
 common=(-kappa 0 -kappa_G 0 -mu 1 -relax_quiet)
 timeout 300 "$exe" -mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 3 -summary l3.json -mesh_out l3.fe -checkpoint l3.h5 >l3.log 2>&1 || { echo "FAIL L 3: exit $?"; tail -5 l3.log; fail=1; }
 timeout 300 "$exe" -mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 4 -summary l4.json >l4.log 2>&1 || { echo "FAIL L 4: exit $?"; tail -5 l4.log; fail=1; }
+timeout 120 "$exe" -mesh_file "$data/cap_plane.fe" "${common[@]}" -relax_refine 3 -summary cap.json >cap.log 2>&1 || { echo "FAIL cap: exit $?"; tail -5 cap.log; fail=1; }
 timeout 60 "$exe" -mesh_file l3.fe "${common[@]}" -eval_only -summary fe.json >fe.log 2>&1 || { echo "FAIL .fe reload"; tail -3 fe.log; fail=1; }
 timeout 60 "$exe" -restart l3.h5 -eval_only -summary h5.json >h5.log 2>&1 || { echo "FAIL checkpoint reload"; tail -3 h5.log; fail=1; }
 timeout 120 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary s3.json >s3.log 2>&1 || { echo "FAIL L 3 mesh relaxed again: exit $?"; tail -5 s3.log; fail=1; }
@@ -54,5 +60,13 @@ for name, tol in (("fe", 1e-12), ("h5", 1e-12), ("s3", 1e-7), ("p3", 1e-7)):
     check(abs(b["volume"] - a["volume"]) <= 1e-12 * abs(V) and abs(b["area"] - a["area"]) <= tol * a["area"], f"{name}: volume {b['volume']!r}, area {b['area']!r} (L 3 {a['area']!r}, tol {tol})")
 s, p = json.load(open("s3.json")), json.load(open("p3.json"))
 check(abs(s["area"] - p["area"]) <= 1e-10 * s["area"], f"the L 3 mesh relaxed again on 1 and 2 ranks: area {s['area']!r}, {p['area']!r}")
+lo, hi = 0.0, 5.0
+for _ in range(200):
+    h = (lo + hi) / 2
+    lo, hi = (h, hi) if math.pi * h * (3 + h * h) / 6 < 1 else (lo, h)
+A, P = math.pi * (1 + h * h), 4 * h / (1 + h * h)
+c = json.load(open("cap.json"))
+check(c["relax"]["verdict"] == "converged" and abs(c["volume"] - 1) <= 1e-12 and abs(c["area"] / A - 1) <= 5e-4 and abs(c["relax"]["pressure"] / P - 1) <= 0.015,
+      f"cap: {c['relax']['verdict']}, volume {c['volume']!r}, area {c['area']:.8g} ({c['area'] / A - 1:+.2e} of the cap's {A:.8g}), pressure {c['relax']['pressure']:.6g} ({c['relax']['pressure'] / P - 1:+.2e} of {P:.6g})")
 raise SystemExit(bad)
 PY
