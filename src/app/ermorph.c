@@ -8,7 +8,8 @@ static const char help[] = "ermorph: shapes, phases and stability of fluid membr
                            "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n"
                            "Exit codes: 0 success, 1 user error (bad option, unknown name, bad input file, unwritable\n"
                            "output), 2 internal error, 3 not converged, 4 unbounded below, 5 degenerate mesh or\n"
-                           "non-finite energy, 130 interrupted by SIGINT, 143 interrupted by SIGTERM.\n"
+                           "non-finite energy, 130 interrupted by SIGINT (or SIGUSR1, which mpiexec forwards to every rank),\n"
+                           "143 interrupted by SIGTERM.\n"
                            "Give -version for the versions, -debug_errors for PETSc's full trace of an error.\n";
 
 /* Errors: a user's mistake is one line, "ermorph: error: <what>", and an exit code (README, "Exit
@@ -159,6 +160,48 @@ static PetscErrorCode ErmSceneGiven(PetscBool *given)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* An input path (-mesh_file, -restart) set in an options file is relative to that file, so an
+   options file works from any directory. Each -options_file of the command line is read again on
+   its own to find the one that set the path last; a path given on the command line after it is
+   the user's, relative to the working directory, and stays as it is. */
+static PetscErrorCode ErmResolveOptionsFilePaths(int argc, char **argv)
+{
+  const char *names[] = {"-mesh_file", "-restart"};
+
+  PetscFunctionBeginUser;
+  for (size_t k = 0; k < sizeof(names) / sizeof(names[0]); k++) {
+    char      cur[PETSC_MAX_PATH_LEN], val[PETSC_MAX_PATH_LEN] = "", path[PETSC_MAX_PATH_LEN];
+    const char *from = NULL;
+    PetscBool set;
+
+    PetscCall(PetscOptionsGetString(NULL, NULL, names[k], cur, sizeof(cur), &set));
+    if (!set) continue;
+    for (int i = 1; i < argc; i++) {
+      if (!strcmp(argv[i], names[k])) from = NULL;
+      else if (!strcmp(argv[i], "-options_file") && i + 1 < argc) {
+        PetscOptions o;
+        char         v[PETSC_MAX_PATH_LEN];
+        PetscCall(PetscOptionsCreate(&o));
+        PetscCall(PetscOptionsInsertFile(PETSC_COMM_WORLD, o, argv[i + 1], PETSC_TRUE));
+        PetscCall(PetscOptionsGetString(o, NULL, names[k], v, sizeof(v), &set));
+        PetscCall(PetscOptionsDestroy(&o));
+        if (set) {
+          from = argv[i + 1];
+          PetscCall(PetscStrncpy(val, v, sizeof(val)));
+        }
+      }
+    }
+    if (!from || val[0] == '/' || strcmp(val, cur)) continue;
+    {
+      const char *slash = strrchr(from, '/');
+      if (!slash) continue; /* the options file is in the working directory */
+      PetscCall(PetscSNPrintf(path, sizeof(path), "%.*s/%s", (int)(slash - from), from, val));
+      PetscCall(PetscOptionsSetValue(NULL, names[k], path));
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCode *code)
 {
   ErmScene  scene;
@@ -172,6 +215,7 @@ static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCo
   PetscCall(PetscOptionsBool("-phase_diagram", "Sweep the phase diagram instead of one scene (-phase_diagram -help lists the -diagram_* options)", "ErmPhaseDiagramRun", diagram, &diagram, NULL));
   PetscCall(PetscOptionsBool("-debug_errors", "On an error, print PETSc's full trace (by default a user's mistake is one line)", "main", debug, &debug, NULL));
   PetscOptionsEnd();
+  PetscCall(ErmResolveOptionsFilePaths(argc, argv));
   if (version) {
     PetscCall(ErmPrintVersion());
     PetscFunctionReturn(PETSC_SUCCESS);
@@ -191,13 +235,14 @@ static PetscErrorCode ErmRun(int argc, char **argv, PetscBool version, ErmExitCo
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* SIGINT/SIGTERM outside a relaxation (which checkpoints and returns): leave with 128 + signal. */
+/* SIGINT/SIGTERM/SIGUSR1 outside a relaxation (which checkpoints and returns): leave with 128 +
+   signal, 130 for SIGUSR1 (the interrupt mpiexec forwards to every rank, README "Exit codes"). */
 static void ErmOnSignal(int sig)
 {
   static const char msg[] = "ermorph: interrupted\n";
   ssize_t           n     = write(STDERR_FILENO, msg, sizeof(msg) - 1);
   (void)n;
-  _exit(128 + sig);
+  _exit(sig == SIGUSR1 ? 128 + SIGINT : 128 + sig);
 }
 
 /* Take a flag out of argv (so PETSc does not act on it too); true if it was there. */
@@ -254,6 +299,7 @@ int main(int argc, char **argv)
   if (MPI_Comm_dup(PETSC_COMM_WORLD, &errcomm)) return ERM_EXIT_INTERNAL;
   (void)signal(SIGINT, ErmOnSignal);
   (void)signal(SIGTERM, ErmOnSignal);
+  (void)signal(SIGUSR1, ErmOnSignal);
   ierr = ErmRun(argc, argv, version, &code);
   if (ierr) code = ErmErrorExit(ierr, errcomm);
   else if (ErmWarnUnusedOptions()) code = ErmErrorExit(ErmError.code, errcomm);

@@ -29,7 +29,7 @@ static PetscErrorCode ErmRelaxCheckSignal(ErmRelax r, const char where[], PetscB
   if (!gsig) PetscFunctionReturn(PETSC_SUCCESS);
   ErmRelaxInterrupted = (sig_atomic_t)gsig;
   PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
-  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s %s after cycle %" PetscInt_FMT " (|g| %.3e)", gsig == SIGTERM ? "SIGTERM" : "SIGINT", where, r->info.cycles, (double)r->info.gnorm));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s %s after cycle %" PetscInt_FMT " (|g| %.3e)", ErmRelaxSignalName(gsig), where, r->info.cycles, (double)r->info.gnorm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -258,6 +258,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   }
   if (r->scale == 0) r->scale = 1;
   PetscCall(ErmRelaxCellSize(r, &size));
+  PetscCall(ErmMeshGetArea(r->mesh, &r->area0));
   r->info.iterations = r->info.nfunc = r->info.ngrad = r->info.nhess = r->info.stalled = 0;
 
   r->verdict      = ERM_RELAX_NOT_RUN;
@@ -307,7 +308,11 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     }
     if (stop) break;
     PetscCall(ErmRelaxWatchCycleBegin(&r->watch));
+    r->f_first = (PetscReal)NAN;
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
+    /* a start off its volume target (catbody.fe's film, projected from area 6.6 to 15.0): the cycle
+       is judged from its projected start */
+    if (r->vconstrained && !PetscIsNanReal(r->f_first)) Estart = PetscMax(Estart, r->f_first);
     rec.cycle        = r->info.cycles;
     rec.iterations   = r->info.iterations - its0;
     rec.energy       = r->info.energy;
@@ -327,6 +332,11 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       char when[64];
       PetscCall(PetscSNPrintf(when, sizeof(when), "at the end of cycle %" PetscInt_FMT, r->info.cycles));
       PetscCall(ErmRelaxCheckZeroArea(r, when, &stop));
+      if (!stop) PetscCall(ErmRelaxCheckShrunk(r, &stop));
+      if (stop) break;
+    }
+    if (reason > 0) {
+      PetscCall(ErmRelaxProbeShrink(r, &stop));
       if (stop) break;
     }
     if (reason == TAO_DIVERGED_MAXITS && ErmTaoTypeUsesHessian(r->info.tao_type) && r->info.iterations - its0 >= 50 && r->pin_translations && !r->pins_active) {
@@ -438,16 +448,18 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
 PetscErrorCode ErmRelaxSolve(ErmRelax r)
 {
   PetscErrorCode ierr;
-  void (*old_int)(int), (*old_term)(int);
+  void (*old_int)(int), (*old_term)(int), (*old_usr1)(int);
 
   PetscFunctionBeginUser;
   PetscCall(PetscLogStagePush(r->stage));
   ErmRelaxInterrupted = 0;
   old_int             = signal(SIGINT, ErmRelaxOnSignal);
   old_term            = signal(SIGTERM, ErmRelaxOnSignal);
+  old_usr1            = signal(SIGUSR1, ErmRelaxOnSignal); /* what mpiexec forwards to every rank */
   ierr                = ErmRelaxSolveCycles(r);
   (void)signal(SIGINT, old_int);
   (void)signal(SIGTERM, old_term);
+  (void)signal(SIGUSR1, old_usr1);
   PetscCall(PetscFree(r->Eterm0));
   PetscCall(PetscLogStagePop());
   PetscCall(ierr);
