@@ -335,7 +335,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       if (!stop) PetscCall(ErmRelaxCheckShrunk(r, &stop));
       if (stop) break;
     }
-    if (reason > 0) {
+    if (reason > 0 || disp < 1e-8 * size) { /* converged, or stalled without moving (a line search that finds nothing along the gauge) */
       PetscCall(ErmRelaxProbeShrink(r, &stop));
       if (stop) break;
     }

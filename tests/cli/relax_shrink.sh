@@ -4,8 +4,10 @@
 # (exit 5) with one line saying the surface shrinks to a point and how to hold it, never converged
 # and never "stalled without moving" (issue 13; docs/relax.md, "Verdicts").
 #  - level 1 (42 vertices): Newton contracts it to a point in cycle 1 (area < 1e-6 of its start);
-#  - levels 2 and 3 (162, 642 vertices): TAO converges on a small sphere (the normal gauge's
-#    stationary point, R 0.046 at level 2); the shape scaled by 1/2 has a lower E (shrink probe);
+#  - level 2 (162 vertices): TAO converges on a small sphere (the normal gauge's stationary point,
+#    R 0.046); the shape scaled by 1/2 has a lower E (shrink probe);
+#  - level 3 (642 vertices): cycle 1 stops on a sliver, and after the regularisation the line
+#    search finds no descent along the gauge (a stall without moving); the probe runs there too;
 #  - the same on 2 ranks, and the converged droplet with -volume_keep (exit 0) as the control.
 set -u
 exe=${1:?usage: relax_shrink.sh ERMORPH}
