@@ -17,7 +17,8 @@
 #define ERM_BENDING_MAX_STAR 32
 
 typedef struct {
-  PetscReal kappa;
+  PetscReal  kappa;
+  PetscReal *w; /* 4 per local vertex (ErmBendingWeights), sized at setup */
 } ErmBending;
 
 static PetscErrorCode ErmBendingSetFromOptions(ErmTerm t)
@@ -68,57 +69,83 @@ static PetscErrorCode ErmBendingGeometry(ErmTerm t, ErmMesh m, const ErmGeometry
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Per local vertex the factors the face passes read, 4 contiguous: delta = kappa K/A and
+   q = kappa Q/(6 A^2) on owned interior vertices (each vertex's term on its owner), 0 elsewhere.
+   Returns the energy. */
+static PetscReal ErmBendingWeights(ErmMesh m, const ErmGeometry *geo, PetscReal kappa, PetscReal *w)
+{
+  const PetscReal *Kv = geo->vertexIntegratedMeanCurvatureNormals, *Av = geo->vertexDualAreas;
+  PetscReal        e  = 0;
+
+  for (PetscInt v = 0; v < m->nv; v++) {
+    PetscReal *wv = &w[4 * v];
+    if (v < m->nv_owned && ErmBendingInterior(m, v)) {
+      const PetscReal *K = &Kv[3 * v], ka = kappa / Av[v], Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
+      e += 0.5 * ka * Q;
+      for (int d = 0; d < 3; d++) wv[d] = ka * K[d];
+      wv[3] = ka * Q / (6 * Av[v]);
+    } else
+      for (int d = 0; d < 4; d++) wv[d] = 0;
+  }
+  return e;
+}
+
+/* Face f's direction delta (9) and factor c = mu_f - sum_k q_k (mu on owned faces when tension is
+   fused); false when the face contributes nothing. */
+static inline PetscBool ErmBendingFace(ErmMesh m, const PetscReal *w, PetscReal mu, PetscInt f, PetscReal delta[9], PetscReal *c)
+{
+  PetscBool any = (f < m->nf_owned && mu != 0) ? PETSC_TRUE : PETSC_FALSE;
+
+  *c = f < m->nf_owned ? mu : 0;
+  for (int k = 0; k < 3; k++) {
+    const PetscReal *wk = &w[4 * m->fv[3 * f + k]];
+    for (int d = 0; d < 3; d++) delta[3 * k + d] = wk[d];
+    *c -= wk[3];
+    if (wk[0] != 0 || wk[1] != 0 || wk[2] != 0 || wk[3] != 0) any = PETSC_TRUE;
+  }
+  return any;
+}
+
+/* One pass over the vertices (energy and the factors) and one over the faces:
+   grad += H_f delta + c g_f, both from the same area scalars (the derivative of sum_v e_v with
+   K and A summed from the faces), with tension's mu g_f when fused. */
 static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  ErmBending        *b     = (ErmBending *)t->data;
-  const PetscReal    kappa = b->kappa;
-  PetscReal          e     = 0;
+  ErmBending        *b = (ErmBending *)t->data;
   const ErmGeometry *geo;
-  const PetscReal   *Kv, *Av, *G;
+  PetscReal          mu;
   PetscBool          ok;
 
   PetscFunctionBeginUser;
   PetscCall(ErmBendingGeometry(t, m, &geo, &ok));
   if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
-  Kv = geo->vertexIntegratedMeanCurvatureNormals;
-  Av = geo->vertexDualAreas;
-  G  = geo->faceAreaGradients;
-  for (PetscInt v = 0; v < m->nv_owned; v++)
-    if (ErmBendingInterior(m, v)) e += 0.5 * kappa * (PetscSqr(Kv[3 * v]) + PetscSqr(Kv[3 * v + 1]) + PetscSqr(Kv[3 * v + 2])) / Av[v];
-  *E += e;
+  *E += ErmBendingWeights(m, geo, b->kappa, b->w);
   if (!grad) PetscFunctionReturn(PETSC_SUCCESS);
-  /* Pass 2, per face: grad += H_f delta + c g_f, delta_k = kappa K_k / A_k, c = -kappa/6 sum Q_k/A_k^2 */
+  mu = ErmEnergyFusedTension(t->energy);
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal        p[3][3], delta[9], Hd[9], c = 0;
-    const PetscReal *g   = &G[9 * f];
-    PetscBool        any = PETSC_FALSE;
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      if (v < m->nv_owned && ErmBendingInterior(m, v)) { /* each vertex's term on its owner */
-        const PetscReal *K = &Kv[3 * v];
-        for (int d = 0; d < 3; d++) delta[3 * k + d] = kappa * K[d] / Av[v];
-        c -= kappa / 6 * (K[0] * K[0] + K[1] * K[1] + K[2] * K[2]) / PetscSqr(Av[v]);
-        any = PETSC_TRUE;
-      } else
-        for (int d = 0; d < 3; d++) delta[3 * k + d] = 0;
-    }
-    if (!any) continue;
+    PetscReal       p[3][3], delta[9], g[9], Hd[9], c;
+    const PetscInt *fv = &m->fv[3 * f];
+    if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
     ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaHessianVector(p, delta, Hd);
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      for (int d = 0; d < 3; d++) grad[3 * v + d] += Hd[3 * k + d] + c * g[3 * k + d];
-    }
+    ErmTriangleAreaGradientHessianVector(p, delta, g, Hd);
+    for (int k = 0; k < 3; k++)
+      for (int d = 0; d < 3; d++) grad[3 * fv[k] + d] += Hd[3 * k + d] + c * g[3 * k + d];
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* d2e_v = kappa/A (J^T J - (r a^T + a r^T)/A + Q/A^2 a a^T) + sum_f (kappa/A d3A_f[K] - kappa Q/(6 A^2) d2A_f)
+   with J = dK, a = dA, r = J^T K. The face parts of all vertices sum per face to
+   d3A_f[delta] + c d2A_f (one 9 x 9 block per face, with tension's mu d2A_f when fused); the star
+   part needs only the block row of its vertex of each fan face's d2A_f. The star part equals
+   kappa/A B^T B, B = J - K a^T/A, but that form (positive semidefinite to round-off) sent the
+   helicoid Newton run of docs/benchmarks.md into slivers, and this one does not. */
 static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   ErmBending        *b     = (ErmBending *)t->data;
   const PetscReal    kappa = b->kappa;
   PetscInt           ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
-  PetscReal         *Hloc, *J, *a, *r;
+  PetscReal         *Hloc, *J, *a, *rk, mu;
   const ErmGeometry *geo;
   PetscBool          ok, big = PETSC_FALSE;
   char               msg[160] = "";
@@ -131,11 +158,20 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     PetscCall(ErmMeshRaise(m, PETSC_FALSE, ""));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &r));
+  (void)ErmBendingWeights(m, geo, kappa, b->w);
+  mu = ErmEnergyFusedTension(t->energy);
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], delta[9], T[81], c;
+    if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
+    ErmFaceCorners(m, x, f, p);
+    ErmTriangleAreaThirdContractHessian(p, delta, c, T);
+    PetscCall(ErmMatAddFaceBlock(H, m, f, T));
+  }
+  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &rk));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscInt         d, n, N, h;
     const PetscReal *K = &geo->vertexIntegratedMeanCurvatureNormals[3 * i];
-    PetscReal        A = geo->vertexDualAreas[i], Q;
+    PetscReal        A = geo->vertexDualAreas[i], s = kappa / A, Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
     if (!ErmBendingInterior(m, i)) continue;
     d = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
     if (d >= ERM_BENDING_MAX_STAR) {
@@ -143,12 +179,10 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
       PetscCall(PetscSNPrintf(msg, sizeof(msg), "vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", (m->vorig ? m->vorig[i] : m->vstart + i) + 1, d, ERM_BENDING_MAX_STAR));
       break;
     }
-    n = d + 1;
-    N = 3 * n;
+    n       = d + 1;
+    N       = 3 * n;
     star[0] = i;
     for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
-    Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
-    PetscCall(PetscArrayzero(Hloc, N * N));
     PetscCall(PetscArrayzero(J, 3 * N));
     PetscCall(PetscArrayzero(a, N));
     /* faces of the fan: face j has corners (i, ring[j], ring[j+1]) at star slots (0, j+1, j+2 mod) */
@@ -156,37 +190,45 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     for (PetscInt j = 0; j < d; j++, h = m->he_twin[ErmHalfedgePrev(h)]) {
       const PetscInt f = h / 3, c0 = h % 3;
       PetscInt       slot[3];
-      PetscReal      p[3][3], Af, g[9], Hf[81], w[9] = {0}, T[81];
+      PetscReal      p[3][3], g[9], R[27];
       slot[c0]           = 0;
       slot[(c0 + 1) % 3] = j + 1;
       slot[(c0 + 2) % 3] = (j + 1) % d + 1;
       ErmFaceCorners(m, x, f, p);
-      ErmTriangleAreaDerivatives(p, &Af, g, Hf);
-      for (int e = 0; e < 3; e++) w[3 * c0 + e] = K[e];
-      ErmTriangleAreaThirdContract(p, w, T);
-      for (int k = 0; k < 3; k++)
-        for (int l = 0; l < 3; l++)
-          for (int e1 = 0; e1 < 3; e1++)
-            for (int e2 = 0; e2 < 3; e2++) {
-              const PetscInt row = 3 * slot[k] + e1, col = 3 * slot[l] + e2;
-              Hloc[row * N + col] += kappa / A * T[(3 * k + e1) * 9 + 3 * l + e2] - kappa / 6 * Q / (A * A) * Hf[(3 * k + e1) * 9 + 3 * l + e2];
-            }
+      ErmTriangleAreaGradientHessianRow(p, (int)c0, g, R);
       for (int l = 0; l < 3; l++)
         for (int e2 = 0; e2 < 3; e2++) {
-          a[3 * slot[l] + e2] += g[3 * l + e2] / 3;
-          for (int e1 = 0; e1 < 3; e1++) J[e1 * N + 3 * slot[l] + e2] += Hf[(3 * c0 + e1) * 9 + 3 * l + e2];
+          const PetscInt col = 3 * slot[l] + e2;
+          a[col] += g[3 * l + e2] / 3;
+          for (int e1 = 0; e1 < 3; e1++) J[e1 * N + col] += R[9 * e1 + 3 * l + e2];
         }
     }
-    for (PetscInt c = 0; c < N; c++) r[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
-    for (PetscInt row = 0; row < N; row++)
-      for (PetscInt col = 0; col < N; col++) {
-        const PetscReal jj = J[row] * J[col] + J[N + row] * J[N + col] + J[2 * N + row] * J[2 * N + col];
-        Hloc[row * N + col] += kappa / A * jj - kappa / (A * A) * (r[row] * a[col] + a[row] * r[col]) + kappa * Q / (A * A * A) * a[row] * a[col];
-      }
+    for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
+    for (PetscInt r = 0; r < N; r++)
+      for (PetscInt c = r; c < N; c++) Hloc[r * N + c] = Hloc[c * N + r] = s * (J[r] * J[c] + J[N + r] * J[N + c] + J[2 * N + r] * J[2 * N + c]) - s / A * (rk[r] * a[c] + a[r] * rk[c]) + s * Q / (A * A) * a[r] * a[c];
     PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
   }
-  PetscCall(PetscFree4(Hloc, J, a, r));
+  PetscCall(PetscFree4(Hloc, J, a, rk));
   PetscCall(ErmMeshRaise(m, big, msg));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmBendingSetUp(ErmTerm t, ErmMesh m)
+{
+  ErmBending *b = (ErmBending *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(b->w));
+  PetscCall(PetscMalloc1(4 * m->nv + 1, &b->w));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmBendingReset(ErmTerm t)
+{
+  ErmBending *b = (ErmBending *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(b->w));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -208,7 +250,7 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
   t->data                = b;
   PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
   t->coupling            = ERM_COUPLING_STAR;
-  t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
-  t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
+  t->geometry            = ERM_GEOM_FACE_AREAS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
+  t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .setup = ErmBendingSetUp, .reset = ErmBendingReset, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

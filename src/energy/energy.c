@@ -338,6 +338,18 @@ PetscBool ErmEnergyActive(ErmEnergy e, PetscInt i)
   return e->terms[i]->built && (e->only < 0 || e->only == i) ? PETSC_TRUE : PETSC_FALSE;
 }
 
+PetscReal ErmEnergyFusedTension(ErmEnergy e)
+{
+  PetscInt ib = -1, it = -1;
+
+  for (PetscInt i = 0; i < e->nterms; i++) {
+    if (!strcmp(e->terms[i]->name, "bending")) ib = i;
+    if (!strcmp(e->terms[i]->name, "tension")) it = i;
+  }
+  if (ib < 0 || it < 0 || !ErmEnergyActive(e, ib) || !ErmEnergyActive(e, it)) return 0;
+  return *(PetscReal *)e->terms[it]->data;
+}
+
 PetscErrorCode ErmEnergyComputeObjectiveGradient(ErmEnergy e, Vec X, PetscReal *E, Vec G)
 {
   ErmMesh          m;

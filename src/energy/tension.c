@@ -41,7 +41,7 @@ static PetscErrorCode ErmTensionNeeded(ErmTerm t, ErmMesh m, PetscBool *needed)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Face areas and their gradients from the geometry cache (the fused face pass bending shares). */
+/* Face areas from the geometry cache; the gradient from the corners, or in bending's face pass. */
 static PetscErrorCode ErmTensionEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
   const PetscReal    mu = *(PetscReal *)t->data;
@@ -49,14 +49,15 @@ static PetscErrorCode ErmTensionEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   const ErmGeometry *geo;
 
   PetscFunctionBeginUser;
-  (void)x;
   PetscCall(ErmMeshGetGeometry(m, &geo));
   for (PetscInt f = 0; f < m->nf_owned; f++) e += geo->faceAreas[f];
   *E += mu * e;
-  if (!grad) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!grad || ErmEnergyFusedTension(t->energy) != 0) PetscFunctionReturn(PETSC_SUCCESS); /* in bending's face pass */
   for (PetscInt f = 0; f < m->nf_owned; f++) {
-    const PetscInt  *fv = &m->fv[3 * f];
-    const PetscReal *g  = &geo->faceAreaGradients[9 * f];
+    const PetscInt *fv = &m->fv[3 * f];
+    PetscReal       p[3][3], A, g[9];
+    ErmFaceCorners(m, x, f, p);
+    ErmTriangleAreaGradient(p, &A, g);
     for (int k = 0; k < 3; k++)
       for (int d = 0; d < 3; d++) grad[3 * fv[k] + d] += mu * g[3 * k + d];
   }
@@ -68,6 +69,7 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   const PetscReal mu = *(PetscReal *)t->data;
 
   PetscFunctionBeginUser;
+  if (ErmEnergyFusedTension(t->energy) != 0) PetscFunctionReturn(PETSC_SUCCESS); /* in bending's face pass */
   for (PetscInt f = 0; f < m->nf_owned; f++) {
     PetscReal p[3][3], Hf[81];
     ErmFaceCorners(m, x, f, p);
@@ -87,7 +89,7 @@ PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
   t->data = d;
   PetscCall(ErmTermAddCoefficient(t, "mu", &d->mu));
   t->coupling = ERM_COUPLING_FACE;
-  t->geometry = ERM_GEOM_FACE_AREA_GRADIENTS;
+  t->geometry = ERM_GEOM_FACE_AREAS;
   t->ops      = (ErmTermOps){.setfromoptions = ErmTensionSetFromOptions, .needed = ErmTensionNeeded, .energy_gradient = ErmTensionEnergyGradient, .hessian = ErmTensionHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

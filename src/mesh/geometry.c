@@ -7,7 +7,7 @@
 static PetscInt ErmGeometryClosure(PetscInt q)
 {
   if (q & ERM_GEOM_VERTEX_DUAL_AREAS) q |= ERM_GEOM_FACE_AREAS;
-  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_FACE_AREA_GRADIENTS;
+  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_FACE_AREAS;
   if (q & ERM_GEOM_FACE_AREA_GRADIENTS) q |= ERM_GEOM_FACE_AREAS;
   return q;
 }
@@ -55,20 +55,24 @@ static PetscErrorCode ErmGeometryAlloc(PetscReal **a, PetscInt n)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The face areas, their gradients and what sums them per vertex (dual areas, grad_x A), in one
-   pass over the faces: what bending and tension read, computed once per configuration. Returns
-   the vertex quantities it has done. */
+/* The face areas and what sums them per vertex (dual areas, grad_x A = sum of the face area
+   gradients), in one pass over the faces: what bending and tension read, computed once per
+   configuration. The face gradients are kept only when asked for (9 per face: storing them costs
+   more memory traffic than recomputing them from the corners). Returns what it has done. */
 static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal *x, PetscInt todo, PetscInt *done)
 {
   const PetscBool dual = (todo & ERM_GEOM_VERTEX_DUAL_AREAS) ? PETSC_TRUE : PETSC_FALSE;
   const PetscBool mcn  = (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) ? PETSC_TRUE : PETSC_FALSE;
-  PetscReal      *A, *G, *Av = NULL, *K = NULL;
+  const PetscBool keep = (todo & ERM_GEOM_FACE_AREA_GRADIENTS) ? PETSC_TRUE : PETSC_FALSE;
+  PetscReal      *A, *G = NULL, *Av = NULL, *K = NULL;
 
   PetscFunctionBeginUser;
   PetscCall(ErmGeometryAlloc(&m->faceAreas, m->nf));
-  PetscCall(ErmGeometryAlloc(&m->faceAreaGradients, 9 * m->nf));
   A = m->faceAreas;
-  G = m->faceAreaGradients;
+  if (keep) {
+    PetscCall(ErmGeometryAlloc(&m->faceAreaGradients, 9 * m->nf));
+    G = m->faceAreaGradients;
+  }
   if (dual) {
     PetscCall(ErmGeometryAlloc(&m->vertexDualAreas, m->nv));
     Av = m->vertexDualAreas;
@@ -80,7 +84,7 @@ static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal
     PetscCall(PetscArrayzero(K, 3 * m->nv));
   }
   for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal       p[3][3], *g = &G[9 * f];
+    PetscReal       p[3][3], gl[9], *g = keep ? &G[9 * f] : gl;
     const PetscInt *fv = &m->fv[3 * f];
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaGradient(p, &A[f], g);
@@ -90,7 +94,7 @@ static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal
       for (int k = 0; k < 3; k++)
         for (int d = 0; d < 3; d++) K[3 * fv[k] + d] += g[3 * k + d];
   }
-  *done = (dual ? ERM_GEOM_VERTEX_DUAL_AREAS : 0) | (mcn ? ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS : 0);
+  *done = ERM_GEOM_FACE_AREAS | (keep ? ERM_GEOM_FACE_AREA_GRADIENTS : 0) | (dual ? ERM_GEOM_VERTEX_DUAL_AREAS : 0) | (mcn ? ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS : 0);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -154,14 +158,6 @@ static PetscErrorCode ErmGeometryComputeVertices(ErmMesh m, const PetscReal *x, 
       for (int d = 0; d < 3; d++) vn[3 * v + d] = nn > 0 ? vn[3 * v + d] / nn : 0;
     }
   }
-  if (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) { /* from face gradients computed earlier */
-    PetscReal *K;
-    PetscCall(ErmGeometryAlloc(&m->vertexIntegratedMeanCurvatureNormals, 3 * m->nv));
-    K = m->vertexIntegratedMeanCurvatureNormals;
-    PetscCall(PetscArrayzero(K, 3 * m->nv));
-    for (PetscInt h = 0; h < 3 * m->nf; h++)
-      for (int d = 0; d < 3; d++) K[3 * m->fv[h] + d] += m->faceAreaGradients[3 * h + d];
-  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -204,8 +200,8 @@ PetscErrorCode ErmMeshGetGeometry(ErmMesh m, const ErmGeometry **geom)
   if (todo) {
     PetscInt done = 0;
     PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-    if (todo & ERM_GEOM_FACE_AREA_GRADIENTS) PetscCall(ErmGeometryComputeAreaGradients(m, x, todo, &done));
-    PetscCall(ErmGeometryComputeFaces(m, x, todo & ~(done | ((todo & ERM_GEOM_FACE_AREA_GRADIENTS) ? ERM_GEOM_FACE_AREAS : 0))));
+    if (todo & (ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS)) PetscCall(ErmGeometryComputeAreaGradients(m, x, todo, &done));
+    PetscCall(ErmGeometryComputeFaces(m, x, todo & ~done));
     PetscCall(ErmGeometryComputeVertices(m, x, todo & ~done));
     PetscCall(ErmGeometryComputeLengths(m, x, todo));
     PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));

@@ -351,6 +351,22 @@ static void test_triangle(const char *name, const double p[3][3])
     check(C_T, name, what, relerr(T, Tfd, 81, 0), TOL_T);
     snprintf(what, sizeof what, "area ThirdContract symmetry (w #%d)", t);
     check(C_SYM, name, what, symerr(T, 9), TOL_SYM);
+    {
+      /* the fused kernels of the bending + tension face passes against the ones above */
+      double gv[9], Hwv[9], gk[9], Rk[27], TH[81], THref[81], erow = 0;
+      ErmTriangleAreaGradientHessianVector(p, w, gv, Hwv);
+      snprintf(what, sizeof what, "area GradientHessianVector vs g, H*w (w #%d)", t);
+      check(C_HV, name, what, fmax(relerr(gv, g, 9, 0), relerr(Hwv, Hwref, 9, 0)), TOL_HV);
+      for (int k = 0; k < 3; k++) {
+        ErmTriangleAreaGradientHessianRow(p, k, gk, Rk);
+        erow = fmax(erow, fmax(relerr(gk, g, 9, 0), relerr(Rk, &H[27 * k], 27, maxabs(H, 81))));
+      }
+      check(C_VAL, name, "area GradientHessianRow vs g and the rows of H", erow, TOL_HV);
+      ErmTriangleAreaThirdContractHessian(p, w, 0.7, TH);
+      for (int i = 0; i < 81; i++) THref[i] = T[i] + 0.7 * H[i];
+      snprintf(what, sizeof what, "area ThirdContractHessian vs T + 0.7 H (w #%d)", t);
+      check(C_VAL, name, what, relerr(TH, THref, 81, 0), TOL_HV);
+    }
     if (t == 0) {
       check(C_INV, name, "area HessianVector translation invariance", trans_grad(Hw, 3), TOL_INV);
       check(C_INV, name, "area ThirdContract translation invariance", trans_hess(T, 3), TOL_INV);

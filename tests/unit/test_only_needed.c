@@ -23,7 +23,7 @@ static PetscErrorCode EventCount(const char name[], PetscInt *count)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-#define ERM_GEOM_BENDING (ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS)
+#define ERM_GEOM_BENDING (ERM_GEOM_FACE_AREAS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS)
 #define ERM_GEOM_OTHER   (~ERM_GEOM_BENDING & ((1 << ERM_GEOM_NQUANTITIES) - 1))
 
 /* Every quantity in q was computed exactly n times between the two counts. */
@@ -67,7 +67,7 @@ int main(int argc, char **argv)
     PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
     for (int i = 0; i < ERM_GEOM_NQUANTITIES; i++)
       if (!((1 << i) & ERM_GEOM_BENDING)) other += counts[i] - before[i];
-    CHECK(CountsOf(counts, before, ERM_GEOM_BENDING, 1) && other == 0, "bending alone, 3 evaluations at one configuration: face areas, their gradients, dual areas and curvature normals computed once each, other quantities %" PetscInt_FMT " times", other);
+    CHECK(CountsOf(counts, before, ERM_GEOM_BENDING, 1) && other == 0, "bending alone, 3 evaluations at one configuration: face areas, dual areas and curvature normals computed once each (the face gradients are not stored), other quantities %" PetscInt_FMT " times", other);
   }
   PetscCall(ErmEnergyGetTermEnergy(energy, "line", &built, &E));
   CHECK(!built && E == 0, "no free edges: the line term is not built although -gamma 1 (energy %g)", (double)E);
@@ -95,7 +95,7 @@ int main(int argc, char **argv)
       PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
     }
     PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
-    CHECK(CountsOf(counts, before, ERM_GEOM_BENDING, 3) && CountsOf(counts, before, ERM_GEOM_OTHER, 0), "bending + tension, 3 configurations: the face pass ran %" PetscInt_FMT " times (area gradients), dual areas %" PetscInt_FMT ", curvature normals %" PetscInt_FMT "; expected 3 each", counts[9] - before[9], counts[2] - before[2], counts[5] - before[5]);
+    CHECK(CountsOf(counts, before, ERM_GEOM_BENDING, 3) && CountsOf(counts, before, ERM_GEOM_OTHER, 0), "bending + tension, 3 configurations: the face pass ran %" PetscInt_FMT " times (areas), dual areas %" PetscInt_FMT ", curvature normals %" PetscInt_FMT "; expected 3 each", counts[0] - before[0], counts[2] - before[2], counts[5] - before[5]);
     PetscCall(ErmEnergyDestroy(&energy));
     /* tension alone needs no vertex quantity */
     PetscCall(PetscOptionsSetValue(NULL, "-kappa", "0"));
@@ -105,7 +105,7 @@ int main(int argc, char **argv)
     PetscCall(VecShift(X, 1e-3));
     PetscCall(ErmEnergyComputeObjectiveGradient(energy, X, &E, G));
     PetscCall(ErmMeshGetGeometryCounts(mesh, counts));
-    CHECK(CountsOf(counts, before, ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_AREA_GRADIENTS, 1) && CountsOf(counts, before, ~(ERM_GEOM_FACE_AREAS | ERM_GEOM_FACE_AREA_GRADIENTS) & ((1 << ERM_GEOM_NQUANTITIES) - 1), 0), "tension alone: face areas and gradients once, no vertex quantity (dual areas %" PetscInt_FMT ", curvature normals %" PetscInt_FMT ")", counts[2] - before[2], counts[5] - before[5]);
+    CHECK(CountsOf(counts, before, ERM_GEOM_FACE_AREAS, 1) && CountsOf(counts, before, ~ERM_GEOM_FACE_AREAS & ((1 << ERM_GEOM_NQUANTITIES) - 1), 0), "tension alone: face areas once, no vertex quantity (dual areas %" PetscInt_FMT ", curvature normals %" PetscInt_FMT ")", counts[2] - before[2], counts[5] - before[5]);
     PetscCall(ErmEnergyDestroy(&energy));
   }
   PetscCall(VecDestroy(&G));

@@ -125,6 +125,10 @@ struct _p_ErmEnergy {
 
 /* Term i is built and not excluded by ErmEnergySetOnly. */
 PETSC_INTERN PetscBool      ErmEnergyActive(ErmEnergy, PetscInt i);
+/* mu when bending and tension are both evaluated, else 0: then bending's face passes carry
+   tension's gradient and Hessian (mu g_f, mu H_f of the owned faces) and tension adds only its
+   energy, so the faces are visited once (src/energy/bending.c). */
+PETSC_INTERN PetscReal      ErmEnergyFusedTension(ErmEnergy);
 PETSC_INTERN PetscErrorCode ErmTermRegisterDestroy(void);
 
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major) to H. */

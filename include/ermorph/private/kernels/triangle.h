@@ -251,6 +251,73 @@ static inline void ErmTriangleAreaHessianVector(const double p[3][3], const doub
   erm_kern_uv_to_grad(0, Zw, Zw + 3, Hw);
 }
 
+/* g = dA/dp and Hw = H w in one straight-line pass (the per-face kernel of the bending + tension
+   gradient): with N = u x v, m = N/(2|N|) and e_k = p[k+2] - p[k+1] (the edge opposite corner k),
+   g_k = m x e_k, and along w: dN = du x v + u x dv, dm = (dN - N (N.dN)/|N|^2)/(2|N|),
+   (Hw)_k = dm x e_k + m x de_k. About 130 flops, one sqrt and one division. */
+static inline void ErmTriangleAreaGradientHessianVector(const double p[3][3], const double w[9], double g[9], double Hw[9])
+{
+  double u[3], v[3], du[3], dv[3], N[3], t[3], dN[3], m[3], dm[3];
+  for (int d = 0; d < 3; d++) {
+    u[d]  = p[1][d] - p[0][d];
+    v[d]  = p[2][d] - p[0][d];
+    du[d] = w[3 + d] - w[d];
+    dv[d] = w[6 + d] - w[d];
+  }
+  erm_kern_cross(u, v, N);
+  erm_kern_cross(du, v, dN);
+  erm_kern_cross(u, dv, t);
+  for (int d = 0; d < 3; d++) dN[d] += t[d];
+  const double D = erm_kern_dot(N, N), h = 0.5 / sqrt(D), s = erm_kern_dot(N, dN) / D;
+  for (int d = 0; d < 3; d++) {
+    m[d]  = h * N[d];
+    dm[d] = h * (dN[d] - s * N[d]);
+  }
+  for (int k = 0; k < 3; k++) {
+    const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+    double    e[3], de[3], a[3], b[3];
+    for (int d = 0; d < 3; d++) {
+      e[d]  = p[k2][d] - p[k1][d];
+      de[d] = w[3 * k2 + d] - w[3 * k1 + d];
+    }
+    erm_kern_cross(m, e, &g[3 * k]);
+    erm_kern_cross(dm, e, a);
+    erm_kern_cross(m, de, b);
+    for (int d = 0; d < 3; d++) Hw[3 * k + d] = a[d] + b[d];
+  }
+}
+
+/* g = dA/dp and the block row of corner k of H = d2A/dp2: R[9 e1 + 3 l + e2] = H[(3k + e1) 9 + 3l + e2],
+   from the edges at corner k (u = p[k+1] - p[k], v = p[k+2] - p[k]; the area does not depend on
+   the base corner). With S = (r/4) Z - (r^3/8) G G^T in (u,v): H_kk = P + Q, H_k,k+1 = -P,
+   H_k,k+2 = -Q, P = S_uu + S_vu, Q = S_uv + S_vv. */
+static inline void ErmTriangleAreaGradientHessianRow(const double p[3][3], int k, double g[9], double R[27])
+{
+  ErmKernAreaScalars s;
+  double             Z[6][6], gu[3], gv[3];
+  const int          k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+  erm_kern_edges(p, k, s.u, s.v);
+  erm_kern_cross(s.u, s.v, s.n);
+  s.al = erm_kern_dot(s.u, s.u);
+  s.be = erm_kern_dot(s.v, s.v);
+  s.ga = erm_kern_dot(s.u, s.v);
+  s.D  = erm_kern_dot(s.n, s.n);
+  s.r  = 1.0 / sqrt(s.D);
+  erm_kern_G(s.u, s.v, s.n, s.G);
+  erm_kern_Z(s.u, s.v, s.al, s.be, s.ga, Z);
+  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r;
+  for (int d = 0; d < 3; d++) gu[d] = c1 * s.G[d], gv[d] = c1 * s.G[3 + d];
+  erm_kern_uv_to_grad(k, gu, gv, g);
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++) {
+      const double P = c1 * (Z[a][b] + Z[3 + a][b]) + c2 * (s.G[a] + s.G[3 + a]) * s.G[b];
+      const double Q = c1 * (Z[a][3 + b] + Z[3 + a][3 + b]) + c2 * (s.G[a] + s.G[3 + a]) * s.G[3 + b];
+      R[9 * a + 3 * k + b]  = P + Q;
+      R[9 * a + 3 * k1 + b] = -P;
+      R[9 * a + 3 * k2 + b] = -Q;
+    }
+}
+
 /* T = d/dp (H w) = third derivative of A contracted with w (symmetric 9x9):
    T = sum_jk e_jk ds_j ds_k^T + sum_j (ds_j B_j^T + B_j ds_j^T) + sum_j c_j d2s_j with
    e_jk = sum_i f_ijk d_i, c_j = sum_i f_ij d_i, B_j = sum_i f_ij d2s_i w, evaluated (see the note
@@ -258,13 +325,21 @@ static inline void ErmTriangleAreaHessianVector(const double p[3][3], const doub
    Cost: about 150 flops of vectors and scalars, 9 x 73 for the three 3x3 (u,v) blocks (all 27
    entries, although only 21 are needed) and 100 for the corner map: roughly 900 flops, plus one
    sqrt and one division. */
+static inline void ErmTriangleAreaThirdContractHessian(const double p[3][3], const double w[9], double h, double T[81]);
 static inline void ErmTriangleAreaThirdContract(const double p[3][3], const double w[9], double T[81])
+{
+  ErmTriangleAreaThirdContractHessian(p, w, 0, T);
+}
+
+/* T = d/dp (H w) + h H: the third-derivative contraction plus a multiple of the Hessian from the
+   same scalars (the per-face block of the bending + tension Hessian). */
+static inline void ErmTriangleAreaThirdContractHessian(const double p[3][3], const double w[9], double h, double T[81])
 {
   ErmKernAreaScalars s;
   double             wu[3], wv[3], d[3], Zw[6], X[6][6];
   const double Gw = erm_kern_area_along(p, w, &s, wu, wv, d, Zw);
   const double r2 = s.r * s.r, r3 = r2 * s.r, r5 = r3 * r2;
-  const double c3 = 0.1875 * r5 * Gw, c2 = -0.125 * r3, cz = c2 * Gw, c1 = 0.25 * s.r;
+  const double c3 = 0.1875 * r5 * Gw - 0.125 * r3 * h, c2 = -0.125 * r3, cz = c2 * Gw + 0.25 * s.r * h, c1 = 0.25 * s.r;
   /* Z'[w] = sum_ij D_ij (ds_i b_j^T + b_j ds_i^T) + sum_i (sum_j D_ij d_j) d2s_i (b_j = d2s_j w) is the
      directional derivative of Z: Z'_uu = 2 d_beta I - 2 (v wv^T + wv v^T), Z'_vv = 2 d_alpha I - 2 (u wu^T + wu u^T),
      Z'_uv = 4 (u wv^T + wu v^T) - 2 (v wu^T + wv u^T) - 2 d_gamma I */
