@@ -1,16 +1,23 @@
 #!/bin/bash
 # -phase saddle -saddle_net burgers (docs/phases.md, "saddle"): 2 x 2 saddles per cell 2 x 2 x 1 whose
 # tubules climb Lz/4, patch half-diagonal 0.25, mu = 1, gamma = 0.5, Gamma = 0.9, kappa = 5,
-# kappa_G = 0, Newton, levels 1 and 2, then -stability. Measured (docs/phases.md):
+# kappa_G = 0, trust-region Newton (ntr), levels 1 and 2, then -stability. Measured (docs/phases.md):
 #   level 1 (124 vertices): E 7.139041, Int K -0.4919, max|H| off the edges 3.88e-2, h 0.03597
-#   level 2 (380 vertices): E 7.139717, Int K -0.5843, max|H| 1.02e-1, h 0.03913
+#   level 2 (380 vertices, regularised after cycle 1): E 7.135040, Int K -0.6202, max|H| 1.55e-2, h 0.03726
+# Why ntr: the net is a saddle, and a line-search Newton (nls) reaches it at level 2 only while
+# round-off keeps the step out of the scissor mode: of 4 MUMPS orderings x 2 kernels (main's and
+# the fused ones) 2 converged on the generator's mesh (E 7.139717) or after a remesh (7.134978),
+# the rest ended DIVERGED_LS_FAILURE with 13-44 negative modes. ntr ends cycle 1 (200 its) at E 7.139717
+# (|g| < 1e-3, a 2.6-degree corner), the regularised mesh converges to E 7.135040 in all 8 (equal to
+# 1.4e-9), so that is the level-2 value measured here (what nls reached by luck before: 7.139717,
+# Int K -0.5843, max|H| 1.02e-1, h 0.03913, a two-face corner residual 0.0029).
 # (with the edge-following gauge, -relax_edge_rings 8; with the plain gauge level 1 was E 7.139624,
 # Int K -0.5137, max|H| 3.11e-2: the net is a saddle point, so where it stops depends on the path)
 # (Int K: the angle deficits of the vertices off the edges, what the gauss term counts; h: the
 # saddle height (z_E + z_W - z_N - z_S)/4 of each patch's junctions, + for A, D, - for B, C).
 # Junctions: tubule + line + area forces cancel to < 1e-9 where the corner has one face; where it
-# has two (E, W corners) the bending force through the corner's inner edge is the rest, 0.0275 at
-# level 1, 0.0029 at level 2. -stability: unstable, one negative mode (-5.51, -4.50), the scissor mode of the square
+# has two (E, W corners at level 1; the regularised level-2 mesh has none) the bending force through
+# the corner's inner edge is the rest, 0.0275. -stability: unstable, one negative mode (-5.51, -4.73), the scissor mode of the square
 # net: every junction moves in the plane, across its tubule (tubules translate rigidly, the
 # patches' diagonals rotate against each other, which lowers their area and edge length).
 # The taller cell 2 x 2 x 2 (climb 0.5, the default) holds the net at level 1: E 7.876531, Int K
@@ -31,18 +38,18 @@ work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 for L in 1 2; do
   timeout 120 "$exe" -phase saddle -saddle_net burgers -cell_size 2,2,1 -patch_size 0.25 -phase_refine $L -kappa 5 -kappa_G 0 -mu 1 \
-    -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_saddle_escape 0 -relax_quiet -stability -stability_nev 2 -stability_vtu m$L.vtu \
+    -gamma 0.5 -tubule_gamma 0.9 -tao_type ntr -relax_cycles 20 -relax_saddle_escape 0 -relax_quiet -stability -stability_nev 2 -stability_vtu m$L.vtu \
     -summary s$L.json -vtu s$L.vtu >log$L 2>&1 || { echo "FAIL run level $L"; tail -5 log$L; exit 1; }
 done
 timeout 120 "$exe" -phase saddle -saddle_net burgers -cell_size 2,2,2 -patch_size 0.25 -phase_refine 1 -kappa 5 -kappa_G 0 -mu 1 \
-  -gamma 0.5 -tubule_gamma 0.9 -tao_type nls -relax_cycles 20 -relax_saddle_escape 0 -relax_quiet -stability -stability_nev 2 \
+  -gamma 0.5 -tubule_gamma 0.9 -tao_type ntr -relax_cycles 20 -relax_saddle_escape 0 -relax_quiet -stability -stability_nev 2 \
   -summary t.json -vtu t.vtu >logt 2>&1 || { echo "FAIL run cell 2 x 2 x 2"; tail -5 logt; exit 1; }
 PYTHONPATH="$here" python3 - <<'PY'
 import json
 from junction_forces import load, junctions, shape, add, nrm, dot, unit, sub
 mu, g, G = 1.0, 0.5, 0.9
 meas = {1: dict(E=7.139041, IK=-0.4919, H=3.88e-2, h=0.03597, bend=0.0275, lam=-5.511),
-        2: dict(E=7.139717, IK=-0.5843, H=1.02e-1, h=0.03913, bend=0.0029, lam=-4.495)}
+        2: dict(E=7.135040, IK=-0.6202, H=1.55e-2, h=0.03726, bend=None, lam=-4.730)}
 sign = {(0.5, 0.5): 1, (1.5, 1.5): 1, (1.5, 0.5): -1, (0.5, 1.5): -1}   # A, D: E, W up; B, C: N, S up
 ok = True
 for L in (1, 2):
