@@ -134,6 +134,21 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The star's dense block s J^T J - sA (rk a^T + a rk^T) + sQ a a^T (J: 3 x N rows), row by row,
+   which the compiler vectorises (4 entries per AVX2 instruction in that clone; no FMA, so the
+   clones give the same bits). Every entry is a symmetric expression of (r, c), rounded the same
+   way for (c, r): the block is exactly symmetric without a mirror pass. */
+ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, const PetscReal *restrict J, const PetscReal *restrict a, const PetscReal *restrict rk, PetscReal s, PetscReal sA, PetscReal sQ, PetscReal *restrict H)
+{
+  const PetscReal *J0 = J, *J1 = J + N, *J2 = J + 2 * N;
+
+  for (PetscInt r = 0; r < N; r++) {
+    const PetscReal j0 = J0[r], j1 = J1[r], j2 = J2[r], kr = rk[r], ar = a[r];
+    PetscReal      *h = &H[r * N];
+    for (PetscInt c = 0; c < N; c++) h[c] = s * (j0 * J0[c] + j1 * J1[c] + j2 * J2[c]) - sA * (kr * a[c] + ar * rk[c]) + sQ * (ar * a[c]);
+  }
+}
+
 /* d2e_v = kappa/A (J^T J - (r a^T + a r^T)/A + Q/A^2 a a^T) + sum_f (kappa/A d3A_f[K] - kappa Q/(6 A^2) d2A_f)
    with J = dK, a = dA, r = J^T K. The face parts of all vertices sum per face to
    d3A_f[delta] + c d2A_f (one 9 x 9 block per face, with tension's mu d2A_f when fused); the star
@@ -204,8 +219,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
         }
     }
     for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
-    for (PetscInt r = 0; r < N; r++)
-      for (PetscInt c = r; c < N; c++) Hloc[r * N + c] = Hloc[c * N + r] = s * (J[r] * J[c] + J[N + r] * J[N + c] + J[2 * N + r] * J[2 * N + c]) - s / A * (rk[r] * a[c] + a[r] * rk[c]) + s * Q / (A * A) * a[r] * a[c];
+    ErmBendingStarBlock(N, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
     PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
   }
   PetscCall(PetscFree4(Hloc, J, a, rk));

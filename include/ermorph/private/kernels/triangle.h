@@ -27,6 +27,15 @@
 #include <math.h>
 #include <stddef.h>
 
+/* A loop kernel compiled twice, for AVX2 and the portable baseline, chosen at load time (GCC's
+   target_clones on x86-64 Linux; elsewhere the portable one only). AVX2 without FMA rounds each
+   operation as the baseline does, so both give the same bits. */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+  #define ERM_KERN_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+  #define ERM_KERN_CLONES
+#endif
+
 /* c = a x b */
 static inline void erm_kern_cross(const double a[3], const double b[3], double c[3])
 {
