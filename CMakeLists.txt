@@ -47,7 +47,7 @@ list(FILTER ERM_LIB_SOURCES EXCLUDE REGEX "/src/app/")
 add_library(ermorph ${ERM_LIB_SOURCES})
 set_target_properties(ermorph PROPERTIES OUTPUT_NAME ermorph)
 target_include_directories(ermorph PUBLIC $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}> PRIVATE ${METIS_INCLUDE_DIR})
-target_compile_options(ermorph PRIVATE ${ERM_WARNINGS})
+target_compile_options(ermorph PRIVATE ${ERM_WARNINGS} -fno-math-errno) # sqrt without the errno branch, so face loops vectorise; nothing reads errno after a math call
 target_compile_definitions(ermorph PRIVATE ERM_VERSION="${PROJECT_VERSION}")
 target_link_options(ermorph INTERFACE ${ERM_SANITIZE_FLAGS}) # programs built against a sanitized libermorph
 target_link_libraries(ermorph PUBLIC PkgConfig::SLEPC PkgConfig::PETSC MPI::MPI_C PkgConfig::CJSON PkgConfig::HDF5 ${METIS_LIBRARY} m)

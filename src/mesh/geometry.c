@@ -55,6 +55,45 @@ static PetscErrorCode ErmGeometryAlloc(PetscReal **a, PetscInt n)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+#define ERM_GEOM_BATCH 64
+
+/* Areas and area gradients of n <= ERM_GEOM_BATCH consecutive faces (fv: theirs) from the stored
+   corners, without the lattice offsets (the caller redoes the faces that wrap), g[3k+d][i] for
+   corner k of face i: ErmTriangleAreaGradient operation for operation, in a loop over the faces
+   that the compiler vectorises (the AVX2 clone gathers 4 faces' corners; offsets of int8 stop it). */
+ERM_KERN_CLONES static void ErmGeometryAreaGradientBatch(PetscInt n, const PetscInt *restrict fv, const PetscReal *restrict x, PetscReal *restrict A, PetscReal (*restrict g)[ERM_GEOM_BATCH])
+{
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt  a = 3 * fv[3 * i], b = 3 * fv[3 * i + 1], c = 3 * fv[3 * i + 2];
+    const PetscReal ux = x[b] - x[a], uy = x[b + 1] - x[a + 1], uz = x[b + 2] - x[a + 2];
+    const PetscReal vx = x[c] - x[a], vy = x[c + 1] - x[a + 1], vz = x[c + 2] - x[a + 2];
+    const PetscReal Nx = uy * vz - uz * vy, Ny = uz * vx - ux * vz, Nz = ux * vy - uy * vx;
+    const PetscReal D = Nx * Nx + Ny * Ny + Nz * Nz, r = 1.0 / PetscSqrtReal(D), h = 0.5 * r;
+    const PetscReal nx = Nx * h, ny = Ny * h, nz = Nz * h;
+    const PetscReal gux = vy * nz - vz * ny, guy = vz * nx - vx * nz, guz = vx * ny - vy * nx;
+    const PetscReal gvx = ny * uz - nz * uy, gvy = nz * ux - nx * uz, gvz = nx * uy - ny * ux;
+    A[i]    = 0.5 * D * r;
+    g[0][i] = -(gux + gvx);
+    g[1][i] = -(guy + gvy);
+    g[2][i] = -(guz + gvz);
+    g[3][i] = gux;
+    g[4][i] = guy;
+    g[5][i] = guz;
+    g[6][i] = gvx;
+    g[7][i] = gvy;
+    g[8][i] = gvz;
+  }
+}
+
+/* Face f has a nonzero lattice offset at some corner. */
+static inline PetscBool ErmFaceWraps(ErmMesh m, PetscInt f)
+{
+  const ErmOffset *o = &m->foff[9 * f];
+  uint64_t         w;
+  memcpy(&w, o, sizeof(w));
+  return (w || o[8]) ? PETSC_TRUE : PETSC_FALSE;
+}
+
 /* The face areas and what sums them per vertex (dual areas, grad_x A = sum of the face area
    gradients), in one pass over the faces: what bending and tension read, computed once per
    configuration. The face gradients are kept only when asked for (9 per face: storing them costs
@@ -83,16 +122,26 @@ static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal
     K = m->vertexIntegratedMeanCurvatureNormals;
     PetscCall(PetscArrayzero(K, 3 * m->nv));
   }
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal       p[3][3], gl[9], *g = keep ? &G[9 * f] : gl;
-    const PetscInt *fv = &m->fv[3 * f];
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaGradient(p, &A[f], g);
-    if (dual)
-      for (int k = 0; k < 3; k++) Av[fv[k]] += A[f] / 3;
-    if (mcn)
-      for (int k = 0; k < 3; k++)
-        for (int d = 0; d < 3; d++) K[3 * fv[k] + d] += g[3 * k + d];
+  for (PetscInt f0 = 0; f0 < m->nf; f0 += ERM_GEOM_BATCH) {
+    const PetscInt nb = PetscMin(ERM_GEOM_BATCH, m->nf - f0);
+    PetscReal      gb[9][ERM_GEOM_BATCH];
+    ErmGeometryAreaGradientBatch(nb, &m->fv[3 * f0], x, &A[f0], gb);
+    for (PetscInt i = 0; i < nb; i++) {
+      const PetscInt  f = f0 + i, *fv = &m->fv[3 * f];
+      if (ErmFaceWraps(m, f)) {
+        PetscReal p[3][3], gl[9];
+        ErmFaceCorners(m, x, f, p);
+        ErmTriangleAreaGradient(p, &A[f], gl);
+        for (int j = 0; j < 9; j++) gb[j][i] = gl[j];
+      }
+      if (keep)
+        for (int j = 0; j < 9; j++) G[9 * f + j] = gb[j][i];
+      if (dual)
+        for (int k = 0; k < 3; k++) Av[fv[k]] += A[f] / 3;
+      if (mcn)
+        for (int k = 0; k < 3; k++)
+          for (int d = 0; d < 3; d++) K[3 * fv[k] + d] += gb[3 * k + d][i];
+    }
   }
   *done = ERM_GEOM_FACE_AREAS | (keep ? ERM_GEOM_FACE_AREA_GRADIENTS : 0) | (dual ? ERM_GEOM_VERTEX_DUAL_AREAS : 0) | (mcn ? ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS : 0);
   PetscFunctionReturn(PETSC_SUCCESS);
