@@ -90,20 +90,63 @@ static PetscReal ErmBendingWeights(ErmMesh m, const ErmGeometry *geo, PetscReal 
   return e;
 }
 
+/* Face f contributes: an owned face with tension fused, or a corner with a nonzero factor. */
+static inline PetscBool ErmBendingFaceActive(ErmMesh m, const PetscReal *w, PetscReal mu, PetscInt f)
+{
+  if (f < m->nf_owned && mu != 0) return PETSC_TRUE;
+  for (int k = 0; k < 3; k++) {
+    const PetscReal *wk = &w[4 * m->fv[3 * f + k]];
+    if (wk[0] != 0 || wk[1] != 0 || wk[2] != 0 || wk[3] != 0) return PETSC_TRUE;
+  }
+  return PETSC_FALSE;
+}
+
 /* Face f's direction delta (9) and factor c = mu_f - sum_k q_k (mu on owned faces when tension is
    fused); false when the face contributes nothing. */
 static inline PetscBool ErmBendingFace(ErmMesh m, const PetscReal *w, PetscReal mu, PetscInt f, PetscReal delta[9], PetscReal *c)
 {
-  PetscBool any = (f < m->nf_owned && mu != 0) ? PETSC_TRUE : PETSC_FALSE;
-
   *c = f < m->nf_owned ? mu : 0;
   for (int k = 0; k < 3; k++) {
     const PetscReal *wk = &w[4 * m->fv[3 * f + k]];
     for (int d = 0; d < 3; d++) delta[3 * k + d] = wk[d];
     *c -= wk[3];
-    if (wk[0] != 0 || wk[1] != 0 || wk[2] != 0 || wk[3] != 0) any = PETSC_TRUE;
   }
-  return any;
+  return ErmBendingFaceActive(m, w, mu, f);
+}
+
+#define ERM_BENDING_BATCH 64
+
+/* grad contributions Hd + c g of n <= ERM_BENDING_BATCH consecutive faces (fv: theirs) into
+   out[3k+d][i]: ErmTriangleAreaGradientHessianVector and c operation for operation, from the stored
+   corners without the lattice offsets (the caller redoes the faces that wrap), in a loop over the
+   faces that the compiler vectorises (the AVX2 clone gathers 4 faces' corners and factors). */
+/* corner k's rows of the face batch: out[3k+d][i] = ((dm x e) + (m x de)) + c (m x e) */
+static inline void ErmBendingFaceCorner(const PetscReal m[3], const PetscReal dm[3], PetscReal ex, PetscReal ey, PetscReal ez, PetscReal dx, PetscReal dy, PetscReal dz, PetscReal c, PetscInt i, PetscReal (*restrict out)[ERM_BENDING_BATCH])
+{
+  const PetscReal gx = m[1] * ez - m[2] * ey, gy = m[2] * ex - m[0] * ez, gz = m[0] * ey - m[1] * ex;
+  const PetscReal ax = dm[1] * ez - dm[2] * ey, ay = dm[2] * ex - dm[0] * ez, az = dm[0] * ey - dm[1] * ex;
+  const PetscReal bx = m[1] * dz - m[2] * dy, by = m[2] * dx - m[0] * dz, bz = m[0] * dy - m[1] * dx;
+  out[0][i] = (ax + bx) + c * gx;
+  out[1][i] = (ay + by) + c * gy;
+  out[2][i] = (az + bz) + c * gz;
+}
+
+ERM_KERN_CLONES static void ErmBendingFaceBatch(PetscInt n, const PetscInt *restrict fv, const PetscReal *restrict x, const PetscReal *restrict w, const PetscReal *restrict c0, PetscReal (*restrict out)[ERM_BENDING_BATCH])
+{
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt   i0 = fv[3 * i], i1 = fv[3 * i + 1], i2 = fv[3 * i + 2];
+    const PetscInt   a0 = 3 * i0, a1 = 3 * i1, a2 = 3 * i2, q0 = 4 * i0, q1 = 4 * i1, q2 = 4 * i2; /* indices, not pointers: gathers */
+    const PetscReal  c  = ((c0[i] - w[q0 + 3]) - w[q1 + 3]) - w[q2 + 3];
+    const PetscReal  ux = x[a1] - x[a0], uy = x[a1 + 1] - x[a0 + 1], uz = x[a1 + 2] - x[a0 + 2], vx = x[a2] - x[a0], vy = x[a2 + 1] - x[a0 + 1], vz = x[a2 + 2] - x[a0 + 2];
+    const PetscReal  dux = w[q1] - w[q0], duy = w[q1 + 1] - w[q0 + 1], duz = w[q1 + 2] - w[q0 + 2], dvx = w[q2] - w[q0], dvy = w[q2 + 1] - w[q0 + 1], dvz = w[q2 + 2] - w[q0 + 2];
+    const PetscReal  Nx = uy * vz - uz * vy, Ny = uz * vx - ux * vz, Nz = ux * vy - uy * vx;
+    const PetscReal  dNx = (duy * vz - duz * vy) + (uy * dvz - uz * dvy), dNy = (duz * vx - dux * vz) + (uz * dvx - ux * dvz), dNz = (dux * vy - duy * vx) + (ux * dvy - uy * dvx);
+    const PetscReal  D = Nx * Nx + Ny * Ny + Nz * Nz, h = 0.5 / PetscSqrtReal(D), sN = (Nx * dNx + Ny * dNy + Nz * dNz) / D;
+    const PetscReal  m[3] = {h * Nx, h * Ny, h * Nz}, dm[3] = {h * (dNx - sN * Nx), h * (dNy - sN * Ny), h * (dNz - sN * Nz)};
+    ErmBendingFaceCorner(m, dm, x[a2] - x[a1], x[a2 + 1] - x[a1 + 1], x[a2 + 2] - x[a1 + 2], w[q2] - w[q1], w[q2 + 1] - w[q1 + 1], w[q2 + 2] - w[q1 + 2], c, i, out);
+    ErmBendingFaceCorner(m, dm, x[a0] - x[a2], x[a0 + 1] - x[a2 + 1], x[a0 + 2] - x[a2 + 2], w[q0] - w[q2], w[q0 + 1] - w[q2 + 1], w[q0 + 2] - w[q2 + 2], c, i, out + 3);
+    ErmBendingFaceCorner(m, dm, x[a1] - x[a0], x[a1 + 1] - x[a0 + 1], x[a1 + 2] - x[a0 + 2], w[q1] - w[q0], w[q1 + 1] - w[q0 + 1], w[q1 + 2] - w[q0 + 2], c, i, out + 6);
+  }
 }
 
 /* One pass over the vertices (energy and the factors) and one over the faces:
@@ -122,14 +165,24 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   *E += ErmBendingWeights(m, geo, b->kappa, b->w);
   if (!grad) PetscFunctionReturn(PETSC_SUCCESS);
   mu = ErmEnergyFusedTension(t->energy);
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal       p[3][3], delta[9], g[9], Hd[9], c;
-    const PetscInt *fv = &m->fv[3 * f];
-    if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaGradientHessianVector(p, delta, g, Hd);
-    for (int k = 0; k < 3; k++)
-      for (int d = 0; d < 3; d++) grad[3 * fv[k] + d] += Hd[3 * k + d] + c * g[3 * k + d];
+  for (PetscInt f0 = 0; f0 < m->nf; f0 += ERM_BENDING_BATCH) {
+    const PetscInt nb = PetscMin(ERM_BENDING_BATCH, m->nf - f0);
+    PetscReal      out[9][ERM_BENDING_BATCH], c0[ERM_BENDING_BATCH];
+    for (PetscInt i = 0; i < nb; i++) c0[i] = f0 + i < m->nf_owned ? mu : 0;
+    ErmBendingFaceBatch(nb, &m->fv[3 * f0], x, b->w, c0, out);
+    for (PetscInt i = 0; i < nb; i++) {
+      const PetscInt  f = f0 + i, *fv = &m->fv[3 * f];
+      if (!ErmBendingFaceActive(m, b->w, mu, f)) continue;
+      if (ErmMeshFaceWraps(m, f)) {
+        PetscReal p[3][3], delta[9], g[9], Hd[9], c;
+        (void)ErmBendingFace(m, b->w, mu, f, delta, &c);
+        ErmFaceCorners(m, x, f, p);
+        ErmTriangleAreaGradientHessianVector(p, delta, g, Hd);
+        for (int j = 0; j < 9; j++) out[j][i] = Hd[j] + c * g[j];
+      }
+      for (int k = 0; k < 3; k++)
+        for (int d = 0; d < 3; d++) grad[3 * fv[k] + d] += out[3 * k + d][i];
+    }
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

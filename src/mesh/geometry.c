@@ -85,15 +85,6 @@ ERM_KERN_CLONES static void ErmGeometryAreaGradientBatch(PetscInt n, const Petsc
   }
 }
 
-/* Face f has a nonzero lattice offset at some corner. */
-static inline PetscBool ErmFaceWraps(ErmMesh m, PetscInt f)
-{
-  const ErmOffset *o = &m->foff[9 * f];
-  uint64_t         w;
-  memcpy(&w, o, sizeof(w));
-  return (w || o[8]) ? PETSC_TRUE : PETSC_FALSE;
-}
-
 /* The face areas and what sums them per vertex (dual areas, grad_x A = sum of the face area
    gradients), in one pass over the faces: what bending and tension read, computed once per
    configuration. The face gradients are kept only when asked for (9 per face: storing them costs
@@ -128,7 +119,7 @@ static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal
     ErmGeometryAreaGradientBatch(nb, &m->fv[3 * f0], x, &A[f0], gb);
     for (PetscInt i = 0; i < nb; i++) {
       const PetscInt  f = f0 + i, *fv = &m->fv[3 * f];
-      if (ErmFaceWraps(m, f)) {
+      if (ErmMeshFaceWraps(m, f)) {
         PetscReal p[3][3], gl[9];
         ErmFaceCorners(m, x, f, p);
         ErmTriangleAreaGradient(p, &A[f], gl);

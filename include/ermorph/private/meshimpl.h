@@ -111,6 +111,15 @@ static inline void ErmFaceCorners(const struct _p_ErmMesh *m, const PetscReal *x
   }
 }
 
+/* Face f has a nonzero lattice offset at some corner (the batched face kernels skip the offsets). */
+static inline PetscBool ErmMeshFaceWraps(const struct _p_ErmMesh *m, PetscInt f)
+{
+  const ErmOffset *o = &m->foff[9 * f];
+  uint64_t         w;
+  memcpy(&w, o, sizeof(w));
+  return (w || o[8]) ? PETSC_TRUE : PETSC_FALSE;
+}
+
 /* Stored (not unwrapped) corner positions of face f and the lattice wraps of its half-edges,
    a[k] = L .* (o[k+1] - o[k]): the inputs of the periodic volume (kernels/volume.h). */
 static inline void ErmFaceWrappedCorners(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal p[3][3], PetscReal a[3][3])
