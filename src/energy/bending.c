@@ -202,6 +202,36 @@ ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, const PetscReal *res
   }
 }
 
+/* The fan faces' area gradients and block rows of d2A at the star's centre, n faces with corners
+   c[3l+d][j] (l = 0 the centre, then the face's order): ErmTriangleAreaGradientHessianRow operation
+   for operation, in a loop over the faces that the compiler vectorises. o[0..5][j] = (gu, gv),
+   o[6 + 3a + b][j] = P_ab, o[15 + 3a + b][j] = Q_ab: the centre's row is (P + Q, -P, -Q), its gradient
+   (-(gu + gv), gu, gv). */
+ERM_KERN_CLONES static void ErmBendingFanRows(PetscInt n, PetscReal (*restrict c)[ERM_BENDING_MAX_STAR], PetscReal (*restrict o)[ERM_BENDING_MAX_STAR])
+{
+  for (PetscInt j = 0; j < n; j++) {
+    PetscReal u[3], v[3], nn[3], G[6], Z[6][6];
+    for (int d = 0; d < 3; d++) {
+      u[d] = c[3 + d][j] - c[d][j];
+      v[d] = c[6 + d][j] - c[d][j];
+    }
+    erm_kern_cross(u, v, nn);
+    const PetscReal al = erm_kern_dot(u, u), be = erm_kern_dot(v, v), ga = erm_kern_dot(u, v), D = erm_kern_dot(nn, nn), r = 1.0 / PetscSqrtReal(D);
+    erm_kern_G(u, v, nn, G);
+    erm_kern_Z(u, v, al, be, ga, Z);
+    const PetscReal c1 = 0.25 * r, c2 = -0.125 * r * r * r;
+    for (int d = 0; d < 3; d++) {
+      o[d][j]     = c1 * G[d];
+      o[3 + d][j] = c1 * G[3 + d];
+    }
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++) {
+        o[6 + 3 * a + b][j]  = c1 * (Z[a][b] + Z[3 + a][b]) + c2 * (G[a] + G[3 + a]) * G[b];
+        o[15 + 3 * a + b][j] = c1 * (Z[a][3 + b] + Z[3 + a][3 + b]) + c2 * (G[a] + G[3 + a]) * G[3 + b];
+      }
+  }
+}
+
 /* d2e_v = kappa/A (J^T J - (r a^T + a r^T)/A + Q/A^2 a a^T) + sum_f (kappa/A d3A_f[K] - kappa Q/(6 A^2) d2A_f)
    with J = dK, a = dA, r = J^T K. The face parts of all vertices sum per face to
    d3A_f[delta] + c d2A_f (one 9 x 9 block per face, with tension's mu d2A_f when fused); the star
@@ -213,7 +243,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   ErmBending        *b     = (ErmBending *)t->data;
   const PetscReal    kappa = b->kappa;
   PetscInt           ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
-  PetscReal         *Hloc, *J, *a, *rk, mu;
+  PetscReal         *Hloc, *J, *a, *rk, mu, fc[9][ERM_BENDING_MAX_STAR], fo[24][ERM_BENDING_MAX_STAR];
   const ErmGeometry *geo;
   PetscBool          ok, big = PETSC_FALSE;
   char               msg[160] = "";
@@ -256,20 +286,26 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     /* faces of the fan: face j has corners (i, ring[j], ring[j+1]) at star slots (0, j+1, j+2 mod) */
     h = m->v_he[i];
     for (PetscInt j = 0; j < d; j++, h = m->he_twin[ErmHalfedgePrev(h)]) {
-      const PetscInt f = h / 3, c0 = h % 3;
-      PetscInt       slot[3];
-      PetscReal      p[3][3], g[9], R[27];
-      slot[c0]           = 0;
-      slot[(c0 + 1) % 3] = j + 1;
-      slot[(c0 + 2) % 3] = (j + 1) % d + 1;
-      ErmFaceCorners(m, x, f, p);
-      ErmTriangleAreaGradientHessianRow(p, (int)c0, g, R);
+      const PetscInt c0 = h % 3;
+      PetscReal      p[3][3];
+      ErmFaceCorners(m, x, h / 3, p);
       for (int l = 0; l < 3; l++)
-        for (int e2 = 0; e2 < 3; e2++) {
-          const PetscInt col = 3 * slot[l] + e2;
-          a[col] += g[3 * l + e2] / 3;
-          for (int e1 = 0; e1 < 3; e1++) J[e1 * N + col] += R[9 * e1 + 3 * l + e2];
+        for (int e = 0; e < 3; e++) fc[3 * l + e][j] = p[(c0 + l) % 3][e];
+    }
+    ErmBendingFanRows(d, fc, fo);
+    for (PetscInt j = 0; j < d; j++) {
+      const PetscInt c1 = 3 * (j + 1), c2 = 3 * ((j + 1) % d + 1);
+      for (int e2 = 0; e2 < 3; e2++) {
+        a[e2] += -(fo[e2][j] + fo[3 + e2][j]) / 3;
+        a[c1 + e2] += fo[e2][j] / 3;
+        a[c2 + e2] += fo[3 + e2][j] / 3;
+        for (int e1 = 0; e1 < 3; e1++) {
+          const PetscReal P = fo[6 + 3 * e1 + e2][j], Qb = fo[15 + 3 * e1 + e2][j];
+          J[e1 * N + e2] += P + Qb;
+          J[e1 * N + c1 + e2] += -P;
+          J[e1 * N + c2 + e2] += -Qb;
         }
+      }
     }
     for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
     ErmBendingStarBlock(N, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
