@@ -202,32 +202,26 @@ ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, const PetscReal *res
   }
 }
 
-/* The fan faces' area gradients and block rows of d2A at the star's centre, n faces with corners
-   c[3l+d][j] (l = 0 the centre, then the face's order): ErmTriangleAreaGradientHessianRow operation
-   for operation, in a loop over the faces that the compiler vectorises. o[0..5][j] = (gu, gv),
-   o[6 + 3a + b][j] = P_ab, o[15 + 3a + b][j] = Q_ab: the centre's row is (P + Q, -P, -Q), its gradient
-   (-(gu + gv), gu, gv). */
+/* The fan faces' area gradients and block rows of d2A at the star's centre (erm_kern_area_row), n
+   faces with corners c[3l+d][j] (l = 0 the centre, then the face's order), in a loop over the faces
+   that the compiler vectorises: o[0..5][j] = (gu, gv), o[6 + 3a + b][j] = P_ab, o[15 + 3a + b][j] = Q_ab. */
 ERM_KERN_CLONES static void ErmBendingFanRows(PetscInt n, PetscReal (*restrict c)[ERM_BENDING_MAX_STAR], PetscReal (*restrict o)[ERM_BENDING_MAX_STAR])
 {
   for (PetscInt j = 0; j < n; j++) {
-    PetscReal u[3], v[3], nn[3], G[6], Z[6][6];
+    PetscReal u[3], v[3], gu[3], gv[3], P[3][3], Q[3][3];
     for (int d = 0; d < 3; d++) {
       u[d] = c[3 + d][j] - c[d][j];
       v[d] = c[6 + d][j] - c[d][j];
     }
-    erm_kern_cross(u, v, nn);
-    const PetscReal al = erm_kern_dot(u, u), be = erm_kern_dot(v, v), ga = erm_kern_dot(u, v), D = erm_kern_dot(nn, nn), r = 1.0 / PetscSqrtReal(D);
-    erm_kern_G(u, v, nn, G);
-    erm_kern_Z(u, v, al, be, ga, Z);
-    const PetscReal c1 = 0.25 * r, c2 = -0.125 * r * r * r;
+    erm_kern_area_row(u, v, gu, gv, P, Q);
     for (int d = 0; d < 3; d++) {
-      o[d][j]     = c1 * G[d];
-      o[3 + d][j] = c1 * G[3 + d];
+      o[d][j]     = gu[d];
+      o[3 + d][j] = gv[d];
     }
     for (int a = 0; a < 3; a++)
       for (int b = 0; b < 3; b++) {
-        o[6 + 3 * a + b][j]  = c1 * (Z[a][b] + Z[3 + a][b]) + c2 * (G[a] + G[3 + a]) * G[b];
-        o[15 + 3 * a + b][j] = c1 * (Z[a][3 + b] + Z[3 + a][3 + b]) + c2 * (G[a] + G[3 + a]) * G[3 + b];
+        o[6 + 3 * a + b][j]  = P[a][b];
+        o[15 + 3 * a + b][j] = Q[a][b];
       }
   }
 }

@@ -296,34 +296,39 @@ static inline void ErmTriangleAreaGradientHessianVector(const double p[3][3], co
   }
 }
 
-/* g = dA/dp and the block row of corner k of H = d2A/dp2: R[9 e1 + 3 l + e2] = H[(3k + e1) 9 + 3l + e2],
-   from the edges at corner k (u = p[k+1] - p[k], v = p[k+2] - p[k]; the area does not depend on
-   the base corner). With S = (r/4) Z - (r^3/8) G G^T in (u,v): H_kk = P + Q, H_k,k+1 = -P,
-   H_k,k+2 = -Q, P = S_uu + S_vu, Q = S_uv + S_vv. */
+/* The gradient's edge parts gu, gv (g = (-(gu + gv), gu, gv) at corners (k, k+1, k+2)) and the block
+   row of corner k of H = d2A/dp2, (P + Q, -P, -Q), from the edges u = p[k+1] - p[k], v = p[k+2] - p[k]
+   (the area does not depend on the base corner): with S = (r/4) Z - (r^3/8) G G^T in (u,v),
+   P = S_uu + S_vu, Q = S_uv + S_vv. */
+static inline void erm_kern_area_row(const double u[3], const double v[3], double gu[3], double gv[3], double P[3][3], double Q[3][3])
+{
+  double n[3], G[6], Z[6][6];
+  erm_kern_cross(u, v, n);
+  const double al = erm_kern_dot(u, u), be = erm_kern_dot(v, v), ga = erm_kern_dot(u, v), D = erm_kern_dot(n, n), r = 1.0 / sqrt(D);
+  erm_kern_G(u, v, n, G);
+  erm_kern_Z(u, v, al, be, ga, Z);
+  const double c1 = 0.25 * r, c2 = -0.125 * r * r * r;
+  for (int d = 0; d < 3; d++) gu[d] = c1 * G[d], gv[d] = c1 * G[3 + d];
+  for (int a = 0; a < 3; a++)
+    for (int b = 0; b < 3; b++) {
+      P[a][b] = c1 * (Z[a][b] + Z[3 + a][b]) + c2 * (G[a] + G[3 + a]) * G[b];
+      Q[a][b] = c1 * (Z[a][3 + b] + Z[3 + a][3 + b]) + c2 * (G[a] + G[3 + a]) * G[3 + b];
+    }
+}
+
+/* g = dA/dp and the block row of corner k of H = d2A/dp2: R[9 e1 + 3 l + e2] = H[(3k + e1) 9 + 3l + e2]. */
 static inline void ErmTriangleAreaGradientHessianRow(const double p[3][3], int k, double g[9], double R[27])
 {
-  ErmKernAreaScalars s;
-  double             Z[6][6], gu[3], gv[3];
-  const int          k1 = (k + 1) % 3, k2 = (k + 2) % 3;
-  erm_kern_edges(p, k, s.u, s.v);
-  erm_kern_cross(s.u, s.v, s.n);
-  s.al = erm_kern_dot(s.u, s.u);
-  s.be = erm_kern_dot(s.v, s.v);
-  s.ga = erm_kern_dot(s.u, s.v);
-  s.D  = erm_kern_dot(s.n, s.n);
-  s.r  = 1.0 / sqrt(s.D);
-  erm_kern_G(s.u, s.v, s.n, s.G);
-  erm_kern_Z(s.u, s.v, s.al, s.be, s.ga, Z);
-  const double c1 = 0.25 * s.r, c2 = -0.125 * s.r * s.r * s.r;
-  for (int d = 0; d < 3; d++) gu[d] = c1 * s.G[d], gv[d] = c1 * s.G[3 + d];
+  double    u[3], v[3], gu[3], gv[3], P[3][3], Q[3][3];
+  const int k1 = (k + 1) % 3, k2 = (k + 2) % 3;
+  erm_kern_edges(p, k, u, v);
+  erm_kern_area_row(u, v, gu, gv, P, Q);
   erm_kern_uv_to_grad(k, gu, gv, g);
   for (int a = 0; a < 3; a++)
     for (int b = 0; b < 3; b++) {
-      const double P = c1 * (Z[a][b] + Z[3 + a][b]) + c2 * (s.G[a] + s.G[3 + a]) * s.G[b];
-      const double Q = c1 * (Z[a][3 + b] + Z[3 + a][3 + b]) + c2 * (s.G[a] + s.G[3 + a]) * s.G[3 + b];
-      R[9 * a + 3 * k + b]  = P + Q;
-      R[9 * a + 3 * k1 + b] = -P;
-      R[9 * a + 3 * k2 + b] = -Q;
+      R[9 * a + 3 * k + b]  = P[a][b] + Q[a][b];
+      R[9 * a + 3 * k1 + b] = -P[a][b];
+      R[9 * a + 3 * k2 + b] = -Q[a][b];
     }
 }
 
