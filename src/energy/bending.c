@@ -17,7 +17,8 @@
 #define ERM_BENDING_MAX_STAR 32
 
 typedef struct {
-  PetscReal kappa;
+  PetscReal  kappa;
+  PetscReal *w; /* 4 per local vertex (ErmBendingWeights), sized at setup */
 } ErmBending;
 
 static PetscErrorCode ErmBendingSetFromOptions(ErmTerm t)
@@ -68,57 +69,175 @@ static PetscErrorCode ErmBendingGeometry(ErmTerm t, ErmMesh m, const ErmGeometry
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Per local vertex the factors the face passes read, 4 contiguous: delta = kappa K/A and
+   q = kappa Q/(6 A^2) on owned interior vertices (each vertex's term on its owner), 0 elsewhere.
+   Returns the energy. */
+static PetscReal ErmBendingWeights(ErmMesh m, const ErmGeometry *geo, PetscReal kappa, PetscReal *w)
+{
+  const PetscReal *Kv = geo->vertexIntegratedMeanCurvatureNormals, *Av = geo->vertexDualAreas;
+  PetscReal        e  = 0;
+
+  for (PetscInt v = 0; v < m->nv; v++) {
+    PetscReal *wv = &w[4 * v];
+    if (v < m->nv_owned && ErmBendingInterior(m, v)) {
+      const PetscReal *K = &Kv[3 * v], ka = kappa / Av[v], Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
+      e += 0.5 * ka * Q;
+      for (int d = 0; d < 3; d++) wv[d] = ka * K[d];
+      wv[3] = ka * Q / (6 * Av[v]);
+    } else
+      for (int d = 0; d < 4; d++) wv[d] = 0;
+  }
+  return e;
+}
+
+/* Face f contributes: an owned face with tension fused, or a corner with a nonzero factor. */
+static inline PetscBool ErmBendingFaceActive(ErmMesh m, const PetscReal *w, PetscReal mu, PetscInt f)
+{
+  if (f < m->nf_owned && mu != 0) return PETSC_TRUE;
+  for (int k = 0; k < 3; k++) {
+    const PetscReal *wk = &w[4 * m->fv[3 * f + k]];
+    if (wk[0] != 0 || wk[1] != 0 || wk[2] != 0 || wk[3] != 0) return PETSC_TRUE;
+  }
+  return PETSC_FALSE;
+}
+
+/* Face f's direction delta (9) and factor c = mu_f - sum_k q_k (mu on owned faces when tension is
+   fused); false when the face contributes nothing. */
+static inline PetscBool ErmBendingFace(ErmMesh m, const PetscReal *w, PetscReal mu, PetscInt f, PetscReal delta[9], PetscReal *c)
+{
+  *c = f < m->nf_owned ? mu : 0;
+  for (int k = 0; k < 3; k++) {
+    const PetscReal *wk = &w[4 * m->fv[3 * f + k]];
+    for (int d = 0; d < 3; d++) delta[3 * k + d] = wk[d];
+    *c -= wk[3];
+  }
+  return ErmBendingFaceActive(m, w, mu, f);
+}
+
+#define ERM_BENDING_BATCH 64
+
+/* grad contributions Hd + c g of n <= ERM_BENDING_BATCH consecutive faces (fv: theirs) into
+   out[3k+d][i]: ErmTriangleAreaGradientHessianVector and c operation for operation, from the stored
+   corners without the lattice offsets (the caller redoes the faces that wrap), in a loop over the
+   faces that the compiler vectorises (the AVX2 clone gathers 4 faces' corners and factors). */
+/* corner k's rows of the face batch: out[3k+d][i] = ((dm x e) + (m x de)) + c (m x e) */
+static inline void ErmBendingFaceCorner(const PetscReal m[3], const PetscReal dm[3], PetscReal ex, PetscReal ey, PetscReal ez, PetscReal dx, PetscReal dy, PetscReal dz, PetscReal c, PetscInt i, PetscReal (*restrict out)[ERM_BENDING_BATCH])
+{
+  const PetscReal gx = m[1] * ez - m[2] * ey, gy = m[2] * ex - m[0] * ez, gz = m[0] * ey - m[1] * ex;
+  const PetscReal ax = dm[1] * ez - dm[2] * ey, ay = dm[2] * ex - dm[0] * ez, az = dm[0] * ey - dm[1] * ex;
+  const PetscReal bx = m[1] * dz - m[2] * dy, by = m[2] * dx - m[0] * dz, bz = m[0] * dy - m[1] * dx;
+  out[0][i] = (ax + bx) + c * gx;
+  out[1][i] = (ay + by) + c * gy;
+  out[2][i] = (az + bz) + c * gz;
+}
+
+ERM_KERN_CLONES static void ErmBendingFaceBatch(PetscInt n, const PetscInt *restrict fv, const PetscReal *restrict x, const PetscReal *restrict w, const PetscReal *restrict c0, PetscReal (*restrict out)[ERM_BENDING_BATCH])
+{
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt   i0 = fv[3 * i], i1 = fv[3 * i + 1], i2 = fv[3 * i + 2];
+    const PetscInt   a0 = 3 * i0, a1 = 3 * i1, a2 = 3 * i2, q0 = 4 * i0, q1 = 4 * i1, q2 = 4 * i2; /* indices, not pointers: gathers */
+    const PetscReal  c  = ((c0[i] - w[q0 + 3]) - w[q1 + 3]) - w[q2 + 3];
+    const PetscReal  ux = x[a1] - x[a0], uy = x[a1 + 1] - x[a0 + 1], uz = x[a1 + 2] - x[a0 + 2], vx = x[a2] - x[a0], vy = x[a2 + 1] - x[a0 + 1], vz = x[a2 + 2] - x[a0 + 2];
+    const PetscReal  dux = w[q1] - w[q0], duy = w[q1 + 1] - w[q0 + 1], duz = w[q1 + 2] - w[q0 + 2], dvx = w[q2] - w[q0], dvy = w[q2 + 1] - w[q0 + 1], dvz = w[q2 + 2] - w[q0 + 2];
+    const PetscReal  Nx = uy * vz - uz * vy, Ny = uz * vx - ux * vz, Nz = ux * vy - uy * vx;
+    const PetscReal  dNx = (duy * vz - duz * vy) + (uy * dvz - uz * dvy), dNy = (duz * vx - dux * vz) + (uz * dvx - ux * dvz), dNz = (dux * vy - duy * vx) + (ux * dvy - uy * dvx);
+    const PetscReal  D = Nx * Nx + Ny * Ny + Nz * Nz, h = 0.5 / PetscSqrtReal(D), sN = (Nx * dNx + Ny * dNy + Nz * dNz) / D;
+    const PetscReal  m[3] = {h * Nx, h * Ny, h * Nz}, dm[3] = {h * (dNx - sN * Nx), h * (dNy - sN * Ny), h * (dNz - sN * Nz)};
+    ErmBendingFaceCorner(m, dm, x[a2] - x[a1], x[a2 + 1] - x[a1 + 1], x[a2 + 2] - x[a1 + 2], w[q2] - w[q1], w[q2 + 1] - w[q1 + 1], w[q2 + 2] - w[q1 + 2], c, i, out);
+    ErmBendingFaceCorner(m, dm, x[a0] - x[a2], x[a0 + 1] - x[a2 + 1], x[a0 + 2] - x[a2 + 2], w[q0] - w[q2], w[q0 + 1] - w[q2 + 1], w[q0 + 2] - w[q2 + 2], c, i, out + 3);
+    ErmBendingFaceCorner(m, dm, x[a1] - x[a0], x[a1 + 1] - x[a0 + 1], x[a1 + 2] - x[a0 + 2], w[q1] - w[q0], w[q1 + 1] - w[q0 + 1], w[q1 + 2] - w[q0 + 2], c, i, out + 6);
+  }
+}
+
+/* One pass over the vertices (energy and the factors) and one over the faces:
+   grad += H_f delta + c g_f, both from the same area scalars (the derivative of sum_v e_v with
+   K and A summed from the faces), with tension's mu g_f when fused. */
 static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const PetscReal x[], PetscReal *E, PetscReal grad[])
 {
-  ErmBending        *b     = (ErmBending *)t->data;
-  const PetscReal    kappa = b->kappa;
-  PetscReal          e     = 0;
+  ErmBending        *b = (ErmBending *)t->data;
   const ErmGeometry *geo;
-  const PetscReal   *Kv, *Av, *G;
+  PetscReal          mu;
   PetscBool          ok;
 
   PetscFunctionBeginUser;
   PetscCall(ErmBendingGeometry(t, m, &geo, &ok));
   if (!ok) PetscFunctionReturn(PETSC_SUCCESS);
-  Kv = geo->vertexIntegratedMeanCurvatureNormals;
-  Av = geo->vertexDualAreas;
-  G  = geo->faceAreaGradients;
-  for (PetscInt v = 0; v < m->nv_owned; v++)
-    if (ErmBendingInterior(m, v)) e += 0.5 * kappa * (PetscSqr(Kv[3 * v]) + PetscSqr(Kv[3 * v + 1]) + PetscSqr(Kv[3 * v + 2])) / Av[v];
-  *E += e;
+  *E += ErmBendingWeights(m, geo, b->kappa, b->w);
   if (!grad) PetscFunctionReturn(PETSC_SUCCESS);
-  /* Pass 2, per face: grad += H_f delta + c g_f, delta_k = kappa K_k / A_k, c = -kappa/6 sum Q_k/A_k^2 */
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal        p[3][3], delta[9], Hd[9], c = 0;
-    const PetscReal *g   = &G[9 * f];
-    PetscBool        any = PETSC_FALSE;
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      if (v < m->nv_owned && ErmBendingInterior(m, v)) { /* each vertex's term on its owner */
-        const PetscReal *K = &Kv[3 * v];
-        for (int d = 0; d < 3; d++) delta[3 * k + d] = kappa * K[d] / Av[v];
-        c -= kappa / 6 * (K[0] * K[0] + K[1] * K[1] + K[2] * K[2]) / PetscSqr(Av[v]);
-        any = PETSC_TRUE;
-      } else
-        for (int d = 0; d < 3; d++) delta[3 * k + d] = 0;
-    }
-    if (!any) continue;
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaHessianVector(p, delta, Hd);
-    for (int k = 0; k < 3; k++) {
-      PetscInt v = m->fv[3 * f + k];
-      for (int d = 0; d < 3; d++) grad[3 * v + d] += Hd[3 * k + d] + c * g[3 * k + d];
+  mu = ErmEnergyFusedTension(t->energy);
+  for (PetscInt f0 = 0; f0 < m->nf; f0 += ERM_BENDING_BATCH) {
+    const PetscInt nb = PetscMin(ERM_BENDING_BATCH, m->nf - f0);
+    PetscReal      out[9][ERM_BENDING_BATCH], c0[ERM_BENDING_BATCH];
+    for (PetscInt i = 0; i < nb; i++) c0[i] = f0 + i < m->nf_owned ? mu : 0;
+    ErmBendingFaceBatch(nb, &m->fv[3 * f0], x, b->w, c0, out);
+    for (PetscInt i = 0; i < nb; i++) {
+      const PetscInt  f = f0 + i, *fv = &m->fv[3 * f];
+      if (!ErmBendingFaceActive(m, b->w, mu, f)) continue;
+      if (ErmMeshFaceWraps(m, f)) {
+        PetscReal p[3][3], delta[9], g[9], Hd[9], c;
+        (void)ErmBendingFace(m, b->w, mu, f, delta, &c);
+        ErmFaceCorners(m, x, f, p);
+        ErmTriangleAreaGradientHessianVector(p, delta, g, Hd);
+        for (int j = 0; j < 9; j++) out[j][i] = Hd[j] + c * g[j];
+      }
+      for (int k = 0; k < 3; k++)
+        for (int d = 0; d < 3; d++) grad[3 * fv[k] + d] += out[3 * k + d][i];
     }
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The star's dense block s J^T J - sA (rk a^T + a rk^T) + sQ a a^T (J: 3 x N rows), row by row,
+   which the compiler vectorises (4 entries per AVX2 instruction in that clone; no FMA, so the
+   clones give the same bits). Every entry is a symmetric expression of (r, c), rounded the same
+   way for (c, r): the block is exactly symmetric without a mirror pass. */
+ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, const PetscReal *restrict J, const PetscReal *restrict a, const PetscReal *restrict rk, PetscReal s, PetscReal sA, PetscReal sQ, PetscReal *restrict H)
+{
+  const PetscReal *J0 = J, *J1 = J + N, *J2 = J + 2 * N;
+
+  for (PetscInt r = 0; r < N; r++) {
+    const PetscReal j0 = J0[r], j1 = J1[r], j2 = J2[r], kr = rk[r], ar = a[r];
+    PetscReal      *h = &H[r * N];
+    for (PetscInt c = 0; c < N; c++) h[c] = s * (j0 * J0[c] + j1 * J1[c] + j2 * J2[c]) - sA * (kr * a[c] + ar * rk[c]) + sQ * (ar * a[c]);
+  }
+}
+
+/* The fan faces' area gradients and block rows of d2A at the star's centre (erm_kern_area_row), n
+   faces with corners c[3l+d][j] (l = 0 the centre, then the face's order), in a loop over the faces
+   that the compiler vectorises: o[0..5][j] = (gu, gv), o[6 + 3a + b][j] = P_ab, o[15 + 3a + b][j] = Q_ab. */
+ERM_KERN_CLONES static void ErmBendingFanRows(PetscInt n, PetscReal (*restrict c)[ERM_BENDING_MAX_STAR], PetscReal (*restrict o)[ERM_BENDING_MAX_STAR])
+{
+  for (PetscInt j = 0; j < n; j++) {
+    PetscReal u[3], v[3], gu[3], gv[3], P[3][3], Q[3][3];
+    for (int d = 0; d < 3; d++) {
+      u[d] = c[3 + d][j] - c[d][j];
+      v[d] = c[6 + d][j] - c[d][j];
+    }
+    erm_kern_area_row(u, v, gu, gv, P, Q);
+    for (int d = 0; d < 3; d++) {
+      o[d][j]     = gu[d];
+      o[3 + d][j] = gv[d];
+    }
+    for (int a = 0; a < 3; a++)
+      for (int b = 0; b < 3; b++) {
+        o[6 + 3 * a + b][j]  = P[a][b];
+        o[15 + 3 * a + b][j] = Q[a][b];
+      }
+  }
+}
+
+/* d2e_v = kappa/A (J^T J - (r a^T + a r^T)/A + Q/A^2 a a^T) + sum_f (kappa/A d3A_f[K] - kappa Q/(6 A^2) d2A_f)
+   with J = dK, a = dA, r = J^T K. The face parts of all vertices sum per face to
+   d3A_f[delta] + c d2A_f (one 9 x 9 block per face, with tension's mu d2A_f when fused); the star
+   part needs only the block row of its vertex of each fan face's d2A_f. The star part equals
+   kappa/A B^T B, B = J - K a^T/A, but that form (positive semidefinite to round-off) sent the
+   helicoid Newton run of docs/benchmarks.md into slivers, and this one does not. */
 static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   ErmBending        *b     = (ErmBending *)t->data;
   const PetscReal    kappa = b->kappa;
   PetscInt           ring[ERM_BENDING_MAX_STAR], star[ERM_BENDING_MAX_STAR];
-  PetscReal         *Hloc, *J, *a, *r;
+  PetscReal         *Hloc, *J, *a, *rk, mu, fc[9][ERM_BENDING_MAX_STAR], fo[24][ERM_BENDING_MAX_STAR];
   const ErmGeometry *geo;
   PetscBool          ok, big = PETSC_FALSE;
   char               msg[160] = "";
@@ -131,11 +250,20 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     PetscCall(ErmMeshRaise(m, PETSC_FALSE, ""));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
-  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &r));
+  (void)ErmBendingWeights(m, geo, kappa, b->w);
+  mu = ErmEnergyFusedTension(t->energy);
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], delta[9], T[81], c;
+    if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
+    ErmFaceCorners(m, x, f, p);
+    ErmTriangleAreaThirdContractHessian(p, delta, c, T);
+    PetscCall(ErmMatAddFaceBlock(H, m, f, T));
+  }
+  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &rk));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
     PetscInt         d, n, N, h;
     const PetscReal *K = &geo->vertexIntegratedMeanCurvatureNormals[3 * i];
-    PetscReal        A = geo->vertexDualAreas[i], Q;
+    PetscReal        A = geo->vertexDualAreas[i], s = kappa / A, Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
     if (!ErmBendingInterior(m, i)) continue;
     d = ErmMeshVertexRing(m, i, ring, ERM_BENDING_MAX_STAR);
     if (d >= ERM_BENDING_MAX_STAR) {
@@ -143,50 +271,61 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
       PetscCall(PetscSNPrintf(msg, sizeof(msg), "vertex %" PetscInt_FMT " has %" PetscInt_FMT " neighbours; the bending Hessian supports fewer than %d", (m->vorig ? m->vorig[i] : m->vstart + i) + 1, d, ERM_BENDING_MAX_STAR));
       break;
     }
-    n = d + 1;
-    N = 3 * n;
+    n       = d + 1;
+    N       = 3 * n;
     star[0] = i;
     for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
-    Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
-    PetscCall(PetscArrayzero(Hloc, N * N));
     PetscCall(PetscArrayzero(J, 3 * N));
     PetscCall(PetscArrayzero(a, N));
     /* faces of the fan: face j has corners (i, ring[j], ring[j+1]) at star slots (0, j+1, j+2 mod) */
     h = m->v_he[i];
     for (PetscInt j = 0; j < d; j++, h = m->he_twin[ErmHalfedgePrev(h)]) {
-      const PetscInt f = h / 3, c0 = h % 3;
-      PetscInt       slot[3];
-      PetscReal      p[3][3], Af, g[9], Hf[81], w[9] = {0}, T[81];
-      slot[c0]           = 0;
-      slot[(c0 + 1) % 3] = j + 1;
-      slot[(c0 + 2) % 3] = (j + 1) % d + 1;
-      ErmFaceCorners(m, x, f, p);
-      ErmTriangleAreaDerivatives(p, &Af, g, Hf);
-      for (int e = 0; e < 3; e++) w[3 * c0 + e] = K[e];
-      ErmTriangleAreaThirdContract(p, w, T);
-      for (int k = 0; k < 3; k++)
-        for (int l = 0; l < 3; l++)
-          for (int e1 = 0; e1 < 3; e1++)
-            for (int e2 = 0; e2 < 3; e2++) {
-              const PetscInt row = 3 * slot[k] + e1, col = 3 * slot[l] + e2;
-              Hloc[row * N + col] += kappa / A * T[(3 * k + e1) * 9 + 3 * l + e2] - kappa / 6 * Q / (A * A) * Hf[(3 * k + e1) * 9 + 3 * l + e2];
-            }
+      const PetscInt c0 = h % 3;
+      PetscReal      p[3][3];
+      ErmFaceCorners(m, x, h / 3, p);
       for (int l = 0; l < 3; l++)
-        for (int e2 = 0; e2 < 3; e2++) {
-          a[3 * slot[l] + e2] += g[3 * l + e2] / 3;
-          for (int e1 = 0; e1 < 3; e1++) J[e1 * N + 3 * slot[l] + e2] += Hf[(3 * c0 + e1) * 9 + 3 * l + e2];
-        }
+        for (int e = 0; e < 3; e++) fc[3 * l + e][j] = p[(c0 + l) % 3][e];
     }
-    for (PetscInt c = 0; c < N; c++) r[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
-    for (PetscInt row = 0; row < N; row++)
-      for (PetscInt col = 0; col < N; col++) {
-        const PetscReal jj = J[row] * J[col] + J[N + row] * J[N + col] + J[2 * N + row] * J[2 * N + col];
-        Hloc[row * N + col] += kappa / A * jj - kappa / (A * A) * (r[row] * a[col] + a[row] * r[col]) + kappa * Q / (A * A * A) * a[row] * a[col];
+    ErmBendingFanRows(d, fc, fo);
+    for (PetscInt j = 0; j < d; j++) {
+      const PetscInt c1 = 3 * (j + 1), c2 = 3 * ((j + 1) % d + 1);
+      for (int e2 = 0; e2 < 3; e2++) {
+        a[e2] += -(fo[e2][j] + fo[3 + e2][j]) / 3;
+        a[c1 + e2] += fo[e2][j] / 3;
+        a[c2 + e2] += fo[3 + e2][j] / 3;
+        for (int e1 = 0; e1 < 3; e1++) {
+          const PetscReal P = fo[6 + 3 * e1 + e2][j], Qb = fo[15 + 3 * e1 + e2][j];
+          J[e1 * N + e2] += P + Qb;
+          J[e1 * N + c1 + e2] += -P;
+          J[e1 * N + c2 + e2] += -Qb;
+        }
       }
+    }
+    for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
+    ErmBendingStarBlock(N, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
     PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
   }
-  PetscCall(PetscFree4(Hloc, J, a, r));
+  PetscCall(PetscFree4(Hloc, J, a, rk));
   PetscCall(ErmMeshRaise(m, big, msg));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmBendingSetUp(ErmTerm t, ErmMesh m)
+{
+  ErmBending *b = (ErmBending *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(b->w));
+  PetscCall(PetscMalloc1(4 * m->nv + 1, &b->w));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+static PetscErrorCode ErmBendingReset(ErmTerm t)
+{
+  ErmBending *b = (ErmBending *)t->data;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscFree(b->w));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -208,7 +347,7 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
   t->data                = b;
   PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
   t->coupling            = ERM_COUPLING_STAR;
-  t->geometry            = ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
-  t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
+  t->geometry            = ERM_GEOM_FACE_AREAS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
+  t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .setup = ErmBendingSetUp, .reset = ErmBendingReset, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -7,7 +7,7 @@
 static PetscInt ErmGeometryClosure(PetscInt q)
 {
   if (q & ERM_GEOM_VERTEX_DUAL_AREAS) q |= ERM_GEOM_FACE_AREAS;
-  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_FACE_AREA_GRADIENTS;
+  if (q & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) q |= ERM_GEOM_FACE_AREAS;
   if (q & ERM_GEOM_FACE_AREA_GRADIENTS) q |= ERM_GEOM_FACE_AREAS;
   return q;
 }
@@ -55,20 +55,54 @@ static PetscErrorCode ErmGeometryAlloc(PetscReal **a, PetscInt n)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The face areas, their gradients and what sums them per vertex (dual areas, grad_x A), in one
-   pass over the faces: what bending and tension read, computed once per configuration. Returns
-   the vertex quantities it has done. */
+#define ERM_GEOM_BATCH 64
+
+/* Areas and area gradients of n <= ERM_GEOM_BATCH consecutive faces (fv: theirs) from the stored
+   corners, without the lattice offsets (the caller redoes the faces that wrap), g[3k+d][i] for
+   corner k of face i: ErmTriangleAreaGradient operation for operation, in a loop over the faces
+   that the compiler vectorises (the AVX2 clone gathers 4 faces' corners; offsets of int8 stop it). */
+ERM_KERN_CLONES static void ErmGeometryAreaGradientBatch(PetscInt n, const PetscInt *restrict fv, const PetscReal *restrict x, PetscReal *restrict A, PetscReal (*restrict g)[ERM_GEOM_BATCH])
+{
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt  a = 3 * fv[3 * i], b = 3 * fv[3 * i + 1], c = 3 * fv[3 * i + 2];
+    const PetscReal ux = x[b] - x[a], uy = x[b + 1] - x[a + 1], uz = x[b + 2] - x[a + 2];
+    const PetscReal vx = x[c] - x[a], vy = x[c + 1] - x[a + 1], vz = x[c + 2] - x[a + 2];
+    const PetscReal Nx = uy * vz - uz * vy, Ny = uz * vx - ux * vz, Nz = ux * vy - uy * vx;
+    const PetscReal D = Nx * Nx + Ny * Ny + Nz * Nz, r = 1.0 / PetscSqrtReal(D), h = 0.5 * r;
+    const PetscReal nx = Nx * h, ny = Ny * h, nz = Nz * h;
+    const PetscReal gux = vy * nz - vz * ny, guy = vz * nx - vx * nz, guz = vx * ny - vy * nx;
+    const PetscReal gvx = ny * uz - nz * uy, gvy = nz * ux - nx * uz, gvz = nx * uy - ny * ux;
+    A[i]    = 0.5 * D * r;
+    g[0][i] = -(gux + gvx);
+    g[1][i] = -(guy + gvy);
+    g[2][i] = -(guz + gvz);
+    g[3][i] = gux;
+    g[4][i] = guy;
+    g[5][i] = guz;
+    g[6][i] = gvx;
+    g[7][i] = gvy;
+    g[8][i] = gvz;
+  }
+}
+
+/* The face areas and what sums them per vertex (dual areas, grad_x A = sum of the face area
+   gradients), in one pass over the faces: what bending and tension read, computed once per
+   configuration. The face gradients are kept only when asked for (9 per face: storing them costs
+   more memory traffic than recomputing them from the corners). Returns what it has done. */
 static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal *x, PetscInt todo, PetscInt *done)
 {
   const PetscBool dual = (todo & ERM_GEOM_VERTEX_DUAL_AREAS) ? PETSC_TRUE : PETSC_FALSE;
   const PetscBool mcn  = (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) ? PETSC_TRUE : PETSC_FALSE;
-  PetscReal      *A, *G, *Av = NULL, *K = NULL;
+  const PetscBool keep = (todo & ERM_GEOM_FACE_AREA_GRADIENTS) ? PETSC_TRUE : PETSC_FALSE;
+  PetscReal      *A, *G = NULL, *Av = NULL, *K = NULL;
 
   PetscFunctionBeginUser;
   PetscCall(ErmGeometryAlloc(&m->faceAreas, m->nf));
-  PetscCall(ErmGeometryAlloc(&m->faceAreaGradients, 9 * m->nf));
   A = m->faceAreas;
-  G = m->faceAreaGradients;
+  if (keep) {
+    PetscCall(ErmGeometryAlloc(&m->faceAreaGradients, 9 * m->nf));
+    G = m->faceAreaGradients;
+  }
   if (dual) {
     PetscCall(ErmGeometryAlloc(&m->vertexDualAreas, m->nv));
     Av = m->vertexDualAreas;
@@ -79,18 +113,28 @@ static PetscErrorCode ErmGeometryComputeAreaGradients(ErmMesh m, const PetscReal
     K = m->vertexIntegratedMeanCurvatureNormals;
     PetscCall(PetscArrayzero(K, 3 * m->nv));
   }
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal       p[3][3], *g = &G[9 * f];
-    const PetscInt *fv = &m->fv[3 * f];
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaGradient(p, &A[f], g);
-    if (dual)
-      for (int k = 0; k < 3; k++) Av[fv[k]] += A[f] / 3;
-    if (mcn)
-      for (int k = 0; k < 3; k++)
-        for (int d = 0; d < 3; d++) K[3 * fv[k] + d] += g[3 * k + d];
+  for (PetscInt f0 = 0; f0 < m->nf; f0 += ERM_GEOM_BATCH) {
+    const PetscInt nb = PetscMin(ERM_GEOM_BATCH, m->nf - f0);
+    PetscReal      gb[9][ERM_GEOM_BATCH];
+    ErmGeometryAreaGradientBatch(nb, &m->fv[3 * f0], x, &A[f0], gb);
+    for (PetscInt i = 0; i < nb; i++) {
+      const PetscInt  f = f0 + i, *fv = &m->fv[3 * f];
+      if (ErmMeshFaceWraps(m, f)) {
+        PetscReal p[3][3], gl[9];
+        ErmFaceCorners(m, x, f, p);
+        ErmTriangleAreaGradient(p, &A[f], gl);
+        for (int j = 0; j < 9; j++) gb[j][i] = gl[j];
+      }
+      if (keep)
+        for (int j = 0; j < 9; j++) G[9 * f + j] = gb[j][i];
+      if (dual)
+        for (int k = 0; k < 3; k++) Av[fv[k]] += A[f] / 3;
+      if (mcn)
+        for (int k = 0; k < 3; k++)
+          for (int d = 0; d < 3; d++) K[3 * fv[k] + d] += gb[3 * k + d][i];
+    }
   }
-  *done = (dual ? ERM_GEOM_VERTEX_DUAL_AREAS : 0) | (mcn ? ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS : 0);
+  *done = ERM_GEOM_FACE_AREAS | (keep ? ERM_GEOM_FACE_AREA_GRADIENTS : 0) | (dual ? ERM_GEOM_VERTEX_DUAL_AREAS : 0) | (mcn ? ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS : 0);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -154,14 +198,6 @@ static PetscErrorCode ErmGeometryComputeVertices(ErmMesh m, const PetscReal *x, 
       for (int d = 0; d < 3; d++) vn[3 * v + d] = nn > 0 ? vn[3 * v + d] / nn : 0;
     }
   }
-  if (todo & ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS) { /* from face gradients computed earlier */
-    PetscReal *K;
-    PetscCall(ErmGeometryAlloc(&m->vertexIntegratedMeanCurvatureNormals, 3 * m->nv));
-    K = m->vertexIntegratedMeanCurvatureNormals;
-    PetscCall(PetscArrayzero(K, 3 * m->nv));
-    for (PetscInt h = 0; h < 3 * m->nf; h++)
-      for (int d = 0; d < 3; d++) K[3 * m->fv[h] + d] += m->faceAreaGradients[3 * h + d];
-  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -204,8 +240,8 @@ PetscErrorCode ErmMeshGetGeometry(ErmMesh m, const ErmGeometry **geom)
   if (todo) {
     PetscInt done = 0;
     PetscCall(ErmMeshGetLocalCoordinates(m, &x));
-    if (todo & ERM_GEOM_FACE_AREA_GRADIENTS) PetscCall(ErmGeometryComputeAreaGradients(m, x, todo, &done));
-    PetscCall(ErmGeometryComputeFaces(m, x, todo & ~(done | ((todo & ERM_GEOM_FACE_AREA_GRADIENTS) ? ERM_GEOM_FACE_AREAS : 0))));
+    if (todo & (ERM_GEOM_FACE_AREA_GRADIENTS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS)) PetscCall(ErmGeometryComputeAreaGradients(m, x, todo, &done));
+    PetscCall(ErmGeometryComputeFaces(m, x, todo & ~done));
     PetscCall(ErmGeometryComputeVertices(m, x, todo & ~done));
     PetscCall(ErmGeometryComputeLengths(m, x, todo));
     PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
