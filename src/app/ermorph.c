@@ -264,7 +264,7 @@ static PetscBool ErmTakeArgument(int *argc, char **argv, const char *flag)
    daemon included), more than a 24,572-vertex relaxation's Newton steps. A singleton is one rank
    that never spawns, which is what ess_singleton_isolated declares ("Do not start a supporting
    daemon as this process will never attempt to spawn", ompi_info), and whose only peer is itself,
-   for which ob1 suffices: 0.04 s (docs/benchmarks.md). Values in the environment win; a launched
+   for which ob1 suffices: 0.04 s (docs/benchmarks-speed.md). Values in the environment win; a launched
    process (mpiexec, srun) is left alone. */
 static void ErmSingletonDefaults(void)
 {

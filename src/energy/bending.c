@@ -231,7 +231,7 @@ ERM_KERN_CLONES static void ErmBendingFanRows(PetscInt n, PetscReal (*restrict c
    d3A_f[delta] + c d2A_f (one 9 x 9 block per face, with tension's mu d2A_f when fused); the star
    part needs only the block row of its vertex of each fan face's d2A_f. The star part equals
    kappa/A B^T B, B = J - K a^T/A, but that form (positive semidefinite to round-off) sent the
-   helicoid Newton run of docs/benchmarks.md into slivers, and this one does not. */
+   helicoid Newton run of docs/benchmarks-speed.md into slivers, and this one does not. */
 static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[], Mat H)
 {
   ErmBending        *b     = (ErmBending *)t->data;

@@ -176,7 +176,7 @@ int ErmEdgeKeyCompareWithId(const void *pa, const void *pb)
 }
 
 /* Counting sort by the first endpoint, then insertion sort of each bucket (a vertex's few edges):
-   glibc's qsort was 7% of a Schwarz P relaxation's instructions (docs/benchmarks.md). */
+   glibc's qsort was 7% of a Schwarz P relaxation's instructions (docs/benchmarks-speed.md). */
 PetscErrorCode ErmEdgeKeySort(ErmEdgeKey *keys, PetscInt n, PetscInt nv)
 {
   ErmEdgeKey *tmp;

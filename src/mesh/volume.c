@@ -43,7 +43,7 @@ static inline PetscBool ErmFaceWraps(const PetscReal a[3][3])
 /* Face f's off-diagonal 3 x 3 blocks (the diagonal ones of a volume Hessian vanish) straight into a
    SeqAIJ matrix's values (rows ia, columns ja, values a; l2g the block local-to-global map):
    MatSetValuesBlockedLocal cost 4,800 instructions a face (Schwarz P at fixed volume, 17% of a
-   relaxation, docs/benchmarks.md). A block row's three scalar rows share their columns. False
+   relaxation, docs/benchmarks-speed.md). A block row's three scalar rows share their columns. False
    when a block is not in the pattern; then nothing was added. */
 static PetscBool ErmFaceAddBlocksAIJ(const PetscInt v[3], const PetscInt l2g[], const PetscInt ia[], const PetscInt ja[], PetscScalar a[], const PetscReal Hf[81])
 {

@@ -5,7 +5,7 @@
    Cw = B^T [dV_i(X0)] (the correction directions W = B Cw) and Cd = B^T [dV_i(X)]. Kpre itself is
    indefinite: it keeps the volume directions, along which a minimal surface's area falls (Schwarz P:
    one negative pivot), so STCG preconditioned by Kpre^-1 stopped on DIVERGED_INDEFINITE_PC in
-   almost every Newton step and NLS fell back to perturbed and gradient steps (docs/benchmarks.md,
+   almost every Newton step and NLS fell back to perturbed and gradient steps (docs/benchmarks-speed.md,
    "Where the time goes"). For r in the range of K,
      z = Kpre^-1 r - Y S^-1 Cd^T Kpre^-1 r,  Y = Kpre^-1 Cd,  S = Cd^T Y,
    solves Kpre z + Cd mu = r, Cd^T z = 0, hence K z = r: the exact Newton step in one preconditioned

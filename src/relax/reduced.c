@@ -161,7 +161,7 @@ PetscBool ErmTaoTypeUsesHessian(const char *type)
    default incomplete factorisation, which stalls the trust-region CG on membrane Hessians
    (cylinder, level 2: 4000 iterations and 51 s with the default, 5 and 0.13 s with this).
    Large second-order problems (no bending) use Krylov with algebraic multigrid instead: Schwarz P
-   tension-only, process CPU (docs/benchmarks.md): 98,300 vertices MUMPS 9.8 s, CG + BoomerAMG
+   tension-only, process CPU (docs/benchmarks-speed.md): 98,300 vertices MUMPS 9.8 s, CG + BoomerAMG
    10.3 s, CG + GAMG > 65 s (stalls); 393,212 vertices MUMPS 40.5 s, BoomerAMG 26.7 s. Bending
    is fourth order, where AMG on B^T H B is not robust, so it keeps MUMPS at every size.
    Called after TaoSetFromOptions; a -tao_<type>_pc_type given by the user wins. */
@@ -210,7 +210,7 @@ PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
     /* MUMPS's automatic choice is PORD on the larger levels, whose analysis calls clock() (a system
        call here) 87,000 times per Schwarz P chain and cost 8% of its instructions; AMF analyses in a
        tenth of the time with about the same fill, and each level factors its pattern only 2-3 times
-       (Schwarz P -relax_refine 4: 1.06 -> 0.89 s CPU, docs/benchmarks.md). A given
+       (Schwarz P -relax_refine 4: 1.06 -> 0.89 s CPU, docs/benchmarks-speed.md). A given
        -<prefix>mat_mumps_icntl_7 wins. */
     PetscCall(ErmOptionsSetDefault(prefix, "-mat_mumps_icntl_7", "2"));
   }

@@ -193,7 +193,7 @@ PetscErrorCode ErmBorderedFactor(ErmBordered *b, PetscReal tau, PetscBool det)
     PetscCall(MatMumpsSetIcntl(b->F, 8, 0));
     /* QAMD: this MUMPS has no METIS/SCOTCH (5 and 3 fall back to PORD), and PORD and AMD slow down on
        the dense border rows (flat sheet, 65,536 vertices: PORD analysis 2.2 s CPU, QAMD 0.05 s, for
-       1.5x the flops; docs/benchmarks.md). A default in the options database, because PETSc 3.18
+       1.5x the flops; docs/benchmarks-speed.md). A default in the options database, because PETSc 3.18
        applies MatMumpsSetIcntl(F, 7, .) before the analysis only from there. */
     PetscCall(ErmOptionsSetDefault("stability_inertia_", "-mat_mumps_icntl_7", "6"));
     PetscCall(MatSetFromOptions(b->F));
