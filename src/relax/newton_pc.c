@@ -52,6 +52,48 @@ PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos)
   return PETSC_TRUE;
 }
 
+/* The rigid translations nothing fixes (ErmRelaxPinTranslations: no fixed vertex, wire or pin) are
+   soft modes of Kpre of either sign, since the normal gauge holds only their normal parts
+   u_d = B^T e_d; near a minimum they are its only negative pivots on the tangent space (Schwarz P
+   fine start: 3). They join the constraints, ahead of them: the step is taken orthogonal to them.
+   Sa = [T C]^T Kpre^-1 [T C] with T the u_d that are not 0 (a flat sheet has only u_z). */
+static PetscErrorCode ErmNewtonPCTranslations(ErmRelax r, Mat P)
+{
+  ErmNewtonPC *n = &r->npc;
+  const PetscInt k = r->vc.k;
+  PetscInt     m = 0, rstart, rend, K;
+  Vec          e;
+
+  PetscFunctionBeginUser;
+  if (r->deflate_translations && r->ntrans == 3) {
+    PetscCall(MatCreateVecs(r->B, NULL, &e));
+    PetscCall(VecGetOwnershipRange(e, &rstart, &rend));
+    for (PetscInt d = 0; d < 3; d++) {
+      PetscScalar *ea;
+      PetscReal    tn, bn;
+      PetscCall(VecGetArray(e, &ea));
+      for (PetscInt i = rstart; i < rend; i++) ea[i - rstart] = i % 3 == d ? 1 : 0;
+      PetscCall(VecRestoreArray(e, &ea));
+      if (!n->T[m]) PetscCall(MatCreateVecs(P, &n->T[m], &n->YT[m]));
+      PetscCall(MatMultTranspose(r->B, e, n->T[m]));
+      PetscCall(VecNorm(n->T[m], NORM_2, &tn));
+      PetscCall(VecNorm(e, NORM_2, &bn));
+      if (!(tn > 1e-6 * bn)) continue;
+      PetscCall(PCApply(n->inner, n->T[m], n->YT[m]));
+      m++;
+    }
+    PetscCall(VecDestroy(&e));
+  }
+  n->m = m;
+  K    = m + k;
+  for (PetscInt i = 0; i < K; i++) {
+    const Vec yi = i < m ? n->YT[i] : n->Y[i - m];
+    if (m) PetscCall(VecMDot(yi, m, n->T, &n->Sa[i * K]));
+    PetscCall(VecMDot(yi, k, n->C, &n->Sa[i * K + m]));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static PetscErrorCode ErmNewtonPCSetUp(PC pc)
 {
   ErmRelax       r;
@@ -60,7 +102,7 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   PCFailedReason failed;
   PetscInt       k, nneg, npos;
   PetscBool      known;
-  PetscReal      M[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
+  PetscReal      M[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)];
 
   PetscFunctionBeginUser;
   PetscCall(PCShellGetContext(pc, &r));
@@ -72,6 +114,7 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   PetscCall(PCGetFailedReason(n->inner, &failed));
   n->ok      = PETSC_FALSE;
   n->S_valid = PETSC_FALSE;
+  n->m       = 0;
   if (failed != PC_NOERROR) {
     PetscCall(PCSetFailedReason(pc, failed));
     PetscFunctionReturn(PETSC_SUCCESS);
@@ -99,17 +142,18 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   }
   for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(n->Y[i], k, n->C, &n->S[i * k]));
   n->S_valid = PETSC_TRUE;
+  PetscCall(ErmNewtonPCTranslations(r, P));
   /* the restriction only where it is positive definite (Haynsworth: the negative count on the
      tangent space is nneg(Kpre) + npos(S) - k); elsewhere (a start far from the minimum, e.g. the
      jittered sphere of tests/cli/relax_hard_cases.sh) the plain factorisation, whose steps the line
      search and the remeshes between cycles were made for. Where the inertia is not known (several
      processes), the restriction is dropped for the cycle once a solve found it indefinite. */
-  for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
-  n->ok = ErmSchurPositiveCount(k, M, &npos);
+  for (PetscInt i = 0; i < (k + n->m) * (k + n->m); i++) M[i] = n->Sa[i];
+  n->ok = ErmSchurPositiveCount(k + n->m, M, &npos);
   PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
-  if (n->ok && known) n->ok = (PetscBool)(nneg + npos - k == 0);
+  if (n->ok && known) n->ok = (PetscBool)(nneg + npos - k - n->m == 0);
   else if (n->ok) n->ok = (PetscBool)!n->indefinite;
-  PetscCall(PetscInfo(pc, "Newton preconditioner: %s (negative pivots %" PetscInt_FMT ", positive Schur pivots %" PetscInt_FMT ")\n", n->ok ? "restricted to the tangent space" : "plain factorisation", known ? nneg : -1, npos));
+  PetscCall(PetscInfo(pc, "Newton preconditioner: %s (negative pivots %" PetscInt_FMT ", positive Schur pivots %" PetscInt_FMT ", translations deflated %" PetscInt_FMT ")\n", n->ok ? "restricted to the tangent space" : "plain factorisation", known ? nneg : -1, npos, n->m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -118,19 +162,33 @@ static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
   ErmRelax     r;
   ErmNewtonPC *n;
   PetscInt     k;
-  PetscReal    a[ERM_MAX_VOLUME_CONSTRAINTS], M[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];
+  PetscReal    a[ERM_MAX_VOLUME_CONSTRAINTS + 3], M[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)];
 
   PetscFunctionBeginUser;
   PetscCall(PCShellGetContext(pc, &r));
   n = &r->npc;
-  k = r->vc.k;
+  k = r->vc.k + n->m;
   PetscCall(PCApply(n->inner, x, y));
   if (!n->ok) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(VecMDot(y, k, n->C, a));
-  for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
+  if (n->m) PetscCall(VecMDot(y, n->m, n->T, a));
+  PetscCall(VecMDot(y, r->vc.k, n->C, a + n->m));
+  for (PetscInt i = 0; i < k * k; i++) M[i] = n->Sa[i];
   PetscCheck(!ErmDenseSolve((int)k, M, a, 1e-12), PETSC_COMM_SELF, PETSC_ERR_PLIB, "Newton preconditioner: C^T Kpre^-1 C became singular");
   for (PetscInt i = 0; i < k; i++) a[i] = -a[i];
-  PetscCall(VecMAXPY(y, k, a, n->Y));
+  if (n->m) PetscCall(VecMAXPY(y, n->m, a, n->YT));
+  PetscCall(VecMAXPY(y, r->vc.k, a + n->m, n->Y));
+  {
+    /* after an exact step the residual is round-off (1e-15 of the first) and r^T z can come out
+       -1e-33, which STCG takes for an indefinite preconditioner (Schwarz P fine start: NLS then
+       shifts K for the rest of the cycle); z is that of a semidefinite M, so such a z is 0 */
+    PetscReal rz, xn, yn;
+    PetscCall(VecDot(x, y, &rz));
+    if (rz < 0) {
+      PetscCall(VecNorm(x, NORM_2, &xn));
+      PetscCall(VecNorm(y, NORM_2, &yn));
+      if (-rz <= 1e-8 * xn * yn) PetscCall(VecZeroEntries(y));
+    }
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -180,6 +238,11 @@ PetscErrorCode ErmRelaxResetNewtonPC(ErmRelax r)
     PetscCall(VecDestroy(&r->npc.C[i]));
     PetscCall(VecDestroy(&r->npc.Y[i]));
   }
+  for (PetscInt i = 0; i < 3; i++) {
+    PetscCall(VecDestroy(&r->npc.T[i]));
+    PetscCall(VecDestroy(&r->npc.YT[i]));
+  }
+  r->npc.m          = 0;
   r->npc.ok         = PETSC_FALSE;
   r->npc.indefinite = PETSC_FALSE;
   r->npc.S_valid    = PETSC_FALSE;

@@ -45,13 +45,16 @@ PetscErrorCode ErmRelaxPinTranslations(ErmRelax r)
   MPI_Comm       comm = r->mesh->comm;
 
   PetscFunctionBeginUser;
-  r->npin = 0;
-  if (!r->pin_translations || !r->pins_active || r->mesh->wires) PetscFunctionReturn(PETSC_SUCCESS);
+  r->npin   = 0;
+  r->ntrans = 0;
+  if (r->mesh->wires) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshGetVertexFlags(r->mesh, &flags));
   for (PetscInt i = 0; i < r->mesh->nv_owned; i++)
     if (flags[i] & ERM_VERTEX_FIXED) nfixed++;
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nfixed, 1, MPIU_INT, MPI_SUM, comm));
   if (nfixed) PetscFunctionReturn(PETSC_SUCCESS); /* fixed vertices already hold the translations */
+  r->ntrans = 3;
+  if (!r->pin_translations || !r->pins_active) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   PetscCall(MatGetOwnershipRange(r->B, &rstart, &rend));
   for (PetscInt d = 0; d < 3; d++) {
@@ -89,6 +92,7 @@ PetscErrorCode ErmRelaxPinTranslations(ErmRelax r)
     }
     r->pin[r->npin++] = (PetscInt)msg[0];
   }
+  r->ntrans = 3 - r->npin;
   if (!r->npin) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatCreateVecs(r->B, &mask, NULL));
   PetscCall(VecSet(mask, 1));

@@ -35,6 +35,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->unbounded_probe  = PETSC_TRUE;
   r->pin_translations = PETSC_TRUE;
   r->tangent_pc       = PETSC_TRUE;
+  r->deflate_translations = PETSC_TRUE;
   r->newton_lag       = 0.01; /* reduced.c, ErmRelaxFormHessian */
   r->saddle_tol       = 1e-3;
   r->saddle_max       = 10;
@@ -122,6 +123,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsInt("-relax_edge_rings", "Rows of interior vertices that a free edge's conormal move carries tangentially (0: none)", "ErmGaugeCreateEdgeFollowing", r->edge_rings, &r->edge_rings, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh", "Remesh (flips, splits, collapses, smoothing: -remesh_*) between cycles", "ErmRelaxSolve", r->remesh, &r->remesh, NULL));
   PetscCall(PetscOptionsBool("-relax_newton_tangent_pc", "At fixed volume, restrict Newton's factorisation preconditioner to the constraints' tangent space (exact Newton steps; 0: the plain, indefinite factorisation)", "ErmRelaxSolve", r->tangent_pc, &r->tangent_pc, NULL));
+  PetscCall(PetscOptionsBool("-relax_newton_deflate_translations", "With that restriction, also keep Newton's step orthogonal to the rigid translations nothing fixes (their normal parts are soft modes of either sign)", "ErmRelaxSolve", r->deflate_translations, &r->deflate_translations, NULL));
   PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
   PetscCall(PetscOptionsReal("-relax_newton_lag", "Keep Newton's Hessian and factorisation for the next step when a step cut |g| below this fraction of its value at the last Hessian (0: a new Hessian every step)", "ErmRelaxSolve", r->newton_lag, &r->newton_lag, NULL));
   PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));

@@ -36,6 +36,9 @@ typedef struct {
   PC        shell, inner;
   Vec       C[ERM_MAX_VOLUME_CONSTRAINTS], Y[ERM_MAX_VOLUME_CONSTRAINTS]; /* B^T dV_i and Kpre^-1 of it */
   PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
+  Vec       T[3], YT[3];                                               /* deflated translations B^T e_d and Kpre^-1 of them */
+  PetscInt  m;                                                           /* how many (0: none deflated) */
+  PetscReal Sa[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)]; /* [T C]^T Kpre^-1 [T C] */
   PetscBool ok;                                                          /* the restriction is applied */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
@@ -70,6 +73,7 @@ struct _p_ErmRelax {
   Vec                 u_eval;     /* the u of the last evaluation of f, whose X, dV and lambda FormHessian reuses */
   PetscBool           eval_valid; /* X, G and the constraints' state are those of u_eval */
   PetscBool           tangent_pc; /* -relax_newton_tangent_pc */
+  PetscBool           deflate_translations; /* -relax_newton_deflate_translations */
 
   /* state */
   PetscReal       E0, scale; /* energy at the start and its scale, for the unbounded test */
@@ -110,6 +114,7 @@ struct _p_ErmRelax {
   char            saddle[160];  /* what the check found, for the verdict */
   PetscBool       pin_translations; /* pin the gauge's translation-like directions (pin.c) */
   PetscInt        npin, pin[3];     /* the pinned reduced coordinates of this cycle's gauge */
+  PetscInt        ntrans;           /* rigid translations nothing fixes (no fixed vertex or wire): 3 - npin, else 0 */
   PetscBool       pins_active;      /* a cycle ran out of iterations: pin from the next one on */
   PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
   PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
