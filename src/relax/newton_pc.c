@@ -91,6 +91,11 @@ static PetscErrorCode ErmNewtonPCTranslations(ErmRelax r, Mat P)
     if (m) PetscCall(VecMDot(yi, m, n->T, &n->Sa[i * K]));
     PetscCall(VecMDot(yi, k, n->C, &n->Sa[i * K + m]));
   }
+  /* a congruence, so the inertia stays: the translations' entries are 1/(their soft pivot), up to
+     1e16 against the volume's 1, which the pivot tests (relative to the largest entry) refused */
+  for (PetscInt i = 0; i < K; i++) n->Ds[i] = PetscAbsReal(n->Sa[i * K + i]) > 0 ? 1 / PetscSqrtReal(PetscAbsReal(n->Sa[i * K + i])) : 1;
+  for (PetscInt i = 0; i < K; i++)
+    for (PetscInt j = 0; j < K; j++) n->Sa[i * K + j] *= n->Ds[i] * n->Ds[j];
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -162,7 +167,7 @@ static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
   ErmRelax     r;
   ErmNewtonPC *n;
   PetscInt     k;
-  PetscReal    a[ERM_MAX_VOLUME_CONSTRAINTS + 3], M[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)];
+  PetscReal    yn, a[ERM_MAX_VOLUME_CONSTRAINTS + 3], M[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)];
 
   PetscFunctionBeginUser;
   PetscCall(PCShellGetContext(pc, &r));
@@ -170,22 +175,24 @@ static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
   k = r->vc.k + n->m;
   PetscCall(PCApply(n->inner, x, y));
   if (!n->ok) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(VecNorm(y, NORM_2, &yn));
   if (n->m) PetscCall(VecMDot(y, n->m, n->T, a));
   PetscCall(VecMDot(y, r->vc.k, n->C, a + n->m));
   for (PetscInt i = 0; i < k * k; i++) M[i] = n->Sa[i];
+  for (PetscInt i = 0; i < k; i++) a[i] *= n->Ds[i];
   PetscCheck(!ErmDenseSolve((int)k, M, a, 1e-12), PETSC_COMM_SELF, PETSC_ERR_PLIB, "Newton preconditioner: C^T Kpre^-1 C became singular");
-  for (PetscInt i = 0; i < k; i++) a[i] = -a[i];
+  for (PetscInt i = 0; i < k; i++) a[i] *= -n->Ds[i];
   if (n->m) PetscCall(VecMAXPY(y, n->m, a, n->YT));
   PetscCall(VecMAXPY(y, r->vc.k, a + n->m, n->Y));
   {
     /* after an exact step the residual is round-off (1e-15 of the first) and r^T z can come out
        -1e-33, which STCG takes for an indefinite preconditioner (Schwarz P fine start: NLS then
-       shifts K for the rest of the cycle); z is that of a semidefinite M, so such a z is 0 */
-    PetscReal rz, xn, yn;
+       shifts K for the rest of the cycle), or round-off of Kpre^-1 r's large soft-mode part (|y|);
+       z is that of a semidefinite M, so such a z is 0 */
+    PetscReal rz, xn;
     PetscCall(VecDot(x, y, &rz));
     if (rz < 0) {
       PetscCall(VecNorm(x, NORM_2, &xn));
-      PetscCall(VecNorm(y, NORM_2, &yn));
       if (-rz <= 1e-8 * xn * yn) PetscCall(VecZeroEntries(y));
     }
   }

@@ -64,12 +64,13 @@ PetscErrorCode ErmRelaxPinTranslations(ErmRelax r)
       double      score;
       PetscMPIInt rank;
     } best        = {0, rank}, gbest;
-    PetscInt  col = -1, jbest = -1;
-    PetscReal nbest[3] = {0, 0, 0}, n[3], msg[4];
+    PetscInt  col = -1, jbest = -1, rowbest = -1;
+    PetscReal nbest[3] = {0, 0, 0}, n[3], n0[3] = {0, 0, 0}, msg[8];
     for (PetscInt row = rstart; row < rend; row += 3) {
       PetscReal s;
       PetscCall(ErmRelaxVertexColumn(r->B, row, &col, n));
       if (col < 0) continue;
+      for (int k = 0; k < 3; k++) n0[k] = n[k];
       for (PetscInt p = 0; p < r->npin; p++) {
         const PetscReal a = n[0] * basis[p][0] + n[1] * basis[p][1] + n[2] * basis[p][2];
         for (int k = 0; k < 3; k++) n[k] -= a * basis[p][k];
@@ -78,18 +79,23 @@ PetscErrorCode ErmRelaxPinTranslations(ErmRelax r)
       if (s > best.score) {
         best.score = s;
         jbest      = col;
+        rowbest    = row;
         for (int k = 0; k < 3; k++) nbest[k] = n[k];
+        for (int k = 0; k < 3; k++) msg[k + 5] = n0[k];
       }
     }
     PetscCallMPI(MPI_Allreduce(&best, &gbest, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm));
     if (gbest.score < 0.5) continue; /* no normal points that way (a flat sheet: only z) */
     msg[0] = (PetscReal)jbest;
+    msg[4] = (PetscReal)rowbest;
     for (int k = 0; k < 3; k++) msg[k + 1] = nbest[k];
-    PetscCallMPI(MPI_Bcast(msg, 4, MPIU_REAL, gbest.rank, comm));
+    PetscCallMPI(MPI_Bcast(msg, 8, MPIU_REAL, gbest.rank, comm));
     {
       const PetscReal len = PetscSqrtReal(msg[1] * msg[1] + msg[2] * msg[2] + msg[3] * msg[3]);
       for (int k = 0; k < 3; k++) basis[r->npin][k] = msg[k + 1] / len;
     }
+    r->pin_row[r->npin] = (PetscInt)msg[4];
+    for (int k = 0; k < 3; k++) r->pin_normal[r->npin][k] = msg[k + 5];
     r->pin[r->npin++] = (PetscInt)msg[0];
   }
   r->ntrans = 3 - r->npin;
@@ -114,5 +120,37 @@ PetscErrorCode ErmRelaxPinHessian(ErmRelax r, Mat Kpre)
   if (!r->npin) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCallMPI(MPI_Comm_rank(r->mesh->comm, &rank));
   PetscCall(MatZeroRowsColumns(Kpre, rank ? 0 : r->npin, r->pin, 1.0, NULL, NULL));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* The pinned vertices' normal forces n_p . (G_p - sum_i lambda_i dV_i,p) at the cycle's end (r->G at
+   X0): the reduced gradient TAO never sees. At a stationary point of the unpinned problem they vanish
+   with the rest (its net force is 0); a converged verdict checks them (ErmRelaxSettledVerdict). */
+PetscErrorCode ErmRelaxPinnedForce(ErmRelax r, PetscReal *fnorm)
+{
+  PetscInt           lo, hi;
+  PetscReal          f[3] = {0, 0, 0};
+  const PetscScalar *g, *dv[ERM_MAX_VOLUME_CONSTRAINTS];
+  const PetscInt     k = r->vconstrained ? r->vc.k : 0;
+
+  PetscFunctionBeginUser;
+  *fnorm = 0;
+  if (!r->npin) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(VecGetOwnershipRange(r->G, &lo, &hi));
+  PetscCall(VecGetArrayRead(r->G, &g));
+  for (PetscInt i = 0; i < k; i++) PetscCall(VecGetArrayRead(r->vc.dV[i], &dv[i]));
+  for (PetscInt p = 0; p < r->npin; p++) {
+    const PetscInt row = r->pin_row[p];
+    if (row < lo || row >= hi) continue;
+    for (int d = 0; d < 3; d++) {
+      PetscReal gd = PetscRealPart(g[row - lo + d]);
+      for (PetscInt i = 0; i < k; i++) gd -= r->vc.lambda[i] * PetscRealPart(dv[i][row - lo + d]);
+      f[p] += r->pin_normal[p][d] * gd;
+    }
+  }
+  for (PetscInt i = 0; i < k; i++) PetscCall(VecRestoreArrayRead(r->vc.dV[i], &dv[i]));
+  PetscCall(VecRestoreArrayRead(r->G, &g));
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, f, 3, MPIU_REAL, MPI_SUM, r->mesh->comm));
+  *fnorm = PetscSqrtReal(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

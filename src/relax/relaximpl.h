@@ -38,7 +38,8 @@ typedef struct {
   PetscReal S[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS];  /* C^T Kpre^-1 C */
   Vec       T[3], YT[3];                                               /* deflated translations B^T e_d and Kpre^-1 of them */
   PetscInt  m;                                                           /* how many (0: none deflated) */
-  PetscReal Sa[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)]; /* [T C]^T Kpre^-1 [T C] */
+  PetscReal Sa[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)]; /* D [T C]^T Kpre^-1 [T C] D */
+  PetscReal Ds[ERM_MAX_VOLUME_CONSTRAINTS + 3];                          /* D: 1 / sqrt|diagonal| */
   PetscBool ok;                                                          /* the restriction is applied */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
@@ -114,6 +115,8 @@ struct _p_ErmRelax {
   char            saddle[160];  /* what the check found, for the verdict */
   PetscBool       pin_translations; /* pin the gauge's translation-like directions (pin.c) */
   PetscInt        npin, pin[3];     /* the pinned reduced coordinates of this cycle's gauge */
+  PetscInt        pin_row[3];       /* their vertices' first rows of X */
+  PetscReal       pin_normal[3][3]; /* and normals */
   PetscInt        ntrans;           /* rigid translations nothing fixes (no fixed vertex or wire): 3 - npin, else 0 */
   PetscBool       pins_active;      /* a cycle ran out of iterations: pin from the next one on */
   PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
@@ -194,6 +197,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxEnergyScale(ErmEnergy, PetscReal *);
 /* pin.c: pin up to three normal coordinates against translations (B's columns zeroed), and the
    matching unit diagonal of the reduced Hessian */
 PETSC_INTERN PetscErrorCode ErmRelaxPinTranslations(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxPinnedForce(ErmRelax, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 
 /* saddle.c: the converged end at X0 is a minimum by its inertia, or a saddle left along its lowest

@@ -275,10 +275,18 @@ PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, PetscReal
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The last level has settled: converged only if TAO converged on a finite energy. */
+/* The last level has settled: converged only if TAO converged on a finite energy. With pins the
+   pinned vertices' normal forces, which TAO's |g| leaves out, are the net tangential force of the
+   rest (translation invariance), not 0 (docs/relax.md, "Translations"): -info prints them. */
 PetscErrorCode ErmRelaxSettledVerdict(ErmRelax r, TaoConvergedReason reason, PetscInt level)
 {
   PetscFunctionBeginUser;
+  if (r->npin) {
+    PetscReal fpin, g2;
+    PetscCall(ErmRelaxPinnedForce(r, &fpin));
+    PetscCall(VecNorm(r->G, NORM_2, &g2));
+    PetscCall(PetscInfo(NULL, "pinned vertices' normal force %g (TAO's |g| %g, goal %g, full gradient %g)\n", (double)fpin, (double)r->info.gnorm, (double)r->watch.goal, (double)g2));
+  }
   if (reason > 0 && r->saddle_index) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_NOT_CONVERGED, "a stationary point at level %" PetscInt_FMT " that is not a minimum: E %.12g, |g| %.3e (%s)%s", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->saddle));
   else if (reason > 0) PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_CONVERGED, "a stationary point at level %" PetscInt_FMT ": E %.12g, |g| %.3e (%s), %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations%s", level, (double)r->info.energy, (double)r->info.gnorm, r->info.reason, r->info.cycles, r->info.iterations, r->saddle));
   else {
