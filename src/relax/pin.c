@@ -7,8 +7,8 @@
    B^T H B is indefinite at a state the stability analysis (translations removed) finds stable
    (lowest eigenvalue 153), and Newton slides from it along translation-like moves to a collapsed
    face. Fixing the normal coordinate of up to three vertices whose normals span the translations
-   removes those directions; translation invariance (sum of the forces 0) makes the pinned forces
-   vanish at any stationary point of the rest, so the stationary points are unchanged. */
+   removes those directions. The pinned forces are not 0 at the pinned problem's stationary points:
+   the forces sum to 0, so they balance the net tangential force (ErmRelaxPinnedForce). */
 #include "relaximpl.h"
 
 /* The normal of vertex i when its rows of B hold exactly one column (an interior sheet vertex that
