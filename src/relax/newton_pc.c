@@ -61,11 +61,15 @@ static PetscErrorCode ErmNewtonPCTranslations(ErmRelax r, Mat P)
 {
   ErmNewtonPC *n = &r->npc;
   const PetscInt k = r->vc.k;
-  PetscInt     m = 0, rstart, rend, K;
+  PetscInt     m = 0, rstart, rend, K, nneg;
+  PetscBool    known;
   Vec          e;
 
   PetscFunctionBeginUser;
-  if (r->deflate_translations && r->ntrans == 3) {
+  /* only where the inertia is known (one process): on two the sponge of
+     tests/cli/relax_selfavoid_contacts.sh then stopped after one step on a saddle */
+  PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
+  if (r->deflate_translations && r->ntrans == 3 && known) {
     PetscCall(MatCreateVecs(r->B, NULL, &e));
     PetscCall(VecGetOwnershipRange(e, &rstart, &rend));
     for (PetscInt d = 0; d < 3; d++) {
@@ -118,6 +122,7 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   PetscCall(PCSetUp(n->inner));
   PetscCall(PCGetFailedReason(n->inner, &failed));
   n->ok      = PETSC_FALSE;
+  n->psd     = PETSC_FALSE;
   n->S_valid = PETSC_FALSE;
   n->m       = 0;
   if (failed != PC_NOERROR) {
@@ -158,6 +163,7 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
   if (n->ok && known) n->ok = (PetscBool)(nneg + npos - k - n->m == 0);
   else if (n->ok) n->ok = (PetscBool)!n->indefinite;
+  n->psd = (PetscBool)(n->ok && known);
   PetscCall(PetscInfo(pc, "Newton preconditioner: %s (negative pivots %" PetscInt_FMT ", positive Schur pivots %" PetscInt_FMT ", translations deflated %" PetscInt_FMT ")\n", n->ok ? "restricted to the tangent space" : "plain factorisation", known ? nneg : -1, npos, n->m));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -188,10 +194,10 @@ static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
     /* after an exact step the residual is round-off (1e-15 of the first) and r^T z can come out
        -1e-33, which STCG takes for an indefinite preconditioner (Schwarz P fine start: NLS then
        shifts K for the rest of the cycle), or round-off of Kpre^-1 r's large soft-mode part (|y|);
-       z is that of a semidefinite M, so such a z is 0 */
+       where the inertia shows M semidefinite, such a z is 0 */
     PetscReal rz, xn;
     PetscCall(VecDot(x, y, &rz));
-    if (rz < 0) {
+    if (rz < 0 && n->psd) {
       PetscCall(VecNorm(x, NORM_2, &xn));
       if (-rz <= 1e-8 * xn * yn) PetscCall(VecZeroEntries(y));
     }

@@ -41,6 +41,7 @@ typedef struct {
   PetscReal Sa[(ERM_MAX_VOLUME_CONSTRAINTS + 3) * (ERM_MAX_VOLUME_CONSTRAINTS + 3)]; /* D [T C]^T Kpre^-1 [T C] D */
   PetscReal Ds[ERM_MAX_VOLUME_CONSTRAINTS + 3];                          /* D: 1 / sqrt|diagonal| */
   PetscBool ok;                                                          /* the restriction is applied */
+  PetscBool psd;                                                         /* and the inertia says it is semidefinite */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
 } ErmNewtonPC;

@@ -7,8 +7,10 @@
 #    sliver watch this start stalled 7.6% above after 50 cycles);
 #  - a jittered fine sphere (cube.fe relaxed three levels, 770 vertices, then every coordinate
 #    moved randomly by up to 0.15 of an edge): converged with bending within 1% of 8 pi (the
-#    level-3 discretisation error is 0.4%) in at most 4 cycles, the last ones with the gauge's
-#    translations pinned; without the pins (docs/relax.md, "Translations") Newton crept along
+#    level-3 discretisation error is 0.4%) in at most 5 cycles, the last ones with the gauge's
+#    translations pinned (the count depends on the sphere to 1e-9: with the cube chain's
+#    translations deflated, s7-translations, the sphere moves by 1e-9 and the jittered start then
+#    creeps in cycle 4 instead of 2: 5 cycles); without the pins (docs/relax.md, "Translations") Newton crept along
 #    translation-like moves and slid from 25.025 to a collapsed face;
 #  - bending alone on a closed sphere with no constraint (dilation-invariant): converged, the
 #    vertex count unchanged, bending within 1% of 8 pi;
@@ -89,7 +91,7 @@ run cube_remesh converged "abs(d['energy']['bending'] - 25.132741228718345) <= 1
   -mesh_out sphere3.fe >sphere3.log 2>&1 || { echo "FAIL making the level-3 sphere"; tail -3 sphere3.log; fail=1; }
 awk 'BEGIN { srand(7) } /^vertices/ { s = 1; print; next } /^edges/ { s = 0 }
   { if (s && NF >= 4) for (k = 2; k <= 4; k++) $k += 0.3 * 0.09 * (rand() - 0.5); print }' sphere3.fe >jitter.fe
-run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and r['cycles'] <= 4 and 'pinning the gauge' in log" \
+run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and r['cycles'] <= 5 and 'pinning the gauge' in log" \
   -mesh_file jitter.fe -kappa 1 -kappa_G 0 -relax_refine 0
 
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
