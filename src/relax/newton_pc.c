@@ -57,19 +57,15 @@ PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos)
    u_d = B^T e_d; near a minimum they are its only negative pivots on the tangent space (Schwarz P
    fine start: 3). They join the constraints, ahead of them: the step is taken orthogonal to them.
    Sa = [T C]^T Kpre^-1 [T C] with T the u_d that are not 0 (a flat sheet has only u_z). */
-static PetscErrorCode ErmNewtonPCTranslations(ErmRelax r, Mat P)
+static PetscErrorCode ErmNewtonPCTranslations(ErmRelax r, Mat P, PetscBool deflate)
 {
   ErmNewtonPC *n = &r->npc;
   const PetscInt k = r->vc.k;
-  PetscInt     m = 0, rstart, rend, K, nneg;
-  PetscBool    known;
+  PetscInt     m = 0, rstart, rend, K;
   Vec          e;
 
   PetscFunctionBeginUser;
-  /* only where the inertia is known (one process): on two the sponge of
-     tests/cli/relax_selfavoid_contacts.sh then stopped after one step on a saddle */
-  PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
-  if (r->deflate_translations && r->ntrans == 3 && known) {
+  if (deflate) {
     PetscCall(MatCreateVecs(r->B, NULL, &e));
     PetscCall(VecGetOwnershipRange(e, &rstart, &rend));
     for (PetscInt d = 0; d < 3; d++) {
@@ -152,7 +148,13 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
   }
   for (PetscInt i = 0; i < k; i++) PetscCall(VecMDot(n->Y[i], k, n->C, &n->S[i * k]));
   n->S_valid = PETSC_TRUE;
-  PetscCall(ErmNewtonPCTranslations(r, P));
+  /* the translations are deflated only where they are the extra negative pivots: deflated, the step
+     leaves the residual's part along them, so positive ones cost Krylov iterations (the coarse path's
+     level 4: 0.14 -> 0.85 s in its last cycle) */
+  for (PetscInt i = 0; i < k * k; i++) M[i] = n->S[i];
+  PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
+  if (ErmSchurPositiveCount(k, M, &npos) && known && r->deflate_translations && r->ntrans == 3 && nneg + npos - k > 0 && nneg + npos - k <= 3) PetscCall(ErmNewtonPCTranslations(r, P, PETSC_TRUE));
+  else PetscCall(ErmNewtonPCTranslations(r, P, PETSC_FALSE));
   /* the restriction only where it is positive definite (Haynsworth: the negative count on the
      tangent space is nneg(Kpre) + npos(S) - k); elsewhere (a start far from the minimum, e.g. the
      jittered sphere of tests/cli/relax_hard_cases.sh) the plain factorisation, whose steps the line
@@ -160,7 +162,6 @@ static PetscErrorCode ErmNewtonPCSetUp(PC pc)
      processes), the restriction is dropped for the cycle once a solve found it indefinite. */
   for (PetscInt i = 0; i < (k + n->m) * (k + n->m); i++) M[i] = n->Sa[i];
   n->ok = ErmSchurPositiveCount(k + n->m, M, &npos);
-  PetscCall(ErmRelaxFactorNegativePivots(n->inner, &nneg, &known));
   if (n->ok && known) n->ok = (PetscBool)(nneg + npos - k - n->m == 0);
   else if (n->ok) n->ok = (PetscBool)!n->indefinite;
   n->psd = (PetscBool)(n->ok && known);
