@@ -3,7 +3,8 @@
 # at fixed volume"). Schwarz P from the level-3 generator (tension, volume fraction 1/2, periodic:
 # nothing fixes the translations):
 #  - with the translations deflated (default), the converged end's factorisations are all restricted
-#    to the tangent space (no "plain factorisation" or "K is shifted" in the last cycle), the last
+#    to the tangent space (no "plain factorisation" or "K is shifted" in the last cycle; the first
+#    with the translations deflated, later ones without once they turn positive), the last
 #    cycle takes at most 8 Newton iterations (main efc5e46: 59, creeping on the shifted plain
 #    factorisation), and the area is within 8e-3 of the minimal surface's 2.345102884;
 #  - without (-relax_newton_deflate_translations 0) the same state's first factorisation has
@@ -33,8 +34,8 @@ last = con[-1][2]
 checks = [
     ('deflated run converged', on['relax']['verdict'] == 'converged'),
     ('undeflated run converged', off['relax']['verdict'] == 'converged'),
-    ('last cycle restricted, translations deflated',
-     bool(last) and all('restricted to the tangent space' in l and 'translations deflated 3' in l for l in last)),
+    ('last cycle restricted throughout, the translations deflated at its start',
+     bool(last) and all('restricted to the tangent space' in l for l in last) and 'translations deflated 3' in last[0]),
     ('last cycle <= 8 factorisations', len(last) <= 8),
     ('area error <= 8e-3 (issue 13)', abs(on['area'] - 2.345102884) <= 8e-3 * 2.345102884),
     ('no higher than without deflation', on['energy']['total'] <= off['energy']['total'] * (1 + 1e-9)
