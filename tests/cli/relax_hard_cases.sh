@@ -11,7 +11,8 @@
 #    translations pinned (the path depends on round-off from cycle 2: main after the fused
 #    kernels and the chain's Newton, cycles 1-2 end on line-search failures, a remesh makes 824
 #    vertices, 5 cycles, 406 its, E 25.01656; each branch alone: 3 cycles, 205 its, 767
-#    vertices, E 25.02515); without the pins (docs/relax.md, "Translations") Newton crept along
+#    vertices, E 25.02515; the count also depends on the level-3 sphere to 1e-9, which the
+#    translations' deflation moves); without the pins (docs/relax.md, "Translations") Newton crept along
 #    translation-like moves and slid from 25.025 to a collapsed face;
 #  - bending alone on a closed sphere with no constraint (dilation-invariant): converged, the
 #    vertex count unchanged, bending within 1% of 8 pi;
