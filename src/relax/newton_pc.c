@@ -24,13 +24,17 @@ PetscErrorCode ErmRelaxFactorNegativePivots(PC pc, PetscInt *nneg, PetscBool *kn
   PetscFunctionBeginUser;
   *known = PETSC_FALSE;
   *nneg  = -1;
-  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)pc), &size));
-  if (size > 1) PetscFunctionReturn(PETSC_SUCCESS); /* MUMPS' parallel inertia needs ICNTL(13) = 1 */
   PetscCall(PetscObjectTypeCompare((PetscObject)pc, PCCHOLESKY, &chol));
   if (!chol) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PCFactorGetMatSolverType(pc, &st));
   if (!st || strcmp(st, MATSOLVERMUMPS)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(PCFactorGetMatrix(pc, &F));
+  PetscCallMPI(MPI_Comm_size(PetscObjectComm((PetscObject)pc), &size));
+  if (size > 1) {
+    PetscInt icntl13;
+    PetscCall(MatMumpsGetIcntl(F, 13, &icntl13));
+    if (icntl13 <= 0) PetscFunctionReturn(PETSC_SUCCESS); /* a ScaLAPACK root's pivots are not counted */
+  }
   PetscCall(MatMumpsGetInfog(F, 12, nneg)); /* INFOG(12): negative pivots of LDL^T (MatGetInertia would need ICNTL(24), which changes the solves) */
   *known = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);

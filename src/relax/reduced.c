@@ -213,6 +213,10 @@ PetscErrorCode ErmRelaxSetNewtonDefaults(Tao tao)
        (Schwarz P -relax_refine 4: 1.06 -> 0.89 s CPU, docs/benchmarks.md). A given
        -<prefix>mat_mumps_icntl_7 wins. */
     PetscCall(ErmOptionsSetDefault(prefix, "-mat_mumps_icntl_7", "2"));
+    /* no ScaLAPACK root, so INFOG(12) counts every negative pivot on several processes too: the
+       inertia decides the tangent-space restriction (newton_pc.c), and without it 2 ranks took
+       other Newton steps than 1 (catbody.fe, docs/mesh.md); a no-op on one process */
+    PetscCall(ErmOptionsSetDefault(prefix, "-mat_mumps_icntl_13", "1"));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

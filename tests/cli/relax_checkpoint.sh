@@ -30,15 +30,22 @@ ok = rel < 1e-9 and p['relax']['cycles'] == 1 and abs(ep - ef) > 1e-8 * abs(ef)
 print('ok  ' if ok else 'FAIL', f"checkpoint/restart: uninterrupted {ef:.12g} ({f['relax']['cycles']} cycles), after 1 cycle {ep:.12g}, restarted {er:.12g} ({r['relax']['cycles']} cycles): rel diff {rel:.2g} (want < 1e-9)")
 raise SystemExit(0 if ok else 1)
 PY
-# SIGTERM: the jittered level-5 sphere takes about 30 s on the loaded machine (level 3 now converges
-# within 3 s); stop it after 3 s
-sph=(-surface sphere -surface_refine 5 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0)
+# SIGTERM: the jittered level-5 sphere takes about 30 s on the loaded machine; signalled once TAO has
+# reported its first iteration (-relax_progress_interval 0: a line per iteration), not after a fixed
+# time, which under load could land in start-up before the relaxation (and its handler) runs
+sph=(-surface sphere -surface_refine 5 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0 -relax_progress_interval 0)
 t0=$(date +%s)
-timeout --preserve-status -s TERM 3 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1; rc=$?
+"$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1 &
+pid=$!
+waited=1
+for _ in $(seq 1 3000); do grep -q "iteration 1," log && break; kill -0 $pid 2>/dev/null || { waited=0; break; }; sleep 0.1; done
+grep -q "iteration 1," log || waited=0
+kill -TERM $pid; wait $pid; rc=$?
 t1=$(date +%s)
-if [ $rc -ne 143 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
+if [ $waited = 0 ]; then echo "FAIL SIGTERM: no first TAO iteration reported in 300 s (or the run ended first)"; tail -5 log; fail=1
+elif [ $rc -ne 143 ] || [ ! -f term.h5 ] || ! grep -q "interrupted; writing term.h5" log; then echo "FAIL SIGTERM: exit $rc"; tail -5 log; fail=1
 else
-  echo "ok   SIGTERM: exit 143 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
+  echo "ok   SIGTERM after the first TAO iteration: exit 143 after $((t1 - t0)) s, reason '$(field term.json "d['relax']['reason']")', wrote term.h5"
   V0=$(field term.json "d['volume']")
   # -relax_cycles counts the whole run (a restart continues it): one cycle more than were run
   k=$(field term.json "d['relax']['cycles']")
@@ -57,7 +64,8 @@ sheet=(-surface flat -surface_refine 8 -kappa 1 -mu 1 -kappa_G 0 -surface_jitter
 rm -f ermorph-interrupted.h5
 "$exe" "${sheet[@]}" -summary late.json >log 2>&1 &
 pid=$!
-for _ in $(seq 1 600); do grep -q "relaxation converged" log && break; sleep 0.1; done
+for _ in $(seq 1 3000); do grep -q "relaxation converged" log && break; kill -0 $pid 2>/dev/null || break; sleep 0.1; done
+grep -q "relaxation converged" log || { echo "FAIL SIGINT during -stability: the relaxation did not report converged in 300 s"; tail -5 log; fail=1; }
 kill -INT $pid; wait $pid; rc=$?
 if [ $rc -ne 130 ] || [ ! -f ermorph-interrupted.h5 ] || ! grep -q "interrupted after the relaxation; writing the relaxed mesh to ermorph-interrupted.h5" log \
   || [ "$(field late.json "d['exit_code']")" != 130 ]; then echo "FAIL SIGINT during -stability: exit $rc"; tail -5 log; fail=1
