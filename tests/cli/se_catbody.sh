@@ -7,21 +7,25 @@
 # L 3, 816 vertices: area 6.99164716668665, pressure -0.153763, eigencounts 0 negative; after one
 # more r and the same: L 4, area 6.99745560006075, pressure -0.165591):
 #  - L 3: converged (exit 0), the content volume held at 1.1 - volconst to 1e-12, the area within
-#    1e-3 of SE's (measured 4.2e-4; the meshes differ: ermorph's remeshed 792 vertices against SE's
+#    1e-3 of SE's (measured 1.5e-4; the meshes differ: ermorph's remeshed 948 vertices against SE's
 #    equiangulated and averaged 816; SE's own area changes by 8.3e-4 from L 3 to L 4);
-#  - L 4: the area within 2e-4 of SE's (measured 8.7e-5: the difference falls ~5x per level), the
-#    pressure within 3% (measured 1.1%);
+#  - L 4: the area within 2e-4 of SE's (measured 2.9e-5: the difference falls ~5x per level), the
+#    pressure within 3% (measured 0.8%);
 #  - the relaxed L 3 mesh written as .fe (volume written, no volconst) and as a checkpoint, read
 #    back: the same volume and area (1e-12), so the open body survives both; the .fe relaxed again
-#    without remeshing moves within TAO's tolerance (measured 6.4e-9 of the area; 1e-7), the same
+#    without remeshing moves within TAO's tolerance (measured 2.8e-9 of the area; 1e-7), the same
 #    on 1 and 2 ranks (1e-10).
 # And tests/data/cap_plane.fe, a drop of volume 1 on the plane z = 0 (one fixed ring of radius 1:
 # an open body whose vector area is not zero): L 3 relaxes to the spherical cap (h from
 # pi h (3 + h^2) / 6 = 1; area pi (1 + h^2), pressure 4 h / (1 + h^2)): area within 5e-4 (measured
 # -6.9e-4, -2.2e-4, -5.8e-5 at L 2, 3, 4: second order, the ring's polygon), pressure within 1.5%
-# (2.7%, 0.66%, 0.17%). (The whole chain on 2 ranks is not compared:
-#    its remeshes depend on MUMPS's parallel round-off, measured areas 6.99394-6.99404 over three
-#    runs, and one of five ended degenerate_mesh.)
+# (2.7%, 0.66%, 0.17%). The chain's first three cycles (level 0, and level 1 to
+# TAO's goal: 21 Newton iterations from an indefinite start) on 1 and 2 ranks: the same energy to
+# 1e-8 (measured 1.6e-10, 10 runs; 6.0e-6 when 2 ranks did not know the factorisation's inertia
+# and restricted the steps where 1 rank did not). (The whole chain on 2 ranks is not compared: its
+# 200-iteration cycle 5 on a level-1 mesh with a 0.3-degree corner amplifies that round-off, and
+# 5 of 6 runs converged with areas 6.99256-6.99473 and 816-928 vertices, serial 6.99267 and 948,
+# the sixth ended degenerate_mesh; docs/mesh.md.)
 set -u
 exe=${1:?usage: se_catbody.sh ERMORPH}
 data=${ERM_TEST_DATA:?ERM_TEST_DATA must point to tests/data}
@@ -36,6 +40,11 @@ timeout 60 "$exe" -mesh_file l3.fe "${common[@]}" -eval_only -summary fe.json >f
 timeout 60 "$exe" -restart l3.h5 -eval_only -summary h5.json >h5.log 2>&1 || { echo "FAIL checkpoint reload"; tail -3 h5.log; fail=1; }
 timeout 120 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary s3.json >s3.log 2>&1 || { echo "FAIL L 3 mesh relaxed again: exit $?"; tail -5 s3.log; fail=1; }
 timeout 120 mpiexec -n 2 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary p3.json >p3.log 2>&1 || { echo "FAIL L 3 mesh on 2 ranks: exit $?"; tail -5 p3.log; fail=1; }
+chain=(-mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 3 -relax_cycles 3)
+for n in 1 2; do
+  timeout 120 mpiexec -n $n "$exe" "${chain[@]}" -summary c$n.json >c$n.log 2>&1; rc=$?
+  [ $rc = 3 ] || { echo "FAIL the chain's first 3 cycles on $n ranks: exit $rc, want 3 (out of cycles)"; tail -5 c$n.log; fail=1; }
+done
 [ $fail = 0 ] || exit 1
 python3 - <<'PY'
 import json, math
@@ -60,6 +69,10 @@ for name, tol in (("fe", 1e-12), ("h5", 1e-12), ("s3", 1e-7), ("p3", 1e-7)):
     check(abs(b["volume"] - a["volume"]) <= 1e-12 * abs(V) and abs(b["area"] - a["area"]) <= tol * a["area"], f"{name}: volume {b['volume']!r}, area {b['area']!r} (L 3 {a['area']!r}, tol {tol})")
 s, p = json.load(open("s3.json")), json.load(open("p3.json"))
 check(abs(s["area"] - p["area"]) <= 1e-10 * s["area"], f"the L 3 mesh relaxed again on 1 and 2 ranks: area {s['area']!r}, {p['area']!r}")
+a, b = json.load(open("c1.json")), json.load(open("c2.json"))
+ea, eb = a["energy"]["total"], b["energy"]["total"]
+check(a["relax"]["cycles"] == b["relax"]["cycles"] == 3 and a["vertices"] == b["vertices"] and abs(eb / ea - 1) <= 1e-8,
+      f"the chain's first 3 cycles on 1 and 2 ranks: {a['vertices']} and {b['vertices']} vertices, E {ea!r}, {eb!r} ({eb / ea - 1:+.1e}, tol 1e-8)")
 lo, hi = 0.0, 5.0
 for _ in range(200):
     h = (lo + hi) / 2
