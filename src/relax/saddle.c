@@ -65,10 +65,11 @@ PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal *E)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* Newton's last factorisation of the reduced Hessian (MUMPS LDL^T, one process) has no negative
-   pivot: the cycle ended at a minimum, and the full count is not needed. With the volume
-   constraints the factored matrix is B^T (H - sum lambda_i HV_i) B, of which the exact operator is
-   a restriction to a subspace, so positive definiteness carries over. */
+/* Newton's last factorisation of the reduced Hessian (MUMPS LDL^T, its count exact on several
+   processes too: ICNTL(13) = 1, reduced.c) has no negative pivot: the cycle ended at a minimum,
+   and the full count is not needed. With the volume constraints the factored matrix is
+   B^T (H - sum lambda_i HV_i) B, of which the exact operator is a restriction to a subspace, so
+   positive definiteness carries over. */
 static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *definite)
 {
   KSP       ksp = NULL;
