@@ -15,6 +15,21 @@ static void           ErmRelaxOnSignal(int sig)
   ErmRelaxInterrupted = sig;
 }
 
+/* Whether a boundary edge has a vertex that may move (a free edge); a rim of fixed vertices has none. Collective. */
+static PetscErrorCode ErmRelaxMovingEdges(ErmMesh m, PetscBool *moving)
+{
+  const uint8_t *flags;
+  PetscInt       any = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGetVertexFlags(m, &flags));
+  for (PetscInt h = 0; h < 3 * m->nf_owned && !any; h++)
+    if (m->he_twin[h] < 0 && (!(flags[m->fv[h]] & ERM_VERTEX_FIXED) || !(flags[m->fv[3 * (h / 3) + (h % 3 + 1) % 3]] & ERM_VERTEX_FIXED))) any = 1;
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPIU_INT, MPI_MAX, m->comm));
+  *moving = (PetscBool)any;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* A signal that arrived in the saddle check or the probe: the verdict is interrupted (collective:
    every rank stops where the first one saw it). One during a remesh or refinement is acted on in
    the next cycle's first TAO iteration, which holds the volume again: stopping on the remeshed
@@ -271,7 +286,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
      line-search failure and a remesh instead of converging), of lmvm on the helicoid, of bncg and
      cg on the cylinder, and of Newton on a jittered sphere under bending (not converged) */
   {
-    PetscBool bending;
+    PetscBool bending, moving_edges = PETSC_FALSE;
     PetscReal Eb;
     PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &Eb));
     r->sliver_armed  = PETSC_FALSE;
@@ -279,8 +294,10 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     /* and there a cycle stops after a move of one mean edge length on its gauge: the stale normals
        shear the mesh (Schwarz P from the level-4 generator: 140 -> 13 Newton iterations, docs/relax.md
        "Fine and imported starts"); with free edges the edge-following gauge carries large moves
-       (the garage from r = 0.10 travels more than a row per cycle) */
-    r->stale_limit = r->stale_move >= 0 ? r->stale_move : (r->sliver_closed ? 1 : 0);
+       (the garage from r = 0.10 travels more than a row per cycle); a fixed rim is no free edge
+       (SE's catbody.fe wandered on stale normals at its 60-vertex level into a collapsed face) */
+    PetscCall(ErmRelaxMovingEdges(r->mesh, &moving_edges));
+    r->stale_limit = r->stale_move >= 0 ? r->stale_move : (!bending && !moving_edges && r->mesh->ns_global == 0 ? 1 : 0);
   }
   if (r->remesh && !startbad) {
     /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */

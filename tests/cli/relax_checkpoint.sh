@@ -3,7 +3,7 @@
 #  1. A cylinder (tension + bending) relaxed in short cycles (-relax_cycle_its 1) uninterrupted,
 #     and the same run stopped after 1 cycle with -checkpoint, then continued with -restart: the
 #     final energies agree to 1e-9 relative (both are converged minima of the same discrete energy).
-#  2. SIGTERM during a long run (a jittered level-5 sphere under bending at fixed volume, many
+#  2. SIGTERM during a long run (a jittered level-5 sphere under bending at fixed volume, lmvm,
 #     seconds) writes the checkpoint and exits 143; -restart from it runs and keeps the volume.
 #  3. SIGINT after a converged relaxation, during -stability (a 65,536-vertex sheet: seconds of
 #     factorisations) still writes the relaxed mesh to ermorph-interrupted.h5 and exits 130, with
@@ -30,10 +30,11 @@ ok = rel < 1e-9 and p['relax']['cycles'] == 1 and abs(ep - ef) > 1e-8 * abs(ef)
 print('ok  ' if ok else 'FAIL', f"checkpoint/restart: uninterrupted {ef:.12g} ({f['relax']['cycles']} cycles), after 1 cycle {ep:.12g}, restarted {er:.12g} ({r['relax']['cycles']} cycles): rel diff {rel:.2g} (want < 1e-9)")
 raise SystemExit(0 if ok else 1)
 PY
-# SIGTERM: the jittered level-5 sphere takes about 30 s on the loaded machine; signalled once TAO has
+# SIGTERM: the jittered level-5 sphere under lmvm runs 2,000 iterations (4 s on a quiet machine; nls
+# now converges in 3 Newton iterations, 0.35 s, before a signal can land); signalled once TAO has
 # reported its first iteration (-relax_progress_interval 0: a line per iteration), not after a fixed
 # time, which under load could land in start-up before the relaxation (and its handler) runs
-sph=(-surface sphere -surface_refine 5 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0 -relax_progress_interval 0)
+sph=(-surface sphere -surface_refine 5 -surface_jitter 0.2 -volume_keep -kappa 1 -kappa_G 0 -tao_type lmvm -relax_progress_interval 0)
 t0=$(date +%s)
 "$exe" "${sph[@]}" -checkpoint term.h5 -summary term.json >log 2>&1 &
 pid=$!
