@@ -259,20 +259,18 @@ static PetscBool ErmTakeArgument(int *argc, char **argv, const char *flag)
   return found;
 }
 
-/* Started without mpiexec, ermorph is an Open MPI singleton, which forks a supporting daemon
-   (orted) and probes every transport (UCX, libfabric) in MPI_Init: 0.17 s of CPU (perf stat,
-   daemon included), more than a 24,572-vertex relaxation's Newton steps. A singleton is one rank
-   that never spawns, which is what ess_singleton_isolated declares ("Do not start a supporting
-   daemon as this process will never attempt to spawn", ompi_info), and whose only peer is itself,
-   for which ob1 suffices: 0.04 s (docs/benchmarks-speed.md). Values in the environment win; a launched
-   process (mpiexec, srun) is left alone. */
+/* Started without mpiexec, ermorph is an Open MPI singleton, which probes every transport (UCX,
+   libfabric) in MPI_Init; its only peer is itself, for which ob1 suffices (docs/benchmarks-speed.md).
+   Not ess_singleton_isolated (no supporting daemon, 0.1 s less): every isolated singleton shares
+   the session directory /tmp/ompi.HOST.UID/jf.0, and one finishing removed it while another
+   started (orte_init failed, exit 1: 1 in 240 runs four at a time, and a CI run). Values in the
+   environment win; a launched process (mpiexec, srun) is left alone. */
 static void ErmSingletonDefaults(void)
 {
 #if defined(OPEN_MPI) && OPEN_MPI
   const char *launched[] = {"OMPI_COMM_WORLD_SIZE", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "PMI_FD"};
   for (size_t i = 0; i < sizeof(launched) / sizeof(launched[0]); i++)
     if (getenv(launched[i])) return;
-  (void)setenv("OMPI_MCA_ess_singleton_isolated", "1", 0);
   (void)setenv("OMPI_MCA_pml", "ob1", 0);
 #endif
 }
