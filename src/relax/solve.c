@@ -15,7 +15,7 @@ static void           ErmRelaxOnSignal(int sig)
   ErmRelaxInterrupted = sig;
 }
 
-/* Whether a boundary edge has a vertex that may move (a free edge); a rim of fixed vertices has none. Collective. */
+/* Whether a free-edge vertex may move (a rim of fixed vertices is no free edge). Collective. */
 static PetscErrorCode ErmRelaxMovingEdges(ErmMesh m, PetscBool *moving)
 {
   const uint8_t *flags;
@@ -23,8 +23,8 @@ static PetscErrorCode ErmRelaxMovingEdges(ErmMesh m, PetscBool *moving)
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshGetVertexFlags(m, &flags));
-  for (PetscInt h = 0; h < 3 * m->nf_owned && !any; h++)
-    if (m->he_twin[h] < 0 && (!(flags[m->fv[h]] & ERM_VERTEX_FIXED) || !(flags[m->fv[3 * (h / 3) + (h % 3 + 1) % 3]] & ERM_VERTEX_FIXED))) any = 1;
+  for (PetscInt i = 0; i < m->nv_owned && !any; i++)
+    if ((flags[i] & ERM_VERTEX_EDGE) && !(flags[i] & ERM_VERTEX_FIXED)) any = 1;
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPIU_INT, MPI_MAX, m->comm));
   *moving = (PetscBool)any;
   PetscFunctionReturn(PETSC_SUCCESS);
