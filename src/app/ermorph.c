@@ -1,8 +1,12 @@
 /* ermorph: relax periodic membrane morphologies and certify their stability. */
+#define _XOPEN_SOURCE 700 /* nftw */
+#define _DEFAULT_SOURCE
 #include <ermorph.h>
 #include <slepcsys.h>
 #include <signal.h>
 #include <unistd.h>
+#include <ftw.h>
+#include <sys/stat.h>
 
 static const char help[] = "ermorph: shapes, phases and stability of fluid membranes (ER model).\n"
                            "Example: ermorph -surface sphere -surface_refine 3 -summary s.json -vtu s.vtu\n"
@@ -259,12 +263,26 @@ static PetscBool ErmTakeArgument(int *argc, char **argv, const char *flag)
   return found;
 }
 
-/* Started without mpiexec, ermorph is an Open MPI singleton, which probes every transport (UCX,
-   libfabric) in MPI_Init; its only peer is itself, for which ob1 suffices (docs/benchmarks-speed.md).
-   Not ess_singleton_isolated (no supporting daemon, 0.1 s less): every isolated singleton shares
-   the session directory /tmp/ompi.HOST.UID/jf.0, and one finishing removed it while another
-   started (orte_init failed, exit 1: 1 in 240 runs four at a time, and a CI run). Values in the
-   environment win; a launched process (mpiexec, srun) is left alone. */
+/* Started without mpiexec, ermorph is an Open MPI singleton, which forks a supporting daemon and
+   probes every transport (UCX, libfabric) in MPI_Init; its only peer is itself, for which ob1 and
+   an isolated singleton (no daemon) suffice: 0.5 -> 0.2 s wall (docs/benchmarks-speed.md). Every
+   isolated singleton names its session directory jf.0 under the same base, and one finishing
+   removed it while another started (orte_init failed: 1 in 240 runs four at a time), so each
+   process gets a base of its own, removed at exit. Values in the environment win; a launched
+   process (mpiexec, srun) is left alone. */
+static char ErmSessionBase[PETSC_MAX_PATH_LEN];
+
+static int ErmRemoveEntry(const char *path, const struct stat *st, int type, struct FTW *ftw)
+{
+  (void)st, (void)type, (void)ftw;
+  return remove(path) ? -1 : 0;
+}
+
+static void ErmRemoveSessionBase(void)
+{
+  if (ErmSessionBase[0]) (void)nftw(ErmSessionBase, ErmRemoveEntry, 16, FTW_DEPTH | FTW_PHYS);
+}
+
 static void ErmSingletonDefaults(void)
 {
 #if defined(OPEN_MPI) && OPEN_MPI
@@ -272,6 +290,16 @@ static void ErmSingletonDefaults(void)
   for (size_t i = 0; i < sizeof(launched) / sizeof(launched[0]); i++)
     if (getenv(launched[i])) return;
   (void)setenv("OMPI_MCA_pml", "ob1", 0);
+  if (getenv("OMPI_MCA_ess_singleton_isolated") || getenv("OMPI_MCA_orte_tmpdir_base")) return;
+  const char *tmp = getenv("TMPDIR");
+  int         n   = snprintf(ErmSessionBase, sizeof(ErmSessionBase), "%s/ermorph-XXXXXX", tmp && tmp[0] ? tmp : "/tmp");
+  if (n <= 0 || (size_t)n >= sizeof(ErmSessionBase) || !mkdtemp(ErmSessionBase)) {
+    ErmSessionBase[0] = 0; /* the shared daemon then, as without this */
+    return;
+  }
+  (void)atexit(ErmRemoveSessionBase);
+  (void)setenv("OMPI_MCA_orte_tmpdir_base", ErmSessionBase, 1);
+  (void)setenv("OMPI_MCA_ess_singleton_isolated", "1", 1);
 #endif
 }
 
