@@ -5,7 +5,10 @@
 #include <slepcsys.h>
 #include <signal.h>
 #include <unistd.h>
+#include <dirent.h>
+#include <fcntl.h>
 #include <ftw.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 
 static const char help[] = "ermorph: shapes, phases and stability of fluid membranes (ER model).\n"
@@ -283,6 +286,27 @@ static void ErmRemoveSessionBase(void)
   if (ErmSessionBase[0]) (void)nftw(ErmSessionBase, ErmRemoveEntry, 16, FTW_DEPTH | FTW_PHYS);
 }
 
+/* A process killed by SIGKILL cannot remove its base. Its owner holds an flock on base/lock for its
+   lifetime, which the kernel releases at any death, so a lock that can be taken marks a stale base. */
+static void ErmSweepSessionBases(const char *tmp)
+{
+  DIR           *dir = opendir(tmp);
+  struct dirent *e;
+  char           path[PETSC_MAX_PATH_LEN], lock[PETSC_MAX_PATH_LEN + 8];
+  if (!dir) return;
+  while ((e = readdir(dir))) {
+    struct stat st;
+    if (strncmp(e->d_name, "ermorph-", 8) || (size_t)snprintf(path, sizeof(path), "%s/%s", tmp, e->d_name) >= sizeof(path)) continue;
+    if (lstat(path, &st) || !S_ISDIR(st.st_mode) || st.st_uid != geteuid()) continue;
+    (void)snprintf(lock, sizeof(lock), "%s/lock", path);
+    int fd = open(lock, O_RDWR | O_CLOEXEC | O_NOFOLLOW);
+    if (fd < 0) continue; /* being created, or not ours */
+    if (!flock(fd, LOCK_EX | LOCK_NB)) (void)nftw(path, ErmRemoveEntry, 16, FTW_DEPTH | FTW_PHYS);
+    (void)close(fd);
+  }
+  (void)closedir(dir);
+}
+
 static void ErmSingletonDefaults(void)
 {
 #if defined(OPEN_MPI) && OPEN_MPI
@@ -292,12 +316,21 @@ static void ErmSingletonDefaults(void)
   (void)setenv("OMPI_MCA_pml", "ob1", 0);
   if (getenv("OMPI_MCA_ess_singleton_isolated") || getenv("OMPI_MCA_orte_tmpdir_base")) return;
   const char *tmp = getenv("TMPDIR");
-  int         n   = snprintf(ErmSessionBase, sizeof(ErmSessionBase), "%s/ermorph-XXXXXX", tmp && tmp[0] ? tmp : "/tmp");
+  char        lock[PETSC_MAX_PATH_LEN + 8];
+  int         n, fd;
+  if (!tmp || !tmp[0]) tmp = "/tmp";
+  ErmSweepSessionBases(tmp);
+  n = snprintf(ErmSessionBase, sizeof(ErmSessionBase), "%s/ermorph-XXXXXX", tmp);
   if (n <= 0 || (size_t)n >= sizeof(ErmSessionBase) || !mkdtemp(ErmSessionBase)) {
     ErmSessionBase[0] = 0; /* the shared daemon then, as without this */
     return;
   }
   (void)atexit(ErmRemoveSessionBase);
+  (void)snprintf(lock, sizeof(lock), "%s/lock", ErmSessionBase);
+  /* no isolation without the lock, or if a sweep took the base between its creation and the lock */
+  struct stat held, named;
+  fd = open(lock, O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0 || flock(fd, LOCK_EX) || fstat(fd, &held) || stat(lock, &named) || held.st_ino != named.st_ino) return;
   (void)setenv("OMPI_MCA_orte_tmpdir_base", ErmSessionBase, 1);
   (void)setenv("OMPI_MCA_ess_singleton_isolated", "1", 1);
 #endif
