@@ -175,6 +175,19 @@ PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *a)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Block row v's values (3 scalar rows of 3 nb(v), consecutive in the AIJ array too), marked as
+   received; a direct assembly zeroes a row at its first contribution, while it is in cache (no
+   MatZeroEntries pass over the whole matrix). */
+static inline PetscReal *ErmHessAsmRow(ErmHessAsm a, PetscInt v)
+{
+  PetscReal *row = &a->val[9 * a->rp[v]];
+  if (!a->touched[v]) {
+    a->touched[v] = PETSC_TRUE;
+    if (a->direct) (void)PetscArrayzero(row, 9 * (a->rp[v + 1] - a->rp[v]));
+  }
+  return row;
+}
+
 PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[])
 {
   const PetscInt N = 3 * n;
@@ -183,8 +196,7 @@ PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt ver
   for (PetscInt i = 0; i < n; i++) {
     const PetscInt  v = verts[i], r0 = a->rp[v], nb = a->rp[v + 1] - r0, ld = 3 * nb;
     const PetscInt *cl  = &a->cl[r0];
-    PetscReal      *row = &a->val[9 * r0];
-    a->touched[v]       = PETSC_TRUE;
+    PetscReal      *row = ErmHessAsmRow(a, v);
     for (PetscInt j = 0; j < n; j++) {
       const PetscInt   u   = verts[j];
       const PetscReal *blk = &vals[3 * i * N + 3 * j];
@@ -213,7 +225,7 @@ static inline PetscErrorCode ErmHessAsmAddAt(ErmHessAsm a, Mat H, PetscInt n, co
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < n; i++) {
     const PetscInt v = verts[i], ld = 3 * (a->rp[v + 1] - a->rp[v]);
-    a->touched[v]    = PETSC_TRUE;
+    (void)ErmHessAsmRow(a, v);
     for (PetscInt j = 0; j < n; j++) {
       const PetscReal *blk = &vals[3 * i * N + 3 * j];
       PetscReal       *dst = &a->val[pos[i * n + j]];
@@ -324,6 +336,7 @@ PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological)
   a->direct    = (topological && id == a->direct_id && nz == a->direct_nz) ? PETSC_TRUE : PETSC_FALSE;
   a->nfallback = 0;
   PetscCall(PetscArrayzero(a->touched, a->nrow));
+  if (!a->direct) PetscCall(MatZeroEntries(H));
   if (a->direct) {
     /* the AIJ rows of block row v are the three scalar rows of its 3 x 3 nb array */
     PetscCall(PetscFree(a->buf));
@@ -340,6 +353,7 @@ PetscErrorCode ErmHessAsmEnd(ErmHessAsm a, Mat H)
 {
   PetscFunctionBeginUser;
   if (a->direct) {
+    for (PetscInt v = 0; v < a->nrow; v++) (void)ErmHessAsmRow(a, v); /* rows no term touched */
     PetscCall(MatSeqAIJRestoreArray(H, &a->val));
     a->val = NULL;
     PetscCheck(!a->nfallback, PETSC_COMM_SELF, PETSC_ERR_PLIB, "%" PetscInt_FMT " Hessian blocks outside the topological pattern in a direct assembly", a->nfallback);

@@ -327,7 +327,6 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &changed, 1, MPIU_BOOL, MPI_LOR, m->comm));
     if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
-  PetscCall(MatZeroEntries(H));
   for (PetscInt i = 0; i < e->nterms; i++)
     if (ErmEnergyActive(e, i) && e->terms[i]->ops.pattern) topological = PETSC_FALSE;
   if (!e->hasm) {
@@ -337,7 +336,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(ErmHessAsmCreate(m, which, &e->hasm));
   }
   /* every owned row is flushed with its diagonal block, even for vertices no active term touches
-     (factorisations and colourings need the diagonal) */
+     (factorisations and colourings need the diagonal); Begin zeroes H (a direct assembly row by row) */
   PetscCall(ErmHessAsmBegin(e->hasm, H, topological));
   ErmHessAsmActive  = e->hasm;
   ErmHessAsmActiveH = H;
