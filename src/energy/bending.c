@@ -187,18 +187,24 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The star's dense block s J^T J - sA (rk a^T + a rk^T) + sQ a a^T (J: 3 x N rows), row by row,
-   which the compiler vectorises (4 entries per AVX2 instruction in that clone; no FMA, so the
-   clones give the same bits). Every entry is a symmetric expression of (r, c), rounded the same
-   way for (c, r): the block is exactly symmetric without a mirror pass. */
-ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, const PetscReal *restrict J, const PetscReal *restrict a, const PetscReal *restrict rk, PetscReal s, PetscReal sA, PetscReal sQ, PetscReal *restrict H)
+/* The star's dense block s J^T J - sA (rk a^T + a rk^T) + sQ a a^T (J: 3 rows of stride ld), row by
+   row in chunks of 4 that the compiler turns into one AVX2 instruction each (two SSE2 ones in the
+   portable clone; no FMA, so the clones give the same bits). Every entry is a symmetric expression
+   of (r, c), rounded the same way for (c, r): the block is exactly symmetric, and only its upper
+   block triangle is computed (ErmMatAddStarBlock adds the lower one as its transpose). The
+   arrays are padded to ld >= N + 3 with zeros, so the last chunk of a row needs no remainder loop. */
+ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, PetscInt ld, const PetscReal *restrict J, const PetscReal *restrict a, const PetscReal *restrict rk, PetscReal s, PetscReal sA, PetscReal sQ, PetscReal *restrict H)
 {
-  const PetscReal *J0 = J, *J1 = J + N, *J2 = J + 2 * N;
+  const PetscReal *J0 = J, *J1 = J + ld, *J2 = J + 2 * ld;
 
   for (PetscInt r = 0; r < N; r++) {
     const PetscReal j0 = J0[r], j1 = J1[r], j2 = J2[r], kr = rk[r], ar = a[r];
-    PetscReal      *h = &H[r * N];
-    for (PetscInt c = 0; c < N; c++) h[c] = s * (j0 * J0[c] + j1 * J1[c] + j2 * J2[c]) - sA * (kr * a[c] + ar * rk[c]) + sQ * (ar * a[c]);
+    PetscReal      *h = &H[r * ld];
+    for (PetscInt c0 = 3 * (r / 3); c0 < N; c0 += 4)
+      for (int k = 0; k < 4; k++) {
+        const PetscInt c = c0 + k;
+        h[c]             = s * (j0 * J0[c] + j1 * J1[c] + j2 * J2[c]) - sA * (kr * a[c] + ar * rk[c]) + sQ * (ar * a[c]);
+      }
   }
 }
 
@@ -259,9 +265,9 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     ErmTriangleAreaThirdContractHessian(p, delta, c, T);
     PetscCall(ErmMatAddFaceBlock(H, m, f, T));
   }
-  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &rk));
+  PetscCall(PetscMalloc4(3 * ERM_BENDING_MAX_STAR * (3 * ERM_BENDING_MAX_STAR + 3), &Hloc, 3 * (3 * ERM_BENDING_MAX_STAR + 3), &J, 3 * ERM_BENDING_MAX_STAR + 3, &a, 3 * ERM_BENDING_MAX_STAR + 3, &rk));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
-    PetscInt         d, n, N, h;
+    PetscInt         d, n, N, h, ld;
     const PetscReal *K = &geo->vertexIntegratedMeanCurvatureNormals[3 * i];
     PetscReal        A = geo->vertexDualAreas[i], s = kappa / A, Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
     if (!ErmBendingInterior(m, i)) continue;
@@ -275,8 +281,9 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     N       = 3 * n;
     star[0] = i;
     for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
-    PetscCall(PetscArrayzero(J, 3 * N));
-    PetscCall(PetscArrayzero(a, N));
+    ld = N + 3;
+    PetscCall(PetscArrayzero(J, 3 * ld));
+    PetscCall(PetscArrayzero(a, ld));
     /* faces of the fan: face j has corners (i, ring[j], ring[j+1]) at star slots (0, j+1, j+2 mod) */
     h = m->v_he[i];
     for (PetscInt j = 0; j < d; j++, h = m->he_twin[ErmHalfedgePrev(h)]) {
@@ -295,15 +302,15 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
         a[c2 + e2] += fo[3 + e2][j] / 3;
         for (int e1 = 0; e1 < 3; e1++) {
           const PetscReal P = fo[6 + 3 * e1 + e2][j], Qb = fo[15 + 3 * e1 + e2][j];
-          J[e1 * N + e2] += P + Qb;
-          J[e1 * N + c1 + e2] += -P;
-          J[e1 * N + c2 + e2] += -Qb;
+          J[e1 * ld + e2] += P + Qb;
+          J[e1 * ld + c1 + e2] += -P;
+          J[e1 * ld + c2 + e2] += -Qb;
         }
       }
     }
-    for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
-    ErmBendingStarBlock(N, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
-    PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
+    for (PetscInt c = 0; c < ld; c++) rk[c] = J[c] * K[0] + J[ld + c] * K[1] + J[2 * ld + c] * K[2];
+    ErmBendingStarBlock(N, ld, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
+    PetscCall(ErmMatAddStarBlock(H, n, star, ld, Hloc));
   }
   PetscCall(PetscFree4(Hloc, J, a, rk));
   PetscCall(ErmMeshRaise(m, big, msg));

@@ -251,13 +251,46 @@ PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, con
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[])
+void ErmHessAsmMirror(PetscInt n, PetscInt ld, PetscReal vals[])
 {
-  const PetscInt v = star[0];
+  const PetscInt N = 3 * n;
+
+  for (PetscInt r = 0; r < N; r++)
+    for (PetscInt c = 0; c < 3 * (r / 3); c++) vals[r * ld + c] = vals[c * ld + r];
+  for (PetscInt r = 1; r < N && ld != N; r++) PetscCallAbort(PETSC_COMM_SELF, PetscArraymove(&vals[r * N], &vals[r * ld], N));
+}
+
+/* Block (i, j) at p (row stride ldp) and, off the diagonal, its transpose at q (stride ldq). */
+static inline void ErmHessAsmAddPair(PetscReal *restrict p, PetscInt ldp, PetscReal *restrict q, PetscInt ldq, const PetscReal *restrict blk, PetscInt N, PetscBool diag)
+{
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) p[r * ldp + c] += blk[r * N + c];
+  if (diag) return;
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) q[c * ldq + r] += blk[r * N + c];
+}
+
+PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt star[], PetscInt lv, PetscReal vals[])
+{
+  const PetscInt  v = star[0];
+  const PetscInt *pos;
+  PetscInt        ld[ERM_HESSASM_MAX_STAR + 1];
 
   PetscFunctionBeginUser;
-  if (v >= a->nowned || a->soff[v + 1] - a->soff[v] != n * n) PetscCall(ErmHessAsmAdd(a, H, n, star, vals));
-  else PetscCall(ErmHessAsmAddAt(a, H, n, star, &a->spos[a->soff[v]], vals));
+  if (v >= a->nowned || a->soff[v + 1] - a->soff[v] != n * n) {
+    ErmHessAsmMirror(n, lv, vals);
+    PetscCall(ErmHessAsmAdd(a, H, n, star, vals));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  /* the star's own clique is in the pattern: every position exists; each value is added once, the
+     lower blocks as the transposes of the upper (the same bits: the block is exactly symmetric) */
+  pos = &a->spos[a->soff[v]];
+  for (PetscInt i = 0; i < n; i++) {
+    (void)ErmHessAsmRow(a, star[i]);
+    ld[i] = 3 * (a->rp[star[i] + 1] - a->rp[star[i]]);
+  }
+  for (PetscInt i = 0; i < n; i++)
+    for (PetscInt j = i; j < n; j++) ErmHessAsmAddPair(&a->val[pos[i * n + j]], ld[i], &a->val[pos[j * n + i]], ld[j], &vals[3 * i * lv + 3 * j], lv, i == j ? PETSC_TRUE : PETSC_FALSE);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

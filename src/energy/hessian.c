@@ -278,11 +278,14 @@ PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh m, PetscInt f, const PetscReal 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[])
+PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], PetscInt ld, PetscReal vals[])
 {
   PetscFunctionBeginUser;
-  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddStar(ErmHessAsmActive, H, n, star, vals));
-  else PetscCall(MatSetValuesBlockedLocal(H, n, star, n, star, vals, ADD_VALUES));
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddStar(ErmHessAsmActive, H, n, star, ld, vals));
+  else {
+    ErmHessAsmMirror(n, ld, vals);
+    PetscCall(MatSetValuesBlockedLocal(H, n, star, n, star, vals, ADD_VALUES));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -134,9 +134,10 @@ PETSC_INTERN PetscErrorCode ErmTermRegisterDestroy(void);
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major) to H. */
 PETSC_INTERN PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);
 /* The same for the 9 x 9 block of local face f, and for the star of an owned vertex (star[0],
-   then ErmMeshVertexRing's order), at positions found once per topology. */
+   then ErmMeshVertexRing's order), at positions found once per topology; a star block is
+   symmetric and given by its upper block triangle, row stride ld (the rest is overwritten). */
 PETSC_INTERN PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh, PetscInt f, const PetscReal vals[]);
-PETSC_INTERN PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[]);
+PETSC_INTERN PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], PetscInt ld, PetscReal vals[]);
 
 /* coef * segment length, for the line and tubule terms (src/energy/length.c). ErmLengthAdd
    returns false for a zero-length segment, whose gradient does not exist. */
