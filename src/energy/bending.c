@@ -149,6 +149,97 @@ ERM_KERN_CLONES static void ErmBendingFaceBatch(PetscInt n, const PetscInt *rest
   }
 }
 
+#define ERM_BENDING_HBATCH 32
+
+/* The face scalars the (u, v) blocks of the face-Hessian batch share. */
+typedef struct {
+  PetscReal u[3], v[3], wu[3], wv[3], G[6], Zw[6], al, be, ga, d0, d1, d2, c1, c2, c3, cz;
+} ErmBendingFaceScalars;
+
+/* Entry (a, b) of the uu, vv and uv blocks of X = c3 G G^T + c2 (Zw G^T + G Zw^T) + cz Z + c1 Z'[w]
+   (ErmTriangleAreaThirdContractHessian), called with constant a, b so the batch loop is straight-line. */
+static inline void ErmBendingFaceX(int a, int b, const ErmBendingFaceScalars *s, PetscInt i, PetscReal (*restrict X)[ERM_BENDING_HBATCH])
+{
+  const PetscReal *u = s->u, *v = s->v, *wu = s->wu, *wv = s->wv, *G = s->G, *Zw = s->Zw;
+  const PetscReal  id  = a == b ? 1.0 : 0.0;
+  const PetscReal  Zuu = 2 * (s->be * id - v[a] * v[b]), Zvv = 2 * (s->al * id - u[a] * u[b]);
+  const PetscReal  Zuv = 4 * u[a] * v[b] - 2 * v[a] * u[b] - 2 * s->ga * id;
+  const PetscReal  Puu = 2 * (s->d1 * id - v[a] * wv[b] - wv[a] * v[b]), Pvv = 2 * (s->d0 * id - u[a] * wu[b] - wu[a] * u[b]);
+  const PetscReal  Puv = 4 * (u[a] * wv[b] + wu[a] * v[b]) - 2 * (v[a] * wu[b] + wv[a] * u[b] + s->d2 * id);
+  X[3 * a + b][i]      = s->c3 * G[a] * G[b] + s->c2 * (Zw[a] * G[b] + G[a] * Zw[b]) + s->cz * Zuu + s->c1 * Puu;
+  X[9 + 3 * a + b][i]  = s->c3 * G[3 + a] * G[3 + b] + s->c2 * (Zw[3 + a] * G[3 + b] + G[3 + a] * Zw[3 + b]) + s->cz * Zvv + s->c1 * Pvv;
+  X[18 + 3 * a + b][i] = s->c3 * G[a] * G[3 + b] + s->c2 * (Zw[a] * G[3 + b] + G[a] * Zw[3 + b]) + s->cz * Zuv + s->c1 * Puv;
+}
+
+/* Entry (a, b) of the corner map's upper blocks (erm_kern_uv_to_hess with k = 0, mirrored): block
+   (0, 0) takes its upper entry (lo, hi), so it is whole and symmetric. */
+static inline void ErmBendingFaceT(int a, int b, PetscInt i, PetscReal (*restrict X)[ERM_BENDING_HBATCH], PetscReal (*restrict T)[ERM_BENDING_HBATCH])
+{
+  const int       lo = a < b ? a : b, hi = a < b ? b : a;
+  const PetscReal uu = X[3 * lo + hi][i], vv = X[9 + 3 * lo + hi][i], uv = X[18 + 3 * a + b][i], vu = X[18 + 3 * b + a][i];
+  const PetscReal ul = X[18 + 3 * lo + hi][i], lu = X[18 + 3 * hi + lo][i];
+  T[9 * a + b][i]           = (uu + ul) + (lu + vv);
+  T[9 * a + 3 + b][i]       = -(uu + vu);
+  T[9 * a + 6 + b][i]       = -(uv + vv);
+  T[9 * (3 + a) + 3 + b][i] = uu;
+  T[9 * (3 + a) + 6 + b][i] = uv;
+  T[9 * (6 + a) + 6 + b][i] = vv;
+}
+
+/* The per-face Hessian blocks d3A_f[delta] + c d2A_f (ErmTriangleAreaThirdContractHessian) of
+   n <= ERM_BENDING_HBATCH consecutive faces, operation for operation, from the stored corners
+   without the lattice offsets (the caller redoes the faces that wrap), in two loops over the faces
+   that the compiler vectorises: the (u, v) blocks (uu, vv, uv: 9 each, into X[27][.]), then the
+   upper block triangle of the corner map into T[81][.] (entry 9 (3k + a) + 3l + b, k <= l). */
+ERM_KERN_CLONES static void ErmBendingFaceHessianBatch(PetscInt n, const PetscInt *restrict fv, const PetscReal *restrict x, const PetscReal *restrict w, const PetscReal *restrict c0, PetscReal (*restrict X)[ERM_BENDING_HBATCH], PetscReal (*restrict T)[ERM_BENDING_HBATCH])
+{
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt        i0 = fv[3 * i], i1 = fv[3 * i + 1], i2 = fv[3 * i + 2];
+    const PetscInt        a0 = 3 * i0, a1 = 3 * i1, a2 = 3 * i2, q0 = 4 * i0, q1 = 4 * i1, q2 = 4 * i2;
+    const PetscReal       h  = ((c0[i] - w[q0 + 3]) - w[q1 + 3]) - w[q2 + 3];
+    ErmBendingFaceScalars s;
+    for (int d = 0; d < 3; d++) {
+      s.u[d]  = x[a1 + d] - x[a0 + d];
+      s.v[d]  = x[a2 + d] - x[a0 + d];
+      s.wu[d] = w[q1 + d] - w[q0 + d];
+      s.wv[d] = w[q2 + d] - w[q0 + d];
+    }
+    const PetscReal *u = s.u, *v = s.v, *wu = s.wu, *wv = s.wv;
+    const PetscReal  nx = u[1] * v[2] - u[2] * v[1], ny = u[2] * v[0] - u[0] * v[2], nz = u[0] * v[1] - u[1] * v[0];
+    const PetscReal  D = nx * nx + ny * ny + nz * nz, r = 1.0 / PetscSqrtReal(D);
+    s.al = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+    s.be = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    s.ga = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    s.G[0] = (v[1] * nz - v[2] * ny) * 2;
+    s.G[1] = (v[2] * nx - v[0] * nz) * 2;
+    s.G[2] = (v[0] * ny - v[1] * nx) * 2;
+    s.G[3] = (ny * u[2] - nz * u[1]) * 2;
+    s.G[4] = (nz * u[0] - nx * u[2]) * 2;
+    s.G[5] = (nx * u[1] - ny * u[0]) * 2;
+    s.d0 = 2 * (u[0] * wu[0] + u[1] * wu[1] + u[2] * wu[2]);
+    s.d1 = 2 * (v[0] * wv[0] + v[1] * wv[1] + v[2] * wv[2]);
+    s.d2 = (v[0] * wu[0] + v[1] * wu[1] + v[2] * wu[2]) + (u[0] * wv[0] + u[1] * wv[1] + u[2] * wv[2]);
+    const PetscReal Gw = (s.G[0] * wu[0] + s.G[1] * wu[1] + s.G[2] * wu[2]) + (s.G[3] * wv[0] + s.G[4] * wv[1] + s.G[5] * wv[2]);
+    const PetscReal r2 = r * r, r3 = r2 * r, r5 = r3 * r2;
+    s.c3 = 0.1875 * r5 * Gw - 0.125 * r3 * h;
+    s.c2 = -0.125 * r3;
+    s.cz = s.c2 * Gw + 0.25 * r * h;
+    s.c1 = 0.25 * r;
+    for (int k = 0; k < 3; k++) {
+      s.Zw[k]     = 2 * (s.d1 * u[k] - s.d2 * v[k] + s.be * wu[k] - s.ga * wv[k]);
+      s.Zw[3 + k] = 2 * (s.d0 * v[k] - s.d2 * u[k] + s.al * wv[k] - s.ga * wu[k]);
+    }
+    ErmBendingFaceX(0, 0, &s, i, X), ErmBendingFaceX(0, 1, &s, i, X), ErmBendingFaceX(0, 2, &s, i, X);
+    ErmBendingFaceX(1, 0, &s, i, X), ErmBendingFaceX(1, 1, &s, i, X), ErmBendingFaceX(1, 2, &s, i, X);
+    ErmBendingFaceX(2, 0, &s, i, X), ErmBendingFaceX(2, 1, &s, i, X), ErmBendingFaceX(2, 2, &s, i, X);
+  }
+  for (PetscInt i = 0; i < n; i++) {
+    ErmBendingFaceT(0, 0, i, X, T), ErmBendingFaceT(0, 1, i, X, T), ErmBendingFaceT(0, 2, i, X, T);
+    ErmBendingFaceT(1, 0, i, X, T), ErmBendingFaceT(1, 1, i, X, T), ErmBendingFaceT(1, 2, i, X, T);
+    ErmBendingFaceT(2, 0, i, X, T), ErmBendingFaceT(2, 1, i, X, T), ErmBendingFaceT(2, 2, i, X, T);
+  }
+}
+
 /* One pass over the vertices (energy and the factors) and one over the faces:
    grad += H_f delta + c g_f, both from the same area scalars (the derivative of sum_v e_v with
    K and A summed from the faces), with tension's mu g_f when fused. */
@@ -258,12 +349,23 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   }
   (void)ErmBendingWeights(m, geo, kappa, b->w);
   mu = ErmEnergyFusedTension(t->energy);
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], delta[9], T[81], c;
-    if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaThirdContractHessian(p, delta, c, T);
-    PetscCall(ErmMatAddFaceBlock(H, m, f, T));
+  for (PetscInt f0 = 0; f0 < m->nf; f0 += ERM_BENDING_HBATCH) {
+    const PetscInt nb = PetscMin(ERM_BENDING_HBATCH, m->nf - f0);
+    PetscReal      X[27][ERM_BENDING_HBATCH], T[81][ERM_BENDING_HBATCH], c0[ERM_BENDING_HBATCH];
+    for (PetscInt i = 0; i < nb; i++) c0[i] = f0 + i < m->nf_owned ? mu : 0;
+    ErmBendingFaceHessianBatch(nb, &m->fv[3 * f0], x, b->w, c0, X, T);
+    for (PetscInt i = 0; i < nb; i++) {
+      const PetscInt f = f0 + i;
+      if (!ErmBendingFaceActive(m, b->w, mu, f)) continue;
+      if (ErmMeshFaceWraps(m, f)) {
+        PetscReal p[3][3], delta[9], Tf[81], c;
+        (void)ErmBendingFace(m, b->w, mu, f, delta, &c);
+        ErmFaceCorners(m, x, f, p);
+        ErmTriangleAreaThirdContractHessian(p, delta, c, Tf);
+        for (int e = 0; e < 81; e++) T[e][i] = Tf[e];
+      }
+      PetscCall(ErmMatAddFaceBlock(H, m, f, ERM_BENDING_HBATCH, &T[0][i]));
+    }
   }
   PetscCall(PetscMalloc4(3 * ERM_BENDING_MAX_STAR * (3 * ERM_BENDING_MAX_STAR + 3), &Hloc, 3 * (3 * ERM_BENDING_MAX_STAR + 3), &J, 3 * ERM_BENDING_MAX_STAR + 3, &a, 3 * ERM_BENDING_MAX_STAR + 3, &rk));
   for (PetscInt i = 0; i < m->nv_owned; i++) {

@@ -244,13 +244,6 @@ static inline PetscErrorCode ErmHessAsmAddAt(ErmHessAsm a, Mat H, PetscInt n, co
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, const PetscReal vals[])
-{
-  PetscFunctionBeginUser;
-  PetscCall(ErmHessAsmAddAt(a, H, 3, &m->fv[3 * f], &a->fpos[9 * f], vals));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 void ErmHessAsmMirror(PetscInt n, PetscInt ld, PetscReal vals[])
 {
   const PetscInt N = 3 * n;
@@ -260,14 +253,38 @@ void ErmHessAsmMirror(PetscInt n, PetscInt ld, PetscReal vals[])
   for (PetscInt r = 1; r < N && ld != N; r++) PetscCallAbort(PETSC_COMM_SELF, PetscArraymove(&vals[r * N], &vals[r * ld], N));
 }
 
-/* Block (i, j) at p (row stride ldp) and, off the diagonal, its transpose at q (stride ldq). */
-static inline void ErmHessAsmAddPair(PetscReal *restrict p, PetscInt ldp, PetscReal *restrict q, PetscInt ldq, const PetscReal *restrict blk, PetscInt N, PetscBool diag)
+/* Block (i, j) (entry (r, c) at blk[r sr + c sc]) at p (row stride ldp) and, off the diagonal, its
+   transpose at q (stride ldq). */
+static inline void ErmHessAsmAddPair(PetscReal *restrict p, PetscInt ldp, PetscReal *restrict q, PetscInt ldq, const PetscReal *restrict blk, PetscInt sr, PetscInt sc, PetscBool diag)
 {
   for (int r = 0; r < 3; r++)
-    for (int c = 0; c < 3; c++) p[r * ldp + c] += blk[r * N + c];
+    for (int c = 0; c < 3; c++) p[r * ldp + c] += blk[r * sr + c * sc];
   if (diag) return;
   for (int r = 0; r < 3; r++)
-    for (int c = 0; c < 3; c++) q[c * ldq + r] += blk[r * N + c];
+    for (int c = 0; c < 3; c++) q[c * ldq + r] += blk[r * sr + c * sc];
+}
+
+PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, PetscInt stride, const PetscReal vals[])
+{
+  const PetscInt *fv = &m->fv[3 * f], *pos = &a->fpos[9 * f];
+  PetscInt        ld[3];
+
+  PetscFunctionBeginUser;
+  for (int k = 0; k < 9; k++)
+    if (pos[k] < 0) { /* not reached for the pattern's own cliques */
+      PetscReal T[81];
+      for (int e = 0; e < 81; e++) T[e] = vals[e * stride];
+      ErmHessAsmMirror(3, 9, T);
+      PetscCall(ErmHessAsmAddAt(a, H, 3, fv, pos, T));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  for (int k = 0; k < 3; k++) {
+    (void)ErmHessAsmRow(a, fv[k]);
+    ld[k] = 3 * (a->rp[fv[k] + 1] - a->rp[fv[k]]);
+  }
+  for (int k = 0; k < 3; k++)
+    for (int l = k; l < 3; l++) ErmHessAsmAddPair(&a->val[pos[3 * k + l]], ld[k], &a->val[pos[3 * l + k]], ld[l], &vals[(27 * k + 3 * l) * stride], 9 * stride, stride, k == l ? PETSC_TRUE : PETSC_FALSE);
+  PetscFunctionReturn(PETSC_SUCCESS);
 }
 
 PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt star[], PetscInt lv, PetscReal vals[])
@@ -290,7 +307,7 @@ PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt
     ld[i] = 3 * (a->rp[star[i] + 1] - a->rp[star[i]]);
   }
   for (PetscInt i = 0; i < n; i++)
-    for (PetscInt j = i; j < n; j++) ErmHessAsmAddPair(&a->val[pos[i * n + j]], ld[i], &a->val[pos[j * n + i]], ld[j], &vals[3 * i * lv + 3 * j], lv, i == j ? PETSC_TRUE : PETSC_FALSE);
+    for (PetscInt j = i; j < n; j++) ErmHessAsmAddPair(&a->val[pos[i * n + j]], ld[i], &a->val[pos[j * n + i]], ld[j], &vals[3 * i * lv + 3 * j], lv, 1, i == j ? PETSC_TRUE : PETSC_FALSE);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -270,11 +270,16 @@ PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh m, PetscInt f, const PetscReal vals[])
+PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh m, PetscInt f, PetscInt stride, const PetscReal vals[])
 {
   PetscFunctionBeginUser;
-  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddFace(ErmHessAsmActive, H, m, f, vals));
-  else PetscCall(MatSetValuesBlockedLocal(H, 3, &m->fv[3 * f], 3, &m->fv[3 * f], vals, ADD_VALUES));
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddFace(ErmHessAsmActive, H, m, f, stride, vals));
+  else {
+    PetscReal T[81];
+    for (int e = 0; e < 81; e++) T[e] = vals[e * stride];
+    ErmHessAsmMirror(3, 9, T);
+    PetscCall(MatSetValuesBlockedLocal(H, 3, &m->fv[3 * f], 3, &m->fv[3 * f], T, ADD_VALUES));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -75,7 +75,7 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaHessian(p, Hf);
     for (int i = 0; i < 81; i++) Hf[i] *= mu;
-    PetscCall(ErmMatAddFaceBlock(H, m, f, Hf));
+    PetscCall(ErmMatAddFaceBlock(H, m, f, 1, Hf));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }

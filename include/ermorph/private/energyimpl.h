@@ -133,10 +133,11 @@ PETSC_INTERN PetscErrorCode ErmTermRegisterDestroy(void);
 
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major) to H. */
 PETSC_INTERN PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);
-/* The same for the 9 x 9 block of local face f, and for the star of an owned vertex (star[0],
-   then ErmMeshVertexRing's order), at positions found once per topology; a star block is
-   symmetric and given by its upper block triangle, row stride ld (the rest is overwritten). */
-PETSC_INTERN PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh, PetscInt f, const PetscReal vals[]);
+/* The same for the symmetric 9 x 9 block of local face f (row-major, entry e at vals[e stride];
+   only its upper block triangle is read), and for the star of an owned vertex (star[0], then
+   ErmMeshVertexRing's order), at positions found once per topology; a star block is symmetric and
+   given by its upper block triangle, row stride ld (the rest is overwritten). */
+PETSC_INTERN PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh, PetscInt f, PetscInt stride, const PetscReal vals[]);
 PETSC_INTERN PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], PetscInt ld, PetscReal vals[]);
 
 /* coef * segment length, for the line and tubule terms (src/energy/length.c). ErmLengthAdd

@@ -16,14 +16,15 @@ PETSC_INTERN PetscErrorCode ErmHessAsmBegin(ErmHessAsm, Mat H, PetscBool topolog
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major); blocks outside the pattern
    go to H directly (MatSetValuesBlockedLocal, ADD_VALUES). */
 PETSC_INTERN PetscErrorCode ErmHessAsmAdd(ErmHessAsm, Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);
-/* The same for the 9 x 9 block of local face f, and for the star of an owned vertex in
+/* The same for the symmetric 9 x 9 block of local face f (entry e at vals[e stride], the upper
+   block triangle read), and for the star of an owned vertex in
    ErmMeshVertexRing's order (star[0] the vertex), at positions found once per topology; of the
    star (row stride ld) only the upper block triangle (blocks (i, j), j >= i) is read, the rest
    may be overwritten (the block is symmetric). */
 /* Fill the lower block triangle of a 3n x 3n block matrix (row stride ld) from its upper one and
    store it with row stride 3n. */
 PETSC_INTERN void           ErmHessAsmMirror(PetscInt n, PetscInt ld, PetscReal vals[]);
-PETSC_INTERN PetscErrorCode ErmHessAsmAddFace(ErmHessAsm, Mat H, ErmMesh, PetscInt f, const PetscReal vals[]);
+PETSC_INTERN PetscErrorCode ErmHessAsmAddFace(ErmHessAsm, Mat H, ErmMesh, PetscInt f, PetscInt stride, const PetscReal vals[]);
 PETSC_INTERN PetscErrorCode ErmHessAsmAddStar(ErmHessAsm, Mat H, PetscInt n, const PetscInt star[], PetscInt ld, PetscReal vals[]);
 /* Finish: with the buffer, one MatSetValuesBlocked(ADD_VALUES) per owned row, and per ghost row
    that received values. */
