@@ -257,11 +257,15 @@ void ErmHessAsmMirror(PetscInt n, PetscInt ld, PetscReal vals[])
    transpose at q (stride ldq). */
 static inline void ErmHessAsmAddPair(PetscReal *restrict p, PetscInt ldp, PetscReal *restrict q, PetscInt ldq, const PetscReal *restrict blk, PetscInt sr, PetscInt sc, PetscBool diag)
 {
+  PetscReal b[9];
+
   for (int r = 0; r < 3; r++)
-    for (int c = 0; c < 3; c++) p[r * ldp + c] += blk[r * sr + c * sc];
+    for (int c = 0; c < 3; c++) b[3 * r + c] = blk[r * sr + c * sc];
+  for (int r = 0; r < 3; r++, p += ldp)
+    for (int c = 0; c < 3; c++) p[c] += b[3 * r + c];
   if (diag) return;
-  for (int r = 0; r < 3; r++)
-    for (int c = 0; c < 3; c++) q[c * ldq + r] += blk[r * sr + c * sc];
+  for (int c = 0; c < 3; c++, q += ldq)
+    for (int r = 0; r < 3; r++) q[r] += b[3 * r + c];
 }
 
 PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, PetscInt stride, const PetscReal vals[])
@@ -270,14 +274,13 @@ PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, Pet
   PetscInt        ld[3];
 
   PetscFunctionBeginUser;
-  for (int k = 0; k < 9; k++)
-    if (pos[k] < 0) { /* not reached for the pattern's own cliques */
-      PetscReal T[81];
-      for (int e = 0; e < 81; e++) T[e] = vals[e * stride];
-      ErmHessAsmMirror(3, 9, T);
-      PetscCall(ErmHessAsmAddAt(a, H, 3, fv, pos, T));
-      PetscFunctionReturn(PETSC_SUCCESS);
-    }
+  if (pos[0] < 0) { /* the pattern has no face cliques (ErmHessAsmPositions: then none is found) */
+    PetscReal T[81];
+    for (int e = 0; e < 81; e++) T[e] = vals[e * stride];
+    ErmHessAsmMirror(3, 9, T);
+    PetscCall(ErmHessAsmAddAt(a, H, 3, fv, pos, T));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   for (int k = 0; k < 3; k++) {
     (void)ErmHessAsmRow(a, fv[k]);
     ld[k] = 3 * (a->rp[fv[k] + 1] - a->rp[fv[k]]);
