@@ -456,6 +456,7 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
   t->data                = b;
   PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
   t->coupling            = ERM_COUPLING_STAR;
+  t->hessian_blocks = PETSC_TRUE;
   t->geometry            = ERM_GEOM_FACE_AREAS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
   t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .setup = ErmBendingSetUp, .reset = ErmBendingReset, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
   PetscFunctionReturn(PETSC_SUCCESS);

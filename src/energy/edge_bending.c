@@ -231,6 +231,7 @@ PetscErrorCode ErmTermCreate_EdgeBending(ErmTerm t)
   PetscCall(ErmTermAddCoefficient(t, "edge_bending_kappa", &eb->kappa));
   PetscCall(ErmTermAddCoefficient(t, "edge_bending_curvature", &eb->k0));
   t->coupling = ERM_COUPLING_FACE;
+  t->hessian_blocks = PETSC_TRUE;
   t->ops      = (ErmTermOps){.setfromoptions = ErmEdgeBendingSetFromOptions, .needed = ErmEdgeBendingNeeded, .setup = ErmEdgeBendingSetUp, .reset = ErmEdgeBendingReset, .energy_gradient = ErmEdgeBendingEnergyGradient, .hessian = ErmEdgeBendingHessian, .view = ErmEdgeBendingView, .destroy = ErmEdgeBendingReset};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

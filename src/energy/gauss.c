@@ -93,6 +93,7 @@ PetscErrorCode ErmTermCreate_Gauss(ErmTerm t)
   t->runaway = "kappa_G > 0 with free edges: the edges' geodesic curvature grows without bound";
   PetscCall(ErmTermAddCoefficient(t, "kappa_G", &g->kappa_G));
   t->coupling = ERM_COUPLING_FACE;
+  t->hessian_blocks = PETSC_TRUE;
   t->ops      = (ErmTermOps){.setfromoptions = ErmGaussSetFromOptions, .needed = ErmGaussNeeded, .setup = ErmGaussSetUp, .energy_gradient = ErmGaussEnergyGradient, .hessian = ErmGaussHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

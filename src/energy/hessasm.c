@@ -28,6 +28,7 @@ struct _n_ErmHessAsm {
   PetscInt64       direct_id;
   PetscObjectState direct_nz;
   PetscBool        direct; /* in the current assembly */
+  PetscBool        lazy;   /* direct, and each row zeroed at its first values */
   PetscInt         nfallback; /* blocks sent directly in the current assembly */
 };
 
@@ -176,14 +177,14 @@ PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *a)
 }
 
 /* Block row v's values (3 scalar rows of 3 nb(v), consecutive in the AIJ array too), marked as
-   received; a direct assembly zeroes a row at its first contribution, while it is in cache (no
+   received; a lazy direct assembly zeroes a row at its first contribution, while it is in cache (no
    MatZeroEntries pass over the whole matrix). */
 static inline PetscReal *ErmHessAsmRow(ErmHessAsm a, PetscInt v)
 {
   PetscReal *row = &a->val[9 * a->rp[v]];
   if (!a->touched[v]) {
     a->touched[v] = PETSC_TRUE;
-    if (a->direct) (void)PetscArrayzero(row, 9 * (a->rp[v + 1] - a->rp[v]));
+    if (a->lazy) (void)PetscArrayzero(row, 9 * (a->rp[v + 1] - a->rp[v]));
   }
   return row;
 }
@@ -363,7 +364,7 @@ static PetscErrorCode ErmHessAsmSetPattern(ErmHessAsm a, Mat H)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological)
+PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological, PetscBool lazy)
 {
   PetscInt64       id;
   PetscObjectState nz;
@@ -389,7 +390,8 @@ PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological)
   a->direct    = (topological && id == a->direct_id && nz == a->direct_nz) ? PETSC_TRUE : PETSC_FALSE;
   a->nfallback = 0;
   PetscCall(PetscArrayzero(a->touched, a->nrow));
-  if (!a->direct) PetscCall(MatZeroEntries(H));
+  a->lazy      = (a->direct && lazy) ? PETSC_TRUE : PETSC_FALSE;
+  if (!a->lazy) PetscCall(MatZeroEntries(H));
   if (a->direct) {
     /* the AIJ rows of block row v are the three scalar rows of its 3 x 3 nb array */
     PetscCall(PetscFree(a->buf));
@@ -406,7 +408,7 @@ PetscErrorCode ErmHessAsmEnd(ErmHessAsm a, Mat H)
 {
   PetscFunctionBeginUser;
   if (a->direct) {
-    for (PetscInt v = 0; v < a->nrow; v++) (void)ErmHessAsmRow(a, v); /* rows no term touched */
+    for (PetscInt v = 0; v < a->nrow; v++) (void)ErmHessAsmRow(a, v); /* lazy: rows no term touched */
     PetscCall(MatSeqAIJRestoreArray(H, &a->val));
     a->val = NULL;
     PetscCheck(!a->nfallback, PETSC_COMM_SELF, PETSC_ERR_PLIB, "%" PetscInt_FMT " Hessian blocks outside the topological pattern in a direct assembly", a->nfallback);

@@ -299,6 +299,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
   ErmMesh          m;
   const PetscReal *x;
   PetscBool        topological = PETSC_TRUE; /* no term with couplings of its own (ops.pattern) */
+  PetscBool        blocks      = PETSC_TRUE; /* every active term adds through ErmMatAdd*Block(s) */
 
   PetscFunctionBeginUser;
   PetscCall(ErmEnergySetUp(e));
@@ -336,7 +337,10 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
   for (PetscInt i = 0; i < e->nterms; i++)
-    if (ErmEnergyActive(e, i) && e->terms[i]->ops.pattern) topological = PETSC_FALSE;
+    if (ErmEnergyActive(e, i)) {
+      if (e->terms[i]->ops.pattern) topological = PETSC_FALSE;
+      if (!e->terms[i]->hessian_blocks) blocks = PETSC_FALSE;
+    }
   if (!e->hasm) {
     PetscInt which = 0;
     for (PetscInt i = 0; i < e->nterms; i++)
@@ -345,7 +349,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
   }
   /* every owned row is flushed with its diagonal block, even for vertices no active term touches
      (factorisations and colourings need the diagonal); Begin zeroes H (a direct assembly row by row) */
-  PetscCall(ErmHessAsmBegin(e->hasm, H, topological));
+  PetscCall(ErmHessAsmBegin(e->hasm, H, topological, blocks));
   ErmHessAsmActive  = e->hasm;
   ErmHessAsmActiveH = H;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));

@@ -68,6 +68,7 @@ PetscErrorCode ErmTermCreate_Line(ErmTerm t)
   PetscFunctionBeginUser;
   PetscCall(ErmTermCreateCoupling(t, "gamma", "negative line tension: the free edges grow without bound"));
   t->coupling = ERM_COUPLING_FACE;
+  t->hessian_blocks = PETSC_TRUE;
   t->ops      = (ErmTermOps){.setfromoptions = ErmLineSetFromOptions, .needed = ErmLineNeeded, .energy_gradient = ErmLineEnergyGradient, .hessian = ErmLineHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -89,6 +89,7 @@ PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
   t->data = d;
   PetscCall(ErmTermAddCoefficient(t, "mu", &d->mu));
   t->coupling = ERM_COUPLING_FACE;
+  t->hessian_blocks = PETSC_TRUE;
   t->geometry = ERM_GEOM_FACE_AREAS;
   t->ops      = (ErmTermOps){.setfromoptions = ErmTensionSetFromOptions, .needed = ErmTensionNeeded, .energy_gradient = ErmTensionEnergyGradient, .hessian = ErmTensionHessian};
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -51,6 +51,7 @@ PetscErrorCode ErmTermCreate_Tubule(ErmTerm t)
   PetscFunctionBeginUser;
   PetscCall(ErmTermCreateCoupling(t, "Gamma", "negative tubule tension: the tubules grow without bound"));
   t->coupling = ERM_COUPLING_SEGMENT;
+  t->hessian_blocks = PETSC_TRUE;
   t->ops      = (ErmTermOps){.setfromoptions = ErmTubuleSetFromOptions, .needed = ErmTubuleNeeded, .energy_gradient = ErmTubuleEnergyGradient, .hessian = ErmTubuleHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -230,6 +230,7 @@ PetscErrorCode ErmTermCreate_TubuleBending(ErmTerm t)
   t->data = tb;
   PetscCall(ErmTermAddCoefficient(t, "tubule_bending_kappa", &tb->kappa));
   t->coupling = ERM_COUPLING_SEGMENT;
+  t->hessian_blocks = PETSC_TRUE;
   t->ops      = (ErmTermOps){.setfromoptions = ErmTubuleBendingSetFromOptions, .needed = ErmTubuleBendingNeeded, .setup = ErmTubuleBendingSetUp, .reset = ErmTubuleBendingReset, .energy_gradient = ErmTubuleBendingEnergyGradient, .hessian = ErmTubuleBendingHessian, .view = ErmTubuleBendingView, .destroy = ErmTubuleBendingReset};
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -70,6 +70,7 @@ struct _p_ErmTerm {
   PetscBool     warned;   /* parameter warnings are printed once per term */
   PetscInt      geometry; /* ErmGeometryQuantity bits the term reads from the cache */
   PetscInt      coupling; /* ErmCoupling bits */
+  PetscBool     hessian_blocks; /* the Hessian goes only through ErmMatAdd*Block(s), so a direct assembly may zero rows at their first values */
   PetscReal     energy_value; /* from the last evaluation */
   PetscLogEvent event_energy, event_hessian;
   /* static Hessian cliques (ErmTermSetCliques), global vertex numbers */

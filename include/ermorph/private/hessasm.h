@@ -9,10 +9,11 @@
 /* The local block pattern of the couplings in `which` (ErmCoupling bits) on m's topology. */
 PETSC_INTERN PetscErrorCode ErmHessAsmCreate(ErmMesh m, PetscInt which, ErmHessAsm *);
 PETSC_INTERN PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *);
-/* Start an assembly into H (zeroed here, or row by row at their first values): terms add straight into a serial AIJ matrix
+/* Start an assembly into H (zeroed here, or in a direct assembly with `lazy`, every term adding
+   through ErmHessAsmAdd*, row by row at their first values): terms add straight into a serial AIJ matrix
    whose pattern is this one (given it here when H holds none yet and topological is true: no
    term has dynamic couplings), else into a buffer. */
-PETSC_INTERN PetscErrorCode ErmHessAsmBegin(ErmHessAsm, Mat H, PetscBool topological);
+PETSC_INTERN PetscErrorCode ErmHessAsmBegin(ErmHessAsm, Mat H, PetscBool topological, PetscBool lazy);
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major); blocks outside the pattern
    go to H directly (MatSetValuesBlockedLocal, ADD_VALUES). */
 PETSC_INTERN PetscErrorCode ErmHessAsmAdd(ErmHessAsm, Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);
