@@ -288,13 +288,18 @@ ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, PetscInt ld, const P
 {
   const PetscReal *J0 = J, *J1 = J + ld, *J2 = J + 2 * ld;
 
-  for (PetscInt r = 0; r < N; r++) {
-    const PetscReal j0 = J0[r], j1 = J1[r], j2 = J2[r], kr = rk[r], ar = a[r];
-    PetscReal      *h = &H[r * ld];
-    for (PetscInt c0 = 3 * (r / 3); c0 < N; c0 += 4)
+  for (PetscInt r = 0; r < N; r += 3) { /* the three rows of a vertex slot share the column loads */
+    const PetscReal j00 = J0[r], j10 = J1[r], j20 = J2[r], k0 = rk[r], a0 = a[r];
+    const PetscReal j01 = J0[r + 1], j11 = J1[r + 1], j21 = J2[r + 1], k1 = rk[r + 1], a1 = a[r + 1];
+    const PetscReal j02 = J0[r + 2], j12 = J1[r + 2], j22 = J2[r + 2], k2 = rk[r + 2], a2 = a[r + 2];
+    PetscReal      *h0 = &H[r * ld], *h1 = h0 + ld, *h2 = h1 + ld;
+    for (PetscInt c0 = r; c0 < N; c0 += 4)
       for (int k = 0; k < 4; k++) {
-        const PetscInt c = c0 + k;
-        h[c]             = s * (j0 * J0[c] + j1 * J1[c] + j2 * J2[c]) - sA * (kr * a[c] + ar * rk[c]) + sQ * (ar * a[c]);
+        const PetscInt  c  = c0 + k;
+        const PetscReal x0 = J0[c], x1 = J1[c], x2 = J2[c], ac = a[c], kc = rk[c];
+        h0[c]              = s * (j00 * x0 + j10 * x1 + j20 * x2) - sA * (k0 * ac + a0 * kc) + sQ * (a0 * ac);
+        h1[c]              = s * (j01 * x0 + j11 * x1 + j21 * x2) - sA * (k1 * ac + a1 * kc) + sQ * (a1 * ac);
+        h2[c]              = s * (j02 * x0 + j12 * x1 + j22 * x2) - sA * (k2 * ac + a2 * kc) + sQ * (a2 * ac);
       }
   }
 }
@@ -384,8 +389,6 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     star[0] = i;
     for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
     ld = N + 3;
-    PetscCall(PetscArrayzero(J, 3 * ld));
-    PetscCall(PetscArrayzero(a, ld));
     /* faces of the fan: face j has corners (i, ring[j], ring[j+1]) at star slots (0, j+1, j+2 mod) */
     h = m->v_he[i];
     for (PetscInt j = 0; j < d; j++, h = m->he_twin[ErmHalfedgePrev(h)]) {
@@ -396,20 +399,30 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
         for (int e = 0; e < 3; e++) fc[3 * l + e][j] = p[(c0 + l) % 3][e];
     }
     ErmBendingFanRows(d, fc, fo);
-    for (PetscInt j = 0; j < d; j++) {
-      const PetscInt c1 = 3 * (j + 1), c2 = 3 * ((j + 1) % d + 1);
+    /* a = dA and J = dK summed from 0 in the order of the fan faces: the centre from all of them,
+       ring slot k from face k - 1 (as its second corner) and face k - 2 (as its third) */
+    for (int e2 = 0; e2 < 3; e2++) {
+      PetscReal sa = 0;
+      for (PetscInt j = 0; j < d; j++) sa += -(fo[e2][j] + fo[3 + e2][j]) / 3;
+      a[e2] = sa;
+      for (int e1 = 0; e1 < 3; e1++) {
+        PetscReal sj = 0;
+        for (PetscInt j = 0; j < d; j++) sj += fo[6 + 3 * e1 + e2][j] + fo[15 + 3 * e1 + e2][j];
+        J[e1 * ld + e2] = sj;
+      }
+    }
+    for (PetscInt k = 1; k <= d; k++) {
+      const PetscInt j1 = k - 1, j2 = (k + d - 2) % d;
       for (int e2 = 0; e2 < 3; e2++) {
-        a[e2] += -(fo[e2][j] + fo[3 + e2][j]) / 3;
-        a[c1 + e2] += fo[e2][j] / 3;
-        a[c2 + e2] += fo[3 + e2][j] / 3;
+        const PetscReal g1 = fo[e2][j1] / 3, g2 = fo[3 + e2][j2] / 3;
+        a[3 * k + e2] = k == 1 ? (0.0 + g1) + g2 : (0.0 + g2) + g1;
         for (int e1 = 0; e1 < 3; e1++) {
-          const PetscReal P = fo[6 + 3 * e1 + e2][j], Qb = fo[15 + 3 * e1 + e2][j];
-          J[e1 * ld + e2] += P + Qb;
-          J[e1 * ld + c1 + e2] += -P;
-          J[e1 * ld + c2 + e2] += -Qb;
+          const PetscReal P = -fo[6 + 3 * e1 + e2][j1], Qb = -fo[15 + 3 * e1 + e2][j2];
+          J[e1 * ld + 3 * k + e2] = k == 1 ? (0.0 + P) + Qb : (0.0 + Qb) + P;
         }
       }
     }
+    for (PetscInt c = N; c < ld; c++) a[c] = J[c] = J[ld + c] = J[2 * ld + c] = 0; /* the padding */
     for (PetscInt c = 0; c < ld; c++) rk[c] = J[c] * K[0] + J[ld + c] * K[1] + J[2 * ld + c] * K[2];
     ErmBendingStarBlock(N, ld, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
     PetscCall(ErmMatAddStarBlock(H, n, star, ld, Hloc));
