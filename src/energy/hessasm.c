@@ -7,7 +7,9 @@
    every owned interior sheet vertex, every segment) is built once, with the position of every
    block of every face and star in it. A serial AIJ matrix whose pattern is exactly this one (set
    with zeros at its first assembly) has the block rows' layout in its value array, and the terms
-   add straight into the matrix. Otherwise they add into a buffer of the same layout that
+   add straight into the matrix, each block row zeroed at its first value when every term adds
+   through here (no MatZeroEntries pass). Faces and stars are symmetric: their upper block
+   triangle is added with its transposes. Otherwise they add into a buffer of the same layout that
    ErmHessAsmEnd sends to the matrix, one sorted MatSetValuesBlocked call per row. A block outside
    the pattern (a dynamic coupling) goes to the matrix directly, so the result never depends on
    the pattern being complete. */
