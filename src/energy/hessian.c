@@ -348,7 +348,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(ErmHessAsmCreate(m, which, &e->hasm));
   }
   /* every owned row is flushed with its diagonal block, even for vertices no active term touches
-     (factorisations and colourings need the diagonal); Begin zeroes H (a direct assembly row by row) */
+     (factorisations and colourings need the diagonal); Begin zeroes H (a lazy direct assembly row by row) */
   PetscCall(ErmHessAsmBegin(e->hasm, H, topological, blocks));
   ErmHessAsmActive  = e->hasm;
   ErmHessAsmActiveH = H;
