@@ -149,6 +149,97 @@ ERM_KERN_CLONES static void ErmBendingFaceBatch(PetscInt n, const PetscInt *rest
   }
 }
 
+#define ERM_BENDING_HBATCH 32
+
+/* The face scalars the (u, v) blocks of the face-Hessian batch share. */
+typedef struct {
+  PetscReal u[3], v[3], wu[3], wv[3], G[6], Zw[6], al, be, ga, d0, d1, d2, c1, c2, c3, cz;
+} ErmBendingFaceScalars;
+
+/* Entry (a, b) of the uu, vv and uv blocks of X = c3 G G^T + c2 (Zw G^T + G Zw^T) + cz Z + c1 Z'[w]
+   (ErmTriangleAreaThirdContractHessian), called with constant a, b so the batch loop is straight-line. */
+static inline void ErmBendingFaceX(int a, int b, const ErmBendingFaceScalars *s, PetscInt i, PetscReal (*restrict X)[ERM_BENDING_HBATCH])
+{
+  const PetscReal *u = s->u, *v = s->v, *wu = s->wu, *wv = s->wv, *G = s->G, *Zw = s->Zw;
+  const PetscReal  id  = a == b ? 1.0 : 0.0;
+  const PetscReal  Zuu = 2 * (s->be * id - v[a] * v[b]), Zvv = 2 * (s->al * id - u[a] * u[b]);
+  const PetscReal  Zuv = 4 * u[a] * v[b] - 2 * v[a] * u[b] - 2 * s->ga * id;
+  const PetscReal  Puu = 2 * (s->d1 * id - v[a] * wv[b] - wv[a] * v[b]), Pvv = 2 * (s->d0 * id - u[a] * wu[b] - wu[a] * u[b]);
+  const PetscReal  Puv = 4 * (u[a] * wv[b] + wu[a] * v[b]) - 2 * (v[a] * wu[b] + wv[a] * u[b] + s->d2 * id);
+  X[3 * a + b][i]      = s->c3 * G[a] * G[b] + s->c2 * (Zw[a] * G[b] + G[a] * Zw[b]) + s->cz * Zuu + s->c1 * Puu;
+  X[9 + 3 * a + b][i]  = s->c3 * G[3 + a] * G[3 + b] + s->c2 * (Zw[3 + a] * G[3 + b] + G[3 + a] * Zw[3 + b]) + s->cz * Zvv + s->c1 * Pvv;
+  X[18 + 3 * a + b][i] = s->c3 * G[a] * G[3 + b] + s->c2 * (Zw[a] * G[3 + b] + G[a] * Zw[3 + b]) + s->cz * Zuv + s->c1 * Puv;
+}
+
+/* Entry (a, b) of the corner map's upper blocks (erm_kern_uv_to_hess with k = 0, mirrored): block
+   (0, 0) takes its upper entry (lo, hi), so it is whole and symmetric. */
+static inline void ErmBendingFaceT(int a, int b, PetscInt i, PetscReal (*restrict X)[ERM_BENDING_HBATCH], PetscReal (*restrict T)[ERM_BENDING_HBATCH])
+{
+  const int       lo = a < b ? a : b, hi = a < b ? b : a;
+  const PetscReal uu = X[3 * lo + hi][i], vv = X[9 + 3 * lo + hi][i], uv = X[18 + 3 * a + b][i], vu = X[18 + 3 * b + a][i];
+  const PetscReal ul = X[18 + 3 * lo + hi][i], lu = X[18 + 3 * hi + lo][i];
+  T[9 * a + b][i]           = (uu + ul) + (lu + vv);
+  T[9 * a + 3 + b][i]       = -(uu + vu);
+  T[9 * a + 6 + b][i]       = -(uv + vv);
+  T[9 * (3 + a) + 3 + b][i] = uu;
+  T[9 * (3 + a) + 6 + b][i] = uv;
+  T[9 * (6 + a) + 6 + b][i] = vv;
+}
+
+/* The per-face Hessian blocks d3A_f[delta] + c d2A_f (ErmTriangleAreaThirdContractHessian) of
+   n <= ERM_BENDING_HBATCH consecutive faces, operation for operation, from the stored corners
+   without the lattice offsets (the caller redoes the faces that wrap), in two loops over the faces
+   that the compiler vectorises: the (u, v) blocks (uu, vv, uv: 9 each, into X[27][.]), then the
+   upper block triangle of the corner map into T[81][.] (entry 9 (3k + a) + 3l + b, k <= l). */
+ERM_KERN_CLONES static void ErmBendingFaceHessianBatch(PetscInt n, const PetscInt *restrict fv, const PetscReal *restrict x, const PetscReal *restrict w, const PetscReal *restrict c0, PetscReal (*restrict X)[ERM_BENDING_HBATCH], PetscReal (*restrict T)[ERM_BENDING_HBATCH])
+{
+  for (PetscInt i = 0; i < n; i++) {
+    const PetscInt        i0 = fv[3 * i], i1 = fv[3 * i + 1], i2 = fv[3 * i + 2];
+    const PetscInt        a0 = 3 * i0, a1 = 3 * i1, a2 = 3 * i2, q0 = 4 * i0, q1 = 4 * i1, q2 = 4 * i2;
+    const PetscReal       h  = ((c0[i] - w[q0 + 3]) - w[q1 + 3]) - w[q2 + 3];
+    ErmBendingFaceScalars s;
+    for (int d = 0; d < 3; d++) {
+      s.u[d]  = x[a1 + d] - x[a0 + d];
+      s.v[d]  = x[a2 + d] - x[a0 + d];
+      s.wu[d] = w[q1 + d] - w[q0 + d];
+      s.wv[d] = w[q2 + d] - w[q0 + d];
+    }
+    const PetscReal *u = s.u, *v = s.v, *wu = s.wu, *wv = s.wv;
+    const PetscReal  nx = u[1] * v[2] - u[2] * v[1], ny = u[2] * v[0] - u[0] * v[2], nz = u[0] * v[1] - u[1] * v[0];
+    const PetscReal  D = nx * nx + ny * ny + nz * nz, r = 1.0 / PetscSqrtReal(D);
+    s.al = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+    s.be = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    s.ga = u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
+    s.G[0] = (v[1] * nz - v[2] * ny) * 2;
+    s.G[1] = (v[2] * nx - v[0] * nz) * 2;
+    s.G[2] = (v[0] * ny - v[1] * nx) * 2;
+    s.G[3] = (ny * u[2] - nz * u[1]) * 2;
+    s.G[4] = (nz * u[0] - nx * u[2]) * 2;
+    s.G[5] = (nx * u[1] - ny * u[0]) * 2;
+    s.d0 = 2 * (u[0] * wu[0] + u[1] * wu[1] + u[2] * wu[2]);
+    s.d1 = 2 * (v[0] * wv[0] + v[1] * wv[1] + v[2] * wv[2]);
+    s.d2 = (v[0] * wu[0] + v[1] * wu[1] + v[2] * wu[2]) + (u[0] * wv[0] + u[1] * wv[1] + u[2] * wv[2]);
+    const PetscReal Gw = (s.G[0] * wu[0] + s.G[1] * wu[1] + s.G[2] * wu[2]) + (s.G[3] * wv[0] + s.G[4] * wv[1] + s.G[5] * wv[2]);
+    const PetscReal r2 = r * r, r3 = r2 * r, r5 = r3 * r2;
+    s.c3 = 0.1875 * r5 * Gw - 0.125 * r3 * h;
+    s.c2 = -0.125 * r3;
+    s.cz = s.c2 * Gw + 0.25 * r * h;
+    s.c1 = 0.25 * r;
+    for (int k = 0; k < 3; k++) {
+      s.Zw[k]     = 2 * (s.d1 * u[k] - s.d2 * v[k] + s.be * wu[k] - s.ga * wv[k]);
+      s.Zw[3 + k] = 2 * (s.d0 * v[k] - s.d2 * u[k] + s.al * wv[k] - s.ga * wu[k]);
+    }
+    ErmBendingFaceX(0, 0, &s, i, X), ErmBendingFaceX(0, 1, &s, i, X), ErmBendingFaceX(0, 2, &s, i, X);
+    ErmBendingFaceX(1, 0, &s, i, X), ErmBendingFaceX(1, 1, &s, i, X), ErmBendingFaceX(1, 2, &s, i, X);
+    ErmBendingFaceX(2, 0, &s, i, X), ErmBendingFaceX(2, 1, &s, i, X), ErmBendingFaceX(2, 2, &s, i, X);
+  }
+  for (PetscInt i = 0; i < n; i++) {
+    ErmBendingFaceT(0, 0, i, X, T), ErmBendingFaceT(0, 1, i, X, T), ErmBendingFaceT(0, 2, i, X, T);
+    ErmBendingFaceT(1, 0, i, X, T), ErmBendingFaceT(1, 1, i, X, T), ErmBendingFaceT(1, 2, i, X, T);
+    ErmBendingFaceT(2, 0, i, X, T), ErmBendingFaceT(2, 1, i, X, T), ErmBendingFaceT(2, 2, i, X, T);
+  }
+}
+
 /* One pass over the vertices (energy and the factors) and one over the faces:
    grad += H_f delta + c g_f, both from the same area scalars (the derivative of sum_v e_v with
    K and A summed from the faces), with tension's mu g_f when fused. */
@@ -187,18 +278,29 @@ static PetscErrorCode ErmBendingEnergyGradient(ErmTerm t, ErmMesh m, const Petsc
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The star's dense block s J^T J - sA (rk a^T + a rk^T) + sQ a a^T (J: 3 x N rows), row by row,
-   which the compiler vectorises (4 entries per AVX2 instruction in that clone; no FMA, so the
-   clones give the same bits). Every entry is a symmetric expression of (r, c), rounded the same
-   way for (c, r): the block is exactly symmetric without a mirror pass. */
-ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, const PetscReal *restrict J, const PetscReal *restrict a, const PetscReal *restrict rk, PetscReal s, PetscReal sA, PetscReal sQ, PetscReal *restrict H)
+/* The star's dense block s J^T J - sA (rk a^T + a rk^T) + sQ a a^T (J: 3 rows of stride ld), row by
+   row in chunks of 4 that the compiler turns into one AVX2 instruction each (two SSE2 ones in the
+   portable clone; no FMA, so the clones give the same bits). Every entry is a symmetric expression
+   of (r, c), rounded the same way for (c, r): the block is exactly symmetric, and only its upper
+   block triangle is computed (ErmMatAddStarBlock adds the lower one as its transpose). The
+   arrays are padded to ld >= N + 3 with zeros, so the last chunk of a row needs no remainder loop. */
+ERM_KERN_CLONES static void ErmBendingStarBlock(PetscInt N, PetscInt ld, const PetscReal *restrict J, const PetscReal *restrict a, const PetscReal *restrict rk, PetscReal s, PetscReal sA, PetscReal sQ, PetscReal *restrict H)
 {
-  const PetscReal *J0 = J, *J1 = J + N, *J2 = J + 2 * N;
+  const PetscReal *J0 = J, *J1 = J + ld, *J2 = J + 2 * ld;
 
-  for (PetscInt r = 0; r < N; r++) {
-    const PetscReal j0 = J0[r], j1 = J1[r], j2 = J2[r], kr = rk[r], ar = a[r];
-    PetscReal      *h = &H[r * N];
-    for (PetscInt c = 0; c < N; c++) h[c] = s * (j0 * J0[c] + j1 * J1[c] + j2 * J2[c]) - sA * (kr * a[c] + ar * rk[c]) + sQ * (ar * a[c]);
+  for (PetscInt r = 0; r < N; r += 3) { /* the three rows of a vertex slot share the column loads */
+    const PetscReal j00 = J0[r], j10 = J1[r], j20 = J2[r], k0 = rk[r], a0 = a[r];
+    const PetscReal j01 = J0[r + 1], j11 = J1[r + 1], j21 = J2[r + 1], k1 = rk[r + 1], a1 = a[r + 1];
+    const PetscReal j02 = J0[r + 2], j12 = J1[r + 2], j22 = J2[r + 2], k2 = rk[r + 2], a2 = a[r + 2];
+    PetscReal      *h0 = &H[r * ld], *h1 = h0 + ld, *h2 = h1 + ld;
+    for (PetscInt c0 = r; c0 < N; c0 += 4)
+      for (int k = 0; k < 4; k++) {
+        const PetscInt  c  = c0 + k;
+        const PetscReal x0 = J0[c], x1 = J1[c], x2 = J2[c], ac = a[c], kc = rk[c];
+        h0[c]              = s * (j00 * x0 + j10 * x1 + j20 * x2) - sA * (k0 * ac + a0 * kc) + sQ * (a0 * ac);
+        h1[c]              = s * (j01 * x0 + j11 * x1 + j21 * x2) - sA * (k1 * ac + a1 * kc) + sQ * (a1 * ac);
+        h2[c]              = s * (j02 * x0 + j12 * x1 + j22 * x2) - sA * (k2 * ac + a2 * kc) + sQ * (a2 * ac);
+      }
   }
 }
 
@@ -252,16 +354,27 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
   }
   (void)ErmBendingWeights(m, geo, kappa, b->w);
   mu = ErmEnergyFusedTension(t->energy);
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], delta[9], T[81], c;
-    if (!ErmBendingFace(m, b->w, mu, f, delta, &c)) continue;
-    ErmFaceCorners(m, x, f, p);
-    ErmTriangleAreaThirdContractHessian(p, delta, c, T);
-    PetscCall(ErmMatAddFaceBlock(H, m, f, T));
+  for (PetscInt f0 = 0; f0 < m->nf; f0 += ERM_BENDING_HBATCH) {
+    const PetscInt nb = PetscMin(ERM_BENDING_HBATCH, m->nf - f0);
+    PetscReal      X[27][ERM_BENDING_HBATCH], T[81][ERM_BENDING_HBATCH], c0[ERM_BENDING_HBATCH];
+    for (PetscInt i = 0; i < nb; i++) c0[i] = f0 + i < m->nf_owned ? mu : 0;
+    ErmBendingFaceHessianBatch(nb, &m->fv[3 * f0], x, b->w, c0, X, T);
+    for (PetscInt i = 0; i < nb; i++) {
+      const PetscInt f = f0 + i;
+      if (!ErmBendingFaceActive(m, b->w, mu, f)) continue;
+      if (ErmMeshFaceWraps(m, f)) {
+        PetscReal p[3][3], delta[9], Tf[81], c;
+        (void)ErmBendingFace(m, b->w, mu, f, delta, &c);
+        ErmFaceCorners(m, x, f, p);
+        ErmTriangleAreaThirdContractHessian(p, delta, c, Tf);
+        for (int e = 0; e < 81; e++) T[e][i] = Tf[e];
+      }
+      PetscCall(ErmMatAddFaceBlock(H, m, f, ERM_BENDING_HBATCH, &T[0][i]));
+    }
   }
-  PetscCall(PetscMalloc4(PetscSqr(3 * ERM_BENDING_MAX_STAR), &Hloc, 9 * ERM_BENDING_MAX_STAR, &J, 3 * ERM_BENDING_MAX_STAR, &a, 3 * ERM_BENDING_MAX_STAR, &rk));
+  PetscCall(PetscMalloc4(3 * ERM_BENDING_MAX_STAR * (3 * ERM_BENDING_MAX_STAR + 3), &Hloc, 3 * (3 * ERM_BENDING_MAX_STAR + 3), &J, 3 * ERM_BENDING_MAX_STAR + 3, &a, 3 * ERM_BENDING_MAX_STAR + 3, &rk));
   for (PetscInt i = 0; i < m->nv_owned; i++) {
-    PetscInt         d, n, N, h;
+    PetscInt         d, n, N, h, ld;
     const PetscReal *K = &geo->vertexIntegratedMeanCurvatureNormals[3 * i];
     PetscReal        A = geo->vertexDualAreas[i], s = kappa / A, Q = K[0] * K[0] + K[1] * K[1] + K[2] * K[2];
     if (!ErmBendingInterior(m, i)) continue;
@@ -275,8 +388,7 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     N       = 3 * n;
     star[0] = i;
     for (PetscInt j = 0; j < d; j++) star[j + 1] = ring[j];
-    PetscCall(PetscArrayzero(J, 3 * N));
-    PetscCall(PetscArrayzero(a, N));
+    ld = N + 3;
     /* faces of the fan: face j has corners (i, ring[j], ring[j+1]) at star slots (0, j+1, j+2 mod) */
     h = m->v_he[i];
     for (PetscInt j = 0; j < d; j++, h = m->he_twin[ErmHalfedgePrev(h)]) {
@@ -287,23 +399,33 @@ static PetscErrorCode ErmBendingHessian(ErmTerm t, ErmMesh m, const PetscReal x[
         for (int e = 0; e < 3; e++) fc[3 * l + e][j] = p[(c0 + l) % 3][e];
     }
     ErmBendingFanRows(d, fc, fo);
-    for (PetscInt j = 0; j < d; j++) {
-      const PetscInt c1 = 3 * (j + 1), c2 = 3 * ((j + 1) % d + 1);
+    /* a = dA and J = dK summed from 0 in the order of the fan faces: the centre from all of them,
+       ring slot k from face k - 1 (as its second corner) and face k - 2 (as its third) */
+    for (int e2 = 0; e2 < 3; e2++) {
+      PetscReal sa = 0;
+      for (PetscInt j = 0; j < d; j++) sa += -(fo[e2][j] + fo[3 + e2][j]) / 3;
+      a[e2] = sa;
+      for (int e1 = 0; e1 < 3; e1++) {
+        PetscReal sj = 0;
+        for (PetscInt j = 0; j < d; j++) sj += fo[6 + 3 * e1 + e2][j] + fo[15 + 3 * e1 + e2][j];
+        J[e1 * ld + e2] = sj;
+      }
+    }
+    for (PetscInt k = 1; k <= d; k++) {
+      const PetscInt j1 = k - 1, j2 = (k + d - 2) % d;
       for (int e2 = 0; e2 < 3; e2++) {
-        a[e2] += -(fo[e2][j] + fo[3 + e2][j]) / 3;
-        a[c1 + e2] += fo[e2][j] / 3;
-        a[c2 + e2] += fo[3 + e2][j] / 3;
+        const PetscReal g1 = fo[e2][j1] / 3, g2 = fo[3 + e2][j2] / 3;
+        a[3 * k + e2] = k == 1 ? (0.0 + g1) + g2 : (0.0 + g2) + g1;
         for (int e1 = 0; e1 < 3; e1++) {
-          const PetscReal P = fo[6 + 3 * e1 + e2][j], Qb = fo[15 + 3 * e1 + e2][j];
-          J[e1 * N + e2] += P + Qb;
-          J[e1 * N + c1 + e2] += -P;
-          J[e1 * N + c2 + e2] += -Qb;
+          const PetscReal P = -fo[6 + 3 * e1 + e2][j1], Qb = -fo[15 + 3 * e1 + e2][j2];
+          J[e1 * ld + 3 * k + e2] = k == 1 ? (0.0 + P) + Qb : (0.0 + Qb) + P;
         }
       }
     }
-    for (PetscInt c = 0; c < N; c++) rk[c] = J[c] * K[0] + J[N + c] * K[1] + J[2 * N + c] * K[2];
-    ErmBendingStarBlock(N, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
-    PetscCall(ErmMatAddStarBlock(H, n, star, Hloc));
+    for (PetscInt c = N; c < ld; c++) a[c] = J[c] = J[ld + c] = J[2 * ld + c] = 0; /* the padding */
+    for (PetscInt c = 0; c < ld; c++) rk[c] = J[c] * K[0] + J[ld + c] * K[1] + J[2 * ld + c] * K[2];
+    ErmBendingStarBlock(N, ld, J, a, rk, s, s / A, s * Q / (A * A), Hloc);
+    PetscCall(ErmMatAddStarBlock(H, n, star, ld, Hloc));
   }
   PetscCall(PetscFree4(Hloc, J, a, rk));
   PetscCall(ErmMeshRaise(m, big, msg));
@@ -347,6 +469,7 @@ PetscErrorCode ErmTermCreate_Bending(ErmTerm t)
   t->data                = b;
   PetscCall(ErmTermAddCoefficient(t, "kappa", &b->kappa));
   t->coupling            = ERM_COUPLING_STAR;
+  t->hessian_blocks = PETSC_TRUE;
   t->geometry            = ERM_GEOM_FACE_AREAS | ERM_GEOM_VERTEX_DUAL_AREAS | ERM_GEOM_VERTEX_INTEGRATED_MEAN_CURVATURE_NORMALS;
   t->ops                 = (ErmTermOps){.setfromoptions = ErmBendingSetFromOptions, .needed = ErmBendingNeeded, .setup = ErmBendingSetUp, .reset = ErmBendingReset, .energy_gradient = ErmBendingEnergyGradient, .hessian = ErmBendingHessian, .view = ErmBendingView};
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -7,7 +7,9 @@
    every owned interior sheet vertex, every segment) is built once, with the position of every
    block of every face and star in it. A serial AIJ matrix whose pattern is exactly this one (set
    with zeros at its first assembly) has the block rows' layout in its value array, and the terms
-   add straight into the matrix. Otherwise they add into a buffer of the same layout that
+   add straight into the matrix, each block row zeroed at its first value when every term adds
+   through here (no MatZeroEntries pass). Faces and stars are symmetric: their upper block
+   triangle is added with its transposes. Otherwise they add into a buffer of the same layout that
    ErmHessAsmEnd sends to the matrix, one sorted MatSetValuesBlocked call per row. A block outside
    the pattern (a dynamic coupling) goes to the matrix directly, so the result never depends on
    the pattern being complete. */
@@ -28,6 +30,7 @@ struct _n_ErmHessAsm {
   PetscInt64       direct_id;
   PetscObjectState direct_nz;
   PetscBool        direct; /* in the current assembly */
+  PetscBool        lazy;   /* direct, and each row zeroed at its first values */
   PetscInt         nfallback; /* blocks sent directly in the current assembly */
 };
 
@@ -175,6 +178,19 @@ PetscErrorCode ErmHessAsmDestroy(ErmHessAsm *a)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Block row v's values (3 scalar rows of 3 nb(v), consecutive in the AIJ array too), marked as
+   received; a lazy direct assembly zeroes a row at its first contribution, while it is in cache (no
+   MatZeroEntries pass over the whole matrix). */
+static inline PetscReal *ErmHessAsmRow(ErmHessAsm a, PetscInt v)
+{
+  PetscReal *row = &a->val[9 * a->rp[v]];
+  if (!a->touched[v]) {
+    a->touched[v] = PETSC_TRUE;
+    if (a->lazy) (void)PetscArrayzero(row, 9 * (a->rp[v + 1] - a->rp[v]));
+  }
+  return row;
+}
+
 PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[])
 {
   const PetscInt N = 3 * n;
@@ -183,8 +199,7 @@ PetscErrorCode ErmHessAsmAdd(ErmHessAsm a, Mat H, PetscInt n, const PetscInt ver
   for (PetscInt i = 0; i < n; i++) {
     const PetscInt  v = verts[i], r0 = a->rp[v], nb = a->rp[v + 1] - r0, ld = 3 * nb;
     const PetscInt *cl  = &a->cl[r0];
-    PetscReal      *row = &a->val[9 * r0];
-    a->touched[v]       = PETSC_TRUE;
+    PetscReal      *row = ErmHessAsmRow(a, v);
     for (PetscInt j = 0; j < n; j++) {
       const PetscInt   u   = verts[j];
       const PetscReal *blk = &vals[3 * i * N + 3 * j];
@@ -213,7 +228,7 @@ static inline PetscErrorCode ErmHessAsmAddAt(ErmHessAsm a, Mat H, PetscInt n, co
   PetscFunctionBeginUser;
   for (PetscInt i = 0; i < n; i++) {
     const PetscInt v = verts[i], ld = 3 * (a->rp[v + 1] - a->rp[v]);
-    a->touched[v]    = PETSC_TRUE;
+    (void)ErmHessAsmRow(a, v);
     for (PetscInt j = 0; j < n; j++) {
       const PetscReal *blk = &vals[3 * i * N + 3 * j];
       PetscReal       *dst = &a->val[pos[i * n + j]];
@@ -232,20 +247,73 @@ static inline PetscErrorCode ErmHessAsmAddAt(ErmHessAsm a, Mat H, PetscInt n, co
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, const PetscReal vals[])
+void ErmHessAsmMirror(PetscInt n, PetscInt ld, PetscReal vals[])
 {
+  const PetscInt N = 3 * n;
+
+  for (PetscInt r = 0; r < N; r++)
+    for (PetscInt c = 0; c < 3 * (r / 3); c++) vals[r * ld + c] = vals[c * ld + r];
+  for (PetscInt r = 1; r < N && ld != N; r++) PetscCallAbort(PETSC_COMM_SELF, PetscArraymove(&vals[r * N], &vals[r * ld], N));
+}
+
+/* Block (i, j) (entry (r, c) at blk[r sr + c sc]) at p (row stride ldp) and, off the diagonal, its
+   transpose at q (stride ldq). */
+static inline void ErmHessAsmAddPair(PetscReal *restrict p, PetscInt ldp, PetscReal *restrict q, PetscInt ldq, const PetscReal *restrict blk, PetscInt sr, PetscInt sc, PetscBool diag)
+{
+  PetscReal b[9];
+
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) b[3 * r + c] = blk[r * sr + c * sc];
+  for (int r = 0; r < 3; r++, p += ldp)
+    for (int c = 0; c < 3; c++) p[c] += b[3 * r + c];
+  if (diag) return;
+  for (int c = 0; c < 3; c++, q += ldq)
+    for (int r = 0; r < 3; r++) q[r] += b[3 * r + c];
+}
+
+PetscErrorCode ErmHessAsmAddFace(ErmHessAsm a, Mat H, ErmMesh m, PetscInt f, PetscInt stride, const PetscReal vals[])
+{
+  const PetscInt *fv = &m->fv[3 * f], *pos = &a->fpos[9 * f];
+  PetscInt        ld[3];
+
   PetscFunctionBeginUser;
-  PetscCall(ErmHessAsmAddAt(a, H, 3, &m->fv[3 * f], &a->fpos[9 * f], vals));
+  if (pos[0] < 0) { /* the pattern has no face cliques (ErmHessAsmPositions: then none is found) */
+    PetscReal T[81];
+    for (int e = 0; e < 81; e++) T[e] = vals[e * stride];
+    ErmHessAsmMirror(3, 9, T);
+    PetscCall(ErmHessAsmAddAt(a, H, 3, fv, pos, T));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  for (int k = 0; k < 3; k++) {
+    (void)ErmHessAsmRow(a, fv[k]);
+    ld[k] = 3 * (a->rp[fv[k] + 1] - a->rp[fv[k]]);
+  }
+  for (int k = 0; k < 3; k++)
+    for (int l = k; l < 3; l++) ErmHessAsmAddPair(&a->val[pos[3 * k + l]], ld[k], &a->val[pos[3 * l + k]], ld[l], &vals[(27 * k + 3 * l) * stride], 9 * stride, stride, k == l ? PETSC_TRUE : PETSC_FALSE);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[])
+PetscErrorCode ErmHessAsmAddStar(ErmHessAsm a, Mat H, PetscInt n, const PetscInt star[], PetscInt lv, PetscReal vals[])
 {
-  const PetscInt v = star[0];
+  const PetscInt  v = star[0];
+  const PetscInt *pos;
+  PetscInt        ld[ERM_HESSASM_MAX_STAR + 1];
 
   PetscFunctionBeginUser;
-  if (v >= a->nowned || a->soff[v + 1] - a->soff[v] != n * n) PetscCall(ErmHessAsmAdd(a, H, n, star, vals));
-  else PetscCall(ErmHessAsmAddAt(a, H, n, star, &a->spos[a->soff[v]], vals));
+  if (v >= a->nowned || a->soff[v + 1] - a->soff[v] != n * n) {
+    ErmHessAsmMirror(n, lv, vals);
+    PetscCall(ErmHessAsmAdd(a, H, n, star, vals));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  /* the star's own clique is in the pattern: every position exists; each value is added once, the
+     lower blocks as the transposes of the upper (the same bits: the block is exactly symmetric) */
+  pos = &a->spos[a->soff[v]];
+  for (PetscInt i = 0; i < n; i++) {
+    (void)ErmHessAsmRow(a, star[i]);
+    ld[i] = 3 * (a->rp[star[i] + 1] - a->rp[star[i]]);
+  }
+  for (PetscInt i = 0; i < n; i++)
+    for (PetscInt j = i; j < n; j++) ErmHessAsmAddPair(&a->val[pos[i * n + j]], ld[i], &a->val[pos[j * n + i]], ld[j], &vals[3 * i * lv + 3 * j], lv, 1, i == j ? PETSC_TRUE : PETSC_FALSE);
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -298,7 +366,7 @@ static PetscErrorCode ErmHessAsmSetPattern(ErmHessAsm a, Mat H)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological)
+PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological, PetscBool lazy)
 {
   PetscInt64       id;
   PetscObjectState nz;
@@ -324,6 +392,8 @@ PetscErrorCode ErmHessAsmBegin(ErmHessAsm a, Mat H, PetscBool topological)
   a->direct    = (topological && id == a->direct_id && nz == a->direct_nz) ? PETSC_TRUE : PETSC_FALSE;
   a->nfallback = 0;
   PetscCall(PetscArrayzero(a->touched, a->nrow));
+  a->lazy      = (a->direct && lazy) ? PETSC_TRUE : PETSC_FALSE;
+  if (!a->lazy) PetscCall(MatZeroEntries(H));
   if (a->direct) {
     /* the AIJ rows of block row v are the three scalar rows of its 3 x 3 nb array */
     PetscCall(PetscFree(a->buf));
@@ -340,6 +410,7 @@ PetscErrorCode ErmHessAsmEnd(ErmHessAsm a, Mat H)
 {
   PetscFunctionBeginUser;
   if (a->direct) {
+    for (PetscInt v = 0; v < a->nrow; v++) (void)ErmHessAsmRow(a, v); /* lazy: rows no term touched */
     PetscCall(MatSeqAIJRestoreArray(H, &a->val));
     a->val = NULL;
     PetscCheck(!a->nfallback, PETSC_COMM_SELF, PETSC_ERR_PLIB, "%" PetscInt_FMT " Hessian blocks outside the topological pattern in a direct assembly", a->nfallback);

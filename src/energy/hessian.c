@@ -270,19 +270,27 @@ PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh m, PetscInt f, const PetscReal vals[])
+PetscErrorCode ErmMatAddFaceBlock(Mat H, ErmMesh m, PetscInt f, PetscInt stride, const PetscReal vals[])
 {
   PetscFunctionBeginUser;
-  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddFace(ErmHessAsmActive, H, m, f, vals));
-  else PetscCall(MatSetValuesBlockedLocal(H, 3, &m->fv[3 * f], 3, &m->fv[3 * f], vals, ADD_VALUES));
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddFace(ErmHessAsmActive, H, m, f, stride, vals));
+  else {
+    PetscReal T[81];
+    for (int e = 0; e < 81; e++) T[e] = vals[e * stride];
+    ErmHessAsmMirror(3, 9, T);
+    PetscCall(MatSetValuesBlockedLocal(H, 3, &m->fv[3 * f], 3, &m->fv[3 * f], T, ADD_VALUES));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], const PetscReal vals[])
+PetscErrorCode ErmMatAddStarBlock(Mat H, PetscInt n, const PetscInt star[], PetscInt ld, PetscReal vals[])
 {
   PetscFunctionBeginUser;
-  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddStar(ErmHessAsmActive, H, n, star, vals));
-  else PetscCall(MatSetValuesBlockedLocal(H, n, star, n, star, vals, ADD_VALUES));
+  if (ErmHessAsmActive && H == ErmHessAsmActiveH) PetscCall(ErmHessAsmAddStar(ErmHessAsmActive, H, n, star, ld, vals));
+  else {
+    ErmHessAsmMirror(n, ld, vals);
+    PetscCall(MatSetValuesBlockedLocal(H, n, star, n, star, vals, ADD_VALUES));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -291,6 +299,7 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
   ErmMesh          m;
   const PetscReal *x;
   PetscBool        topological = PETSC_TRUE; /* no term with couplings of its own (ops.pattern) */
+  PetscBool        blocks      = PETSC_TRUE; /* every active term adds through ErmMatAdd*Block(s) */
 
   PetscFunctionBeginUser;
   PetscCall(ErmEnergySetUp(e));
@@ -327,9 +336,11 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(MPIU_Allreduce(MPI_IN_PLACE, &changed, 1, MPIU_BOOL, MPI_LOR, m->comm));
     if (changed) PetscCall(MatSetOption(H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));
   }
-  PetscCall(MatZeroEntries(H));
   for (PetscInt i = 0; i < e->nterms; i++)
-    if (ErmEnergyActive(e, i) && e->terms[i]->ops.pattern) topological = PETSC_FALSE;
+    if (ErmEnergyActive(e, i)) {
+      if (e->terms[i]->ops.pattern) topological = PETSC_FALSE;
+      if (!e->terms[i]->hessian_blocks) blocks = PETSC_FALSE;
+    }
   if (!e->hasm) {
     PetscInt which = 0;
     for (PetscInt i = 0; i < e->nterms; i++)
@@ -337,8 +348,8 @@ PetscErrorCode ErmEnergyComputeHessian(ErmEnergy e, Vec X, Mat H)
     PetscCall(ErmHessAsmCreate(m, which, &e->hasm));
   }
   /* every owned row is flushed with its diagonal block, even for vertices no active term touches
-     (factorisations and colourings need the diagonal) */
-  PetscCall(ErmHessAsmBegin(e->hasm, H, topological));
+     (factorisations and colourings need the diagonal); Begin zeroes H (a lazy direct assembly row by row) */
+  PetscCall(ErmHessAsmBegin(e->hasm, H, topological, blocks));
   ErmHessAsmActive  = e->hasm;
   ErmHessAsmActiveH = H;
   PetscCall(ErmMeshGetLocalCoordinates(m, &x));

@@ -75,7 +75,7 @@ static PetscErrorCode ErmTensionHessian(ErmTerm t, ErmMesh m, const PetscReal x[
     ErmFaceCorners(m, x, f, p);
     ErmTriangleAreaHessian(p, Hf);
     for (int i = 0; i < 81; i++) Hf[i] *= mu;
-    PetscCall(ErmMatAddFaceBlock(H, m, f, Hf));
+    PetscCall(ErmMatAddFaceBlock(H, m, f, 1, Hf));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -89,6 +89,7 @@ PetscErrorCode ErmTermCreate_Tension(ErmTerm t)
   t->data = d;
   PetscCall(ErmTermAddCoefficient(t, "mu", &d->mu));
   t->coupling = ERM_COUPLING_FACE;
+  t->hessian_blocks = PETSC_TRUE;
   t->geometry = ERM_GEOM_FACE_AREAS;
   t->ops      = (ErmTermOps){.setfromoptions = ErmTensionSetFromOptions, .needed = ErmTensionNeeded, .energy_gradient = ErmTensionEnergyGradient, .hessian = ErmTensionHessian};
   PetscFunctionReturn(PETSC_SUCCESS);
