@@ -192,6 +192,7 @@ PETSC_INTERN PetscErrorCode ErmRelaxCycleStart(ErmRelax, PetscReal *, PetscBool 
 PETSC_INTERN PetscErrorCode ErmRelaxCycleEnd(ErmRelax, TaoConvergedReason, PetscReal, PetscReal *, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxSettledVerdict(ErmRelax, TaoConvergedReason, PetscInt);
 PETSC_INTERN PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax, const PetscReal[]);
+PETSC_INTERN PetscErrorCode ErmRelaxMovingEdges(ErmMesh, PetscBool *); /* solve.c: a free-edge vertex that is not fixed, on any rank */
 PETSC_INTERN PetscErrorCode ErmRelaxPrintVerdict(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxEnergyScale(ErmEnergy, PetscReal *);
 

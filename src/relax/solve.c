@@ -16,7 +16,7 @@ static void           ErmRelaxOnSignal(int sig)
 }
 
 /* Whether a free-edge vertex may move (a rim of fixed vertices is no free edge). Collective. */
-static PetscErrorCode ErmRelaxMovingEdges(ErmMesh m, PetscBool *moving)
+PetscErrorCode ErmRelaxMovingEdges(ErmMesh m, PetscBool *moving)
 {
   const uint8_t *flags;
   PetscInt       any = 0;

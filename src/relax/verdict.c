@@ -297,25 +297,83 @@ PetscErrorCode ErmRelaxSettledVerdict(ErmRelax r, TaoConvergedReason reason, Pet
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The terms whose model is unbounded below on this scene (MODEL.md): gauss with kappa_G > 0 and line
+   tension with gamma < 0 on free edges that move, tension with mu < 0 and no self-avoidance. Each one
+   that fell by more than a tenth of the initial scale is named, the one that fell most first, in why;
+   *driver is that one's fall (0: none). */
+static PetscErrorCode ErmRelaxModelRunaways(ErmRelax r, const PetscReal Eterm0[], char why[], size_t len, PetscReal *driver)
+{
+  const char *const name[3] = {"gauss", "line", "tension"}, *const coef[3] = {"kappa_G", "gamma", "mu"};
+  PetscReal         drop[3] = {0, 0, 0};
+  PetscInt          n, order[3] = {0, 1, 2};
+  const char *const *names;
+  PetscBool         moving, selfavoid;
+  PetscReal         E;
+
+  PetscFunctionBeginUser;
+  why[0]  = 0;
+  *driver = 0;
+  PetscCall(ErmRelaxMovingEdges(r->mesh, &moving));
+  PetscCall(ErmEnergyGetTermEnergy(r->energy, "selfavoid", &selfavoid, &E));
+  PetscCall(ErmEnergyGetTermNames(r->energy, &n, &names));
+  for (PetscInt i = 0; i < n; i++)
+    for (int k = 0; k < 3; k++) {
+      PetscBool built;
+      PetscReal c;
+      if (strcmp(names[i], name[k])) continue;
+      PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], &built, &E));
+      if (!built) continue;
+      PetscCall(ErmEnergyGetCoefficient(r->energy, coef[k], &c));
+      if (k == 0 ? c > 0 && moving : k == 1 ? c < 0 && moving : c < 0 && !selfavoid) drop[k] = Eterm0[i] - E;
+    }
+  for (int a = 0; a < 3; a++)
+    for (int b = a + 1; b < 3; b++)
+      if (drop[order[b]] > drop[order[a]]) {
+        const PetscInt t = order[a];
+        order[a]         = order[b];
+        order[b]         = t;
+      }
+  for (int a = 0; a < 3; a++) {
+    const int   k = (int)order[a];
+    const char *what;
+    size_t      l;
+    if (!(drop[k] > 0.1 * r->scale)) break;
+    PetscCall(ErmEnergyGetTermRunaway(r->energy, name[k], &what));
+    PetscCall(PetscStrlen(why, &l));
+    PetscCall(PetscSNPrintf(why + l, len - l, "%s%s (%s energy fell by %g)", a ? ", and " : "", what, name[k], (double)drop[k]));
+  }
+  *driver = drop[order[0]] > 0.1 * r->scale ? drop[order[0]] : 0;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* A run that stopped unconverged after its energy fell by more than ten times its initial scale,
    driven by a term that has gone negative (edges or area growing against a negative tension, or
    the gauss term with kappa_G > 0 on free edges), is on its way down an unbounded descent: the
    remesh of such a stretched mesh is what stopped it (kappa_G = 1 on the level-2 helicoid: E from
-   3.3 to -201 in two cycles, then a remesh raised it to -115). */
+   3.3 to -201 in two cycles, then a remesh raised it to -115). So is one that fell by more than its
+   initial scale, more than half of it in a term whose model is unbounded below on this scene: the
+   descent is slowed by the mesh, not bounded (the paper-region helicoid, kappa_G 5 and gamma -2 on
+   free edges: E -21.9 to -166 in 10 cycles of failed line searches as the edges' triangles stretch,
+   the gauss energy -4.8 to -170). */
 PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax r, const PetscReal Eterm0[])
 {
-  PetscReal Eworst = 0;
-  char      why[256], stopped[512];
+  PetscReal Eworst = 0, driver = 0, fall;
+  char      why[512], stopped[512];
 
   PetscFunctionBeginUser;
-  if (r->verdict != ERM_RELAX_NOT_CONVERGED || !(r->E0 - r->info.energy > 10 * r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
+  if (r->verdict != ERM_RELAX_NOT_CONVERGED || !(r->E0 - r->info.energy > r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->info.energy, r->G));
-  PetscCall(ErmRelaxBlame(r, Eterm0, why, sizeof(why), &Eworst));
-  if (!(Eworst < 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  fall = r->E0 - r->info.energy;
+  PetscCall(ErmRelaxModelRunaways(r, Eterm0, why, sizeof(why), &driver));
+  if (!(driver > 0.5 * fall && fall > r->scale)) {
+    if (!(fall > 10 * r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
+    PetscCall(ErmRelaxBlame(r, Eterm0, why, sizeof(why), &Eworst));
+    if (!(Eworst < 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  }
   PetscCall(PetscStrncpy(stopped, r->detail, sizeof(stopped)));
   PetscCall(PetscStrncpy(r->unbounded, why, sizeof(r->unbounded)));
   PetscCall(PetscStrncpy(r->info.reason, "unbounded below", sizeof(r->info.reason)));
-  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s; E fell from %.6g to %.6g (%.3g times its initial scale) before the run stopped: %s", why, (double)r->E0, (double)r->info.energy, (double)((r->E0 - r->info.energy) / r->scale), stopped));
+  PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_UNBOUNDED_BELOW, "%s; E fell from %.6g to %.6g (%.3g times its initial scale) in %" PetscInt_FMT " cycles before the run stopped: %s", why, (double)r->E0, (double)r->info.energy, (double)(fall / r->scale), r->info.cycles, stopped));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -25,8 +25,8 @@
 #    the modes q = 2 pi / 8 are negative (-0.236 in the continuum, 4 of them), the converged flat
 #    sheet is a saddle, the escape along its lowest mode is taken and the run ends unbounded_below
 #    naming the tension (exit 4), the area far above L^2;
-#  - the paper-region helicoid (options/helicoid.opts): not converged, unbounded or degenerate,
-#    never converged, and no cycle energy beyond 1e30;
+#  - the paper-region helicoid (options/helicoid.opts): unbounded_below naming kappa_G > 0 on the
+#    free edges and the negative line tension, and no cycle energy beyond 1e30;
 #  - kappa_G > 0 with free edges: unbounded_below naming the gauss term;
 #  - a mesh with a sliver (edge ratio 1e3): regularised and relaxed to the flat sheet (area 1);
 #  - Schwarz P from the level-4 generator and from the same mesh imported as a .fe file: converged
@@ -121,7 +121,7 @@ awk '/^vertices/{s=1;print;next} /^edges/{s=0} {if(s&&NF>=4){$4=0.02*sin(6.28318
 run flat_mu_negative_soft unbounded_below "'surface tension' in r['verdict_detail']" -mesh_file bumpy.fe -mu -1 -kappa 0.01 -relax_quiet
 
 mkdir -p out/helicoid
-run helicoid_paper "not_converged|unbounded_below|degenerate_mesh" "True" -options_file "$src/options/helicoid.opts" -stability 0 -vtu h.vtu
+run helicoid_paper unbounded_below "'kappa_G > 0 with free edges' in r['verdict_detail'] and 'negative line tension' in r['verdict_detail']" -options_file "$src/options/helicoid.opts" -stability 0 -vtu h.vtu
 
 run gauss_free_edges unbounded_below "'kappa_G > 0' in r['verdict_detail']" \
   -surface helicoid -surface_refine 2 -kappa 0.1 -kappa_G 1 -gamma 0 -mu 0 -relax_quiet

@@ -3,7 +3,14 @@
 # Hessian (MatPtAP) and its factorisation must then be formed anew, not reused with the old
 # pattern (that corrupted memory and crashed). A sponge with the walls inside the cutoff, one NLS
 # cycle with the volume held: it must finish, take the new-pattern path (-info says so), and give
-# finite energies and a stability verdict, on 1 and 2 ranks.
+# finite energies and a stability verdict, on 1 and 2 ranks; and 2 ranks give serial's state. The
+# cycle does not converge: Newton stalls at |g| about 8e-5 (2e3 x TAO's goal) because the energy
+# jumps by 4 B A_i phi(cutoff) (about 1e-4 here) when a normal's crossing leaves the cutoff
+# (src/energy/selfavoid.c), so it ends on a failed line search (1 rank, 188 iterations) or at the
+# iteration limit (2 ranks, 200): which, round-off decides. The state is the same: measured on main
+# 354dde1, 5 runs each, bit-identical within each rank count, and 1 against 2 ranks E 3.4e-14,
+# selfavoid 5.3e-11, log det of the stability Hessian 2.2e-9 apart (relative); the checks use
+# 1e-10, 1e-7 and 1e-6 (E is stationary there, selfavoid only to first order in the stall's moves).
 set -u
 exe=$(realpath "${1:?usage: relax_selfavoid_contacts.sh ERMORPH}")
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
@@ -26,4 +33,15 @@ print("ok  " if ok else "FAIL", "np %s: %s pattern changes; selfavoid %s, total 
 sys.exit(0 if ok else 1)
 PY
 done
-exit $fail
+[ $fail = 0 ] || exit 1
+python3 - s1.json s2.json <<'PY'
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:3])
+rel = lambda x, y: abs(x - y) / max(abs(x), abs(y))
+ea, eb, sa, sb = a["energy"]["total"], b["energy"]["total"], a["stability"], b["stability"]
+ok = (a["vertices"] == b["vertices"] and rel(ea, eb) <= 1e-10 and rel(a["energy"]["selfavoid"], b["energy"]["selfavoid"]) <= 1e-7
+      and sa["verdict"] == sb["verdict"] and sa["negative_modes"] == sb["negative_modes"] and rel(sa["log_det"], sb["log_det"]) <= 1e-6)
+print("ok  " if ok else "FAIL", "1 and 2 ranks: E %r, %r (%.1e); selfavoid %.1e apart; stability %s, %s; log det %.1e apart"
+      % (ea, eb, rel(ea, eb), rel(a["energy"]["selfavoid"], b["energy"]["selfavoid"]), sa["verdict"], sb["verdict"], rel(sa["log_det"], sb["log_det"])))
+sys.exit(0 if ok else 1)
+PY
