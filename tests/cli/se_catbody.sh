@@ -7,10 +7,10 @@
 # L 3, 816 vertices: area 6.99164716668665, pressure -0.153763, eigencounts 0 negative; after one
 # more r and the same: L 4, area 6.99745560006075, pressure -0.165591):
 #  - L 3: converged (exit 0), the content volume held at 1.1 - volconst to 1e-12, the area within
-#    1e-3 of SE's (measured 1.5e-4; the meshes differ: ermorph's remeshed 948 vertices against SE's
+#    1e-3 of SE's (measured 1.80e-4; the meshes differ: ermorph's remeshed 880 vertices against SE's
 #    equiangulated and averaged 816; SE's own area changes by 8.3e-4 from L 3 to L 4);
-#  - L 4: the area within 2e-4 of SE's (measured 2.9e-5: the difference falls ~5x per level), the
-#    pressure within 3% (measured 0.8%);
+#  - L 4: the area within 2e-4 of SE's (measured 5.7e-5, 3,424 vertices), the pressure within 3%
+#    (measured 0.44%);
 #  - the relaxed L 3 mesh written as .fe (volume written, no volconst) and as a checkpoint, read
 #    back: the same volume and area (1e-12), so the open body survives both; the .fe relaxed again
 #    without remeshing moves within TAO's tolerance (measured 2.8e-9 of the area; 1e-7), the same
@@ -22,10 +22,12 @@
 # (2.7%, 0.66%, 0.17%). The chain's first three cycles (level 0, and level 1 to
 # TAO's goal: 21 Newton iterations from an indefinite start) on 1 and 2 ranks: the same energy to
 # 1e-8 (measured 1.6e-10, 10 runs; 6.0e-6 when 2 ranks did not know the factorisation's inertia
-# and restricted the steps where 1 rank did not). (The whole chain on 2 ranks is not compared: its
-# 200-iteration cycle 5 on a level-1 mesh with a 0.3-degree corner amplifies that round-off, and
-# 5 of 6 runs converged with areas 6.99256-6.99473 and 816-928 vertices, serial 6.99267 and 948,
-# the sixth ended degenerate_mesh; docs/mesh.md.)
+# and restricted the steps where 1 rank did not). (The whole chain on 2 ranks is not compared: level
+# 0 cannot hold the volume without turning its faces over, level 1 inherits folds that flips and
+# smoothing cannot undo, and its unwatched 200-iteration cycle 5 amplifies MUMPS's round-off, which
+# on 2 processes differs even between runs; 10 runs on main 354dde1: 5 converged with 864-936
+# vertices and areas 6.99173-7.01001, 5 degenerate_mesh; serial 880 vertices, 6.9929025388;
+# docs/mesh.md.)
 set -u
 exe=${1:?usage: se_catbody.sh ERMORPH}
 data=${ERM_TEST_DATA:?ERM_TEST_DATA must point to tests/data}
