@@ -351,10 +351,10 @@ static PetscErrorCode ErmRelaxModelRunaways(ErmRelax r, const PetscReal Eterm0[]
    the gauss term with kappa_G > 0 on free edges), is on its way down an unbounded descent: the
    remesh of such a stretched mesh is what stopped it (kappa_G = 1 on the level-2 helicoid: E from
    3.3 to -201 in two cycles, then a remesh raised it to -115). So is one that fell by more than its
-   initial scale, more than half of it in a term whose model is unbounded below on this scene: the
-   descent is slowed by the mesh, not bounded (the paper-region helicoid, kappa_G 5 and gamma -2 on
-   free edges: E -21.9 to -166 in 10 cycles of failed line searches as the edges' triangles stretch,
-   the gauss energy -4.8 to -170). */
+   initial scale, more than half of it in a term whose model is unbounded below on this scene, and
+   was still falling when its cycles ran out: the descent is slowed by the mesh, not bounded (the
+   paper-region helicoid, kappa_G 5 and gamma -2 on free edges: E -21.9 to -166 in 10 cycles of
+   failed line searches as the edges' triangles stretch, the gauss energy -4.8 to -170). */
 PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax r, const PetscReal Eterm0[])
 {
   PetscReal Eworst = 0, driver = 0, fall;
@@ -364,7 +364,13 @@ PetscErrorCode ErmRelaxDiagnoseUnbounded(ErmRelax r, const PetscReal Eterm0[])
   if (r->verdict != ERM_RELAX_NOT_CONVERGED || !(r->E0 - r->info.energy > r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->info.energy, r->G));
   fall = r->E0 - r->info.energy;
-  PetscCall(ErmRelaxModelRunaways(r, Eterm0, why, sizeof(why), &driver));
+  {
+    /* still falling when the cycles ran out; a stall (a cycle that could not move) says nothing of the
+       descent beyond it (the saddle net at kappa_G 5 stalls after 6 to 41 cycles, chaotically) */
+    const PetscInt             n = r->watch.n;
+    const ErmRelaxCycleRecord *h = r->watch.history;
+    if (r->info.cycles >= r->max_cycles && n >= 2 && h[n - 1].energy < h[n - 2].energy) PetscCall(ErmRelaxModelRunaways(r, Eterm0, why, sizeof(why), &driver));
+  }
   if (!(driver > 0.5 * fall && fall > r->scale)) {
     if (!(fall > 10 * r->scale)) PetscFunctionReturn(PETSC_SUCCESS);
     PetscCall(ErmRelaxBlame(r, Eterm0, why, sizeof(why), &Eworst));

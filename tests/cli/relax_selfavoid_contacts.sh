@@ -8,7 +8,7 @@
 # jumps by 4 B A_i phi(cutoff) (about 1e-4 here) when a normal's crossing leaves the cutoff
 # (src/energy/selfavoid.c), so it ends on a failed line search (1 rank, 188 iterations) or at the
 # iteration limit (2 ranks, 200): which, round-off decides. The state is the same: measured on main
-# 354dde1, 5 runs each, bit-identical within each rank count, and 1 against 2 ranks E 3.4e-14,
+# 354dde1, 5 runs serial and 13 on 2 ranks, bit-identical within each rank count; 1 against 2 ranks E 3.4e-14,
 # selfavoid 5.3e-11, log det of the stability Hessian 2.2e-9 apart (relative); the checks use
 # 1e-10, 1e-7 and 1e-6 (E is stationary there, selfavoid only to first order in the stall's moves).
 set -u
