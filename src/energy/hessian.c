@@ -178,6 +178,18 @@ static PetscErrorCode ErmHessianComposeStates(Mat H, PetscInt n, const PetscObje
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmHessianRequireAIJ(Mat H, const char consumer[])
+{
+  PetscBool aij;
+  MatType   type;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscObjectTypeCompareAny((PetscObject)H, &aij, MATAIJ, MATSEQAIJ, MATMPIAIJ, ""));
+  PetscCall(MatGetType(H, &type));
+  PetscCheck(aij, PetscObjectComm((PetscObject)H), PETSC_ERR_SUP, "-hessian_mat_type %s: %s forms B^T H B with MatPtAP, which PETSc 3.18 has only for aij (baij and sbaij serve -eval_hessian)", type, consumer);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmEnergyCreateHessianMatrix(ErmEnergy e, Mat *H)
 {
   ErmMesh          m;

@@ -220,6 +220,7 @@ PetscErrorCode ErmRelaxSetUpMesh(ErmRelax r)
   PetscCall(VecDuplicate(X, &r->Xw));
   PetscCall(VecCopy(X, r->X0));
   PetscCall(ErmEnergyCreateHessianMatrix(r->energy, &r->H));
+  PetscCall(ErmHessianRequireAIJ(r->H, "the relaxation"));
   if (r->vconstrained) {
     /* the option's one whole-surface volume, or the mesh's independent body volumes (carried
        through remeshing and refinement) */

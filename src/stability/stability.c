@@ -177,6 +177,7 @@ static PetscErrorCode ErmStabilityAssembleK(ErmStability S, Vec X, Mat *H, Mat *
 {
   PetscFunctionBeginUser;
   PetscCall(ErmEnergyCreateHessianMatrix(S->energy, H));
+  PetscCall(ErmHessianRequireAIJ(*H, "the stability analysis"));
   PetscCall(ErmEnergyComputeHessian(S->energy, X, *H));
   if (S->has_constraint) {
     PetscCall(MatSetOption(*H, MAT_NEW_NONZERO_ALLOCATION_ERR, PETSC_FALSE));

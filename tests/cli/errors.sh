@@ -1,7 +1,7 @@
 #!/bin/bash
 # What a user meets when something is wrong (README, "Exit codes"):
 #  - a user's mistake (non-manifold file, unknown phase, bad value, missing options file, -Gamma,
-#    a Surface Evolver file with seven unsupported constructs) prints at most 3 lines, one of them "ermorph: error: ...", with no PETSc trace and no MPI
+#    a Surface Evolver file with seven unsupported constructs, a Hessian type MatPtAP lacks) prints at most 3 lines, one of them "ermorph: error: ...", with no PETSc trace and no MPI
 #    abort message, and exits 1; the same on 2 ranks (under mpiexec -q), printed once;
 #  - a non-finite energy (couplings near 1e308) exits 5 and never prints "energy inf";
 #  - an option given and never used is warned about, and -options_left no silences it;
@@ -29,6 +29,8 @@ cases=(
   "mu_1e308_relax|5|not finite|-surface sphere -relax_quiet -mu 1e308"
   "pressure_1e308|5|not finite|-surface sphere -relax_quiet -pressure 1e308"
   "kappa_G_1e308|5|not finite|-surface sphere -relax_quiet -kappa_G 1e308"
+  "hessian_sbaij_relax|1|only for aij|-surface sphere -surface_refine 1 -kappa 1 -relax_quiet -hessian_mat_type sbaij"
+  "hessian_baij_stability|1|only for aij|-surface sphere -surface_refine 1 -kappa 1 -eval_only -stability -hessian_mat_type baij"
 )
 for c in "${cases[@]}"; do
   IFS='|' read -r name want frag opts <<<"$c"

@@ -133,6 +133,8 @@ PETSC_INTERN PetscReal      ErmEnergyFusedTension(ErmEnergy);
 PETSC_INTERN PetscErrorCode ErmTermRegisterDestroy(void);
 
 /* Add a dense block Hessian over n local vertices (3n x 3n row-major) to H. */
+/* B^T H B is formed with MatPtAP, which PETSc 3.18 has for AIJ only: a clear error for others */
+PETSC_INTERN PetscErrorCode ErmHessianRequireAIJ(Mat H, const char consumer[]);
 PETSC_INTERN PetscErrorCode ErmMatAddBlocks(Mat H, PetscInt n, const PetscInt verts[], const PetscReal vals[]);
 /* The same for the symmetric 9 x 9 block of local face f (row-major, entry e at vals[e stride];
    only its upper block triangle is read), and for the star of an owned vertex (star[0], then
