@@ -394,6 +394,13 @@ PETSC_EXTERN PetscErrorCode ErmRemeshStatsView(const ErmRemeshStats *, PetscView
    (Euler characteristic, boundary loops, tubule components and cycles) never changes. params may
    be NULL (defaults); stats may be NULL. */
 PETSC_EXTERN PetscErrorCode ErmMeshRemesh(ErmMesh, const ErmRemeshParams *, ErmMesh *out, ErmRemeshStats *);
+/* Coarsening to at most target vertices by half-edge collapses (each keeps one end where it was;
+   fixed vertices stay, free edges collapse along themselves, the topology never changes), and
+   parent[i] (PetscFree it) the input vertex that coarse vertex i is. The prolongation: the fine
+   displacement df (3 per vertex) that holds dc at the parents and is harmonic (the mean of its
+   neighbours) elsewhere, so a rigid translation prolongates exactly. Whole mesh on rank 0. */
+PETSC_EXTERN PetscErrorCode ErmMeshCoarsen(ErmMesh, PetscInt target, ErmMesh *coarse, PetscInt **parent);
+PETSC_EXTERN PetscErrorCode ErmMeshProlongDisplacement(ErmMesh fine, PetscInt nc, const PetscInt parent[], const PetscReal dc[], PetscReal df[]);
 
 /* ---------------------------------------------------------------- stability */
 /* Lowest eigenpairs of the gauge-reduced Hessian K = B^T H B against the lumped mass

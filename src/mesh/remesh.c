@@ -136,7 +136,7 @@ PetscErrorCode ErmRemeshStatsView(const ErmRemeshStats *s, PetscViewer viewer)
 
 /* ------------------------------------------------------------------ remesh */
 
-static PetscErrorCode RMFlipAll(RM *r, const PlanParams *pp, const Invariants *inv0, PetscInt max_passes, ErmRemeshStats *st)
+PetscErrorCode RMFlipAll(RM *r, const PlanParams *pp, const Invariants *inv0, PetscInt max_passes, ErmRemeshStats *st)
 {
   PetscFunctionBeginUser;
   for (PetscInt pass = 0; pass < max_passes; pass++) {
@@ -173,6 +173,7 @@ static PetscErrorCode RMRemeshLocal(RM *r, const ErmRemeshParams *p, ErmRemeshSt
   st->mean_edge_length = hmean;
   st->min_angle_before = RMMinAngle(r);
   pp.flip             = p->flip;
+  pp.halfedge         = PETSC_FALSE;
   pp.cos_dihedral     = PetscCosReal(p->flip_dihedral * PETSC_PI / 180);
   pp.split            = p->split_length * hmean;
   pp.collapse         = p->collapse_length * hmean;

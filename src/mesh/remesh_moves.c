@@ -67,6 +67,7 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     }
     r->fixed[m] = (uint8_t)(r->fixed[a] && r->fixed[b]);
     r->dead[m]  = 0;
+    if (r->tracked) r->id[m] = -1;
     if (r->tagged) {
       PetscReal xw[3];
       PetscBool onwire;
@@ -134,6 +135,7 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     }
     r->fixed[m] = (uint8_t)(r->fixed[r->sv[2 * s]] && r->fixed[r->sv[2 * s + 1]]);
     r->dead[m]  = 0;
+    if (r->tracked) r->id[m] = -1;
     if (r->tagged) {
       r->tag[m]      = r->tag[r->sv[2 * s]];
       r->tag[m].wire = -1;
@@ -468,7 +470,7 @@ static PetscBool RMCollapseCheck(const RM *r, const PlanParams *pp, PetscInt h, 
   if (nk - 1 + nr - 1 - common > RM_MAX_VALENCE) return PETSC_FALSE; /* keep takes rem's other neighbours */
   /* geometry */
   *topological = PETSC_FALSE;
-  tpos         = (pa == pb) ? 0.5 : 0;
+  tpos         = (pa == pb && !pp->halfedge) ? 0.5 : 0;
   for (int d = 0; d < 3; d++) {
     xk[d]       = r->x[3 * keep + d];
     xr[d]       = r->x[3 * rem + d] + r->L[d] * w[d];

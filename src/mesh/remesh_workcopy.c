@@ -17,6 +17,13 @@ PetscErrorCode RMEnsure(RM *r, PetscInt nv, PetscInt nf, PetscInt ns)
       PetscCall(PetscFree(r->tag));
       r->tag = t;
     }
+    if (r->tracked) {
+      PetscInt *id;
+      PetscCall(PetscMalloc1(c, &id));
+      if (r->nv) PetscCall(PetscArraycpy(id, r->id, r->nv));
+      PetscCall(PetscFree(r->id));
+      r->id = id;
+    }
     PetscCall(PetscMalloc1(3 * c, &x));
     PetscCall(PetscCalloc1(c, &fx));
     PetscCall(PetscCalloc1(c, &dd));
@@ -77,7 +84,7 @@ PetscErrorCode RMDestroy(RM *r)
 {
   PetscFunctionBeginUser;
   PetscCall(RMFreeDerived(r));
-  PetscCall(ErmFreeArrays(&r->x, &r->fixed, &r->dead, &r->tag, &r->fv, &r->fo, &r->sv, &r->so, NULL));
+  PetscCall(ErmFreeArrays(&r->x, &r->fixed, &r->dead, &r->tag, &r->id, &r->fv, &r->fo, &r->sv, &r->so, NULL));
   PetscCall(PetscMemzero(r, sizeof(*r)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -96,6 +103,10 @@ PetscErrorCode RMCopyData(const RM *src, RM *dst)
     dst->tagged = PETSC_TRUE;
     PetscCall(PetscMalloc1(dst->cv + 1, &dst->tag));
   }
+  if (src->tracked && !dst->tracked) {
+    dst->tracked = PETSC_TRUE;
+    PetscCall(PetscMalloc1(dst->cv + 1, &dst->id));
+  }
   PetscCall(RMEnsure(dst, src->nv, src->nf, src->ns));
   dst->nv = src->nv;
   dst->nf = src->nf;
@@ -105,6 +116,7 @@ PetscErrorCode RMCopyData(const RM *src, RM *dst)
     PetscCall(PetscArraycpy(dst->fixed, src->fixed, src->nv));
     PetscCall(PetscArraycpy(dst->dead, src->dead, src->nv));
     if (src->tagged) PetscCall(PetscArraycpy(dst->tag, src->tag, src->nv));
+    if (src->tracked) PetscCall(PetscArraycpy(dst->id, src->id, src->nv));
   }
   if (src->nf) {
     PetscCall(PetscArraycpy(dst->fv, src->fv, 3 * src->nf));
@@ -179,6 +191,7 @@ PetscErrorCode RMCompact(RM *r)
     r->fixed[nv] = r->fixed[v];
     r->dead[nv]  = 0;
     if (r->tagged) r->tag[nv] = r->tag[v];
+    if (r->tracked) r->id[nv] = r->id[v];
     nv++;
   }
   for (PetscInt f = 0; f < r->nf; f++) {

@@ -54,6 +54,8 @@ typedef struct {
   ErmOffset *so;                     /* 6 ns */
   ErmVertexTag *tag;                 /* nv, when tagged: bodies and wires (bodies.c, wire.c) */
   PetscBool     tagged;
+  PetscInt     *id;                  /* nv, when tracked: the source mesh's vertex (-1: a new one; coarsen.c) */
+  PetscBool     tracked;
   ErmWires      wires;               /* borrowed from the source mesh */
   /* derived by RMBuild */
   PetscInt  *twin, *vhe, *hloop;     /* 3 nf, nv, 3 nf (boundary loop of a free half-edge) */
@@ -109,6 +111,7 @@ static inline int RMPriority(const RM *r, PetscInt v)
 
 typedef struct {
   PetscBool flip;
+  PetscBool halfedge; /* a collapse leaves its kept end where it is (coarsen.c) */
   PetscReal cos_dihedral, split, collapse, weed_area, cos_fold, min_angle;
 } PlanParams;
 
@@ -124,6 +127,8 @@ PETSC_INTERN PetscErrorCode RMBuild(RM *, PetscBool *ok, char why[], size_t len)
 PETSC_INTERN PetscInt       RMFan(const RM *, PetscInt v, PetscInt he[], PetscInt max);
 PETSC_INTERN PetscInt       RMRing(const RM *, PetscInt v, PetscInt nb[], int no[][3]);
 PETSC_INTERN PetscErrorCode RMToMesh(const RM *, ErmMesh src, ErmMesh *out);
+/* Delaunay flips until none applies (remesh.c) */
+PETSC_INTERN PetscErrorCode RMFlipAll(RM *, const PlanParams *, const Invariants *inv0, PetscInt max_passes, ErmRemeshStats *);
 /* moves (remesh_moves.c) */
 PETSC_INTERN PetscErrorCode RMApplyBatch(RM *, const Invariants *inv0, Move *moves, PetscInt n, PetscInt *napplied, PetscInt *refused);
 PETSC_INTERN PetscErrorCode RMPlanFlips(RM *, const PlanParams *, Move **moves, PetscInt *nmoves, PetscInt *blocked);

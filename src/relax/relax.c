@@ -41,6 +41,8 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->saddle_max       = 10;
   r->saddle_max_size  = 100000; /* one more factorisation: above, Newton without bending uses AMG and factors nothing */
   r->lmvm_h0          = ERM_LMVM_H0_DIAGONAL;
+  r->multilevel       = PETSC_FALSE; /* slower than the plain fine start where measured (docs/relax.md) */
+  r->ml_min_vertices  = 1000; /* Schwarz P: level 4 (6,140) starts from 1,535, level 5 from 6,143 and 1,536 */
   r->edge_rings       = 8; /* the edge balance needs >= 1, the travel of an edge spreads over more: docs/relax.md, "Edge following" */
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */
@@ -174,6 +176,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscOptionsEnd();
   PetscCall(ErmRemeshSetFromOptions(r->mesh->comm, &r->remesh_params));
   PetscCall(ErmRelaxRegulariseSetFromOptions(r));
+  PetscCall(ErmRelaxMultilevelSetFromOptions(r));
   PetscCall(ErmRelaxWatchSetFromOptions(r->mesh->comm, r->quiet, &r->watch));
   PetscCheck(r->cycle_its >= 1 && r->max_cycles >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_cycle_its and -relax_cycles must be >= 1");
   PetscCheck(r->remesh_growth >= 1, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_remesh_growth must be >= 1, not %g", (double)r->remesh_growth);

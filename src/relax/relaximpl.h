@@ -134,6 +134,10 @@ struct _p_ErmRelax {
   PetscLogStage   stage;
   PetscReal      *Eterm0; /* per term, at the start of ErmRelaxSolve (freed when it returns) */
   ErmRelaxWatch   watch;   /* progress lines, cycle history, -vtu_series (watch.c) */
+  PetscBool          multilevel;      /* -relax_multilevel */
+  PetscInt           ml_min_vertices; /* -relax_multilevel_min_vertices */
+  PetscInt           ml_levels;       /* coarse levels the start relaxed (0: none) */
+  PetscBool          nested;          /* a coarse level of that start: no verdict line */
 };
 
 typedef struct {
@@ -212,6 +216,10 @@ PETSC_INTERN PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal 
    falls below the converged energy without limit (mu < 0, no self-avoidance) */
 PETSC_INTERN PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxProbeShrink(ErmRelax, PetscBool *);
+
+/* multilevel.c: the multilevel start of a fine input (moves the input's vertices, or leaves them) */
+PETSC_INTERN PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxMultilevelStart(ErmRelax);
 
 /* watch.c */
 PETSC_INTERN PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm, PetscBool quiet, ErmRelaxWatch *);

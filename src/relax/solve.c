@@ -252,6 +252,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
   comm    = r->mesh->comm;
   PetscCall(ErmMeshCheckDistributed(r->mesh, "ErmRelaxSolve"));
   PetscCall(PetscTime(&t0));
+  PetscCall(ErmRelaxMultilevelStart(r)); /* a fine input: from relaxed coarsenings of itself */
   mc.r = r;
   PetscCall(ErmRelaxSetUpMesh(r));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X0, &r->E0, r->G));

@@ -325,6 +325,6 @@ PetscErrorCode ErmRelaxPrintVerdict(ErmRelax r)
   static const char *const lead[] = {[ERM_RELAX_CONVERGED] = "relaxation converged:", [ERM_RELAX_NOT_CONVERGED] = "relaxation NOT converged:", [ERM_RELAX_UNBOUNDED_BELOW] = "the energy is unbounded below:", [ERM_RELAX_DEGENERATE_MESH] = "the mesh degenerated:", [ERM_RELAX_INTERRUPTED] = "relaxation interrupted"};
 
   PetscFunctionBeginUser;
-  if (r->verdict != ERM_RELAX_NOT_RUN) PetscCall(PetscPrintf(r->mesh->comm, "ermorph: %s %s\n", lead[r->verdict], r->detail));
+  if (r->verdict != ERM_RELAX_NOT_RUN && !r->nested) PetscCall(PetscPrintf(r->mesh->comm, "ermorph: %s %s\n", lead[r->verdict], r->detail));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

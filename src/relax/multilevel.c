@@ -1,0 +1,239 @@
+/* The multilevel start of a fine input (-relax_multilevel; docs/relax.md "Fine and imported
+   starts"). A fine mesh far from its minimum moves by many edge lengths, and the normal gauge goes
+   stale after about one (-relax_stale_move), so the cycles grow with the level. Here the input is
+   coarsened about 4x per level by half-edge collapses (src/mesh/coarsen.c) down to
+   -relax_multilevel_min_vertices, the coarsest is relaxed, its displacement prolongated
+   (harmonically) to the next finer mesh, that one relaxed from there, and so on up to the input
+   itself, which the ordinary cycles then relax to the requested tolerance with its own vertices.
+   The coarse levels keep their vertices (flips and smoothing only, so the prolongation knows them)
+   and are solved only to -relax_level_tol of their first |g|, like the coarse-to-fine path's
+   intermediate levels. */
+#include "relaximpl.h"
+
+#define ERM_ML_MAX_LEVELS 8
+
+PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax r)
+{
+  PetscFunctionBeginUser;
+  PetscOptionsBegin(r->mesh->comm, NULL, "Relaxation: multilevel start of a fine input", "ErmRelax");
+  PetscCall(PetscOptionsBool("-relax_multilevel", "Start a fine input (-relax_refine 0) from relaxed coarsenings of itself, where it applies (experimental: slower than the plain fine start on Schwarz P, docs/relax.md)", "ErmRelaxSolve", r->multilevel, &r->multilevel, NULL));
+  PetscCall(PetscOptionsInt("-relax_multilevel_min_vertices", "The coarsest level of the multilevel start has at least this many vertices (each level about 4x fewer than the next)", "ErmRelaxSolve", r->ml_min_vertices, &r->ml_min_vertices, NULL));
+  PetscOptionsEnd();
+  PetscCheck(r->ml_min_vertices >= 10, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_multilevel_min_vertices must be >= 10, not %" PetscInt_FMT, r->ml_min_vertices);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Whether the start applies to this run, and if not why (for -info). */
+static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, char why[], size_t len)
+{
+  ErmMesh     m = r->mesh;
+  PetscMPIInt size;
+  PetscBool   selfavoid;
+  PetscReal   E;
+  ErmWires    wires;
+
+  PetscFunctionBeginUser;
+  *applies = PETSC_FALSE;
+  PetscCallMPI(MPI_Comm_size(m->comm, &size));
+  PetscCall(ErmEnergySetUp(r->energy));
+  PetscCall(ErmEnergyGetTermEnergy(r->energy, "selfavoid", &selfavoid, &E));
+  PetscCall(ErmMeshGetWires(m, &wires));
+  if (!r->multilevel) PetscCall(PetscSNPrintf(why, len, "-relax_multilevel 0"));
+  else if (r->refine_levels > 0) PetscCall(PetscSNPrintf(why, len, "the run refines (-relax_refine %" PetscInt_FMT "): the coarse-to-fine path", r->refine_levels));
+  else if (r->has_resume) PetscCall(PetscSNPrintf(why, len, "a resumed run"));
+  else if (size > 1) PetscCall(PetscSNPrintf(why, len, "%d processes (the coarsening is serial for now)", (int)size));
+  else if (m->nv_global < 4 * r->ml_min_vertices) PetscCall(PetscSNPrintf(why, len, "%" PetscInt_FMT " vertices, fewer than 4 x -relax_multilevel_min_vertices %" PetscInt_FMT, m->nv_global, r->ml_min_vertices));
+  else if (m->ns_global > 0) PetscCall(PetscSNPrintf(why, len, "tubules (no coarsening of segments)"));
+  else if (selfavoid) PetscCall(PetscSNPrintf(why, len, "self-avoidance (a coarse level's contacts are not the fine one's)"));
+  else if (wires) PetscCall(PetscSNPrintf(why, len, "wires (sliding vertices are not prolongated onto them)"));
+  else *applies = PETSC_TRUE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A relaxation of the same energy on a coarse level: this run's settings, no refinement, no
+   splits or collapses, no saddle check or probe, no lines but the one the caller prints. */
+static PetscErrorCode ErmRelaxCreateLevel(ErmRelax r, ErmRelax *level)
+{
+  ErmRelax s;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxCreate(r->energy, &s));
+  s->cycle_its            = r->cycle_its;
+  s->max_cycles           = r->max_cycles;
+  s->refine_levels        = 0;
+  s->edge_rings           = r->edge_rings;
+  s->refine_tol           = r->refine_tol;
+  s->unbounded_factor     = r->unbounded_factor;
+  s->quiet                = PETSC_TRUE;
+  s->remesh               = r->remesh;
+  s->lmvm_h0              = r->lmvm_h0;
+  s->remesh_params        = r->regularise; /* the vertices stay: the prolongation is by vertex */
+  s->regularise           = r->regularise;
+  s->vconstrained         = r->vconstrained;
+  s->voption              = r->voption;
+  s->V0                   = r->V0;
+  s->tangent_pc           = r->tangent_pc;
+  s->deflate_translations = r->deflate_translations;
+  s->rise_tol             = r->rise_tol;
+  s->quality_angle        = r->quality_angle;
+  s->sliver_angle         = r->sliver_angle;
+  s->remesh_growth        = r->remesh_growth;
+  s->refine_smooth        = r->refine_smooth;
+  s->stale_move           = r->stale_move;
+  s->unbounded_probe      = PETSC_FALSE;
+  s->saddle_escape        = PETSC_FALSE;
+  s->pin_translations     = r->pin_translations;
+  s->newton_lag           = r->newton_lag;
+  s->level_tol            = r->level_tol;
+  s->level_g0             = r->level_tol > 0 ? -1 : 0; /* to -relax_level_tol of its first |g| */
+  s->multilevel           = PETSC_FALSE;
+  s->nested               = PETSC_TRUE;
+  s->watch.quiet          = PETSC_TRUE;
+  s->watch.interval       = -1;
+  PetscCall(PetscStrncpy(s->info.tao_type, r->info.tao_type, sizeof(s->info.tao_type)));
+  *level = s;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* d <- b - a per vertex, the minimum image along periodic directions (a move below half a cell) */
+static void ErmDisplacement(ErmMesh m, PetscInt n, const PetscReal a[], const PetscReal b[], PetscReal d[])
+{
+  for (PetscInt i = 0; i < n; i++)
+    for (int k = 0; k < 3; k++) {
+      PetscReal t = b[3 * i + k] - a[3 * i + k];
+      if (m->periodic[k] && m->L[k] > 0) t -= m->L[k] * PetscFloorReal(t / m->L[k] + 0.5);
+      d[3 * i + k] = t;
+    }
+}
+
+/* Keep only the part of d along the area-weighted vertex normals of m at x: the coarse level's
+   tangential moves (its regularisations reshuffle the collapsed mesh by up to a coarse edge) say
+   nothing about the shape, and prolongated they shear the fine mesh against its connectivity
+   (Schwarz P level 4: 0.6-degree corners that flips and smoothing did not undo). */
+static PetscErrorCode ErmNormalPart(ErmMesh m, const PetscReal x[], PetscReal d[])
+{
+  PetscReal *n;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscCalloc1(3 * m->nv + 1, &n));
+  for (PetscInt f = 0; f < m->nf; f++) {
+    PetscReal p[3][3], u[3], w[3], c[3];
+    for (int k = 0; k < 3; k++)
+      for (int e = 0; e < 3; e++) p[k][e] = x[3 * m->fv[3 * f + k] + e] + m->L[e] * m->foff[9 * f + 3 * k + e];
+    for (int e = 0; e < 3; e++) {
+      u[e] = p[1][e] - p[0][e];
+      w[e] = p[2][e] - p[0][e];
+    }
+    c[0] = u[1] * w[2] - u[2] * w[1];
+    c[1] = u[2] * w[0] - u[0] * w[2];
+    c[2] = u[0] * w[1] - u[1] * w[0];
+    for (int k = 0; k < 3; k++)
+      for (int e = 0; e < 3; e++) n[3 * m->fv[3 * f + k] + e] += c[e];
+  }
+  for (PetscInt v = 0; v < m->nv; v++) {
+    PetscReal *nv = &n[3 * v], nn = nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2], dn;
+    if (!(nn > 0) || (m->vflags[v] & ERM_VERTEX_EDGE)) continue; /* a free edge's conormal move is shape */
+    dn = (d[3 * v] * nv[0] + d[3 * v + 1] * nv[1] + d[3 * v + 2] * nv[2]) / nn;
+    for (int e = 0; e < 3; e++) d[3 * v + e] = dn * nv[e];
+  }
+  PetscCall(PetscFree(n));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
+{
+  ErmMesh         lev[ERM_ML_MAX_LEVELS + 1] = {NULL};
+  PetscInt       *par[ERM_ML_MAX_LEVELS + 1] = {NULL}, nl = 0, cycles = 0, its = 0;
+  PetscBool       applies, ok = PETSC_TRUE;
+  char            why[256];
+  PetscLogDouble  t0, t1;
+  MPI_Comm        comm = r->mesh->comm;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxMultilevelApplies(r, &applies, why, sizeof(why)));
+  if (!applies) {
+    PetscCall(PetscInfo(NULL, "multilevel start off: %s\n", why));
+    if (r->multilevel && !r->quiet) PetscCall(PetscPrintf(comm, "relax: the multilevel start does not apply: %s\n", why));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscTime(&t0));
+  lev[0] = r->mesh;
+  PetscCall(PetscObjectReference((PetscObject)lev[0]));
+  while (nl < ERM_ML_MAX_LEVELS && lev[nl]->nv_global / 4 >= r->ml_min_vertices) {
+    PetscCall(ErmMeshCoarsen(lev[nl], lev[nl]->nv_global / 4, &lev[nl + 1], &par[nl + 1]));
+    if (lev[nl + 1]->nv_global > lev[nl]->nv_global / 2) { /* the collapses got stuck: stop here */
+      PetscCall(PetscInfo(NULL, "multilevel: coarsening %" PetscInt_FMT " vertices stopped at %" PetscInt_FMT "\n", lev[nl]->nv_global, lev[nl + 1]->nv_global));
+      PetscCall(ErmMeshDestroy(&lev[nl + 1]));
+      PetscCall(PetscFree(par[nl + 1]));
+      break;
+    }
+    nl++;
+  }
+  for (PetscInt j = nl; j >= 1 && ok; j--) {
+    ErmRelax         s;
+    ErmMesh          cm;
+    Vec              Xc;
+    const PetscReal *xs;
+    PetscReal       *x0, *dc, *df, *xf;
+    PetscInt         nc = lev[j]->nv_global, nf = lev[j - 1]->nv_global;
+    ErmRelaxVerdict  verdict;
+    const char      *detail;
+
+    PetscCall(PetscMalloc4(3 * nc, &x0, 3 * nc, &dc, 3 * nf, &df, 3 * nf, &xf));
+    PetscCall(ErmMeshGetLocalCoordinates(lev[j], &xs));
+    PetscCall(PetscArraycpy(x0, xs, 3 * nc));
+    PetscCall(ErmMeshRestoreLocalCoordinates(lev[j], &xs));
+    PetscCall(ErmEnergySetMesh(r->energy, lev[j]));
+    PetscCall(ErmEnergySetUp(r->energy));
+    PetscCall(ErmRelaxCreateLevel(r, &s));
+    PetscCall(ErmRelaxSolve(s));
+    PetscCall(ErmRelaxGetVerdict(s, &verdict, &detail));
+    cm = ErmEnergyGetMesh(r->energy); /* a regularisation may have replaced lev[j], with the same vertices */
+    cycles += s->info.cycles;
+    its += s->info.iterations;
+    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: multilevel level %" PetscInt_FMT " of %" PetscInt_FMT " (%" PetscInt_FMT " vertices): %s in %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations, E %.12g, |g| %.3e\n", nl - j + 1, nl, nc, ErmRelaxVerdicts[verdict], s->info.cycles, s->info.iterations, (double)s->info.energy, (double)s->info.gnorm));
+    if (verdict == ERM_RELAX_INTERRUPTED) {
+      int sig;
+      PetscCall(ErmRelaxGetInterruptSignal(s, &sig));
+      ErmRelaxInterrupted = sig; /* the input's first cycle acts on it */
+    }
+    if (verdict != ERM_RELAX_CONVERGED || cm->nv_global != nc) {
+      ok = PETSC_FALSE;
+      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: multilevel start abandoned at %" PetscInt_FMT " vertices (%s): the input is relaxed from where it was\n", nc, cm->nv_global != nc ? "the vertex count changed" : detail));
+    } else {
+      PetscCall(ErmMeshGetLocalCoordinates(cm, &xs));
+      ErmDisplacement(cm, nc, x0, xs, dc);
+      PetscCall(ErmNormalPart(lev[j], x0, dc));
+      PetscCall(ErmMeshRestoreLocalCoordinates(cm, &xs));
+      PetscCall(ErmMeshProlongDisplacement(lev[j - 1], nc, par[j], dc, df));
+      PetscCall(ErmMeshGetLocalCoordinates(lev[j - 1], &xs));
+      for (PetscInt i = 0; i < 3 * nf; i++) xf[i] = xs[i] + df[i];
+      PetscCall(ErmMeshRestoreLocalCoordinates(lev[j - 1], &xs));
+      {
+        /* a finer coarse level starts from the prolongation; the input only once every level converged */
+        Vec        X;
+        PetscReal *xa;
+        PetscCall(ErmMeshGetCoordinates(lev[j - 1], &Xc));
+        PetscCall(VecDuplicate(Xc, &X));
+        PetscCall(VecGetArray(X, &xa));
+        PetscCall(PetscArraycpy(xa, xf, 3 * nf));
+        PetscCall(VecRestoreArray(X, &xa));
+        PetscCall(ErmMeshSetCoordinates(lev[j - 1], X));
+        PetscCall(VecDestroy(&X));
+      }
+    }
+    PetscCall(ErmRelaxDestroy(&s));
+    PetscCall(PetscFree4(x0, dc, df, xf));
+  }
+  PetscCall(ErmEnergySetMesh(r->energy, lev[0]));
+  PetscCall(ErmEnergySetUp(r->energy));
+  r->mesh = lev[0];
+  for (PetscInt j = 0; j <= nl; j++) {
+    PetscCall(ErmMeshDestroy(&lev[j]));
+    PetscCall(PetscFree(par[j]));
+  }
+  PetscCall(PetscTime(&t1));
+  r->ml_levels = ok ? nl : 0;
+  if (!r->quiet && nl) PetscCall(PetscPrintf(comm, "relax: multilevel start%s: %" PetscInt_FMT " coarse levels, %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations, %.3g s\n", ok ? "" : " (abandoned)", nl, cycles, its, (double)(t1 - t0)));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}

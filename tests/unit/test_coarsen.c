@@ -1,0 +1,93 @@
+/* Coarsening and prolongation of the multilevel start (src/mesh/coarsen.c): Schwarz P at level 4
+   (periodic, lattice offsets) and a helicoid with a fixed outer rim and a free inner edge are
+   coarsened about 4x; the vertex count is the target, the topology (Euler characteristic, boundary
+   edges up to the collapses along them) stays, every coarse vertex sits exactly on its parent,
+   every fixed vertex survives fixed, the coarse area is within 5% of the fine one (the generator's
+   Schwarz P is a polyhedron whose creases the collapses round: 3.0 -> 2.87); the zero
+   displacement prolongates to zero exactly and a rigid translation to itself (1e-14). */
+#include <ermorph.h>
+
+#include "test_check.h"
+
+static PetscErrorCode CheckCoarsen(const char *name, ErmMesh fine, PetscInt target)
+{
+  ErmMesh          coarse;
+  PetscInt        *parent, nvf, nvc, nbf, nbc, chif, chic, nfixed = 0, nfixed_c = 0;
+  const PetscReal *xf, *xc;
+  const uint8_t   *ff, *fc;
+  Vec              Xf, Xc;
+  PetscReal        af, ac, *dc, *df, t[3] = {0.0123, -0.0456, 0.0789}, err0 = 0, errt = 0;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshCoarsen(fine, target, &coarse, &parent));
+  PetscCall(ErmMeshGetSizes(fine, &nvf, NULL, &nbf, NULL));
+  PetscCall(ErmMeshGetSizes(coarse, &nvc, NULL, &nbc, NULL));
+  PetscCall(ErmMeshGetEulerCharacteristic(fine, &chif));
+  PetscCall(ErmMeshGetEulerCharacteristic(coarse, &chic));
+  PetscCall(ErmMeshGetArea(fine, &af));
+  PetscCall(ErmMeshGetArea(coarse, &ac));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: %" PetscInt_FMT " -> %" PetscInt_FMT " vertices (target %" PetscInt_FMT "), boundary edges %" PetscInt_FMT " -> %" PetscInt_FMT ", area %.6f -> %.6f\n", name, nvf, nvc, target, nbf, nbc, (double)af, (double)ac));
+  CHECK(nvc == target, "%s: %" PetscInt_FMT " coarse vertices, not the target %" PetscInt_FMT, name, nvc, target);
+  CHECK(chic == chif, "%s: Euler characteristic %" PetscInt_FMT " -> %" PetscInt_FMT, name, chif, chic);
+  CHECK((nbf == 0) == (nbc == 0) && nbc <= nbf, "%s: boundary edges %" PetscInt_FMT " -> %" PetscInt_FMT, name, nbf, nbc);
+  CHECK(PetscAbsReal(ac - af) < 0.05 * af, "%s: area %g -> %g", name, (double)af, (double)ac);
+  PetscCall(ErmMeshGetCoordinates(fine, &Xf));
+  PetscCall(ErmMeshGetCoordinates(coarse, &Xc));
+  PetscCall(VecGetArrayRead(Xf, &xf));
+  PetscCall(VecGetArrayRead(Xc, &xc));
+  PetscCall(ErmMeshGetVertexFlags(fine, &ff));
+  PetscCall(ErmMeshGetVertexFlags(coarse, &fc));
+  for (PetscInt v = 0; v < nvf; v++) nfixed += (ff[v] & ERM_VERTEX_FIXED) ? 1 : 0;
+  for (PetscInt i = 0; i < nvc; i++) {
+    const PetscInt v = parent[i];
+    PetscBool      same = PETSC_TRUE;
+    for (int d = 0; d < 3; d++) same = (PetscBool)(same && xc[3 * i + d] == xf[3 * v + d]);
+    CHECK(same, "%s: coarse vertex %" PetscInt_FMT " is not at its parent %" PetscInt_FMT, name, i, v);
+    CHECK(!(ff[v] & ERM_VERTEX_FIXED) == !(fc[i] & ERM_VERTEX_FIXED), "%s: the fixed flag of vertex %" PetscInt_FMT " changed", name, v);
+    nfixed_c += (fc[i] & ERM_VERTEX_FIXED) ? 1 : 0;
+  }
+  CHECK(nfixed_c == nfixed, "%s: %" PetscInt_FMT " fixed vertices, %" PetscInt_FMT " of them left", name, nfixed, nfixed_c);
+  PetscCall(VecRestoreArrayRead(Xf, &xf));
+  PetscCall(VecRestoreArrayRead(Xc, &xc));
+  PetscCall(PetscMalloc2(3 * nvc, &dc, 3 * nvf, &df));
+  for (PetscInt i = 0; i < 3 * nvc; i++) dc[i] = 0;
+  PetscCall(ErmMeshProlongDisplacement(fine, nvc, parent, dc, df));
+  for (PetscInt i = 0; i < 3 * nvf; i++) err0 = PetscMax(err0, PetscAbsReal(df[i]));
+  for (PetscInt i = 0; i < nvc; i++)
+    for (int d = 0; d < 3; d++) dc[3 * i + d] = t[d];
+  PetscCall(ErmMeshProlongDisplacement(fine, nvc, parent, dc, df));
+  for (PetscInt v = 0; v < nvf; v++)
+    for (int d = 0; d < 3; d++) errt = PetscMax(errt, PetscAbsReal(df[3 * v + d] - t[d]));
+  CHECK(err0 == 0, "%s: the zero displacement prolongates to %g", name, (double)err0);
+  CHECK(errt < 1e-14, "%s: a translation prolongates with error %g", name, (double)errt);
+  PetscCall(PetscFree2(dc, df));
+  PetscCall(PetscFree(parent));
+  PetscCall(ErmMeshDestroy(&coarse));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+int main(int argc, char **argv)
+{
+  ErmSurfaceParams p;
+  ErmMesh          m;
+  PetscInt         nv;
+
+  PetscCall(PetscInitialize(&argc, &argv, NULL, NULL));
+  PetscCall(ErmInitialize());
+  PetscCall(ErmSurfaceParamsDefault(&p));
+  p.refine = 4;
+  PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "schwarzp", &p, &m));
+  PetscCall(ErmMeshGetSizes(m, &nv, NULL, NULL, NULL));
+  PetscCall(CheckCoarsen("schwarzp level 4", m, nv / 4));
+  PetscCall(ErmMeshDestroy(&m));
+  PetscCall(ErmSurfaceParamsDefault(&p));
+  p.refine    = 3;
+  p.fix_outer = PETSC_TRUE;
+  PetscCall(ErmSurfaceCreate(PETSC_COMM_WORLD, "helicoid", &p, &m));
+  PetscCall(ErmMeshGetSizes(m, &nv, NULL, NULL, NULL));
+  PetscCall(CheckCoarsen("helicoid level 3, outer rim fixed", m, nv / 2));
+  PetscCall(ErmMeshDestroy(&m));
+  ERM_TEST_END("test_coarsen");
+  PetscCall(PetscFinalize());
+  return nfail ? 1 : 0;
+}
