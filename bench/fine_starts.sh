@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Fine and imported starts against the coarse-to-fine path (issue 13; docs/relax.md "Fine and
 # imported starts", docs/benchmarks.md): Schwarz P (tension only, volume fraction 1/2) relaxed at
-# level L straight from the generator, from the generator's mesh imported as a .fe file, and from
-# level 1 with -relax_refine L-1. Reports the verdict, cycles, Newton iterations, the area error
+# level L straight from the generator, from the generator's mesh imported as a .fe file, from the
+# generator through the multilevel start (-relax_multilevel) and from level 1 with -relax_refine L-1. Reports the verdict, cycles, Newton iterations, the area error
 # against 2.345102884 and the process CPU time (user + sys, /usr/bin/time) of one run each.
 # usage: [LEVELS="3 4"] bench/fine_starts.sh [ERMORPH] [OUT.csv]
 set -uo pipefail
@@ -13,10 +13,11 @@ base=(-kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet)
 echo "level,start,verdict,cycles,iterations,vertices,area_error,cpu_s" >"$out"
 for L in $levels; do
   "$ermorph" -surface schwarzp -surface_refine "$L" -eval_only -mesh_out "$tmp/g.fe" >/dev/null 2>&1
-  for start in generator imported coarse; do
+  for start in generator imported multilevel coarse; do
     case $start in
       generator) opts=(-surface schwarzp -surface_refine "$L" -relax_refine 0) ;;
       imported) opts=(-mesh_file "$tmp/g.fe") ;;
+      multilevel) opts=(-surface schwarzp -surface_refine "$L" -relax_refine 0 -relax_multilevel) ;;
       coarse) opts=(-surface schwarzp -surface_refine 1 -relax_refine $((L - 1))) ;;
     esac
     /usr/bin/time -f "%U %S" -o "$tmp/t" "$ermorph" "${opts[@]}" "${base[@]}" -summary "$tmp/s.json" >/dev/null 2>&1

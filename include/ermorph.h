@@ -401,6 +401,12 @@ PETSC_EXTERN PetscErrorCode ErmMeshRemesh(ErmMesh, const ErmRemeshParams *, ErmM
    neighbours) elsewhere, so a rigid translation prolongates exactly. Whole mesh on rank 0. */
 PETSC_EXTERN PetscErrorCode ErmMeshCoarsen(ErmMesh, PetscInt target, ErmMesh *coarse, PetscInt **parent);
 PETSC_EXTERN PetscErrorCode ErmMeshProlongDisplacement(ErmMesh fine, PetscInt nc, const PetscInt parent[], const PetscReal dc[], PetscReal df[]);
+/* The piecewise-linear prolongation: each fine vertex (not fixed or on a free edge) is carried
+   along its normal (averaged over smooth rings of neighbours) onto the coarse mesh at xc (its own faces, searched near the coarse vertex of the
+   nearest parent, within reach), and from there with that face's corners' displacements dc to its
+   new place in xf (others keep what xf holds). The fine triangles deform like the coarse ones, and
+   the fine detail off the coarse surface goes. nmapped: how many vertices it placed. */
+PETSC_EXTERN PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt parent[], ErmMesh coarse, const PetscReal xc[], const PetscReal dc[], PetscReal reach, PetscInt smooth, PetscReal xf[], PetscInt *nmapped);
 
 /* ---------------------------------------------------------------- stability */
 /* Lowest eigenpairs of the gauge-reduced Hessian K = B^T H B against the lumped mass

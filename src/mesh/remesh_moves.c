@@ -572,6 +572,51 @@ PetscErrorCode RMPlanCollapses(RM *r, const PlanParams *pp, Move **moves, PetscI
     }
   for (PetscInt h = 0; h < 3 * r->nf; h++) ncand += cand[h];
   PetscCall(PetscMalloc1(ncand + r->ns + 1, &mv));
+  if (pp->halfedge) {
+    /* coarsening: most edges are candidates, and the locks keep one in ten of them; check them
+       in the order of their length and only those whose ends are still free (Schwarz P level 5:
+       the checks of all took 3.5 s a hierarchy) */
+    PetscInt nc = 0;
+    for (PetscInt h = 0; h < 3 * r->nf; h++) {
+      PetscReal pa[3], pb[3];
+      if (!cand[h]) continue;
+      RMCorner(r, h, NULL, pa);
+      RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
+      mv[nc].h     = h;
+      mv[nc++].key = Dist(pa, pb);
+    }
+    qsort(mv, nc, sizeof(Move), MoveCompare);
+    for (PetscInt i = 0; i < nc; i++) {
+      PetscBool topo;
+      PetscReal key = mv[i].key;
+      if (lock[r->fv[mv[i].h]] || lock[r->fv[ErmHalfedgeNext(mv[i].h)]]) continue;
+      if (!RMCollapseCheck(r, pp, mv[i].h, &mv[n], &topo)) {
+        if (topo) (*rtopo)++;
+        else (*rgeom)++;
+        continue;
+      }
+      mv[n].key = key;
+      {
+        PetscInt  vs[2 * RM_MAXRING + 2], nvs = 0;
+        PetscBool free_ = PETSC_TRUE;
+        vs[nvs++] = mv[n].keep;
+        vs[nvs++] = mv[n].rem;
+        for (int e = 0; e < 2; e++) {
+          PetscInt k = RMRing(r, e ? mv[n].rem : mv[n].keep, nbk, ok_);
+          for (PetscInt j = 0; j < k; j++) vs[nvs++] = nbk[j];
+        }
+        for (PetscInt j = 0; j < nvs && free_; j++)
+          if (lock[vs[j]]) free_ = PETSC_FALSE;
+        if (!free_) continue;
+        for (PetscInt j = 0; j < nvs; j++) lock[vs[j]] = 1;
+      }
+      n++;
+    }
+    PetscCall(ErmFreeArrays(&lock, &cand, NULL));
+    *moves  = mv;
+    *nmoves = n;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   for (PetscInt h = 0; h < 3 * r->nf; h++) {
     PetscBool  topo;
     PetscReal  pa[3], pb[3];

@@ -68,7 +68,8 @@ static PetscErrorCode ErmRelaxCreateLevel(ErmRelax r, ErmRelax *level)
   s->remesh               = r->remesh;
   s->lmvm_h0              = r->lmvm_h0;
   s->remesh_params        = r->regularise; /* the vertices stay: the prolongation is by vertex */
-  s->regularise           = r->regularise;
+  s->remesh_params.flip   = PETSC_FALSE;   /* and the faces: it maps through them (ErmMeshProlongMap) */
+  s->regularise           = s->remesh_params;
   s->vconstrained         = r->vconstrained;
   s->voption              = r->voption;
   s->V0                   = r->V0;
@@ -106,50 +107,18 @@ static void ErmDisplacement(ErmMesh m, PetscInt n, const PetscReal a[], const Pe
     }
 }
 
-/* Keep only the part of d along the area-weighted vertex normals of m at x: the coarse level's
-   tangential moves (its regularisations reshuffle the collapsed mesh by up to a coarse edge) say
-   nothing about the shape, and prolongated they shear the fine mesh against its connectivity
-   (Schwarz P level 4: 0.6-degree corners that flips and smoothing did not undo). */
-static PetscErrorCode ErmNormalPart(ErmMesh m, const PetscReal x[], PetscReal d[])
-{
-  PetscReal *n;
-
-  PetscFunctionBeginUser;
-  PetscCall(PetscCalloc1(3 * m->nv + 1, &n));
-  for (PetscInt f = 0; f < m->nf; f++) {
-    PetscReal p[3][3], u[3], w[3], c[3];
-    for (int k = 0; k < 3; k++)
-      for (int e = 0; e < 3; e++) p[k][e] = x[3 * m->fv[3 * f + k] + e] + m->L[e] * m->foff[9 * f + 3 * k + e];
-    for (int e = 0; e < 3; e++) {
-      u[e] = p[1][e] - p[0][e];
-      w[e] = p[2][e] - p[0][e];
-    }
-    c[0] = u[1] * w[2] - u[2] * w[1];
-    c[1] = u[2] * w[0] - u[0] * w[2];
-    c[2] = u[0] * w[1] - u[1] * w[0];
-    for (int k = 0; k < 3; k++)
-      for (int e = 0; e < 3; e++) n[3 * m->fv[3 * f + k] + e] += c[e];
-  }
-  for (PetscInt v = 0; v < m->nv; v++) {
-    PetscReal *nv = &n[3 * v], nn = nv[0] * nv[0] + nv[1] * nv[1] + nv[2] * nv[2], dn;
-    if (!(nn > 0) || (m->vflags[v] & ERM_VERTEX_EDGE)) continue; /* a free edge's conormal move is shape */
-    dn = (d[3 * v] * nv[0] + d[3 * v + 1] * nv[1] + d[3 * v + 2] * nv[2]) / nn;
-    for (int e = 0; e < 3; e++) d[3 * v + e] = dn * nv[e];
-  }
-  PetscCall(PetscFree(n));
-  PetscFunctionReturn(PETSC_SUCCESS);
-}
-
 PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
 {
   ErmMesh         lev[ERM_ML_MAX_LEVELS + 1] = {NULL};
   PetscInt       *par[ERM_ML_MAX_LEVELS + 1] = {NULL}, nl = 0, cycles = 0, its = 0;
+  PetscReal      *xin[ERM_ML_MAX_LEVELS + 1] = {NULL}; /* each level as coarsened, near the input's shape: the map goes through it */
   PetscBool       applies, ok = PETSC_TRUE;
   char            why[256];
-  PetscLogDouble  t0, t1;
+  PetscLogDouble  t0, t1, tc;
   MPI_Comm        comm = r->mesh->comm;
 
   PetscFunctionBeginUser;
+  if (r->nested) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmRelaxMultilevelApplies(r, &applies, why, sizeof(why)));
   if (!applies) {
     PetscCall(PetscInfo(NULL, "multilevel start off: %s\n", why));
@@ -169,20 +138,26 @@ PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
     }
     nl++;
   }
+  PetscCall(PetscTime(&tc));
+  PetscCall(PetscInfo(NULL, "multilevel: coarsening took %g s\n", (double)(tc - t0)));
+  for (PetscInt j = 1; j <= nl; j++) {
+    const PetscReal *x;
+    PetscCall(PetscMalloc1(3 * lev[j]->nv_global, &xin[j]));
+    PetscCall(ErmMeshGetLocalCoordinates(lev[j], &x));
+    PetscCall(PetscArraycpy(xin[j], x, 3 * lev[j]->nv_global));
+    PetscCall(ErmMeshRestoreLocalCoordinates(lev[j], &x));
+  }
   for (PetscInt j = nl; j >= 1 && ok; j--) {
     ErmRelax         s;
     ErmMesh          cm;
     Vec              Xc;
     const PetscReal *xs;
-    PetscReal       *x0, *dc, *df, *xf;
+    PetscReal       *dc, *df, *xf;
     PetscInt         nc = lev[j]->nv_global, nf = lev[j - 1]->nv_global;
     ErmRelaxVerdict  verdict;
     const char      *detail;
 
-    PetscCall(PetscMalloc4(3 * nc, &x0, 3 * nc, &dc, 3 * nf, &df, 3 * nf, &xf));
-    PetscCall(ErmMeshGetLocalCoordinates(lev[j], &xs));
-    PetscCall(PetscArraycpy(x0, xs, 3 * nc));
-    PetscCall(ErmMeshRestoreLocalCoordinates(lev[j], &xs));
+    PetscCall(PetscMalloc3(3 * nc, &dc, 3 * nf, &df, 3 * nf, &xf));
     PetscCall(ErmEnergySetMesh(r->energy, lev[j]));
     PetscCall(ErmEnergySetUp(r->energy));
     PetscCall(ErmRelaxCreateLevel(r, &s));
@@ -202,13 +177,23 @@ PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
       if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: multilevel start abandoned at %" PetscInt_FMT " vertices (%s): the input is relaxed from where it was\n", nc, cm->nv_global != nc ? "the vertex count changed" : detail));
     } else {
       PetscCall(ErmMeshGetLocalCoordinates(cm, &xs));
-      ErmDisplacement(cm, nc, x0, xs, dc);
-      PetscCall(ErmNormalPart(lev[j], x0, dc));
+      ErmDisplacement(cm, nc, xin[j], xs, dc); /* from the level as coarsened: the finer level's start is that too */
       PetscCall(ErmMeshRestoreLocalCoordinates(cm, &xs));
       PetscCall(ErmMeshProlongDisplacement(lev[j - 1], nc, par[j], dc, df));
       PetscCall(ErmMeshGetLocalCoordinates(lev[j - 1], &xs));
       for (PetscInt i = 0; i < 3 * nf; i++) xf[i] = xs[i] + df[i];
       PetscCall(ErmMeshRestoreLocalCoordinates(lev[j - 1], &xs));
+      {
+        /* the coarse mesh's own deformation, piecewise linear, for the vertices it reaches: vertex
+           by vertex, the displacements (many edge lengths, in turning directions) sheared the fine
+           mesh (Schwarz P level 4: 0.8-degree corners, and 9 cycles after) */
+        PetscReal angle, hc;
+        PetscInt  face, nmapped;
+        PetscCall(ErmRelaxWorstFace(lev[j], xin[j], &angle, &face, NULL, &hc));
+        PetscCall(ErmMeshProlongMap(lev[j - 1], nc, par[j], lev[j], xin[j], dc, 2 * hc, 16, xf, &nmapped));
+        PetscCall(ErmRelaxWorstFace(lev[j - 1], xf, &angle, &face, NULL, NULL));
+        PetscCall(PetscInfo(NULL, "multilevel: prolongated to %" PetscInt_FMT " vertices (%" PetscInt_FMT " mapped): smallest corner %g degrees\n", nf, nmapped, (double)(angle * 180 / PETSC_PI)));
+      }
       {
         /* a finer coarse level starts from the prolongation; the input only once every level converged */
         Vec        X;
@@ -223,17 +208,35 @@ PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
       }
     }
     PetscCall(ErmRelaxDestroy(&s));
-    PetscCall(PetscFree4(x0, dc, df, xf));
+    PetscCall(PetscFree3(dc, df, xf));
   }
-  PetscCall(ErmEnergySetMesh(r->energy, lev[0]));
+  if (ok && nl && r->regularise.smooth > 0) {
+    /* the normal gauge never moves a vertex along the surface, so the input keeps the distribution
+       the map gave it: smoothed, as the coarse path smooths each refined mesh (Schwarz P level 4:
+       area error 1.09e-3 without, against the coarse path's 4.32e-4) */
+    ErmMesh        reg;
+    ErmRemeshStats st;
+    PetscCall(ErmMeshRemesh(lev[0], &r->regularise, &reg, &st));
+    PetscCall(PetscInfo(NULL, "multilevel: the input regularised: smallest corner %g -> %g degrees, %" PetscInt_FMT " flips\n", (double)st.min_angle_before, (double)st.min_angle_after, st.flips));
+    PetscCall(ErmEnergySetMesh(r->energy, reg));
+    r->mesh = reg;
+    PetscCall(ErmMeshDestroy(&reg));
+  } else {
+    PetscCall(ErmEnergySetMesh(r->energy, lev[0]));
+    r->mesh = lev[0];
+  }
   PetscCall(ErmEnergySetUp(r->energy));
-  r->mesh = lev[0];
   for (PetscInt j = 0; j <= nl; j++) {
     PetscCall(ErmMeshDestroy(&lev[j]));
     PetscCall(PetscFree(par[j]));
+    PetscCall(PetscFree(xin[j]));
   }
   PetscCall(PetscTime(&t1));
   r->ml_levels = ok ? nl : 0;
+  /* the input keeps its vertices (flips and smoothing between its cycles, no splits or collapses):
+     its resolution is the one asked for (Schwarz P level 4: the remesh after a failed line search
+     split 31 edges) */
+  if (r->ml_levels) r->remesh_params = r->regularise;
   if (!r->quiet && nl) PetscCall(PetscPrintf(comm, "relax: multilevel start%s: %" PetscInt_FMT " coarse levels, %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations, %.3g s\n", ok ? "" : " (abandoned)", nl, cycles, its, (double)(t1 - t0)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -1,7 +1,7 @@
 /* Coarsening and prolongation of the multilevel start (src/mesh/coarsen.c): Schwarz P at level 4
    (periodic, lattice offsets) and a helicoid with a fixed outer rim and a free inner edge are
    coarsened about 4x; the vertex count is the target, the topology (Euler characteristic, boundary
-   edges up to the collapses along them) stays, every coarse vertex sits exactly on its parent,
+   edges up to the collapses along them) stays, every coarse vertex sits within two fine edges of its parent (the smoothing),
    every fixed vertex survives fixed, the coarse area is within 5% of the fine one (the generator's
    Schwarz P is a polyhedron whose creases the collapses round: 3.0 -> 2.87); the zero
    displacement prolongates to zero exactly and a rigid translation to itself (1e-14). */
@@ -16,7 +16,11 @@ static PetscErrorCode CheckCoarsen(const char *name, ErmMesh fine, PetscInt targ
   const PetscReal *xf, *xc;
   const uint8_t   *ff, *fc;
   Vec              Xf, Xc;
-  PetscReal        af, ac, *dc, *df, t[3] = {0.0123, -0.0456, 0.0789}, err0 = 0, errt = 0;
+  PetscReal        af, ac, *dc, *df, t[3] = {0.0123, -0.0456, 0.0789}, err0 = 0, errt = 0, L[3], dmax = 0, h = 0;
+  PetscBool        per[3];
+  const PetscInt  *fv;
+  const ErmOffset *fo;
+  PetscInt         nff;
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshCoarsen(fine, target, &coarse, &parent));
@@ -35,17 +39,31 @@ static PetscErrorCode CheckCoarsen(const char *name, ErmMesh fine, PetscInt targ
   PetscCall(ErmMeshGetCoordinates(coarse, &Xc));
   PetscCall(VecGetArrayRead(Xf, &xf));
   PetscCall(VecGetArrayRead(Xc, &xc));
+  PetscCall(ErmMeshGetCell(fine, L, per));
+  PetscCall(ErmMeshGetSizes(fine, NULL, &nff, NULL, NULL));
+  PetscCall(ErmMeshGetFaces(fine, &fv, &fo));
+  for (PetscInt f = 0; f < nff; f++)
+    for (int k = 0; k < 3; k++) {
+      PetscReal l = 0;
+      for (int d = 0; d < 3; d++) l += PetscSqr(xf[3 * fv[3 * f + (k + 1) % 3] + d] + L[d] * fo[9 * f + 3 * ((k + 1) % 3) + d] - xf[3 * fv[3 * f + k] + d] - L[d] * fo[9 * f + 3 * k + d]);
+      h += PetscSqrtReal(l) / (3 * nff);
+    }
   PetscCall(ErmMeshGetVertexFlags(fine, &ff));
   PetscCall(ErmMeshGetVertexFlags(coarse, &fc));
   for (PetscInt v = 0; v < nvf; v++) nfixed += (ff[v] & ERM_VERTEX_FIXED) ? 1 : 0;
   for (PetscInt i = 0; i < nvc; i++) {
     const PetscInt v = parent[i];
-    PetscBool      same = PETSC_TRUE;
-    for (int d = 0; d < 3; d++) same = (PetscBool)(same && xc[3 * i + d] == xf[3 * v + d]);
-    CHECK(same, "%s: coarse vertex %" PetscInt_FMT " is not at its parent %" PetscInt_FMT, name, i, v);
+    PetscReal      dist = 0;
+    for (int d = 0; d < 3; d++) {
+      PetscReal t = xc[3 * i + d] - xf[3 * v + d];
+      if (per[d]) t -= L[d] * PetscFloorReal(t / L[d] + 0.5);
+      dist += t * t;
+    }
+    dmax = PetscMax(dmax, PetscSqrtReal(dist));
     CHECK(!(ff[v] & ERM_VERTEX_FIXED) == !(fc[i] & ERM_VERTEX_FIXED), "%s: the fixed flag of vertex %" PetscInt_FMT " changed", name, v);
     nfixed_c += (fc[i] & ERM_VERTEX_FIXED) ? 1 : 0;
   }
+  CHECK(dmax < 2 * h, "%s: a coarse vertex is %g from its parent, more than two fine mean edge lengths %g", name, (double)dmax, (double)h);
   CHECK(nfixed_c == nfixed, "%s: %" PetscInt_FMT " fixed vertices, %" PetscInt_FMT " of them left", name, nfixed, nfixed_c);
   PetscCall(VecRestoreArrayRead(Xf, &xf));
   PetscCall(VecRestoreArrayRead(Xc, &xc));
