@@ -64,13 +64,13 @@ static PetscErrorCode CoarsenLocal(void *ctx)
     pf          = pp;
     pf.split    = 0;
     pf.collapse = 0;
-    PetscCall(RMFlipAll(r, &pf, &inv0, 2, &st)); /* two passes: most of what flips gain, at a fraction of the time */
+    PetscCall(RMFlipAll(r, &pf, &inv0, 1, &st)); /* one pass a batch: the next batch flips again */
     {
       /* and tangential smoothing: a collapsed mesh's corners near the 20-degree bound stop the next
          collapses (Schwarz P level 5's 6,143 stopped at 4,509 without) */
       PetscReal dmax, drms;
       PetscInt  nmoved;
-      PetscCall(RMSmooth(r, 2, 0.5, pp.cos_fold, &dmax, &drms, &nmoved));
+      PetscCall(RMSmooth(r, 1, 0.5, pp.cos_fold, &dmax, &drms, &nmoved));
     }
     if (!applied) {
       fac *= 1.25;

@@ -222,10 +222,17 @@ PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, PetscInt
     PetscCall(RMCompact(&test));
     PetscCall(RMBuild(&test, &ok2, why, sizeof(why)));
     ok = (PetscBool)(ok2 && InvEqual(&test.inv, inv0));
+    if (ok) {
+      /* accepted: the copy is the result, compacted and built (building r again gave the same) */
+      *napplied = n;
+      PetscCall(RMDestroy(&snap));
+      PetscCall(RMDestroy(r));
+      *r = test;
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
     PetscCall(RMDestroy(&test));
   }
-  if (ok) *napplied = n;
-  else {
+  {
     /* replay one at a time on the snapshot, keeping the moves that preserve the invariants */
     RM       cur;
     PetscInt *keep;
