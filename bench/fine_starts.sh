@@ -3,11 +3,11 @@
 # imported starts", docs/benchmarks.md): Schwarz P (tension only, volume fraction 1/2) relaxed at
 # level L straight from the generator, from the generator's mesh imported as a .fe file, from the
 # generator through the multilevel start (-relax_multilevel) and from level 1 with -relax_refine L-1. Reports the verdict, cycles, Newton iterations, the area error
-# against 2.345102884 and the process CPU time (user + sys, /usr/bin/time) of one run each.
-# usage: [LEVELS="3 4"] bench/fine_starts.sh [ERMORPH] [OUT.csv]
+# against 2.345102884 and the median process CPU time (user + sys, /usr/bin/time) of REPEAT runs.
+# usage: [LEVELS="3 4"] [REPEAT=3] bench/fine_starts.sh [ERMORPH] [OUT.csv]
 set -uo pipefail
 ermorph=${1:-build/ermorph} out=${2:-bench/fine_starts.csv}
-levels=${LEVELS:-"3 4"}
+levels=${LEVELS:-"3 4"} repeat=${REPEAT:-3}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 base=(-kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet)
 echo "level,start,verdict,cycles,iterations,vertices,area_error,cpu_s" >"$out"
@@ -15,22 +15,25 @@ for L in $levels; do
   "$ermorph" -surface schwarzp -surface_refine "$L" -eval_only -mesh_out "$tmp/g.fe" >/dev/null 2>&1
   for start in generator imported multilevel coarse; do
     case $start in
-      generator) opts=(-surface schwarzp -surface_refine "$L" -relax_refine 0) ;;
+      generator) opts=(-surface schwarzp -surface_refine "$L" -relax_refine 0 -relax_multilevel off) ;;
       imported) opts=(-mesh_file "$tmp/g.fe") ;;
-      multilevel) opts=(-surface schwarzp -surface_refine "$L" -relax_refine 0 -relax_multilevel) ;;
+      multilevel) opts=(-surface schwarzp -surface_refine "$L" -relax_refine 0 -relax_multilevel on) ;;
       coarse) opts=(-surface schwarzp -surface_refine 1 -relax_refine $((L - 1))) ;;
     esac
-    /usr/bin/time -f "%U %S" -o "$tmp/t" "$ermorph" "${opts[@]}" "${base[@]}" -summary "$tmp/s.json" >/dev/null 2>&1
+    : >"$tmp/t"
+    for _ in $(seq "$repeat"); do
+      /usr/bin/time -a -f "%U %S" -o "$tmp/t" "$ermorph" "${opts[@]}" "${base[@]}" -summary "$tmp/s.json" >/dev/null 2>&1
+    done
     python3 - "$tmp/s.json" "$tmp/t" "$L" "$start" >>"$out" <<'PY'
 import json, sys
 try:
     d = json.load(open(sys.argv[1]))
 except (OSError, ValueError):
     print(f"{sys.argv[3]},{sys.argv[4]},no summary,,,,,"); sys.exit(0)
-u, s = open(sys.argv[2]).read().split()[-2:]
+cpu = sorted(float(u) + float(s) for u, s in (l.split() for l in open(sys.argv[2]) if len(l.split()) == 2))
 r = d['relax']
 print(f"{sys.argv[3]},{sys.argv[4]},{r['verdict']},{r['cycles']},{r['iterations']},{d['vertices']},"
-      f"{abs(d['area'] - 2.345102884) / 2.345102884:.3e},{float(u) + float(s):.2f}")
+      f"{abs(d['area'] - 2.345102884) / 2.345102884:.3e},{cpu[len(cpu) // 2]:.2f}")
 PY
   done
 done

@@ -51,7 +51,8 @@ static PetscErrorCode CoarsenLocal(void *ctx)
   pp.weed_area    = 0;
   pp.cos_fold     = 0.5;
   pp.min_angle    = 20 * PETSC_PI / 180;
-  for (PetscInt pass = 0; pass < 400 && r->nv > c->target; pass++) {
+  PetscInt pass;
+  for (pass = 0; pass < 400 && r->nv > c->target; pass++) {
     Move     *mv;
     PetscInt  n = 0, applied = 0, refused = 0, rt, rg;
     PetscReal h = RMMeanEdge(r);
@@ -77,6 +78,7 @@ static PetscErrorCode CoarsenLocal(void *ctx)
       if (fac > 4) break; /* nothing more can go: the coarse mesh stays above the target */
     }
   }
+  PetscCall(PetscInfo(NULL, "coarsened to %" PetscInt_FMT " vertices in %" PetscInt_FMT " batches\n", r->nv, pass));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -10,13 +10,15 @@
    intermediate levels. */
 #include "relaximpl.h"
 
+const char *const ErmRelaxMultilevelModes[] = {"auto", "on", "off", "ErmRelaxMultilevel", "ERM_RELAX_MULTILEVEL_", NULL};
+
 #define ERM_ML_MAX_LEVELS 8
 
 PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax r)
 {
   PetscFunctionBeginUser;
   PetscOptionsBegin(r->mesh->comm, NULL, "Relaxation: multilevel start of a fine input", "ErmRelax");
-  PetscCall(PetscOptionsBool("-relax_multilevel", "Start a fine input (-relax_refine 0) from relaxed coarsenings of itself, where it applies (experimental: slower than the plain fine start on Schwarz P, docs/relax.md)", "ErmRelaxSolve", r->multilevel, &r->multilevel, NULL));
+  PetscCall(PetscOptionsEnum("-relax_multilevel", "Start a fine input (-relax_refine 0) from relaxed coarsenings of itself: auto (on without bending and moving free edges), on (wherever it applies), off", "ErmRelaxSolve", ErmRelaxMultilevelModes, (PetscEnum)r->multilevel, (PetscEnum *)&r->multilevel, NULL));
   PetscCall(PetscOptionsInt("-relax_multilevel_min_vertices", "The coarsest level of the multilevel start has at least this many vertices (each level about 4x fewer than the next)", "ErmRelaxSolve", r->ml_min_vertices, &r->ml_min_vertices, NULL));
   PetscOptionsEnd();
   PetscCheck(r->ml_min_vertices >= 10, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_multilevel_min_vertices must be >= 10, not %" PetscInt_FMT, r->ml_min_vertices);
@@ -28,7 +30,7 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
 {
   ErmMesh     m = r->mesh;
   PetscMPIInt size;
-  PetscBool   selfavoid;
+  PetscBool   selfavoid, bending, moving_edges = PETSC_FALSE;
   PetscReal   E;
   ErmWires    wires;
 
@@ -37,8 +39,15 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   PetscCallMPI(MPI_Comm_size(m->comm, &size));
   PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmEnergyGetTermEnergy(r->energy, "selfavoid", &selfavoid, &E));
+  PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &E));
   PetscCall(ErmMeshGetWires(m, &wires));
-  if (!r->multilevel) PetscCall(PetscSNPrintf(why, len, "-relax_multilevel 0"));
+  {
+    const uint8_t *flags;
+    PetscCall(ErmMeshGetVertexFlags(m, &flags));
+    for (PetscInt i = 0; i < m->nv_owned; i++)
+      if ((flags[i] & ERM_VERTEX_EDGE) && !(flags[i] & ERM_VERTEX_FIXED)) moving_edges = PETSC_TRUE;
+  }
+  if (r->multilevel == ERM_RELAX_MULTILEVEL_OFF) PetscCall(PetscSNPrintf(why, len, "-relax_multilevel off"));
   else if (r->refine_levels > 0) PetscCall(PetscSNPrintf(why, len, "the run refines (-relax_refine %" PetscInt_FMT "): the coarse-to-fine path", r->refine_levels));
   else if (r->has_resume) PetscCall(PetscSNPrintf(why, len, "a resumed run"));
   else if (size > 1) PetscCall(PetscSNPrintf(why, len, "%d processes (the coarsening is serial for now)", (int)size));
@@ -46,6 +55,7 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   else if (m->ns_global > 0) PetscCall(PetscSNPrintf(why, len, "tubules (no coarsening of segments)"));
   else if (selfavoid) PetscCall(PetscSNPrintf(why, len, "self-avoidance (a coarse level's contacts are not the fine one's)"));
   else if (wires) PetscCall(PetscSNPrintf(why, len, "wires (sliding vertices are not prolongated onto them)"));
+  else if (r->multilevel == ERM_RELAX_MULTILEVEL_AUTO && (bending || moving_edges)) PetscCall(PetscSNPrintf(why, len, "auto: %s (-relax_multilevel on to use it: measured on a sphere under bending, it found another minimum)", bending ? "bending" : "moving free edges"));
   else *applies = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -87,7 +97,7 @@ static PetscErrorCode ErmRelaxCreateLevel(ErmRelax r, ErmRelax *level)
   s->newton_lag           = r->newton_lag;
   s->level_tol            = r->level_tol;
   s->level_g0             = r->level_tol > 0 ? -1 : 0; /* to -relax_level_tol of its first |g| */
-  s->multilevel           = PETSC_FALSE;
+  s->multilevel           = ERM_RELAX_MULTILEVEL_OFF;
   s->nested               = PETSC_TRUE;
   s->watch.quiet          = PETSC_TRUE;
   s->watch.interval       = -1;
@@ -122,7 +132,7 @@ PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
   PetscCall(ErmRelaxMultilevelApplies(r, &applies, why, sizeof(why)));
   if (!applies) {
     PetscCall(PetscInfo(NULL, "multilevel start off: %s\n", why));
-    if (r->multilevel && !r->quiet) PetscCall(PetscPrintf(comm, "relax: the multilevel start does not apply: %s\n", why));
+    if (r->multilevel == ERM_RELAX_MULTILEVEL_ON && !r->quiet) PetscCall(PetscPrintf(comm, "relax: the multilevel start does not apply: %s\n", why));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   PetscCall(PetscTime(&t0));

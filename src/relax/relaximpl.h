@@ -46,6 +46,10 @@ typedef struct {
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
 } ErmNewtonPC;
 
+/* -relax_multilevel (multilevel.c) */
+typedef enum { ERM_RELAX_MULTILEVEL_AUTO, ERM_RELAX_MULTILEVEL_ON, ERM_RELAX_MULTILEVEL_OFF } ErmRelaxMultilevel;
+PETSC_INTERN const char *const ErmRelaxMultilevelModes[];
+
 struct _p_ErmRelax {
   PETSCHEADER(ErmObjectOps);
   ErmMesh          mesh;   /* the energy's current mesh (the energy holds the reference) */
@@ -134,7 +138,7 @@ struct _p_ErmRelax {
   PetscLogStage   stage;
   PetscReal      *Eterm0; /* per term, at the start of ErmRelaxSolve (freed when it returns) */
   ErmRelaxWatch   watch;   /* progress lines, cycle history, -vtu_series (watch.c) */
-  PetscBool          multilevel;      /* -relax_multilevel */
+  ErmRelaxMultilevel multilevel;      /* -relax_multilevel */
   PetscInt           ml_min_vertices; /* -relax_multilevel_min_vertices */
   PetscInt           ml_levels;       /* coarse levels the start relaxed (0: none) */
   PetscBool          nested;          /* a coarse level of that start: no verdict line */

@@ -32,9 +32,10 @@
 #  - Schwarz P from the level-4 generator and from the same mesh imported as a .fe file: converged
 #    with the input's 6,140 vertices (no net collapses) and the area within the coarse-to-fine
 #    path's level-4 discretisation error without smoothing, 8.13e-4 (with it 4.3e-4; the fine start
-#    reaches 4.7e-4); and from the level-5 generator (24,572 vertices; main fc154fe did not converge
-#    in 7 minutes): converged with its vertex count, the area within the coarse path's unsmoothed
-#    level-5 error 2.04e-4;
+#    reaches 4.7e-4), through the multilevel start (one coarse level of 1,535 vertices; on by
+#    default here) and without it (-relax_multilevel off); and from the level-5 generator (24,572
+#    vertices; main fc154fe did not converge in 7 minutes) through two coarse levels: converged
+#    with its vertex count, the area within the coarse path's unsmoothed level-5 error 2.04e-4;
 #  - SE's cube.fe under bending with remeshing on: converged, the remesh that raised E by 19% judged
 #    after the cycle that follows it;
 #  - the flat sheet at mu < 0 (a strict local minimum): unbounded_below by the fold probe, and
@@ -76,13 +77,15 @@ run schwarzp_fine converged "abs(d['area'] - 2.345102884) <= 8e-3 * 2.345102884"
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_refine 0 -relax_quiet
 # one level finer, from the generator and as an imported file: the same minimum and the input's
 # vertex count (main fc154fe collapsed 48 vertices in the remesh after a failed line search)
-run schwarzp_fine4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.345102884) <= 8.13e-4 * 2.345102884" \
-  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 4 -relax_refine 0 -relax_quiet
+run schwarzp_fine4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.345102884) <= 8.13e-4 * 2.345102884 and 'relax: multilevel start: 1 coarse levels' in log and 'abandoned' not in log" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 4 -relax_refine 0 -relax_progress_interval -1
+run schwarzp_fine4_single converged "d['vertices'] == 6140 and abs(d['area'] - 2.345102884) <= 8.13e-4 * 2.345102884" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 4 -relax_refine 0 -relax_multilevel off -relax_quiet
 "$exe" -surface schwarzp -surface_refine 4 -eval_only -mesh_out sp4.fe >/dev/null 2>&1 || { echo "FAIL exporting the level-4 Schwarz P"; fail=1; }
 run schwarzp_imported4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.345102884) <= 8.13e-4 * 2.345102884" \
   -mesh_file sp4.fe -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet
-run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.345102884) <= 2.04e-4 * 2.345102884" \
-  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 5 -relax_refine 0 -relax_quiet
+run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.345102884) <= 2.04e-4 * 2.345102884 and 'relax: multilevel start: 2 coarse levels' in log" \
+  -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 5 -relax_refine 0 -relax_progress_interval -1
 
 # SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
 # cycle relaxes it below the energy before it (judged after that cycle, not at once)

@@ -4,7 +4,9 @@
    edges up to the collapses along them) stays, every coarse vertex sits within two fine edges of its parent (the smoothing),
    every fixed vertex survives fixed, the coarse area is within 5% of the fine one (the generator's
    Schwarz P is a polyhedron whose creases the collapses round: 3.0 -> 2.87); the zero
-   displacement prolongates to zero exactly and a rigid translation to itself (1e-14). */
+   displacement prolongates to zero exactly and a rigid translation to itself (1e-14); the
+   piecewise-linear map (ErmMeshProlongMap) places 99% of the free vertices, within two fine edges
+   (onto the coarse surface), and adds a translation exactly. */
 #include <ermorph.h>
 
 #include "test_check.h"
@@ -78,6 +80,37 @@ static PetscErrorCode CheckCoarsen(const char *name, ErmMesh fine, PetscInt targ
     for (int d = 0; d < 3; d++) errt = PetscMax(errt, PetscAbsReal(df[3 * v + d] - t[d]));
   CHECK(err0 == 0, "%s: the zero displacement prolongates to %g", name, (double)err0);
   CHECK(errt < 1e-14, "%s: a translation prolongates with error %g", name, (double)errt);
+  {
+    /* the piecewise-linear map: the zero displacement puts the vertices onto the coarse surface
+       (moves below two fine edges), a translation adds itself exactly */
+    PetscReal *y0, *yt, move = 0, errm = 0;
+    PetscInt   n0, nt, nfree = 0;
+    PetscCall(PetscMalloc2(3 * nvf, &y0, 3 * nvf, &yt));
+    PetscCall(VecGetArrayRead(Xf, &xf));
+    PetscCall(VecGetArrayRead(Xc, &xc));
+    PetscCall(PetscArraycpy(y0, xf, 3 * nvf));
+    PetscCall(PetscArraycpy(yt, xf, 3 * nvf));
+    for (PetscInt i = 0; i < 3 * nvc; i++) dc[i] = 0;
+    PetscCall(ErmMeshProlongMap(fine, nvc, parent, coarse, xc, dc, 2 * h, 16, y0, &n0));
+    for (PetscInt i = 0; i < nvc; i++)
+      for (int d = 0; d < 3; d++) dc[3 * i + d] = t[d];
+    PetscCall(ErmMeshProlongMap(fine, nvc, parent, coarse, xc, dc, 2 * h, 16, yt, &nt));
+    for (PetscInt v = 0; v < nvf; v++) {
+      PetscReal m2 = 0;
+      nfree += (ff[v] & (ERM_VERTEX_FIXED | ERM_VERTEX_EDGE)) ? 0 : 1;
+      for (int d = 0; d < 3; d++) m2 += PetscSqr(y0[3 * v + d] - xf[3 * v + d]);
+      move = PetscMax(move, PetscSqrtReal(m2));
+      if (y0[3 * v] != xf[3 * v] || y0[3 * v + 1] != xf[3 * v + 1] || y0[3 * v + 2] != xf[3 * v + 2])
+        for (int d = 0; d < 3; d++) errm = PetscMax(errm, PetscAbsReal(yt[3 * v + d] - y0[3 * v + d] - t[d]));
+    }
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: the map placed %" PetscInt_FMT " of %" PetscInt_FMT " free vertices, moved them by at most %.3g (fine mean edge %.3g)\n", name, n0, nfree, (double)move, (double)h));
+    CHECK(n0 == nt && n0 >= 0.99 * nfree, "%s: the map placed %" PetscInt_FMT " and %" PetscInt_FMT " of %" PetscInt_FMT " free vertices", name, n0, nt, nfree);
+    CHECK(move < 2 * h, "%s: the map moved a vertex by %g, more than two fine edges %g", name, (double)move, (double)(2 * h));
+    CHECK(errm < 1e-14, "%s: a translation maps with error %g", name, (double)errm);
+    PetscCall(VecRestoreArrayRead(Xf, &xf));
+    PetscCall(VecRestoreArrayRead(Xc, &xc));
+    PetscCall(PetscFree2(y0, yt));
+  }
   PetscCall(PetscFree2(dc, df));
   PetscCall(PetscFree(parent));
   PetscCall(ErmMeshDestroy(&coarse));
