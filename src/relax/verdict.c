@@ -233,15 +233,22 @@ PetscErrorCode ErmRelaxCycleStart(ErmRelax r, PetscReal *E, PetscBool *stop)
    search that failed on a collapsed face end the run with their verdict. */
 PetscErrorCode ErmRelaxCycleEnd(ErmRelax r, TaoConvergedReason reason, PetscReal Estart, PetscReal *Escale, PetscBool *stop)
 {
-  MPI_Comm  comm = r->mesh->comm;
-  char      bad[256];
-  PetscReal E    = r->info.energy;
+  MPI_Comm    comm = r->mesh->comm;
+  char        bad[256];
+  PetscReal   E    = r->info.energy;
+  PetscMPIInt sig  = (PetscMPIInt)ErmRelaxInterrupted, gsig;
 
   PetscFunctionBeginUser;
   *stop = PETSC_TRUE;
-  if (ErmRelaxInterrupted) {
+  /* collective: a signal that reached one rank after the cycle's last TAO iteration and the other
+     only later stopped rank 0 here while rank 1 went on into the next cycle (cli.parallel_interrupt
+     hung twice under load, the ranks in different collectives); one that arrives after this
+     reduction is acted on by the next check */
+  PetscCall(MPIU_Allreduce(&sig, &gsig, 1, MPI_INT, MPI_MAX, comm));
+  if (gsig) {
+    ErmRelaxInterrupted = (sig_atomic_t)gsig;
     PetscCall(PetscStrncpy(r->info.reason, "interrupted", sizeof(r->info.reason)));
-    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxSignalName((int)ErmRelaxInterrupted), r->info.cycles, (double)r->info.gnorm));
+    PetscCall(ErmRelaxSetVerdict(r, ERM_RELAX_INTERRUPTED, "by %s in cycle %" PetscInt_FMT " at |g| %.3e", ErmRelaxSignalName((int)gsig), r->info.cycles, (double)r->info.gnorm));
     PetscFunctionReturn(PETSC_SUCCESS);
   }
   if (r->vlost) {
