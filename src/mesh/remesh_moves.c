@@ -67,6 +67,7 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     }
     r->fixed[m] = (uint8_t)(r->fixed[a] && r->fixed[b]);
     r->dead[m]  = 0;
+    if (r->tracked) r->id[m] = -1;
     if (r->tagged) {
       PetscReal xw[3];
       PetscBool onwire;
@@ -134,6 +135,7 @@ static PetscErrorCode RMApply(RM *r, const Move *mv, PetscBool *ok)
     }
     r->fixed[m] = (uint8_t)(r->fixed[r->sv[2 * s]] && r->fixed[r->sv[2 * s + 1]]);
     r->dead[m]  = 0;
+    if (r->tracked) r->id[m] = -1;
     if (r->tagged) {
       r->tag[m]      = r->tag[r->sv[2 * s]];
       r->tag[m].wire = -1;
@@ -220,10 +222,17 @@ PetscErrorCode RMApplyBatch(RM *r, const Invariants *inv0, Move *moves, PetscInt
     PetscCall(RMCompact(&test));
     PetscCall(RMBuild(&test, &ok2, why, sizeof(why)));
     ok = (PetscBool)(ok2 && InvEqual(&test.inv, inv0));
+    if (ok) {
+      /* accepted: the copy is the result, compacted and built (building r again gave the same) */
+      *napplied = n;
+      PetscCall(RMDestroy(&snap));
+      PetscCall(RMDestroy(r));
+      *r = test;
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
     PetscCall(RMDestroy(&test));
   }
-  if (ok) *napplied = n;
-  else {
+  {
     /* replay one at a time on the snapshot, keeping the moves that preserve the invariants */
     RM       cur;
     PetscInt *keep;
@@ -468,7 +477,7 @@ static PetscBool RMCollapseCheck(const RM *r, const PlanParams *pp, PetscInt h, 
   if (nk - 1 + nr - 1 - common > RM_MAX_VALENCE) return PETSC_FALSE; /* keep takes rem's other neighbours */
   /* geometry */
   *topological = PETSC_FALSE;
-  tpos         = (pa == pb) ? 0.5 : 0;
+  tpos         = (pa == pb && !pp->halfedge) ? 0.5 : 0;
   for (int d = 0; d < 3; d++) {
     xk[d]       = r->x[3 * keep + d];
     xr[d]       = r->x[3 * rem + d] + r->L[d] * w[d];
@@ -570,6 +579,51 @@ PetscErrorCode RMPlanCollapses(RM *r, const PlanParams *pp, Move **moves, PetscI
     }
   for (PetscInt h = 0; h < 3 * r->nf; h++) ncand += cand[h];
   PetscCall(PetscMalloc1(ncand + r->ns + 1, &mv));
+  if (pp->halfedge) {
+    /* coarsening: most edges are candidates, and the locks keep one in ten of them; check them
+       in the order of their length and only those whose ends are still free (Schwarz P level 5:
+       the checks of all took 3.5 s a hierarchy) */
+    PetscInt nc = 0;
+    for (PetscInt h = 0; h < 3 * r->nf; h++) {
+      PetscReal pa[3], pb[3];
+      if (!cand[h]) continue;
+      RMCorner(r, h, NULL, pa);
+      RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
+      mv[nc].h     = h;
+      mv[nc++].key = Dist(pa, pb);
+    }
+    qsort(mv, nc, sizeof(Move), MoveCompare);
+    for (PetscInt i = 0; i < nc; i++) {
+      PetscBool topo;
+      PetscReal key = mv[i].key;
+      if (lock[r->fv[mv[i].h]] || lock[r->fv[ErmHalfedgeNext(mv[i].h)]]) continue;
+      if (!RMCollapseCheck(r, pp, mv[i].h, &mv[n], &topo)) {
+        if (topo) (*rtopo)++;
+        else (*rgeom)++;
+        continue;
+      }
+      mv[n].key = key;
+      {
+        PetscInt  vs[2 * RM_MAXRING + 2], nvs = 0;
+        PetscBool free_ = PETSC_TRUE;
+        vs[nvs++] = mv[n].keep;
+        vs[nvs++] = mv[n].rem;
+        for (int e = 0; e < 2; e++) {
+          PetscInt k = RMRing(r, e ? mv[n].rem : mv[n].keep, nbk, ok_);
+          for (PetscInt j = 0; j < k; j++) vs[nvs++] = nbk[j];
+        }
+        for (PetscInt j = 0; j < nvs && free_; j++)
+          if (lock[vs[j]]) free_ = PETSC_FALSE;
+        if (!free_) continue;
+        for (PetscInt j = 0; j < nvs; j++) lock[vs[j]] = 1;
+      }
+      n++;
+    }
+    PetscCall(ErmFreeArrays(&lock, &cand, NULL));
+    *moves  = mv;
+    *nmoves = n;
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   for (PetscInt h = 0; h < 3 * r->nf; h++) {
     PetscBool  topo;
     PetscReal  pa[3], pb[3];

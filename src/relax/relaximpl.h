@@ -46,6 +46,10 @@ typedef struct {
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
 } ErmNewtonPC;
 
+/* -relax_multilevel (multilevel.c) */
+typedef enum { ERM_RELAX_MULTILEVEL_AUTO, ERM_RELAX_MULTILEVEL_ON, ERM_RELAX_MULTILEVEL_OFF } ErmRelaxMultilevel;
+PETSC_INTERN const char *const ErmRelaxMultilevelModes[];
+
 struct _p_ErmRelax {
   PETSCHEADER(ErmObjectOps);
   ErmMesh          mesh;   /* the energy's current mesh (the energy holds the reference) */
@@ -134,6 +138,10 @@ struct _p_ErmRelax {
   PetscLogStage   stage;
   PetscReal      *Eterm0; /* per term, at the start of ErmRelaxSolve (freed when it returns) */
   ErmRelaxWatch   watch;   /* progress lines, cycle history, -vtu_series (watch.c) */
+  ErmRelaxMultilevel multilevel;      /* -relax_multilevel */
+  PetscInt           ml_min_vertices; /* -relax_multilevel_min_vertices */
+  PetscInt           ml_levels;       /* coarse levels the start relaxed (0: none) */
+  PetscBool          nested;          /* a coarse level of that start: no verdict line */
 };
 
 typedef struct {
@@ -213,6 +221,10 @@ PETSC_INTERN PetscErrorCode ErmRelaxSaddleObjective(void *ctx, Vec X, PetscReal 
    falls below the converged energy without limit (mu < 0, no self-avoidance) */
 PETSC_INTERN PetscErrorCode ErmRelaxProbeUnbounded(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxProbeShrink(ErmRelax, PetscBool *);
+
+/* multilevel.c: the multilevel start of a fine input (moves the input's vertices, or leaves them) */
+PETSC_INTERN PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxMultilevelStart(ErmRelax);
 
 /* watch.c */
 PETSC_INTERN PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm, PetscBool quiet, ErmRelaxWatch *);
