@@ -12,6 +12,19 @@ static int MoveCompare(const void *pa, const void *pb)
   return x->h < y->h ? -1 : (x->h > y->h);
 }
 
+/* A collapse candidate of the coarsening, sorted as MoveCompare sorts its Move */
+typedef struct {
+  PetscReal key;
+  PetscInt  h;
+} EdgeKey;
+
+static int EdgeKeyCompare(const void *pa, const void *pb)
+{
+  const EdgeKey *x = (const EdgeKey *)pa, *y = (const EdgeKey *)pb;
+  if (x->key != y->key) return x->key < y->key ? -1 : 1;
+  return x->h < y->h ? -1 : (x->h > y->h);
+}
+
 /* Apply a planned move to the working copy (no adjacency needed beyond what the plan recorded,
    except the twin of a split or collapsed edge and the fans of a collapse, which are still valid:
    moves in one batch do not touch each other's faces). */
@@ -580,46 +593,52 @@ PetscErrorCode RMPlanCollapses(RM *r, const PlanParams *pp, Move **moves, PetscI
   for (PetscInt h = 0; h < 3 * r->nf; h++) ncand += cand[h];
   PetscCall(PetscMalloc1(ncand + r->ns + 1, &mv));
   if (pp->halfedge) {
-    /* coarsening: most edges are candidates, and the locks keep one in ten of them; check them
-       in the order of their length and only those whose ends are still free (Schwarz P level 5:
-       the checks of all took 3.5 s a hierarchy) */
+    /* coarsening: most edges are candidates; check them in the order of their length, and only
+       those the locks leave (Schwarz P level 5: the checks of all took 3.5 s a hierarchy). Two
+       collapses are independent when neither's ends are in the other's rings and they share no
+       opposite corner: each renames the faces of its removed end only, and a corner loses one
+       neighbour per collapse (disjoint rings, as the remesher needs, let one in 16 vertices go a
+       batch, and the rebuilds after each batch took half the coarsening). */
+    EdgeKey *ek;
+    uint8_t *endp, *corner;
     PetscInt nc = 0;
+    PetscCall(PetscMalloc1(ncand + 1, &ek));
+    PetscCall(PetscCalloc2(r->nv + 1, &endp, r->nv + 1, &corner));
     for (PetscInt h = 0; h < 3 * r->nf; h++) {
       PetscReal pa[3], pb[3];
       if (!cand[h]) continue;
       RMCorner(r, h, NULL, pa);
       RMCorner(r, ErmHalfedgeNext(h), NULL, pb);
-      mv[nc].h     = h;
-      mv[nc++].key = Dist(pa, pb);
+      ek[nc].h     = h;
+      ek[nc++].key = Dist(pa, pb);
     }
-    qsort(mv, nc, sizeof(Move), MoveCompare);
+    qsort(ek, nc, sizeof(EdgeKey), EdgeKeyCompare);
     for (PetscInt i = 0; i < nc; i++) {
-      PetscBool topo;
-      PetscReal key = mv[i].key;
-      if (lock[r->fv[mv[i].h]] || lock[r->fv[ErmHalfedgeNext(mv[i].h)]]) continue;
-      if (!RMCollapseCheck(r, pp, mv[i].h, &mv[n], &topo)) {
+      PetscBool      topo, free_ = PETSC_TRUE;
+      PetscInt       vs[2 * RM_MAXRING + 2], nvs = 0;
+      const PetscInt h = ek[i].h, t = r->twin[h], a = r->fv[h], b = r->fv[ErmHalfedgeNext(h)];
+      const PetscInt c = r->fv[ErmHalfedgePrev(h)], d = t >= 0 ? r->fv[ErmHalfedgePrev(t)] : c;
+      if (lock[a] || lock[b] || corner[c] || corner[d]) continue;
+      for (int e = 0; e < 2 && free_; e++) {
+        PetscInt k = RMRing(r, e ? b : a, nbk, ok_);
+        for (PetscInt j = 0; j < k; j++) vs[nvs++] = nbk[j];
+        if (k < 0) free_ = PETSC_FALSE;
+      }
+      for (PetscInt j = 0; j < nvs && free_; j++)
+        if (endp[vs[j]]) free_ = PETSC_FALSE;
+      if (!free_) continue;
+      if (!RMCollapseCheck(r, pp, h, &mv[n], &topo)) {
         if (topo) (*rtopo)++;
         else (*rgeom)++;
         continue;
       }
-      mv[n].key = key;
-      {
-        PetscInt  vs[2 * RM_MAXRING + 2], nvs = 0;
-        PetscBool free_ = PETSC_TRUE;
-        vs[nvs++] = mv[n].keep;
-        vs[nvs++] = mv[n].rem;
-        for (int e = 0; e < 2; e++) {
-          PetscInt k = RMRing(r, e ? mv[n].rem : mv[n].keep, nbk, ok_);
-          for (PetscInt j = 0; j < k; j++) vs[nvs++] = nbk[j];
-        }
-        for (PetscInt j = 0; j < nvs && free_; j++)
-          if (lock[vs[j]]) free_ = PETSC_FALSE;
-        if (!free_) continue;
-        for (PetscInt j = 0; j < nvs; j++) lock[vs[j]] = 1;
-      }
-      n++;
+      mv[n++].key = ek[i].key;
+      for (PetscInt j = 0; j < nvs; j++) lock[vs[j]] = 1;
+      endp[a] = endp[b] = lock[a] = lock[b] = 1;
+      corner[c] = corner[d] = 1;
     }
-    PetscCall(ErmFreeArrays(&lock, &cand, NULL));
+    PetscCall(PetscFree2(endp, corner));
+    PetscCall(ErmFreeArrays(&lock, &cand, &ek, NULL));
     *moves  = mv;
     *nmoves = n;
     PetscFunctionReturn(PETSC_SUCCESS);
