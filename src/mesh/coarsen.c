@@ -218,7 +218,7 @@ PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt paren
 {
   const PetscInt   nv = fine->nv;
   const PetscReal *x;
-  PetscInt        *start, *adj, *src, *queue, nq = 0, *cstart, *cfaces, *fill;
+  PetscInt        *start, *adj, *src, *queue, nq = 0, *cstart, *cfaces, *fill, *seen;
   PetscReal       *n;
 
   PetscFunctionBeginUser;
@@ -278,6 +278,8 @@ PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt paren
   PetscCall(PetscMalloc2(cstart[coarse->nv] + 1, &cfaces, coarse->nv + 1, &fill));
   for (PetscInt v = 0; v < coarse->nv; v++) fill[v] = cstart[v];
   for (PetscInt h = 0; h < 3 * coarse->nf; h++) cfaces[fill[coarse->fv[h]]++] = h / 3;
+  PetscCall(PetscMalloc1(coarse->nf + 1, &seen)); /* the last fine vertex that tried each coarse face: a face is in many rings */
+  for (PetscInt g = 0; g < coarse->nf; g++) seen[g] = -1;
   for (PetscInt v = 0; v < nv; v++) {
     PetscReal nn = Norm(&n[3 * v]), nu[3], tbest = PETSC_MAX_REAL, ybest[3] = {0, 0, 0};
     PetscInt  c = src[v];
@@ -290,6 +292,8 @@ PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt paren
         for (PetscInt l = cstart[u]; l < cstart[u + 1]; l++) {
           const PetscInt g = cfaces[l];
           PetscReal      p[3][3], y[3][3], t, bu, bw;
+          if (seen[g] == v) continue;
+          seen[g] = v;
           for (int kk = 0; kk < 3; kk++)
             for (int d = 0; d < 3; d++) {
               const PetscInt cv = coarse->fv[3 * g + kk];
@@ -317,7 +321,7 @@ PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt paren
     }
   }
   PetscCall(ErmMeshRestoreLocalCoordinates(fine, &x));
-  PetscCall(ErmFreeArrays(&start, &adj, &n, &cstart, NULL));
+  PetscCall(ErmFreeArrays(&start, &adj, &n, &cstart, &seen, NULL));
   PetscCall(PetscFree2(src, queue));
   PetscCall(PetscFree2(cfaces, fill));
   PetscFunctionReturn(PETSC_SUCCESS);
