@@ -6,10 +6,43 @@
    Schwarz P is a polyhedron whose creases the collapses round: 3.0 -> 2.87); the zero
    displacement prolongates to zero exactly and a rigid translation to itself (1e-14); the
    piecewise-linear map (ErmMeshProlongMap) places 99% of the free vertices, within two fine edges
-   (onto the coarse surface), and adds a translation exactly. */
+   (onto the coarse surface), and adds a translation exactly. The coarse mesh's smallest corner is
+   at least the fine one's or the collapses' 20-degree bound, less the smoothing's and flips' slack
+   (half): collapses in one batch must be independent (src/mesh/remesh_moves.c). */
 #include <ermorph.h>
 
 #include "test_check.h"
+
+/* the smallest corner of a mesh's faces (lattice offsets applied), in degrees */
+static PetscReal SmallestCorner(ErmMesh m, const PetscReal x[])
+{
+  const PetscInt  *fv;
+  const ErmOffset *fo;
+  PetscInt         nf;
+  PetscReal        L[3], amin = 180;
+  PetscBool        per[3];
+
+  PetscCallAbort(PETSC_COMM_SELF, ErmMeshGetSizes(m, NULL, &nf, NULL, NULL));
+  PetscCallAbort(PETSC_COMM_SELF, ErmMeshGetFaces(m, &fv, &fo));
+  PetscCallAbort(PETSC_COMM_SELF, ErmMeshGetCell(m, L, per));
+  for (PetscInt f = 0; f < nf; f++) {
+    PetscReal p[3][3];
+    for (int k = 0; k < 3; k++)
+      for (int d = 0; d < 3; d++) p[k][d] = x[3 * fv[3 * f + k] + d] + L[d] * fo[9 * f + 3 * k + d];
+    for (int k = 0; k < 3; k++) {
+      PetscReal u[3], w[3], uw = 0, uu = 0, ww = 0;
+      for (int d = 0; d < 3; d++) {
+        u[d] = p[(k + 1) % 3][d] - p[k][d];
+        w[d] = p[(k + 2) % 3][d] - p[k][d];
+        uw += u[d] * w[d];
+        uu += u[d] * u[d];
+        ww += w[d] * w[d];
+      }
+      amin = PetscMin(amin, PetscAcosReal(PetscMax(-1.0, PetscMin(1.0, uw / PetscSqrtReal(uu * ww)))) * 180 / PETSC_PI);
+    }
+  }
+  return amin;
+}
 
 static PetscErrorCode CheckCoarsen(const char *name, ErmMesh fine, PetscInt target)
 {
@@ -64,6 +97,11 @@ static PetscErrorCode CheckCoarsen(const char *name, ErmMesh fine, PetscInt targ
     dmax = PetscMax(dmax, PetscSqrtReal(dist));
     CHECK(!(ff[v] & ERM_VERTEX_FIXED) == !(fc[i] & ERM_VERTEX_FIXED), "%s: the fixed flag of vertex %" PetscInt_FMT " changed", name, v);
     nfixed_c += (fc[i] & ERM_VERTEX_FIXED) ? 1 : 0;
+  }
+  {
+    const PetscReal af_min = SmallestCorner(fine, xf), ac_min = SmallestCorner(coarse, xc);
+    PetscCall(PetscPrintf(PETSC_COMM_WORLD, "%s: smallest corner %.2f -> %.2f degrees\n", name, (double)af_min, (double)ac_min));
+    CHECK(ac_min >= 0.5 * PetscMin(af_min, 20.0), "%s: smallest corner %g -> %g degrees", name, (double)af_min, (double)ac_min);
   }
   CHECK(dmax < 2 * h, "%s: a coarse vertex is %g from its parent, more than two fine mean edge lengths %g", name, (double)dmax, (double)h);
   CHECK(nfixed_c == nfixed, "%s: %" PetscInt_FMT " fixed vertices, %" PetscInt_FMT " of them left", name, nfixed, nfixed_c);
