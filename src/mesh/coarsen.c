@@ -84,9 +84,12 @@ static PetscErrorCode CoarsenLocal(void *ctx)
 
 PetscErrorCode ErmMeshCoarsen(ErmMesh m, PetscInt target, ErmMesh *coarse, PetscInt **parent)
 {
-  RM r;
+  RM            r;
+  PetscLogEvent ev;
 
   PetscFunctionBeginUser;
+  PetscCall(ErmLogEventGet("ErmMeshCoarsen", &ev));
+  PetscCall(PetscLogEventBegin(ev, 0, 0, 0, 0));
   PetscCall(RMCheckLayout(m));
   PetscCall(RMFromMesh(m, &r));
   r.tracked = PETSC_TRUE;
@@ -105,6 +108,7 @@ PetscErrorCode ErmMeshCoarsen(ErmMesh m, PetscInt target, ErmMesh *coarse, Petsc
   }
   PetscCall(RMToMesh(&r, m, coarse));
   PetscCall(RMDestroy(&r));
+  PetscCall(PetscLogEventEnd(ev, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -220,8 +224,11 @@ PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt paren
   const PetscReal *x;
   PetscInt        *start, *adj, *src, *queue, nq = 0, *cstart, *cfaces, *fill, *seen;
   PetscReal       *n;
+  PetscLogEvent    ev;
 
   PetscFunctionBeginUser;
+  PetscCall(ErmLogEventGet("ErmMeshProlongMap", &ev));
+  PetscCall(PetscLogEventBegin(ev, 0, 0, 0, 0));
   PetscCall(RMCheckLayout(fine));
   *nmapped = 0;
   PetscCall(ErmMeshGetLocalCoordinates(fine, &x));
@@ -324,5 +331,6 @@ PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const PetscInt paren
   PetscCall(ErmFreeArrays(&start, &adj, &n, &cstart, &seen, NULL));
   PetscCall(PetscFree2(src, queue));
   PetscCall(PetscFree2(cfaces, fill));
+  PetscCall(PetscLogEventEnd(ev, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

@@ -300,7 +300,11 @@ static PetscErrorCode ErmMeshRemeshSerial(ErmMesh m, const ErmRemeshParams *para
 
 PetscErrorCode ErmMeshRemesh(ErmMesh m, const ErmRemeshParams *params, ErmMesh *out, ErmRemeshStats *stats)
 {
+  PetscLogEvent ev;
+
   PetscFunctionBeginUser;
+  PetscCall(ErmLogEventGet("ErmMeshRemesh", &ev));
+  PetscCall(PetscLogEventBegin(ev, 0, 0, 0, 0));
   if (m->distributed) {
     ErmMesh whole;
     PetscCall(ErmMeshGather(m, &whole));
@@ -308,5 +312,6 @@ PetscErrorCode ErmMeshRemesh(ErmMesh m, const ErmRemeshParams *params, ErmMesh *
     PetscCall(ErmMeshDestroy(&whole));
     PetscCall(ErmMeshDistribute(out));
   } else PetscCall(ErmMeshRemeshSerial(m, params, out, stats));
+  PetscCall(PetscLogEventEnd(ev, 0, 0, 0, 0));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
