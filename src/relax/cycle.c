@@ -34,6 +34,20 @@ static void ErmRelaxFaceNormal(ErmMesh m, const PetscReal *x, PetscInt f, PetscR
   n[2] = u[0] * v[1] - u[1] * v[0];
 }
 
+/* The owned faces' normals at X (allocated; the caller frees them) */
+static PetscErrorCode ErmRelaxFaceNormalsAt(ErmRelax r, Vec X, PetscReal **n)
+{
+  const PetscReal *x;
+
+  PetscFunctionBeginUser;
+  PetscCall(PetscMalloc1(3 * r->mesh->nf_owned + 1, n));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, X));
+  PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
+  for (PetscInt f = 0; f < r->mesh->nf_owned; f++) ErmRelaxFaceNormal(r->mesh, x, f, &(*n)[3 * f]);
+  PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* A triangle can fold over between two trial points without any corner of either falling below the
    barrier's angle (Schwarz P from the level-5 generator: a fold that flips and smoothing then made
    worse, 0.52 -> 0.1 degrees), so the barrier also rejects a face turned by more than 90 degrees
@@ -189,6 +203,80 @@ PetscErrorCode ErmRelaxCellSize(ErmRelax r, PetscReal *size)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A volume target far from the current volume is approached in steps: the first projection of a
+   cycle onto it may move no vertex by more than -relax_volume_step mean edge lengths (SE's
+   catbody.fe: level 0 cannot enclose its target without turning faces over, and its projection
+   pushed the six centre vertices through the axis, area 6.6 -> 15.0). */
+static PetscErrorCode ErmRelaxLimitVolumeStep(ErmRelax r)
+{
+  ErmVolumeConstraint *c = &r->vc;
+
+  PetscFunctionBeginUser;
+  r->vpartial    = PETSC_FALSE;
+  r->vunholdable = PETSC_FALSE;
+  if (!(r->volume_step > 0)) PetscFunctionReturn(PETSC_SUCCESS);
+  for (PetscInt i = 0; i < c->k; i++) {
+    PetscReal A, wmax, cap, d = c->raw[i] - c->V0[i];
+    PetscCall(VecDot(c->cw[i], c->cw[i], &A)); /* dV . w: the volume per unit of s */
+    PetscCall(ErmRelaxMaxVertexNorm(c->w[i], r->mesh->comm, &wmax));
+    cap = wmax > 0 ? r->volume_step * r->hmean * A / wmax : PETSC_INFINITY;
+    if (PetscAbsReal(d) > cap) {
+      if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: cycle %" PetscInt_FMT ": volume target %.6g -> %.6g on the way to %.6g (-relax_volume_step)\n", r->info.cycles + 1, (double)c->V0[i], (double)(c->V0[i] + PetscCopysignReal(cap, d)), (double)c->raw[i]));
+      c->raw[i]   = c->V0[i] + PetscCopysignReal(cap, d);
+      r->vpartial = PETSC_TRUE;
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Owned faces with a neighbour across an edge whose normal is more than 90 degrees from theirs
+   (folded onto each other), at X. Collective. */
+static PetscErrorCode ErmRelaxCountFolds(ErmRelax r, Vec X, PetscInt *nfold)
+{
+  const PetscReal *x;
+  ErmMesh          m = r->mesh;
+
+  PetscFunctionBeginUser;
+  *nfold = 0;
+  PetscCall(ErmMeshSetCoordinates(m, X));
+  PetscCall(ErmMeshGetLocalCoordinates(m, &x));
+  for (PetscInt f = 0; f < m->nf_owned; f++) {
+    PetscReal n[3], ng[3];
+    ErmRelaxFaceNormal(m, x, f, n);
+    for (PetscInt k = 0; k < 3; k++) {
+      const PetscInt t = m->he_twin[3 * f + k];
+      if (t < 0) continue;
+      ErmRelaxFaceNormal(m, x, t / 3, ng);
+      if (!(n[0] * ng[0] + n[1] * ng[1] + n[2] * ng[2] > 0)) {
+        (*nfold)++;
+        break;
+      }
+    }
+  }
+  PetscCall(ErmMeshRestoreLocalCoordinates(m, &x));
+  PetscCall(MPIU_Allreduce(MPI_IN_PLACE, nfold, 1, MPIU_INT, MPI_SUM, m->comm));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* On a level that is not the last, a cycle that folds faces onto each other on the way to the
+   volume target is discarded and the level refined from X0: it cannot hold its volume (catbody.fe's
+   18-vertex level 0 beyond the hexagonal double cone's 0.953: the six centre vertices cross the
+   axis and the side faces at the six interior edges fold back; refined, the folds became fins
+   that flips and smoothing could not undo). */
+static PetscErrorCode ErmRelaxCheckVolumeFold(ErmRelax r, PetscInt nfold0)
+{
+  PetscInt nfold;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmRelaxCountFolds(r, r->X, &nfold));
+  if (nfold <= nfold0) PetscFunctionReturn(PETSC_SUCCESS);
+  r->vunholdable = PETSC_TRUE;
+  if (!r->quiet) PetscCall(PetscPrintf(r->mesh->comm, "relax: cycle %" PetscInt_FMT " folded %" PetscInt_FMT " faces of %" PetscInt_FMT " (%" PetscInt_FMT " at its start) on the way to the volume target: discarded, the level is refined (-relax_volume_step)\n", r->info.cycles + 1, nfold, r->mesh->nf_global, nfold0));
+  PetscCall(VecCopy(r->X0, r->X));
+  PetscCall(ErmMeshSetCoordinates(r->mesh, r->X));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 static const char *ErmTaoReasonName(TaoConvergedReason reason)
 {
   return TaoConvergedReasons[reason];
@@ -203,6 +291,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscReal gnorm, E;
   TaoType   type;
   PetscBool ok = PETSC_TRUE, newton, lmvm_h0;
+  PetscInt  nfold0 = -1; /* folds at X0, when a fold on the way to the volume target refines the level */
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
@@ -227,7 +316,10 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmRelaxPinTranslations(r));
   PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
   PetscCall(VecZeroEntries(u));
-  if (r->vconstrained) PetscCall(ErmVolumeConstraintBeginCycle(&r->vc, r->mesh, r->B, r->X0)); /* the correction directions: the volume gradients at X0 within the allowed directions */
+  if (r->vconstrained) {
+    PetscCall(ErmVolumeConstraintBeginCycle(&r->vc, r->mesh, r->B, r->X0)); /* the correction directions: the volume gradients at X0 within the allowed directions */
+    PetscCall(ErmRelaxLimitVolumeStep(r));
+  }
 
   PetscCall(TaoDestroy(&r->tao));
   PetscCall(TaoCreate(comm, &r->tao));
@@ -254,14 +346,8 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmRelaxSetNewtonPC(r));
   newton  = ErmTaoTypeUsesHessian(type);
   if (!r->sliver_armed && !(newton && r->sliver_closed)) r->sliver_barrier = 0;
-  if (r->sliver_barrier > 0) {
-    const PetscReal *x;
-    PetscCall(PetscMalloc1(3 * r->mesh->nf_owned + 1, &r->fn0));
-    PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
-    PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
-    for (PetscInt f = 0; f < r->mesh->nf_owned; f++) ErmRelaxFaceNormal(r->mesh, x, f, &r->fn0[3 * f]);
-    PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
-  }
+  if (r->sliver_barrier > 0) PetscCall(ErmRelaxFaceNormalsAt(r, r->X0, &r->fn0));
+  if (r->vconstrained && r->volume_step > 0 && r->vrefine) PetscCall(ErmRelaxCountFolds(r, r->X0, &nfold0));
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) PetscCall(ErmRelaxCreateReducedHessian(r, u));
   if (newton) {
@@ -320,7 +406,8 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmMeshProjectToWires(r->mesh));
   PetscCall(VecCopy(r->mesh->X, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
-  r->vlost = (PetscBool)!ok; /* a verdict (ErmRelaxCycleEnd) */
+  if (nfold0 >= 0) PetscCall(ErmRelaxCheckVolumeFold(r, nfold0));
+  r->vlost = (PetscBool)(!ok && !r->vunholdable); /* a verdict (ErmRelaxCycleEnd) */
   PetscCall(ErmRelaxDisplacement(r, disp));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
   PetscCall(VecCopy(r->X, r->X0));

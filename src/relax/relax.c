@@ -27,6 +27,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->sliver_angle     = 1;
   r->remesh_growth    = 2;
   r->remesh_shrink    = PETSC_FALSE;
+  r->volume_step      = PETSC_DETERMINE; /* 0.5 on open bodies (solve.c), else off */
   r->stale_move       = PETSC_DETERMINE; /* 1 where the sliver barrier is armed from the start (solve.c), else off */
   r->verdict          = ERM_RELAX_NOT_RUN;
   r->remesh           = PETSC_TRUE;
@@ -116,6 +117,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsReal("-relax_sliver_angle", "Stop a cycle (and regularise) when it makes a corner angle below this (degrees; 0: never), if its mesh started above -relax_quality_angle", "ErmRelaxSolve", r->sliver_angle, &r->sliver_angle, NULL));
   PetscCall(PetscOptionsReal("-relax_remesh_growth", "A remesh may raise the vertex count to at most this times the count at the start of the refinement level; beyond, it only flips and smooths", "ErmRelaxSolve", r->remesh_growth, &r->remesh_growth, NULL));
   PetscCall(PetscOptionsBool("-relax_remesh_shrink", "Let a remesh between cycles lower the vertex count below the count at the start of the refinement level (0: flips and smoothing only instead)", "ErmRelaxSolve", r->remesh_shrink, &r->remesh_shrink, NULL));
+  PetscCall(PetscOptionsReal("-relax_volume_step", "Move a cycle's volume target from the current volume towards the target by at most what moves a vertex this many mean edge lengths along the correction (0: the whole target at once; default 0.5 on an open body (SE's content volume), else 0)", "ErmRelaxSolve", r->volume_step, &r->volume_step, NULL));
   PetscCall(PetscOptionsReal("-relax_stale_move", "Stop a cycle (and regularise) when a vertex has moved more than this many mean edge lengths on its gauge (0: no limit; default 1 without bending on a surface without free edges (a fixed rim is none) or tubules, else 0)", "ErmRelaxSolve", r->stale_move, &r->stale_move, NULL));
   PetscCall(PetscOptionsBool("-relax_quiet", "Do not print a line per cycle", "ErmRelaxSolve", r->quiet, &r->quiet, NULL));
   PetscCall(PetscOptionsInt("-relax_refine", "Refinement levels (1-to-4) after the shape has settled at each level", "ErmRelaxSolve", r->refine_levels, &r->refine_levels, NULL));

@@ -300,6 +300,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     PetscCall(ErmRelaxMovingEdges(r->mesh, &moving_edges));
     r->stale_limit = r->stale_move >= 0 ? r->stale_move : (!bending && !moving_edges && r->mesh->ns_global == 0 ? 1 : 0);
   }
+  if (r->volume_step == PETSC_DETERMINE) r->volume_step = r->vconstrained && r->mesh->content_volume ? 0.5 : 0; /* cycle.c, ErmRelaxLimitVolumeStep */
   if (r->remesh && !startbad) {
     /* a poor initial mesh (a generator's or an imported one) is regularised before relaxing */
     ErmMesh   newmesh = NULL;
@@ -327,6 +328,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     if (stop) break;
     PetscCall(ErmRelaxWatchCycleBegin(&r->watch));
     r->f_first = (PetscReal)NAN;
+    r->vrefine = (PetscBool)(level < r->refine_levels);
     PetscCall(ErmRelaxCycle(r, &mc, &reason, &disp));
     /* a start off its volume target (catbody.fe's film, projected from area 6.6 to 15.0): the cycle
        is judged from its projected start */
@@ -353,7 +355,7 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       if (!stop) PetscCall(ErmRelaxCheckShrunk(r, &stop));
       if (stop) break;
     }
-    if (reason > 0 || disp < 1e-8 * size) { /* converged, or stalled without moving (a line search that finds nothing along the gauge) */
+    if ((reason > 0 || disp < 1e-8 * size) && !r->vunholdable) { /* converged, or stalled without moving (a line search that finds nothing along the gauge) */
       PetscCall(ErmRelaxProbeShrink(r, &stop));
       if (stop) break;
     }
@@ -365,12 +367,13 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     }
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
     settled = (reason > 0 && disp < r->refine_tol * size) || disp < 1e-8 * size ? PETSC_TRUE : PETSC_FALSE;
-    if (settled && reason <= 0) { /* no progress, but not converged: say so rather than pass it off as settled */
+    if (r->vconstrained && r->vpartial) settled = r->vunholdable; /* a step towards the volume target settles nothing; a level that cannot hold it is refined */
+    if (settled && reason <= 0 && !r->vunholdable) { /* no progress, but not converged: say so rather than pass it off as settled */
       r->info.stalled++;
       PetscCall(PetscPrintf(comm, "ermorph: relaxation stalled at level %" PetscInt_FMT " (%s, |g| %.3e, the last cycle moved %.3g of the cell): this level's shape is not converged\n", level, r->info.reason, (double)r->info.gnorm, (double)(disp / size)));
     }
     if (settled) {
-      const PetscBool last    = (PetscBool)(level >= r->refine_levels || (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy)));
+      const PetscBool last    = (PetscBool)(!r->vunholdable && (level >= r->refine_levels || (level > 0 && PetscAbsReal(r->info.energy - E_level) <= r->energy_tol * PetscAbsReal(r->info.energy))));
       PetscBool       escaped = PETSC_FALSE;
       if (last && reason > 0) PetscCall(ErmRelaxCheckSaddle(r, size, &escaped));
       if (escaped) continue;

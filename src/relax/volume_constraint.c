@@ -57,6 +57,7 @@ PetscErrorCode ErmVolumeConstraintBeginCycle(ErmVolumeConstraint *c, ErmMesh m, 
     /* the torus volume is defined up to a multiple of the cell volume: aim at the nearest copy */
     c->raw[i] = c->target[i];
     if (m->periodic[0] && m->periodic[1] && m->periodic[2] && Vcell > 0) c->raw[i] -= Vcell * PetscFloorReal((c->target[i] - V[i]) / Vcell + 0.5);
+    c->V0[i] = V[i];
   }
   if (c->k == 1) {
     if (!c->wl) PetscCall(VecDuplicate(m->g2l ? m->Xl : m->X, &c->wl));

@@ -12,7 +12,8 @@ typedef struct {
   PetscInt  k;
   PetscInt  body[ERM_MAX_VOLUME_CONSTRAINTS];
   PetscReal target[ERM_MAX_VOLUME_CONSTRAINTS]; /* as given */
-  PetscReal raw[ERM_MAX_VOLUME_CONSTRAINTS];    /* target as a raw torus volume (shifted by a multiple of the cell) */
+  PetscReal raw[ERM_MAX_VOLUME_CONSTRAINTS];    /* this cycle's target as a raw torus volume (shifted by a multiple of the cell; a step towards it, ErmRelaxLimitVolumeStep) */
+  PetscReal V0[ERM_MAX_VOLUME_CONSTRAINTS];     /* the raw volumes at the cycle's X0 */
   PetscReal lambda[ERM_MAX_VOLUME_CONSTRAINTS];
   PetscReal A[ERM_MAX_VOLUME_CONSTRAINTS * ERM_MAX_VOLUME_CONSTRAINTS]; /* A_ij = dV_i . w_j at the last point */
   Vec       w[ERM_MAX_VOLUME_CONSTRAINTS], dV[ERM_MAX_VOLUME_CONSTRAINTS];
