@@ -120,6 +120,8 @@ static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+static PetscErrorCode ErmRelaxCountFolds(ErmRelax, Vec, PetscInt *);
+
 /* After each iteration: stop on Ctrl-C / SIGTERM, and on a descent past any physical scale. */
 static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
 {
@@ -151,6 +153,20 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
     r->level_gatol = r->level_tol * g;
     PetscCall(TaoGetTolerances(tao, &gatol, &grtol, &gttol));
     PetscCall(TaoSetTolerances(tao, PetscMax(gatol, r->level_gatol), grtol, gttol));
+  }
+  if (r->vfold0 >= 0 && r->eval_valid) {
+    /* a fold on the way to the volume target: the cycle is discarded (ErmRelaxCheckVolumeFold),
+       so stop it (catbody.fe's level 1: 200 Newton iterations after the fold) */
+    Vec       u;
+    PetscBool same;
+    PetscInt  nfold;
+    PetscCall(TaoGetSolution(tao, &u));
+    PetscCall(VecEqual(u, r->u_eval, &same)); /* r->X is then the iterate, projected */
+    if (same) PetscCall(ErmRelaxCountFolds(r, r->X, &nfold));
+    if (same && nfold > r->vfold0) {
+      PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
   }
   PetscCall(ErmRelaxWatchQuality(tao, r));
   PetscCall(ErmRelaxWatchTao(&r->watch, tao, r->info.cycles + 1));
@@ -291,7 +307,6 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscReal gnorm, E;
   TaoType   type;
   PetscBool ok = PETSC_TRUE, newton, lmvm_h0;
-  PetscInt  nfold0 = -1; /* folds at X0, when a fold on the way to the volume target refines the level */
 
   PetscFunctionBeginUser;
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
@@ -347,7 +362,8 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   newton  = ErmTaoTypeUsesHessian(type);
   if (!r->sliver_armed && !(newton && r->sliver_closed)) r->sliver_barrier = 0;
   if (r->sliver_barrier > 0) PetscCall(ErmRelaxFaceNormalsAt(r, r->X0, &r->fn0));
-  if (r->vconstrained && r->volume_step > 0 && r->vrefine) PetscCall(ErmRelaxCountFolds(r, r->X0, &nfold0));
+  r->vfold0 = -1;
+  if (r->vconstrained && r->volume_step > 0 && r->vrefine) PetscCall(ErmRelaxCountFolds(r, r->X0, &r->vfold0));
   lmvm_h0 = ErmTaoTypeIsLMVM(type) && r->lmvm_h0 == ERM_LMVM_H0_DIAGONAL ? PETSC_TRUE : PETSC_FALSE;
   if (newton || lmvm_h0) PetscCall(ErmRelaxCreateReducedHessian(r, u));
   if (newton) {
@@ -406,7 +422,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmMeshProjectToWires(r->mesh));
   PetscCall(VecCopy(r->mesh->X, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
-  if (nfold0 >= 0) PetscCall(ErmRelaxCheckVolumeFold(r, nfold0));
+  if (r->vfold0 >= 0) PetscCall(ErmRelaxCheckVolumeFold(r, r->vfold0));
   r->vlost = (PetscBool)(!ok && !r->vunholdable); /* a verdict (ErmRelaxCycleEnd) */
   PetscCall(ErmRelaxDisplacement(r, disp));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));

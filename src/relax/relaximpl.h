@@ -105,6 +105,7 @@ struct _p_ErmRelax {
   PetscReal       volume_step;   /* mean edge lengths: the most a cycle's volume target moves a vertex (0: no limit; PETSC_DETERMINE: 0.5 on open bodies) */
   PetscBool       vpartial;      /* this cycle's volume target is a step towards the target */
   PetscBool       vrefine;       /* the level is not the last: one that cannot hold its volume is refined (cycle.c) */
+  PetscInt        vfold0;        /* folds at X0 when a fold on the way to the volume target refines the level, else -1 */
   PetscBool       vunholdable;   /* the cycle folded faces onto each other on the way to the volume target: refine */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
   ErmMesh         pending;       /* the mesh before a remesh that raised E past the tolerance, until the next cycle judges it */

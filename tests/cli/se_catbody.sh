@@ -7,10 +7,12 @@
 # L 3, 816 vertices: area 6.99164716668665, pressure -0.153763, eigencounts 0 negative; after one
 # more r and the same: L 4, area 6.99745560006075, pressure -0.165591):
 #  - L 3: converged (exit 0), the content volume held at 1.1 - volconst to 1e-12, the area within
-#    1e-3 of SE's (measured 1.80e-4; the meshes differ: ermorph's remeshed 880 vertices against SE's
-#    equiangulated and averaged 816; SE's own area changes by 8.3e-4 from L 3 to L 4);
-#  - L 4: the area within 2e-4 of SE's (measured 5.7e-5, 3,424 vertices), the pressure within 3%
-#    (measured 0.44%);
+#    1e-3 of SE's (measured 3.42e-4; the meshes differ: ermorph's remeshed 1,008 vertices against
+#    SE's equiangulated and averaged 816; SE's own area changes by 8.3e-4 from L 3 to L 4, and its
+#    L 3 and L 4 extrapolate to 6.99939, which ermorph's L 3 is 5.1e-4 below and SE's L 3 1.1e-3);
+#  - L 4: the area within 2e-4 of SE's (measured 7.5e-5, 3,936 vertices; 2.0e-4 below the
+#    extrapolation, SE's 2.8e-4), the pressure within 3% (measured 2.0%; SE's extrapolates to
+#    -0.1695, 0.3% from ermorph's);
 #  - the relaxed L 3 mesh written as .fe (volume written, no volconst) and as a checkpoint, read
 #    back: the same volume and area (1e-12), so the open body survives both; the .fe relaxed again
 #    without remeshing moves within TAO's tolerance (measured 2.8e-9 of the area; 1e-7), the same
@@ -19,15 +21,14 @@
 # an open body whose vector area is not zero): L 3 relaxes to the spherical cap (h from
 # pi h (3 + h^2) / 6 = 1; area pi (1 + h^2), pressure 4 h / (1 + h^2)): area within 5e-4 (measured
 # -6.9e-4, -2.2e-4, -5.8e-5 at L 2, 3, 4: second order, the ring's polygon), pressure within 1.5%
-# (2.7%, 0.66%, 0.17%). The chain's first three cycles (level 0, and level 1 to
-# TAO's goal: 21 Newton iterations from an indefinite start) on 1 and 2 ranks: the same energy to
-# 1e-8 (measured 1.6e-10, 10 runs; 6.0e-6 when 2 ranks did not know the factorisation's inertia
-# and restricted the steps where 1 rank did not). (The whole chain on 2 ranks is not compared: level
-# 0 cannot hold the volume without turning its faces over, level 1 inherits folds that flips and
-# smoothing cannot undo, and its unwatched 200-iteration cycle 5 amplifies MUMPS's round-off, which
-# on 2 processes differs even between runs; 10 runs on main 354dde1: 5 converged with 864-936
-# vertices and areas 6.99173-7.01001, 5 degenerate_mesh; serial 880 vertices, 6.9929025388;
-# docs/mesh.md.)
+# (2.7%, 0.66%, 0.17%). The whole L 3 chain on 2 ranks: serial's vertex count, and its area to
+# 1e-9 (a millionth of the level's error: the area is 5.1e-4 below SE's extrapolated continuum
+# 6.99939; measured 1.2e-15, 10 of 10 runs). That needs the volume approached in steps
+# (-relax_volume_step) and a level that cannot hold it refined first: level 0 folds at the first
+# step (its hexagonal double cone holds no less than 0.953 against the target 0.50), level 1 at its
+# third; before, level 0 was relaxed through the axis and refining it left folds that a
+# 200-iteration cycle amplified MUMPS's round-off from (main 354dde1: 5 of 10 runs converged, with
+# 864-936 vertices and areas 6.99173-7.01001, 5 degenerate_mesh; docs/mesh.md).
 set -u
 exe=${1:?usage: se_catbody.sh ERMORPH}
 data=${ERM_TEST_DATA:?ERM_TEST_DATA must point to tests/data}
@@ -42,11 +43,7 @@ timeout 60 "$exe" -mesh_file l3.fe "${common[@]}" -eval_only -summary fe.json >f
 timeout 60 "$exe" -restart l3.h5 -eval_only -summary h5.json >h5.log 2>&1 || { echo "FAIL checkpoint reload"; tail -3 h5.log; fail=1; }
 timeout 120 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary s3.json >s3.log 2>&1 || { echo "FAIL L 3 mesh relaxed again: exit $?"; tail -5 s3.log; fail=1; }
 timeout 120 mpiexec -n 2 "$exe" -mesh_file l3.fe "${common[@]}" -relax_remesh 0 -summary p3.json >p3.log 2>&1 || { echo "FAIL L 3 mesh on 2 ranks: exit $?"; tail -5 p3.log; fail=1; }
-chain=(-mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 3 -relax_cycles 3)
-for n in 1 2; do
-  timeout 120 mpiexec -n $n "$exe" "${chain[@]}" -summary c$n.json >c$n.log 2>&1; rc=$?
-  [ $rc = 3 ] || { echo "FAIL the chain's first 3 cycles on $n ranks: exit $rc, want 3 (out of cycles)"; tail -5 c$n.log; fail=1; }
-done
+timeout 300 mpiexec -n 2 "$exe" -mesh_file "$data/se/catbody.fe" "${common[@]}" -relax_refine 3 -summary c2.json >c2.log 2>&1 || { echo "FAIL L 3 on 2 ranks: exit $?"; tail -5 c2.log; fail=1; }
 [ $fail = 0 ] || exit 1
 python3 - <<'PY'
 import json, math
@@ -71,10 +68,9 @@ for name, tol in (("fe", 1e-12), ("h5", 1e-12), ("s3", 1e-7), ("p3", 1e-7)):
     check(abs(b["volume"] - a["volume"]) <= 1e-12 * abs(V) and abs(b["area"] - a["area"]) <= tol * a["area"], f"{name}: volume {b['volume']!r}, area {b['area']!r} (L 3 {a['area']!r}, tol {tol})")
 s, p = json.load(open("s3.json")), json.load(open("p3.json"))
 check(abs(s["area"] - p["area"]) <= 1e-10 * s["area"], f"the L 3 mesh relaxed again on 1 and 2 ranks: area {s['area']!r}, {p['area']!r}")
-a, b = json.load(open("c1.json")), json.load(open("c2.json"))
-ea, eb = a["energy"]["total"], b["energy"]["total"]
-check(a["relax"]["cycles"] == b["relax"]["cycles"] == 3 and a["vertices"] == b["vertices"] and abs(eb / ea - 1) <= 1e-8,
-      f"the chain's first 3 cycles on 1 and 2 ranks: {a['vertices']} and {b['vertices']} vertices, E {ea!r}, {eb!r} ({eb / ea - 1:+.1e}, tol 1e-8)")
+a, b = json.load(open("l3.json")), json.load(open("c2.json"))
+check(b["relax"]["verdict"] == "converged" and a["vertices"] == b["vertices"] and abs(b["area"] / a["area"] - 1) <= 1e-9,
+      f"the L 3 chain on 1 and 2 ranks: {a['vertices']} and {b['vertices']} vertices, area {a['area']!r}, {b['area']!r} ({b['area'] / a['area'] - 1:+.1e}, tol 1e-9)")
 lo, hi = 0.0, 5.0
 for _ in range(200):
     h = (lo + hi) / 2
