@@ -423,6 +423,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(VecCopy(r->mesh->X, r->X));
   if (r->vconstrained) PetscCall(ErmVolumeConstraintProject(&r->vc, r->mesh, r->X, &ok));
   if (r->vfold0 >= 0) PetscCall(ErmRelaxCheckVolumeFold(r, r->vfold0));
+  r->vfold0 = -1;
   r->vlost = (PetscBool)(!ok && !r->vunholdable); /* a verdict (ErmRelaxCycleEnd) */
   PetscCall(ErmRelaxDisplacement(r, disp));
   PetscCall(ErmEnergyComputeObjectiveGradient(r->energy, r->X, &E, r->G));
