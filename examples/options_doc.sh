@@ -18,7 +18,7 @@ echo "|---|---|---|"
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 # a scene, a one-point sweep with a relaxed phase (the -diagram_* blocks run only in a sweep), the phases
 { "$ermorph" -help -relax_cycles 1 -relax_quiet -surface_refine 0 2>/dev/null
-  (cd "$tmp" && "$ermorph" -help -phase_diagram -diagram_phases flat,sponge,flat_mesh -diagram_refine 0 2>/dev/null)
+  (cd "$tmp" && "$ermorph" -help -phase_diagram -diagram_phases flat,sponge -diagram_refine 0 2>/dev/null)
   # each phase generator registers its own options when it runs (sponge and yjunction add none
   # beyond saddle's -cell_size and -patch_size)
   for phase in saddle helicoid droplet nematic; do

@@ -83,6 +83,7 @@ static PetscErrorCode ErmRelaxCreateLevel(ErmRelax r, ErmRelax *level)
   s->vconstrained         = r->vconstrained;
   s->voption              = r->voption;
   s->V0                   = r->V0;
+  s->volume_step          = r->volume_step;
   s->tangent_pc           = r->tangent_pc;
   s->deflate_translations = r->deflate_translations;
   s->rise_tol             = r->rise_tol;
