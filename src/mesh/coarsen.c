@@ -14,21 +14,6 @@ typedef struct {
   PetscInt target;
 } CoarsenCtx;
 
-static PetscReal RMMeanEdge(const RM *r)
-{
-  PetscReal s = 0;
-  PetscInt  n = 0;
-  for (PetscInt h = 0; h < 3 * r->nf; h++) {
-    PetscReal p[3], q[3];
-    if (r->fv[h - h % 3] < 0 || (r->twin[h] >= 0 && r->twin[h] < h)) continue;
-    RMCorner(r, h, NULL, p);
-    RMCorner(r, ErmHalfedgeNext(h), NULL, q);
-    s += Dist(p, q);
-    n++;
-  }
-  return n ? s / n : 0;
-}
-
 static PetscErrorCode CoarsenLocal(void *ctx)
 {
   CoarsenCtx    *c = (CoarsenCtx *)ctx;
@@ -55,7 +40,8 @@ static PetscErrorCode CoarsenLocal(void *ctx)
   for (pass = 0; pass < 400 && r->nv > c->target; pass++) {
     Move     *mv;
     PetscInt  n = 0, applied = 0, refused = 0, rt, rg;
-    PetscReal h = RMMeanEdge(r);
+    PetscReal h, amean;
+    RMMeans(r, &h, &amean);
     pp.collapse = fac * h;
     pp.split    = 2.5 * h;
     PetscCall(RMPlanCollapses(r, &pp, &mv, &n, &rt, &rg));

@@ -38,7 +38,7 @@ static PetscReal RMMinAngle(const RM *r)
 }
 
 /* Mean undirected sheet edge length (mean segment length if there are no faces) and mean face area. */
-static void RMMeans(const RM *r, PetscReal *hmean, PetscReal *amean)
+void RMMeans(const RM *r, PetscReal *hmean, PetscReal *amean)
 {
   PetscReal sl = 0, sa = 0;
   PetscInt  nl = 0, na = 0;

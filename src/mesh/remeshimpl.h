@@ -120,6 +120,8 @@ PETSC_INTERN PetscErrorCode RMEnsure(RM *, PetscInt nv, PetscInt nf, PetscInt ns
 PETSC_INTERN PetscErrorCode RMDestroy(RM *);
 PETSC_INTERN PetscErrorCode RMCopyData(const RM *src, RM *dst);
 PETSC_INTERN PetscErrorCode RMCheckLayout(ErmMesh);
+/* mean undirected sheet edge length (segments if no faces) and mean face area */
+PETSC_INTERN void RMMeans(const RM *, PetscReal *hmean, PetscReal *amean);
 PETSC_INTERN PetscErrorCode RMFromMesh(ErmMesh, RM *);
 PETSC_INTERN PetscErrorCode RMCompact(RM *);
 PETSC_INTERN PetscBool      RMEdgeExists(const RM *, PetscInt a, PetscInt b, const int w[3]);
