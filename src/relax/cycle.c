@@ -122,6 +122,39 @@ static PetscErrorCode ErmRelaxWatchQuality(Tao tao, ErmRelax r)
 
 static PetscErrorCode ErmRelaxCountFolds(ErmRelax, Vec, PetscInt *);
 
+/* Near a minimum of a gauge that suits the mesh Newton converges in a few full steps. Full steps
+   that leave |g| and E where they were mean that the gauge no longer suits it: the jittered
+   sphere's first cycle, once the jitter was gone (3 steps), crept on the jittered tangential
+   distribution for 200 iterations (level 4: 6 s, E down by 0.3% per 4 steps), while a new cycle on
+   the regularised mesh converged in 5. So the cycle stops as stale, the loop regularises the mesh
+   and builds a new gauge, with the translations pinned (solve.c). Full steps that lower E by more than 1% are the global phase (the
+   level-5 jittered sphere: 87 -> 40 in 10 steps at about the same |g|), not a stall. */
+static PetscErrorCode ErmRelaxWatchNewtonStall(Tao tao, ErmRelax r)
+{
+  const PetscInt n = r->stall_window;
+  PetscInt       its;
+  PetscReal      f, g, step;
+  TaoType        type;
+
+  PetscFunctionBeginUser;
+  PetscCall(TaoGetType(tao, &type));
+  if (!n || !r->remesh || !ErmTaoTypeUsesHessian(type)) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(TaoGetSolutionStatus(tao, &its, &f, &g, NULL, &step, NULL));
+  r->stall_steps                       = its > 0 && step >= 1 ? r->stall_steps + 1 : 0;
+  r->stall_g[its % ERM_RELAX_STALL_MAX] = g;
+  r->stall_f[its % ERM_RELAX_STALL_MAX] = f;
+  if (r->stall_steps >= n) {
+    const PetscReal g0 = r->stall_g[(its - n) % ERM_RELAX_STALL_MAX], f0 = r->stall_f[(its - n) % ERM_RELAX_STALL_MAX];
+    if (!(g <= 0.5 * g0) && !(f0 - f > 0.01 * PetscMax(PetscAbsReal(f0), 1e-3 * r->scale))) {
+      PetscCall(PetscInfo(tao, "%" PetscInt_FMT " full Newton steps took |g| from %g to %g and E from %.10g to %.10g: the gauge is stale (-relax_newton_stall)\n", n, (double)g0, (double)g, (double)f0, (double)f));
+      r->stale          = PETSC_TRUE;
+      r->newton_stalled = PETSC_TRUE;
+      PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+    }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* After each iteration: stop on Ctrl-C / SIGTERM, and on a descent past any physical scale. */
 static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
 {
@@ -168,6 +201,7 @@ static PetscErrorCode ErmRelaxMonitor(Tao tao, void *ctx)
       PetscFunctionReturn(PETSC_SUCCESS);
     }
   }
+  PetscCall(ErmRelaxWatchNewtonStall(tao, r));
   PetscCall(ErmRelaxWatchQuality(tao, r));
   PetscCall(ErmRelaxWatchTao(&r->watch, tao, r->info.cycles + 1));
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -316,8 +350,9 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
     PetscCall(ErmMeshGetLocalCoordinates(r->mesh, &x));
     PetscCall(ErmRelaxWorstFace(r->mesh, x, &r->angle0, &face, NULL, &r->hmean));
     PetscCall(ErmMeshRestoreLocalCoordinates(r->mesh, &x));
-    r->poor  = PETSC_FALSE;
-    r->stale = PETSC_FALSE;
+    r->poor           = PETSC_FALSE;
+    r->stale          = PETSC_FALSE;
+    r->newton_stalled = PETSC_FALSE;
     /* on a good mesh the watch stops a cycle at -relax_sliver_angle; when armed (ErmRelaxSolveCycles),
        trial points below half of it are rejected, so the stop comes before a triangle folds (a
        folded one flips and smoothing cannot undo: Schwarz P from the level-4 generator went from

@@ -96,6 +96,7 @@ static PetscErrorCode ErmRelaxCreateLevel(ErmRelax r, ErmRelax *level)
   s->saddle_escape        = PETSC_FALSE;
   s->pin_translations     = r->pin_translations;
   s->newton_lag           = r->newton_lag;
+  s->newton_stall         = r->newton_stall;
   s->level_tol            = r->level_tol;
   s->level_g0             = r->level_tol > 0 ? -1 : 0; /* to -relax_level_tol of its first |g| */
   s->multilevel           = ERM_RELAX_MULTILEVEL_OFF;

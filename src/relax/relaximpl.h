@@ -7,6 +7,8 @@
 #include <petsctao.h>
 #include <signal.h>
 
+#define ERM_RELAX_STALL_MAX 16 /* the longest -relax_newton_stall window, plus one */
+
 /* Initial Hessian of lmvm/blmvm: PETSc's own (a diagonal Broyden update from the identity), or the
    diagonal of the reduced Hessian at the cycle start (docs/relax.md, "TAO types") */
 typedef enum { ERM_LMVM_H0_PETSC,
@@ -108,12 +110,18 @@ struct _p_ErmRelax {
   PetscInt        vfold0;        /* folds at X0 when a fold on the way to the volume target refines the level, else -1 */
   PetscBool       vunholdable;   /* the cycle folded faces onto each other on the way to the volume target: refine */
   PetscBool       stale;         /* the cycle was stopped because it moved too far on one gauge */
+  PetscBool       newton_stalled; /* it was stopped because Newton's full steps stalled (-relax_newton_stall) */
   ErmMesh         pending;       /* the mesh before a remesh that raised E past the tolerance, until the next cycle judges it */
   PetscInt        pending_cycle; /* the cycle that remesh followed */
   PetscReal       pending_E[3];  /* E before and after that remesh, and the limit the next cycle must meet */
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit; PETSC_DETERMINE: stale_limit decides) */
   PetscReal       stale_limit;   /* the distance this solve uses */
+  PetscInt        newton_stall;  /* -relax_newton_stall: end a Newton cycle after this many full steps in a row that did not halve |g| (PETSC_DETERMINE: solve.c decides) */
+  PetscInt        stall_window;  /* the steps this solve uses */
+  PetscInt        stall_steps;   /* full steps in a row so far */
+  PetscReal       stall_g[ERM_RELAX_STALL_MAX]; /* |g| of the last iterates, by iteration modulo the size */
+  PetscReal       stall_f[ERM_RELAX_STALL_MAX]; /* and their energies */
   PetscReal       hmean;         /* mean edge length at the cycle start */
   PetscBool       unbounded_probe; /* after a converged end with mu < 0 and no self-avoidance: measure E along a fold (probe.c) */
   PetscBool       saddle_escape; /* certify a converged end by its inertia and leave a saddle along its lowest mode */

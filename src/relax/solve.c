@@ -299,6 +299,19 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
        (SE's catbody.fe wandered on stale normals at its 60-vertex level into a collapsed face) */
     PetscCall(ErmRelaxMovingEdges(r->mesh, &moving_edges));
     r->stale_limit = r->stale_move >= 0 ? r->stale_move : (!bending && !moving_edges && r->mesh->ns_global == 0 ? 1 : 0);
+    /* a closed body under bending at a held volume started at its final resolution (a fine or
+       imported mesh, a multilevel start's levels) ends a Newton cycle that stalls (cycle.c,
+       ErmRelaxWatchNewtonStall), and pins the translations from the next one: the jittered
+       level-4 sphere 6.0 -> 0.4 s. Not elsewhere: the stop changed converged paths (the saddle
+       phase with free edges and tubules: area 3% apart), and pins from the start of such bodies
+       held SE's 14-vertex cube off its sphere */
+    {
+      PetscBool periodic = PETSC_FALSE, fine_body;
+      for (int d = 0; d < 3; d++)
+        if (r->mesh->periodic[d]) periodic = PETSC_TRUE;
+      fine_body       = (PetscBool)(bending && r->vconstrained && !periodic && r->refine_levels == 0 && r->mesh->nbe_global == 0 && r->mesh->ns_global == 0);
+      r->stall_window = r->newton_stall >= 0 ? r->newton_stall : (fine_body ? 4 : 0);
+    }
   }
   if (r->volume_step == PETSC_DETERMINE) r->volume_step = r->vconstrained && r->mesh->content_volume ? 0.5 : 0; /* cycle.c, ErmRelaxLimitVolumeStep */
   if (r->remesh && !startbad) {
@@ -359,10 +372,10 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
       PetscCall(ErmRelaxProbeShrink(r, &stop));
       if (stop) break;
     }
-    if (reason == TAO_DIVERGED_MAXITS && ErmTaoTypeUsesHessian(r->info.tao_type) && r->info.iterations - its0 >= 50 && r->pin_translations && !r->pins_active) {
+    if (((reason == TAO_DIVERGED_MAXITS && r->info.iterations - its0 >= 50) || r->newton_stalled) && ErmTaoTypeUsesHessian(r->info.tao_type) && r->pin_translations && !r->pins_active) {
       /* Newton, which converges in a few iterations near a minimum, creeping along translation-like
          moves (pin.c); first-order types and short -relax_cycle_its run out of iterations routinely */
-      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: Newton cycle %" PetscInt_FMT " ran out of iterations: pinning the gauge's translations from the next cycle on\n", r->info.cycles));
+      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: Newton cycle %" PetscInt_FMT " %s: pinning the gauge's translations from the next cycle on\n", r->info.cycles, r->newton_stalled ? "stalled (-relax_newton_stall)" : "ran out of iterations"));
       r->pins_active = PETSC_TRUE;
     }
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */
