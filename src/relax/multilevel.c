@@ -18,10 +18,26 @@ PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax r)
 {
   PetscFunctionBeginUser;
   PetscOptionsBegin(r->mesh->comm, NULL, "Relaxation: multilevel start of a fine input", "ErmRelax");
-  PetscCall(PetscOptionsEnum("-relax_multilevel", "Start a fine input (-relax_refine 0) from relaxed coarsenings of itself: auto (on without bending and moving free edges), on (wherever it applies), off", "ErmRelaxSolve", ErmRelaxMultilevelModes, (PetscEnum)r->multilevel, (PetscEnum *)&r->multilevel, NULL));
-  PetscCall(PetscOptionsInt("-relax_multilevel_min_vertices", "The coarsest level of the multilevel start has at least this many vertices (each level about 4x fewer than the next)", "ErmRelaxSolve", r->ml_min_vertices, &r->ml_min_vertices, NULL));
+  PetscCall(PetscOptionsEnum("-relax_multilevel", "Start a fine input (-relax_refine 0) from relaxed coarsenings of itself: auto (on without moving free edges, and under bending only for a closed body at a held volume), on (wherever it applies), off", "ErmRelaxSolve", ErmRelaxMultilevelModes, (PetscEnum)r->multilevel, (PetscEnum *)&r->multilevel, NULL));
+  PetscCall(PetscOptionsInt("-relax_multilevel_min_vertices", "The coarsest level of the multilevel start has at least this many vertices (each level about 4x fewer than the next; default 1000, 250 under bending)", "ErmRelaxSolve", r->ml_min_vertices, &r->ml_min_vertices, NULL));
   PetscOptionsEnd();
-  PetscCheck(r->ml_min_vertices >= 10, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_multilevel_min_vertices must be >= 10, not %" PetscInt_FMT, r->ml_min_vertices);
+  PetscCheck(r->ml_min_vertices == PETSC_DETERMINE || r->ml_min_vertices >= 10, r->mesh->comm, PETSC_ERR_ARG_OUTOFRANGE, "-relax_multilevel_min_vertices must be >= 10, not %" PetscInt_FMT, r->ml_min_vertices);
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* A closed body (no free edge, tubule or periodic direction) under bending at a held volume: where
+   a fine start's Newton cycles stall on the input's vertex distribution (cycle.c,
+   ErmRelaxWatchNewtonStall) and the multilevel start is on in auto */
+PetscErrorCode ErmRelaxIsHeldBody(ErmRelax r, PetscBool *is)
+{
+  PetscBool bending;
+  PetscReal E;
+
+  PetscFunctionBeginUser;
+  PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &E));
+  *is = (PetscBool)(bending && r->vconstrained && r->mesh->nbe_global == 0 && r->mesh->ns_global == 0);
+  for (int d = 0; d < 3; d++)
+    if (r->mesh->periodic[d]) *is = PETSC_FALSE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -30,7 +46,7 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
 {
   ErmMesh     m = r->mesh;
   PetscMPIInt size;
-  PetscBool   selfavoid, bending, moving_edges = PETSC_FALSE;
+  PetscBool   selfavoid, bending, moving_edges = PETSC_FALSE, body;
   PetscReal   E;
   ErmWires    wires;
 
@@ -41,6 +57,8 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   PetscCall(ErmEnergyGetTermEnergy(r->energy, "selfavoid", &selfavoid, &E));
   PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &E));
   PetscCall(ErmMeshGetWires(m, &wires));
+  PetscCall(ErmRelaxIsHeldBody(r, &body));
+  if (r->ml_min_vertices == PETSC_DETERMINE) r->ml_min_vertices = bending ? 250 : 1000; /* the jittered level-5 sphere: 1,000 leaves one coarse level of 2,560, which stopped at E 59.6 (the input: not converged); 250 two, 640 and 2,560 (1.3 s). Schwarz P level 4 starts from 1,535, level 5 from 6,143 and 1,536 */
   {
     const uint8_t *flags;
     PetscCall(ErmMeshGetVertexFlags(m, &flags));
@@ -55,7 +73,7 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   else if (m->ns_global > 0) PetscCall(PetscSNPrintf(why, len, "tubules (no coarsening of segments)"));
   else if (selfavoid) PetscCall(PetscSNPrintf(why, len, "self-avoidance (a coarse level's contacts are not the fine one's)"));
   else if (wires) PetscCall(PetscSNPrintf(why, len, "wires (sliding vertices are not prolongated onto them)"));
-  else if (r->multilevel == ERM_RELAX_MULTILEVEL_AUTO && (bending || moving_edges)) PetscCall(PetscSNPrintf(why, len, "auto: %s (-relax_multilevel on to use it: measured on a sphere under bending, it found another minimum)", bending ? "bending" : "moving free edges"));
+  else if (r->multilevel == ERM_RELAX_MULTILEVEL_AUTO && ((bending && !body) || moving_edges)) PetscCall(PetscSNPrintf(why, len, "auto: %s (-relax_multilevel on to use it: the tube under bending, near its minimum from the start, took 2.8x as long with it)", moving_edges ? "moving free edges" : "bending on a surface that is not a closed body at a held volume"));
   else *applies = PETSC_TRUE;
   PetscFunctionReturn(PETSC_SUCCESS);
 }

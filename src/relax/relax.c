@@ -44,7 +44,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->saddle_max_size  = 100000; /* one more factorisation: above, Newton without bending uses AMG and factors nothing */
   r->lmvm_h0          = ERM_LMVM_H0_DIAGONAL;
   r->multilevel       = ERM_RELAX_MULTILEVEL_AUTO; /* docs/relax.md, "Multilevel start" */
-  r->ml_min_vertices  = 1000; /* Schwarz P: level 4 (6,140) starts from 1,535, level 5 from 6,143 and 1,536 */
+  r->ml_min_vertices  = PETSC_DETERMINE; /* multilevel.c: 1000 without bending, 250 with */
   r->edge_rings       = 8; /* the edge balance needs >= 1, the travel of an edge spreads over more: docs/relax.md, "Edge following" */
   PetscCall(ErmRemeshParamsDefault(&r->remesh_params));
   PetscCall(PetscStrncpy(r->info.tao_type, TAONLS, sizeof(r->info.tao_type))); /* fastest on the cylinder: docs/benchmarks.md */

@@ -152,7 +152,7 @@ struct _p_ErmRelax {
   PetscReal      *Eterm0; /* per term, at the start of ErmRelaxSolve (freed when it returns) */
   ErmRelaxWatch   watch;   /* progress lines, cycle history, -vtu_series (watch.c) */
   ErmRelaxMultilevel multilevel;      /* -relax_multilevel */
-  PetscInt           ml_min_vertices; /* -relax_multilevel_min_vertices */
+  PetscInt           ml_min_vertices; /* -relax_multilevel_min_vertices (PETSC_DETERMINE: by the energy) */
   PetscInt           ml_levels;       /* coarse levels the start relaxed (0: none) */
   PetscBool          nested;          /* a coarse level of that start: no verdict line */
 };
@@ -238,6 +238,8 @@ PETSC_INTERN PetscErrorCode ErmRelaxProbeShrink(ErmRelax, PetscBool *);
 /* multilevel.c: the multilevel start of a fine input (moves the input's vertices, or leaves them) */
 PETSC_INTERN PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxMultilevelStart(ErmRelax);
+PETSC_INTERN PetscErrorCode ErmRelaxIsHeldBody(ErmRelax, PetscBool *);
+PETSC_INTERN PetscErrorCode ErmRelaxIsHeldBody(ErmRelax, PetscBool *);
 
 /* watch.c */
 PETSC_INTERN PetscErrorCode ErmRelaxWatchSetFromOptions(MPI_Comm, PetscBool quiet, ErmRelaxWatch *);

@@ -306,11 +306,9 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
        phase with free edges and tubules: area 3% apart), and pins from the start of such bodies
        held SE's 14-vertex cube off its sphere */
     {
-      PetscBool periodic = PETSC_FALSE, fine_body;
-      for (int d = 0; d < 3; d++)
-        if (r->mesh->periodic[d]) periodic = PETSC_TRUE;
-      fine_body       = (PetscBool)(bending && r->vconstrained && !periodic && r->refine_levels == 0 && r->mesh->nbe_global == 0 && r->mesh->ns_global == 0);
-      r->stall_window = r->newton_stall >= 0 ? r->newton_stall : (fine_body ? 4 : 0);
+      PetscBool body;
+      PetscCall(ErmRelaxIsHeldBody(r, &body));
+      r->stall_window = r->newton_stall >= 0 ? r->newton_stall : (body && r->refine_levels == 0 ? 4 : 0);
     }
   }
   if (r->volume_step == PETSC_DETERMINE) r->volume_step = r->vconstrained && r->mesh->content_volume ? 0.5 : 0; /* cycle.c, ErmRelaxLimitVolumeStep */

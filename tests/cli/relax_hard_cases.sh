@@ -36,6 +36,9 @@
 #    default here) and without it (-relax_multilevel off); and from the level-5 generator (24,572
 #    vertices; main fc154fe did not converge in 7 minutes) through two coarse levels: converged
 #    with its vertex count, the area within the coarse path's unsmoothed level-5 error 2.04e-4;
+#  - the issue's jittered fine sphere (generator level 5, jitter 0.01, 10,242 vertices), with and
+#    without the multilevel start: converged to the coarse path's energy within a tenth of the
+#    level's discretisation error, with the input's vertex count and no creeping Newton cycle;
 #  - SE's cube.fe under bending with remeshing on: converged, the remesh that raised E by 19% judged
 #    after the cycle that follows it;
 #  - the flat sheet at mu < 0 (a strict local minimum): unbounded_below by the fold probe, and
@@ -98,6 +101,17 @@ awk 'BEGIN { srand(7) } /^vertices/ { s = 1; print; next } /^edges/ { s = 0 }
   { if (s && NF >= 4) for (k = 2; k <= 4; k++) $k += 0.3 * 0.09 * (rand() - 0.5); print }' sphere3.fe >jitter.fe
 run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and r['cycles'] <= 6 and 'pinning the gauge' in log" \
   -mesh_file jitter.fe -kappa 1 -kappa_G 0 -relax_refine 0
+# the issue's jittered fine sphere (10,242 vertices, jitter 0.01, about 0.3 of an edge): through
+# the multilevel start (on by default for a closed body at a held volume; 640 and 2,560 vertices)
+# the coarse path's minimum (E 25.1252324604) within a tenth of the level's discretisation error
+# (8 pi is 3.0e-4 above), the input's vertex count, no Newton cycle creeping (main d3e761e:
+# 153 s without the start, not converged with it)
+run sphere_jitter5 converged "d['vertices'] == 10242 and abs(d['energy']['total'] - 25.1252324604) <= 3e-5 * 25.1252324604 and 'relax: multilevel start: 2 coarse levels' in log and r['iterations'] <= 40" \
+  -surface sphere -surface_refine 5 -surface_jitter 0.01 -kappa 1 -kappa_G 0 -volume 3.5 -relax_progress_interval -1
+# the same without the start: the stalled first cycle ends, the translations are pinned, and
+# the next cycles converge to the same minimum (main d3e761e: 153 s, 200 iterations creeping)
+run sphere_jitter5_single converged "d['vertices'] == 10242 and abs(d['energy']['total'] - 25.1252324604) <= 3e-5 * 25.1252324604 and 'stalled (-relax_newton_stall)' in log and r['iterations'] <= 100" \
+  -surface sphere -surface_refine 5 -surface_jitter 0.01 -kappa 1 -kappa_G 0 -volume 3.5 -relax_multilevel off -relax_progress_interval -1
 
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
   -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 0 -relax_quiet
