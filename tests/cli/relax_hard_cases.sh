@@ -39,6 +39,8 @@
 #  - the issue's jittered fine sphere (generator level 5, jitter 0.01, 10,242 vertices), with and
 #    without the multilevel start: converged to the coarse path's energy within a tenth of the
 #    level's discretisation error, with the input's vertex count and no creeping Newton cycle;
+#  - the torus under bending through the coarse path: converged on its last level, a saddle of the
+#    discretisation only (negative modes along which E falls within a fraction of an edge);
 #  - SE's cube.fe under bending with remeshing on: converged, the remesh that raised E by 19% judged
 #    after the cycle that follows it;
 #  - the flat sheet at mu < 0 (a strict local minimum): unbounded_below by the fold probe, and
@@ -89,6 +91,14 @@ run schwarzp_imported4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.34
   -mesh_file sp4.fe -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet
 run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.345102884) <= 2.04e-4 * 2.345102884 and 'relax: multilevel start: 2 coarse levels' in log" \
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 5 -relax_refine 0 -relax_progress_interval -1
+
+# the torus under bending (a Willmore torus, 4 pi^2 in the continuum, whose three conformal modes
+# are zero there): the coarse path's last level (14,336 vertices) is a saddle of the discretisation
+# only (two negative modes, along which E falls by 1e-7 within 0.08 of an edge). It converges there,
+# says so, and keeps its vertices (main d3e761e escaped along them and crept for minutes while the
+# remesh split 14,336 -> 25,723 vertices); E below 4 pi^2 by the level's discretisation error
+run torus_conformal converged "d['vertices'] == 14336 and 0 < 4 * math.pi**2 - d['energy']['total'] <= 2e-3 * 4 * math.pi**2 and 'within the mesh scale' in log and r['cycles'] <= 4" \
+  -surface torus -surface_refine 2 -relax_refine 2 -kappa 1 -kappa_G 0 -relax_progress_interval -1
 
 # SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
 # cycle relaxes it below the energy before it (judged after that cycle, not at once)
