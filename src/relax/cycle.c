@@ -127,8 +127,9 @@ static PetscErrorCode ErmRelaxCountFolds(ErmRelax, Vec, PetscInt *);
    sphere's first cycle, once the jitter was gone (3 steps), crept on the jittered tangential
    distribution for 200 iterations (level 4: 6 s, E down by 0.3% per 4 steps), while a new cycle on
    the regularised mesh converged in 5. So the cycle stops as stale, the loop regularises the mesh
-   and builds a new gauge, with the translations pinned (solve.c). Full steps that lower E by more than 1% are the global phase (the
-   level-5 jittered sphere: 87 -> 40 in 10 steps at about the same |g|), not a stall. */
+   and builds a new gauge, with the translations pinned (solve.c). Full steps that lower E by more
+   than 1% are the global phase (the level-5 jittered sphere: 87 -> 40 in 10 steps at about the
+   same |g|), not a stall. */
 static PetscErrorCode ErmRelaxWatchNewtonStall(Tao tao, ErmRelax r)
 {
   const PetscInt n = r->stall_window;

@@ -58,7 +58,10 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &E));
   PetscCall(ErmMeshGetWires(m, &wires));
   PetscCall(ErmRelaxIsHeldBody(r, &body));
-  if (r->ml_min_vertices == PETSC_DETERMINE) r->ml_min_vertices = bending ? 250 : 1000; /* the jittered level-5 sphere: 1,000 leaves one coarse level of 2,560, which stopped at E 59.6 (the input: not converged); 250 two, 640 and 2,560 (1.3 s). Schwarz P level 4 starts from 1,535, level 5 from 6,143 and 1,536 */
+  /* Schwarz P level 4 starts from 1,535 vertices, level 5 from 6,143 and 1,536; the jittered level-5
+     sphere with 1,000 from 2,560 alone, which stopped at E 59.6 (its jitter is 0.3 of an edge too)
+     and the input did not converge; with 250 from 640 and 2,560, 1.2 s */
+  if (r->ml_min_vertices == PETSC_DETERMINE) r->ml_min_vertices = bending ? 250 : 1000;
   {
     const uint8_t *flags;
     PetscCall(ErmMeshGetVertexFlags(m, &flags));

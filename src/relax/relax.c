@@ -38,7 +38,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->tangent_pc       = PETSC_TRUE;
   r->deflate_translations = PETSC_TRUE;
   r->newton_lag       = 0.01; /* reduced.c, ErmRelaxFormHessian */
-  r->newton_stall     = PETSC_DETERMINE; /* 4 where the translations are pinned from the start (solve.c), else 0 */
+  r->newton_stall     = PETSC_DETERMINE; /* solve.c: 4 for a closed body under bending at a held volume started at its final resolution, else 0 */
   r->saddle_tol       = 1e-3;
   r->saddle_max       = 10;
   r->saddle_max_size  = 100000; /* one more factorisation: above, Newton without bending uses AMG and factors nothing */
@@ -130,7 +130,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_newton_tangent_pc", "At fixed volume, restrict Newton's factorisation preconditioner to the constraints' tangent space (exact Newton steps; 0: the plain, indefinite factorisation)", "ErmRelaxSolve", r->tangent_pc, &r->tangent_pc, NULL));
   PetscCall(PetscOptionsBool("-relax_newton_deflate_translations", "With that restriction, also keep Newton's step orthogonal to the rigid translations nothing fixes (their normal parts are soft modes of either sign)", "ErmRelaxSolve", r->deflate_translations, &r->deflate_translations, NULL));
   PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
-  PetscCall(PetscOptionsInt("-relax_newton_stall", "End a Newton cycle (regularise the mesh, new gauge) after this many full steps in a row that together neither halved |g| nor lowered E by 1% (0: never; default 4 for a closed surface under bending started at its final resolution, else 0)", "ErmRelaxSolve", r->newton_stall, &r->newton_stall, NULL));
+  PetscCall(PetscOptionsInt("-relax_newton_stall", "End a Newton cycle (regularise the mesh, new gauge) after this many full steps in a row that together neither halved |g| nor lowered E by 1% (0: never; default 4 for a closed body under bending at a held volume started at its final resolution, else 0)", "ErmRelaxSolve", r->newton_stall, &r->newton_stall, NULL));
   PetscCall(PetscOptionsReal("-relax_newton_lag", "Keep Newton's Hessian and factorisation for the next step when a step cut |g| below this fraction of its value at the last Hessian (0: a new Hessian every step)", "ErmRelaxSolve", r->newton_lag, &r->newton_lag, NULL));
   PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));
   PetscCall(PetscOptionsBool("-relax_saddle_escape", "At a converged end, check the reduced Hessian's inertia; from a saddle, step along the lowest mode and go on relaxing", "ErmRelaxSolve", r->saddle_escape, &r->saddle_escape, NULL));

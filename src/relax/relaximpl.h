@@ -117,7 +117,7 @@ struct _p_ErmRelax {
   PetscBool       unwatched;     /* a regularisation was discarded: no sliver stop until the mesh changes */
   PetscReal       stale_move;    /* that distance, in mean edge lengths (0: no limit; PETSC_DETERMINE: stale_limit decides) */
   PetscReal       stale_limit;   /* the distance this solve uses */
-  PetscInt        newton_stall;  /* -relax_newton_stall: end a Newton cycle after this many full steps in a row that did not halve |g| (PETSC_DETERMINE: solve.c decides) */
+  PetscInt        newton_stall;  /* -relax_newton_stall: end a Newton cycle after this many stalled full steps (PETSC_DETERMINE: solve.c decides) */
   PetscInt        stall_window;  /* the steps this solve uses */
   PetscInt        stall_steps;   /* full steps in a row so far */
   PetscReal       stall_g[ERM_RELAX_STALL_MAX]; /* |g| of the last iterates, by iteration modulo the size */
@@ -238,7 +238,6 @@ PETSC_INTERN PetscErrorCode ErmRelaxProbeShrink(ErmRelax, PetscBool *);
 /* multilevel.c: the multilevel start of a fine input (moves the input's vertices, or leaves them) */
 PETSC_INTERN PetscErrorCode ErmRelaxMultilevelSetFromOptions(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxMultilevelStart(ErmRelax);
-PETSC_INTERN PetscErrorCode ErmRelaxIsHeldBody(ErmRelax, PetscBool *);
 PETSC_INTERN PetscErrorCode ErmRelaxIsHeldBody(ErmRelax, PetscBool *);
 
 /* watch.c */
