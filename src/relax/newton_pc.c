@@ -202,10 +202,53 @@ static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
        where the inertia shows M semidefinite, such a z is 0 */
     PetscReal rz, xn;
     PetscCall(VecDot(x, y, &rz));
+    n->rz = rz;
     if (rz < 0 && n->psd) {
       PetscCall(VecNorm(x, NORM_2, &xn));
-      if (-rz <= 1e-8 * xn * yn) PetscCall(VecZeroEntries(y));
+      if (-rz <= 1e-8 * xn * yn) {
+        PetscCall(VecZeroEntries(y));
+        n->rz = 0;
+      }
     }
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+typedef struct {
+  ErmRelax r;
+  void    *dflt; /* KSPConvergedDefault's context */
+} ErmNewtonKSPCtx;
+
+static PetscErrorCode ErmNewtonKSPConvergedDestroy(void *ctx)
+{
+  ErmNewtonKSPCtx *c = (ErmNewtonKSPCtx *)ctx;
+
+  PetscFunctionBeginUser;
+  PetscCall(KSPConvergedDefaultDestroy(c->dflt));
+  PetscCall(PetscFree(c));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* STCG tests |r|, but the restricted apply is exact on the tangent space orthogonal to the deflated
+   translations and leaves r's part along them (the jittered sphere: 2.8e-5 of |b| after the exact
+   step, above rtol). There z = 0, beta = 0 and STCG reported DIVERGED_BREAKDOWN, which NLS took for an
+   indefinite Hessian and answered by shifting K for the rest of the cycle; a tiny positive r^T z
+   instead went on in round-off into a false negative curvature. The natural norm sqrt(r^T z) is what
+   the step reduces: below rtol of its first value the step is final. */
+static PetscErrorCode ErmNewtonKSPConverged(KSP ksp, PetscInt it, PetscReal rnorm, KSPConvergedReason *reason, void *ctx)
+{
+  ErmNewtonKSPCtx *c = (ErmNewtonKSPCtx *)ctx;
+  ErmNewtonPC     *n = &c->r->npc;
+  PetscReal        rtol;
+
+  PetscFunctionBeginUser;
+  PetscCall(KSPConvergedDefault(ksp, it, rnorm, reason, c->dflt));
+  if (!n->ok) PetscFunctionReturn(PETSC_SUCCESS);
+  if (it == 0) n->rz0 = n->rz;
+  PetscCall(KSPGetTolerances(ksp, &rtol, NULL, NULL, NULL));
+  if (*reason == KSP_CONVERGED_ITERATING && it > 0 && n->rz0 > 0 && n->rz <= rtol * rtol * n->rz0) {
+    *reason = KSP_CONVERGED_RTOL;
+    PetscCall(PetscInfo(ksp, "Newton preconditioner: r^T z %g of its first %g at iteration %" PetscInt_FMT " (|r| %g): the step is final\n", (double)n->rz, (double)n->rz0, it, (double)rnorm));
   }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
@@ -244,6 +287,13 @@ PetscErrorCode ErmRelaxSetNewtonPC(ErmRelax r)
   PetscCall(PCShellSetSetUp(r->npc.shell, ErmNewtonPCSetUp));
   PetscCall(PCShellSetApply(r->npc.shell, ErmNewtonPCApply));
   PetscCall(KSPSetPC(ksp, r->npc.shell)); /* the KSP holds the shell, the shell's context the inner PC */
+  {
+    ErmNewtonKSPCtx *c;
+    PetscCall(PetscNew(&c));
+    c->r = r;
+    PetscCall(KSPConvergedDefaultCreate(&c->dflt));
+    PetscCall(KSPSetConvergenceTest(ksp, ErmNewtonKSPConverged, c, ErmNewtonKSPConvergedDestroy));
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

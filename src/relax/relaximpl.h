@@ -46,6 +46,7 @@ typedef struct {
   PetscBool psd;                                                         /* and the inertia says it is semidefinite */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
+  PetscReal rz, rz0;                                                     /* r^T z of the last apply (0 where z was zeroed), of the solve's first */
 } ErmNewtonPC;
 
 /* -relax_multilevel (multilevel.c) */
