@@ -144,6 +144,16 @@ static PetscErrorCode ErmRelaxWatchNewtonStall(Tao tao, ErmRelax r)
   r->stall_steps                       = its > 0 && step >= 1 ? r->stall_steps + 1 : 0;
   r->stall_g[its % ERM_RELAX_STALL_MAX] = g;
   r->stall_f[its % ERM_RELAX_STALL_MAX] = f;
+  if (r->npc.along_T && r->npc.ok) {
+    /* the restricted step's first r^T z was 0 with the translations deflated: what is left of the
+       gradient lies along them, which this gauge cannot follow (STCG went on through round-off
+       into a 1e-15 "negative curvature" and NLS's radius 1e10): a new gauge, with pins */
+    r->npc.along_T    = PETSC_FALSE;
+    r->stale          = PETSC_TRUE;
+    r->newton_stalled = PETSC_TRUE;
+    PetscCall(TaoSetConvergedReason(tao, TAO_DIVERGED_USER));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
   if (r->stall_steps >= n) {
     const PetscReal g0 = r->stall_g[(its - n) % ERM_RELAX_STALL_MAX], f0 = r->stall_f[(its - n) % ERM_RELAX_STALL_MAX];
     if (!(g <= 0.5 * g0) && !(f0 - f > 0.01 * PetscMax(PetscAbsReal(f0), 1e-3 * r->scale))) {

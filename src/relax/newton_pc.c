@@ -203,9 +203,9 @@ static PetscErrorCode ErmNewtonPCApply(PC pc, Vec x, Vec y)
     PetscReal rz, xn;
     PetscCall(VecDot(x, y, &rz));
     n->rz = rz;
-    if (rz < 0 && n->psd) {
+    if (n->psd) {
       PetscCall(VecNorm(x, NORM_2, &xn));
-      if (-rz <= 1e-8 * xn * yn) {
+      if (PetscAbsReal(rz) <= 1e-8 * xn * yn) {
         PetscCall(VecZeroEntries(y));
         n->rz = 0;
       }
@@ -244,7 +244,10 @@ static PetscErrorCode ErmNewtonKSPConverged(KSP ksp, PetscInt it, PetscReal rnor
   PetscFunctionBeginUser;
   PetscCall(KSPConvergedDefault(ksp, it, rnorm, reason, c->dflt));
   if (!n->ok) PetscFunctionReturn(PETSC_SUCCESS);
-  if (it == 0) n->rz0 = n->rz;
+  if (it == 0) {
+    n->rz0     = n->rz;
+    n->along_T = (PetscBool)(n->m > 0 && n->rz0 == 0);
+  }
   PetscCall(KSPGetTolerances(ksp, &rtol, NULL, NULL, NULL));
   if (*reason == KSP_CONVERGED_ITERATING && it > 0 && n->rz0 > 0 && n->rz <= rtol * rtol * n->rz0) {
     *reason = KSP_CONVERGED_RTOL;

@@ -46,6 +46,7 @@ typedef struct {
   PetscBool psd;                                                         /* and the inertia says it is semidefinite */
   PetscBool indefinite;                                                  /* a solve met negative curvature with it */
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
+  PetscBool along_T; /* the solve's first r^T z was 0 with the translations deflated: the gradient lies along them */
   PetscReal rz, rz0;                                                     /* r^T z of the last apply (0 where z was zeroed), of the solve's first */
 } ErmNewtonPC;
 
