@@ -105,6 +105,7 @@ typedef struct {
   PetscInt   nv, nv_owned, nv_complete, nf, nf_owned, ns, ns_owned;
   PetscInt  *gid;  /* nv global vertex numbers: owned, then neighbours, then the rest */
   PetscInt  *orig; /* nv numbers in the undistributed mesh */
+  PetscInt  *forig, *sorig; /* nf faces', ns segments' numbers there (ErmMeshGather restores the order) */
   PetscReal *xyz;  /* 3 nv */
   uint8_t   *flags;
   PetscInt  *fv;   /* 3 nf, local numbers */
@@ -116,7 +117,7 @@ typedef struct {
 static PetscErrorCode ErmPortionFree(ErmPortion *p)
 {
   PetscFunctionBeginUser;
-  PetscCall(ErmFreeArrays(&p->gid, &p->orig, &p->xyz, &p->flags, &p->fv, &p->foff, &p->sv, &p->soff, NULL));
+  PetscCall(ErmFreeArrays(&p->gid, &p->orig, &p->xyz, &p->flags, &p->fv, &p->foff, &p->sv, &p->soff, &p->forig, &p->sorig, NULL));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -207,6 +208,7 @@ static PetscErrorCode ErmPortionBuild(ErmMesh m, const PetscReal *x, const Petsc
         if (pass) {
           for (int k = 0; k < 3; k++) p->fv[3 * nf + k] = local[m->fv[3 * f + k]];
           for (int k = 0; k < 9; k++) p->foff[9 * nf + k] = m->foff[9 * f + k];
+          p->forig[nf] = f;
         }
         nf++;
         if (owned) nfo++;
@@ -219,6 +221,7 @@ static PetscErrorCode ErmPortionBuild(ErmMesh m, const PetscReal *x, const Petsc
           p->sv[2 * ns]     = local[a];
           p->sv[2 * ns + 1] = local[b];
           for (int k = 0; k < 6; k++) p->soff[6 * ns + k] = m->soff[6 * s + k];
+          p->sorig[ns] = s;
         }
         ns++;
         if (owned) nso++;
@@ -233,6 +236,8 @@ static PetscErrorCode ErmPortionBuild(ErmMesh m, const PetscReal *x, const Petsc
       PetscCall(PetscMalloc1(9 * nf + 1, &p->foff));
       PetscCall(PetscMalloc1(2 * ns + 1, &p->sv));
       PetscCall(PetscMalloc1(6 * ns + 1, &p->soff));
+      PetscCall(PetscMalloc1(nf + 1, &p->forig));
+      PetscCall(PetscMalloc1(ns + 1, &p->sorig));
     }
   }
   PetscFunctionReturn(PETSC_SUCCESS);
@@ -254,6 +259,8 @@ static PetscErrorCode ErmPortionSend(MPI_Comm comm, PetscMPIInt to, const ErmPor
   PetscCallMPI(MPI_Send(p->foff, 9 * p->nf, MPI_INT8_T, to, ERM_TAG, comm));
   PetscCallMPI(MPI_Send(p->sv, 2 * p->ns, MPIU_INT, to, ERM_TAG, comm));
   PetscCallMPI(MPI_Send(p->soff, 6 * p->ns, MPI_INT8_T, to, ERM_TAG, comm));
+  PetscCallMPI(MPI_Send(p->forig, p->nf, MPIU_INT, to, ERM_TAG, comm));
+  PetscCallMPI(MPI_Send(p->sorig, p->ns, MPIU_INT, to, ERM_TAG, comm));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -273,6 +280,8 @@ static PetscErrorCode ErmPortionRecv(MPI_Comm comm, ErmPortion *p)
   PetscCall(PetscMalloc1(9 * p->nf + 1, &p->foff));
   PetscCall(PetscMalloc1(2 * p->ns + 1, &p->sv));
   PetscCall(PetscMalloc1(6 * p->ns + 1, &p->soff));
+  PetscCall(PetscMalloc1(p->nf + 1, &p->forig));
+  PetscCall(PetscMalloc1(p->ns + 1, &p->sorig));
   PetscCallMPI(MPI_Recv(p->gid, p->nv, MPIU_INT, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
   PetscCallMPI(MPI_Recv(p->orig, p->nv, MPIU_INT, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
   PetscCallMPI(MPI_Recv(p->xyz, 3 * p->nv, MPIU_REAL, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
@@ -281,6 +290,8 @@ static PetscErrorCode ErmPortionRecv(MPI_Comm comm, ErmPortion *p)
   PetscCallMPI(MPI_Recv(p->foff, 9 * p->nf, MPI_INT8_T, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
   PetscCallMPI(MPI_Recv(p->sv, 2 * p->ns, MPIU_INT, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
   PetscCallMPI(MPI_Recv(p->soff, 6 * p->ns, MPI_INT8_T, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
+  PetscCallMPI(MPI_Recv(p->forig, p->nf, MPIU_INT, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
+  PetscCallMPI(MPI_Recv(p->sorig, p->ns, MPIU_INT, 0, ERM_TAG, comm, MPI_STATUS_IGNORE));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
@@ -312,7 +323,9 @@ static PetscErrorCode ErmMeshFromPortion(MPI_Comm comm, ErmPortion *p, const Erm
   m->foff              = p->foff;
   m->sv                = p->sv;
   m->soff              = p->soff;
-  p->fv = NULL, p->foff = NULL, p->sv = NULL, p->soff = NULL;
+  m->forig             = p->forig;
+  m->sorig             = p->sorig;
+  p->fv = NULL, p->foff = NULL, p->sv = NULL, p->soff = NULL, p->forig = NULL, p->sorig = NULL;
   PetscCall(PetscMalloc1(m->nv + 1, &m->vflags));
   PetscCall(PetscArraycpy(m->vflags, p->flags, m->nv));
   PetscCall(PetscMalloc1(m->nv + 1, &m->vorig));
@@ -486,6 +499,40 @@ static PetscErrorCode ErmGatherElements(MPI_Comm comm, PetscBool all, int k, Pet
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Rank 0's gathered elements (k vertices, 3k offsets each) back in their order before
+   distribution, from each rank's numbers orig[] of its n owned ones: the order is round-off in
+   every sum over faces and the tie-break of the remesher's and the coarsening's plans. */
+static PetscErrorCode ErmGatherReorder(MPI_Comm comm, PetscInt n, const PetscInt orig[], int k, PetscInt ntot, PetscInt v[], ErmOffset o[])
+{
+  PetscMPIInt size, rank, nn = (PetscMPIInt)n, *cnt = NULL, *disp = NULL;
+  PetscInt   *all = NULL, *tv = NULL;
+  ErmOffset  *to  = NULL;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  if (rank == 0) PetscCall(PetscMalloc2(size, &cnt, size + 1, &disp));
+  PetscCallMPI(MPI_Gather(&nn, 1, MPI_INT, cnt, 1, MPI_INT, 0, comm));
+  if (rank == 0) {
+    disp[0] = 0;
+    for (PetscMPIInt r = 0; r < size; r++) disp[r + 1] = disp[r] + cnt[r];
+    PetscCall(PetscMalloc3(ntot + 1, &all, k * ntot + 1, &tv, 3 * k * ntot + 1, &to));
+  }
+  PetscCallMPI(MPI_Gatherv(orig, nn, MPIU_INT, all, cnt, disp, MPIU_INT, 0, comm));
+  if (rank == 0) {
+    for (PetscInt i = 0; i < ntot; i++) {
+      PetscCheck(all[i] >= 0 && all[i] < ntot, PETSC_COMM_SELF, PETSC_ERR_PLIB, "Gather: element %" PetscInt_FMT " has number %" PetscInt_FMT " before distribution, outside [0, %" PetscInt_FMT ")", i, all[i], ntot);
+      PetscCall(PetscArraycpy(tv + k * all[i], v + k * i, k));
+      PetscCall(PetscArraycpy(to + 3 * k * all[i], o + 3 * k * i, 3 * k));
+    }
+    PetscCall(PetscArraycpy(v, tv, k * ntot));
+    PetscCall(PetscArraycpy(o, to, 3 * k * ntot));
+    PetscCall(PetscFree3(all, tv, to));
+    PetscCall(PetscFree2(cnt, disp));
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmMeshGetAllFaces(ErmMesh m, PetscInt *nf, PetscInt **fv, ErmOffset **foff)
 {
   PetscInt *gfv;
@@ -498,9 +545,6 @@ PetscErrorCode ErmMeshGetAllFaces(ErmMesh m, PetscInt *nf, PetscInt **fv, ErmOff
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The whole mesh on rank 0, in the vertex numbering it had before distribution, set up and
-   validated; other ranks hold empty portions. A new mesh: the input is not changed. Remeshing a
-   gathered mesh therefore sees exactly what a serial run sees. */
 PetscErrorCode ErmMeshCheckDistributed(ErmMesh m, const char caller[])
 {
   PetscMPIInt size;
@@ -511,7 +555,12 @@ PetscErrorCode ErmMeshCheckDistributed(ErmMesh m, const char caller[])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
+/* The whole mesh on rank 0, in the vertex, face and segment order it had before distribution, set
+   up and validated; other ranks hold empty portions. A new mesh: the input is not changed.
+   Remeshing a gathered mesh therefore sees exactly what a serial run sees.
+   self: the whole mesh on PETSC_COMM_SELF of rank 0 (NULL elsewhere), for serial work that the
+   other ranks wait for; else on m's communicator, empty portions on the other ranks */
+static PetscErrorCode ErmMeshGatherOn(ErmMesh m, PetscBool self, ErmMesh *whole)
 {
   MPI_Comm     comm = m->comm;
   PetscMPIInt  size, rank, n = (PetscMPIInt)m->nv_owned, *cnt = NULL, *disp = NULL;
@@ -565,6 +614,10 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
   }
   PetscCall(ErmGatherElements(comm, PETSC_FALSE, 3, m->nf_owned, gfv, m->foff, &nf, &allfv, &allfo));
   PetscCall(ErmGatherElements(comm, PETSC_FALSE, 2, m->ns_owned, gsv, m->soff, &ns, &allsv, &allso));
+  if (m->distributed) {
+    PetscCall(ErmGatherReorder(comm, m->nf_owned, m->forig, 3, nf, allfv, allfo));
+    PetscCall(ErmGatherReorder(comm, m->ns_owned, m->sorig, 2, ns, allsv, allso));
+  }
   if (rank == 0) {
     /* position i of the gathered arrays is global vertex i; it goes back to allorig[i] */
     const PetscScalar *xa;
@@ -577,16 +630,19 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
     for (PetscInt i = 0; i < 3 * nf; i++) allfv[i] = allorig[allfv[i]];
     for (PetscInt i = 0; i < 2 * ns; i++) allsv[i] = allorig[allsv[i]];
   }
-  PetscCall(ErmMeshCreate(comm, whole));
-  PetscCall(ErmMeshSetCell(*whole, m->L, m->periodic));
-  PetscCall(ErmMeshSetVertices(*whole, nv, xyz, fixed));
-  PetscCall(ErmMeshSetFaces(*whole, nf, allfv, allfo));
-  PetscCall(ErmMeshSetSegments(*whole, ns, allsv, allso));
-  PetscCall(ErmMeshSetTargetVolume(*whole, m->has_target_volume, m->target_volume));
-  PetscCall(ErmMeshSetVertexTags(*whole, tag));
-  PetscCall(ErmMeshCopyBodiesAndWires(m, *whole));
+  *whole = NULL;
+  if (!self || rank == 0) {
+    PetscCall(ErmMeshCreate(self ? PETSC_COMM_SELF : comm, whole));
+    PetscCall(ErmMeshSetCell(*whole, m->L, m->periodic));
+    PetscCall(ErmMeshSetVertices(*whole, nv, xyz, fixed));
+    PetscCall(ErmMeshSetFaces(*whole, nf, allfv, allfo));
+    PetscCall(ErmMeshSetSegments(*whole, ns, allsv, allso));
+    PetscCall(ErmMeshSetTargetVolume(*whole, m->has_target_volume, m->target_volume));
+    PetscCall(ErmMeshSetVertexTags(*whole, tag));
+    PetscCall(ErmMeshCopyBodiesAndWires(m, *whole));
+    PetscCall(ErmMeshSetUp(*whole));
+  }
   PetscCall(PetscFree(tag));
-  PetscCall(ErmMeshSetUp(*whole));
   if (rank == 0) {
     PetscCall(PetscFree4(allflags, allorig, xyz, fixed));
     PetscCall(PetscFree2(cnt, disp));
@@ -595,6 +651,20 @@ PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
   PetscCall(VecScatterDestroy(&toall));
   PetscCall(VecDestroy(&Xall));
   PetscCall(PetscFree3(gfv, gsv, orig));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGatherOn(m, PETSC_FALSE, whole));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmMeshGatherSelf(ErmMesh m, ErmMesh *whole)
+{
+  PetscFunctionBeginUser;
+  PetscCall(ErmMeshGatherOn(m, PETSC_TRUE, whole));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

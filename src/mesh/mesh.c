@@ -32,7 +32,7 @@ PetscErrorCode ErmMeshDestroy(ErmMesh *mesh)
   if (!ErmObjectRelease(mesh)) PetscFunctionReturn(PETSC_SUCCESS);
   m = *mesh;
   PetscCall(ErmMeshFreeDerived(m));
-  PetscCall(ErmFreeArrays(&m->xyz_in, &m->vflags, &m->vorig, &m->vtag, NULL));
+  PetscCall(ErmFreeArrays(&m->xyz_in, &m->vflags, &m->vorig, &m->forig, &m->sorig, &m->vtag, NULL));
   PetscCall(PetscFree2(m->body_has_volume, m->body_volume));
   PetscCall(ErmWiresDestroy(&m->wires));
   PetscCall(ErmFreeArrays(&m->fv, &m->foff, &m->sv, &m->soff, NULL));

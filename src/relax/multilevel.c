@@ -9,6 +9,7 @@
    and are solved only to -relax_level_tol of their first |g|, like the coarse-to-fine path's
    intermediate levels. */
 #include "relaximpl.h"
+#include <unistd.h> /* usleep */
 
 const char *const ErmRelaxMultilevelModes[] = {"auto", "on", "off", "ErmRelaxMultilevel", "ERM_RELAX_MULTILEVEL_", NULL};
 
@@ -45,30 +46,22 @@ PetscErrorCode ErmRelaxIsHeldBody(ErmRelax r, PetscBool *is)
 static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, char why[], size_t len)
 {
   ErmMesh     m = r->mesh;
-  PetscMPIInt size;
   PetscBool   selfavoid, bending, moving_edges = PETSC_FALSE, body;
   PetscReal   E;
   ErmWires    wires;
 
   PetscFunctionBeginUser;
   *applies = PETSC_FALSE;
-  PetscCallMPI(MPI_Comm_size(m->comm, &size));
   PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(ErmEnergyGetTermEnergy(r->energy, "selfavoid", &selfavoid, &E));
   PetscCall(ErmEnergyGetTermEnergy(r->energy, "bending", &bending, &E));
   PetscCall(ErmMeshGetWires(m, &wires));
   PetscCall(ErmRelaxIsHeldBody(r, &body));
   if (r->ml_min_vertices == PETSC_DETERMINE) r->ml_min_vertices = bending ? 250 : 1000; /* the jittered level-5 sphere: 1,000 leaves one coarse level of 2,560, which stopped at E 59.6 (the input: not converged); 250 two, 640 and 2,560 (1.3 s). Schwarz P level 4 starts from 1,535, level 5 from 6,143 and 1,536 */
-  {
-    const uint8_t *flags;
-    PetscCall(ErmMeshGetVertexFlags(m, &flags));
-    for (PetscInt i = 0; i < m->nv_owned; i++)
-      if ((flags[i] & ERM_VERTEX_EDGE) && !(flags[i] & ERM_VERTEX_FIXED)) moving_edges = PETSC_TRUE;
-  }
+  PetscCall(ErmRelaxMovingEdges(m, &moving_edges));
   if (r->multilevel == ERM_RELAX_MULTILEVEL_OFF) PetscCall(PetscSNPrintf(why, len, "-relax_multilevel off"));
   else if (r->refine_levels > 0) PetscCall(PetscSNPrintf(why, len, "the run refines (-relax_refine %" PetscInt_FMT "): the coarse-to-fine path", r->refine_levels));
   else if (r->has_resume) PetscCall(PetscSNPrintf(why, len, "a resumed run"));
-  else if (size > 1) PetscCall(PetscSNPrintf(why, len, "%d processes (the coarsening is serial for now)", (int)size));
   else if (m->nv_global < 4 * r->ml_min_vertices) PetscCall(PetscSNPrintf(why, len, "%" PetscInt_FMT " vertices, fewer than 4 x -relax_multilevel_min_vertices %" PetscInt_FMT, m->nv_global, r->ml_min_vertices));
   else if (m->ns_global > 0) PetscCall(PetscSNPrintf(why, len, "tubules (no coarsening of segments)"));
   else if (selfavoid) PetscCall(PetscSNPrintf(why, len, "self-avoidance (a coarse level's contacts are not the fine one's)"));
@@ -137,26 +130,31 @@ static void ErmDisplacement(ErmMesh m, PetscInt n, const PetscReal a[], const Pe
     }
 }
 
-PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
+/* What the chain of coarse levels did, as one broadcast from the rank that ran it */
+typedef struct {
+  PetscInt ierr;   /* a PETSc error on that rank */
+  PetscInt ok;     /* every level converged: the input holds the prolongation */
+  PetscInt nl;     /* coarse levels */
+  PetscInt cycles, its;
+  PetscInt sig;    /* a signal a level stopped on */
+} ErmMLResult;
+
+/* The coarse levels of a serial input (one rank's mesh): coarsened, relaxed coarsest first on the
+   energy moved onto each, and each level's displacement prolongated to the next finer one, the
+   input last (its coordinates change only when every level converged). The energy ends on the
+   finest coarse level. */
+static PetscErrorCode ErmRelaxMultilevelChain(ErmRelax r, ErmMesh input, ErmMLResult *res)
 {
   ErmMesh         lev[ERM_ML_MAX_LEVELS + 1] = {NULL};
   PetscInt       *par[ERM_ML_MAX_LEVELS + 1] = {NULL}, nl = 0, cycles = 0, its = 0;
   PetscReal      *xin[ERM_ML_MAX_LEVELS + 1] = {NULL}; /* each level as coarsened, near the input's shape: the map goes through it */
-  PetscBool       applies, ok = PETSC_TRUE;
-  char            why[256];
-  PetscLogDouble  t0, t1, tc;
-  MPI_Comm        comm = r->mesh->comm;
+  PetscBool       ok = PETSC_TRUE;
+  PetscLogDouble  t0, tc;
+  MPI_Comm        comm = input->comm;
 
   PetscFunctionBeginUser;
-  if (r->nested) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(ErmRelaxMultilevelApplies(r, &applies, why, sizeof(why)));
-  if (!applies) {
-    PetscCall(PetscInfo(NULL, "multilevel start off: %s\n", why));
-    if (r->multilevel == ERM_RELAX_MULTILEVEL_ON && !r->quiet) PetscCall(PetscPrintf(comm, "relax: the multilevel start does not apply: %s\n", why));
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
   PetscCall(PetscTime(&t0));
-  lev[0] = r->mesh;
+  lev[0] = input;
   PetscCall(PetscObjectReference((PetscObject)lev[0]));
   while (nl < ERM_ML_MAX_LEVELS && lev[nl]->nv_global / 4 >= r->ml_min_vertices) {
     PetscCall(ErmMeshCoarsen(lev[nl], lev[nl]->nv_global / 4, &lev[nl + 1], &par[nl + 1]));
@@ -240,33 +238,122 @@ PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
     PetscCall(ErmRelaxDestroy(&s));
     PetscCall(PetscFree3(dc, df, xf));
   }
-  if (ok && nl && r->regularise.smooth > 0) {
-    /* the normal gauge never moves a vertex along the surface, so the input keeps the distribution
-       the map gave it: smoothed, as the coarse path smooths each refined mesh (Schwarz P level 4:
-       area error 1.09e-3 without, against the coarse path's 4.32e-4) */
-    ErmMesh        reg;
-    ErmRemeshStats st;
-    PetscCall(ErmMeshRemesh(lev[0], &r->regularise, &reg, &st));
-    PetscCall(PetscInfo(NULL, "multilevel: the input regularised: smallest corner %g -> %g degrees, %" PetscInt_FMT " flips\n", (double)st.min_angle_before, (double)st.min_angle_after, st.flips));
-    PetscCall(ErmEnergySetMesh(r->energy, reg));
-    r->mesh = reg;
-    PetscCall(ErmMeshDestroy(&reg));
-  } else {
-    PetscCall(ErmEnergySetMesh(r->energy, lev[0]));
-    r->mesh = lev[0];
-  }
-  PetscCall(ErmEnergySetUp(r->energy));
   for (PetscInt j = 0; j <= nl; j++) {
     PetscCall(ErmMeshDestroy(&lev[j]));
     PetscCall(PetscFree(par[j]));
     PetscCall(PetscFree(xin[j]));
   }
+  res->ok     = ok;
+  res->nl     = nl;
+  res->cycles = cycles;
+  res->its    = its;
+  res->sig    = (PetscInt)ErmRelaxInterrupted;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* On several ranks the chain runs on rank 0 alone, on the input gathered there onto
+   PETSC_COMM_SELF in its serial order (ErmMeshGatherSelf), so it takes exactly the serial run's
+   steps; the others wait for its result without spinning (the coarse levels are small). */
+static PetscErrorCode ErmRelaxMultilevelChainOnRoot(ErmRelax r, ErmMesh *whole, ErmMLResult *res)
+{
+  MPI_Comm    comm = r->mesh->comm;
+  PetscMPIInt rank;
+  ErmMesh     self;
+  MPI_Request req;
+  int         done = 0;
+
+  PetscFunctionBeginUser;
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCall(ErmMeshGather(r->mesh, whole));
+  PetscCall(ErmMeshGatherSelf(r->mesh, &self));
+  if (rank == 0) res->ierr = (PetscInt)ErmRelaxMultilevelChain(r, self, res);
+  PetscCallMPI(MPI_Ibcast(res, (PetscMPIInt)(sizeof(*res) / sizeof(PetscInt)), MPIU_INT, 0, comm, &req));
+  while (!done) {
+    PetscCallMPI(MPI_Test(&req, &done, MPI_STATUS_IGNORE));
+    if (!done) (void)usleep(1000);
+  }
+  PetscCheck(!res->ierr, comm, PETSC_ERR_LIB, "The multilevel start's coarse levels failed on rank 0 with error %d (its message is above)", (int)res->ierr);
+  if (res->ok && res->nl) {
+    /* the prolongation into the gathered input, which rank 0 holds whole */
+    Vec          Xw, X;
+    PetscScalar *xw;
+    PetscCall(ErmMeshGetCoordinates(*whole, &Xw));
+    PetscCall(VecDuplicate(Xw, &X));
+    PetscCall(VecGetArray(X, &xw));
+    if (rank == 0) {
+      const PetscReal *xs;
+      PetscCall(ErmMeshGetLocalCoordinates(self, &xs));
+      PetscCall(PetscArraycpy(xw, xs, 3 * self->nv));
+      PetscCall(ErmMeshRestoreLocalCoordinates(self, &xs));
+    }
+    PetscCall(VecRestoreArray(X, &xw));
+    PetscCall(ErmMeshSetCoordinates(*whole, X));
+    PetscCall(VecDestroy(&X));
+  }
+  PetscCall(ErmMeshDestroy(&self));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxMultilevelStart(ErmRelax r)
+{
+  ErmMLResult    res = {0, 0, 0, 0, 0, 0};
+  ErmMesh        input, out, orig;
+  PetscBool      applies;
+  char           why[256];
+  PetscLogDouble t0, t1;
+  MPI_Comm       comm = r->mesh->comm;
+  PetscMPIInt    size, rank;
+
+  PetscFunctionBeginUser;
+  if (r->nested) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCallMPI(MPI_Comm_size(comm, &size));
+  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCall(ErmRelaxMultilevelApplies(r, &applies, why, sizeof(why)));
+  if (!applies) {
+    if (rank == 0) PetscCall(PetscInfo(NULL, "multilevel start off: %s\n", why));
+    if (r->multilevel == ERM_RELAX_MULTILEVEL_ON && !r->quiet) PetscCall(PetscPrintf(comm, "relax: the multilevel start does not apply: %s\n", why));
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(PetscTime(&t0));
+  orig = r->mesh; /* rank 0's energy lets go of it while it holds the coarse levels */
+  PetscCall(PetscObjectReference((PetscObject)orig));
+  if (size == 1) {
+    input = r->mesh;
+    PetscCall(PetscObjectReference((PetscObject)input));
+    PetscCall(ErmRelaxMultilevelChain(r, input, &res));
+  } else PetscCall(ErmRelaxMultilevelChainOnRoot(r, &input, &res));
+  if (res.sig) ErmRelaxInterrupted = (sig_atomic_t)PetscMax((PetscInt)ErmRelaxInterrupted, res.sig); /* the input's first cycle acts on it */
+  if (res.ok && res.nl && r->regularise.smooth > 0) {
+    /* the normal gauge never moves a vertex along the surface, so the input keeps the distribution
+       the map gave it: smoothed, as the coarse path smooths each refined mesh (Schwarz P level 4:
+       area error 1.09e-3 without, against the coarse path's 4.32e-4) */
+    ErmRemeshStats st;
+    PetscCall(ErmMeshRemesh(input, &r->regularise, &out, &st));
+    if (rank == 0) PetscCall(PetscInfo(NULL, "multilevel: the input regularised: smallest corner %g -> %g degrees, %" PetscInt_FMT " flips\n", (double)st.min_angle_before, (double)st.min_angle_after, st.flips));
+  } else {
+    out = input;
+    PetscCall(PetscObjectReference((PetscObject)out));
+  }
+  PetscCall(ErmMeshDestroy(&input));
+  if (size > 1) {
+    if (res.ok && res.nl) PetscCall(ErmMeshDistribute(&out)); /* the partition a parallel remesh gives */
+    else {
+      PetscCall(ErmMeshDestroy(&out)); /* the input as it was */
+      out = orig;
+      PetscCall(PetscObjectReference((PetscObject)out));
+    }
+  }
+  PetscCall(ErmEnergySetMesh(r->energy, out));
+  r->mesh = out;
+  PetscCall(ErmMeshDestroy(&out));
+  PetscCall(ErmMeshDestroy(&orig));
+  PetscCall(ErmEnergySetUp(r->energy));
   PetscCall(PetscTime(&t1));
-  r->ml_levels = ok ? nl : 0;
+  r->ml_levels = res.ok ? res.nl : 0;
   /* the input keeps its vertices (flips and smoothing between its cycles, no splits or collapses):
      its resolution is the one asked for (Schwarz P level 4: the remesh after a failed line search
      split 31 edges) */
   if (r->ml_levels) r->remesh_params = r->regularise;
-  if (!r->quiet && nl) PetscCall(PetscPrintf(comm, "relax: multilevel start%s: %" PetscInt_FMT " coarse levels, %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations, %.3g s\n", ok ? "" : " (abandoned)", nl, cycles, its, (double)(t1 - t0)));
+  if (!r->quiet && res.nl) PetscCall(PetscPrintf(comm, "relax: multilevel start%s: %" PetscInt_FMT " coarse levels, %" PetscInt_FMT " cycles, %" PetscInt_FMT " iterations, %.3g s\n", res.ok ? "" : " (abandoned)", res.nl, res.cycles, res.its, (double)(t1 - t0)));
   PetscFunctionReturn(PETSC_SUCCESS);
 }

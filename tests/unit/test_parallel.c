@@ -3,7 +3,8 @@
    relative, on meshes with periodic wraps, free edges, tubules and a junction, on Schwarz P with
    the periodic volume (pressure), and on Schwarz P with self-avoidance, whose contacts cross the
    partition (a wall sees the opposite wall), and with -ordering metis. Run on 1, 2 and 3 ranks.
-   Also: gathering the distributed mesh back gives the serial mesh, and the relaxation and the
+   Also: gathering the distributed mesh back gives the serial mesh (its faces and segments in their
+   order), and the relaxation and the
    stability analysis refuse a mesh held undistributed on several ranks. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
@@ -156,6 +157,28 @@ static PetscErrorCode Compare(const char *name, Builder build)
   PetscCall(ErmMeshGetArea(back, &Ab));
   CHECK(nb == n && chib == chi && nbeb == nbe, "%s: gathered mesh differs (%" PetscInt_FMT " vertices, chi %" PetscInt_FMT ", %" PetscInt_FMT " free edges)", name, nb, chib, nbeb);
   CHECK(PetscAbsReal(As - Ab) <= 1e-12 * As, "%s: gathered area %.15g vs %.15g", name, (double)Ab, (double)As);
+  {
+    /* and on rank 0 its arrays, faces and segments in the serial order (sums over faces and the
+       remesher's plans depend on it) */
+    PetscMPIInt      rank;
+    const PetscInt  *fs, *fb, *ss, *sb;
+    const ErmOffset *os, *ob, *oss, *osb;
+    PetscInt         nfs, nss;
+    PetscBool        same[4] = {PETSC_FALSE, PETSC_FALSE, PETSC_FALSE, PETSC_FALSE};
+    PetscCallMPI(MPI_Comm_rank(PETSC_COMM_WORLD, &rank));
+    PetscCall(ErmMeshGetSizes(serial, NULL, &nfs, NULL, &nss));
+    PetscCall(ErmMeshGetFaces(serial, &fs, &os));
+    PetscCall(ErmMeshGetFaces(back, &fb, &ob));
+    PetscCall(ErmMeshGetSegments(serial, &ss, &oss));
+    PetscCall(ErmMeshGetSegments(back, &sb, &osb));
+    if (rank == 0 && back->nf == nfs && back->ns == nss) {
+      PetscCall(PetscArraycmp(fs, fb, 3 * nfs, &same[0]));
+      PetscCall(PetscArraycmp(os, ob, 9 * nfs, &same[1]));
+      PetscCall(PetscArraycmp(ss, sb, 2 * nss, &same[2]));
+      PetscCall(PetscArraycmp(oss, osb, 6 * nss, &same[3]));
+    }
+    CHECK(rank > 0 || (same[0] && same[1] && same[2] && same[3]), "%s: the gathered faces or segments are not the serial ones in their order", name);
+  }
   PetscCall(ErmMeshDestroy(&back));
   PetscCall(ErmMeshDestroy(&dist));
   PetscCall(ErmMeshDestroy(&serial));

@@ -43,6 +43,7 @@ struct _p_ErmMesh {
   PetscBool distributed; /* partitioned by ErmMeshDistribute, with ghosts */
   PetscInt  edgecut, maxpart; /* of the METIS partition, for -partition_view */
   PetscInt *vorig;            /* local vertex -> its number before distribution (NULL if not distributed) */
+  PetscInt *forig, *sorig;    /* local face, segment -> its number before distribution (likewise) */
   PetscReal *xyz_in;  /* coordinates given before SetUp (freed at SetUp) */
   uint8_t   *vflags;  /* ErmVertexFlag */
   Vec        X;       /* global coordinates, bs 3 */
@@ -101,6 +102,9 @@ PETSC_INTERN PetscErrorCode ErmMeshRestoreLocalCoordinates(ErmMesh, const PetscR
 /* Every face of the mesh on every rank, in global vertex numbers (collective; the caller frees
    both arrays). On an undistributed mesh these are its faces. */
 PETSC_INTERN PetscErrorCode ErmMeshGetAllFaces(ErmMesh, PetscInt *nf, PetscInt **fv, ErmOffset **foff);
+/* ErmMeshGather onto PETSC_COMM_SELF of rank 0 (the other ranks get NULL): serial work there
+   sees what a one-process run sees (collective). */
+PETSC_INTERN PetscErrorCode ErmMeshGatherSelf(ErmMesh, ErmMesh *);
 
 /* Unwrapped corner positions of face f: p[k] = x[fv[3f+k]] + L .* foff[9f+3k..]. */
 static inline void ErmFaceCorners(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal p[3][3])
