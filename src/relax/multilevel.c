@@ -7,7 +7,8 @@
    itself, which the ordinary cycles then relax to the requested tolerance with its own vertices.
    The coarse levels keep their vertices (flips and smoothing only, so the prolongation knows them)
    and are solved only to -relax_level_tol of their first |g|, like the coarse-to-fine path's
-   intermediate levels. */
+   intermediate levels. On several processes the coarse levels are solved on rank 0 alone, as on
+   one process, and the input goes on from there in parallel (ErmRelaxMultilevelChainOnRoot). */
 #include "relaximpl.h"
 #include <unistd.h> /* usleep */
 
@@ -185,6 +186,13 @@ static PetscErrorCode ErmRelaxMultilevelChain(ErmRelax r, ErmMesh input, ErmMLRe
     ErmRelaxVerdict  verdict;
     const char      *detail;
 
+    if (ErmRelaxInterrupted) {
+      /* a signal before this level (ErmRelaxSolve starts by clearing the flag): the input's
+         first cycle acts on it */
+      ok = PETSC_FALSE;
+      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: multilevel start abandoned at %" PetscInt_FMT " vertices (interrupted by %s)\n", nc, ErmRelaxSignalName((int)ErmRelaxInterrupted)));
+      break;
+    }
     PetscCall(PetscMalloc3(3 * nc, &dc, 3 * nf, &df, 3 * nf, &xf));
     PetscCall(ErmEnergySetMesh(r->energy, lev[j]));
     PetscCall(ErmEnergySetUp(r->energy));
