@@ -4,7 +4,8 @@
 # the mesh is distributed), and a 2 x 2 phase-diagram sweep under both mesh protocols: paper (all
 # seven phases, the junctions' pinned meshes relaxed and certified, some of them uncertified) and
 # relaxed (lattice optimisation; the yjunction and saddle meet collapsed faces and failed line
-# searches). Any leak line, or a run that does not exit 0, fails.
+# searches); and the multilevel start of a fine Schwarz P on 2 ranks (its coarse level solved on
+# rank 0 alone). Any leak line, or a run that does not exit 0, fails.
 set -u
 exe=${1:?usage: leaks.sh ERMORPH}
 case $exe in /*) ;; *) exe=$(pwd)/$exe ;; esac
@@ -23,6 +24,7 @@ sponge=(-phase sponge -relax_refine 1 -stability -relax_quiet -summary s.json)
 sweep=(-phase_diagram -options_file "$here/../../options/diagram_test.opts" -diagram_x 1:2:2 -diagram_mu 0.1:0.2:2 -diagram_refine 0)
 check sponge "$exe" "${sponge[@]}"
 check sponge.np2 mpiexec -n 2 --oversubscribe "$exe" "${sponge[@]}"
+check multilevel.np2 mpiexec -n 2 --oversubscribe "$exe" -surface schwarzp -surface_refine 4 -relax_refine 0 -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet
 check sweep_paper "$exe" "${sweep[@]}" -diagram_csv paper.csv
 check sweep_relaxed "$exe" "${sweep[@]}" -diagram_protocol relaxed -diagram_phases flat,sponge,yjunction,saddle -diagram_csv relaxed.csv
 exit $fail
