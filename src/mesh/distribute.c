@@ -555,12 +555,13 @@ PetscErrorCode ErmMeshCheckDistributed(ErmMesh m, const char caller[])
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-/* The whole mesh on rank 0, in the vertex, face and segment order it had before distribution, set
-   up and validated; other ranks hold empty portions. A new mesh: the input is not changed.
-   Remeshing a gathered mesh therefore sees exactly what a serial run sees.
+/* The whole mesh on rank 0, in the vertex numbering it had before distribution, set up and
+   validated; other ranks hold empty portions. A new mesh: the input is not changed.
+   serial: the faces and segments in their order before distribution too, so serial work on it
+   sees exactly what a serial run sees (else rank by rank; see ErmMeshGatherSerial).
    self: the whole mesh on PETSC_COMM_SELF of rank 0 (NULL elsewhere), for serial work that the
    other ranks wait for; else on m's communicator, empty portions on the other ranks */
-static PetscErrorCode ErmMeshGatherOn(ErmMesh m, PetscBool self, ErmMesh *whole)
+static PetscErrorCode ErmMeshGatherOn(ErmMesh m, PetscBool serial, PetscBool self, ErmMesh *whole)
 {
   MPI_Comm     comm = m->comm;
   PetscMPIInt  size, rank, n = (PetscMPIInt)m->nv_owned, *cnt = NULL, *disp = NULL;
@@ -614,7 +615,7 @@ static PetscErrorCode ErmMeshGatherOn(ErmMesh m, PetscBool self, ErmMesh *whole)
   }
   PetscCall(ErmGatherElements(comm, PETSC_FALSE, 3, m->nf_owned, gfv, m->foff, &nf, &allfv, &allfo));
   PetscCall(ErmGatherElements(comm, PETSC_FALSE, 2, m->ns_owned, gsv, m->soff, &ns, &allsv, &allso));
-  if (m->distributed) {
+  if (serial && m->distributed) {
     PetscCall(ErmGatherReorder(comm, m->nf_owned, m->forig, 3, nf, allfv, allfo));
     PetscCall(ErmGatherReorder(comm, m->ns_owned, m->sorig, 2, ns, allsv, allso));
   }
@@ -657,14 +658,14 @@ static PetscErrorCode ErmMeshGatherOn(ErmMesh m, PetscBool self, ErmMesh *whole)
 PetscErrorCode ErmMeshGather(ErmMesh m, ErmMesh *whole)
 {
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshGatherOn(m, PETSC_FALSE, whole));
+  PetscCall(ErmMeshGatherOn(m, PETSC_FALSE, PETSC_FALSE, whole));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmMeshGatherSelf(ErmMesh m, ErmMesh *whole)
+PetscErrorCode ErmMeshGatherSerial(ErmMesh m, PetscBool self, ErmMesh *whole)
 {
   PetscFunctionBeginUser;
-  PetscCall(ErmMeshGatherOn(m, PETSC_TRUE, whole));
+  PetscCall(ErmMeshGatherOn(m, PETSC_TRUE, self, whole));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -260,7 +260,7 @@ static PetscErrorCode ErmRelaxMultilevelChain(ErmRelax r, ErmMesh input, ErmMLRe
 }
 
 /* On several ranks the chain runs on rank 0 alone, on the input gathered there onto
-   PETSC_COMM_SELF in its serial order (ErmMeshGatherSelf), so it takes exactly the serial run's
+   PETSC_COMM_SELF in its serial order (ErmMeshGatherSerial), so it takes exactly the serial run's
    steps; the others wait for its result without spinning (the coarse levels are small). */
 static PetscErrorCode ErmRelaxMultilevelChainOnRoot(ErmRelax r, ErmMesh *whole, ErmMLResult *res)
 {
@@ -272,15 +272,26 @@ static PetscErrorCode ErmRelaxMultilevelChainOnRoot(ErmRelax r, ErmMesh *whole, 
 
   PetscFunctionBeginUser;
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
-  PetscCall(ErmMeshGather(r->mesh, whole));
-  PetscCall(ErmMeshGatherSelf(r->mesh, &self));
+  PetscCall(ErmMeshGatherSerial(r->mesh, PETSC_FALSE, whole));
+  PetscCall(ErmMeshGatherSerial(r->mesh, PETSC_TRUE, &self));
   if (rank == 0) res->ierr = (PetscInt)ErmRelaxMultilevelChain(r, self, res);
   PetscCallMPI(MPI_Ibcast(res, (PetscMPIInt)(sizeof(*res) / sizeof(PetscInt)), MPIU_INT, 0, comm, &req));
   while (!done) {
     PetscCallMPI(MPI_Test(&req, &done, MPI_STATUS_IGNORE));
     if (!done) (void)usleep(1000);
   }
-  PetscCheck(!res->ierr, comm, PETSC_ERR_LIB, "The multilevel start's coarse levels failed on rank 0 with error %d (its message is above)", (int)res->ierr);
+  if (res->ierr) {
+    /* raised on every rank, with rank 0's message and code (the exit code follows the code) */
+    char msg[PETSC_MAX_PATH_LEN] = "";
+    if (rank == 0) {
+      const char *text;
+      char       *specific = NULL;
+      PetscCall(PetscErrorMessage((PetscErrorCode)res->ierr, &text, &specific));
+      PetscCall(PetscStrncpy(msg, specific && specific[0] ? specific : text, sizeof(msg)));
+    }
+    PetscCallMPI(MPI_Bcast(msg, sizeof(msg), MPI_CHAR, 0, comm));
+    SETERRQ(comm, (PetscErrorCode)res->ierr, "%s (the multilevel start's coarse levels, on rank 0)", msg);
+  }
   if (res->ok && res->nl) {
     /* the prolongation into the gathered input, which rank 0 holds whole */
     Vec          Xw, X;

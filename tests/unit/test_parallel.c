@@ -3,8 +3,8 @@
    relative, on meshes with periodic wraps, free edges, tubules and a junction, on Schwarz P with
    the periodic volume (pressure), and on Schwarz P with self-avoidance, whose contacts cross the
    partition (a wall sees the opposite wall), and with -ordering metis. Run on 1, 2 and 3 ranks.
-   Also: gathering the distributed mesh back gives the serial mesh (its faces and segments in their
-   order), and the relaxation and the
+   Also: gathering the distributed mesh back gives the serial mesh (ErmMeshGatherSerial: its faces
+   and segments in their order), and the relaxation and the
    stability analysis refuse a mesh held undistributed on several ranks. */
 #include <ermorph/private/energyimpl.h>
 #include "test_check.h"
@@ -157,9 +157,11 @@ static PetscErrorCode Compare(const char *name, Builder build)
   PetscCall(ErmMeshGetArea(back, &Ab));
   CHECK(nb == n && chib == chi && nbeb == nbe, "%s: gathered mesh differs (%" PetscInt_FMT " vertices, chi %" PetscInt_FMT ", %" PetscInt_FMT " free edges)", name, nb, chib, nbeb);
   CHECK(PetscAbsReal(As - Ab) <= 1e-12 * As, "%s: gathered area %.15g vs %.15g", name, (double)Ab, (double)As);
+  PetscCall(ErmMeshDestroy(&back));
+  PetscCall(ErmMeshGatherSerial(dist, PETSC_FALSE, &back));
   {
-    /* and on rank 0 its arrays, faces and segments in the serial order (sums over faces and the
-       remesher's plans depend on it) */
+    /* and in the serial order, on rank 0 the serial arrays (sums over faces and the remesher's
+       plans depend on the order) */
     PetscMPIInt      rank;
     const PetscInt  *fs, *fb, *ss, *sb;
     const ErmOffset *os, *ob, *oss, *osb;

@@ -102,9 +102,13 @@ PETSC_INTERN PetscErrorCode ErmMeshRestoreLocalCoordinates(ErmMesh, const PetscR
 /* Every face of the mesh on every rank, in global vertex numbers (collective; the caller frees
    both arrays). On an undistributed mesh these are its faces. */
 PETSC_INTERN PetscErrorCode ErmMeshGetAllFaces(ErmMesh, PetscInt *nf, PetscInt **fv, ErmOffset **foff);
-/* ErmMeshGather onto PETSC_COMM_SELF of rank 0 (the other ranks get NULL): serial work there
-   sees what a one-process run sees (collective). */
-PETSC_INTERN PetscErrorCode ErmMeshGatherSelf(ErmMesh, ErmMesh *);
+/* ErmMeshGather with the faces and segments in their order before distribution, so serial work
+   on the result sees what a one-process run sees (the order is the round-off of every sum over
+   faces and the tie-break of the remesher's and the coarsening's plans); with self on
+   PETSC_COMM_SELF of rank 0 (the other ranks get NULL). Collective. ErmMeshGather keeps them rank
+   by rank: restoring the order there changed the partitions of parallel refinements
+   (cli.relax_newton_amg's 2-rank AMG path). */
+PETSC_INTERN PetscErrorCode ErmMeshGatherSerial(ErmMesh, PetscBool self, ErmMesh *);
 
 /* Unwrapped corner positions of face f: p[k] = x[fv[3f+k]] + L .* foff[9f+3k..]. */
 static inline void ErmFaceCorners(const struct _p_ErmMesh *m, const PetscReal *x, PetscInt f, PetscReal p[3][3])
