@@ -61,12 +61,12 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   /* Schwarz P level 4 starts from 1,535 vertices, level 5 from 6,143 and 1,536; the jittered level-5
      sphere with 1,000 from 2,560 alone, which stopped at E 59.6 (its jitter is 0.3 of an edge too)
      and the input did not converge; with 250 from 640 and 2,560, 1.2 s */
-  if (r->ml_min_vertices == PETSC_DETERMINE) r->ml_min_vertices = bending ? 250 : 1000;
+  r->ml_min = r->ml_min_vertices >= 0 ? r->ml_min_vertices : (bending ? 250 : 1000);
   PetscCall(ErmRelaxMovingEdges(m, &moving_edges));
   if (r->multilevel == ERM_RELAX_MULTILEVEL_OFF) PetscCall(PetscSNPrintf(why, len, "-relax_multilevel off"));
   else if (r->refine_levels > 0) PetscCall(PetscSNPrintf(why, len, "the run refines (-relax_refine %" PetscInt_FMT "): the coarse-to-fine path", r->refine_levels));
   else if (r->has_resume) PetscCall(PetscSNPrintf(why, len, "a resumed run"));
-  else if (m->nv_global < 4 * r->ml_min_vertices) PetscCall(PetscSNPrintf(why, len, "%" PetscInt_FMT " vertices, fewer than 4 x -relax_multilevel_min_vertices %" PetscInt_FMT, m->nv_global, r->ml_min_vertices));
+  else if (m->nv_global < 4 * r->ml_min) PetscCall(PetscSNPrintf(why, len, "%" PetscInt_FMT " vertices, fewer than 4 x -relax_multilevel_min_vertices %" PetscInt_FMT, m->nv_global, r->ml_min));
   else if (m->ns_global > 0) PetscCall(PetscSNPrintf(why, len, "tubules (no coarsening of segments)"));
   else if (selfavoid) PetscCall(PetscSNPrintf(why, len, "self-avoidance (a coarse level's contacts are not the fine one's)"));
   else if (wires) PetscCall(PetscSNPrintf(why, len, "wires (sliding vertices are not prolongated onto them)"));
@@ -160,7 +160,7 @@ static PetscErrorCode ErmRelaxMultilevelChain(ErmRelax r, ErmMesh input, ErmMLRe
   PetscCall(PetscTime(&t0));
   lev[0] = input;
   PetscCall(PetscObjectReference((PetscObject)lev[0]));
-  while (nl < ERM_ML_MAX_LEVELS && lev[nl]->nv_global / 4 >= r->ml_min_vertices) {
+  while (nl < ERM_ML_MAX_LEVELS && lev[nl]->nv_global / 4 >= r->ml_min) {
     PetscCall(ErmMeshCoarsen(lev[nl], lev[nl]->nv_global / 4, &lev[nl + 1], &par[nl + 1]));
     if (lev[nl + 1]->nv_global > lev[nl]->nv_global / 2) { /* the collapses got stuck: stop here */
       PetscCall(PetscInfo(NULL, "multilevel: coarsening %" PetscInt_FMT " vertices stopped at %" PetscInt_FMT "\n", lev[nl]->nv_global, lev[nl + 1]->nv_global));

@@ -155,6 +155,7 @@ struct _p_ErmRelax {
   ErmRelaxWatch   watch;   /* progress lines, cycle history, -vtu_series (watch.c) */
   ErmRelaxMultilevel multilevel;      /* -relax_multilevel */
   PetscInt           ml_min_vertices; /* -relax_multilevel_min_vertices (PETSC_DETERMINE: by the energy) */
+  PetscInt           ml_min;          /* the coarsest level's vertices this solve uses */
   PetscInt           ml_levels;       /* coarse levels the start relaxed (0: none) */
   PetscBool          nested;          /* a coarse level of that start: no verdict line */
 };
