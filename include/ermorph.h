@@ -264,6 +264,11 @@ PETSC_EXTERN PetscErrorCode ErmEnergyGetTermNames(ErmEnergy, PetscInt *n, const 
 PETSC_EXTERN PetscErrorCode ErmEnergyGetTermRunaway(ErmEnergy, const char name[], const char **what);
 /* Why the last evaluation was infinite (a degenerate face, ...), or "" when it was not. */
 PETSC_EXTERN PetscErrorCode ErmEnergyGetBadGeometry(ErmEnergy, char msg[], size_t len);
+/* Whether E is invariant under the Moebius maps (bending and gauss alone on a closed surface: no free
+   edge, tubule or periodic direction), the discretisation aside: exact under translations, rotations
+   and dilation, and up to the discretisation error under the special conformal maps
+   (kernels/conformal.h). Collective: sets the energy up. */
+PETSC_EXTERN PetscErrorCode ErmEnergyIsMoebiusInvariant(ErmEnergy, PetscBool *);
 /* Restrict evaluation to one term (NULL: all built terms); for tests. */
 PETSC_EXTERN PetscErrorCode ErmEnergySetOnly(ErmEnergy, const char name[]);
 

@@ -462,6 +462,19 @@ PetscErrorCode ErmEnergyGetTermNames(ErmEnergy e, PetscInt *n, const char *const
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmEnergyIsMoebiusInvariant(ErmEnergy e, PetscBool *is)
+{
+  const ErmMesh m = e->mesh;
+
+  PetscFunctionBeginUser;
+  *is = (PetscBool)(!m->periodic[0] && !m->periodic[1] && !m->periodic[2] && m->nbe_global == 0 && m->ns_global == 0);
+  if (!*is) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmEnergySetUp(e)); /* the terms a scene needs are built in the setup */
+  for (PetscInt i = 0; i < e->nterms; i++)
+    if (e->terms[i]->built && strcmp(e->terms[i]->name, "bending") && strcmp(e->terms[i]->name, "gauss")) *is = PETSC_FALSE;
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmEnergyGetBadGeometry(ErmEnergy e, char msg[], size_t len)
 {
   PetscFunctionBeginUser;

@@ -374,7 +374,7 @@ PetscErrorCode ErmRelaxCycle(ErmRelax r, ErmRelaxMonitorCtx *mc, TaoConvergedRea
   PetscCall(ErmGaugeDestroy(&r->gauge));
   PetscCall(ErmGaugeCreateEdgeFollowing(r->mesh, r->edge_rings, &r->gauge));
   PetscCall(ErmGaugeGetMatrix(r->gauge, &r->B));
-  PetscCall(ErmRelaxPinTranslations(r));
+  PetscCall(ErmRelaxPinGauge(r));
   PetscCall(ErmGaugeCreateReducedVector(r->gauge, &u));
   PetscCall(VecZeroEntries(u));
   if (r->vconstrained) {

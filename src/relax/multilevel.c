@@ -110,6 +110,7 @@ static PetscErrorCode ErmRelaxCreateLevel(ErmRelax r, ErmRelax *level)
   s->unbounded_probe      = PETSC_FALSE;
   s->saddle_escape        = PETSC_FALSE;
   s->pin_translations     = r->pin_translations;
+  s->pin_moebius          = r->pin_moebius;
   s->newton_lag           = r->newton_lag;
   s->newton_stall         = r->newton_stall;
   s->level_tol            = r->level_tol;

@@ -56,7 +56,7 @@ PetscBool ErmSchurPositiveCount(PetscInt k, PetscReal S[], PetscInt *npos)
   return PETSC_TRUE;
 }
 
-/* The rigid translations nothing fixes (ErmRelaxPinTranslations: no fixed vertex, wire or pin) are
+/* The rigid translations nothing fixes (ErmRelaxPinGauge: no fixed vertex, wire or pin) are
    soft modes of Kpre of either sign, since the normal gauge holds only their normal parts
    u_d = B^T e_d; near a minimum they are its only negative pivots on the tangent space (Schwarz P
    fine start: 3). They join the constraints, ahead of them: the step is taken orthogonal to them.

@@ -1,4 +1,4 @@
-/* Translation pins of the gauge (docs/relax.md, "Translations").
+/* Pins of the gauge (docs/relax.md, "Translations" and "Moebius invariance").
 
    A rigid translation t is an exact symmetry of E, but the normal gauge represents it only as
    u_t = B^T t, whose image B u_t misses the tangential part of t. So u_t is a soft direction of the
@@ -8,8 +8,14 @@
    (lowest eigenvalue 153), and Newton slides from it along translation-like moves to a collapsed
    face. Fixing the normal coordinate of up to three vertices whose normals span the translations
    removes those directions. The pinned forces are not 0 at the pinned problem's stationary points:
-   the forces sum to 0, so they balance the net tangential force (ErmRelaxPinnedForce). */
+   the forces sum to 0, so they balance the net tangential force (ErmRelaxPinnedForce).
+
+   Where E is Moebius invariant (ErmEnergyIsMoebiusInvariant), the rotations are soft the same way
+   wherever they have a normal part, and the three special conformal maps are symmetries of the
+   continuum that the discretisation breaks only at its own error: the fine torus under bending
+   crept along both for minutes. Up to six more pins hold them. */
 #include "relaximpl.h"
+#include <ermorph/private/kernels/conformal.h>
 
 /* The normal of vertex i when its rows of B hold exactly one column (an interior sheet vertex that
    follows no edge): col and n, else col = -1. */
@@ -35,18 +41,85 @@ static PetscErrorCode ErmRelaxVertexColumn(Mat B, PetscInt row0, PetscInt *col, 
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
-PetscErrorCode ErmRelaxPinTranslations(ErmRelax r)
+/* The pinned fields' normal parts at a vertex of normal n at x: a[0..2] = n (the translations);
+   with nfield 9 a[3..5] = n . (e_b x (x - c)) / sqrt(s) (the rotations) and a[6..8] =
+   n . v_b(x - c) / s (the special conformal maps, kernels/conformal.h), about the centroid c and
+   scaled by the mean |x - c|^2 s to the translations' size. */
+static void ErmPinRow(const PetscReal n[3], const PetscReal x[3], const PetscReal c[3], PetscReal s, PetscInt nfield, PetscReal a[])
 {
-  const uint8_t *flags;
-  PetscInt       nfixed = 0, rstart, rend;
-  PetscReal      basis[3][3];
-  PetscMPIInt    rank;
-  Vec            mask;
-  MPI_Comm       comm = r->mesh->comm;
+  const double y[3] = {x[0] - c[0], x[1] - c[1], x[2] - c[2]};
+
+  for (int d = 0; d < 3; d++) a[d] = n[d];
+  if (nfield == 3) return;
+  for (int b = 0; b < 3; b++) {
+    double v[3];
+    a[3 + b] = (n[(b + 2) % 3] * y[(b + 1) % 3] - n[(b + 1) % 3] * y[(b + 2) % 3]) / PetscSqrtReal(s); /* n . (e_b x y) */
+    ErmConformalField(y, b, v);
+    a[6 + b] = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / s;
+  }
+}
+
+/* An orthonormal basis Q of the first dim entries of the np chosen rows A; its size. */
+static PetscInt ErmPinBasis(PetscInt np, PetscReal A[][ERM_RELAX_MAX_PINS], PetscInt dim, PetscReal Q[][ERM_RELAX_MAX_PINS])
+{
+  PetscInt nq = 0;
+
+  for (PetscInt p = 0; p < np; p++) {
+    PetscReal len = 0, len0 = 0;
+    for (PetscInt k = 0; k < dim; k++) Q[nq][k] = A[p][k];
+    for (PetscInt k = 0; k < dim; k++) len0 += Q[nq][k] * Q[nq][k];
+    for (PetscInt q = 0; q < nq; q++) {
+      PetscReal dot = 0;
+      for (PetscInt k = 0; k < dim; k++) dot += Q[nq][k] * Q[q][k];
+      for (PetscInt k = 0; k < dim; k++) Q[nq][k] -= dot * Q[q][k];
+    }
+    for (PetscInt k = 0; k < dim; k++) len += Q[nq][k] * Q[nq][k];
+    if (!(len > 1e-20 * len0)) continue;
+    for (PetscInt k = 0; k < dim; k++) Q[nq][k] /= PetscSqrtReal(len);
+    nq++;
+  }
+  return nq;
+}
+
+/* The centroid c of the vertices at X0 and their mean squared distance s from it. Collective. */
+static PetscErrorCode ErmRelaxPinCentre(ErmRelax r, PetscReal c[3], PetscReal *s)
+{
+  const PetscScalar *x;
+  PetscInt           n;
+  PetscReal          sum[4] = {0, 0, 0, 0}, ss = 0;
+  MPI_Comm           comm = r->mesh->comm;
 
   PetscFunctionBeginUser;
-  r->npin   = 0;
-  r->ntrans = 0;
+  PetscCall(VecGetLocalSize(r->X0, &n));
+  PetscCall(VecGetArrayRead(r->X0, &x));
+  for (PetscInt i = 0; i < n; i += 3) {
+    for (int d = 0; d < 3; d++) sum[d] += PetscRealPart(x[i + d]);
+    sum[3] += 1;
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, sum, 4, MPIU_REAL, MPI_SUM, comm));
+  for (int d = 0; d < 3; d++) c[d] = sum[d] / sum[3];
+  for (PetscInt i = 0; i < n; i += 3)
+    for (int d = 0; d < 3; d++) ss += PetscSqr(PetscRealPart(x[i + d]) - c[d]);
+  PetscCall(VecRestoreArrayRead(r->X0, &x));
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &ss, 1, MPIU_REAL, MPI_SUM, comm));
+  *s = ss / sum[3];
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
+{
+  const uint8_t     *flags;
+  PetscInt           nfixed = 0, rstart, rend, nfield = 3;
+  PetscReal          A[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], Q[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], c[3] = {0, 0, 0}, s = 1;
+  const PetscScalar *x0;
+  PetscMPIInt        rank;
+  Vec                mask;
+  MPI_Comm           comm = r->mesh->comm;
+
+  PetscFunctionBeginUser;
+  r->npin           = 0;
+  r->npin_moebius   = 0;
+  r->ntrans         = 0;
   if (r->mesh->wires) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshGetVertexFlags(r->mesh, &flags));
   for (PetscInt i = 0; i < r->mesh->nv_owned; i++)
@@ -55,50 +128,58 @@ PetscErrorCode ErmRelaxPinTranslations(ErmRelax r)
   if (nfixed) PetscFunctionReturn(PETSC_SUCCESS); /* fixed vertices already hold the translations */
   r->ntrans = 3;
   if (!r->pin_translations || !r->pins_active) PetscFunctionReturn(PETSC_SUCCESS);
+  if (r->pin_moebius) {
+    PetscBool moebius;
+    PetscCall(ErmEnergyIsMoebiusInvariant(r->energy, &moebius));
+    if (moebius && (!r->vconstrained || r->vc.k == 1)) nfield = 9; /* one body: several have a Moebius group each */
+  }
+  if (nfield > 3) PetscCall(ErmRelaxPinCentre(r, c, &s));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   PetscCall(MatGetOwnershipRange(r->B, &rstart, &rend));
-  for (PetscInt d = 0; d < 3; d++) {
-    /* the vertex whose normal, less its part in the span of the pins so far, has the largest
-       component along axis d */
+  PetscCall(VecGetArrayRead(r->X0, &x0));
+  for (PetscInt j = 0; j < nfield; j++) {
+    /* the vertex whose row a, less its part in the span of the pins' rows so far, has the largest
+       entry j; a translation's pick looks at the normals alone */
+    const PetscInt dim = j < 3 ? 3 : nfield, nq = ErmPinBasis(r->npin, A, dim, Q);
     struct {
       double      score;
       PetscMPIInt rank;
     } best        = {0, rank}, gbest;
-    PetscInt  col = -1, jbest = -1, rowbest = -1;
-    PetscReal nbest[3] = {0, 0, 0}, n[3], n0[3] = {0, 0, 0}, msg[8];
+    PetscInt  col = -1;
+    PetscReal msg[2 + 3 + ERM_RELAX_MAX_PINS] = {0}, n[3], a[ERM_RELAX_MAX_PINS], x[3];
     for (PetscInt row = rstart; row < rend; row += 3) {
-      PetscReal s;
+      PetscReal res[ERM_RELAX_MAX_PINS];
       PetscCall(ErmRelaxVertexColumn(r->B, row, &col, n));
       if (col < 0) continue;
-      for (int k = 0; k < 3; k++) n0[k] = n[k];
-      for (PetscInt p = 0; p < r->npin; p++) {
-        const PetscReal a = n[0] * basis[p][0] + n[1] * basis[p][1] + n[2] * basis[p][2];
-        for (int k = 0; k < 3; k++) n[k] -= a * basis[p][k];
+      for (int d = 0; d < 3; d++) x[d] = PetscRealPart(x0[row - rstart + d]);
+      ErmPinRow(n, x, c, s, nfield, a);
+      for (PetscInt k = 0; k < dim; k++) res[k] = a[k];
+      for (PetscInt q = 0; q < nq; q++) {
+        PetscReal dot = 0;
+        for (PetscInt k = 0; k < dim; k++) dot += a[k] * Q[q][k];
+        for (PetscInt k = 0; k < dim; k++) res[k] -= dot * Q[q][k];
       }
-      s = PetscAbsReal(n[d]);
-      if (s > best.score) {
-        best.score = s;
-        jbest      = col;
-        rowbest    = row;
-        for (int k = 0; k < 3; k++) nbest[k] = n[k];
-        for (int k = 0; k < 3; k++) msg[k + 5] = n0[k];
+      if (PetscAbsReal(res[j]) > best.score) {
+        best.score = PetscAbsReal(res[j]);
+        msg[0]     = (PetscReal)col;
+        msg[1]     = (PetscReal)row;
+        for (int d = 0; d < 3; d++) msg[2 + d] = n[d];
+        for (PetscInt k = 0; k < nfield; k++) msg[5 + k] = a[k];
       }
     }
     PetscCallMPI(MPI_Allreduce(&best, &gbest, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm));
-    if (gbest.score < 0.5) continue; /* no normal points that way (a flat sheet: only z) */
-    msg[0] = (PetscReal)jbest;
-    msg[4] = (PetscReal)rowbest;
-    for (int k = 0; k < 3; k++) msg[k + 1] = nbest[k];
-    PetscCallMPI(MPI_Bcast(msg, 8, MPIU_REAL, gbest.rank, comm));
-    {
-      const PetscReal len = PetscSqrtReal(msg[1] * msg[1] + msg[2] * msg[2] + msg[3] * msg[3]);
-      for (int k = 0; k < 3; k++) basis[r->npin][k] = msg[k + 1] / len;
-    }
-    r->pin_row[r->npin] = (PetscInt)msg[4];
-    for (int k = 0; k < 3; k++) r->pin_normal[r->npin][k] = msg[k + 5];
-    r->pin[r->npin++] = (PetscInt)msg[0];
+    PetscCall(PetscInfo(NULL, "gauge pin %" PetscInt_FMT " (%s %c): best score %g\n", j, j < 3 ? "translation" : j < 6 ? "rotation" : "conformal", "xyz"[j % 3], gbest.score));
+    if (gbest.score < 0.5) continue; /* no normal points that way (a flat sheet: only z; a sphere: no conformal mode of its own) */
+    PetscCallMPI(MPI_Bcast(msg, 5 + nfield, MPIU_REAL, gbest.rank, comm));
+    r->pin[r->npin]     = (PetscInt)msg[0];
+    r->pin_row[r->npin] = (PetscInt)msg[1];
+    for (int d = 0; d < 3; d++) r->pin_normal[r->npin][d] = msg[2 + d];
+    for (PetscInt k = 0; k < nfield; k++) A[r->npin][k] = msg[5 + k];
+    r->npin++;
+    if (j >= 3) r->npin_moebius++;
   }
-  r->ntrans = 3 - r->npin;
+  PetscCall(VecRestoreArrayRead(r->X0, &x0));
+  r->ntrans = 3 - (r->npin - r->npin_moebius);
   if (!r->npin) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatCreateVecs(r->B, &mask, NULL));
   PetscCall(VecSet(mask, 1));
@@ -129,7 +210,7 @@ PetscErrorCode ErmRelaxPinHessian(ErmRelax r, Mat Kpre)
 PetscErrorCode ErmRelaxPinnedForce(ErmRelax r, PetscReal *fnorm)
 {
   PetscInt           lo, hi;
-  PetscReal          f[3] = {0, 0, 0};
+  PetscReal          f[ERM_RELAX_MAX_PINS] = {0};
   const PetscScalar *g, *dv[ERM_MAX_VOLUME_CONSTRAINTS];
   const PetscInt     k = r->vconstrained ? r->vc.k : 0;
 
@@ -150,7 +231,9 @@ PetscErrorCode ErmRelaxPinnedForce(ErmRelax r, PetscReal *fnorm)
   }
   for (PetscInt i = 0; i < k; i++) PetscCall(VecRestoreArrayRead(r->vc.dV[i], &dv[i]));
   PetscCall(VecRestoreArrayRead(r->G, &g));
-  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, f, 3, MPIU_REAL, MPI_SUM, r->mesh->comm));
-  *fnorm = PetscSqrtReal(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, f, ERM_RELAX_MAX_PINS, MPIU_REAL, MPI_SUM, r->mesh->comm));
+  for (PetscInt p = 0; p < r->npin; p++) *fnorm += f[p] * f[p];
+  for (PetscInt p = 0; p < r->npin; p++) PetscCall(PetscInfo(NULL, "pin %" PetscInt_FMT ": normal force %g\n", p, (double)f[p]));
+  *fnorm = PetscSqrtReal(*fnorm);
   PetscFunctionReturn(PETSC_SUCCESS);
 }

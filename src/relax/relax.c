@@ -35,6 +35,7 @@ PetscErrorCode ErmRelaxCreate(ErmEnergy energy, ErmRelax *relax)
   r->level_tol        = 0.01; /* Schwarz P -relax_refine 4: 14 -> 11 Newton iterations, area 9e-12 relative apart (docs/relax.md, "Per-level tolerances") */
   r->unbounded_probe  = PETSC_TRUE;
   r->pin_translations = PETSC_TRUE;
+  r->pin_moebius      = PETSC_TRUE;
   r->tangent_pc       = PETSC_TRUE;
   r->deflate_translations = PETSC_TRUE;
   r->newton_lag       = 0.01; /* reduced.c, ErmRelaxFormHessian */
@@ -82,21 +83,11 @@ static PetscErrorCode ErmRelaxRegulariseSetFromOptions(ErmRelax r)
    -volume_free keeps the problem free. */
 static PetscErrorCode ErmRelaxHoldScale(ErmRelax r)
 {
-  ErmMesh            m = r->mesh;
-  PetscInt           n;
-  const char *const *names;
-  PetscBool          closed = (PetscBool)(!m->periodic[0] && !m->periodic[1] && !m->periodic[2] && m->nbe_global == 0 && m->ns_global == 0), scalefree = PETSC_TRUE;
+  ErmMesh   m = r->mesh;
+  PetscBool scalefree;
 
   PetscFunctionBeginUser;
-  if (!closed) PetscFunctionReturn(PETSC_SUCCESS);
-  PetscCall(ErmEnergySetUp(r->energy)); /* the terms a scene needs are built in the setup */
-  PetscCall(ErmEnergyGetTermNames(r->energy, &n, &names));
-  for (PetscInt i = 0; i < n; i++) {
-    PetscBool built;
-    PetscReal E;
-    PetscCall(ErmEnergyGetTermEnergy(r->energy, names[i], &built, &E));
-    if (built && strcmp(names[i], "bending") && strcmp(names[i], "gauss")) scalefree = PETSC_FALSE;
-  }
+  PetscCall(ErmEnergyIsMoebiusInvariant(r->energy, &scalefree));
   if (!scalefree) PetscFunctionReturn(PETSC_SUCCESS);
   r->vconstrained = PETSC_TRUE;
   r->voption      = PETSC_TRUE; /* held like -volume_keep */
@@ -130,6 +121,7 @@ PetscErrorCode ErmRelaxSetFromOptions(ErmRelax r)
   PetscCall(PetscOptionsBool("-relax_newton_tangent_pc", "At fixed volume, restrict Newton's factorisation preconditioner to the constraints' tangent space (exact Newton steps; 0: the plain, indefinite factorisation)", "ErmRelaxSolve", r->tangent_pc, &r->tangent_pc, NULL));
   PetscCall(PetscOptionsBool("-relax_newton_deflate_translations", "With that restriction, also keep Newton's step orthogonal to the rigid translations nothing fixes (their normal parts are soft modes of either sign)", "ErmRelaxSolve", r->deflate_translations, &r->deflate_translations, NULL));
   PetscCall(PetscOptionsBool("-relax_pin_translations", "Fix the normal coordinate of up to three vertices whose normals span the rigid translations (none with fixed vertices or wires)", "ErmRelaxSolve", r->pin_translations, &r->pin_translations, NULL));
+  PetscCall(PetscOptionsBool("-relax_pin_moebius", "With the translation pins, where E is Moebius invariant (bending and gauss alone on one closed body), fix up to six more normal coordinates against the rotations and the special conformal maps", "ErmRelaxSolve", r->pin_moebius, &r->pin_moebius, NULL));
   PetscCall(PetscOptionsInt("-relax_newton_stall", "End a Newton cycle (regularise the mesh, new gauge) after this many full steps in a row that together neither halved |g| nor lowered E by 1% (0: never; default 4 for a closed body under bending at a held volume started at its final resolution, else 0)", "ErmRelaxSolve", r->newton_stall, &r->newton_stall, NULL));
   PetscCall(PetscOptionsReal("-relax_newton_lag", "Keep Newton's Hessian and factorisation for the next step when a step cut |g| below this fraction of its value at the last Hessian (0: a new Hessian every step)", "ErmRelaxSolve", r->newton_lag, &r->newton_lag, NULL));
   PetscCall(PetscOptionsReal("-relax_level_tol", "Stop each intermediate refinement level when |g| falls below this fraction of the |g| its refinement made (0: every level to TAO's tolerance)", "ErmRelaxSolve", r->level_tol, &r->level_tol, NULL));

@@ -8,6 +8,7 @@
 #include <signal.h>
 
 #define ERM_RELAX_STALL_MAX 16 /* the longest -relax_newton_stall window, plus one */
+#define ERM_RELAX_MAX_PINS  9  /* translations, rotations and special conformal maps (pin.c) */
 
 /* Initial Hessian of lmvm/blmvm: PETSc's own (a diagonal Broyden update from the identity), or the
    diagonal of the reduced Hessian at the cycle start (docs/relax.md, "TAO types") */
@@ -134,10 +135,12 @@ struct _p_ErmRelax {
   void             *modecheck_ctx;
   char            saddle[160];  /* what the check found, for the verdict */
   PetscBool       pin_translations; /* pin the gauge's translation-like directions (pin.c) */
-  PetscInt        npin, pin[3];     /* the pinned reduced coordinates of this cycle's gauge */
-  PetscInt        pin_row[3];       /* their vertices' first rows of X */
-  PetscReal       pin_normal[3][3]; /* and normals */
-  PetscInt        ntrans;           /* rigid translations nothing fixes (no fixed vertex or wire): 3 - npin, else 0 */
+  PetscBool       pin_moebius;      /* and, where E is Moebius invariant, its rotations and special conformal maps */
+  PetscInt        npin, pin[ERM_RELAX_MAX_PINS]; /* the pinned reduced coordinates of this cycle's gauge */
+  PetscInt        npin_moebius;                  /* of which the last hold rotations and special conformal maps */
+  PetscInt        pin_row[ERM_RELAX_MAX_PINS];   /* their vertices' first rows of X */
+  PetscReal       pin_normal[ERM_RELAX_MAX_PINS][3]; /* and normals */
+  PetscInt        ntrans;           /* rigid translations nothing fixes (no fixed vertex or wire) and no pin holds, else 0 */
   PetscBool       pins_active;      /* a cycle ran out of iterations: pin from the next one on */
   PetscReal       level_tol;    /* an intermediate level stops at this x the |g| its refinement made */
   PetscReal       level_g0;     /* that |g| (< 0: the level's first TAO iteration measures it; 0: full tolerance) */
@@ -220,9 +223,9 @@ PETSC_INTERN PetscErrorCode ErmRelaxMovingEdges(ErmMesh, PetscBool *); /* solve.
 PETSC_INTERN PetscErrorCode ErmRelaxPrintVerdict(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxEnergyScale(ErmEnergy, PetscReal *);
 
-/* pin.c: pin up to three normal coordinates against translations (B's columns zeroed), and the
-   matching unit diagonal of the reduced Hessian */
-PETSC_INTERN PetscErrorCode ErmRelaxPinTranslations(ErmRelax);
+/* pin.c: pin up to six normal coordinates against translations and special conformal maps (B's
+   columns zeroed), and the matching unit diagonal of the reduced Hessian */
+PETSC_INTERN PetscErrorCode ErmRelaxPinGauge(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxPinnedForce(ErmRelax, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 
