@@ -127,12 +127,20 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &nfixed, 1, MPIU_INT, MPI_SUM, comm));
   if (nfixed) PetscFunctionReturn(PETSC_SUCCESS); /* fixed vertices already hold the translations */
   r->ntrans = 3;
-  if (!r->pin_translations || !r->pins_active) PetscFunctionReturn(PETSC_SUCCESS);
+  if (!r->pin_translations) PetscFunctionReturn(PETSC_SUCCESS);
   if (r->pin_moebius) {
     PetscBool moebius;
     PetscCall(ErmEnergyIsMoebiusInvariant(r->energy, &moebius));
     if (moebius && (!r->vconstrained || r->vc.k == 1)) nfield = 9; /* one body: several have a Moebius group each */
   }
+  /* the Moebius gauge from the first cycle on, before a drift along it moves the shape to where the
+     discretisation error is another (fine torus: E 39.4183 after a drifting first cycle, 39.43293 so,
+     the coarse path 39.43335); not on small meshes, where nine pins are a large part of the unknowns */
+  if (nfield == 9 && r->mesh->nv_global >= ERM_RELAX_MOEBIUS_PIN_MIN && !r->pins_active) {
+    r->pins_active = PETSC_TRUE;
+    if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: E is Moebius invariant (bending alone on a closed body): pinning the gauge's translations, rotations and special conformal maps (-relax_pin_moebius)\n"));
+  }
+  if (!r->pins_active) PetscFunctionReturn(PETSC_SUCCESS);
   if (nfield > 3) PetscCall(ErmRelaxPinCentre(r, c, &s));
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   PetscCall(MatGetOwnershipRange(r->B, &rstart, &rend));

@@ -9,6 +9,7 @@
 
 #define ERM_RELAX_STALL_MAX 16 /* the longest -relax_newton_stall window, plus one */
 #define ERM_RELAX_MAX_PINS  9  /* translations, rotations and special conformal maps (pin.c) */
+#define ERM_RELAX_MOEBIUS_PIN_MIN 250 /* vertices from which a Moebius-invariant E is pinned from the first cycle (pin.c) */
 
 /* Initial Hessian of lmvm/blmvm: PETSc's own (a diagonal Broyden update from the identity), or the
    diagonal of the reduced Hessian at the cycle start (docs/relax.md, "TAO types") */

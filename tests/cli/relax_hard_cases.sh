@@ -93,12 +93,19 @@ run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.34510
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 5 -relax_refine 0 -relax_progress_interval -1
 
 # the torus under bending (a Willmore torus, 4 pi^2 in the continuum, whose three conformal modes
-# are zero there): the coarse path's last level (14,336 vertices) is a saddle of the discretisation
-# only (two negative modes, along which E falls by 1e-7 within 0.08 of an edge). It converges there,
-# says so, and keeps its vertices (main d3e761e escaped along them and crept for minutes while the
-# remesh split 14,336 -> 25,723 vertices); E below 4 pi^2 by the level's discretisation error
-run torus_conformal converged "d['vertices'] == 14336 and 0 < 4 * math.pi**2 - d['energy']['total'] <= 2e-3 * 4 * math.pi**2 and 'within the mesh scale' in log and r['cycles'] <= 4" \
+# are zero there): the coarse path's last level (14,336 vertices) without the Moebius gauge is a
+# saddle of the discretisation only (two negative modes along the conformal maps). With the gauge
+# pinned it is a minimum, with its vertices kept (main d3e761e escaped along those modes and crept
+# for minutes while the remesh split 14,336 -> 25,723 vertices); E below 4 pi^2 by the level's
+# discretisation error
+run torus_conformal converged "d['vertices'] == 14336 and 0 < 4 * math.pi**2 - d['energy']['total'] <= 2e-3 * 4 * math.pi**2 and 'a minimum (inertia' in log and 'Moebius invariant' in log and r['cycles'] <= 4" \
   -surface torus -surface_refine 2 -relax_refine 2 -kappa 1 -kappa_G 0 -relax_progress_interval -1
+# a fine start of it (the level-4 generator, jitter 0.005: the multilevel start from 896 and 3,584
+# vertices): the coarse path's energy within 4% of the level's discretisation error (4 pi^2 is
+# 1.14e-3 above; main 6fcfdbb crept along the conformal maps to 39.39 and ran out of cycles), the
+# input's vertices, two or three cycles
+run torus_fine4 converged "d['vertices'] == 14336 and abs(d['energy']['total'] - 39.4333520774) <= 4.5e-5 * 39.4333520774 and r['cycles'] <= 3" \
+  -surface torus -surface_refine 4 -surface_jitter 0.005 -kappa 1 -kappa_G 0 -relax_progress_interval -1
 
 # SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
 # cycle relaxes it below the energy before it (judged after that cycle, not at once)
@@ -118,9 +125,10 @@ run sphere_jitter converged "abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 a
 # 153 s without the start, not converged with it)
 run sphere_jitter5 converged "d['vertices'] == 10242 and abs(d['energy']['total'] - 25.1252324604) <= 3e-5 * 25.1252324604 and 'relax: multilevel start: 2 coarse levels' in log and r['iterations'] <= 40" \
   -surface sphere -surface_refine 5 -surface_jitter 0.01 -kappa 1 -kappa_G 0 -volume 3.5 -relax_progress_interval -1
-# the same without the start: the stalled first cycle ends, the translations are pinned, and
-# the next cycles converge to the same minimum (main d3e761e: 153 s, 200 iterations creeping)
-run sphere_jitter5_single converged "d['vertices'] == 10242 and abs(d['energy']['total'] - 25.1252324604) <= 3e-5 * 25.1252324604 and 'stalled (-relax_newton_stall)' in log and r['iterations'] <= 100" \
+# the same without the start: the gauge pinned from the first cycle (the Moebius gauge; on a
+# sphere it pins only the translations), the same minimum (main d3e761e: 153 s, 200 iterations
+# creeping)
+run sphere_jitter5_single converged "d['vertices'] == 10242 and abs(d['energy']['total'] - 25.1252324604) <= 3e-5 * 25.1252324604 and 'Moebius invariant' in log and r['iterations'] <= 100" \
   -surface sphere -surface_refine 5 -surface_jitter 0.01 -kappa 1 -kappa_G 0 -volume 3.5 -relax_multilevel off -relax_progress_interval -1
 
 run sphere_bending_free converged "d['vertices'] == 642 and abs(d['energy']['bending'] - $pi8) <= 1e-2 * $pi8 and 'invariant under dilation' in log" \
