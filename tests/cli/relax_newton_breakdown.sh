@@ -13,7 +13,9 @@
 set -u
 exe=${1:?usage: relax_newton_breakdown.sh ERMORPH}
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work" || exit 1
-opts=(-surface sphere -surface_refine 3 -surface_jitter 0.01 -kappa 1 -kappa_G 0 -volume 3.5 -relax_multilevel off)
+# -relax_pin_moebius 0: the Moebius gauge pins the translations from the first cycle, which leaves
+# nothing to deflate (it converges in 1 cycle, 6 iterations); the test is of the deflated path
+opts=(-surface sphere -surface_refine 3 -surface_jitter 0.01 -kappa 1 -kappa_G 0 -volume 3.5 -relax_multilevel off -relax_pin_moebius 0)
 rc=0; timeout 120 "$exe" "${opts[@]}" -tao_nls_ksp_converged_reason -info :ksp,pc -summary s.json >log 2>&1 || rc=$?
 python3 - "$rc" <<'PY'
 import json, sys
