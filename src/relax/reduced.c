@@ -125,6 +125,7 @@ PetscErrorCode ErmRelaxFormHessian(Tao tao, Vec u, Mat K, Mat Kpre, void *ctx)
     r->Hr_nzstate = nz;
   }
   PetscCall(ErmRelaxPinHessian(r, Kpre));
+  PetscCall(MatGetTrace(Kpre, &r->npc.trace));
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

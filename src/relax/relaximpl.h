@@ -50,6 +50,7 @@ typedef struct {
   PetscBool S_valid;                                                     /* S is that of the current factorisation */
   PetscBool along_T; /* the solve's first r^T z was 0 with the translations deflated: the gradient lies along them */
   PetscReal rz, rz0;                                                     /* r^T z of the last apply (0 where z was zeroed), of the solve's first */
+  PetscReal trace; /* of Kpre as ErmRelaxFormHessian made it: NLS shifts it after an indefinite solve (MatShift), which the trace then shows */
 } ErmNewtonPC;
 
 /* -relax_multilevel (multilevel.c) */

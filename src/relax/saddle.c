@@ -84,6 +84,21 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
   PetscCall(TaoGetKSP(r->tao, &ksp));
   if (!ksp || nlin == 0) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmRelaxGetNewtonFactorPC(r, ksp, &pc));
+  {
+    /* NLS shifts the Hessian by a perturbation after an indefinite solve, and the inertia of K + shift
+       I says nothing of K's (the torus under bending and tension at V 9.5, coarse path: "a minimum"
+       where -stability finds 4 negative modes, the lowest -0.36) */
+    Mat       P;
+    PetscReal tr;
+    PetscInt  N;
+    PetscCall(PCGetOperators(pc, NULL, &P));
+    PetscCall(MatGetTrace(P, &tr));
+    PetscCall(MatGetSize(P, &N, NULL));
+    if (tr != r->npc.trace) {
+      PetscCall(PetscInfo(NULL, "Newton's last factorisation is of the Hessian shifted by %g: no certificate\n", (double)((tr - r->npc.trace) / N)));
+      PetscFunctionReturn(PETSC_SUCCESS);
+    }
+  }
   PetscCall(ErmRelaxFactorNegativePivots(pc, &nneg, &known));
   if (!known) PetscFunctionReturn(PETSC_SUCCESS);
   if (r->vconstrained && nneg > 0 && nneg <= r->vc.k) {
