@@ -426,7 +426,8 @@ typedef struct {
   PetscInt  eps_rounds;        /* eigensolver rounds (inertia-checked completeness, docs/stability.md) */
   PetscInt  negative_modes;    /* inertia: eigenvalues below -tolerance */
   PetscInt  marginal_modes;    /* inertia: eigenvalues in [-tolerance, tolerance) */
-  PetscInt  deflated_modes;    /* translations removed (exactly or by constraint) */
+  PetscInt  deflated_modes;    /* symmetry fields removed (exactly or by constraint): translations, rotations, conformal maps */
+  PetscInt  deflated_rotations, deflated_conformal; /* of those, rotations and special conformal maps (Moebius-invariant E) */
   PetscInt  constraints;       /* e.g. fixed volume */
   PetscInt  dof;               /* reduced coordinates m */
   PetscBool stable;            /* no negative and no marginal modes */

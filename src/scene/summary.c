@@ -212,6 +212,8 @@ PetscErrorCode ErmSceneWriteSummary(ErmScene s, const char path[])
     cJSON_AddNumberToObject(stab, "negative_modes", info.negative_modes);
     cJSON_AddNumberToObject(stab, "marginal_modes", info.marginal_modes);
     cJSON_AddNumberToObject(stab, "deflated_modes", info.deflated_modes);
+    cJSON_AddNumberToObject(stab, "deflated_rotations", info.deflated_rotations);
+    cJSON_AddNumberToObject(stab, "deflated_conformal", info.deflated_conformal);
     cJSON_AddNumberToObject(stab, "constraints", info.constraints);
     cJSON_AddNumberToObject(stab, "dof", info.dof);
     cJSON_AddBoolToObject(stab, "stable", info.stable);

@@ -128,8 +128,12 @@ PetscErrorCode ErmStabilityView(ErmStability S, PetscViewer viewer)
   if (!ascii) PetscFunctionReturn(PETSC_SUCCESS); /* a text report only */
   PetscCall(PetscViewerASCIIPrintf(viewer, "ErmStability: %s\n", I_->verdict));
   PetscCall(PetscViewerASCIIPushTab(viewer));
-  PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " translations removed, %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->constraints, S->exact ? " (exact zero modes)" : " (constrained)"));
-  for (PetscInt j = 0; j < S->ntrans; j++) PetscCall(PetscViewerASCIIPrintf(viewer, "translation %c: represented fraction %.12g, Rayleigh quotient %.6g\n", ax[S->ndir[j]], (double)S->represented[j], (double)S->rayleigh[j]));
+  PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " symmetry directions removed (%" PetscInt_FMT " rotations, %" PetscInt_FMT " special conformal maps), %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->deflated_rotations, I_->deflated_conformal, I_->constraints, S->exact ? " (exact zero modes)" : " (constrained)"));
+  for (PetscInt j = 0; j < S->nsym; j++) {
+    static const char *kind[] = {"translation", "rotation", "conformal map"};
+    if (S->removed[j]) PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.12g, Rayleigh quotient %.6g, independent %.3g\n", kind[S->sym[j] / 3], ax[S->sym[j] % 3], (double)S->represented[j], (double)S->rayleigh[j], (double)S->independent[j]));
+    else PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.12g, not removed: dependent on those above (%.3g of its norm^2 left)\n", kind[S->sym[j] / 3], ax[S->sym[j] % 3], (double)S->represented[j], (double)S->independent[j]));
+  }
   for (PetscInt i = 0; S->has_constraint && i < S->ncons; i++) {
     if (S->cbody[i] < 0)
       PetscCall(PetscViewerASCIIPrintf(viewer, "volume constraint: Lagrange multiplier %.10g\n", (double)S->multiplier[i]));

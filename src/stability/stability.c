@@ -13,11 +13,19 @@
 #include "stabilityimpl.h"
 #include <ermorph/private/kernels/volume.h>
 #include <ermorph/private/kernels/dense.h>
+#include <ermorph/private/kernels/conformal.h>
 #include <math.h>
 #include <fenv.h>
 
-#define ERM_STAB_REPRESENTABLE 1e-8  /* smallest representable fraction of a translation that is removed */
+#define ERM_STAB_REPRESENTABLE 1e-8  /* smallest represented fraction of a symmetry field that is removed */
 #define ERM_STAB_EXACT         1e-10 /* unrepresented fraction below which a translation is an exact zero mode */
+#define ERM_STAB_INDEPENDENT   1e-12 /* smallest M-norm^2 fraction left by the Gram-Schmidt of a removed vector */
+/* A rotation's or conformal map's normal part is removed only above this fraction (represented, and
+   left by the Gram-Schmidt): below it, it is the discrete normals' error on a field that is
+   tangential (a sphere's rotations: 1.7e-4 at 162 vertices, 1.3e-7 at 2,562) or dependent (its
+   conformal maps on the translations: 1.4e-3 and 1.1e-6), not a mode of the shape (the Willmore
+   torus: 0.22 and 0.32; docs/stability.md). */
+#define ERM_STAB_RESOLVED      1e-2
 
 static PetscClassId ErmStabilityClassId = 0;
 
@@ -37,6 +45,7 @@ PetscErrorCode ErmStabilityCreate(ErmEnergy energy, ErmStability *stab)
   S->wave_max   = 4;
   S->tol_factor = 1e3;
   S->rounding_factor = 10;
+  S->moebius    = PETSC_TRUE;
   PetscCall(PetscStrncpy(S->info.verdict, "not run", sizeof(S->info.verdict)));
   PetscCall(PetscStrncpy(S->info.eps_type, "none", sizeof(S->info.eps_type)));
   PetscCall(PetscStrncpy(S->info.st_type, "none", sizeof(S->info.st_type)));
@@ -58,6 +67,7 @@ PetscErrorCode ErmStabilitySetFromOptions(ErmStability S)
   PetscCall(PetscOptionsString("-stability_csv", "Write the spectrum (index, eigenvalue, residual, wavevector) to this CSV file", "ErmStabilityWriteCSV", S->csv, S->csv, sizeof(S->csv), NULL));
   PetscCall(PetscViewerDestroy(&S->viewer));
   PetscCall(PetscOptionsViewer("-stability_view", "View after the solve: removed directions, tolerance, counts, EPSView, convergence and residual norms", "ErmStabilityView", &S->viewer, &S->vformat, NULL));
+  PetscCall(PetscOptionsBool("-stability_moebius", "With the translations remove the rotations (one non-periodic body, no fixed vertices or wires) and, where E is Moebius invariant, the special conformal maps", "ErmStabilitySolve", S->moebius, &S->moebius, NULL));
   PetscCall(PetscOptionsBool("-stability_fixed_volume", "Spectrum on the tangent space of the enclosed-volume constraint", "ErmStabilitySetConstraint", S->has_constraint, &S->has_constraint, NULL));
   PetscOptionsEnd();
   PetscCheck(S->nev >= 1, S->comm, PETSC_ERR_ARG_OUTOFRANGE, "-stability_nev %" PetscInt_FMT " must be >= 1", S->nev);
@@ -108,7 +118,8 @@ static PetscErrorCode ErmStabilityReset(ErmStability S)
     PetscCall(VecDestroy(&S->C[j]));
     PetscCall(VecDestroy(&S->Z[j]));
   }
-  S->nc = S->ntrans = 0;
+  S->nc = S->nsym = 0;
+  for (PetscInt j = 0; j < ERM_STAB_MAXSYM; j++) S->removed[j] = PETSC_FALSE;
   for (PetscInt i = 0; i < S->nconv; i++) PetscCall(VecDestroy(&S->modes[i]));
   PetscCall(PetscFree(S->modes));
   PetscCall(PetscFree2(S->lambda, S->resid));
@@ -213,6 +224,65 @@ PetscErrorCode ErmStabilityRoundingBound(ErmStability S, PetscReal *rho)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The M_l-weighted centroid c of the vertices and their M_l-weighted mean |x - c|^2 s. */
+static PetscErrorCode ErmStabilityCentre(Vec X, Vec Ml, PetscReal c[3], PetscReal *s)
+{
+  const PetscScalar *x, *ml;
+  PetscInt           n;
+  PetscReal          sum[4] = {0, 0, 0, 0}, ss = 0;
+  MPI_Comm           comm = PetscObjectComm((PetscObject)X);
+
+  PetscFunctionBeginUser;
+  PetscCall(VecGetLocalSize(X, &n));
+  PetscCall(VecGetArrayRead(X, &x));
+  PetscCall(VecGetArrayRead(Ml, &ml));
+  for (PetscInt i = 0; i < n; i += 3) {
+    for (int d = 0; d < 3; d++) sum[d] += PetscRealPart(ml[i] * x[i + d]);
+    sum[3] += PetscRealPart(ml[i]);
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, sum, 4, MPIU_REAL, MPI_SUM, comm));
+  for (int d = 0; d < 3; d++) c[d] = sum[d] / sum[3];
+  for (PetscInt i = 0; i < n; i += 3)
+    for (int d = 0; d < 3; d++) ss += PetscRealPart(ml[i]) * PetscSqr(PetscRealPart(x[i + d]) - c[d]);
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, &ss, 1, MPIU_REAL, MPI_SUM, comm));
+  *s = ss / sum[3];
+  PetscCall(VecRestoreArrayRead(Ml, &ml));
+  PetscCall(VecRestoreArrayRead(X, &x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+/* Symmetry field k at X: the translation e_k (k < 3), the rotation e_b x y / sqrt(s) (k = 3 + b)
+   or the special conformal map v_b(y) / s (k = 6 + b, kernels/conformal.h), y = x - c; scaled to
+   the translations' size (their represented fractions and Rayleigh quotients do not depend on it). */
+static PetscErrorCode ErmStabilitySymmetryField(Vec X, PetscInt k, const PetscReal c[3], PetscReal s, Vec f)
+{
+  const PetscScalar *x;
+  PetscScalar       *pf;
+  PetscInt           n;
+  const int          b = (int)(k % 3);
+
+  PetscFunctionBeginUser;
+  PetscCall(VecGetLocalSize(X, &n));
+  PetscCall(VecGetArrayRead(X, &x));
+  PetscCall(VecGetArray(f, &pf));
+  for (PetscInt i = 0; i < n; i += 3) {
+    const double y[3] = {PetscRealPart(x[i]) - c[0], PetscRealPart(x[i + 1]) - c[1], PetscRealPart(x[i + 2]) - c[2]};
+    double       v[3] = {0, 0, 0};
+    if (k < 3) v[b] = 1;
+    else if (k < 6) {
+      v[(b + 1) % 3] = -y[(b + 2) % 3] / PetscSqrtReal(s); /* e_b x y */
+      v[(b + 2) % 3] = y[(b + 1) % 3] / PetscSqrtReal(s);
+    } else {
+      ErmConformalField(y, b, v);
+      for (int d = 0; d < 3; d++) v[d] /= s;
+    }
+    for (int d = 0; d < 3; d++) pf[i + d] = v[d];
+  }
+  PetscCall(VecRestoreArray(f, &pf));
+  PetscCall(VecRestoreArrayRead(X, &x));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* K, M (and Mdiag) at the mesh's coordinates. */
 static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
 {
@@ -307,57 +377,56 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     PetscCall(MatSetOption(S->M, MAT_SPD, PETSC_TRUE));
   }
 
-  /* translations */
+  /* symmetries (translations; rotations and conformal maps where E is Moebius invariant) */
   {
-    PetscInt  lfixed = 0, gfixed;
-    PetscReal total;
-    Vec       t, w, c[3];
+    PetscInt  lfixed = 0, gfixed, nfield = 3;
+    PetscReal cen[3] = {0, 0, 0}, s = 1;
+    Vec       f, t, w, c[ERM_STAB_MAXSYM];
     for (PetscInt v = 0; v < m->nv_owned; v++)
       if (m->vflags[v] & ERM_VERTEX_FIXED) lfixed++;
     PetscCallMPI(MPI_Allreduce(&lfixed, &gfixed, 1, MPIU_INT, MPI_SUM, S->comm));
+    if (S->moebius && !gfixed && !m->wires && m->nbodies <= 1) {
+      PetscBool moebius;
+      PetscCall(ErmEnergyIsMoebiusInvariant(S->energy, &moebius));
+      if (moebius) nfield = ERM_STAB_MAXSYM;
+      else if (!m->periodic[0] && !m->periodic[1] && !m->periodic[2]) nfield = 6; /* rotations: a symmetry of every energy there */
+    }
+    if (nfield > 3) PetscCall(ErmStabilityCentre(X, Ml, cen, &s));
+    PetscCall(VecDuplicate(X, &f));
     PetscCall(VecDuplicate(X, &t));
     PetscCall(MatCreateVecs(S->B, &w, NULL));
-    PetscCall(VecSum(Ml, &total));
-    total /= 3;
-    for (PetscInt d = 0; d < 3 && !gfixed; d++) {
-      PetscScalar *pt;
-      PetscReal    wc, KC;
-      PetscInt     n;
-      Vec          Kc;
-      PetscCall(VecGetLocalSize(t, &n));
-      PetscCall(VecGetArray(t, &pt));
-      PetscCall(VecGetArrayRead(Ml, (const PetscScalar **)&ml));
-      for (PetscInt i = 0; i < n; i++) pt[i] = (i % 3 == d) ? ml[i] : 0;
-      PetscCall(VecRestoreArrayRead(Ml, (const PetscScalar **)&ml));
-      PetscCall(VecRestoreArray(t, &pt));
-      PetscCall(MatMultTranspose(S->B, t, w)); /* B^T M_l t_d */
-      PetscCall(VecDuplicate(w, &c[S->ntrans]));
-      PetscCall(VecPointwiseDivide(c[S->ntrans], w, S->Mdiag));
-      PetscCall(VecDot(w, c[S->ntrans], &wc));
-      if (!(wc / total > ERM_STAB_REPRESENTABLE)) {
-        PetscCall(VecDestroy(&c[S->ntrans]));
+    for (PetscInt k = 0; k < nfield && !gfixed; k++) {
+      PetscReal wc, KC, total;
+      Vec       Kc;
+      PetscCall(ErmStabilitySymmetryField(X, k, cen, s, f));
+      PetscCall(VecPointwiseMult(t, Ml, f));
+      PetscCall(VecDot(t, f, &total));
+      PetscCall(MatMultTranspose(S->B, t, w)); /* B^T M_l f */
+      PetscCall(VecDuplicate(w, &c[S->nsym]));
+      PetscCall(VecPointwiseDivide(c[S->nsym], w, S->Mdiag));
+      PetscCall(VecDot(w, c[S->nsym], &wc));
+      if (!(wc / total > (k < 3 ? ERM_STAB_REPRESENTABLE : ERM_STAB_RESOLVED))) {
+        PetscCall(VecDestroy(&c[S->nsym]));
         continue;
       }
       PetscCall(VecDuplicate(w, &Kc));
-      PetscCall(MatMult(S->K, c[S->ntrans], Kc));
-      PetscCall(VecDot(Kc, c[S->ntrans], &KC));
+      PetscCall(MatMult(S->K, c[S->nsym], Kc));
+      PetscCall(VecDot(Kc, c[S->nsym], &KC));
       PetscCall(VecDestroy(&Kc));
-      S->ndir[S->ntrans]        = d;
-      S->represented[S->ntrans] = wc / total;
-      S->rayleigh[S->ntrans]    = KC / wc;
-      S->ntrans++;
+      S->sym[S->nsym]         = k;
+      S->represented[S->nsym] = wc / total;
+      S->rayleigh[S->nsym]    = KC / wc;
+      S->nsym++;
     }
-    S->exact = S->has_constraint ? PETSC_FALSE : PETSC_TRUE;
-    for (PetscInt j = 0; j < S->ntrans; j++)
-      if (1 - S->represented[j] > ERM_STAB_EXACT) S->exact = PETSC_FALSE;
-    /* removed vectors z (M^-1 C) M-orthonormal; C = M z */
-    for (PetscInt j = 0; j < S->ntrans + (S->has_constraint ? S->ncons : 0); j++) {
+    /* removed vectors z (M^-1 C) M-orthonormal; C = M z. A field dependent on those before it (a
+       sphere's conformal maps on its translations) is not removed. */
+    for (PetscInt j = 0; j < S->nsym + (S->has_constraint ? S->ncons : 0); j++) {
       Vec       z;
       PetscReal nrm0, nrm;
-      if (j < S->ntrans) z = c[j];
+      if (j < S->nsym) z = c[j];
       else {
-        PetscCall(VecDuplicate(cr[j - S->ntrans], &z));
-        PetscCall(VecPointwiseDivide(z, cr[j - S->ntrans], S->Mdiag));
+        PetscCall(VecDuplicate(cr[j - S->nsym], &z));
+        PetscCall(VecPointwiseDivide(z, cr[j - S->nsym], S->Mdiag));
       }
       PetscCall(ErmStabilityWDot(S->Mdiag, z, z, &nrm0));
       for (PetscInt pass = 0; pass < 2; pass++)
@@ -367,16 +436,23 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
           PetscCall(VecAXPY(z, -p, S->Z[i]));
         }
       PetscCall(ErmStabilityWDot(S->Mdiag, z, z, &nrm));
-      if (!(nrm > 1e-12 * nrm0)) {
+      if (j < S->nsym) S->independent[j] = nrm / nrm0;
+      if (!(nrm > (j < S->nsym && S->sym[j] >= 3 ? ERM_STAB_RESOLVED : ERM_STAB_INDEPENDENT) * nrm0)) {
         PetscCall(VecDestroy(&z));
         continue;
       }
+      if (j < S->nsym) S->removed[j] = PETSC_TRUE;
       PetscCall(VecScale(z, 1 / PetscSqrtReal(nrm)));
       S->Z[S->nc] = z;
       PetscCall(VecDuplicate(z, &S->C[S->nc]));
       PetscCall(VecPointwiseMult(S->C[S->nc], z, S->Mdiag));
       S->nc++;
     }
+    /* exact zero modes: only removed translations and rotations, wholly represented */
+    S->exact = S->has_constraint ? PETSC_FALSE : PETSC_TRUE;
+    for (PetscInt j = 0; j < S->nsym; j++)
+      if (S->removed[j] && (S->sym[j] >= 6 || 1 - S->represented[j] > ERM_STAB_EXACT)) S->exact = PETSC_FALSE;
+    PetscCall(VecDestroy(&f));
     PetscCall(VecDestroy(&t));
     PetscCall(VecDestroy(&w));
     for (PetscInt i = 0; i < ERM_MAX_VOLUME_CONSTRAINTS; i++) PetscCall(VecDestroy(&cr[i]));
@@ -399,6 +475,11 @@ PetscErrorCode ErmStabilitySolve(ErmStability S)
   S->info.dof            = N;
   S->info.nev            = S->index_only ? 0 : S->nev;
   S->info.deflated_modes = S->nc - (S->has_constraint ? S->ncons : 0);
+  S->info.deflated_rotations = S->info.deflated_conformal = 0;
+  for (PetscInt j = 0; j < S->nsym; j++) {
+    if (S->removed[j] && S->sym[j] >= 6) S->info.deflated_conformal++;
+    else if (S->removed[j] && S->sym[j] >= 3) S->info.deflated_rotations++;
+  }
   S->info.constraints    = S->has_constraint ? S->ncons : 0;
   PetscCheck(N > S->nc, S->comm, PETSC_ERR_ARG_WRONG, "Stability: no reduced coordinates left after removing %" PetscInt_FMT " directions", S->nc);
   PetscCall(ErmStabilityCertify(S));

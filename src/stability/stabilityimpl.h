@@ -5,7 +5,8 @@
 #include <ermorph/private/energyimpl.h>
 #include <slepceps.h>
 
-#define ERM_STAB_MAXC 8 /* border columns: translations + constraints */
+#define ERM_STAB_MAXSYM 9                                      /* symmetry fields: translations, rotations, special conformal maps */
+#define ERM_STAB_MAXC   (ERM_STAB_MAXSYM + ERM_MAX_VOLUME_CONSTRAINTS) /* border columns: symmetries + constraints */
 
 /* The bordered matrix A(tau) = [K - tau M, C; C^T, 0] and its MUMPS LDL^T factor. The k border
    unknowns are appended to the last rank's rows, so the first n rows keep K's numbering. Its
@@ -50,7 +51,7 @@ struct _p_ErmStability {
 
   /* options */
   PetscInt  nev, wave_max;
-  PetscBool index_only, quiet;
+  PetscBool index_only, quiet, moebius; /* moebius: remove rotations and conformal maps too */
   PetscViewer       viewer; /* -stability_view */
   PetscViewerFormat vformat;
   PetscReal tol_factor, tol_user, rounding_factor;
@@ -69,9 +70,12 @@ struct _p_ErmStability {
   Vec      Mdiag, Mhalf; /* M's diagonal and its square root */
   Mat      Ahat;         /* M^-1/2 K M^-1/2 (shell), for the constrained path */
 
-  /* removed directions: translations then constraints */
-  PetscInt  ntrans, ndir[3];
-  PetscReal represented[3], rayleigh[3];
+  /* removed directions: symmetries (the representable fields, each removed unless dependent on
+     those before it) then constraints */
+  PetscInt  nsym, sym[ERM_STAB_MAXSYM];                  /* field k (ErmStabilitySymmetryField) */
+  PetscReal represented[ERM_STAB_MAXSYM], rayleigh[ERM_STAB_MAXSYM];
+  PetscReal independent[ERM_STAB_MAXSYM];                /* M-norm^2 fraction left by the Gram-Schmidt */
+  PetscBool removed[ERM_STAB_MAXSYM];
   PetscInt  nc;
   Vec       C[ERM_STAB_MAXC], Z[ERM_STAB_MAXC]; /* border columns; M-orthonormal M^-1 C */
   PetscBool exact;                              /* every removed vector is an exact zero mode */

@@ -92,12 +92,13 @@ run schwarzp_imported4 converged "d['vertices'] == 6140 and abs(d['area'] - 2.34
 run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.345102884) <= 2.04e-4 * 2.345102884 and 'relax: multilevel start: 2 coarse levels' in log" \
   -surface schwarzp -kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -surface_refine 5 -relax_refine 0 -relax_progress_interval -1
 
-# the torus under bending (a Willmore torus, 4 pi^2 in the continuum, whose three conformal modes
-# are zero there): the coarse path's last level (14,336 vertices) is a saddle of the discretisation
-# only (two negative modes, along which E falls by 1e-7 within 0.08 of an edge). It converges there,
-# says so, and keeps its vertices (main d3e761e escaped along them and crept for minutes while the
-# remesh split 14,336 -> 25,723 vertices); E below 4 pi^2 by the level's discretisation error
-run torus_conformal converged "d['vertices'] == 14336 and 0 < 4 * math.pi**2 - d['energy']['total'] <= 2e-3 * 4 * math.pi**2 and 'within the mesh scale' in log and r['cycles'] <= 4" \
+# the torus under bending (a Willmore torus, 4 pi^2 in the continuum, whose conformal modes are
+# zero there): the coarse path's last level (14,336 vertices) had two negative modes (-0.0036) along
+# the special conformal maps x, y. The saddle check removes them with the rotations (docs/stability.md),
+# so it is a plain minimum; it keeps its vertices (main d3e761e escaped along them and crept for
+# minutes while the remesh split 14,336 -> 25,723 vertices); E below 4 pi^2 by the level's
+# discretisation error
+run torus_conformal converged "d['vertices'] == 14336 and 0 < 4 * math.pi**2 - d['energy']['total'] <= 2e-3 * 4 * math.pi**2 and 'a minimum (no mode below' in log and 'within the mesh scale' not in log and r['cycles'] <= 4" \
   -surface torus -surface_refine 2 -relax_refine 2 -kappa 1 -kappa_G 0 -relax_progress_interval -1
 
 # SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
