@@ -416,7 +416,7 @@ PETSC_EXTERN PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const P
 /* ---------------------------------------------------------------- stability */
 /* Lowest eigenpairs of the gauge-reduced Hessian K = B^T H B against the lumped mass
    M = B^T M_l B (K v = lambda M v, lambda in energy per area per squared displacement), with
-   the rigid translations deflated; the inertia certificate (negative-mode count from an LDL^T
+   the rigid translations (and rotations, conformal maps where they are symmetries) deflated; the inertia certificate (negative-mode count from an LDL^T
    factorisation of K - tau M) and the fluctuation free energy from its determinant.
    docs/stability.md. Options: -stability_nev, -stability_index, -stability_tol, -stability_vtu,
    -stability_csv, -stability_view, and every -eps_* / -st_* (EPSSetFromOptions comes last). */

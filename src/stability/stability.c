@@ -5,7 +5,9 @@
    half the incident segment lengths for tubule-only vertices) repeated for the 3 components. B has
    orthonormal columns per vertex, so M is diagonal. The rigid translations t_d are represented in
    reduced coordinates by their M-orthogonal projection c_d = M^-1 B^T M_l t_d onto range(B); those
-   with a representable fraction |B c_d|^2_M / |t_d|^2_M above 1e-8 are removed. All removals and
+   with a representable fraction |B c_d|^2_M / |t_d|^2_M above 1e-8 are removed; so are the
+   rotations (one non-periodic body) and, where E is Moebius invariant, the special conformal maps,
+   above a fraction of 1e-2 (docs/stability.md, "Rotations and special conformal maps"). All removals and
    constraints are border columns C of the constrained pencil (inertia.c); the eigensolver sees them
    as SLEPc deflation vectors (exact when they are exact zero modes) or, when a removed vector is
    not an exact eigenvector (a closed vesicle's translations, a volume constraint), through a
