@@ -131,8 +131,11 @@ PetscErrorCode ErmStabilityView(ErmStability S, PetscViewer viewer)
   PetscCall(PetscViewerASCIIPrintf(viewer, "%" PetscInt_FMT " reduced coordinates; %" PetscInt_FMT " symmetry directions removed (%" PetscInt_FMT " rotations, %" PetscInt_FMT " special conformal maps), %" PetscInt_FMT " constraints%s\n", I_->dof, I_->deflated_modes, I_->deflated_rotations, I_->deflated_conformal, I_->constraints, S->exact ? " (exact zero modes)" : " (constrained)"));
   for (PetscInt j = 0; j < S->nsym; j++) {
     static const char *kind[] = {"translation", "rotation", "conformal map"};
-    if (S->removed[j]) PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.12g, Rayleigh quotient %.6g, independent %.3g\n", kind[S->sym[j] / 3], ax[S->sym[j] % 3], (double)S->represented[j], (double)S->rayleigh[j], (double)S->independent[j]));
-    else PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.12g, not removed: dependent on those above (%.3g of its norm^2 left)\n", kind[S->sym[j] / 3], ax[S->sym[j] % 3], (double)S->represented[j], (double)S->independent[j]));
+    const char *name = kind[S->sym[j] / 3];
+    const char  a    = ax[S->sym[j] % 3];
+    if (S->removed[j]) PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.12g, Rayleigh quotient %.6g (%.3g of its norm^2 independent)\n", name, a, (double)S->represented[j], (double)S->rayleigh[j], (double)S->independent[j]));
+    else if (S->independent[j] < 0) PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.3g, not removed: (nearly) tangential\n", name, a, (double)S->represented[j]));
+    else PetscCall(PetscViewerASCIIPrintf(viewer, "%s %c: represented fraction %.12g, not removed: dependent on those above (%.3g of its norm^2 left)\n", name, a, (double)S->represented[j], (double)S->independent[j]));
   }
   for (PetscInt i = 0; S->has_constraint && i < S->ncons; i++) {
     if (S->cbody[i] < 0)

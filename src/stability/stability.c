@@ -7,7 +7,7 @@
    reduced coordinates by their M-orthogonal projection c_d = M^-1 B^T M_l t_d onto range(B); those
    with a representable fraction |B c_d|^2_M / |t_d|^2_M above 1e-8 are removed; so are the
    rotations (one non-periodic body) and, where E is Moebius invariant, the special conformal maps,
-   above a fraction of 1e-2 (docs/stability.md, "Rotations and special conformal maps"). All removals and
+   above a fraction of 0.1 (docs/stability.md, "Rotations and special conformal maps"). All removals and
    constraints are border columns C of the constrained pencil (inertia.c); the eigensolver sees them
    as SLEPc deflation vectors (exact when they are exact zero modes) or, when a removed vector is
    not an exact eigenvector (a closed vesicle's translations, a volume constraint), through a
@@ -23,11 +23,11 @@
 #define ERM_STAB_EXACT         1e-10 /* unrepresented fraction below which a translation is an exact zero mode */
 #define ERM_STAB_INDEPENDENT   1e-12 /* smallest M-norm^2 fraction left by the Gram-Schmidt of a removed vector */
 /* A rotation's or conformal map's normal part is removed only above this fraction (represented, and
-   left by the Gram-Schmidt): below it, it is the discrete normals' error on a field that is
-   tangential (a sphere's rotations: 1.7e-4 at 162 vertices, 1.3e-7 at 2,562) or dependent (its
-   conformal maps on the translations: 1.4e-3 and 1.1e-6), not a mode of the shape (the Willmore
-   torus: 0.22 and 0.32; docs/stability.md). */
-#define ERM_STAB_RESOLVED      1e-2
+   left by the Gram-Schmidt): below it, it may be the discrete geometry's error on a field that is
+   tangential or dependent (a relaxed sphere's conformal maps on its translations: up to 0.03 on SE's
+   cube at 14 vertices, 0.018 at 194, where removing them took out a pair of l = 3 modes), not a mode
+   of the shape (the Willmore torus: 0.22 and 0.32; docs/stability.md). */
+#define ERM_STAB_RESOLVED      1e-1
 
 static PetscClassId ErmStabilityClassId = 0;
 
@@ -407,17 +407,18 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
       PetscCall(VecDuplicate(w, &c[S->nsym]));
       PetscCall(VecPointwiseDivide(c[S->nsym], w, S->Mdiag));
       PetscCall(VecDot(w, c[S->nsym], &wc));
-      if (!(wc / total > (k < 3 ? ERM_STAB_REPRESENTABLE : ERM_STAB_RESOLVED))) {
-        PetscCall(VecDestroy(&c[S->nsym]));
-        continue;
-      }
-      PetscCall(VecDuplicate(w, &Kc));
-      PetscCall(MatMult(S->K, c[S->nsym], Kc));
-      PetscCall(VecDot(Kc, c[S->nsym], &KC));
-      PetscCall(VecDestroy(&Kc));
       S->sym[S->nsym]         = k;
       S->represented[S->nsym] = wc / total;
-      S->rayleigh[S->nsym]    = KC / wc;
+      S->rayleigh[S->nsym]    = 0;
+      S->independent[S->nsym] = -1; /* not representable: not offered to the Gram-Schmidt */
+      if (!(wc / total > (k < 3 ? ERM_STAB_REPRESENTABLE : ERM_STAB_RESOLVED))) PetscCall(VecDestroy(&c[S->nsym]));
+      else {
+        PetscCall(VecDuplicate(w, &Kc));
+        PetscCall(MatMult(S->K, c[S->nsym], Kc));
+        PetscCall(VecDot(Kc, c[S->nsym], &KC));
+        PetscCall(VecDestroy(&Kc));
+        S->rayleigh[S->nsym] = KC / wc;
+      }
       S->nsym++;
     }
     /* removed vectors z (M^-1 C) M-orthonormal; C = M z. A field dependent on those before it (a
@@ -425,6 +426,7 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     for (PetscInt j = 0; j < S->nsym + (S->has_constraint ? S->ncons : 0); j++) {
       Vec       z;
       PetscReal nrm0, nrm;
+      if (j < S->nsym && !c[j]) continue;
       if (j < S->nsym) z = c[j];
       else {
         PetscCall(VecDuplicate(cr[j - S->nsym], &z));

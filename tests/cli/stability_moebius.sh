@@ -13,7 +13,10 @@
 #  - on 2 ranks the spectrum is the serial one within the residuals;
 # and in no other case is a conformal map removed: the same mesh at -mu 0.1 removes the rotations
 # only, a round sphere neither (its rotations are tangential, its conformal maps' normal parts are
-# the translations'), under bending alone or with -mu 1.
+# the translations'), under bending alone or with -mu 1, nor SE's cube relaxed to a sphere at 194
+# vertices, whose conformal maps keep 0.018 of their norm^2 after the translations' removal (its
+# discretisation's error; removed, they took its 636.03 pair out of the spectrum): its spectrum is
+# the one without the removal.
 set -euo pipefail
 exe=${1:?usage: stability_moebius.sh ERMORPH}
 tmp=$(mktemp -d)
@@ -33,6 +36,10 @@ stab par 2 -mesh_file torus.fe -kappa 1 -kappa_G 0
 stab tension 1 -mesh_file torus.fe -kappa 1 -kappa_G 0 -mu 0.1
 stab sphere 1 -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0
 stab sphere_mu 1 -surface sphere -surface_refine 3 -kappa 1 -kappa_G 0 -mu 1
+data=${ERM_TEST_DATA:-$(cd "$(dirname "$0")/../data" && pwd)}
+"$exe" -mesh_file "$data/se/cube.fe" -kappa 1 -kappa_G 0 -relax_refine 2 -relax_quiet -mesh_out cube.fe >log 2>&1 || die "relaxing the cube"
+stab cube 1 -mesh_file cube.fe -kappa 1 -kappa_G 0
+stab cube_off 1 -mesh_file cube.fe -kappa 1 -kappa_G 0 -stability_moebius 0
 python3 - <<'PY'
 import json, re, sys
 bad = 0
@@ -40,7 +47,7 @@ def check(ok, what):
     global bad
     print(("ok   " if ok else "FAIL ") + what)
     bad += not ok
-S = {k: json.load(open(k + ".json"))["stability"] for k in ("on", "off", "par", "tension", "sphere", "sphere_mu")}
+S = {k: json.load(open(k + ".json"))["stability"] for k in ("on", "off", "par", "tension", "sphere", "sphere_mu", "cube", "cube_off")}
 on, off, par = S["on"], S["off"], S["par"]
 check(on["negative_modes"] == 0 and on["verdict"] == "stable", "torus: %s, lowest %.10g" % (on["verdict"], on["eigenvalues"][0]))
 check(off["negative_modes"] == 2 and off["eigenvalues"][0] < -1e-3, "torus without the removal: %s, lowest %.10g" % (off["verdict"], off["eigenvalues"][0]))
@@ -50,16 +57,21 @@ for i in range(8):
     a, b = on["eigenvalues"][i], off["eigenvalues"][i + 4]
     tol = on["residuals"][i] + off["residuals"][i + 4] + 1e-10 * abs(a)
     check(abs(a - b) <= tol, "eigenvalue %d with the removal %.12g = %d without %.12g (|diff| %.2g <= %.2g)" % (i, a, i + 4, b, abs(a - b), tol))
-rq = [float(x) for x in re.findall(r"conformal map [xyz]: represented fraction \S+, Rayleigh quotient (\S+),", open("on.log").read())]
+rq = [float(x) for x in re.findall(r"conformal map [xyz]: represented fraction \S+, Rayleigh quotient (\S+)$", open("on.log").read(), re.M)]
 check(len(rq) == 2 and all(abs(q) < 0.5 * on["eigenvalues"][0] for q in rq), "removed conformal maps' Rayleigh quotients %s against the lowest kept %.6g" % (rq, on["eigenvalues"][0]))
 for i in range(8):
     a, b = on["eigenvalues"][i], par["eigenvalues"][i]
     tol = on["residuals"][i] + par["residuals"][i] + 1e-10 * abs(a)
     check(abs(a - b) <= tol, "eigenvalue %d serial %.12g, 2 ranks %.12g (|diff| %.2g <= %.2g)" % (i, a, b, abs(a - b), tol))
 check(par["negative_modes"] == 0 and (par["deflated_rotations"], par["deflated_conformal"]) == (2, 2), "2 ranks: %s, %d rotations and %d conformal maps removed" % (par["verdict"], par["deflated_rotations"], par["deflated_conformal"]))
-for name, rot in (("tension", 2), ("sphere", 0), ("sphere_mu", 0)):
+for name, rot in (("tension", 2), ("sphere", 0), ("sphere_mu", 0), ("cube", 0)):
     s = S[name]
     check(s["deflated_conformal"] == 0 and s["deflated_rotations"] == rot and s["deflated_modes"] == 3 + rot,
           "%s: %d removed (%d rotations, %d conformal)" % (name, s["deflated_modes"], s["deflated_rotations"], s["deflated_conformal"]))
+c, co = S["cube"], S["cube_off"]
+for i in range(10):
+    a, b = c["eigenvalues"][i], co["eigenvalues"][i]
+    tol = c["residuals"][i] + co["residuals"][i] + 1e-10 * abs(a)
+    check(abs(a - b) <= tol, "cube: eigenvalue %d %.12g, without the removal %.12g (|diff| %.2g <= %.2g)" % (i, a, b, abs(a - b), tol))
 sys.exit(1 if bad else 0)
 PY
