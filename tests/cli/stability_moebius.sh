@@ -57,7 +57,7 @@ for i in range(8):
     a, b = on["eigenvalues"][i], off["eigenvalues"][i + 4]
     tol = on["residuals"][i] + off["residuals"][i + 4] + 1e-10 * abs(a)
     check(abs(a - b) <= tol, "eigenvalue %d with the removal %.12g = %d without %.12g (|diff| %.2g <= %.2g)" % (i, a, i + 4, b, abs(a - b), tol))
-rq = [float(x) for x in re.findall(r"conformal map [xyz]: represented fraction \S+, Rayleigh quotient (\S+)$", open("on.log").read(), re.M)]
+rq = [float(x) for x in re.findall(r"conformal map [xyz]: represented fraction \S+, Rayleigh quotient (\S+) \(", open("on.log").read())]
 check(len(rq) == 2 and all(abs(q) < 0.5 * on["eigenvalues"][0] for q in rq), "removed conformal maps' Rayleigh quotients %s against the lowest kept %.6g" % (rq, on["eigenvalues"][0]))
 for i in range(8):
     a, b = on["eigenvalues"][i], par["eigenvalues"][i]

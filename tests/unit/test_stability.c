@@ -245,10 +245,10 @@ static PetscErrorCode Sphere(void)
   PetscCall(Run("sphere", 3, 12, PETSC_FALSE, PETSC_FALSE, NULL, &mesh, &energy, &stab));
   PetscCall(ErmStabilityGetInfo(stab, &info));
   PetscCall(ErmStabilityGetEigenvalues(stab, &n, &lam, NULL));
-  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(c) icosphere level 3, bending only, as loaded: %s, %" PetscInt_FMT " translations removed; lowest eigenvalues", info.verdict, info.deflated_modes));
+  PetscCall(PetscPrintf(PETSC_COMM_WORLD, "(c) icosphere level 3, bending only, as loaded: %s, %" PetscInt_FMT " symmetry directions removed (the translations: its rotations are tangential, its conformal maps dependent); lowest eigenvalues", info.verdict, info.deflated_modes));
   for (PetscInt i = 0; i < n; i++) PetscCall(PetscPrintf(PETSC_COMM_WORLD, " %.6g", (double)lam[i]));
   PetscCall(PetscPrintf(PETSC_COMM_WORLD, "\n"));
-  CHECK(info.deflated_modes == 3, "sphere: %" PetscInt_FMT " translations removed, expected 3", info.deflated_modes);
+  CHECK(info.deflated_modes == 3 && info.deflated_rotations == 0 && info.deflated_conformal == 0, "sphere: %" PetscInt_FMT " symmetry directions removed, expected the 3 translations", info.deflated_modes);
   PetscCall(Done(&mesh, &energy, &stab));
 
   /* bending + tension + Laplace pressure p = 2 mu / R: unconstrained, one breathing mode < 0 */
