@@ -379,7 +379,7 @@ static PetscErrorCode ErmStabilityBuildOperators(ErmStability S)
     PetscCall(MatSetOption(S->M, MAT_SPD, PETSC_TRUE));
   }
 
-  /* symmetries (translations; rotations and conformal maps where E is Moebius invariant) */
+  /* symmetries: translations; rotations on one non-periodic body; conformal maps where E is also Moebius invariant */
   {
     PetscInt  lfixed = 0, gfixed, nfield = 3;
     PetscReal cen[3] = {0, 0, 0}, s = 1;
