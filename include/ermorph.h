@@ -416,7 +416,7 @@ PETSC_EXTERN PetscErrorCode ErmMeshProlongMap(ErmMesh fine, PetscInt nc, const P
 /* ---------------------------------------------------------------- stability */
 /* Lowest eigenpairs of the gauge-reduced Hessian K = B^T H B against the lumped mass
    M = B^T M_l B (K v = lambda M v, lambda in energy per area per squared displacement), with
-   the rigid translations deflated; the inertia certificate (negative-mode count from an LDL^T
+   the rigid translations (and rotations, conformal maps where they are symmetries) deflated; the inertia certificate (negative-mode count from an LDL^T
    factorisation of K - tau M) and the fluctuation free energy from its determinant.
    docs/stability.md. Options: -stability_nev, -stability_index, -stability_tol, -stability_vtu,
    -stability_csv, -stability_view, and every -eps_* / -st_* (EPSSetFromOptions comes last). */
@@ -426,7 +426,8 @@ typedef struct {
   PetscInt  eps_rounds;        /* eigensolver rounds (inertia-checked completeness, docs/stability.md) */
   PetscInt  negative_modes;    /* inertia: eigenvalues below -tolerance */
   PetscInt  marginal_modes;    /* inertia: eigenvalues in [-tolerance, tolerance) */
-  PetscInt  deflated_modes;    /* translations removed (exactly or by constraint) */
+  PetscInt  deflated_modes;    /* symmetry fields removed (exactly or by constraint): translations, rotations, conformal maps */
+  PetscInt  deflated_rotations, deflated_conformal; /* of those, rotations and special conformal maps (Moebius-invariant E) */
   PetscInt  constraints;       /* e.g. fixed volume */
   PetscInt  dof;               /* reduced coordinates m */
   PetscBool stable;            /* no negative and no marginal modes */
