@@ -10,10 +10,10 @@
    removes those directions. The pinned forces are not 0 at the pinned problem's stationary points:
    the forces sum to 0, so they balance the net tangential force (ErmRelaxPinnedForce).
 
-   Where E is Moebius invariant (ErmEnergyIsMoebiusInvariant), the rotations are soft the same way
-   wherever they have a normal part, and the three special conformal maps are symmetries of the
-   continuum that the discretisation breaks only at its own error: the fine torus under bending
-   crept along both for minutes. Up to six more pins hold them. */
+   The rotations of one body in open space are soft the same way wherever they have a normal part,
+   and where E is Moebius invariant (ErmEnergyIsMoebiusInvariant) the three special conformal maps
+   are symmetries of the continuum that the discretisation breaks only at its own error: the fine
+   torus under bending crept along both for minutes. Up to six more pins hold them. */
 #include "relaximpl.h"
 #include <ermorph/private/kernels/conformal.h>
 
@@ -42,7 +42,7 @@ static PetscErrorCode ErmRelaxVertexColumn(Mat B, PetscInt row0, PetscInt *col, 
 }
 
 /* The pinned fields' normal parts at a vertex of normal n at x: a[0..2] = n (the translations);
-   with nfield 9 a[3..5] = n . (e_b x (x - c)) / sqrt(s) (the rotations) and a[6..8] =
+   with nfield 6 a[3..5] = n . (e_b x (x - c)) / sqrt(s) (the rotations), with 9 a[6..8] =
    n . v_b(x - c) / s (the special conformal maps, kernels/conformal.h), about the centroid c and
    scaled by the mean |x - c|^2 s to the translations' size. */
 static void ErmPinRow(const PetscReal n[3], const PetscReal x[3], const PetscReal c[3], PetscReal s, PetscInt nfield, PetscReal a[])
@@ -50,10 +50,9 @@ static void ErmPinRow(const PetscReal n[3], const PetscReal x[3], const PetscRea
   const double y[3] = {x[0] - c[0], x[1] - c[1], x[2] - c[2]};
 
   for (int d = 0; d < 3; d++) a[d] = n[d];
-  if (nfield == 3) return;
-  for (int b = 0; b < 3; b++) {
+  for (int b = 0; b < 3 && nfield > 3; b++) a[3 + b] = (n[(b + 2) % 3] * y[(b + 1) % 3] - n[(b + 1) % 3] * y[(b + 2) % 3]) / PetscSqrtReal(s); /* n . (e_b x y) */
+  for (int b = 0; b < 3 && nfield > 6; b++) {
     double v[3];
-    a[3 + b] = (n[(b + 2) % 3] * y[(b + 1) % 3] - n[(b + 1) % 3] * y[(b + 2) % 3]) / PetscSqrtReal(s); /* n . (e_b x y) */
     ErmConformalField(y, b, v);
     a[6 + b] = (n[0] * v[0] + n[1] * v[1] + n[2] * v[2]) / s;
   }
@@ -106,10 +105,76 @@ static PetscErrorCode ErmRelaxPinCentre(ErmRelax r, PetscReal c[3], PetscReal *s
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Which rotations and conformal maps (fields 3..nfield-1) have a normal part of their own on the
+   whole surface: the fraction of a field's norm^2 that its normal part keeps, less its part along
+   the fields before it (Gram-Schmidt on the sums over the vertices), above 0.1 (the fraction the
+   stability analysis uses, docs/stability.md). Per vertex the normals are noisy: on SE's cube
+   relaxed to a sphere and jittered by 0.15 of an edge, a vertex's row reached 0.51 of the rotations
+   and conformal maps that a sphere has not (a pin there broke the run), while the Willmore torus
+   keeps 0.22 (rotations) and 0.32 (conformal maps). Collective. */
+static PetscErrorCode ErmRelaxPinFieldMask(ErmRelax r, const PetscScalar *x0, PetscInt rstart, PetscInt rend, const PetscReal c[3], PetscReal s, PetscInt nfield, PetscBool keep[])
+{
+  PetscReal G[ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS + ERM_RELAX_MAX_PINS] = {0}, *D = G + ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS;
+  PetscReal L[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS];
+  PetscInt  acc[ERM_RELAX_MAX_PINS], nacc = 0;
+
+  PetscFunctionBeginUser;
+  for (PetscInt row = rstart; row < rend; row += 3) {
+    PetscInt  col;
+    PetscReal n[3], x[3], a[ERM_RELAX_MAX_PINS], F[ERM_RELAX_MAX_PINS];
+    PetscCall(ErmRelaxVertexColumn(r->B, row, &col, n));
+    if (col < 0) continue;
+    for (int d = 0; d < 3; d++) x[d] = PetscRealPart(x0[row - rstart + d]);
+    ErmPinRow(n, x, c, s, nfield, a);
+    for (int d = 0; d < 3; d++) { /* the fields' full norms^2, from their normal parts along three orthonormal directions */
+      PetscReal e[3] = {0, 0, 0}, b[ERM_RELAX_MAX_PINS];
+      e[d] = 1;
+      ErmPinRow(e, x, c, s, nfield, b);
+      for (PetscInt j = 0; j < nfield; j++) F[j] = (d ? F[j] : 0) + b[j] * b[j];
+    }
+    for (PetscInt j = 0; j < nfield; j++) {
+      D[j] += F[j];
+      for (PetscInt k = 0; k < nfield; k++) G[j * ERM_RELAX_MAX_PINS + k] += a[j] * a[k];
+    }
+  }
+  PetscCallMPI(MPI_Allreduce(MPI_IN_PLACE, G, ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS + ERM_RELAX_MAX_PINS, MPIU_REAL, MPI_SUM, r->mesh->comm));
+  for (PetscInt j = 0; j < nfield; j++) {
+    PetscReal y[ERM_RELAX_MAX_PINS], piv = G[j * ERM_RELAX_MAX_PINS + j];
+    for (PetscInt q = 0; q < nacc; q++) { /* L y = G[acc][j] */
+      y[q] = G[acc[q] * ERM_RELAX_MAX_PINS + j];
+      for (PetscInt p = 0; p < q; p++) y[q] -= L[q][p] * y[p];
+      y[q] /= L[q][q];
+      piv -= y[q] * y[q];
+    }
+    keep[j] = (PetscBool)(j < 3 ? piv > 1e-8 * G[j * ERM_RELAX_MAX_PINS + j] : piv > 0.1 * D[j]);
+    if (j >= 3) PetscCall(PetscInfo(NULL, "gauge field %" PetscInt_FMT ": normal part of its own %g of its norm^2%s\n", j, (double)(D[j] > 0 ? piv / D[j] : 0), keep[j] ? "" : ": not pinned"));
+    if (!keep[j]) continue;
+    for (PetscInt p = 0; p < nacc; p++) L[nacc][p] = y[p];
+    L[nacc][nacc] = PetscSqrtReal(piv);
+    acc[nacc++]   = j;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
+PetscErrorCode ErmRelaxGaugeFields(ErmRelax r, PetscInt *nfield)
+{
+  PetscFunctionBeginUser;
+  *nfield = 3;
+  if (r->pin_moebius && r->mesh->nbodies <= 1 && !r->mesh->periodic[0] && !r->mesh->periodic[1] && !r->mesh->periodic[2]) {
+    /* one body (several have a symmetry group each) in open space: the rotations are symmetries of
+       every energy, the conformal maps where E is Moebius invariant */
+    PetscBool moebius;
+    PetscCall(ErmEnergyIsMoebiusInvariant(r->energy, &moebius));
+    *nfield = moebius ? 9 : 6;
+  }
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
 {
   const uint8_t     *flags;
   PetscInt           nfixed = 0, rstart, rend, nfield = 3;
+  PetscBool          keep[ERM_RELAX_MAX_PINS] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
   PetscReal          A[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], Q[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], c[3] = {0, 0, 0}, s = 1;
   const PetscScalar *x0;
   PetscMPIInt        rank;
@@ -128,11 +193,7 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   if (nfixed) PetscFunctionReturn(PETSC_SUCCESS); /* fixed vertices already hold the translations */
   r->ntrans = 3;
   if (!r->pin_translations) PetscFunctionReturn(PETSC_SUCCESS);
-  if (r->pin_moebius) {
-    PetscBool moebius;
-    PetscCall(ErmEnergyIsMoebiusInvariant(r->energy, &moebius));
-    if (moebius && (!r->vconstrained || r->vc.k == 1)) nfield = 9; /* one body: several have a Moebius group each */
-  }
+  PetscCall(ErmRelaxGaugeFields(r, &nfield));
   /* the Moebius gauge from the first cycle on, before a drift along it moves the shape to where the
      discretisation error is another (fine torus: E 39.4183 after a drifting first cycle, 39.43293 so,
      the coarse path 39.43335); not on small meshes, where nine pins are a large part of the unknowns */
@@ -145,9 +206,13 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   PetscCallMPI(MPI_Comm_rank(comm, &rank));
   PetscCall(MatGetOwnershipRange(r->B, &rstart, &rend));
   PetscCall(VecGetArrayRead(r->X0, &x0));
+  if (nfield > 3) PetscCall(ErmRelaxPinFieldMask(r, x0, rstart, rend, c, s, nfield, keep));
   for (PetscInt j = 0; j < nfield; j++) {
     /* the vertex whose row a, less its part in the span of the pins' rows so far, has the largest
-       entry j; a translation's pick looks at the normals alone */
+       entry j (a translation's pick, which looks at the normals alone), or the largest norm (the
+       others: the pins so far hold the fields orthogonal to their rows, and the largest residual is
+       the best held of the rest; picked by entry, the torus kept two conformal maps unpinned and
+       its coarse path crept for 200 iterations) */
     const PetscInt dim = j < 3 ? 3 : nfield, nq = ErmPinBasis(r->npin, A, dim, Q);
     struct {
       double      score;
@@ -161,14 +226,21 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
       if (col < 0) continue;
       for (int d = 0; d < 3; d++) x[d] = PetscRealPart(x0[row - rstart + d]);
       ErmPinRow(n, x, c, s, nfield, a);
+      for (PetscInt k = 3; k < nfield; k++)
+        if (!keep[k]) a[k] = 0;
       for (PetscInt k = 0; k < dim; k++) res[k] = a[k];
       for (PetscInt q = 0; q < nq; q++) {
         PetscReal dot = 0;
         for (PetscInt k = 0; k < dim; k++) dot += a[k] * Q[q][k];
         for (PetscInt k = 0; k < dim; k++) res[k] -= dot * Q[q][k];
       }
-      if (PetscAbsReal(res[j]) > best.score) {
-        best.score = PetscAbsReal(res[j]);
+      PetscReal score = 0;
+      if (j < 3) score = PetscAbsReal(res[j]);
+      else
+        for (PetscInt k = 0; k < dim; k++) score += res[k] * res[k];
+      if (j >= 3) score = PetscSqrtReal(score);
+      if (score > best.score) {
+        best.score = score;
         msg[0]     = (PetscReal)col;
         msg[1]     = (PetscReal)row;
         for (int d = 0; d < 3; d++) msg[2 + d] = n[d];
@@ -176,7 +248,7 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
       }
     }
     PetscCallMPI(MPI_Allreduce(&best, &gbest, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm));
-    PetscCall(PetscInfo(NULL, "gauge pin %" PetscInt_FMT " (%s %c): best score %g\n", j, j < 3 ? "translation" : j < 6 ? "rotation" : "conformal", "xyz"[j % 3], gbest.score));
+    PetscCall(PetscInfo(NULL, "gauge pin %" PetscInt_FMT " (%s): best score %g\n", j, j < 3 ? "translation" : "rotation or conformal map", gbest.score));
     if (gbest.score < 0.5) continue; /* no normal points that way (a flat sheet: only z; a sphere: no conformal mode of its own) */
     PetscCallMPI(MPI_Bcast(msg, 5 + nfield, MPIU_REAL, gbest.rank, comm));
     r->pin[r->npin]     = (PetscInt)msg[0];

@@ -137,7 +137,7 @@ struct _p_ErmRelax {
   void             *modecheck_ctx;
   char            saddle[160];  /* what the check found, for the verdict */
   PetscBool       pin_translations; /* pin the gauge's translation-like directions (pin.c) */
-  PetscBool       pin_moebius;      /* and, where E is Moebius invariant, its rotations and special conformal maps */
+  PetscBool       pin_moebius;      /* and the rotations of one body in open space, and where E is Moebius invariant its special conformal maps */
   PetscInt        npin, pin[ERM_RELAX_MAX_PINS]; /* the pinned reduced coordinates of this cycle's gauge */
   PetscInt        npin_moebius;                  /* of which the last hold rotations and special conformal maps */
   PetscInt        pin_row[ERM_RELAX_MAX_PINS];   /* their vertices' first rows of X */
@@ -228,6 +228,9 @@ PETSC_INTERN PetscErrorCode ErmRelaxEnergyScale(ErmEnergy, PetscReal *);
 /* pin.c: pin up to six normal coordinates against translations and special conformal maps (B's
    columns zeroed), and the matching unit diagonal of the reduced Hessian */
 PETSC_INTERN PetscErrorCode ErmRelaxPinGauge(ErmRelax);
+/* The fields the pins hold: 3 (translations), 6 (and rotations: one body in open space) or 9 (and
+   the special conformal maps: E Moebius invariant too); pin_moebius off: 3 */
+PETSC_INTERN PetscErrorCode ErmRelaxGaugeFields(ErmRelax, PetscInt *);
 PETSC_INTERN PetscErrorCode ErmRelaxPinnedForce(ErmRelax, PetscReal *);
 PETSC_INTERN PetscErrorCode ErmRelaxPinHessian(ErmRelax, Mat);
 

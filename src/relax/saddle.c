@@ -191,14 +191,7 @@ PetscErrorCode ErmRelaxCheckSaddle(ErmRelax r, PetscReal size, PetscBool *escape
   PetscCall(VecDuplicate(r->X0, &X));
   PetscCall(ErmSaddleLineSearch(ErmRelaxSaddleObjective, r, r->X0, E0, mode, r->hmean > 0 ? 0.01 * r->hmean : 1e-4 * size, 0.5 * size, X, &E, &t));
   PetscCall(ErmMeshSetCoordinates(r->mesh, r->X0));
-  if (E < E0 && r->hmean > 0 && PetscAbsReal(t) < r->hmean) {
-    /* E falls only within an edge along the mode, then rises: a saddle of the discretisation, not
-       of the shape, so the run converged (the stability analysis still lists the modes). The
-       torus under bending at level 2 (14,336 vertices) has two such modes (the conformal ones,
-       zero in the continuum); escaping along them lowered E by 1e-7, and the cycles then crept
-       along them for 200 iterations each while the remesh split 14,336 -> 25,723 vertices */
-    PetscCall(PetscSNPrintf(r->saddle, sizeof(r->saddle), "; a minimum but for %" PetscInt_FMT " negative modes within the mesh scale (lowest %.6g): the best step along the lowest, %.3g (%.2g of a mean edge), lowers E by only %.3g", si.index, (double)si.lambda, (double)PetscAbsReal(t), (double)(PetscAbsReal(t) / r->hmean), (double)(E0 - E)));
-  } else if (E < E0 && r->escapes < r->saddle_max) {
+  if (E < E0 && r->escapes < r->saddle_max) {
     r->escapes++;
     PetscCall(PetscPrintf(r->mesh->comm, "ermorph: cycle %" PetscInt_FMT " ended on a saddle (%" PetscInt_FMT " negative modes, the lowest %.6g < -%.3g): a step of %.3g along it lowers E from %.12g to %.12g; relaxing on (escape %" PetscInt_FMT " of -relax_saddle_max %" PetscInt_FMT ")\n", r->info.cycles, si.index, (double)si.lambda, (double)si.threshold, (double)t, (double)E0, (double)E, r->escapes, r->saddle_max));
     PetscCall(VecCopy(X, r->X0));

@@ -373,9 +373,9 @@ static PetscErrorCode ErmRelaxSolveCycles(ErmRelax r)
     if (((reason == TAO_DIVERGED_MAXITS && r->info.iterations - its0 >= 50) || r->newton_stalled) && ErmTaoTypeUsesHessian(r->info.tao_type) && r->pin_translations && !r->pins_active) {
       /* Newton, which converges in a few iterations near a minimum, creeping along translation-like
          moves (pin.c); first-order types and short -relax_cycle_its run out of iterations routinely */
-      PetscBool moebius = PETSC_FALSE;
-      if (r->pin_moebius) PetscCall(ErmEnergyIsMoebiusInvariant(r->energy, &moebius));
-      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: Newton cycle %" PetscInt_FMT " %s: pinning the gauge's translations%s from the next cycle on\n", r->info.cycles, r->newton_stalled ? "stalled (-relax_newton_stall)" : "ran out of iterations", moebius ? " and special conformal maps (E is Moebius invariant)" : ""));
+      PetscInt nfield;
+      PetscCall(ErmRelaxGaugeFields(r, &nfield));
+      if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: Newton cycle %" PetscInt_FMT " %s: pinning the gauge's translations%s from the next cycle on\n", r->info.cycles, r->newton_stalled ? "stalled (-relax_newton_stall)" : "ran out of iterations", nfield == 9 ? ", rotations and special conformal maps (E is Moebius invariant)" : nfield == 6 ? " and rotations" : ""));
       r->pins_active = PETSC_TRUE;
     }
     /* settled at this resolution: TAO converged with a small displacement, or no progress at all */

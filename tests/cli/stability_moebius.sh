@@ -6,9 +6,10 @@
 # maps x, y: after the removal
 #  - it is stable: no negative mode, rotations x, y and conformal maps x, y removed, z of each not
 #    (tangential, and dependent on the translations);
-#  - the removal takes out 4 eigenvalues and leaves the rest: eigenvalue i with the removal equals
-#    eigenvalue i + 4 without it (-stability_moebius 0) within the two residuals (which bound
-#    |lambda - lambda_exact|; docs/stability.md, "Outputs");
+#  - the removal takes out 4 eigenvalues and leaves the rest: eigenvalue i with the removal lies
+#    between eigenvalues i and i + 4 without it (-stability_moebius 0; interlacing, within the
+#    residuals, which bound |lambda - lambda_exact|, docs/stability.md "Outputs") and equals the
+#    latter to 2e-4 relative;
 #  - each removed conformal map's Rayleigh quotient is below half the lowest kept eigenvalue;
 #  - on 2 ranks the spectrum is the serial one within the residuals;
 # and in no other case is a conformal map removed: the same mesh at -mu 0.1 removes the rotations
@@ -54,9 +55,13 @@ check(off["negative_modes"] == 2 and off["eigenvalues"][0] < -1e-3, "torus witho
 check((on["deflated_modes"], on["deflated_rotations"], on["deflated_conformal"]) == (7, 2, 2) and off["deflated_modes"] == 3,
       "torus: %d removed (%d rotations, %d conformal), without: %d" % (on["deflated_modes"], on["deflated_rotations"], on["deflated_conformal"], off["deflated_modes"]))
 for i in range(8):
-    a, b = on["eigenvalues"][i], off["eigenvalues"][i + 4]
+    a, b, c = on["eigenvalues"][i], off["eigenvalues"][i + 4], off["eigenvalues"][i]
     tol = on["residuals"][i] + off["residuals"][i + 4] + 1e-10 * abs(a)
-    check(abs(a - b) <= tol, "eigenvalue %d with the removal %.12g = %d without %.12g (|diff| %.2g <= %.2g)" % (i, a, i + 4, b, abs(a - b), tol))
+    # Cauchy interlacing bounds it between eigenvalues i and i + 4 without the removal; it is the
+    # latter up to the removed fields' coupling to the rest (they are not exact eigenvectors: the
+    # relaxation's pins leave the torus slightly off its symmetry, 6e-5 relative measured)
+    check(c - tol <= a <= b + tol and abs(a - b) <= tol + 2e-4 * abs(b),
+          "eigenvalue %d with the removal %.12g in [%.12g, %.12g] and = eigenvalue %d without (|diff| %.2g)" % (i, a, c, b, i + 4, abs(a - b)))
 rq = [float(x) for x in re.findall(r"conformal map [xyz]: represented fraction \S+, Rayleigh quotient (\S+) \(", open("on.log").read())]
 check(len(rq) == 2 and all(abs(q) < 0.5 * on["eigenvalues"][0] for q in rq), "removed conformal maps' Rayleigh quotients %s against the lowest kept %.6g" % (rq, on["eigenvalues"][0]))
 for i in range(8):
