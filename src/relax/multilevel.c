@@ -43,6 +43,32 @@ PetscErrorCode ErmRelaxIsHeldBody(ErmRelax r, PetscBool *is)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* The largest relative change of a volume the constraints ask of the input (0: none). */
+static PetscErrorCode ErmRelaxVolumeChange(ErmRelax r, PetscReal *rel)
+{
+  ErmMesh   m = r->mesh;
+  PetscReal V, target[ERM_MAX_VOLUME_CONSTRAINTS], *Vb;
+  PetscInt  k, body[ERM_MAX_VOLUME_CONSTRAINTS];
+
+  PetscFunctionBeginUser;
+  *rel = 0;
+  if (!r->vconstrained) PetscFunctionReturn(PETSC_SUCCESS);
+  PetscCall(ErmMeshGetVolume(m, &V));
+  if (r->voption) {
+    *rel = PetscAbsReal(r->V0 - V) / PetscAbsReal(V);
+    PetscFunctionReturn(PETSC_SUCCESS);
+  }
+  PetscCall(ErmMeshGetVolumeConstraints(m, &k, body, target));
+  PetscCall(PetscMalloc1(m->nbodies + 1, &Vb));
+  PetscCall(ErmMeshGetBodyVolumes(m, Vb));
+  for (PetscInt i = 0; i < k; i++) {
+    const PetscReal Vi = body[i] < 0 ? V : Vb[body[i]];
+    *rel               = PetscMax(*rel, PetscAbsReal(target[i] - Vi) / PetscAbsReal(Vi));
+  }
+  PetscCall(PetscFree(Vb));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 /* Whether the start applies to this run, and if not why (for -info). */
 static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, char why[], size_t len)
 {
@@ -71,7 +97,16 @@ static PetscErrorCode ErmRelaxMultilevelApplies(ErmRelax r, PetscBool *applies, 
   else if (selfavoid) PetscCall(PetscSNPrintf(why, len, "self-avoidance (a coarse level's contacts are not the fine one's)"));
   else if (wires) PetscCall(PetscSNPrintf(why, len, "wires (sliding vertices are not prolongated onto them)"));
   else if (r->multilevel == ERM_RELAX_MULTILEVEL_AUTO && ((bending && !body) || moving_edges)) PetscCall(PetscSNPrintf(why, len, "auto: %s (-relax_multilevel on to use it: the tube under bending, near its minimum from the start, took 2.8x as long with it)", moving_edges ? "moving free edges" : "bending on a surface that is not a closed body at a held volume"));
-  else *applies = PETSC_TRUE;
+  else {
+    PetscReal change = 0;
+    if (r->multilevel == ERM_RELAX_MULTILEVEL_AUTO && body) PetscCall(ErmRelaxVolumeChange(r, &change));
+    /* a closed body under bending whose volume is already the target needs no large move, which is
+       what the coarse levels make cheap, and their prolongation roughens it: the fine torus (level
+       5, volume held) 50 s through them against 4.2 s from the input; the jittered sphere at V 3.5
+       (16% from the input's) 1.0 s against 9.7 s */
+    if (r->multilevel == ERM_RELAX_MULTILEVEL_AUTO && body && change < 0.01) PetscCall(PetscSNPrintf(why, len, "auto: a closed body under bending whose volume is within %.2g%% of its target already (-relax_multilevel on to use it: the fine torus took 12x as long with it)", (double)(100 * change)));
+    else *applies = PETSC_TRUE;
+  }
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 

@@ -100,12 +100,14 @@ run schwarzp_fine5 converged "d['vertices'] == 24572 and abs(d['area'] - 2.34510
 # 14,336 -> 25,723 vertices); E below 4 pi^2 by the level's discretisation error
 run torus_conformal converged "d['vertices'] == 14336 and 0 < 4 * math.pi**2 - d['energy']['total'] <= 2e-3 * 4 * math.pi**2 and 'a minimum (' in log and 'within the mesh scale' not in log and 'Moebius invariant' in log and r['cycles'] <= 4" \
   -surface torus -surface_refine 2 -relax_refine 2 -kappa 1 -kappa_G 0 -relax_progress_interval -1
-# a fine start of it (the level-4 generator, jitter 0.005: the multilevel start from 896 and 3,584
-# vertices): the coarse path's energy within 4% of the level's discretisation error (4 pi^2 is
-# 1.14e-3 above; main 6fcfdbb crept along the conformal maps to 39.39 and ran out of cycles), the
-# input's vertices, two or three cycles
-run torus_fine4 converged "d['vertices'] == 14336 and abs(d['energy']['total'] - 39.4333520774) <= 4.5e-5 * 39.4333520774 and r['cycles'] <= 3" \
+# a fine start of it (the level-4 generator, jitter 0.005; its volume is the target, so no
+# multilevel start): the coarse path's energy within 4% of the level's discretisation error
+# (4 pi^2 is 1.14e-3 above; main 6fcfdbb crept along the conformal maps to 39.39 and ran out of
+# cycles), the input's vertices, at most three cycles; and the same through the multilevel start
+run torus_fine4 converged "d['vertices'] == 14336 and abs(d['energy']['total'] - 39.4333520774) <= 4.5e-5 * 39.4333520774 and r['cycles'] <= 3 and 'multilevel start' not in log" \
   -surface torus -surface_refine 4 -surface_jitter 0.005 -kappa 1 -kappa_G 0 -relax_progress_interval -1
+run torus_fine4_multilevel converged "d['vertices'] == 14336 and abs(d['energy']['total'] - 39.4333520774) <= 4.5e-5 * 39.4333520774 and r['cycles'] <= 3 and 'multilevel start: 2 coarse levels' in log" \
+  -surface torus -surface_refine 4 -surface_jitter 0.005 -kappa 1 -kappa_G 0 -relax_multilevel on -relax_progress_interval -1
 
 # SE's cube under bending with remeshing on: the remesh at 50 vertices raises E by 19% and the next
 # cycle relaxes it below the energy before it (judged after that cycle, not at once)
