@@ -156,6 +156,19 @@ static PetscErrorCode ErmRelaxPinFieldMask(ErmRelax r, const PetscScalar *x0, Pe
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* Candidate a = (score, position) beats b: a larger score, or, within 1e-9 of it, the
+   lexicographically smaller position. The generator's symmetric meshes tie exactly (normals along
+   an axis), and the vertex order, which differs between partitions, broke the ties differently:
+   the coarse-path torus ended 2e-6 apart on 2 processes. */
+static PetscBool ErmPinBetter(const PetscReal a[4], const PetscReal b[4])
+{
+  if (a[0] > b[0] * (1 + 1e-9)) return PETSC_TRUE;
+  if (a[0] < b[0] * (1 - 1e-9)) return PETSC_FALSE;
+  for (int d = 1; d < 4; d++)
+    if (a[d] != b[d]) return (PetscBool)(a[d] < b[d]);
+  return PETSC_FALSE;
+}
+
 PetscErrorCode ErmRelaxGaugeFields(ErmRelax r, PetscInt *nfield)
 {
   PetscFunctionBeginUser;
@@ -214,11 +227,9 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
        the best held of the rest; picked by entry, the torus kept two conformal maps unpinned and
        its coarse path crept for 200 iterations) */
     const PetscInt dim = j < 3 ? 3 : nfield, nq = ErmPinBasis(r->npin, A, dim, Q);
-    struct {
-      double      score;
-      PetscMPIInt rank;
-    } best        = {0, rank}, gbest;
-    PetscInt  col = -1;
+    PetscReal   best[4] = {0, 0, 0, 0}, *all;
+    PetscMPIInt size, win = 0;
+    PetscInt    col = -1;
     PetscReal msg[2 + 3 + ERM_RELAX_MAX_PINS] = {0}, n[3], a[ERM_RELAX_MAX_PINS], x[3];
     for (PetscInt row = rstart; row < rend; row += 3) {
       PetscReal res[ERM_RELAX_MAX_PINS];
@@ -239,18 +250,25 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
       else
         for (PetscInt k = 0; k < dim; k++) score += res[k] * res[k];
       if (j >= 3) score = PetscSqrtReal(score);
-      if (score > best.score) {
-        best.score = score;
-        msg[0]     = (PetscReal)col;
+      const PetscReal cand[4] = {score, x[0], x[1], x[2]};
+      if (ErmPinBetter(cand, best)) {
+        for (int k = 0; k < 4; k++) best[k] = cand[k];
+        msg[0] = (PetscReal)col;
         msg[1]     = (PetscReal)row;
         for (int d = 0; d < 3; d++) msg[2 + d] = n[d];
         for (PetscInt k = 0; k < nfield; k++) msg[5 + k] = a[k];
       }
     }
-    PetscCallMPI(MPI_Allreduce(&best, &gbest, 1, MPI_DOUBLE_INT, MPI_MAXLOC, comm));
-    PetscCall(PetscInfo(NULL, "gauge pin %" PetscInt_FMT " (%s): best score %g\n", j, j < 3 ? "translation" : "rotation or conformal map", gbest.score));
-    if (gbest.score < 0.5) continue; /* no normal points that way (a flat sheet: only z; a sphere: no conformal mode of its own) */
-    PetscCallMPI(MPI_Bcast(msg, 5 + nfield, MPIU_REAL, gbest.rank, comm));
+    PetscCallMPI(MPI_Comm_size(comm, &size));
+    PetscCall(PetscMalloc1(4 * size, &all));
+    PetscCallMPI(MPI_Allgather(best, 4, MPIU_REAL, all, 4, MPIU_REAL, comm));
+    for (PetscMPIInt p = 1; p < size; p++)
+      if (ErmPinBetter(&all[4 * p], &all[4 * win])) win = p;
+    for (int k = 0; k < 4; k++) best[k] = all[4 * win + k];
+    PetscCall(PetscFree(all));
+    PetscCall(PetscInfo(NULL, "gauge pin %" PetscInt_FMT " (%s): best score %g\n", j, j < 3 ? "translation" : "rotation or conformal map", (double)best[0]));
+    if (best[0] < 0.5) continue; /* no normal points that way (a flat sheet: only z; a sphere: no conformal mode of its own) */
+    PetscCallMPI(MPI_Bcast(msg, 5 + nfield, MPIU_REAL, win, comm));
     r->pin[r->npin]     = (PetscInt)msg[0];
     r->pin_row[r->npin] = (PetscInt)msg[1];
     for (int d = 0; d < 3; d++) r->pin_normal[r->npin][d] = msg[2 + d];
