@@ -6,13 +6,16 @@
 # against 2.345102884 and the median process CPU time (user + sys, /usr/bin/time) of REPEAT runs.
 # SCENE=sphere instead: the sphere under bending at V = 3.5 from the generator jittered by 0.01
 # (-surface_jitter; the case at level 5), the "error" being |E - 8 pi| / 8 pi, the coarse
-# path from level 2.
-# usage: [SCENE=schwarzp|sphere] [LEVELS="3 4"] [REPEAT=3] bench/fine_starts.sh [ERMORPH] [OUT.csv]
+# path from level 2. SCENE=torus: the torus under bending (a Willmore torus, 4 pi^2) from the generator
+# jittered by 0.005, the coarse path from level 2.
+# usage: [SCENE=schwarzp|sphere|torus] [LEVELS="3 4"] [REPEAT=3] bench/fine_starts.sh [ERMORPH] [OUT.csv]
 set -uo pipefail
 ermorph=${1:-build/ermorph} out=${2:-bench/fine_starts.csv}
 levels=${LEVELS:-"3 4"} repeat=${REPEAT:-3} scene=${SCENE:-schwarzp}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-if [ "$scene" = sphere ]; then
+if [ "$scene" = torus ]; then
+  base=(-kappa 1 -kappa_G 0 -relax_quiet) fine=(-surface torus -surface_jitter 0.005) coarse0=2 exact=39.47841760435743 key=energy
+elif [ "$scene" = sphere ]; then
   base=(-kappa 1 -kappa_G 0 -volume 3.5 -relax_quiet) fine=(-surface sphere -surface_jitter 0.01) coarse0=2 exact=25.132741228718345 key=energy
 else
   base=(-kappa 0 -kappa_G 0 -mu 1 -volume_fraction 0.5 -relax_quiet) fine=(-surface schwarzp) coarse0=1 exact=2.345102884 key=area
