@@ -111,7 +111,7 @@ static PetscErrorCode ErmRelaxPinCentre(ErmRelax r, PetscReal c[3], PetscReal *s
    stability analysis uses, docs/stability.md). Per vertex the normals are noisy: on SE's cube
    relaxed to a sphere and jittered by 0.15 of an edge, a vertex's row reached 0.51 of the rotations
    and conformal maps that a sphere has not (a pin there broke the run), while the Willmore torus
-   keeps 0.22 (rotations) and 0.32 (conformal maps). Collective. */
+   keeps 0.35 (rotations x, y) and 0.43, 0.41 (conformal maps x, y). Collective. */
 static PetscErrorCode ErmRelaxPinFieldMask(ErmRelax r, const PetscScalar *x0, PetscInt rstart, PetscInt rend, const PetscReal c[3], PetscReal s, PetscInt nfield, PetscBool keep[])
 {
   PetscReal G[ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS + ERM_RELAX_MAX_PINS] = {0}, *D = G + ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS;
@@ -128,7 +128,7 @@ static PetscErrorCode ErmRelaxPinFieldMask(ErmRelax r, const PetscScalar *x0, Pe
     ErmPinRow(n, x, c, s, nfield, a);
     for (int d = 0; d < 3; d++) { /* the fields' full norms^2, from their normal parts along three orthonormal directions */
       PetscReal e[3] = {0, 0, 0}, b[ERM_RELAX_MAX_PINS];
-      e[d] = 1;
+      e[d]           = 1;
       ErmPinRow(e, x, c, s, nfield, b);
       for (PetscInt j = 0; j < nfield; j++) F[j] = (d ? F[j] : 0) + b[j] * b[j];
     }
@@ -190,14 +190,14 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   PetscBool          keep[ERM_RELAX_MAX_PINS] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
   PetscReal          A[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], Q[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], c[3] = {0, 0, 0}, s = 1;
   const PetscScalar *x0;
-  PetscMPIInt        rank;
+  PetscMPIInt        size;
   Vec                mask;
   MPI_Comm           comm = r->mesh->comm;
 
   PetscFunctionBeginUser;
-  r->npin           = 0;
-  r->npin_moebius   = 0;
-  r->ntrans         = 0;
+  r->npin         = 0;
+  r->npin_moebius = 0;
+  r->ntrans       = 0;
   if (r->mesh->wires) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshGetVertexFlags(r->mesh, &flags));
   for (PetscInt i = 0; i < r->mesh->nv_owned; i++)
@@ -208,15 +208,16 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   if (!r->pin_translations) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmRelaxGaugeFields(r, &nfield));
   /* the Moebius gauge from the first cycle on, before a drift along it moves the shape to where the
-     discretisation error is another (fine torus: E 39.4183 after a drifting first cycle, 39.43293 so,
-     the coarse path 39.43335); not on small meshes, where nine pins are a large part of the unknowns */
+     discretisation error is another (fine torus through the multilevel start: E 39.4183 after a
+     drifting first cycle, 39.43320 so, the coarse path 39.43351); not on small meshes, where nine
+     pins are a large part of the unknowns */
   if (nfield == 9 && r->mesh->nv_global >= ERM_RELAX_MOEBIUS_PIN_MIN && !r->pins_active) {
     r->pins_active = PETSC_TRUE;
     if (!r->quiet) PetscCall(PetscPrintf(comm, "relax: E is Moebius invariant (bending alone on a closed body): pinning the gauge's translations, rotations and special conformal maps (-relax_pin_moebius)\n"));
   }
   if (!r->pins_active) PetscFunctionReturn(PETSC_SUCCESS);
   if (nfield > 3) PetscCall(ErmRelaxPinCentre(r, c, &s));
-  PetscCallMPI(MPI_Comm_rank(comm, &rank));
+  PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCall(MatGetOwnershipRange(r->B, &rstart, &rend));
   PetscCall(VecGetArrayRead(r->X0, &x0));
   if (nfield > 3) PetscCall(ErmRelaxPinFieldMask(r, x0, rstart, rend, c, s, nfield, keep));
@@ -227,10 +228,10 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
        the best held of the rest; picked by entry, the torus kept two conformal maps unpinned and
        its coarse path crept for 200 iterations) */
     const PetscInt dim = j < 3 ? 3 : nfield, nq = ErmPinBasis(r->npin, A, dim, Q);
-    PetscReal   best[4] = {0, 0, 0, 0}, *all;
-    PetscMPIInt size, win = 0;
-    PetscInt    col = -1;
-    PetscReal msg[2 + 3 + ERM_RELAX_MAX_PINS] = {0}, n[3], a[ERM_RELAX_MAX_PINS], x[3];
+    PetscReal      best[4]                         = {0, 0, 0, 0}, *all;
+    PetscMPIInt    win                             = 0;
+    PetscInt       col                             = -1;
+    PetscReal      msg[2 + 3 + ERM_RELAX_MAX_PINS] = {0}, n[3], a[ERM_RELAX_MAX_PINS], x[3];
     for (PetscInt row = rstart; row < rend; row += 3) {
       PetscReal res[ERM_RELAX_MAX_PINS];
       PetscCall(ErmRelaxVertexColumn(r->B, row, &col, n));
@@ -246,20 +247,21 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
         for (PetscInt k = 0; k < dim; k++) res[k] -= dot * Q[q][k];
       }
       PetscReal score = 0;
-      if (j < 3) score = PetscAbsReal(res[j]);
-      else
+      if (j < 3)
+        score = PetscAbsReal(res[j]);
+      else {
         for (PetscInt k = 0; k < dim; k++) score += res[k] * res[k];
-      if (j >= 3) score = PetscSqrtReal(score);
+        score = PetscSqrtReal(score);
+      }
       const PetscReal cand[4] = {score, x[0], x[1], x[2]};
       if (ErmPinBetter(cand, best)) {
         for (int k = 0; k < 4; k++) best[k] = cand[k];
         msg[0] = (PetscReal)col;
-        msg[1]     = (PetscReal)row;
+        msg[1] = (PetscReal)row;
         for (int d = 0; d < 3; d++) msg[2 + d] = n[d];
         for (PetscInt k = 0; k < nfield; k++) msg[5 + k] = a[k];
       }
     }
-    PetscCallMPI(MPI_Comm_size(comm, &size));
     PetscCall(PetscMalloc1(4 * size, &all));
     PetscCallMPI(MPI_Allgather(best, 4, MPIU_REAL, all, 4, MPIU_REAL, comm));
     for (PetscMPIInt p = 1; p < size; p++)

@@ -87,7 +87,7 @@ static PetscErrorCode ErmRelaxNewtonFactorDefinite(ErmRelax r, PetscBool *defini
   {
     /* NLS shifts the Hessian by a perturbation after an indefinite solve, and the inertia of K + shift
        I says nothing of K's (the torus under bending and tension at V 9.5, coarse path: "a minimum"
-       where -stability finds 4 negative modes, the lowest -0.36) */
+       where -stability finds 2 negative modes of -0.36 beside the rotations) */
     Mat       P;
     PetscReal tr;
     PetscInt  N;
