@@ -105,6 +105,13 @@ static PetscErrorCode ErmRelaxPinCentre(ErmRelax r, PetscReal c[3], PetscReal *s
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+/* A vertex that may be pinned (one column of B): its first row of X, the column, its position and its
+   row a of the fields' normal parts (ErmPinRow; a[0..2] is its normal). */
+typedef struct {
+  PetscInt  row, col;
+  PetscReal x[3], a[ERM_RELAX_MAX_PINS];
+} ErmPinCandidate;
+
 /* Which rotations and conformal maps (fields 3..nfield-1) have a normal part of their own on the
    whole surface: the fraction of a field's norm^2 that its normal part keeps, less its part along
    the fields before it (Gram-Schmidt on the sums over the vertices), above 0.1 (the fraction the
@@ -112,24 +119,20 @@ static PetscErrorCode ErmRelaxPinCentre(ErmRelax r, PetscReal c[3], PetscReal *s
    relaxed to a sphere and jittered by 0.15 of an edge, a vertex's row reached 0.51 of the rotations
    and conformal maps that a sphere has not (a pin there broke the run), while the Willmore torus
    keeps 0.35 (rotations x, y) and 0.43, 0.41 (conformal maps x, y). Collective. */
-static PetscErrorCode ErmRelaxPinFieldMask(ErmRelax r, const PetscScalar *x0, PetscInt rstart, PetscInt rend, const PetscReal c[3], PetscReal s, PetscInt nfield, PetscBool keep[])
+static PetscErrorCode ErmRelaxPinFieldMask(ErmRelax r, PetscInt ncand, const ErmPinCandidate cand[], const PetscReal c[3], PetscReal s, PetscInt nfield, PetscBool keep[])
 {
   PetscReal G[ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS + ERM_RELAX_MAX_PINS] = {0}, *D = G + ERM_RELAX_MAX_PINS * ERM_RELAX_MAX_PINS;
   PetscReal L[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS];
   PetscInt  acc[ERM_RELAX_MAX_PINS], nacc = 0;
 
   PetscFunctionBeginUser;
-  for (PetscInt row = rstart; row < rend; row += 3) {
-    PetscInt  col;
-    PetscReal n[3], x[3], a[ERM_RELAX_MAX_PINS], F[ERM_RELAX_MAX_PINS];
-    PetscCall(ErmRelaxVertexColumn(r->B, row, &col, n));
-    if (col < 0) continue;
-    for (int d = 0; d < 3; d++) x[d] = PetscRealPart(x0[row - rstart + d]);
-    ErmPinRow(n, x, c, s, nfield, a);
+  for (PetscInt i = 0; i < ncand; i++) {
+    const PetscReal *a = cand[i].a;
+    PetscReal        F[ERM_RELAX_MAX_PINS];
     for (int d = 0; d < 3; d++) { /* the fields' full norms^2, from their normal parts along three orthonormal directions */
       PetscReal e[3] = {0, 0, 0}, b[ERM_RELAX_MAX_PINS];
       e[d]           = 1;
-      ErmPinRow(e, x, c, s, nfield, b);
+      ErmPinRow(e, cand[i].x, c, s, nfield, b);
       for (PetscInt j = 0; j < nfield; j++) F[j] = (d ? F[j] : 0) + b[j] * b[j];
     }
     for (PetscInt j = 0; j < nfield; j++) {
@@ -190,6 +193,8 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   PetscBool          keep[ERM_RELAX_MAX_PINS] = {PETSC_TRUE, PETSC_TRUE, PETSC_TRUE};
   PetscReal          A[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], Q[ERM_RELAX_MAX_PINS][ERM_RELAX_MAX_PINS], c[3] = {0, 0, 0}, s = 1;
   const PetscScalar *x0;
+  ErmPinCandidate   *cand;
+  PetscInt           ncand = 0;
   PetscMPIInt        size;
   Vec                mask;
   MPI_Comm           comm = r->mesh->comm;
@@ -219,8 +224,23 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
   if (nfield > 3) PetscCall(ErmRelaxPinCentre(r, c, &s));
   PetscCallMPI(MPI_Comm_size(comm, &size));
   PetscCall(MatGetOwnershipRange(r->B, &rstart, &rend));
+  PetscCall(PetscMalloc1((rend - rstart) / 3, &cand));
   PetscCall(VecGetArrayRead(r->X0, &x0));
-  if (nfield > 3) PetscCall(ErmRelaxPinFieldMask(r, x0, rstart, rend, c, s, nfield, keep));
+  for (PetscInt row = rstart; row < rend; row += 3) {
+    ErmPinCandidate *v = &cand[ncand];
+    PetscReal        n[3];
+    PetscCall(ErmRelaxVertexColumn(r->B, row, &v->col, n));
+    if (v->col < 0) continue;
+    v->row = row;
+    for (int d = 0; d < 3; d++) v->x[d] = PetscRealPart(x0[row - rstart + d]);
+    ErmPinRow(n, v->x, c, s, nfield, v->a);
+    ncand++;
+  }
+  PetscCall(VecRestoreArrayRead(r->X0, &x0));
+  if (nfield > 3) PetscCall(ErmRelaxPinFieldMask(r, ncand, cand, c, s, nfield, keep));
+  for (PetscInt i = 0; i < ncand; i++)
+    for (PetscInt k = 3; k < nfield; k++)
+      if (!keep[k]) cand[i].a[k] = 0;
   for (PetscInt j = 0; j < nfield; j++) {
     /* the vertex whose row a, less its part in the span of the pins' rows so far, has the largest
        entry j (a translation's pick, which looks at the normals alone), or the largest norm (the
@@ -228,39 +248,31 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
        the best held of the rest; picked by entry, the torus kept two conformal maps unpinned and
        its coarse path crept for 200 iterations) */
     const PetscInt dim = j < 3 ? 3 : nfield, nq = ErmPinBasis(r->npin, A, dim, Q);
-    PetscReal      best[4]                         = {0, 0, 0, 0}, *all;
-    PetscMPIInt    win                             = 0;
-    PetscInt       col                             = -1;
-    PetscReal      msg[2 + 3 + ERM_RELAX_MAX_PINS] = {0}, n[3], a[ERM_RELAX_MAX_PINS], x[3];
-    for (PetscInt row = rstart; row < rend; row += 3) {
-      PetscReal res[ERM_RELAX_MAX_PINS];
-      PetscCall(ErmRelaxVertexColumn(r->B, row, &col, n));
-      if (col < 0) continue;
-      for (int d = 0; d < 3; d++) x[d] = PetscRealPart(x0[row - rstart + d]);
-      ErmPinRow(n, x, c, s, nfield, a);
-      for (PetscInt k = 3; k < nfield; k++)
-        if (!keep[k]) a[k] = 0;
+    PetscReal      best[4] = {0, 0, 0, 0}, *all, msg[2 + ERM_RELAX_MAX_PINS] = {0};
+    PetscMPIInt    win = 0;
+    for (PetscInt i = 0; i < ncand; i++) {
+      const PetscReal *a = cand[i].a;
+      PetscReal        res[ERM_RELAX_MAX_PINS], score = 0;
       for (PetscInt k = 0; k < dim; k++) res[k] = a[k];
       for (PetscInt q = 0; q < nq; q++) {
         PetscReal dot = 0;
         for (PetscInt k = 0; k < dim; k++) dot += a[k] * Q[q][k];
         for (PetscInt k = 0; k < dim; k++) res[k] -= dot * Q[q][k];
       }
-      PetscReal score = 0;
       if (j < 3)
         score = PetscAbsReal(res[j]);
       else {
         for (PetscInt k = 0; k < dim; k++) score += res[k] * res[k];
         score = PetscSqrtReal(score);
       }
-      const PetscReal cand[4] = {score, x[0], x[1], x[2]};
-      if (ErmPinBetter(cand, best)) {
-        for (int k = 0; k < 4; k++) best[k] = cand[k];
-        msg[0] = (PetscReal)col;
-        msg[1] = (PetscReal)row;
-        for (int d = 0; d < 3; d++) msg[2 + d] = n[d];
-        for (PetscInt k = 0; k < nfield; k++) msg[5 + k] = a[k];
+      {
+        const PetscReal sc[4] = {score, cand[i].x[0], cand[i].x[1], cand[i].x[2]};
+        if (!ErmPinBetter(sc, best)) continue;
+        for (int k = 0; k < 4; k++) best[k] = sc[k];
       }
+      msg[0] = (PetscReal)cand[i].col;
+      msg[1] = (PetscReal)cand[i].row;
+      for (PetscInt k = 0; k < nfield; k++) msg[2 + k] = a[k];
     }
     PetscCall(PetscMalloc1(4 * size, &all));
     PetscCallMPI(MPI_Allgather(best, 4, MPIU_REAL, all, 4, MPIU_REAL, comm));
@@ -270,15 +282,15 @@ PetscErrorCode ErmRelaxPinGauge(ErmRelax r)
     PetscCall(PetscFree(all));
     PetscCall(PetscInfo(NULL, "gauge pin %" PetscInt_FMT " (%s): best score %g\n", j, j < 3 ? "translation" : "rotation or conformal map", (double)best[0]));
     if (best[0] < 0.5) continue; /* no normal points that way (a flat sheet: only z; a sphere: no conformal mode of its own) */
-    PetscCallMPI(MPI_Bcast(msg, 5 + nfield, MPIU_REAL, win, comm));
+    PetscCallMPI(MPI_Bcast(msg, 2 + nfield, MPIU_REAL, win, comm));
     r->pin[r->npin]     = (PetscInt)msg[0];
     r->pin_row[r->npin] = (PetscInt)msg[1];
     for (int d = 0; d < 3; d++) r->pin_normal[r->npin][d] = msg[2 + d];
-    for (PetscInt k = 0; k < nfield; k++) A[r->npin][k] = msg[5 + k];
+    for (PetscInt k = 0; k < nfield; k++) A[r->npin][k] = msg[2 + k];
     r->npin++;
     if (j >= 3) r->npin_moebius++;
   }
-  PetscCall(VecRestoreArrayRead(r->X0, &x0));
+  PetscCall(PetscFree(cand));
   r->ntrans = 3 - (r->npin - r->npin_moebius);
   if (!r->npin) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(MatCreateVecs(r->B, &mask, NULL));
