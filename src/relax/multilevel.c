@@ -54,11 +54,7 @@ static PetscErrorCode ErmRelaxVolumeChange(ErmRelax r, PetscReal *rel)
   *rel = 0;
   if (!r->vconstrained) PetscFunctionReturn(PETSC_SUCCESS);
   PetscCall(ErmMeshGetVolume(m, &V));
-  if (r->voption) {
-    *rel = PetscAbsReal(r->V0 - V) / PetscAbsReal(V);
-    PetscFunctionReturn(PETSC_SUCCESS);
-  }
-  PetscCall(ErmMeshGetVolumeConstraints(m, &k, body, target));
+  PetscCall(ErmRelaxVolumeTargets(r, &k, body, target));
   PetscCall(PetscMalloc1(m->nbodies + 1, &Vb));
   PetscCall(ErmMeshGetBodyVolumes(m, Vb));
   for (PetscInt i = 0; i < k; i++) {

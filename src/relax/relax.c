@@ -208,6 +208,17 @@ PetscErrorCode ErmRelaxResetMesh(ErmRelax r)
   PetscFunctionReturn(PETSC_SUCCESS);
 }
 
+PetscErrorCode ErmRelaxVolumeTargets(ErmRelax r, PetscInt *k, PetscInt body[], PetscReal target[])
+{
+  PetscFunctionBeginUser;
+  if (r->voption) {
+    *k        = 1;
+    body[0]   = -1;
+    target[0] = r->V0;
+  } else PetscCall(ErmMeshGetVolumeConstraints(r->mesh, k, body, target));
+  PetscFunctionReturn(PETSC_SUCCESS);
+}
+
 PetscErrorCode ErmRelaxSetUpMesh(ErmRelax r)
 {
   Vec X;
@@ -224,11 +235,7 @@ PetscErrorCode ErmRelaxSetUpMesh(ErmRelax r)
   if (r->vconstrained) {
     /* the option's one whole-surface volume, or the mesh's independent body volumes (carried
        through remeshing and refinement) */
-    if (r->voption) {
-      r->vc.k         = 1;
-      r->vc.body[0]   = -1;
-      r->vc.target[0] = r->V0;
-    } else PetscCall(ErmMeshGetVolumeConstraints(r->mesh, &r->vc.k, r->vc.body, r->vc.target));
+    PetscCall(ErmRelaxVolumeTargets(r, &r->vc.k, r->vc.body, r->vc.target));
     PetscCall(ErmVolumeConstraintSetUp(&r->vc, X));
   }
   PetscFunctionReturn(PETSC_SUCCESS);

@@ -180,6 +180,8 @@ static inline const char *ErmRelaxSignalName(int sig)
 /* relax.c: what is sized to the current mesh */
 PETSC_INTERN PetscErrorCode ErmRelaxResetMesh(ErmRelax);
 PETSC_INTERN PetscErrorCode ErmRelaxSetUpMesh(ErmRelax);
+/* The volume constraints' bodies (-1: the whole surface) and targets: the option's, or the mesh's */
+PETSC_INTERN PetscErrorCode ErmRelaxVolumeTargets(ErmRelax, PetscInt *k, PetscInt body[], PetscReal target[]);
 
 /* reduced.c: f(u) = E(X0 + B u), its gradient and Hessian for TAO, and the solver defaults */
 PETSC_INTERN PetscErrorCode ErmRelaxFormFunctionGradient(Tao, Vec, PetscReal *, Vec, void *);
